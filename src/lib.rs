@@ -1,0 +1,9 @@
+//! vib: an interpreter for `.vib` vibration models.
+//!
+//! The pipeline, one module per stage, data flowing one way (see ARCHITECTURE.md):
+//! `syntax` (source -> AST) -> `eval` (parameters, units) -> `model` (the equation graph)
+//! -> `assembly` (M, C, K, F) -> `analysis` -> `report`.
+
+pub mod suggest;
+pub mod units;
+pub mod syntax;

@@ -1,0 +1,10 @@
+//! Stage 1: source text -> AST with spans (`layout` cuts statements, `parser` builds nodes).
+
+pub mod ast;
+pub mod error;
+pub mod layout;
+pub mod parser;
+
+pub use ast::*;
+pub use error::SyntaxError;
+pub use parser::{parse, Parsed, ELEMENT_KINDS};
