@@ -6,4 +6,11 @@
 
 pub mod suggest;
 pub mod units;
+pub mod eval;
+pub mod model;
+pub mod assembly;
+pub mod analysis;
+pub mod report;
+pub mod driver;
+pub mod cli;
 pub mod syntax;

@@ -1,0 +1,155 @@
+//! Analysis diagnostics (`vib::modes::*`, `vib::analysis::*`, `vib::expect::*`).
+
+use crate::syntax::Span;
+use miette::Diagnostic;
+use thiserror::Error;
+
+#[derive(Debug, Clone, PartialEq, Error, Diagnostic)]
+pub enum AnalysisError {
+    #[error("`count = {count}` is more than the {dofs} degrees of freedom")]
+    #[diagnostic(code(vib::modes::count_too_large))]
+    CountTooLarge {
+        #[label("at most {dofs}")]
+        span: Span,
+        count: usize,
+        dofs: usize,
+        #[help]
+        help: String,
+    },
+
+    #[error("the mass matrix is singular: {what}")]
+    #[diagnostic(code(vib::modes::singular_mass), help("give every coordinate inertia (a mass, disk or bar), or make it a `node` held by springs"))]
+    SingularMass {
+        #[label("this analysis")]
+        span: Span,
+        what: String,
+    },
+
+    #[error("{message}")]
+    #[diagnostic(code(vib::analysis::option))]
+    Option {
+        #[label("{label}")]
+        span: Span,
+        message: String,
+        label: String,
+        #[help]
+        help: Option<String>,
+    },
+
+    #[error("`analysis {kind}` is not available in this version")]
+    #[diagnostic(code(vib::analysis::not_available))]
+    NotAvailable {
+        #[label("parsed and checked, not run")]
+        span: Span,
+        kind: String,
+        #[help]
+        help: String,
+    },
+
+    #[error("`analysis equivalent` needs a one-degree-of-freedom model; this one has {dofs}")]
+    #[diagnostic(code(vib::analysis::not_one_dof))]
+    NotOneDof {
+        #[label("here")]
+        span: Span,
+        dofs: usize,
+        #[help]
+        help: String,
+    },
+
+    #[error("the stiffness matrix is singular: {mode}")]
+    #[diagnostic(code(vib::analysis::singular_stiffness))]
+    SingularStiffness {
+        #[label("no static solution")]
+        span: Span,
+        mode: String,
+        #[help]
+        help: String,
+    },
+
+    #[error("{message}")]
+    #[diagnostic(code(vib::analysis::failed))]
+    Failed {
+        #[label("here")]
+        span: Span,
+        message: String,
+    },
+
+    #[error("{message}")]
+    #[diagnostic(code(vib::expect::path))]
+    ExpectPath {
+        #[label("{label}")]
+        span: Span,
+        message: String,
+        label: String,
+        #[help]
+        help: Option<String>,
+    },
+
+    #[error("expect failed: {path} = {actual}, expected {expected} within {tolerance}")]
+    #[diagnostic(code(vib::expect::failed))]
+    ExpectFailed {
+        #[label("got {actual}")]
+        span: Span,
+        path: String,
+        actual: String,
+        expected: String,
+        tolerance: String,
+    },
+
+    #[error("expect compares {found} with a result in {expected}")]
+    #[diagnostic(code(vib::expect::unit))]
+    ExpectUnit {
+        #[label("this is {found}")]
+        span: Span,
+        expected: String,
+        found: String,
+    },
+}
+
+#[derive(Debug, Clone, PartialEq, Error, Diagnostic)]
+pub enum AnalysisWarning {
+    #[error("unrestrained: rigid-body mode {mode}")]
+    #[diagnostic(
+        code(vib::modes::rigid_body),
+        severity(Warning),
+        help("nothing holds the model against this motion; it is reported with frequency 0. Add a spring to ground if the model should be held")
+    )]
+    RigidBody {
+        #[label("moves freely")]
+        span: Span,
+        mode: String,
+    },
+
+    #[error("unstable mode {number}: w^2 = {omega2} (growth rate {growth})")]
+    #[diagnostic(
+        code(vib::modes::unstable),
+        severity(Warning),
+        help("negative stiffness: the equilibrium is unstable and the motion grows as e^(s t)")
+    )]
+    Unstable {
+        #[label("this analysis")]
+        span: Span,
+        number: usize,
+        omega2: String,
+        growth: String,
+    },
+
+    #[error("{message}")]
+    #[diagnostic(code(vib::analysis::note), severity(Warning))]
+    Note {
+        #[label("{label}")]
+        span: Span,
+        message: String,
+        label: String,
+        #[help]
+        help: Option<String>,
+    },
+
+    #[error("result not trusted: {reason}")]
+    #[diagnostic(code(vib::analysis::untrusted), severity(Warning))]
+    Untrusted {
+        #[label("this analysis")]
+        span: Span,
+        reason: String,
+    },
+}

@@ -1,0 +1,265 @@
+//! `expect PATH = EXPR [within TOL]`: walk a result path and compare.
+
+use super::error::AnalysisError;
+use super::results::Node;
+use super::Run;
+use crate::eval::{AnalysisKind, ElementDef, ExpectDef, Program, Tolerance, Value};
+use crate::suggest::closest;
+use crate::syntax::{PathSegment, Span};
+use crate::units::{format_quantity, format_sig, Dim, Quantity};
+use serde::Serialize;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ExpectOutcome {
+    pub path: String,
+    pub actual: f64,
+    pub expected: f64,
+    /// Unit of actual and expected (SI).
+    pub unit: String,
+    pub tolerance: String,
+    pub passed: bool,
+    #[serde(skip)]
+    pub span: Span,
+    #[serde(skip)]
+    pub dim: Dim,
+}
+
+pub fn path_text(e: &ExpectDef) -> String {
+    let mut s = e.path.root.text.clone();
+    for seg in &e.path.segments {
+        match seg {
+            PathSegment::Field(f) => s += &format!(".{}", f.text),
+            PathSegment::Number(n, _) => s += &format!(".{n}"),
+            PathSegment::Label(l, _) => s += &format!(".\"{l}\""),
+            PathSegment::IndexNumber(n, _) => s += &format!("[{n}]"),
+            PathSegment::IndexName(id) => s += &format!("[{}]", id.text),
+            PathSegment::IndexLabel(l, _) => s += &format!("[\"{l}\"]"),
+        }
+    }
+    s
+}
+
+fn path_err(span: Span, message: String, label: &str, help: Option<String>) -> AnalysisError {
+    AnalysisError::ExpectPath {
+        span,
+        message,
+        label: label.into(),
+        help,
+    }
+}
+
+/// The value a path names.
+fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim), AnalysisError> {
+    let root = &e.path.root;
+    let mut segs = e.path.segments.iter().peekable();
+    if let Some(kind) = AnalysisKind::from_word(&root.text) {
+        let of_kind: Vec<&crate::eval::AnalysisDef> =
+            program.analyses.iter().filter(|a| a.kind == kind).collect();
+        if of_kind.is_empty() {
+            return Err(path_err(
+                root.span,
+                format!("the file has no `analysis {}`", root.text),
+                "no such analysis",
+                Some(format!("add `analysis {}`", root.text)),
+            ));
+        }
+        let chosen = match segs.peek() {
+            Some(PathSegment::Number(n, span)) => {
+                let span = *span;
+                let n = *n as usize;
+                segs.next();
+                of_kind.iter().find(|a| a.number == n).copied().ok_or_else(|| {
+                    path_err(span, format!("there is no `{}` analysis number {n}", root.text), "out of range", Some(format!("the file has {} of them", of_kind.len())))
+                })?
+            }
+            Some(PathSegment::Label(l, span)) => {
+                let span = *span;
+                let l = l.clone();
+                segs.next();
+                of_kind.iter().find(|a| a.label.as_deref() == Some(l.as_str())).copied().ok_or_else(|| {
+                    path_err(span, format!("no `{}` analysis is labelled \"{l}\"", root.text), "unknown label", None)
+                })?
+            }
+            _ if of_kind.len() > 1 => {
+                return Err(path_err(
+                    root.span,
+                    format!("the file has {} `{}` analyses", of_kind.len(), root.text),
+                    "which one?",
+                    Some(format!("write `{0}.1.…` (by number) or `{0}.\"label\".…`", root.text)),
+                ))
+            }
+            _ => of_kind[0],
+        };
+        let Some(run) = runs.iter().find(|r| r.def.span == chosen.span) else {
+            return Err(path_err(root.span, format!("`analysis {}` has no result (it failed)", root.text), "no result", None));
+        };
+        let Some(PathSegment::Field(q)) = segs.next() else {
+            return Err(path_err(
+                e.path.span,
+                "a result path names a quantity".into(),
+                "after the analysis",
+                Some(format!("e.g. `{}.{}`", root.text, run.quantities.names().first().unwrap_or(&"frequency"))),
+            ));
+        };
+        let Some(mut node) = run.quantities.get(&q.text) else {
+            let names = run.quantities.names();
+            return Err(path_err(
+                q.span,
+                format!("`{}` reports no `{}`", run.title, q.text),
+                "unknown quantity",
+                closest(&q.text, &names)
+                    .map(|s| format!("did you mean `{s}`?"))
+                    .or_else(|| Some(format!("it reports {}", names.join(", ")))),
+            ));
+        };
+        for seg in segs {
+            let Node::List { items, labels } = node else {
+                let span = seg_span(seg).unwrap_or(e.path.span);
+                return Err(path_err(span, "this quantity takes no more indices".into(), "one index too many", None));
+            };
+            node = match seg {
+                PathSegment::IndexNumber(n, span) => {
+                    let i = *n as usize;
+                    if i == 0 || i > items.len() {
+                        return Err(path_err(*span, format!("index {i} is out of range 1..{}", items.len()), "out of range", Some("modes and rows are numbered from 1".into())));
+                    }
+                    &items[i - 1]
+                }
+                PathSegment::IndexName(id) => {
+                    let Some(labels) = labels else {
+                        return Err(path_err(id.span, "this list is indexed by number".into(), "not a number", Some("e.g. `[1]`".into())));
+                    };
+                    match labels.iter().position(|l| *l == id.text) {
+                        Some(i) => &items[i],
+                        None => {
+                            return Err(path_err(
+                                id.span,
+                                format!("`{}` is not one of {}", id.text, labels.join(", ")),
+                                "unknown name",
+                                closest(&id.text, labels).map(|s| format!("did you mean `{s}`?")),
+                            ))
+                        }
+                    }
+                }
+                other => {
+                    let span = seg_span(other).unwrap_or(e.path.span);
+                    return Err(path_err(span, "an index is a number or a coordinate name".into(), "here", None));
+                }
+            };
+        }
+        return match node {
+            Node::Value { value, dim } => Ok((*value, *dim)),
+            Node::Text(t) => Err(path_err(e.path.span, format!("this result is `{t}`, not a number"), "no value", None)),
+            Node::List { items, .. } => Err(path_err(
+                e.path.span,
+                format!("this names a list of {}; add an index", items.len()),
+                "needs an index",
+                Some("e.g. `[1]` or `[m1]`".into()),
+            )),
+        };
+    }
+    // A parameter, or an element's property.
+    if let Some(v) = program.parameter(&root.text) {
+        if !e.path.segments.is_empty() {
+            return Err(path_err(e.path.span, format!("`{}` is a parameter: it has no fields", root.text), "here", None));
+        }
+        return value_of(v, root.span);
+    }
+    if let Some(el) = program.elements.iter().find(|x| x.name.text == root.text) {
+        let Some(PathSegment::Field(f)) = e.path.segments.first() else {
+            return Err(path_err(root.span, format!("`{}` is an element", root.text), "here", Some(format!("write `{}.value`", root.text))));
+        };
+        return element_field(el, &f.text, f.span);
+    }
+    let mut names: Vec<&str> = AnalysisKind::ALL.iter().map(|k| k.word()).collect();
+    names.extend(program.parameters.iter().map(|(n, _)| n.text.as_str()));
+    names.extend(program.elements.iter().map(|x| x.name.text.as_str()));
+    Err(path_err(
+        root.span,
+        format!("`{}` is not an analysis, parameter or element", root.text),
+        "unknown",
+        closest(&root.text, &names).map(|s| format!("did you mean `{s}`?")),
+    ))
+}
+
+fn seg_span(s: &PathSegment) -> Option<Span> {
+    match s {
+        PathSegment::Field(f) | PathSegment::IndexName(f) => Some(f.span),
+        PathSegment::Number(_, s) | PathSegment::Label(_, s) | PathSegment::IndexNumber(_, s) | PathSegment::IndexLabel(_, s) => Some(*s),
+    }
+}
+
+fn value_of(v: &Value, span: Span) -> Result<(f64, Dim), AnalysisError> {
+    match v {
+        Value::Quantity(q) => Ok((q.value, q.dim)),
+        other => Err(path_err(span, format!("this is {}, not a number", other.describe()), "no value", None)),
+    }
+}
+
+fn element_field(el: &ElementDef, field: &str, span: Span) -> Result<(f64, Dim), AnalysisError> {
+    if field == "value" {
+        if let Some(v) = &el.value {
+            return value_of(&v.value, span);
+        }
+    }
+    match el.param(field) {
+        Some(v) => value_of(&v.value, span),
+        None => Err(path_err(span, format!("`{}` has no `{field}`", el.name.text), "unknown", None)),
+    }
+}
+
+/// Check every `expect`; path and unit problems are errors, a failed comparison an outcome.
+pub fn check(program: &Program, runs: &[Run]) -> (Vec<ExpectOutcome>, Vec<AnalysisError>) {
+    let mut outcomes = Vec::new();
+    let mut errors = Vec::new();
+    for e in &program.expects {
+        let (actual, dim) = match resolve(program, runs, e) {
+            Ok(x) => x,
+            Err(err) => {
+                errors.push(err);
+                continue;
+            }
+        };
+        // The expected value binds to the result's unit as any slot does.
+        let expected = match e.expected.value.bind(dim) {
+            Ok(x) => x,
+            Err(_) => {
+                errors.push(AnalysisError::ExpectUnit {
+                    span: e.expected.span,
+                    expected: crate::eval::unit_label(dim),
+                    found: crate::eval::unit_label(e.expected.value.dim),
+                });
+                continue;
+            }
+        };
+        let (passed, tol_text) = match &e.tolerance {
+            Tolerance::Relative(r) => (
+                (actual - expected).abs() <= r * expected.abs() || actual == expected,
+                format!("{} %", format_sig(r * 100.0, 3)),
+            ),
+            Tolerance::Absolute(q) => match q.bind(dim).or_else(|_| if q.dim.is_none() { Ok(q.value) } else { Err(()) }.map_err(|_| ())) {
+                Ok(t) => ((actual - expected).abs() <= t.abs(), format_quantity(Quantity::new(t.abs(), dim))),
+                Err(_) => {
+                    errors.push(AnalysisError::ExpectUnit {
+                        span: e.tolerance_span.unwrap_or(e.span),
+                        expected: crate::eval::unit_label(dim),
+                        found: crate::eval::unit_label(q.dim),
+                    });
+                    continue;
+                }
+            },
+        };
+        let passed = passed && actual.is_finite() == expected.is_finite();
+        outcomes.push(ExpectOutcome {
+            path: path_text(e),
+            actual,
+            expected,
+            unit: crate::units::unit_string(dim),
+            tolerance: tol_text,
+            passed,
+            span: e.span,
+            dim,
+        });
+    }
+    (outcomes, errors)
+}

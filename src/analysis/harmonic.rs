@@ -1,0 +1,391 @@
+//! `analysis harmonic { frequency = w }`: the steady state at one frequency by a direct solve
+//! of Z(w) X = F, Z = K - w^2 M + i (w C + K_loss). Every frequency-domain input is
+//! evaluated at w (an unbalance as m e w^2); support motion enters through its elements as
+//! F = (k + i w c) Y. Convention: x(t) = Im(X e^{i w t}), so a force F0 sin(w t + phase) has
+//! F = F0 e^{i phase}, and x = |X| sin(w t - lag) with lag = -arg X.
+
+use super::error::{AnalysisError, AnalysisWarning};
+use super::linalg::solve_complex;
+use super::modes::{modal_damping_matrix, modal_zetas, undamped};
+use super::results::{Node, Quantities};
+use super::Context;
+use crate::eval::{AnalysisDef, OptionValue, Signal, Value};
+use crate::model::CoordKind;
+use crate::units::{format_sig, Dim};
+use std::f64::consts::PI;
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum InputForm {
+    Force,
+    Unbalance,
+    Support,
+    Mixed,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct OneDof {
+    pub omega_n: f64,
+    pub zeta: f64,
+    pub r: f64,
+    /// M(r, zeta) = |X| k / |F|
+    pub magnification: f64,
+    /// Lambda = r^2 M for an unbalance, T = |X|/|Y| for support motion.
+    pub ratio: Option<(String, f64)>,
+    pub transmitted_force: f64,
+    pub form: InputForm,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct HarmonicResult {
+    pub omega: f64,
+    pub coordinates: Vec<String>,
+    pub kinds: Vec<CoordKind>,
+    /// Complex amplitudes (re = in phase with sin(w t), im = with cos(w t)).
+    pub x: Vec<(f64, f64)>,
+    pub inputs: Vec<String>,
+    pub skipped: Vec<String>,
+    pub one_dof: Option<OneDof>,
+    /// Requested times and x(t) at each, per coordinate.
+    pub times: Vec<f64>,
+    pub untrusted: Vec<String>,
+    /// Phase reference (rad) for lags: the single input's phase on one DOF, else 0.
+    pub reference_phase: f64,
+}
+
+impl HarmonicResult {
+    pub fn amplitude(&self, i: usize) -> f64 {
+        let (a, b) = self.x[i];
+        a.hypot(b)
+    }
+    pub fn largest(&self) -> f64 {
+        (0..self.x.len()).fold(0.0f64, |m, i| m.max(self.amplitude(i)))
+    }
+    /// Lag behind the reference in degrees: in [0, 180] on one DOF, (-180, 180] otherwise.
+    /// `None` for an amplitude printed as 0.
+    pub fn lag_deg(&self, i: usize) -> Option<f64> {
+        let amp = self.amplitude(i);
+        if amp <= 1e-9 * self.largest() || amp == 0.0 {
+            return None;
+        }
+        let (a, b) = self.x[i];
+        let lag = self.reference_phase - b.atan2(a);
+        let mut d = lag.to_degrees().rem_euclid(360.0);
+        if d > 180.0 + 1e-9 {
+            d -= 360.0;
+        }
+        if d.abs() < 1e-9 {
+            d = 0.0;
+        }
+        Some(d)
+    }
+}
+
+pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(HarmonicResult, Quantities), AnalysisError> {
+    let Some(opt) = def.option("frequency") else {
+        return Err(AnalysisError::NotAvailable {
+            span: def.kind_span,
+            kind: "harmonic".into(),
+            help: "this version solves one frequency: write `analysis harmonic { frequency = 50 rad/s }`; each input at its own frequency comes with the frequency-domain work".into(),
+        });
+    };
+    let OptionValue::Value(v) = opt else {
+        return Err(AnalysisError::Option {
+            span: def.span,
+            message: "`frequency` is a value such as `50 rad/s`, `10 Hz` or `1200 rpm`".into(),
+            label: "a word".into(),
+            help: None,
+        });
+    };
+    let slot = Dim::new(0, 0, -1, 1);
+    let w = match &v.value {
+        Value::Quantity(q) => q.bind(slot).map_err(|_| AnalysisError::Option {
+            span: v.span,
+            message: format!("`frequency` is a frequency, found {}", crate::eval::unit_label(q.dim)),
+            label: "not a frequency".into(),
+            help: Some("e.g. `frequency = 50 rad/s`, `10 Hz` or `1200 rpm`".into()),
+        })?,
+        other => {
+            return Err(AnalysisError::Option {
+                span: v.span,
+                message: format!("`frequency` is a value, found {}", other.describe()),
+                label: "not a frequency".into(),
+                help: None,
+            })
+        }
+    };
+    let mut times = Vec::new();
+    if let Some(OptionValue::Value(tv)) = def.option("times") {
+        let items = match &tv.value {
+            Value::List(items) => items.clone(),
+            Value::Quantity(q) => vec![*q],
+            _ => Vec::new(),
+        };
+        for q in items {
+            match q.bind(Dim::TIME) {
+                Ok(t) => times.push(t),
+                Err(_) => {
+                    return Err(AnalysisError::Option {
+                        span: tv.span,
+                        message: "`times` is a list of times".into(),
+                        label: "not times".into(),
+                        help: Some("e.g. `times = [0 s, 0.1 s]`".into()),
+                    })
+                }
+            }
+        }
+    }
+    let dynamic = ctx.dynamic()?;
+    let a = ctx.assembled;
+    let n = dynamic.n();
+    let nred = a.dofs.len();
+
+    // Forcing at w, on the reduced coordinates.
+    let mut fr = vec![0.0; nred];
+    let mut fi = vec![0.0; nred];
+    let mut inputs = Vec::new();
+    let mut skipped = Vec::new();
+    let mut forms = Vec::new();
+    let mut phases = Vec::new();
+    for l in &a.loads {
+        match l.signal.signal.phasor_at(w) {
+            Some((re, im)) => {
+                for (d, c) in &l.on.terms {
+                    fr[d.index()] += re * c;
+                    fi[d.index()] += im * c;
+                }
+                inputs.push(l.element.clone());
+                forms.push(if matches!(strip(&l.signal.signal), Signal::Unbalance { .. }) { InputForm::Unbalance } else { InputForm::Force });
+                phases.push(im.atan2(re));
+            }
+            None => skipped.push(format!("{} ({})", l.element, l.signal.signal.form())),
+        }
+    }
+    let mut support_amp = 0.0;
+    for s in &a.supports {
+        match s.signal.signal.phasor_at(w) {
+            Some((yr, yi)) => {
+                // F = k_col Y + c_col (i w Y)
+                for j in 0..nred {
+                    fr[j] += s.k_col[j] * yr - s.c_col[j] * w * yi;
+                    fi[j] += s.k_col[j] * yi + s.c_col[j] * w * yr;
+                }
+                inputs.push(s.name.clone());
+                forms.push(InputForm::Support);
+                phases.push(yi.atan2(yr));
+                support_amp = yr.hypot(yi);
+            }
+            None => skipped.push(format!("{} ({})", s.name, s.signal.signal.form())),
+        }
+    }
+    for (name, span) in skipped.iter().zip(std::iter::repeat(def.span)) {
+        ctx.warn(AnalysisWarning::Note {
+            span,
+            message: format!("`analysis harmonic` skips the input {name}: it is not a frequency-domain input"),
+            label: "this analysis".into(),
+            help: Some("harmonic(...), unbalance(...) and their sums are frequency-domain".into()),
+        });
+    }
+    let fkr = dynamic.project(&fr);
+    let fki = dynamic.project(&fi);
+
+    // Damping: elements + Rayleigh (in C) + modal.
+    let mut c = dynamic.c.clone();
+    if let Some(md) = &a.modal_damping {
+        let eig = undamped(dynamic).map_err(|what| AnalysisError::SingularMass { span: def.span, what })?;
+        let zetas = modal_zetas(&md.zeta, eig.lambdas.len()).map_err(|given| AnalysisError::Option {
+            span: md.span,
+            message: format!("`zeta` has {given} values for {} modes", eig.lambdas.len()),
+            label: "one value per mode".into(),
+            help: None,
+        })?;
+        c = &c + modal_damping_matrix(dynamic, &eig, &zetas);
+    }
+    let re = &dynamic.k - &dynamic.m * faer::Scale(w * w);
+    let im = &c * faer::Scale(w) + &dynamic.k_loss;
+    let (xk, resid) = solve_complex(&re, &im, &fkr, &fki);
+    let mut untrusted = Vec::new();
+    if resid > 1e-8 || xk.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
+        untrusted.push(format!(
+            "the impedance Z(w) is singular or ill-conditioned at {} rad/s (residual {}): w is at or very near an undamped natural frequency",
+            format_sig(w, 4),
+            format_sig(resid, 2)
+        ));
+    }
+    // Recover every reduced coordinate (condensed nodes too).
+    let mut x = vec![(0.0, 0.0); nred];
+    for (i, xi) in x.iter_mut().enumerate() {
+        for (j, z) in xk.iter().enumerate() {
+            let g = dynamic.recover[(i, j)];
+            xi.0 += g * z.re;
+            xi.1 += g * z.im;
+        }
+    }
+    let one_dof = if n == 1 && dynamic.first_order.is_empty() {
+        let m = dynamic.m[(0, 0)];
+        let k = dynamic.k[(0, 0)];
+        let cc = c[(0, 0)];
+        let omega_n = if k > 0.0 && m > 0.0 { (k / m).sqrt() } else { 0.0 };
+        let zeta = if k > 0.0 && m > 0.0 { cc / (2.0 * (k * m).sqrt()) } else { 0.0 };
+        let r = if omega_n > 0.0 { w / omega_n } else { f64::INFINITY };
+        let xa = xk[0].norm();
+        let fa = fkr[0].hypot(fki[0]);
+        let form = if forms.iter().all(|f| *f == InputForm::Force) {
+            InputForm::Force
+        } else if forms.iter().all(|f| *f == InputForm::Unbalance) {
+            InputForm::Unbalance
+        } else if forms.iter().all(|f| *f == InputForm::Support) {
+            InputForm::Support
+        } else {
+            InputForm::Mixed
+        };
+        let magnification = if fa > 0.0 { xa * k / fa } else { 0.0 };
+        let ratio = match form {
+            InputForm::Unbalance => Some(("Lambda = r^2 M".to_string(), r * r * magnification)),
+            InputForm::Support if support_amp > 0.0 => Some(("T = X/Y".to_string(), xa / support_amp)),
+            _ => None,
+        };
+        // Force through every element tied to ground or a support: (k + i w c)(x - y).
+        let mut ft = (0.0, 0.0);
+        let dof = dynamic.keep[0].index();
+        let mut tie = |value_k: f64, value_c: f64, lin: &crate::assembly::RLin| {
+            let grounded = lin.support.is_some() || lin.terms.len() == 1;
+            if !grounded {
+                return;
+            }
+            let coef: f64 = lin.terms.iter().filter(|(d, _)| d.index() == dof).map(|(_, k)| *k).sum();
+            let mut dr = coef * x[dof].0;
+            let mut di = coef * x[dof].1;
+            if let Some((si, s)) = lin.support {
+                if let Some((yr, yi)) = a.supports[si].signal.signal.phasor_at(w) {
+                    dr += s * yr;
+                    di += s * yi;
+                }
+            }
+            // The element's force (k + i w c)(dr + i di) is what its ground end carries.
+            let kr = value_k;
+            let ki = value_c * w;
+            ft.0 += kr * dr - ki * di;
+            ft.1 += kr * di + ki * dr;
+        };
+        for s in &a.springs {
+            tie(s.value, 0.0, &s.delta);
+        }
+        for d in &a.dampers {
+            tie(0.0, d.value, &d.delta);
+        }
+        if let Some(md) = &a.modal_damping {
+            let z = match &md.zeta {
+                crate::eval::ZetaSpec::All(z) => *z,
+                crate::eval::ZetaSpec::PerMode(zs) => zs.first().copied().unwrap_or(0.0),
+            };
+            let cz = 2.0 * z * (k.max(0.0) * m).sqrt();
+            let (xr, xi) = x[dof];
+            ft.0 -= cz * w * xi;
+            ft.1 += cz * w * xr;
+        }
+        Some(OneDof {
+            omega_n,
+            zeta,
+            r,
+            magnification,
+            ratio,
+            transmitted_force: ft.0.hypot(ft.1),
+            form,
+        })
+    } else {
+        None
+    };
+    let reference_phase = if one_dof.is_some() && phases.len() == 1 { phases[0] } else { 0.0 };
+    let r = HarmonicResult {
+        omega: w,
+        coordinates: a.dofs.iter().map(|d| d.name.clone()).collect(),
+        kinds: a.dofs.iter().map(|d| d.kind).collect(),
+        x,
+        inputs,
+        skipped,
+        one_dof,
+        times,
+        untrusted,
+        reference_phase,
+    };
+    let q = quantities(&r);
+    Ok((r, q))
+}
+
+fn strip(s: &Signal) -> &Signal {
+    match s {
+        Signal::Scaled { signal, .. } => strip(signal),
+        other => other,
+    }
+}
+
+pub fn quantities(r: &HarmonicResult) -> Quantities {
+    let mut q = Quantities::default();
+    let dims: Vec<Dim> = r.kinds.iter().map(|k| k.dim()).collect();
+    let largest = r.largest();
+    let amps: Vec<f64> = (0..r.x.len())
+        .map(|i| {
+            let a = r.amplitude(i);
+            if a <= 1e-9 * largest {
+                0.0
+            } else {
+                a
+            }
+        })
+        .collect();
+    q.push("frequency", Node::value(r.omega, Dim::new(0, 0, -1, 1)));
+    q.push("amplitude", Node::labelled_values(&r.coordinates, &amps, &dims));
+    let phases: Vec<Node> = (0..r.x.len())
+        .map(|i| match r.lag_deg(i) {
+            Some(d) => Node::value(d * PI / 180.0, Dim::RADIAN),
+            None => Node::Text("none".into()),
+        })
+        .collect();
+    q.push("phase", Node::labelled(r.coordinates.clone(), phases));
+    q.push(
+        "in_phase",
+        Node::labelled_values(&r.coordinates, &r.x.iter().map(|z| z.0).collect::<Vec<_>>(), &dims),
+    );
+    q.push(
+        "quadrature",
+        Node::labelled_values(&r.coordinates, &r.x.iter().map(|z| z.1).collect::<Vec<_>>(), &dims),
+    );
+    let vdims: Vec<Dim> = dims.iter().map(|d| d.div(Dim::TIME)).collect();
+    let adims: Vec<Dim> = dims.iter().map(|d| d.div(Dim::TIME).div(Dim::TIME)).collect();
+    q.push(
+        "velocity",
+        Node::labelled_values(&r.coordinates, &amps.iter().map(|a| a * r.omega).collect::<Vec<_>>(), &vdims),
+    );
+    q.push(
+        "acceleration",
+        Node::labelled_values(&r.coordinates, &amps.iter().map(|a| a * r.omega * r.omega).collect::<Vec<_>>(), &adims),
+    );
+    if let Some(o) = &r.one_dof {
+        q.push("natural_frequency", Node::value(o.omega_n, Dim::new(0, 0, -1, 1)));
+        q.push("zeta", Node::value(o.zeta, Dim::NONE));
+        q.push("frequency_ratio", Node::value(o.r, Dim::NONE));
+        q.push("magnification", Node::value(o.magnification, Dim::NONE));
+        if let Some((name, v)) = &o.ratio {
+            let key = if name.starts_with("Lambda") { "lambda" } else { "transmissibility" };
+            q.push(key, Node::value(*v, Dim::NONE));
+        }
+        let fd = if r.kinds.first() == Some(&CoordKind::Rotation) { Dim::new(1, 2, -2, 0) } else { Dim::FORCE };
+        q.push("transmitted_force", Node::value(o.transmitted_force, fd));
+    }
+    if !r.times.is_empty() {
+        let rows: Vec<Node> = r
+            .times
+            .iter()
+            .map(|&t| {
+                let vals: Vec<f64> = r
+                    .x
+                    .iter()
+                    .map(|(a, b)| a * (r.omega * t).sin() + b * (r.omega * t).cos())
+                    .collect();
+                Node::labelled_values(&r.coordinates, &vals, &dims)
+            })
+            .collect();
+        q.push("x", Node::list(rows));
+    }
+    q
+}

@@ -1,0 +1,213 @@
+//! The dense linear algebra the analyses share, on faer.
+
+use faer::linalg::solvers::Solve;
+use faer::{c64, Mat, Side};
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum LinalgError {
+    /// M is not positive definite; the index is the first pivot that failed.
+    MassNotDefinite,
+    EigenFailed,
+}
+
+/// All eigenpairs of K phi = lambda M phi with M symmetric positive definite, ascending,
+/// mass-normalized (phi^T M phi = 1). The standard reduction: M = L L^T,
+/// A = L^-1 K L^-T, A y = lambda y, phi = L^-T y (the route LAPACK's sygv takes).
+pub fn generalized_symmetric(k: &Mat<f64>, m: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>), LinalgError> {
+    let n = k.nrows();
+    if n == 0 {
+        return Ok((Vec::new(), Mat::zeros(0, 0)));
+    }
+    let llt = m.llt(Side::Lower).map_err(|_| LinalgError::MassNotDefinite)?;
+    let l = llt.L();
+    // X = L^-1 K
+    let mut x = k.clone();
+    l.solve_lower_triangular_in_place(x.as_mut());
+    // A = L^-1 X^T
+    let mut a = x.transpose().to_owned();
+    l.solve_lower_triangular_in_place(a.as_mut());
+    // Symmetrize against rounding so the self-adjoint solver sees what it assumes.
+    let at = a.transpose().to_owned();
+    let a = (&a + &at) * faer::Scale(0.5);
+    let evd = a.self_adjoint_eigen(Side::Lower).map_err(|_| LinalgError::EigenFailed)?;
+    let s = evd.S();
+    let lambdas: Vec<f64> = (0..n).map(|i| s[i]).collect();
+    let mut phi = evd.U().to_owned();
+    l.transpose().solve_upper_triangular_in_place(phi.as_mut());
+    Ok((lambdas, phi))
+}
+
+/// Relative eigen-residual of each pair: |K phi - lambda M phi| / (|K phi| + |lambda M phi|).
+pub fn residuals(k: &Mat<f64>, m: &Mat<f64>, lambdas: &[f64], phi: &Mat<f64>) -> Vec<f64> {
+    let kp = k * phi;
+    let mp = m * phi;
+    (0..lambdas.len())
+        .map(|j| {
+            let mut num = 0.0f64;
+            let mut den = 0.0f64;
+            for i in 0..phi.nrows() {
+                let a = kp[(i, j)];
+                let b = lambdas[j] * mp[(i, j)];
+                num += (a - b) * (a - b);
+                den += a * a + b * b;
+            }
+            if den == 0.0 {
+                0.0
+            } else {
+                (num / den).sqrt()
+            }
+        })
+        .collect()
+}
+
+/// Solve (A + i B) x = f for complex x, through the real block form
+/// [[A, -B], [B, A]] [xr; xi] = [fr; fi]. Returns the solution and the relative residual.
+pub fn solve_complex(a: &Mat<f64>, b: &Mat<f64>, fr: &[f64], fi: &[f64]) -> (Vec<c64>, f64) {
+    let n = a.nrows();
+    let mut big = Mat::<f64>::zeros(2 * n, 2 * n);
+    let mut rhs = Mat::<f64>::zeros(2 * n, 1);
+    for i in 0..n {
+        for j in 0..n {
+            big[(i, j)] = a[(i, j)];
+            big[(i, j + n)] = -b[(i, j)];
+            big[(i + n, j)] = b[(i, j)];
+            big[(i + n, j + n)] = a[(i, j)];
+        }
+        rhs[(i, 0)] = fr[i];
+        rhs[(i + n, 0)] = fi[i];
+    }
+    let lu = big.full_piv_lu();
+    let x = lu.solve(&rhs);
+    let r = &big * &x - &rhs;
+    let scale = big.norm_max() * x.norm_max() + rhs.norm_max();
+    let resid = if scale == 0.0 {
+        0.0
+    } else {
+        r.norm_max() / scale
+    };
+    let out = (0..n).map(|i| c64::new(x[(i, 0)], x[(i + n, 0)])).collect();
+    let resid = if resid.is_finite() { resid } else { f64::INFINITY };
+    (out, resid)
+}
+
+/// Solve K x = f (real), with the relative residual, for a static analysis.
+pub fn solve_real(k: &Mat<f64>, f: &[f64]) -> (Vec<f64>, f64) {
+    let n = k.nrows();
+    let mut rhs = Mat::<f64>::zeros(n, 1);
+    for i in 0..n {
+        rhs[(i, 0)] = f[i];
+    }
+    let lu = k.full_piv_lu();
+    let x = lu.solve(&rhs);
+    let r = k * &x - &rhs;
+    let scale = k.norm_max() * x.norm_max() + rhs.norm_max();
+    let resid = if scale == 0.0 { 0.0 } else { r.norm_max() / scale };
+    ((0..n).map(|i| x[(i, 0)]).collect(), if resid.is_finite() { resid } else { f64::INFINITY })
+}
+
+/// Eigenvalues of the first-order form of M x'' + C x' + K x = 0. Coordinates listed in
+/// `first_order` carry no mass (a node held by a damper): they enter as first-order states.
+/// State ordering: [x_a, v_a, x_b] with a the inertial coordinates.
+pub fn state_space_eigenvalues(
+    m: &Mat<f64>,
+    c: &Mat<f64>,
+    k: &Mat<f64>,
+    first_order: &[usize],
+) -> Result<Vec<c64>, LinalgError> {
+    let n = m.nrows();
+    let ia: Vec<usize> = (0..n).filter(|i| !first_order.contains(i)).collect();
+    let ib: Vec<usize> = first_order.to_vec();
+    let (na, nb) = (ia.len(), ib.len());
+    let sub = |x: &Mat<f64>, r: &[usize], cidx: &[usize]| {
+        Mat::<f64>::from_fn(r.len(), cidx.len(), |i, j| x[(r[i], cidx[j])])
+    };
+    let maa = sub(m, &ia, &ia);
+    let kaa = sub(k, &ia, &ia);
+    let kab = sub(k, &ia, &ib);
+    let kba = sub(k, &ib, &ia);
+    let kbb = sub(k, &ib, &ib);
+    let caa = sub(c, &ia, &ia);
+    let cab = sub(c, &ia, &ib);
+    let cba = sub(c, &ib, &ia);
+    let cbb = sub(c, &ib, &ib);
+    // x_b' = P x_a + Q x_b + S v_a
+    let (p, q, s) = if nb > 0 {
+        let lu = cbb.full_piv_lu();
+        let p = -lu.solve(&kba);
+        let q = -lu.solve(&kbb);
+        let s = -lu.solve(&cba);
+        (p, q, s)
+    } else {
+        (Mat::zeros(0, na), Mat::zeros(0, 0), Mat::zeros(0, na))
+    };
+    let llt = maa.llt(Side::Lower).map_err(|_| LinalgError::MassNotDefinite)?;
+    let minv = |x: Mat<f64>| -> Mat<f64> { llt.solve(&x) };
+    // v_a' = M^-1 [ -(Kaa + Cab P) x_a - (Kab + Cab Q) x_b - (Caa + Cab S) v_a ]
+    let ax = minv(-(&kaa + &cab * &p));
+    let axb = minv(-(&kab + &cab * &q));
+    let av = minv(-(&caa + &cab * &s));
+    let size = 2 * na + nb;
+    let mut a = Mat::<f64>::zeros(size, size);
+    for i in 0..na {
+        a[(i, na + i)] = 1.0;
+        for j in 0..na {
+            a[(na + i, j)] = ax[(i, j)];
+            a[(na + i, na + j)] = av[(i, j)];
+        }
+        for j in 0..nb {
+            a[(na + i, 2 * na + j)] = axb[(i, j)];
+        }
+    }
+    for i in 0..nb {
+        for j in 0..na {
+            a[(2 * na + i, j)] = p[(i, j)];
+            a[(2 * na + i, na + j)] = s[(i, j)];
+        }
+        for j in 0..nb {
+            a[(2 * na + i, 2 * na + j)] = q[(i, j)];
+        }
+    }
+    let ev = a.eigenvalues().map_err(|_| LinalgError::EigenFailed)?;
+    Ok(ev)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_dof_chain() {
+        // k = [[2,-1],[-1,1]], m = I: lambda = (3 -+ sqrt 5)/2
+        let k = Mat::from_fn(2, 2, |i, j| [[2.0, -1.0], [-1.0, 1.0]][i][j]);
+        let m = Mat::<f64>::identity(2, 2);
+        let (l, phi) = generalized_symmetric(&k, &m).unwrap();
+        assert!((l[0] - (3.0 - 5f64.sqrt()) / 2.0).abs() < 1e-12);
+        assert!((l[1] - (3.0 + 5f64.sqrt()) / 2.0).abs() < 1e-12);
+        let r = residuals(&k, &m, &l, &phi);
+        assert!(r.iter().all(|x| *x < 1e-12));
+    }
+
+    #[test]
+    fn state_space_of_a_damped_oscillator() {
+        // m = 1, c = 2 zeta w, k = w^2 with w = 10, zeta = 0.1: s = -1 +- i 9.9499
+        let m = Mat::from_fn(1, 1, |_, _| 1.0);
+        let c = Mat::from_fn(1, 1, |_, _| 2.0);
+        let k = Mat::from_fn(1, 1, |_, _| 100.0);
+        let ev = state_space_eigenvalues(&m, &c, &k, &[]).unwrap();
+        assert_eq!(ev.len(), 2);
+        for e in ev {
+            assert!((e.re + 1.0).abs() < 1e-10);
+            assert!((e.im.abs() - 99f64.sqrt()).abs() < 1e-10);
+        }
+    }
+
+    #[test]
+    fn complex_solve() {
+        // (1 + i) x = 2 -> x = 1 - i
+        let a = Mat::from_fn(1, 1, |_, _| 1.0);
+        let b = Mat::from_fn(1, 1, |_, _| 1.0);
+        let (x, r) = solve_complex(&a, &b, &[2.0], &[0.0]);
+        assert!((x[0].re - 1.0).abs() < 1e-14 && (x[0].im + 1.0).abs() < 1e-14);
+        assert!(r < 1e-14);
+    }
+}

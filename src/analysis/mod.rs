@@ -1,0 +1,211 @@
+//! Stage 5: the analyses. Each takes the assembled system and returns a result value with
+//! units and labels; formatting lives in `report`.
+
+pub mod equivalent;
+pub mod error;
+pub mod expect;
+pub mod harmonic;
+pub mod linalg;
+pub mod matrices;
+pub mod modes;
+pub mod results;
+pub mod statics;
+
+pub use error::{AnalysisError, AnalysisWarning};
+pub use results::{Node, Quantities};
+
+use crate::assembly::{Assembled, AssemblyError, Dynamic};
+use crate::eval::{AnalysisDef, AnalysisKind, Program};
+use crate::model::Model;
+use std::cell::RefCell;
+
+pub struct Context<'a> {
+    pub program: &'a Program,
+    pub model: &'a Model,
+    pub assembled: &'a Assembled,
+    pub dynamic: &'a Result<Dynamic, AssemblyError>,
+    warnings: RefCell<Vec<AnalysisWarning>>,
+    rigid_warned: RefCell<bool>,
+}
+
+#[derive(Clone, Debug)]
+pub enum Output {
+    Modes(modes::ModesResult),
+    Matrices(matrices::MatricesResult),
+    Static(statics::StaticResult),
+    Equivalent(equivalent::EquivalentResult),
+    Harmonic(harmonic::HarmonicResult),
+}
+
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub def: AnalysisDef,
+    pub title: String,
+    pub output: Output,
+    pub quantities: Quantities,
+    /// Why the numbers cannot be trusted, if they cannot.
+    pub untrusted: Vec<String>,
+}
+
+pub struct Outcome {
+    pub runs: Vec<Run>,
+    pub errors: Vec<AnalysisError>,
+    pub warnings: Vec<AnalysisWarning>,
+}
+
+impl<'a> Context<'a> {
+    pub fn new(
+        program: &'a Program,
+        model: &'a Model,
+        assembled: &'a Assembled,
+        dynamic: &'a Result<Dynamic, AssemblyError>,
+    ) -> Context<'a> {
+        Context {
+            program,
+            model,
+            assembled,
+            dynamic,
+            warnings: RefCell::new(Vec::new()),
+            rigid_warned: RefCell::new(false),
+        }
+    }
+
+    pub fn dynamic(&self) -> Result<&Dynamic, AnalysisError> {
+        match self.dynamic {
+            Ok(d) => Ok(d),
+            Err(e) => Err(AnalysisError::Failed {
+                span: self.program.analyses.first().map(|a| a.span).unwrap_or_default(),
+                message: e.to_string(),
+            }),
+        }
+    }
+
+    pub fn warn(&self, w: AnalysisWarning) {
+        self.warnings.borrow_mut().push(w);
+    }
+
+    pub fn warn_all(&self, ws: Vec<AnalysisWarning>) {
+        self.warnings.borrow_mut().extend(ws);
+    }
+
+    /// Rigid-body and unstable modes are reported once per run of the model.
+    fn modes_warnings(&self, def: &AnalysisDef, r: &modes::ModesResult) {
+        if *self.rigid_warned.borrow() {
+            return;
+        }
+        *self.rigid_warned.borrow_mut() = true;
+        for (i, m) in r.modes.iter().enumerate() {
+            if m.rigid {
+                let largest = m.mass_shape.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                let parts: Vec<String> = r
+                    .coordinates
+                    .iter()
+                    .zip(&m.mass_shape)
+                    .filter(|(_, x)| x.abs() > 1e-9 * largest)
+                    .map(|(c, x)| format!("{c} = {}", crate::units::format_sig(x / largest, 4)))
+                    .collect();
+                let idx = m
+                    .mass_shape
+                    .iter()
+                    .position(|x| x.abs() >= largest * (1.0 - 1e-9))
+                    .unwrap_or(0);
+                let span = self
+                    .assembled
+                    .dofs
+                    .iter()
+                    .find(|d| d.name == r.coordinates[idx])
+                    .map_or(def.span, |d| d.span);
+                self.warn(AnalysisWarning::RigidBody {
+                    span,
+                    mode: format!("{} ({})", i + 1, parts.join(", ")),
+                });
+            }
+            if let Some(g) = m.growth {
+                self.warn(AnalysisWarning::Unstable {
+                    span: def.span,
+                    number: i + 1,
+                    omega2: crate::units::format_sig(m.omega2, 4) + " rad^2/s^2",
+                    growth: crate::units::format_sig(g, 4) + " 1/s",
+                });
+            }
+        }
+    }
+}
+
+/// Run every analysis in file order.
+pub fn run_all(ctx: &Context) -> Outcome {
+    let mut runs = Vec::new();
+    let mut errors = Vec::new();
+    let kinds_count = |k: AnalysisKind| ctx.program.analyses.iter().filter(|a| a.kind == k).count();
+    if ctx.assembled.has_friction && !ctx.program.analyses.is_empty() {
+        for (name, span) in &ctx.assembled.friction_names {
+            ctx.warn(AnalysisWarning::Note {
+                span: *span,
+                message: format!("`friction` makes the model nonlinear; the linear analyses leave `{name}` out"),
+                label: "left out".into(),
+                help: Some("Coulomb friction is analysed in the time domain in a later version".into()),
+            });
+        }
+    }
+    for def in &ctx.program.analyses {
+        let title = def.title(kinds_count(def.kind) > 1);
+        let r: Result<(Output, Quantities, Vec<String>), AnalysisError> = match def.kind {
+            AnalysisKind::Modes => modes::run(ctx, def).map(|(r, q)| {
+                let mut untrusted = Vec::new();
+                if r.max_residual > modes::RESIDUAL_LIMIT {
+                    untrusted.push(format!(
+                        "eigen-residual {} exceeds {}",
+                        crate::units::format_sig(r.max_residual, 2),
+                        modes::RESIDUAL_LIMIT
+                    ));
+                }
+                (Output::Modes(r), q, untrusted)
+            }),
+            AnalysisKind::Matrices => matrices::run(ctx, def).map(|(r, q)| (Output::Matrices(r), q, Vec::new())),
+            AnalysisKind::Static => statics::run(ctx, def).map(|(r, q)| {
+                let u = r.untrusted.clone();
+                (Output::Static(r), q, u)
+            }),
+            AnalysisKind::Equivalent => {
+                equivalent::run(ctx, def).map(|(r, q)| (Output::Equivalent(r), q, Vec::new()))
+            }
+            AnalysisKind::Harmonic => harmonic::run(ctx, def).map(|(r, q)| {
+                let u = r.untrusted.clone();
+                (Output::Harmonic(r), q, u)
+            }),
+            AnalysisKind::Frf => Err(AnalysisError::NotAvailable {
+                span: def.kind_span,
+                kind: "frf".into(),
+                help: "frequency-response sweeps come with the frequency-domain work; `analysis harmonic { frequency = ... }` solves one frequency today".into(),
+            }),
+            AnalysisKind::Transient => Err(AnalysisError::NotAvailable {
+                span: def.kind_span,
+                kind: "transient".into(),
+                help: "time-domain response comes with the time-domain work; `analysis modes` and `analysis static` run today".into(),
+            }),
+        };
+        match r {
+            Ok((output, quantities, untrusted)) => {
+                for u in &untrusted {
+                    ctx.warn(AnalysisWarning::Untrusted {
+                        span: def.span,
+                        reason: u.clone(),
+                    });
+                }
+                runs.push(Run {
+                    def: def.clone(),
+                    title,
+                    output,
+                    quantities,
+                    untrusted,
+                })
+            }
+            Err(e) => errors.push(e),
+        }
+    }
+    Outcome {
+        runs,
+        errors,
+        warnings: ctx.warnings.borrow().clone(),
+    }
+}

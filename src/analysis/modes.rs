@@ -1,0 +1,540 @@
+//! `analysis modes`: natural frequencies and mode shapes of K phi = w^2 M phi, the sign and
+//! normalization rules of the language reference, and the damping of each mode
+//! (proportional: zeta_i = phi_i^T C phi_i / (2 w_i); otherwise from the state-space
+//! eigenvalues s = -zeta w +- i w sqrt(1 - zeta^2)).
+
+use super::error::{AnalysisError, AnalysisWarning};
+use super::linalg::{generalized_symmetric, residuals, state_space_eigenvalues};
+use super::results::{Node, Quantities};
+use super::Context;
+use crate::assembly::Dynamic;
+use crate::eval::{AnalysisDef, OptionValue, Value, ZetaSpec};
+use crate::model::CoordKind;
+use crate::units::Dim;
+use faer::Mat;
+
+/// A w below this fraction of the largest is a rigid-body mode, reported as 0.
+pub const RIGID_TOL: f64 = 1e-6;
+/// Eigen-residuals above this make the result untrusted.
+pub const RESIDUAL_LIMIT: f64 = 1e-8;
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Normalization {
+    Mass,
+    Max,
+    Coordinate(String),
+}
+
+impl Normalization {
+    pub fn describe(&self) -> String {
+        match self {
+            Normalization::Mass => "mass-normalized (phi^T M phi = 1, SI units)".into(),
+            Normalization::Max => "largest component 1".into(),
+            Normalization::Coordinate(c) => format!("{c} = 1"),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mode {
+    /// w^2 in rad^2/s^2 (negative for an unstable mode).
+    pub omega2: f64,
+    /// w in rad/s; 0 for a rigid-body mode and for an unstable one.
+    pub omega: f64,
+    pub rigid: bool,
+    /// Growth rate sqrt(-w^2) of an unstable mode, 1/s.
+    pub growth: Option<f64>,
+    /// Shape in the requested normalization, one entry per coordinate.
+    pub shape: Vec<f64>,
+    /// Mass-normalized shape (sign rule applied).
+    pub mass_shape: Vec<f64>,
+    pub residual: f64,
+    pub zeta: Option<f64>,
+    pub damped: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct DampedMode {
+    pub omega_n: f64,
+    pub zeta: f64,
+    pub omega_d: f64,
+    pub decay: f64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum DampingForm {
+    None,
+    /// Damping that the undamped modes diagonalize; the string says where it came from.
+    Proportional(String),
+    /// Non-proportional: from the state-space eigenvalues.
+    General,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModesResult {
+    pub coordinates: Vec<String>,
+    pub kinds: Vec<CoordKind>,
+    pub normalization: Normalization,
+    pub modes: Vec<Mode>,
+    pub damping: DampingForm,
+    pub damped: Vec<DampedMode>,
+    /// Real (non-oscillating) roots of the state-space problem, 1/s.
+    pub real_roots: Vec<f64>,
+    pub loss_factors: Option<Vec<f64>>,
+    pub condensed: Vec<String>,
+    pub first_order: Vec<String>,
+    pub total_dofs: usize,
+    pub max_residual: f64,
+}
+
+/// The undamped eigen-solution of the dynamic system, shared by the analyses that need
+/// modes (modal damping in `harmonic`).
+pub struct Eigen {
+    /// Positions (in the dynamic system) of the inertial coordinates the modes live on.
+    pub inertial: Vec<usize>,
+    pub lambdas: Vec<f64>,
+    /// Mass-normalized shapes on the inertial coordinates, columns.
+    pub phi: Mat<f64>,
+    pub residuals: Vec<f64>,
+    /// Shapes recovered on every coordinate of the dynamic system (first-order ones
+    /// condensed statically for the undamped problem).
+    pub phi_full: Mat<f64>,
+}
+
+pub fn undamped(dynamic: &Dynamic) -> Result<Eigen, String> {
+    let n = dynamic.n();
+    let inertial: Vec<usize> = (0..n).filter(|i| !dynamic.first_order.contains(i)).collect();
+    let fo = &dynamic.first_order;
+    let na = inertial.len();
+    let sub = |x: &Mat<f64>, r: &[usize], c: &[usize]| Mat::<f64>::from_fn(r.len(), c.len(), |i, j| x[(r[i], c[j])]);
+    let m = sub(&dynamic.m, &inertial, &inertial);
+    let mut k = sub(&dynamic.k, &inertial, &inertial);
+    // For the conservative problem a damper-held massless coordinate is held by springs
+    // alone: condense it statically (K_aa - K_ab K_bb^-1 K_ba).
+    let mut back = Mat::<f64>::zeros(fo.len(), na);
+    if !fo.is_empty() {
+        let kab = sub(&dynamic.k, &inertial, fo);
+        let kbb = sub(&dynamic.k, fo, fo);
+        let kba = sub(&dynamic.k, fo, &inertial);
+        let lu = kbb.full_piv_lu();
+        let x = faer::linalg::solvers::Solve::solve(&lu, kba.as_ref());
+        if x.norm_max().is_finite() {
+            k = &k - &kab * &x;
+            back = -x;
+        }
+    }
+    let (lambdas, phi) = generalized_symmetric(&k, &m).map_err(|_| {
+        "a combination of coordinates carries no inertia".to_string()
+    })?;
+    let res = residuals(&k, &m, &lambdas, &phi);
+    let mut phi_full = Mat::<f64>::zeros(n, na);
+    for (p, &i) in inertial.iter().enumerate() {
+        for j in 0..na {
+            phi_full[(i, j)] = phi[(p, j)];
+        }
+    }
+    if !fo.is_empty() {
+        let b = &back * &phi;
+        for (p, &i) in fo.iter().enumerate() {
+            for j in 0..na {
+                phi_full[(i, j)] = b[(p, j)];
+            }
+        }
+    }
+    Ok(Eigen {
+        inertial,
+        lambdas,
+        phi,
+        residuals: res,
+        phi_full,
+    })
+}
+
+/// The modal damping matrix C = M Phi diag(2 zeta_i w_i) Phi^T M on the inertial
+/// coordinates of the dynamic system (zero rows for first-order ones).
+pub fn modal_damping_matrix(dynamic: &Dynamic, eig: &Eigen, zetas: &[f64]) -> Mat<f64> {
+    let n = dynamic.n();
+    let na = eig.inertial.len();
+    let m = Mat::<f64>::from_fn(na, na, |i, j| dynamic.m[(eig.inertial[i], eig.inertial[j])]);
+    let mphi = &m * &eig.phi;
+    let d = Mat::<f64>::from_fn(na, na, |i, j| {
+        if i == j {
+            2.0 * zetas.get(i).copied().unwrap_or(0.0) * eig.lambdas[i].max(0.0).sqrt()
+        } else {
+            0.0
+        }
+    });
+    let ca = &mphi * &d * mphi.transpose();
+    let mut c = Mat::<f64>::zeros(n, n);
+    for i in 0..na {
+        for j in 0..na {
+            c[(eig.inertial[i], eig.inertial[j])] = ca[(i, j)];
+        }
+    }
+    c
+}
+
+/// zeta per mode from a `damping { zeta }` statement.
+pub fn modal_zetas(spec: &ZetaSpec, count: usize) -> Result<Vec<f64>, usize> {
+    match spec {
+        ZetaSpec::All(z) => Ok(vec![*z; count]),
+        ZetaSpec::PerMode(zs) if zs.len() == count => Ok(zs.clone()),
+        ZetaSpec::PerMode(zs) => Err(zs.len()),
+    }
+}
+
+/// The sign rule: the largest-magnitude component of the mass-normalized shape is positive
+/// (on a tie, within rounding, the first of them).
+fn sign_rule(v: &mut [f64]) {
+    let max = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if let Some(x) = v.iter().find(|x| x.abs() >= max * (1.0 - 1e-9)) {
+        if *x < 0.0 {
+            for y in v.iter_mut() {
+                *y = -*y;
+            }
+        }
+    }
+}
+
+pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities), AnalysisError> {
+    let dynamic = ctx.dynamic()?;
+    let eig = undamped(dynamic).map_err(|what| AnalysisError::SingularMass {
+        span: def.span,
+        what,
+    })?;
+    let labels: Vec<String> = dynamic
+        .keep
+        .iter()
+        .map(|d| ctx.assembled.dofs[d.index()].name.clone())
+        .collect();
+    let kinds: Vec<CoordKind> = dynamic
+        .keep
+        .iter()
+        .map(|d| ctx.assembled.dofs[d.index()].kind)
+        .collect();
+    let n_modes = eig.lambdas.len();
+
+    // Options.
+    let mut count = n_modes;
+    let mut normalization = Normalization::Mass;
+    if let Some(opt) = def.option("count") {
+        let (v, span) = match opt {
+            OptionValue::Value(v) => (&v.value, v.span),
+            OptionValue::Word(w) => {
+                return Err(AnalysisError::Option {
+                    span: w.span,
+                    message: "`count` is a whole number".into(),
+                    label: "a word".into(),
+                    help: None,
+                })
+            }
+        };
+        let c = match v {
+            Value::Quantity(q) if q.dim.is_none() && q.value >= 1.0 && q.value.fract() == 0.0 => q.value as usize,
+            _ => {
+                return Err(AnalysisError::Option {
+                    span,
+                    message: "`count` is a whole number of modes".into(),
+                    label: "not a count".into(),
+                    help: Some("e.g. `count = 3`".into()),
+                })
+            }
+        };
+        if c > n_modes {
+            return Err(AnalysisError::CountTooLarge {
+                span,
+                count: c,
+                dofs: n_modes,
+                help: format!("the model has {n_modes} degree{} of freedom{}", if n_modes == 1 { "" } else { "s" }, if dynamic.n() != n_modes { " with inertia" } else { "" }),
+            });
+        }
+        count = c;
+    }
+    if let Some(opt) = def.option("normalize") {
+        match opt {
+            OptionValue::Word(w) if w.text == "mass" => normalization = Normalization::Mass,
+            OptionValue::Word(w) if w.text == "max" => {
+                let has_t = kinds.contains(&CoordKind::Translation);
+                let has_r = kinds.contains(&CoordKind::Rotation);
+                if has_t && has_r {
+                    let t = labels.iter().zip(&kinds).find(|(_, k)| **k == CoordKind::Translation).map(|(l, _)| l.clone()).unwrap_or_default();
+                    return Err(AnalysisError::Option {
+                        span: w.span,
+                        message: "`normalize = max` compares translations with rotations".into(),
+                        label: "mixed coordinate kinds".into(),
+                        help: Some(format!("name a coordinate to scale to 1, e.g. `normalize = {t}`")),
+                    });
+                }
+                normalization = Normalization::Max;
+            }
+            OptionValue::Word(w) => {
+                if !labels.contains(&w.text) {
+                    let help = crate::suggest::closest(&w.text, &labels)
+                        .map(|s| format!("did you mean `{s}`?"))
+                        .or_else(|| Some(format!("`normalize` is `mass`, `max` or one of {}", labels.join(", "))));
+                    return Err(AnalysisError::Option {
+                        span: w.span,
+                        message: format!("`{}` is not a coordinate of the modes", w.text),
+                        label: "unknown coordinate".into(),
+                        help,
+                    });
+                }
+                normalization = Normalization::Coordinate(w.text.clone());
+            }
+            OptionValue::Value(v) => {
+                return Err(AnalysisError::Option {
+                    span: v.span,
+                    message: "`normalize` is `mass`, `max` or a coordinate name".into(),
+                    label: "a value".into(),
+                    help: None,
+                })
+            }
+        }
+    }
+
+    let wmax = eig.lambdas.iter().fold(0.0f64, |m, l| m.max(l.abs())).sqrt();
+    let norm_idx = match &normalization {
+        Normalization::Coordinate(c) => labels.iter().position(|l| l == c),
+        _ => None,
+    };
+    let mut modes = Vec::new();
+    let mut warnings = Vec::new();
+    for j in 0..n_modes {
+        let lambda = eig.lambdas[j];
+        let omega_abs = lambda.abs().sqrt();
+        let rigid = omega_abs < RIGID_TOL * wmax || wmax == 0.0;
+        let growth = if !rigid && lambda < 0.0 { Some(omega_abs) } else { None };
+        let mut mass_shape: Vec<f64> = (0..dynamic.n()).map(|i| eig.phi_full[(i, j)]).collect();
+        sign_rule(&mut mass_shape);
+        let shape = match &normalization {
+            Normalization::Mass => mass_shape.clone(),
+            Normalization::Max => {
+                let m = mass_shape.iter().fold(0.0f64, |a, x| if x.abs() > a.abs() { *x } else { a });
+                mass_shape.iter().map(|x| x / m).collect()
+            }
+            Normalization::Coordinate(c) => {
+                let i = norm_idx.unwrap_or(0);
+                let v = mass_shape[i];
+                let largest = mass_shape.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                if v.abs() <= 1e-9 * largest {
+                    warnings.push(AnalysisWarning::Note {
+                        span: def.span,
+                        message: format!("mode {} does not move `{c}`; it is shown mass-normalized", j + 1),
+                        label: "this analysis".into(),
+                        help: Some("normalize by another coordinate to see it scaled".into()),
+                    });
+                    mass_shape.clone()
+                } else {
+                    mass_shape.iter().map(|x| x / v).collect()
+                }
+            }
+        };
+        modes.push(Mode {
+            omega2: if rigid { 0.0 } else { lambda },
+            omega: if rigid || growth.is_some() { 0.0 } else { omega_abs },
+            rigid,
+            growth,
+            shape,
+            mass_shape,
+            residual: eig.residuals[j],
+            zeta: None,
+            damped: None,
+        });
+    }
+
+    // Damping.
+    let mut c_total = dynamic.c.clone();
+    let mut sources = Vec::new();
+    if !ctx.assembled.dampers.is_empty() {
+        sources.push("dampers".to_string());
+    }
+    if ctx.assembled.rayleigh.is_some() {
+        sources.push("Rayleigh damping".to_string());
+    }
+    if let Some(md) = &ctx.assembled.modal_damping {
+        let zetas = modal_zetas(&md.zeta, n_modes).map_err(|given| AnalysisError::Option {
+            span: md.span,
+            message: format!("`zeta` has {given} values for {n_modes} modes"),
+            label: "one value per mode".into(),
+            help: Some("give one zeta for every mode, or a single value for all".into()),
+        })?;
+        c_total = &c_total + modal_damping_matrix(dynamic, &eig, &zetas);
+        sources.push("modal damping".to_string());
+    }
+    let damped_any = c_total.norm_max() > 0.0;
+    let mut damping = DampingForm::None;
+    let mut damped = Vec::new();
+    let mut real_roots = Vec::new();
+    if damped_any {
+        let cphi = &c_total * &eig.phi_full;
+        let d = eig.phi_full.transpose() * &cphi;
+        let diag_max = (0..n_modes).fold(0.0f64, |m, i| m.max(d[(i, i)].abs()));
+        let mut off = 0.0f64;
+        for i in 0..n_modes {
+            for j in 0..n_modes {
+                if i != j {
+                    off = off.max(d[(i, j)].abs());
+                }
+            }
+        }
+        let proportional = dynamic.first_order.is_empty() && off <= 1e-9 * diag_max.max(f64::MIN_POSITIVE);
+        if proportional {
+            damping = DampingForm::Proportional(sources.join(" and "));
+            for (i, mode) in modes.iter_mut().enumerate() {
+                if mode.omega > 0.0 {
+                    let z = d[(i, i)] / (2.0 * mode.omega);
+                    mode.zeta = Some(z);
+                    mode.damped = Some(if z < 1.0 { mode.omega * (1.0 - z * z).sqrt() } else { 0.0 });
+                } else if mode.rigid {
+                    mode.zeta = Some(0.0);
+                    mode.damped = Some(0.0);
+                }
+            }
+        } else {
+            damping = DampingForm::General;
+            let ev = state_space_eigenvalues(&dynamic.m, &c_total, &dynamic.k, &dynamic.first_order)
+                .map_err(|_| AnalysisError::Failed {
+                    span: def.span,
+                    message: "the state-space eigenvalue problem failed".into(),
+                })?;
+            let scale = ev.iter().fold(0.0f64, |m, e| m.max(e.norm()));
+            for e in &ev {
+                if e.im > 1e-9 * scale {
+                    let wn = e.norm();
+                    damped.push(DampedMode {
+                        omega_n: wn,
+                        zeta: -e.re / wn,
+                        omega_d: e.im,
+                        decay: -e.re,
+                    });
+                } else if e.im.abs() <= 1e-9 * scale {
+                    real_roots.push(e.re);
+                }
+            }
+            damped.sort_by(|a, b| a.omega_d.total_cmp(&b.omega_d));
+            real_roots.sort_by(|a, b| b.total_cmp(a));
+            // Rigid-body roots (s = 0) are not damping information.
+            real_roots.retain(|r| r.abs() > 1e-9 * scale.max(1.0));
+        }
+    }
+    let loss_factors = if dynamic.k_loss.norm_max() > 0.0 {
+        let kl = dynamic.k_loss.clone();
+        Some(
+            modes
+                .iter()
+                .enumerate()
+                .map(|(j, m)| {
+                    let p = eig.phi_full.col(j);
+                    let q = &kl * p;
+                    let e: f64 = (0..p.nrows()).map(|i| p[i] * q[i]).sum();
+                    if m.omega2 > 0.0 {
+                        e / m.omega2
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+        )
+    } else {
+        None
+    };
+
+    let max_residual = eig.residuals.iter().fold(0.0f64, |a, b| a.max(*b));
+    modes.truncate(count);
+    let result = ModesResult {
+        coordinates: labels,
+        kinds,
+        normalization,
+        modes,
+        damping,
+        damped,
+        real_roots,
+        loss_factors,
+        condensed: dynamic.condensed.clone(),
+        first_order: dynamic
+            .first_order
+            .iter()
+            .map(|&i| ctx.assembled.dofs[dynamic.keep[i].index()].name.clone())
+            .collect(),
+        total_dofs: dynamic.n(),
+        max_residual,
+    };
+    ctx.warn_all(warnings);
+    ctx.modes_warnings(def, &result);
+    let q = quantities(&result);
+    Ok((result, q))
+}
+
+pub fn quantities(r: &ModesResult) -> Quantities {
+    let mut q = Quantities::default();
+    let w: Vec<f64> = r.modes.iter().map(|m| m.omega).collect();
+    let rad_s = Dim::new(0, 0, -1, 1);
+    q.push("frequency", Node::values(&w, rad_s));
+    q.push(
+        "frequency_hz",
+        Node::values(&w.iter().map(|w| w / (2.0 * std::f64::consts::PI)).collect::<Vec<_>>(), Dim::new(0, 0, -1, 0)),
+    );
+    q.push(
+        "period",
+        Node::values(
+            &w.iter().map(|w| if *w > 0.0 { 2.0 * std::f64::consts::PI / w } else { f64::INFINITY }).collect::<Vec<_>>(),
+            Dim::TIME,
+        ),
+    );
+    q.push(
+        "omega_squared",
+        Node::values(&r.modes.iter().map(|m| m.omega2).collect::<Vec<_>>(), Dim::new(0, 0, -2, 2)),
+    );
+    let dims = vec![Dim::NONE; r.coordinates.len()];
+    q.push(
+        "shape",
+        Node::list(
+            r.modes
+                .iter()
+                .map(|m| Node::labelled_values(&r.coordinates, &m.shape, &dims))
+                .collect(),
+        ),
+    );
+    q.push(
+        "residual",
+        Node::values(&r.modes.iter().map(|m| m.residual).collect::<Vec<_>>(), Dim::NONE),
+    );
+    if r.modes.iter().any(|m| m.growth.is_some()) {
+        q.push(
+            "growth_rate",
+            Node::values(&r.modes.iter().map(|m| m.growth.unwrap_or(0.0)).collect::<Vec<_>>(), Dim::new(0, 0, -1, 0)),
+        );
+    }
+    match r.damping {
+        DampingForm::General => {
+            q.push("zeta", Node::values(&r.damped.iter().map(|d| d.zeta).collect::<Vec<_>>(), Dim::NONE));
+            q.push(
+                "damped_frequency",
+                Node::values(&r.damped.iter().map(|d| d.omega_d).collect::<Vec<_>>(), rad_s),
+            );
+            q.push(
+                "decay_rate",
+                Node::values(&r.damped.iter().map(|d| d.decay).collect::<Vec<_>>(), Dim::new(0, 0, -1, 0)),
+            );
+            q.push(
+                "damped_natural_frequency",
+                Node::values(&r.damped.iter().map(|d| d.omega_n).collect::<Vec<_>>(), rad_s),
+            );
+            if !r.real_roots.is_empty() {
+                q.push("real_root", Node::values(&r.real_roots, Dim::new(0, 0, -1, 0)));
+            }
+        }
+        _ => {
+            let z: Vec<f64> = r.modes.iter().map(|m| m.zeta.unwrap_or(0.0)).collect();
+            let wd: Vec<f64> = r.modes.iter().map(|m| m.damped.unwrap_or(m.omega)).collect();
+            let decay: Vec<f64> = r.modes.iter().map(|m| m.zeta.unwrap_or(0.0) * m.omega).collect();
+            q.push("zeta", Node::values(&z, Dim::NONE));
+            q.push("damped_frequency", Node::values(&wd, rad_s));
+            q.push("decay_rate", Node::values(&decay, Dim::new(0, 0, -1, 0)));
+        }
+    }
+    if let Some(l) = &r.loss_factors {
+        q.push("loss_factor", Node::values(&l[..r.modes.len().min(l.len())], Dim::NONE));
+    }
+    q
+}

@@ -1,0 +1,126 @@
+//! `analysis static`: K x = F under the static part of the loads (constants, steps' final
+//! values, gravity, a support's constant offset), and the force in every spring.
+
+use super::error::AnalysisError;
+use super::linalg::solve_real;
+use super::results::{Node, Quantities};
+use super::Context;
+use crate::eval::AnalysisDef;
+use crate::model::CoordKind;
+use crate::units::{format_sig, Dim};
+use faer::Side;
+
+#[derive(Clone, Debug)]
+pub struct StaticResult {
+    pub coordinates: Vec<String>,
+    pub kinds: Vec<CoordKind>,
+    pub displacement: Vec<f64>,
+    /// (element, tension or torque, kind)
+    pub forces: Vec<(String, f64, CoordKind)>,
+    pub loads_used: Vec<String>,
+    pub loads_skipped: Vec<String>,
+    pub gravity: Option<f64>,
+    pub untrusted: Vec<String>,
+}
+
+pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities), AnalysisError> {
+    let a = ctx.assembled;
+    let n = a.dofs.len();
+    let mut f = vec![0.0; n];
+    let mut used = Vec::new();
+    let mut skipped = Vec::new();
+    for l in &a.loads {
+        match l.signal.signal.static_value() {
+            Some(v) => {
+                for (d, c) in &l.on.terms {
+                    f[d.index()] += v * c;
+                }
+                used.push(l.element.clone());
+            }
+            None => skipped.push(format!("{} ({})", l.element, l.signal.signal.form())),
+        }
+    }
+    let mut y = vec![0.0; a.supports.len()];
+    for (i, s) in a.supports.iter().enumerate() {
+        if let Some(v) = s.signal.signal.static_value() {
+            y[i] = v;
+            for (fj, kc) in f.iter_mut().zip(&s.k_col) {
+                *fj += kc * v;
+            }
+            if v != 0.0 {
+                used.push(s.name.clone());
+            }
+        }
+    }
+    if let Some(g) = &a.gravity {
+        for (fj, gj) in f.iter_mut().zip(g) {
+            *fj += gj;
+        }
+    }
+    let k = a.k.to_dense();
+    // A singular K has a rigid-body mode: name it rather than return garbage.
+    let evd = k.self_adjoint_eigen(Side::Lower).map_err(|_| AnalysisError::Failed {
+        span: def.span,
+        message: "the stiffness eigen-decomposition failed".into(),
+    })?;
+    let s = evd.S();
+    let kmax = (0..n).fold(0.0f64, |m, i| m.max(s[i].abs()));
+    for i in 0..n {
+        if s[i].abs() <= 1e-10 * kmax || kmax == 0.0 {
+            let u = evd.U();
+            let largest = (0..n).fold(0.0f64, |m, r| m.max(u[(r, i)].abs()));
+            let parts: Vec<String> = (0..n)
+                .filter(|&r| u[(r, i)].abs() > 1e-6 * largest)
+                .map(|r| format!("{} = {}", a.dofs[r].name, format_sig(u[(r, i)] / largest, 4)))
+                .collect();
+            return Err(AnalysisError::SingularStiffness {
+                span: def.span,
+                mode: format!("nothing holds the motion {}", parts.join(", ")),
+                help: "the model is unrestrained (a rigid-body mode), so the flexibility K^-1 does not exist; hold it with a spring to ground".into(),
+            });
+        }
+    }
+    let (x, resid) = solve_real(&k, &f);
+    let mut untrusted = Vec::new();
+    if resid > 1e-8 {
+        untrusted.push(format!("static solve residual {}", format_sig(resid, 2)));
+    }
+    let forces = a
+        .springs
+        .iter()
+        .map(|s| {
+            let mut d = s.delta.dot(&x);
+            if let Some((i, c)) = s.delta.support {
+                d += c * y[i];
+            }
+            (s.element.clone(), s.value * d, s.kind)
+        })
+        .collect();
+    let r = StaticResult {
+        coordinates: a.dofs.iter().map(|d| d.name.clone()).collect(),
+        kinds: a.dofs.iter().map(|d| d.kind).collect(),
+        displacement: x,
+        forces,
+        loads_used: used,
+        loads_skipped: skipped,
+        gravity: a.gravity.as_ref().map(|_| a.g),
+        untrusted,
+    };
+    let q = quantities(&r);
+    Ok((r, q))
+}
+
+pub fn quantities(r: &StaticResult) -> Quantities {
+    let mut q = Quantities::default();
+    let dims: Vec<Dim> = r.kinds.iter().map(|k| k.dim()).collect();
+    q.push("displacement", Node::labelled_values(&r.coordinates, &r.displacement, &dims));
+    let names: Vec<String> = r.forces.iter().map(|f| f.0.clone()).collect();
+    let vals: Vec<f64> = r.forces.iter().map(|f| f.1).collect();
+    let fd: Vec<Dim> = r
+        .forces
+        .iter()
+        .map(|f| if f.2 == CoordKind::Rotation { Dim::new(1, 2, -2, 0) } else { Dim::FORCE })
+        .collect();
+    q.push("force", Node::labelled_values(&names, &vals, &fd));
+    q
+}

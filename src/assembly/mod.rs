@@ -1,0 +1,551 @@
+//! Stage 4: Model -> M, C, K and the forcing, by energy: each element adds `value * a a^T`
+//! on the coordinates its deflection `a` touches (T = 1/2 m u'^2, V = 1/2 k delta^2,
+//! D = 1/2 c delta'^2), after the `constrain` transformation q = T q' has been applied to
+//! `a` (so M' = T^T M T, K' = T^T K T exactly, and no inertia is lost).
+//!
+//! Matrices are kept as triplets while assembling (a 10,000-element chain never becomes a
+//! dense 10,000^2 array); `dynamic` turns the system into the dense form the eigen-solvers
+//! use, condensing massless spring-only coordinates statically on the way.
+
+pub mod error;
+
+pub use error::AssemblyError;
+
+use crate::eval::{ModalDampingDef, RayleighDef, TypedSignal};
+use crate::model::{CoordKind, Lin, Model};
+use crate::syntax::Span;
+use faer::Mat;
+use serde::Serialize;
+
+/// Index of a coordinate of the reduced system (after `constrain`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct Dof(pub u32);
+
+impl Dof {
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DofInfo {
+    pub name: String,
+    pub kind: CoordKind,
+    pub massless: bool,
+    pub span: Span,
+}
+
+/// A sparse symmetric matrix under assembly.
+#[derive(Clone, Debug, Default)]
+pub struct Triplets {
+    pub n: usize,
+    pub entries: Vec<(u32, u32, f64)>,
+}
+
+impl Triplets {
+    pub fn new(n: usize) -> Triplets {
+        Triplets {
+            n,
+            entries: Vec::new(),
+        }
+    }
+
+    /// self += value * a a^T
+    pub fn add_outer(&mut self, a: &[(Dof, f64)], value: f64) {
+        for &(i, ai) in a {
+            for &(j, aj) in a {
+                self.entries.push((i.0, j.0, value * ai * aj));
+            }
+        }
+    }
+
+    pub fn to_dense(&self) -> Mat<f64> {
+        let mut m = Mat::<f64>::zeros(self.n, self.n);
+        for &(i, j, v) in &self.entries {
+            m[(i as usize, j as usize)] += v;
+        }
+        m
+    }
+
+    pub fn is_zero(&self) -> bool {
+        self.entries.iter().all(|e| e.2 == 0.0)
+    }
+
+    pub fn diagonal(&self) -> Vec<f64> {
+        let mut d = vec![0.0; self.n];
+        for &(i, j, v) in &self.entries {
+            if i == j {
+                d[i as usize] += v;
+            }
+        }
+        d
+    }
+}
+
+/// A reduced linear combination: sum of coefficient * dof, plus coefficient * support.
+#[derive(Clone, Debug, PartialEq, Default, Serialize)]
+pub struct RLin {
+    pub terms: Vec<(Dof, f64)>,
+    pub support: Option<(usize, f64)>,
+}
+
+impl RLin {
+    pub fn dot(&self, x: &[f64]) -> f64 {
+        self.terms.iter().map(|(d, k)| k * x[d.index()]).sum()
+    }
+    pub fn dense(&self, n: usize) -> Vec<f64> {
+        let mut v = vec![0.0; n];
+        for (d, k) in &self.terms {
+            v[d.index()] += k;
+        }
+        v
+    }
+}
+
+/// A spring or damper on the reduced coordinates.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LinkR {
+    pub element: String,
+    pub span: Span,
+    pub value: f64,
+    pub kind: CoordKind,
+    pub delta: RLin,
+    pub loss: f64,
+    pub from: String,
+    pub to: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct InertiaR {
+    pub element: String,
+    pub value: f64,
+    pub kind: CoordKind,
+    pub lin: RLin,
+    pub derivation: Option<String>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LoadR {
+    pub element: String,
+    pub span: Span,
+    pub signal: TypedSignal,
+    pub kind: CoordKind,
+    pub on: RLin,
+    pub port: String,
+}
+
+/// Support motion y(t) enters as F = k_col y + c_col y'.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SupportR {
+    pub name: String,
+    pub span: Span,
+    pub signal: TypedSignal,
+    pub kind: CoordKind,
+    pub k_col: Vec<f64>,
+    pub c_col: Vec<f64>,
+}
+
+/// The constraint transformation q_full = T q_reduced.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Transformation {
+    pub full: Vec<String>,
+    pub reduced: Vec<String>,
+    /// One sparse row per full coordinate.
+    pub rows: Vec<Vec<(Dof, f64)>>,
+    pub eliminated: Vec<String>,
+}
+
+pub struct Assembled {
+    pub dofs: Vec<DofInfo>,
+    pub m: Triplets,
+    pub c: Triplets,
+    pub k: Triplets,
+    /// Imaginary part of the hysteretic stiffness: sum of loss * k a a^T.
+    pub k_loss: Triplets,
+    pub inertias: Vec<InertiaR>,
+    pub springs: Vec<LinkR>,
+    pub dampers: Vec<LinkR>,
+    pub loads: Vec<LoadR>,
+    pub supports: Vec<SupportR>,
+    /// Generalized gravity load, when `gravity along` names coordinates.
+    pub gravity: Option<Vec<f64>>,
+    pub g: f64,
+    pub transformation: Option<Transformation>,
+    pub modal_damping: Option<ModalDampingDef>,
+    pub rayleigh: Option<RayleighDef>,
+    pub has_friction: bool,
+    pub friction_names: Vec<(String, Span)>,
+    pub initial: Vec<(Dof, f64, f64)>,
+}
+
+pub fn assemble(
+    model: &Model,
+    modal_damping: Option<&ModalDampingDef>,
+    rayleigh: Option<&RayleighDef>,
+) -> Assembled {
+    let nfull = model.coordinates.len();
+    let t = transformation(model);
+    let n = t.reduced.len();
+    let reduce = |lin: &Lin| -> RLin {
+        let mut acc: Vec<(Dof, f64)> = Vec::new();
+        for &(c, k) in &lin.terms {
+            for &(d, tk) in &t.rows[c.index()] {
+                match acc.iter_mut().find(|(x, _)| *x == d) {
+                    Some(e) => e.1 += k * tk,
+                    None => acc.push((d, k * tk)),
+                }
+            }
+        }
+        acc.retain(|(_, k)| *k != 0.0);
+        RLin {
+            terms: acc,
+            support: lin.support,
+        }
+    };
+    let mut dofs = Vec::with_capacity(n);
+    for name in &t.reduced {
+        let c = model
+            .coordinates
+            .iter()
+            .find(|c| &c.name == name)
+            .cloned()
+            .unwrap_or_else(|| model.coordinates[0].clone());
+        dofs.push(DofInfo {
+            name: c.name,
+            kind: c.kind,
+            massless: c.massless,
+            span: c.span,
+        });
+    }
+
+    let mut m = Triplets::new(n);
+    let mut inertias = Vec::new();
+    for s in &model.inertias {
+        let lin = reduce(&s.lin);
+        m.add_outer(&lin.terms, s.value);
+        inertias.push(InertiaR {
+            element: s.element.clone(),
+            value: s.value,
+            kind: s.kind,
+            lin,
+            derivation: s.derivation.clone(),
+        });
+    }
+    let nsup = model.supports.len();
+    let mut k_cols = vec![vec![0.0; n]; nsup];
+    let mut c_cols = vec![vec![0.0; n]; nsup];
+    let link = |l: &crate::model::Link, mat: &mut Triplets, loss: Option<&mut Triplets>, cols: &mut Vec<Vec<f64>>| -> LinkR {
+        let delta = reduce(&l.delta);
+        mat.add_outer(&delta.terms, l.value);
+        if let Some(kl) = loss {
+            if l.loss != 0.0 {
+                kl.add_outer(&delta.terms, l.value * l.loss);
+            }
+        }
+        // delta = a.q + s y: V = 1/2 k (a.q + s y)^2 gives the force -k s a y.
+        if let Some((i, s)) = delta.support {
+            for (d, a) in &delta.terms {
+                cols[i][d.index()] -= l.value * s * a;
+            }
+        }
+        LinkR {
+            element: l.element.clone(),
+            span: l.span,
+            value: l.value,
+            kind: l.kind,
+            delta,
+            loss: l.loss,
+            from: l.from.clone(),
+            to: l.to.clone(),
+        }
+    };
+    let mut k = Triplets::new(n);
+    let mut k_loss = Triplets::new(n);
+    let springs: Vec<LinkR> = model
+        .springs
+        .iter()
+        .map(|l| link(l, &mut k, Some(&mut k_loss), &mut k_cols))
+        .collect();
+    let mut c = Triplets::new(n);
+    let dampers: Vec<LinkR> = model
+        .dampers
+        .iter()
+        .map(|l| link(l, &mut c, None, &mut c_cols))
+        .collect();
+    if let Some(r) = rayleigh {
+        // C += alpha M + beta K (language reference: vib's alpha multiplies M).
+        for &(i, j, v) in &m.entries {
+            c.entries.push((i, j, r.alpha * v));
+        }
+        for &(i, j, v) in &k.entries {
+            c.entries.push((i, j, r.beta * v));
+        }
+    }
+    let loads = model
+        .loads
+        .iter()
+        .map(|l| LoadR {
+            element: l.element.clone(),
+            span: l.span,
+            signal: l.signal.clone(),
+            kind: l.kind,
+            on: reduce(&l.on),
+            port: l.port.clone(),
+        })
+        .collect();
+    let supports = model
+        .supports
+        .iter()
+        .enumerate()
+        .map(|(i, s)| SupportR {
+            name: s.name.clone(),
+            span: s.span,
+            signal: s.signal.clone(),
+            kind: s.kind,
+            k_col: k_cols[i].clone(),
+            c_col: c_cols[i].clone(),
+        })
+        .collect();
+    // Gravity: each weight m g acts downwards at its centre of mass; only the parts of the
+    // motion along the listed (vertical, up positive) coordinates do work against it.
+    let gravity = if model.vertical.is_empty() {
+        None
+    } else {
+        let mut f = vec![0.0; n];
+        for w in &model.weights {
+            let up = Lin {
+                terms: w
+                    .lin
+                    .terms
+                    .iter()
+                    .filter(|(c, _)| model.vertical.contains(c))
+                    .copied()
+                    .collect(),
+                support: None,
+            };
+            for (d, a) in reduce(&up).terms {
+                f[d.index()] -= w.mass * model.g * a;
+            }
+        }
+        Some(f)
+    };
+    let initial = model
+        .initials
+        .iter()
+        .filter_map(|i| {
+            let row = &t.rows[i.coordinate.index()];
+            match row.as_slice() {
+                [(d, k)] if *k == 1.0 => Some((*d, i.displacement, i.velocity)),
+                _ => None,
+            }
+        })
+        .collect();
+    let transformation = if t.eliminated.is_empty() { None } else { Some(t) };
+    let _ = nfull;
+    Assembled {
+        dofs,
+        m,
+        c,
+        k,
+        k_loss,
+        inertias,
+        springs,
+        dampers,
+        loads,
+        supports,
+        gravity,
+        g: model.g,
+        transformation,
+        modal_damping: modal_damping.cloned(),
+        rayleigh: rayleigh.cloned(),
+        has_friction: !model.frictions.is_empty(),
+        friction_names: model.frictions.iter().map(|f| (f.name.clone(), f.span)).collect(),
+        initial,
+    }
+}
+
+/// Resolve the constraints in dependency order into q_full = T q_reduced. The model stage
+/// has already refused cycles and double constraints.
+fn transformation(model: &Model) -> Transformation {
+    let nfull = model.coordinates.len();
+    let mut eliminated = vec![None; nfull];
+    for (i, c) in model.constraints.iter().enumerate() {
+        eliminated[c.coordinate.index()] = Some(i);
+    }
+    let mut reduced = Vec::new();
+    let mut index = vec![None; nfull];
+    for (i, c) in model.coordinates.iter().enumerate() {
+        if eliminated[i].is_none() {
+            index[i] = Some(Dof(reduced.len() as u32));
+            reduced.push(c.name.clone());
+        }
+    }
+    let mut rows: Vec<Option<Vec<(Dof, f64)>>> = (0..nfull)
+        .map(|i| index[i].map(|d| vec![(d, 1.0)]))
+        .collect();
+    // Substitute until every row is expressed in free coordinates; without cycles this
+    // ends in at most `constraints` rounds.
+    for _ in 0..=model.constraints.len() {
+        let mut progress = false;
+        for c in &model.constraints {
+            let i = c.coordinate.index();
+            if rows[i].is_some() {
+                continue;
+            }
+            if c.terms.iter().all(|(d, _)| rows[d.index()].is_some()) {
+                let mut acc: Vec<(Dof, f64)> = Vec::new();
+                for &(d, k) in &c.terms {
+                    for &(r, tk) in rows[d.index()].as_deref().unwrap_or(&[]) {
+                        match acc.iter_mut().find(|(x, _)| *x == r) {
+                            Some(e) => e.1 += k * tk,
+                            None => acc.push((r, k * tk)),
+                        }
+                    }
+                }
+                rows[i] = Some(acc);
+                progress = true;
+            }
+        }
+        if !progress {
+            break;
+        }
+    }
+    Transformation {
+        full: model.coordinates.iter().map(|c| c.name.clone()).collect(),
+        reduced,
+        rows: rows.into_iter().map(|r| r.unwrap_or_default()).collect(),
+        eliminated: model
+            .constraints
+            .iter()
+            .map(|c| model.coordinates[c.coordinate.index()].name.clone())
+            .collect(),
+    }
+}
+
+/// Above this many coordinates the dense solvers are not used.
+pub const DENSE_LIMIT: usize = 6000;
+
+/// The system the dynamic analyses solve: massless spring-only coordinates condensed out
+/// (Guyan, exact for them since they carry no inertia), everything dense.
+pub struct Dynamic {
+    /// Indices (into `Assembled::dofs`) of the coordinates kept.
+    pub keep: Vec<Dof>,
+    /// Names of the condensed coordinates.
+    pub condensed: Vec<String>,
+    /// Positions in `keep` of massless coordinates touched by a damper (first-order states).
+    pub first_order: Vec<usize>,
+    pub m: Mat<f64>,
+    pub c: Mat<f64>,
+    pub k: Mat<f64>,
+    pub k_loss: Mat<f64>,
+    /// x_reduced = G x_kept (identity rows for kept coordinates).
+    pub recover: Mat<f64>,
+}
+
+impl Dynamic {
+    pub fn n(&self) -> usize {
+        self.keep.len()
+    }
+
+    /// A reduced-coordinate load vector expressed on the kept coordinates: G^T f.
+    pub fn project(&self, f: &[f64]) -> Vec<f64> {
+        let n = self.n();
+        let mut out = vec![0.0; n];
+        for (j, o) in out.iter_mut().enumerate() {
+            for (i, fi) in f.iter().enumerate() {
+                if *fi != 0.0 {
+                    *o += self.recover[(i, j)] * fi;
+                }
+            }
+        }
+        out
+    }
+}
+
+pub fn dynamic(a: &Assembled) -> Result<Dynamic, AssemblyError> {
+    let n = a.dofs.len();
+    if n > DENSE_LIMIT {
+        return Err(AssemblyError::TooLarge {
+            n,
+            limit: DENSE_LIMIT,
+        });
+    }
+    let mdiag = a.m.diagonal();
+    let cdiag = a.c.diagonal();
+    let scale = mdiag.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+    let cscale = cdiag.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+    let mut keep = Vec::new();
+    let mut cond = Vec::new();
+    let mut first_order = Vec::new();
+    for (i, d) in a.dofs.iter().enumerate() {
+        let massless = mdiag[i] <= 1e-14 * scale.max(f64::MIN_POSITIVE);
+        if massless {
+            if cdiag[i] > 1e-14 * cscale && cscale > 0.0 {
+                first_order.push(keep.len());
+                keep.push(Dof(i as u32));
+            } else {
+                cond.push(i);
+            }
+        } else {
+            keep.push(Dof(i as u32));
+        }
+        let _ = d;
+    }
+    let mf = a.m.to_dense();
+    let cf = a.c.to_dense();
+    let kf = a.k.to_dense();
+    let klf = a.k_loss.to_dense();
+    let nk = keep.len();
+    let mut recover = Mat::<f64>::zeros(n, nk);
+    for (j, d) in keep.iter().enumerate() {
+        recover[(d.index(), j)] = 1.0;
+    }
+    if !cond.is_empty() {
+        // x_b = -Kbb^-1 Kba x_a
+        let nb = cond.len();
+        let mut kbb = Mat::<f64>::zeros(nb, nb);
+        let mut kba = Mat::<f64>::zeros(nb, nk);
+        for (p, &i) in cond.iter().enumerate() {
+            for (q, &j) in cond.iter().enumerate() {
+                kbb[(p, q)] = kf[(i, j)];
+            }
+            for (q, d) in keep.iter().enumerate() {
+                kba[(p, q)] = kf[(i, d.index())];
+            }
+        }
+        let lu = kbb.as_ref().full_piv_lu();
+        let x = faer::linalg::solvers::Solve::solve(&lu, kba.as_ref());
+        // Check the solve: a singular Kbb leaves a massless coordinate unheld.
+        let resid = &kbb * &x - &kba;
+        let bad = !x.as_ref().norm_max().is_finite()
+            || resid.norm_max() > 1e-8 * (kba.norm_max() + 1.0) * (kbb.norm_max() + 1.0);
+        if bad || kbb.norm_max() == 0.0 {
+            return Err(AssemblyError::UnheldMassless {
+                names: cond.iter().map(|&i| a.dofs[i].name.clone()).collect(),
+            });
+        }
+        for (p, &i) in cond.iter().enumerate() {
+            for q in 0..nk {
+                recover[(i, q)] = -x[(p, q)];
+            }
+        }
+    }
+    // Without condensation G is a selection of every coordinate: skip the O(n^3) products.
+    let project = |full: Mat<f64>| -> Mat<f64> {
+        if cond.is_empty() {
+            full
+        } else {
+            recover.transpose() * &full * &recover
+        }
+    };
+    Ok(Dynamic {
+        keep,
+        condensed: cond.iter().map(|&i| a.dofs[i].name.clone()).collect(),
+        first_order,
+        m: project(mf),
+        c: project(cf),
+        k: project(kf),
+        k_loss: project(klf),
+        recover,
+    })
+}

@@ -1,0 +1,259 @@
+//! The command line: `vib run | check | test | matrices | graph`.
+
+use crate::driver::{self, Options, Outcome, Stop};
+use crate::report::{self, diagnostics::Style};
+use clap::{Parser, Subcommand, ValueEnum};
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+
+/// Exit codes: 0 ok, 1 model errors (or a failed expect under `vib test`), 2 usage or I/O,
+/// 3 ran but a result cannot be trusted.
+pub mod exit {
+    pub const OK: i32 = 0;
+    pub const MODEL: i32 = 1;
+    pub const USAGE: i32 = 2;
+    pub const UNTRUSTED: i32 = 3;
+}
+
+#[derive(Parser, Debug)]
+#[command(name = "vib", version, about = "Run .vib vibration models: modes, matrices, static and harmonic response, with units")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum Format {
+    Text,
+    Json,
+}
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct Common {
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
+    /// Override a `let` (or `g`) for a what-if run: NAME=EXPR, with units.
+    #[arg(long = "set", value_name = "NAME=EXPR")]
+    pub set: Vec<String>,
+    /// Treat warnings as errors (exit 1).
+    #[arg(long)]
+    pub deny_warnings: bool,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run every analysis of a model and print the report.
+    Run {
+        file: PathBuf,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Parse, evaluate, build the equation graph and report problems, without solving.
+    Check {
+        file: PathBuf,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Run models and evaluate every `expect`; exit 1 if one does not hold.
+    Test {
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Print the assembled M, C, K (and T) of a model.
+    Matrices {
+        file: PathBuf,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Print the equation graph as Graphviz DOT.
+    Graph {
+        file: PathBuf,
+        #[command(flatten)]
+        common: Common,
+    },
+}
+
+fn parse_sets(sets: &[String]) -> Result<Vec<(String, String)>, String> {
+    sets.iter()
+        .map(|s| match s.split_once('=') {
+            Some((k, v)) if !k.trim().is_empty() && !v.trim().is_empty() => Ok((k.trim().to_string(), v.trim().to_string())),
+            _ => Err(format!("--set takes NAME=EXPR, got `{s}`")),
+        })
+        .collect()
+}
+
+fn style() -> Style {
+    let color = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
+    let width = if color { 120 } else { 100 };
+    Style { color, width }
+}
+
+fn load(file: &PathBuf, common: &Common, check_only: bool, extra: Option<String>) -> Result<Outcome, i32> {
+    let overrides = parse_sets(&common.set).map_err(|e| {
+        eprintln!("error: {e}");
+        exit::USAGE
+    })?;
+    let opts = Options {
+        overrides,
+        check_only,
+        extra_analysis: extra,
+    };
+    driver::run_file(file, &opts).map_err(|e| {
+        eprintln!("error: cannot read `{}`: {e}", file.display());
+        exit::USAGE
+    })
+}
+
+fn finish(out: &Outcome, common: &Common, body: Option<String>, test_mode: bool) -> i32 {
+    let diags = report::diagnostics::render_all(out, &style());
+    let mut stdout = std::io::stdout().lock();
+    match common.format {
+        Format::Json => {
+            let _ = writeln!(stdout, "{}", report::json::render(out));
+            if !diags.is_empty() {
+                eprint!("{diags}");
+            }
+        }
+        Format::Text => {
+            if let Some(b) = body {
+                let _ = write!(stdout, "{b}");
+            }
+            if !diags.is_empty() {
+                eprint!("{diags}");
+            }
+        }
+    }
+    code(out, common.deny_warnings, test_mode)
+}
+
+pub fn code(out: &Outcome, deny_warnings: bool, test_mode: bool) -> i32 {
+    if out.errors() > 0 || out.stop == Stop::Failed {
+        return exit::MODEL;
+    }
+    if deny_warnings && out.warnings() > 0 {
+        return exit::MODEL;
+    }
+    if test_mode && out.failed_expects() > 0 {
+        return exit::MODEL;
+    }
+    if out.untrusted() {
+        return exit::UNTRUSTED;
+    }
+    exit::OK
+}
+
+pub fn main_with(cli: Cli) -> i32 {
+    match cli.command {
+        Command::Run { file, common } => match load(&file, &common, false, None) {
+            Ok(out) => {
+                let body = report::text::render(&out);
+                finish(&out, &common, Some(body), false)
+            }
+            Err(c) => c,
+        },
+        Command::Check { file, common } => match load(&file, &common, true, None) {
+            Ok(out) => {
+                let body = if out.stop == Stop::Checked {
+                    let a = out.assembled.as_ref();
+                    let n = a.map_or(0, |a| a.dofs.len());
+                    let analyses = out.program.as_ref().map_or(0, |p| p.analyses.len());
+                    Some(format!(
+                        "{}: ok, {n} coordinate{}, {analyses} analys{}, {} warning{}\n",
+                        out.name,
+                        if n == 1 { "" } else { "s" },
+                        if analyses == 1 { "is" } else { "es" },
+                        out.warnings(),
+                        if out.warnings() == 1 { "" } else { "s" }
+                    ))
+                } else {
+                    None
+                };
+                finish(&out, &common, body, false)
+            }
+            Err(c) => c,
+        },
+        Command::Test { files, common } => {
+            let mut worst = exit::OK;
+            let (mut passed, mut failed) = (0usize, 0usize);
+            for f in &files {
+                match load(f, &common, false, None) {
+                    Ok(out) => {
+                        let c = code(&out, common.deny_warnings, true);
+                        let diags = report::diagnostics::render_all(&out, &style());
+                        let n_fail = out.failed_expects();
+                        let n_ok = out.expects.len() - n_fail;
+                        let ok = c == exit::OK;
+                        if ok {
+                            passed += 1;
+                        } else {
+                            failed += 1;
+                        }
+                        if common.format == Format::Json {
+                            println!("{}", report::json::render(&out));
+                        } else {
+                            println!(
+                                "{} {}: {n_ok} of {} expects hold",
+                                if ok { "ok  " } else { "FAIL" },
+                                out.name,
+                                out.expects.len()
+                            );
+                            for e in out.expects.iter().filter(|e| !e.passed) {
+                                println!(
+                                    "       {} = {} {}, expected {} within {}",
+                                    e.path,
+                                    crate::units::format_sig(e.actual, 6),
+                                    e.unit,
+                                    crate::units::format_sig(e.expected, 6),
+                                    e.tolerance
+                                );
+                            }
+                        }
+                        if !ok && !diags.is_empty() {
+                            eprint!("{diags}");
+                        }
+                        worst = worst.max(c);
+                    }
+                    Err(c) => {
+                        failed += 1;
+                        worst = worst.max(c);
+                    }
+                }
+            }
+            if common.format == Format::Text {
+                println!("vib test: {passed} passed, {failed} failed");
+            }
+            worst
+        }
+        Command::Matrices { file, common } => match load(&file, &common, false, Some("analysis matrices \"vib matrices\"".into())) {
+            Ok(out) => {
+                let mut body = String::new();
+                let text = report::text::render(&out);
+                // Keep the header and the matrices section only.
+                if let Some(pos) = text.find("== matrices \"vib matrices\" ==") {
+                    body.push_str(text.lines().take_while(|l| !l.starts_with("==") && !l.is_empty()).map(|l| format!("{l}\n")).collect::<String>().as_str());
+                    let rest = &text[pos..];
+                    let end = rest[3..].find("\n==").map_or(rest.len(), |e| e + 3);
+                    body.push('\n');
+                    body.push_str(&rest[..end]);
+                    if !body.ends_with('\n') {
+                        body.push('\n');
+                    }
+                } else {
+                    body = text;
+                }
+                finish(&out, &common, Some(body), false)
+            }
+            Err(c) => c,
+        },
+        Command::Graph { file, common } => match load(&file, &common, true, None) {
+            Ok(out) => {
+                let body = out.model.as_ref().map(|m| report::dot::render(m, out.program.as_ref().and_then(|p| p.title.as_deref())));
+                finish(&out, &common, body, false)
+            }
+            Err(c) => c,
+        },
+    }
+}

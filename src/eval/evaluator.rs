@@ -1,0 +1,2040 @@
+//! AST -> Program: names resolved (in any order), units applied and checked, keys checked.
+//!
+//! `let`s and element keys are evaluated on demand and memoized, which gives forward
+//! references for free; a name met again while it is being evaluated is a cycle, reported
+//! with its chain.
+
+use super::error::{EvalError, EvalWarning};
+use super::program::*;
+use super::signal::{BinaryOpS, Func, PulseShape, Signal, TimeExpr, TypedSignal};
+use crate::suggest::closest;
+use crate::syntax::ast::{self, BinaryOp, Expr, ExprKind, Ident, Span, StatementKind};
+use crate::units::{format_quantity, parse_unit, unit_string, Dim, Quantity, Ratio, UnitError};
+use std::collections::HashMap;
+use std::f64::consts::PI;
+use std::path::PathBuf;
+
+/// Standard gravity as the textbook uses it; a file may `let g = 9.80665 m/s^2`.
+pub const DEFAULT_G: f64 = 9.81;
+
+pub struct EvalOptions {
+    /// Directory that `table("file.csv")` paths are relative to.
+    pub base_dir: Option<PathBuf>,
+    /// Statements at or after this byte offset are `--set` overrides.
+    pub overrides_from: Option<usize>,
+}
+
+pub struct Evaluation {
+    pub program: Program,
+    pub errors: Vec<EvalError>,
+    pub warnings: Vec<EvalWarning>,
+}
+
+/// Marker: the error has been pushed already.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reported;
+
+type R<T> = Result<T, Reported>;
+
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
+enum Key {
+    Let(usize),
+    ElementValue(usize),
+    ElementParam(usize, usize),
+}
+
+enum State {
+    InProgress,
+    Done(R<Value>),
+}
+
+struct LetDef<'a> {
+    name: &'a Ident,
+    value: &'a Expr,
+}
+
+pub struct Evaluator<'a> {
+    lets: Vec<LetDef<'a>>,
+    let_index: HashMap<&'a str, usize>,
+    elements: Vec<&'a ast::Element>,
+    element_index: HashMap<&'a str, usize>,
+    memo: HashMap<Key, State>,
+    chain: Vec<(String, Span)>,
+    errors: Vec<EvalError>,
+    warnings: Vec<EvalWarning>,
+    opts: &'a EvalOptions,
+}
+
+const BUILTINS: &[&str] = &["pi", "g"];
+
+pub fn evaluate(file: &ast::File, opts: &EvalOptions) -> Evaluation {
+    let mut ev = Evaluator {
+        lets: Vec::new(),
+        let_index: HashMap::new(),
+        elements: Vec::new(),
+        element_index: HashMap::new(),
+        memo: HashMap::new(),
+        chain: Vec::new(),
+        errors: Vec::new(),
+        warnings: Vec::new(),
+        opts,
+    };
+    let program = ev.run(file);
+    Evaluation {
+        program,
+        errors: ev.errors,
+        warnings: ev.warnings,
+    }
+}
+
+impl<'a> Evaluator<'a> {
+    fn err<T>(&mut self, e: EvalError) -> R<T> {
+        self.errors.push(e);
+        Err(Reported)
+    }
+
+    fn is_override(&self, span: Span) -> bool {
+        self.opts.overrides_from.is_some_and(|o| span.start >= o)
+    }
+
+    // ------------------------------------------------------------------ declarations
+
+    fn declare(&mut self, file: &'a ast::File) {
+        let mut first_seen: HashMap<&'a str, Span> = HashMap::new();
+        for st in &file.statements {
+            match &st.kind {
+                StatementKind::Let { name, value } => {
+                    if self.is_override(st.span) {
+                        match self.let_index.get(name.text.as_str()) {
+                            Some(&i) => self.lets[i].value = value,
+                            None if name.text == "g" => {
+                                let i = self.lets.len();
+                                self.lets.push(LetDef { name, value });
+                                self.let_index.insert(&name.text, i);
+                            }
+                            None => {
+                                let names: Vec<&str> =
+                                    self.let_index.keys().copied().collect();
+                                let help = closest(&name.text, &names)
+                                    .map(|s| format!("did you mean `{s}`?"));
+                                self.errors.push(EvalError::UnknownOverride {
+                                    span: name.span,
+                                    name: name.text.clone(),
+                                    help,
+                                });
+                            }
+                        }
+                        continue;
+                    }
+                    if name.text == "pi" {
+                        self.errors.push(EvalError::Builtin {
+                            span: name.span,
+                            name: name.text.clone(),
+                        });
+                        continue;
+                    }
+                    if let Some(&first) = first_seen.get(name.text.as_str()) {
+                        self.errors.push(EvalError::DuplicateName {
+                            span: name.span,
+                            name: name.text.clone(),
+                            first,
+                        });
+                        continue;
+                    }
+                    first_seen.insert(&name.text, name.span);
+                    let i = self.lets.len();
+                    self.lets.push(LetDef { name, value });
+                    self.let_index.insert(&name.text, i);
+                }
+                StatementKind::Element(e) => {
+                    if BUILTINS.contains(&e.name.text.as_str()) {
+                        self.errors.push(EvalError::Builtin {
+                            span: e.name.span,
+                            name: e.name.text.clone(),
+                        });
+                        continue;
+                    }
+                    if let Some(&first) = first_seen.get(e.name.text.as_str()) {
+                        self.errors.push(EvalError::DuplicateName {
+                            span: e.name.span,
+                            name: e.name.text.clone(),
+                            first,
+                        });
+                        continue;
+                    }
+                    first_seen.insert(&e.name.text, e.name.span);
+                    let i = self.elements.len();
+                    self.elements.push(e);
+                    self.element_index.insert(&e.name.text, i);
+                }
+                _ => {}
+            }
+        }
+    }
+
+    fn run(&mut self, file: &'a ast::File) -> Program {
+        self.declare(file);
+        let mut program = Program {
+            title: None,
+            parameters: Vec::new(),
+            elements: Vec::new(),
+            constraints: Vec::new(),
+            modal_damping: None,
+            rayleigh: None,
+            gravity: GravityDef {
+                g: DEFAULT_G,
+                set_at: None,
+                along: Vec::new(),
+                span: None,
+            },
+            initials: Vec::new(),
+            analyses: Vec::new(),
+            expects: Vec::new(),
+            shows: Vec::new(),
+        };
+
+        for i in 0..self.lets.len() {
+            if let Ok(v) = self.let_value(i) {
+                program.parameters.push((self.lets[i].name.clone(), v));
+            }
+        }
+        if let Some(&i) = self.let_index.get("g") {
+            if let Ok(v) = self.let_value(i) {
+                if let Ok(g) = self.bind_quantity(
+                    &v,
+                    Dim::new(0, 1, -2, 0),
+                    "gravity `g`",
+                    self.lets[i].value.span,
+                ) {
+                    program.gravity.g = g;
+                    program.gravity.set_at = Some(self.lets[i].name.span);
+                }
+            }
+        }
+        for i in 0..self.elements.len() {
+            if let Ok(def) = self.element_def(i) {
+                program.elements.push(def);
+            }
+        }
+
+        let mut counts: HashMap<AnalysisKind, usize> = HashMap::new();
+        let mut damping_seen: HashMap<&'static str, Span> = HashMap::new();
+        for st in &file.statements {
+            if self.is_override(st.span) {
+                continue;
+            }
+            match &st.kind {
+                StatementKind::Model { title } => program.title = Some(title.clone()),
+                StatementKind::Show { values } => {
+                    let mut items = Vec::new();
+                    for e in values {
+                        if let Ok(v) = self.expr(e) {
+                            items.push((
+                                expr_text(e),
+                                Spanned {
+                                    value: v,
+                                    span: e.span,
+                                },
+                            ));
+                        }
+                    }
+                    program.shows.push(ShowDef {
+                        items,
+                        span: st.span,
+                    });
+                }
+                StatementKind::Constrain { coordinate, value } => {
+                    if let (Ok(coordinate), Ok(terms)) = (self.port(coordinate), self.linear(value))
+                    {
+                        program.constraints.push(ConstraintDef {
+                            coordinate,
+                            terms,
+                            span: st.span,
+                        });
+                    }
+                }
+                StatementKind::Damping { block } => {
+                    self.damping(block, st.span, &mut program, &mut damping_seen);
+                }
+                StatementKind::Gravity { along } => {
+                    for p in along {
+                        if let Ok(p) = self.port(p) {
+                            program.gravity.along.push(p);
+                        }
+                    }
+                    program.gravity.span = Some(st.span);
+                }
+                StatementKind::Initial { coordinate, block } => {
+                    if let Ok(def) = self.initial(coordinate, block, st.span) {
+                        program.initials.push(def);
+                    }
+                }
+                StatementKind::Analysis { kind, label, block } => {
+                    let Some(k) = AnalysisKind::from_word(&kind.text) else {
+                        let words: Vec<&str> =
+                            AnalysisKind::ALL.iter().map(|k| k.word()).collect();
+                        let help = closest(&kind.text, &words)
+                            .map(|s| format!("did you mean `{s}`?"))
+                            .or_else(|| Some(format!("the analyses are {}", words.join(", "))));
+                        self.errors.push(EvalError::UnknownAnalysis {
+                            span: kind.span,
+                            kind: kind.text.clone(),
+                            help,
+                        });
+                        continue;
+                    };
+                    let n = counts.entry(k).or_insert(0);
+                    *n += 1;
+                    let number = *n;
+                    let options = self.analysis_options(k, block);
+                    program.analyses.push(AnalysisDef {
+                        kind: k,
+                        kind_span: kind.span,
+                        label: label.clone(),
+                        number,
+                        options,
+                        span: st.span,
+                    });
+                }
+                StatementKind::Expect {
+                    path,
+                    value,
+                    tolerance,
+                } => {
+                    if let Ok(def) = self.expect(path, value, tolerance.as_ref(), st.span) {
+                        program.expects.push(def);
+                    }
+                }
+                StatementKind::Let { .. } | StatementKind::Element(_) => {}
+            }
+        }
+        program
+    }
+
+    fn damping(
+        &mut self,
+        block: &'a ast::Block,
+        span: Span,
+        program: &mut Program,
+        seen: &mut HashMap<&'static str, Span>,
+    ) {
+        let has = |k: &str| block.pairs.iter().any(|p| p.key.text == k);
+        let form: &'static str = if has("zeta") { "zeta" } else { "alpha, beta" };
+        let allowed: &[&str] = if form == "zeta" {
+            &["zeta"]
+        } else {
+            &["alpha", "beta"]
+        };
+        let Ok(pairs) = self.check_keys(block, &["zeta", "alpha", "beta"], "`damping`") else {
+            return;
+        };
+        for (k, _) in &pairs {
+            if !allowed.contains(&k.text.as_str()) {
+                self.errors.push(EvalError::Argument {
+                    span: k.span,
+                    message: "`zeta` and `alpha`/`beta` are two damping statements".into(),
+                    label: "cannot mix with the other form".into(),
+                    help: Some("write `damping { zeta = ... }` and `damping { alpha = ..., beta = ... }` as two statements".into()),
+                });
+                return;
+            }
+        }
+        if let Some(&first) = seen.get(form) {
+            self.errors.push(EvalError::DuplicateDamping {
+                span,
+                form: form.into(),
+                first,
+            });
+            return;
+        }
+        seen.insert(form, span);
+        if form == "zeta" {
+            let Some((_, e)) = pairs.first() else { return };
+            let Ok(v) = self.expr(e) else { return };
+            let zeta = match &v {
+                Value::List(items) => {
+                    let mut out = Vec::new();
+                    for q in items {
+                        match q.bind(Dim::NONE) {
+                            Ok(z) => out.push(z),
+                            Err(_) => {
+                                let _: R<()> = self.mismatch(e.span, "a damping ratio", Dim::NONE, q.dim);
+                                return;
+                            }
+                        }
+                    }
+                    ZetaSpec::PerMode(out)
+                }
+                other => match self.bind_quantity(other, Dim::NONE, "a damping ratio", e.span) {
+                    Ok(z) => ZetaSpec::All(z),
+                    Err(_) => return,
+                },
+            };
+            program.modal_damping = Some(ModalDampingDef { zeta, span });
+        } else {
+            let mut alpha = 0.0;
+            let mut beta = 0.0;
+            for (k, e) in &pairs {
+                let Ok(v) = self.expr(e) else { return };
+                let (slot, what) = if k.text == "alpha" {
+                    (Dim::new(0, 0, -1, 0), "Rayleigh `alpha` (C = alpha M + beta K)")
+                } else {
+                    (Dim::new(0, 0, 1, 0), "Rayleigh `beta` (C = alpha M + beta K)")
+                };
+                let Ok(x) = self.bind_quantity(&v, slot, what, e.span) else {
+                    return;
+                };
+                if k.text == "alpha" {
+                    alpha = x;
+                } else {
+                    beta = x;
+                }
+            }
+            program.rayleigh = Some(RayleighDef { alpha, beta, span });
+        }
+    }
+
+    fn initial(&mut self, coordinate: &ast::Port, block: &'a ast::Block, span: Span) -> R<InitialDef> {
+        let coordinate = self.port(coordinate)?;
+        let pairs = self.check_keys(block, &["displacement", "velocity"], "`initial`")?;
+        let mut def = InitialDef {
+            coordinate,
+            displacement: None,
+            velocity: None,
+            span,
+        };
+        for (k, e) in pairs {
+            let v = self.expr(e)?;
+            let Value::Quantity(q) = v else {
+                return self.err(EvalError::Argument {
+                    span: e.span,
+                    message: "an initial condition is a value".into(),
+                    label: format!("this is {}", v.describe()),
+                    help: None,
+                });
+            };
+            let s = Spanned {
+                value: q,
+                span: e.span,
+            };
+            if k.text == "displacement" {
+                def.displacement = Some(s);
+            } else {
+                def.velocity = Some(s);
+            }
+        }
+        Ok(def)
+    }
+
+    fn analysis_options(
+        &mut self,
+        kind: AnalysisKind,
+        block: &'a ast::Block,
+    ) -> Vec<(Ident, OptionValue)> {
+        let schema = kind.keys();
+        let names: Vec<&str> = schema.iter().map(|(k, _)| *k).collect();
+        let owner = format!("`analysis {}`", kind.word());
+        let Ok(pairs) = self.check_keys(block, &names, &owner) else {
+            return Vec::new();
+        };
+        let mut out = Vec::new();
+        for (key, e) in pairs {
+            let words = schema
+                .iter()
+                .find(|(k, _)| *k == key.text)
+                .and_then(|(_, w)| *w);
+            if let Some(word) = e.as_word() {
+                let is_param = self.let_index.contains_key(word.text.as_str());
+                match words {
+                    // Any word goes through (a coordinate or element name, checked later).
+                    None => {
+                        if !is_param || word.text == "mass" || word.text == "max" {
+                            out.push((key.clone(), OptionValue::Word(word.clone())));
+                            continue;
+                        }
+                    }
+                    Some(ws) if ws.contains(&word.text.as_str()) => {
+                        if is_param {
+                            self.warnings.push(EvalWarning::WordShadowsParameter {
+                                span: word.span,
+                                word: word.text.clone(),
+                            });
+                        }
+                        out.push((key.clone(), OptionValue::Word(word.clone())));
+                        continue;
+                    }
+                    Some(ws) if !ws.is_empty() && !is_param => {
+                        let help = closest(&word.text, ws)
+                            .map(|s| format!("did you mean `{s}`?"))
+                            .or_else(|| Some(format!("`{}` is one of {}", key.text, ws.join(", "))));
+                        self.errors.push(EvalError::Argument {
+                            span: word.span,
+                            message: format!("`{}` is not a value of `{}`", word.text, key.text),
+                            label: "unknown word".into(),
+                            help,
+                        });
+                        continue;
+                    }
+                    _ => {}
+                }
+            }
+            if let Ok(v) = self.expr(e) {
+                out.push((
+                    key.clone(),
+                    OptionValue::Value(Spanned {
+                        value: v,
+                        span: e.span,
+                    }),
+                ));
+            }
+        }
+        out
+    }
+
+    fn expect(
+        &mut self,
+        path: &ast::Path,
+        value: &Expr,
+        tolerance: Option<&Expr>,
+        span: Span,
+    ) -> R<ExpectDef> {
+        let v = self.expr(value)?;
+        let Value::Quantity(expected) = v else {
+            return self.err(EvalError::Argument {
+                span: value.span,
+                message: "an expected value is a number with its unit".into(),
+                label: format!("this is {}", v.describe()),
+                help: None,
+            });
+        };
+        let (tol, tol_span) = match tolerance {
+            None => (Tolerance::Relative(0.001), None),
+            Some(t) => {
+                let relative = matches!(&t.kind, ExprKind::Number { unit: Some(u), .. } if u.text == "%");
+                let tv = self.expr(t)?;
+                let Value::Quantity(q) = tv else {
+                    return self.err(EvalError::Argument {
+                        span: t.span,
+                        message: "a tolerance is a number".into(),
+                        label: format!("this is {}", tv.describe()),
+                        help: Some("write `within 1 %` or `within 0.01 mm`".into()),
+                    });
+                };
+                if relative {
+                    (Tolerance::Relative(q.value), Some(t.span))
+                } else {
+                    (Tolerance::Absolute(q), Some(t.span))
+                }
+            }
+        };
+        Ok(ExpectDef {
+            path: path.clone(),
+            expected: Spanned {
+                value: expected,
+                span: value.span,
+            },
+            tolerance: tol,
+            tolerance_span: tol_span,
+            span,
+        })
+    }
+
+    /// Check a block's keys against the allowed ones: unknown (with "did you mean") and
+    /// duplicate keys are errors.
+    fn check_keys(
+        &mut self,
+        block: &'a ast::Block,
+        allowed: &[&str],
+        owner: &str,
+    ) -> R<Vec<(&'a Ident, &'a Expr)>> {
+        let mut out: Vec<(&'a Ident, &'a Expr)> = Vec::new();
+        let mut ok = true;
+        for p in &block.pairs {
+            if !allowed.contains(&p.key.text.as_str()) {
+                let help = closest(&p.key.text, allowed)
+                    .map(|s| format!("did you mean `{s}`?"))
+                    .or_else(|| {
+                        Some(if allowed.is_empty() {
+                            format!("{owner} takes no keys")
+                        } else {
+                            format!("the keys are {}", allowed.join(", "))
+                        })
+                    });
+                self.errors.push(EvalError::UnknownKey {
+                    span: p.key.span,
+                    key: p.key.text.clone(),
+                    owner: owner.to_string(),
+                    help,
+                });
+                ok = false;
+                continue;
+            }
+            if let Some((first, _)) = out.iter().find(|(k, _)| k.text == p.key.text) {
+                self.errors.push(EvalError::DuplicateKey {
+                    span: p.key.span,
+                    key: p.key.text.clone(),
+                    first: first.span,
+                });
+                ok = false;
+                continue;
+            }
+            out.push((&p.key, &p.value));
+        }
+        if ok {
+            Ok(out)
+        } else {
+            Err(Reported)
+        }
+    }
+
+    // ------------------------------------------------------------------ elements
+
+    fn element_def(&mut self, i: usize) -> R<ElementDef> {
+        let e = self.elements[i];
+        let kind = ElementKind::from_word(&e.kind.text).ok_or(Reported)?;
+        let owner = format!("`{}`", kind.word());
+        let keys = self.check_keys(&e.block, kind.keys(), &owner)?;
+        let value = match &e.value {
+            Some(expr) => Some(Spanned {
+                value: self.element_value(i)?,
+                span: expr.span,
+            }),
+            None => None,
+        };
+        let mut params = Vec::new();
+        for (k, expr) in keys {
+            let idx = kind.keys().iter().position(|x| *x == k.text).unwrap_or(0);
+            let v = self.memo_eval(Key::ElementParam(i, idx), &k.text, expr)?;
+            params.push((
+                k.clone(),
+                Spanned {
+                    value: v,
+                    span: expr.span,
+                },
+            ));
+        }
+        let (connection, connection_span) = match &e.connection {
+            None => (None, None),
+            Some(c) => {
+                let span = c.span();
+                let conn = match c {
+                    ast::Connection::Between { from, to, .. } => {
+                        ConnectionRef::Between(self.port(from)?, self.port(to)?)
+                    }
+                    ast::Connection::On { port, .. } => ConnectionRef::On(self.port(port)?),
+                    ast::Connection::At { port, .. } => ConnectionRef::At(self.port(port)?),
+                };
+                (Some(conn), Some(span))
+            }
+        };
+        Ok(ElementDef {
+            kind,
+            name: e.name.clone(),
+            value,
+            params,
+            connection,
+            connection_span,
+            span: e.name.span.join(e.kind.span),
+        })
+    }
+
+    fn element_value(&mut self, i: usize) -> R<Value> {
+        let e = self.elements[i];
+        match &e.value {
+            Some(expr) => self.memo_eval(Key::ElementValue(i), &e.name.text, expr),
+            None => Err(Reported),
+        }
+    }
+
+    /// `NAME.value` and `NAME.KEY` in expressions, including the defaults a user would
+    /// expect to read back (a bar's inertia and cg, a mass given by weight).
+    fn element_property(&mut self, i: usize, field: &Ident) -> R<Value> {
+        let e = self.elements[i];
+        let kind = ElementKind::from_word(&e.kind.text).ok_or(Reported)?;
+        let param = |ev: &mut Self, key: &str| -> Option<R<Value>> {
+            let idx = kind.keys().iter().position(|x| *x == key)?;
+            let p = e.block.pairs.iter().find(|p| p.key.text == key)?;
+            Some(ev.memo_eval(Key::ElementParam(i, idx), key, &p.value))
+        };
+        if field.text == "value" {
+            if e.value.is_some() {
+                return self.element_value(i);
+            }
+            if kind == ElementKind::Mass {
+                if let Some(w) = param(self, "weight") {
+                    let w = w?;
+                    let g = self.gravity_value()?;
+                    if let Value::Quantity(q) = w {
+                        return Ok(Value::Quantity(q.div(g)));
+                    }
+                }
+            }
+            return self.err(EvalError::NotAValue {
+                span: field.span,
+                name: format!("{}.value", e.name.text),
+                what: "not given".into(),
+                help: Some(format!("`{}` has no `= value`", e.name.text)),
+            });
+        }
+        if let Some(v) = param(self, &field.text) {
+            return v;
+        }
+        if kind == ElementKind::Bar {
+            match field.text.as_str() {
+                "cg" => {
+                    if let Some(l) = param(self, "length") {
+                        if let Value::Quantity(l) = l? {
+                            return Ok(Value::Quantity(l.mul(Quantity::number(0.5))));
+                        }
+                    }
+                }
+                "inertia" => {
+                    if let (Some(m), Some(l)) = (param(self, "mass"), param(self, "length")) {
+                        if let (Value::Quantity(m), Value::Quantity(l)) = (m?, l?) {
+                            return Ok(Value::Quantity(
+                                m.mul(l).mul(l).mul(Quantity::number(1.0 / 12.0)),
+                            ));
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+        let mut known: Vec<&str> = kind.keys().to_vec();
+        known.push("value");
+        let help = closest(&field.text, &known)
+            .map(|s| format!("did you mean `{}.{s}`?", e.name.text))
+            .or_else(|| Some(format!("`{}` has {}", e.name.text, known.join(", "))));
+        self.err(EvalError::UnknownKey {
+            span: field.span,
+            key: field.text.clone(),
+            owner: format!("`{}`", e.name.text),
+            help,
+        })
+    }
+
+    fn gravity_value(&mut self) -> R<Quantity> {
+        if let Some(&i) = self.let_index.get("g") {
+            if let Value::Quantity(q) = self.let_value(i)? {
+                return Ok(q);
+            }
+            return Err(Reported);
+        }
+        Ok(Quantity::new(DEFAULT_G, Dim::new(0, 1, -2, 0)))
+    }
+
+    fn let_value(&mut self, i: usize) -> R<Value> {
+        let d = &self.lets[i];
+        let (name, expr) = (d.name, d.value);
+        self.memo_eval(Key::Let(i), &name.text, expr)
+    }
+
+    fn memo_eval(&mut self, key: Key, name: &str, expr: &Expr) -> R<Value> {
+        match self.memo.get(&key) {
+            Some(State::Done(r)) => return r.clone(),
+            Some(State::InProgress) => {
+                let start = self
+                    .chain
+                    .iter()
+                    .position(|(n, _)| n == name)
+                    .unwrap_or(0);
+                let mut names: Vec<String> =
+                    self.chain[start..].iter().map(|(n, _)| format!("`{n}`")).collect();
+                names.push(format!("`{name}`"));
+                let span = self.chain.get(start).map_or(expr.span, |(_, s)| *s);
+                return self.err(EvalError::Cycle {
+                    span,
+                    chain: names.join(" -> "),
+                });
+            }
+            None => {}
+        }
+        self.memo.insert(key, State::InProgress);
+        self.chain.push((name.to_string(), expr.span));
+        let r = self.expr(expr);
+        self.chain.pop();
+        self.memo.insert(key, State::Done(r.clone()));
+        r
+    }
+
+    // ------------------------------------------------------------------ ports
+
+    fn port(&mut self, p: &ast::Port) -> R<PortRef> {
+        let base = match &p.base {
+            ast::PortBase::Ground => None,
+            ast::PortBase::Named(id) => Some(id.clone()),
+        };
+        let access = match &p.access {
+            ast::PortAccess::Whole => PortAccessRef::Whole,
+            ast::PortAccess::Field { field } => PortAccessRef::Field(field.clone()),
+            ast::PortAccess::At { position, negative } => {
+                let v = self.expr(position)?;
+                let Value::Quantity(mut q) = v else {
+                    return self.err(EvalError::Argument {
+                        span: position.span,
+                        message: "a position is a length".into(),
+                        label: format!("this is {}", v.describe()),
+                        help: None,
+                    });
+                };
+                if *negative {
+                    q = q.neg();
+                }
+                PortAccessRef::At(Spanned {
+                    value: q,
+                    span: position.span,
+                })
+            }
+        };
+        Ok(PortRef {
+            base,
+            access,
+            span: p.span,
+        })
+    }
+
+    /// A `constrain` right side: a sum of coefficient * port, where a bare element name or a
+    /// point is a port and everything else must evaluate to a coefficient.
+    fn linear(&mut self, e: &Expr) -> R<Vec<(Quantity, PortRef)>> {
+        match &e.kind {
+            ExprKind::Name(id) if self.element_index.contains_key(id.text.as_str()) => {
+                Ok(vec![(
+                    Quantity::number(1.0),
+                    PortRef {
+                        base: Some(id.clone()),
+                        access: PortAccessRef::Whole,
+                        span: e.span,
+                    },
+                )])
+            }
+            ExprKind::Field { base, field }
+                if matches!(&base.kind, ExprKind::Name(id) if self.element_index.contains_key(id.text.as_str()))
+                    && matches!(field.text.as_str(), "x" | "angle" | "rim") =>
+            {
+                let ExprKind::Name(id) = &base.kind else {
+                    return Err(Reported);
+                };
+                Ok(vec![(
+                    Quantity::number(1.0),
+                    PortRef {
+                        base: Some(id.clone()),
+                        access: PortAccessRef::Field(field.clone()),
+                        span: e.span,
+                    },
+                )])
+            }
+            ExprKind::Port(p) => Ok(vec![(Quantity::number(1.0), self.port(p)?)]),
+            ExprKind::Neg(a) => Ok(self
+                .linear(a)?
+                .into_iter()
+                .map(|(c, p)| (c.neg(), p))
+                .collect()),
+            ExprKind::Binary { op, lhs, rhs } => match op {
+                BinaryOp::Add | BinaryOp::Sub => {
+                    let mut l = self.linear(lhs)?;
+                    let r = self.linear(rhs)?;
+                    for (c, p) in r {
+                        l.push((if *op == BinaryOp::Sub { c.neg() } else { c }, p));
+                    }
+                    Ok(l)
+                }
+                BinaryOp::Mul => {
+                    let lp = self.mentions_port(lhs);
+                    let rp = self.mentions_port(rhs);
+                    match (lp, rp) {
+                        (true, true) => self.err(EvalError::Argument {
+                            span: e.span,
+                            message: "a constraint is linear in the coordinates".into(),
+                            label: "a product of two coordinates".into(),
+                            help: None,
+                        }),
+                        (true, false) => {
+                            let c = self.coefficient(rhs)?;
+                            Ok(self
+                                .linear(lhs)?
+                                .into_iter()
+                                .map(|(k, p)| (k.mul(c), p))
+                                .collect())
+                        }
+                        _ => {
+                            let c = self.coefficient(lhs)?;
+                            Ok(self
+                                .linear(rhs)?
+                                .into_iter()
+                                .map(|(k, p)| (c.mul(k), p))
+                                .collect())
+                        }
+                    }
+                }
+                BinaryOp::Div if !self.mentions_port(rhs) => {
+                    let c = self.coefficient(rhs)?;
+                    Ok(self
+                        .linear(lhs)?
+                        .into_iter()
+                        .map(|(k, p)| (k.div(c), p))
+                        .collect())
+                }
+                _ => self.err(EvalError::Argument {
+                    span: e.span,
+                    message: "a constraint is a linear combination of coordinates".into(),
+                    label: "not linear in the coordinates".into(),
+                    help: Some("write it as a sum of coefficient * coordinate, e.g. `0.1 m * P`".into()),
+                }),
+            },
+            _ => self.err(EvalError::Argument {
+                span: e.span,
+                message: "a constraint's right side names coordinates".into(),
+                label: "no coordinate here".into(),
+                help: Some("e.g. `constrain J2 = -J1/3` or `constrain x = 0.1 m * P`".into()),
+            }),
+        }
+    }
+
+    fn mentions_port(&self, e: &Expr) -> bool {
+        match &e.kind {
+            ExprKind::Name(id) => self.element_index.contains_key(id.text.as_str()),
+            ExprKind::Port(_) => true,
+            ExprKind::Field { base, field } => {
+                matches!(field.text.as_str(), "x" | "angle" | "rim") && self.mentions_port(base)
+            }
+            ExprKind::Neg(a) => self.mentions_port(a),
+            ExprKind::Binary { lhs, rhs, .. } => self.mentions_port(lhs) || self.mentions_port(rhs),
+            _ => false,
+        }
+    }
+
+    fn coefficient(&mut self, e: &Expr) -> R<Quantity> {
+        match self.expr(e)? {
+            Value::Quantity(q) => Ok(q),
+            v => self.err(EvalError::Argument {
+                span: e.span,
+                message: "a coefficient is a number with its unit".into(),
+                label: format!("this is {}", v.describe()),
+                help: None,
+            }),
+        }
+    }
+
+    // ------------------------------------------------------------------ expressions
+
+    pub fn expr(&mut self, e: &Expr) -> R<Value> {
+        match &e.kind {
+            ExprKind::Number { value, unit, .. } => match unit {
+                None => Ok(Value::Quantity(Quantity::number(*value))),
+                Some(u) => {
+                    let scale = self.unit(u)?;
+                    Ok(Value::Quantity(Quantity::new(value * scale.value, scale.dim)))
+                }
+            },
+            ExprKind::Name(id) => self.name(id),
+            ExprKind::Time => Ok(Value::Signal(TypedSignal {
+                signal: Signal::Expr(Box::new(TimeExpr::Time)),
+                dim: Dim::TIME,
+            })),
+            ExprKind::Str(s) => Ok(Value::Str(s.clone())),
+            ExprKind::Neg(a) => match self.expr(a)? {
+                Value::Quantity(q) => Ok(Value::Quantity(q.neg())),
+                Value::Signal(s) => Ok(Value::Signal(TypedSignal {
+                    signal: Signal::Scaled {
+                        factor: -1.0,
+                        signal: Box::new(s.signal),
+                    },
+                    dim: s.dim,
+                })),
+                Value::List(items) => Ok(Value::List(items.into_iter().map(|q| q.neg()).collect())),
+                v => self.not_numeric(a.span, &v),
+            },
+            ExprKind::Binary { op, lhs, rhs } => self.binary(e, *op, lhs, rhs),
+            ExprKind::Call { function, args } => self.call(e, function, args),
+            ExprKind::Field { base, field } => match &base.kind {
+                ExprKind::Name(id) => {
+                    if let Some(&i) = self.element_index.get(id.text.as_str()) {
+                        self.element_property(i, field)
+                    } else {
+                        let _ = self.name(id)?;
+                        self.err(EvalError::Argument {
+                            span: field.span,
+                            message: format!("`{}` has no properties", id.text),
+                            label: "only elements have `.` properties".into(),
+                            help: None,
+                        })
+                    }
+                }
+                _ => self.err(EvalError::Argument {
+                    span: field.span,
+                    message: "a `.` property belongs to an element name".into(),
+                    label: "here".into(),
+                    help: None,
+                }),
+            },
+            ExprKind::Index { base, index } => {
+                let b = self.expr(base)?;
+                let i = self.expr(index)?;
+                let Value::List(items) = b else {
+                    return self.err(EvalError::Argument {
+                        span: base.span,
+                        message: "only a list can be indexed".into(),
+                        label: format!("this is {}", b.describe()),
+                        help: None,
+                    });
+                };
+                let n = match i {
+                    Value::Quantity(q) if q.dim.is_none() && q.value.fract() == 0.0 => q.value,
+                    _ => -1.0,
+                };
+                if n < 1.0 || n as usize > items.len() {
+                    return self.err(EvalError::Argument {
+                        span: index.span,
+                        message: format!("index out of range 1..{}", items.len()),
+                        label: "this index".into(),
+                        help: Some("lists are indexed from 1".into()),
+                    });
+                }
+                Ok(Value::Quantity(items[n as usize - 1]))
+            }
+            ExprKind::List(items) => {
+                let mut out: Vec<Quantity> = Vec::new();
+                for it in items {
+                    let v = self.expr(it)?;
+                    let Value::Quantity(q) = v else {
+                        return self.err(EvalError::Argument {
+                            span: it.span,
+                            message: "list elements are values".into(),
+                            label: format!("this is {}", v.describe()),
+                            help: None,
+                        });
+                    };
+                    if let Some(first) = out.first() {
+                        if q.add(*first).is_err() {
+                            return self.err(EvalError::Mismatch {
+                                span: it.span,
+                                context: "list elements share one dimension".into(),
+                                expected: unit_label(first.dim),
+                                found: unit_label(q.dim),
+                                help: None,
+                            });
+                        }
+                    }
+                    out.push(q);
+                }
+                Ok(Value::List(out))
+            }
+            ExprKind::Port(p) => self.err(EvalError::NotAValue {
+                span: p.span,
+                name: "a point".into(),
+                what: "a port".into(),
+                help: Some("points name places on a body; they are used in connections and `constrain`".into()),
+            }),
+        }
+    }
+
+    fn unit(&mut self, u: &Ident) -> R<Quantity> {
+        match parse_unit(&u.text) {
+            Ok(q) => Ok(q),
+            Err(UnitError::Unknown { run, part }) => {
+                let is_name = |s: &str| {
+                    BUILTINS.contains(&s)
+                        || self.let_index.contains_key(s)
+                        || self.element_index.contains_key(s)
+                };
+                let help = if is_name(&run) {
+                    Some(format!(
+                        "there is no implicit multiplication: write `*{run}` (e.g. `2*{run}`)"
+                    ))
+                } else if part != run && is_name(&part) {
+                    let cut = run.rfind(&part).unwrap_or(0);
+                    let unit_part = run[..cut].trim_end_matches(['*', '/']);
+                    let op = run[..cut].chars().last().unwrap_or('*');
+                    Some(format!(
+                        "a unit is one run without spaces; to use the parameter write `{unit_part} {op} {part}` with spaces"
+                    ))
+                } else {
+                    let names = crate::units::unit_names();
+                    closest(&part, &names).map(|s| format!("did you mean `{s}`?"))
+                };
+                self.err(EvalError::UnknownUnit {
+                    span: u.span,
+                    run,
+                    help,
+                })
+            }
+            Err(UnitError::Malformed { run, reason }) => self.err(EvalError::UnknownUnit {
+                span: u.span,
+                run,
+                help: Some(if reason.contains("paren") {
+                    "parentheses in a unit only as `^(1/2)`; write `N*s/m/rad`, not `N*s/(m*rad)`"
+                        .into()
+                } else {
+                    reason
+                }),
+            }),
+            Err(UnitError::Mismatch { .. }) => Err(Reported),
+        }
+    }
+
+    fn name(&mut self, id: &Ident) -> R<Value> {
+        if let Some(&i) = self.let_index.get(id.text.as_str()) {
+            return self.let_value(i);
+        }
+        match id.text.as_str() {
+            "pi" => return Ok(Value::Quantity(Quantity::number(PI))),
+            "g" => return Ok(Value::Quantity(Quantity::new(DEFAULT_G, Dim::new(0, 1, -2, 0)))),
+            _ => {}
+        }
+        if let Some(&i) = self.element_index.get(id.text.as_str()) {
+            let e = self.elements[i];
+            let has_value = e.value.is_some();
+            return self.err(EvalError::NotAValue {
+                span: id.span,
+                name: id.text.clone(),
+                what: format!("a {}", e.kind.text),
+                help: Some(if has_value {
+                    format!("write `{}.value` for its main value", id.text)
+                } else {
+                    format!("use one of its keys, e.g. `{}.length`", id.text)
+                }),
+            });
+        }
+        let mut names: Vec<&str> = self.let_index.keys().copied().collect();
+        names.extend(self.element_index.keys().copied());
+        names.extend(BUILTINS);
+        let help = closest(&id.text, &names).map(|s| format!("did you mean `{s}`?"));
+        self.err(EvalError::UnknownName {
+            span: id.span,
+            name: id.text.clone(),
+            help,
+        })
+    }
+
+    fn not_numeric<T>(&mut self, span: Span, v: &Value) -> R<T> {
+        self.err(EvalError::Argument {
+            span,
+            message: "not a number".into(),
+            label: format!("this is {}", v.describe()),
+            help: None,
+        })
+    }
+
+    fn binary(&mut self, e: &Expr, op: BinaryOp, lhs: &Expr, rhs: &Expr) -> R<Value> {
+        let a = self.expr(lhs)?;
+        let b = self.expr(rhs)?;
+        if op == BinaryOp::Div {
+            self.warn_unit_on_denominator(e, lhs, rhs);
+        }
+        if op == BinaryOp::Mul {
+            self.warn_two_pi(e, lhs, rhs, &a, &b);
+        }
+        match (a, b) {
+            (Value::Quantity(x), Value::Quantity(y)) => {
+                self.quantity_op(e, op, x, y, lhs, rhs).map(Value::Quantity)
+            }
+            (Value::List(xs), Value::Quantity(y)) if matches!(op, BinaryOp::Mul | BinaryOp::Div) => {
+                Ok(Value::List(
+                    xs.into_iter()
+                        .map(|x| if op == BinaryOp::Mul { x.mul(y) } else { x.div(y) })
+                        .collect(),
+                ))
+            }
+            (Value::Quantity(x), Value::List(ys)) if op == BinaryOp::Mul => {
+                Ok(Value::List(ys.into_iter().map(|y| x.mul(y)).collect()))
+            }
+            (a @ (Value::Signal(_) | Value::Quantity(_)), b @ (Value::Signal(_) | Value::Quantity(_))) => {
+                self.signal_op(e, op, a, b, lhs, rhs).map(Value::Signal)
+            }
+            (a, b) => {
+                let bad = if matches!(a, Value::Quantity(_) | Value::Signal(_)) {
+                    (rhs.span, b)
+                } else {
+                    (lhs.span, a)
+                };
+                self.not_numeric(bad.0, &bad.1)
+            }
+        }
+    }
+
+    fn quantity_op(
+        &mut self,
+        e: &Expr,
+        op: BinaryOp,
+        x: Quantity,
+        y: Quantity,
+        lhs: &Expr,
+        rhs: &Expr,
+    ) -> R<Quantity> {
+        match op {
+            BinaryOp::Add | BinaryOp::Sub => {
+                let r = if op == BinaryOp::Add { x.add(y) } else { x.sub(y) };
+                match r {
+                    Ok(q) => Ok(q),
+                    Err(_) => self.err(EvalError::Mismatch {
+                        span: rhs.span,
+                        context: format!("both sides of `{}` need one dimension", op.symbol()),
+                        expected: unit_label(x.dim),
+                        found: unit_label(y.dim),
+                        help: Some(format!("the left side `{}` is {}", expr_text(lhs), unit_label(x.dim))),
+                    }),
+                }
+            }
+            BinaryOp::Mul => Ok(x.mul(y)),
+            BinaryOp::Div => {
+                if y.value == 0.0 {
+                    return self.err(EvalError::Domain {
+                        span: rhs.span,
+                        message: "division by zero".into(),
+                        label: "this is zero".into(),
+                    });
+                }
+                Ok(x.div(y))
+            }
+            BinaryOp::Pow => self.power(e, x, y, rhs),
+        }
+    }
+
+    fn power(&mut self, e: &Expr, x: Quantity, y: Quantity, rhs: &Expr) -> R<Quantity> {
+        let Ok(p) = y.bind(Dim::NONE) else {
+            return self.mismatch(rhs.span, "an exponent", Dim::NONE, y.dim);
+        };
+        if x.dim.is_none() {
+            let v = x.value.powf(p);
+            if !v.is_finite() {
+                return self.err(EvalError::Domain {
+                    span: e.span,
+                    message: "power out of range".into(),
+                    label: "not a finite number".into(),
+                });
+            }
+            return Ok(Quantity::number(v));
+        }
+        match to_ratio(p) {
+            Some(r) => Ok(x.powr(r)),
+            None => self.err(EvalError::Domain {
+                span: rhs.span,
+                message: "a quantity with a unit takes only a rational exponent".into(),
+                label: "this exponent".into(),
+            }),
+        }
+    }
+
+    fn signal_op(
+        &mut self,
+        e: &Expr,
+        op: BinaryOp,
+        a: Value,
+        b: Value,
+        lhs: &Expr,
+        rhs: &Expr,
+    ) -> R<TypedSignal> {
+        let as_sig = |v: Value| -> TypedSignal {
+            match v {
+                Value::Signal(s) => s,
+                Value::Quantity(q) => TypedSignal {
+                    signal: Signal::Constant { value: q.value },
+                    dim: q.dim,
+                },
+                _ => TypedSignal {
+                    signal: Signal::Constant { value: 0.0 },
+                    dim: Dim::NONE,
+                },
+            }
+        };
+        match op {
+            BinaryOp::Add | BinaryOp::Sub => {
+                let (sa, sb) = (as_sig(a), as_sig(b));
+                let (qa, qb) = (Quantity::new(1.0, sa.dim), Quantity::new(1.0, sb.dim));
+                let Ok(sum_dim) = qa.add(qb) else {
+                    return self.err(EvalError::Mismatch {
+                        span: rhs.span,
+                        context: format!("both sides of `{}` need one dimension", op.symbol()),
+                        expected: unit_label(sa.dim),
+                        found: unit_label(sb.dim),
+                        help: None,
+                    });
+                };
+                // Angle kinds may differ (cycles vs radians): bring both to radians.
+                let fa = Quantity::new(1.0, sa.dim).cycles_to_radians().value;
+                let fb = Quantity::new(1.0, sb.dim).cycles_to_radians().value;
+                let dim = if fa != 1.0 || fb != 1.0 {
+                    Quantity::new(1.0, sum_dim.dim).cycles_to_radians().dim
+                } else {
+                    sum_dim.dim
+                };
+                let scale = |s: Signal, f: f64| {
+                    if f == 1.0 {
+                        s
+                    } else {
+                        Signal::Scaled {
+                            factor: f,
+                            signal: Box::new(s),
+                        }
+                    }
+                };
+                let mut parts = Vec::new();
+                for (s, f, neg) in [(sa.signal, fa, false), (sb.signal, fb, op == BinaryOp::Sub)] {
+                    let s = scale(s, if neg { -f } else { f });
+                    match s {
+                        Signal::Sum { parts: inner } => parts.extend(inner),
+                        other => parts.push(other),
+                    }
+                }
+                Ok(TypedSignal {
+                    signal: Signal::Sum { parts },
+                    dim,
+                })
+            }
+            BinaryOp::Mul | BinaryOp::Div => {
+                // A constant factor keeps the signal's form (a scaled harmonic is harmonic).
+                match (&a, &b) {
+                    (Value::Quantity(q), Value::Signal(s)) if op == BinaryOp::Mul => {
+                        return Ok(TypedSignal {
+                            signal: Signal::Scaled {
+                                factor: q.value,
+                                signal: Box::new(s.signal.clone()),
+                            },
+                            dim: q.dim.mul(s.dim),
+                        })
+                    }
+                    (Value::Signal(s), Value::Quantity(q)) => {
+                        if op == BinaryOp::Div && q.value == 0.0 {
+                            return self.err(EvalError::Domain {
+                                span: rhs.span,
+                                message: "division by zero".into(),
+                                label: "this is zero".into(),
+                            });
+                        }
+                        let (factor, dim) = if op == BinaryOp::Mul {
+                            (q.value, s.dim.mul(q.dim))
+                        } else {
+                            (1.0 / q.value, s.dim.div(q.dim))
+                        };
+                        return Ok(TypedSignal {
+                            signal: Signal::Scaled {
+                                factor,
+                                signal: Box::new(s.signal.clone()),
+                            },
+                            dim,
+                        });
+                    }
+                    _ => {}
+                }
+                let (sa, sb) = (as_sig(a), as_sig(b));
+                let dim = if op == BinaryOp::Mul {
+                    sa.dim.mul(sb.dim)
+                } else {
+                    sa.dim.div(sb.dim)
+                };
+                Ok(TypedSignal {
+                    signal: Signal::Expr(Box::new(TimeExpr::Binary {
+                        op: op.into(),
+                        lhs: Box::new(to_texpr(sa.signal)),
+                        rhs: Box::new(to_texpr(sb.signal)),
+                    })),
+                    dim,
+                })
+            }
+            BinaryOp::Pow => {
+                let Value::Quantity(p) = b else {
+                    return self.err(EvalError::Argument {
+                        span: rhs.span,
+                        message: "an exponent cannot depend on `t`".into(),
+                        label: "depends on time".into(),
+                        help: None,
+                    });
+                };
+                let sa = as_sig(a);
+                let Ok(pv) = p.bind(Dim::NONE) else {
+                    return self.mismatch(rhs.span, "an exponent", Dim::NONE, p.dim);
+                };
+                let dim = if sa.dim.is_none() {
+                    Dim::NONE
+                } else {
+                    match to_ratio(pv) {
+                        Some(r) => sa.dim.pow(r),
+                        None => {
+                            return self.err(EvalError::Domain {
+                                span: e.span,
+                                message: "a quantity with a unit takes only a rational exponent".into(),
+                                label: "this exponent".into(),
+                            })
+                        }
+                    }
+                };
+                let _ = lhs;
+                Ok(TypedSignal {
+                    signal: Signal::Expr(Box::new(TimeExpr::Binary {
+                        op: BinaryOpS::Pow,
+                        lhs: Box::new(to_texpr(sa.signal)),
+                        rhs: Box::new(TimeExpr::Const { value: pv }),
+                    })),
+                    dim,
+                })
+            }
+        }
+    }
+
+    fn warn_unit_on_denominator(&mut self, e: &Expr, lhs: &Expr, rhs: &Expr) {
+        if let (
+            ExprKind::Number {
+                unit: None,
+                text: num,
+                ..
+            },
+            ExprKind::Number {
+                unit: Some(u),
+                text: den,
+                ..
+            },
+        ) = (&lhs.kind, &rhs.kind)
+        {
+            // Only the unparenthesized form `1/2 m` surprises; `1/(2 m)` says what it means.
+            if rhs.span.start > 0 && e.span.len() == lhs.span.len() + 1 + rhs.span.len() {
+                let d = format!("{den} {}", u.text);
+                self.warnings.push(EvalWarning::UnitOnDenominator {
+                    span: e.span,
+                    text: format!("{num}/{den} {}", u.text),
+                    denominator: d.clone(),
+                    text_paren: format!("{num}/({d})"),
+                    help: format!(
+                        "a unit belongs to the number it follows; for {num}/{den} of a {} write `({num}/{den}) * 1 {}`",
+                        u.text, u.text
+                    ),
+                });
+            }
+        }
+    }
+
+    fn warn_two_pi(&mut self, e: &Expr, lhs: &Expr, rhs: &Expr, a: &Value, b: &Value) {
+        let cycles = |v: &Value| v.dim().is_some_and(|d| d.cycle.is_positive());
+        if (mentions_pi(lhs) && cycles(b)) || (mentions_pi(rhs) && cycles(a)) {
+            self.warnings.push(EvalWarning::TwoPiCycles { span: e.span });
+        }
+    }
+
+    fn mismatch<T>(&mut self, span: Span, what: &str, expected: Dim, found: Dim) -> R<T> {
+        let help = if expected == Dim::MASS && found.same_ignoring_angles(Dim::FORCE) {
+            return self.err(EvalError::WeightForMass {
+                span,
+                help: "a weight is a force: write `mass NAME { weight = ... }`, or use `lbm` for pound-mass".into(),
+            });
+        } else {
+            None
+        };
+        self.err(EvalError::Mismatch {
+            span,
+            context: what.to_string(),
+            expected: unit_label(expected),
+            found: unit_label(found),
+            help,
+        })
+    }
+
+    /// Bind a value to a slot of the given dimension, as the units rules say.
+    fn bind_quantity(&mut self, v: &Value, slot: Dim, what: &str, span: Span) -> R<f64> {
+        match v {
+            Value::Quantity(q) => match q.bind(slot) {
+                Ok(x) => Ok(x),
+                Err(_) => self.mismatch(span, what, slot, q.dim),
+            },
+            other => self.err(EvalError::Argument {
+                span,
+                message: format!("{what} is a value"),
+                label: format!("this is {}", other.describe()),
+                help: None,
+            }),
+        }
+    }
+
+    // ------------------------------------------------------------------ calls
+
+    fn call(&mut self, e: &Expr, function: &Ident, args: &[ast::Arg]) -> R<Value> {
+        if let Some(f) = Func::from_name(&function.text) {
+            return self.numeric_call(e, f, function, args);
+        }
+        match function.text.as_str() {
+            "harmonic" => self.harmonic(e, args),
+            "unbalance" => self.unbalance(e, args),
+            "impulse" => {
+                let a = self.args(e, "impulse", args, &["magnitude", "at"], 1)?;
+                let m = self.arg_value(&a, 0)?;
+                let at = self.opt_time(&a, 1, 0.0)?;
+                let (mag, dim) = (m.value, m.dim);
+                Ok(sig(Signal::Impulse { magnitude: mag, at }, dim.div(Dim::TIME)))
+            }
+            "step" => {
+                let a = self.args(e, "step", args, &["amplitude", "start"], 1)?;
+                let amp = self.arg_value(&a, 0)?;
+                let start = self.opt_time(&a, 1, 0.0)?;
+                Ok(sig(Signal::Step { amplitude: amp.value, start }, amp.dim))
+            }
+            "ramp" => {
+                let a = self.args(e, "ramp", args, &["slope", "start"], 1)?;
+                let s = self.arg_value(&a, 0)?;
+                let start = self.opt_time(&a, 1, 0.0)?;
+                Ok(sig(Signal::Ramp { slope: s.value, start }, s.dim.mul(Dim::TIME)))
+            }
+            "rectangular" | "triangular" | "decaying_triangle" | "half_sine" => {
+                let shape = match function.text.as_str() {
+                    "rectangular" => PulseShape::Rectangular,
+                    "triangular" => PulseShape::Triangular,
+                    "decaying_triangle" => PulseShape::DecayingTriangle,
+                    _ => PulseShape::HalfSine,
+                };
+                let a = self.args(e, &function.text, args, &["amplitude", "duration", "start"], 2)?;
+                let amp = self.arg_value(&a, 0)?;
+                let duration = self.opt_time(&a, 1, 0.0)?;
+                let start = self.opt_time(&a, 2, 0.0)?;
+                if duration <= 0.0 {
+                    let span = a[1].map_or(e.span, |x| x.span);
+                    return self.err(EvalError::Domain {
+                        span,
+                        message: "a pulse duration is positive".into(),
+                        label: "not positive".into(),
+                    });
+                }
+                Ok(sig(
+                    Signal::Pulse {
+                        shape,
+                        amplitude: amp.value,
+                        duration,
+                        start,
+                    },
+                    amp.dim,
+                ))
+            }
+            "table" => self.table(e, args),
+            "periodic" => {
+                let a = self.args(e, "periodic", args, &["shape", "period", "harmonics"], 3)?;
+                let Some(shape_e) = a[0] else { return Err(Reported) };
+                let shape = match self.expr(shape_e)? {
+                    Value::Signal(s) => s,
+                    Value::Quantity(q) => TypedSignal {
+                        signal: Signal::Constant { value: q.value },
+                        dim: q.dim,
+                    },
+                    v => return self.not_numeric(shape_e.span, &v),
+                };
+                let period = self.opt_time(&a, 1, 0.0)?;
+                let h = self.arg_value(&a, 2)?;
+                if period <= 0.0 {
+                    return self.err(EvalError::Domain {
+                        span: a[1].map_or(e.span, |x| x.span),
+                        message: "a period is positive".into(),
+                        label: "not positive".into(),
+                    });
+                }
+                if !h.dim.is_none() || h.value < 1.0 || h.value.fract() != 0.0 || h.value > 1e5 {
+                    return self.err(EvalError::Argument {
+                        span: a[2].map_or(e.span, |x| x.span),
+                        message: "`harmonics` is a whole number of terms".into(),
+                        label: "not a count".into(),
+                        help: Some("e.g. `harmonics = 15`".into()),
+                    });
+                }
+                Ok(sig(
+                    Signal::Periodic {
+                        shape: Box::new(shape.signal),
+                        period,
+                        harmonics: h.value as u32,
+                    },
+                    shape.dim,
+                ))
+            }
+            _ => {
+                let mut names: Vec<&str> = Func::names().to_vec();
+                names.extend([
+                    "harmonic",
+                    "unbalance",
+                    "impulse",
+                    "step",
+                    "ramp",
+                    "rectangular",
+                    "triangular",
+                    "decaying_triangle",
+                    "half_sine",
+                    "table",
+                    "periodic",
+                ]);
+                let help = closest(&function.text, &names).map(|s| format!("did you mean `{s}`?"));
+                self.err(EvalError::UnknownFunction {
+                    span: function.span,
+                    name: function.text.clone(),
+                    help,
+                })
+            }
+        }
+    }
+
+    /// Match named and positional arguments to parameter names; the first `required` are
+    /// required.
+    fn args<'e>(
+        &mut self,
+        e: &Expr,
+        fname: &str,
+        args: &'e [ast::Arg],
+        names: &[&str],
+        required: usize,
+    ) -> R<Vec<Option<&'e Expr>>> {
+        let mut out: Vec<Option<&'e Expr>> = vec![None; names.len()];
+        let mut positional = 0usize;
+        let mut named_seen = false;
+        for a in args {
+            match &a.name {
+                Some(n) => {
+                    named_seen = true;
+                    match names.iter().position(|x| *x == n.text) {
+                        Some(i) if out[i].is_none() => out[i] = Some(&a.value),
+                        Some(_) => {
+                            return self.err(EvalError::Argument {
+                                span: n.span,
+                                message: format!("`{}` given twice", n.text),
+                                label: "again here".into(),
+                                help: None,
+                            })
+                        }
+                        None => {
+                            let help = closest(&n.text, names)
+                                .map(|s| format!("did you mean `{s}`?"))
+                                .or_else(|| Some(format!("`{fname}` takes {}", names.join(", "))));
+                            return self.err(EvalError::UnknownKey {
+                                span: n.span,
+                                key: n.text.clone(),
+                                owner: format!("`{fname}`"),
+                                help,
+                            });
+                        }
+                    }
+                }
+                None => {
+                    if named_seen {
+                        return self.err(EvalError::Argument {
+                            span: a.value.span,
+                            message: "a positional argument after a named one".into(),
+                            label: "name this argument".into(),
+                            help: Some(format!("`{fname}` takes {}", names.join(", "))),
+                        });
+                    }
+                    if positional >= names.len() {
+                        return self.err(EvalError::Argument {
+                            span: a.value.span,
+                            message: format!("`{fname}` takes at most {} arguments", names.len()),
+                            label: "one too many".into(),
+                            help: Some(format!("`{fname}` takes {}", names.join(", "))),
+                        });
+                    }
+                    out[positional] = Some(&a.value);
+                    positional += 1;
+                }
+            }
+        }
+        for (i, n) in names.iter().enumerate().take(required) {
+            if out[i].is_none() {
+                return self.err(EvalError::MissingKey {
+                    span: e.span,
+                    key: n.to_string(),
+                    owner: format!("`{fname}`"),
+                    help: Some(format!("`{fname}({})`", names.iter().map(|n| format!("{n} = ...")).collect::<Vec<_>>().join(", "))),
+                });
+            }
+        }
+        Ok(out)
+    }
+
+    fn arg_value(&mut self, a: &[Option<&Expr>], i: usize) -> R<Quantity> {
+        let Some(e) = a.get(i).copied().flatten() else {
+            return Err(Reported);
+        };
+        match self.expr(e)? {
+            Value::Quantity(q) => Ok(q),
+            v => self.err(EvalError::Argument {
+                span: e.span,
+                message: "this argument is a value, not a time function".into(),
+                label: format!("this is {}", v.describe()),
+                help: None,
+            }),
+        }
+    }
+
+    fn opt_time(&mut self, a: &[Option<&Expr>], i: usize, default: f64) -> R<f64> {
+        let Some(e) = a.get(i).copied().flatten() else {
+            return Ok(default);
+        };
+        let q = self.arg_value(a, i)?;
+        match q.bind(Dim::TIME) {
+            Ok(x) => Ok(x),
+            Err(_) => self.mismatch(e.span, "a time", Dim::TIME, q.dim),
+        }
+    }
+
+    fn harmonic(&mut self, e: &Expr, args: &[ast::Arg]) -> R<Value> {
+        let a = self.args(e, "harmonic", args, &["amplitude", "frequency", "phase"], 2)?;
+        let amp = self.arg_value(&a, 0)?;
+        let omega = self.frequency_arg(&a, 1)?;
+        let phase = self.phase_arg(&a, 2)?;
+        Ok(sig(
+            Signal::Harmonic {
+                amplitude: amp.value,
+                omega,
+                phase,
+            },
+            amp.dim,
+        ))
+    }
+
+    fn unbalance(&mut self, e: &Expr, args: &[ast::Arg]) -> R<Value> {
+        let has = |n: &str| args.iter().any(|a| a.name.as_ref().is_some_and(|x| x.text == n));
+        let (moment, speed_i, phase_i, a) = if has("moment") {
+            let a = self.args(e, "unbalance", args, &["moment", "speed", "phase"], 2)?;
+            let m = self.arg_value(&a, 0)?;
+            let span = a[0].map_or(e.span, |x| x.span);
+            let mv = match m.bind(Dim::new(1, 1, 0, 0)) {
+                Ok(v) => v,
+                Err(_) => return self.mismatch(span, "an unbalance moment (mass * eccentricity)", Dim::new(1, 1, 0, 0), m.dim),
+            };
+            (mv, 1, 2, a)
+        } else {
+            let a = self.args(e, "unbalance", args, &["mass", "eccentricity", "speed", "phase"], 3)?;
+            let m = self.arg_value(&a, 0)?;
+            let ecc = self.arg_value(&a, 1)?;
+            let ms = a[0].map_or(e.span, |x| x.span);
+            let es = a[1].map_or(e.span, |x| x.span);
+            let mv = match m.bind(Dim::MASS) {
+                Ok(v) => v,
+                Err(_) => return self.mismatch(ms, "an unbalance mass", Dim::MASS, m.dim),
+            };
+            let ev = match ecc.bind(Dim::LENGTH) {
+                Ok(v) => v,
+                Err(_) => return self.mismatch(es, "an eccentricity", Dim::LENGTH, ecc.dim),
+            };
+            (mv * ev, 2, 3, a)
+        };
+        let omega = self.frequency_arg(&a, speed_i)?;
+        let phase = self.phase_arg(&a, phase_i)?;
+        Ok(sig(Signal::Unbalance { moment, omega, phase }, Dim::FORCE))
+    }
+
+    fn frequency_arg(&mut self, a: &[Option<&Expr>], i: usize) -> R<f64> {
+        let q = self.arg_value(a, i)?;
+        let span = a[i].map_or(Span::default(), |x| x.span);
+        let slot = Dim::new(0, 0, -1, 1);
+        match q.bind(slot) {
+            Ok(w) => Ok(w),
+            Err(_) => self.mismatch(span, "a frequency", slot, q.dim),
+        }
+    }
+
+    fn phase_arg(&mut self, a: &[Option<&Expr>], i: usize) -> R<f64> {
+        let Some(e) = a.get(i).copied().flatten() else {
+            return Ok(0.0);
+        };
+        let q = self.arg_value(a, i)?;
+        if !q.dim.has_angle() && q.value != 0.0 {
+            return self.err(EvalError::AngleRequired {
+                span: e.span,
+                slot: "a phase".into(),
+                help: format!("write `{} deg` or `{} rad`", expr_text(e), expr_text(e)),
+            });
+        }
+        match q.bind(Dim::RADIAN) {
+            Ok(x) => Ok(x),
+            Err(_) => self.mismatch(e.span, "a phase", Dim::RADIAN, q.dim),
+        }
+    }
+
+    fn numeric_call(&mut self, e: &Expr, f: Func, function: &Ident, args: &[ast::Arg]) -> R<Value> {
+        let arity = match f {
+            Func::Atan2 => 2..=2,
+            Func::Min | Func::Max => 1..=usize::MAX,
+            _ => 1..=1,
+        };
+        if !arity.contains(&args.len()) {
+            return self.err(EvalError::Argument {
+                span: e.span,
+                message: format!("`{}` takes {} argument{}", function.text, if f == Func::Atan2 { "2" } else { "1" }, if f == Func::Atan2 { "s" } else { "" }),
+                label: format!("{} given", args.len()),
+                help: None,
+            });
+        }
+        let mut vals = Vec::new();
+        let mut any_signal = false;
+        for a in args {
+            let v = self.expr(&a.value)?;
+            if matches!(v, Value::Signal(_)) {
+                any_signal = true;
+            }
+            vals.push((v, a.value.span));
+        }
+        // Settle each argument's dimension and the result's.
+        let mut dims = Vec::new();
+        for (v, span) in &vals {
+            match v.dim() {
+                Some(d) => dims.push(d),
+                None => return self.not_numeric(*span, v),
+            }
+        }
+        let (arg_slot, out_dim): (Option<Dim>, Dim) = match f {
+            Func::Sin | Func::Cos | Func::Tan => (Some(Dim::RADIAN), Dim::NONE),
+            Func::Exp | Func::Ln => (Some(Dim::NONE), Dim::NONE),
+            Func::Sqrt => (None, dims[0].pow(Ratio::new(1, 2).unwrap_or(Ratio::ONE))),
+            Func::Abs => (None, dims[0]),
+            Func::Heaviside => (None, Dim::NONE),
+            Func::Atan2 | Func::Min | Func::Max => {
+                for (i, d) in dims.iter().enumerate().skip(1) {
+                    if Quantity::new(1.0, dims[0]).add(Quantity::new(1.0, *d)).is_err() {
+                        return self.err(EvalError::Mismatch {
+                            span: vals[i].1,
+                            context: format!("the arguments of `{}` share one dimension", function.text),
+                            expected: unit_label(dims[0]),
+                            found: unit_label(*d),
+                            help: None,
+                        });
+                    }
+                }
+                (None, if f == Func::Atan2 { Dim::RADIAN } else { dims[0] })
+            }
+        };
+        // Scale factors that bring each argument to its slot (cycles to radians, etc.).
+        let mut factors = Vec::new();
+        for (i, d) in dims.iter().enumerate() {
+            let factor = match arg_slot {
+                Some(slot) => match Quantity::new(1.0, *d).bind(slot) {
+                    Ok(x) => x,
+                    Err(_) => {
+                        let what = match f {
+                            Func::Sin | Func::Cos | Func::Tan => "the argument of a trigonometric function (an angle)",
+                            _ => "the argument of `exp`/`ln` (a plain number)",
+                        };
+                        return self.mismatch(vals[i].1, what, slot, *d);
+                    }
+                },
+                None if matches!(f, Func::Atan2 | Func::Min | Func::Max) => {
+                    Quantity::new(1.0, *d).cycles_to_radians().value
+                        / Quantity::new(1.0, dims[0]).cycles_to_radians().value
+                }
+                None => 1.0,
+            };
+            factors.push(factor);
+        }
+        if any_signal {
+            let args: Vec<TimeExpr> = vals
+                .into_iter()
+                .zip(&factors)
+                .map(|((v, _), &k)| {
+                    let t = match v {
+                        Value::Signal(s) => to_texpr(s.signal),
+                        Value::Quantity(q) => TimeExpr::Const { value: q.value },
+                        _ => TimeExpr::Const { value: 0.0 },
+                    };
+                    if k == 1.0 {
+                        t
+                    } else {
+                        TimeExpr::Binary {
+                            op: BinaryOpS::Mul,
+                            lhs: Box::new(TimeExpr::Const { value: k }),
+                            rhs: Box::new(t),
+                        }
+                    }
+                })
+                .collect();
+            return Ok(sig(
+                Signal::Expr(Box::new(TimeExpr::Call { function: f, args })),
+                out_dim,
+            ));
+        }
+        let xs: Vec<f64> = vals
+            .iter()
+            .zip(&factors)
+            .map(|((v, _), k)| match v {
+                Value::Quantity(q) => q.value * k,
+                _ => 0.0,
+            })
+            .collect();
+        let domain_ok = match f {
+            Func::Sqrt => xs[0] >= 0.0,
+            Func::Ln => xs[0] > 0.0,
+            _ => true,
+        };
+        if !domain_ok {
+            return self.err(EvalError::Domain {
+                span: vals[0].1,
+                message: format!("`{}` of a {} number", function.text, if xs[0] == 0.0 { "zero" } else { "negative" }),
+                label: format!("this is {}", format_quantity(Quantity::new(xs[0], dims[0]))),
+            });
+        }
+        let y = f.apply(&xs);
+        if !y.is_finite() {
+            return self.err(EvalError::Domain {
+                span: e.span,
+                message: format!("`{}` gives no finite number here", function.text),
+                label: "here".into(),
+            });
+        }
+        // min/max keep the first argument's angle kind; the values were brought to it.
+        let y = if matches!(f, Func::Min | Func::Max) {
+            y / Quantity::new(1.0, dims[0]).cycles_to_radians().value
+                * Quantity::new(1.0, dims[0]).cycles_to_radians().value
+        } else {
+            y
+        };
+        Ok(Value::Quantity(Quantity::new(y, out_dim)))
+    }
+
+    fn table(&mut self, e: &Expr, args: &[ast::Arg]) -> R<Value> {
+        let a = self.args(e, "table", args, &["file"], 1)?;
+        let Some(pe) = a[0] else { return Err(Reported) };
+        let Value::Str(path) = self.expr(pe)? else {
+            return self.err(EvalError::Argument {
+                span: pe.span,
+                message: "`table` takes a file name in quotes".into(),
+                label: "not a string".into(),
+                help: Some("e.g. `table(\"force.csv\")`".into()),
+            });
+        };
+        let full = match &self.opts.base_dir {
+            Some(d) => d.join(&path),
+            None => PathBuf::from(&path),
+        };
+        let text = match std::fs::read_to_string(&full) {
+            Ok(t) => t,
+            Err(err) => {
+                return self.err(EvalError::Table {
+                    span: pe.span,
+                    path,
+                    reason: err.to_string(),
+                })
+            }
+        };
+        match read_table(&text) {
+            Ok((times, values, dim)) => Ok(sig(Signal::Table { times, values }, dim)),
+            Err(reason) => self.err(EvalError::Table {
+                span: pe.span,
+                path,
+                reason,
+            }),
+        }
+    }
+}
+
+fn sig(signal: Signal, dim: Dim) -> Value {
+    Value::Signal(TypedSignal { signal, dim })
+}
+
+fn to_texpr(s: Signal) -> TimeExpr {
+    match s {
+        Signal::Constant { value } => TimeExpr::Const { value },
+        Signal::Expr(e) => *e,
+        other => TimeExpr::Signal { signal: other },
+    }
+}
+
+fn to_ratio(p: f64) -> Option<Ratio> {
+    for den in 1..=12 {
+        let n = p * den as f64;
+        if (n - n.round()).abs() < 1e-9 && n.abs() < 1e6 {
+            return Ratio::new(n.round() as i32, den);
+        }
+    }
+    None
+}
+
+fn mentions_pi(e: &Expr) -> bool {
+    match &e.kind {
+        ExprKind::Name(id) => id.text == "pi",
+        ExprKind::Binary {
+            op: BinaryOp::Mul,
+            lhs,
+            rhs,
+        } => mentions_pi(lhs) || mentions_pi(rhs),
+        _ => false,
+    }
+}
+
+/// A unit as a user reads it: `N/m`, or `a plain number`.
+pub fn unit_label(d: Dim) -> String {
+    if d.is_none() {
+        "a plain number".into()
+    } else {
+        format!("`{}`", unit_string(d))
+    }
+}
+
+/// The text an expression was written as, rebuilt (for messages).
+pub fn expr_text(e: &Expr) -> String {
+    match &e.kind {
+        ExprKind::Number { text, unit, .. } => match unit {
+            Some(u) => format!("{text} {}", u.text),
+            None => text.clone(),
+        },
+        ExprKind::Name(id) => id.text.clone(),
+        ExprKind::Time => "t".into(),
+        ExprKind::Str(s) => format!("\"{s}\""),
+        ExprKind::Neg(a) => format!("-{}", expr_text(a)),
+        ExprKind::Binary { op, lhs, rhs } => {
+            let wrap = |x: &Expr| match x.kind {
+                ExprKind::Binary { .. } => format!("({})", expr_text(x)),
+                _ => expr_text(x),
+            };
+            let sep = if matches!(op, BinaryOp::Add | BinaryOp::Sub) { " " } else { "" };
+            format!("{}{sep}{}{sep}{}", wrap(lhs), op.symbol(), wrap(rhs))
+        }
+        ExprKind::Call { function, args } => format!(
+            "{}({})",
+            function.text,
+            args.iter()
+                .map(|a| match &a.name {
+                    Some(n) => format!("{} = {}", n.text, expr_text(&a.value)),
+                    None => expr_text(&a.value),
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        ExprKind::Field { base, field } => format!("{}.{}", expr_text(base), field.text),
+        ExprKind::Index { base, index } => format!("{}[{}]", expr_text(base), expr_text(index)),
+        ExprKind::List(items) => format!(
+            "[{}]",
+            items.iter().map(expr_text).collect::<Vec<_>>().join(", ")
+        ),
+        ExprKind::Port(p) => match &p.base {
+            ast::PortBase::Ground => "ground".into(),
+            ast::PortBase::Named(n) => format!("{}@…", n.text),
+        },
+    }
+}
+
+/// A CSV with a header naming units in brackets: `t [s], F [N]`.
+fn read_table(text: &str) -> Result<(Vec<f64>, Vec<f64>, Dim), String> {
+    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let header = lines.next().ok_or("the file is empty")?;
+    let cols: Vec<&str> = header.split(',').collect();
+    if cols.len() != 2 {
+        return Err("the header has two columns, e.g. `t [s], F [N]`".into());
+    }
+    let unit_of = |c: &str| -> Result<Quantity, String> {
+        let open = c.find('[').ok_or(format!("column `{}` has no unit in [ ]", c.trim()))?;
+        let close = c.find(']').ok_or(format!("column `{}` has no closing ]", c.trim()))?;
+        parse_unit(c[open + 1..close].trim()).map_err(|e| e.to_string())
+    };
+    let tu = unit_of(cols[0])?;
+    let vu = unit_of(cols[1])?;
+    if tu.dim != Dim::TIME {
+        return Err("the first column is time".into());
+    }
+    let mut times = Vec::new();
+    let mut values = Vec::new();
+    for (n, l) in lines.enumerate() {
+        let parts: Vec<&str> = l.split(',').collect();
+        if parts.len() != 2 {
+            return Err(format!("row {} has {} columns", n + 2, parts.len()));
+        }
+        let t: f64 = parts[0].trim().parse().map_err(|_| format!("row {}: not a number", n + 2))?;
+        let v: f64 = parts[1].trim().parse().map_err(|_| format!("row {}: not a number", n + 2))?;
+        let t = t * tu.value;
+        if times.last().is_some_and(|&p| t < p) {
+            return Err(format!("row {}: times must increase", n + 2));
+        }
+        times.push(t);
+        values.push(v * vu.value);
+    }
+    if times.is_empty() {
+        return Err("the file has no rows".into());
+    }
+    Ok((times, values, vu.dim))
+}

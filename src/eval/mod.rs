@@ -1,0 +1,12 @@
+//! Stage 2: AST -> Program. Parameters and element keys evaluated with units, names and keys
+//! checked, forward references resolved, cycles reported.
+
+pub mod error;
+pub mod evaluator;
+pub mod program;
+pub mod signal;
+
+pub use error::{EvalError, EvalWarning};
+pub use evaluator::{evaluate, expr_text, unit_label, EvalOptions, Evaluation, DEFAULT_G};
+pub use program::*;
+pub use signal::{Phasor, Signal, TypedSignal};

@@ -1,0 +1,358 @@
+//! What evaluation hands to the model stage: every statement with its expressions reduced to
+//! values with units, names checked, keys checked, spans kept.
+
+use super::signal::TypedSignal;
+use crate::syntax::{Ident, Path, Span};
+use crate::units::{Dim, Quantity};
+
+/// An evaluated value.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Value {
+    Quantity(Quantity),
+    Signal(TypedSignal),
+    /// A list whose elements share one dimension.
+    List(Vec<Quantity>),
+    Str(String),
+}
+
+impl Value {
+    pub fn describe(&self) -> String {
+        match self {
+            Value::Quantity(q) => crate::units::format_quantity(*q),
+            Value::Signal(s) => format!("a {} time function", s.signal.form()),
+            Value::List(items) => format!("a list of {}", items.len()),
+            Value::Str(_) => "a string".into(),
+        }
+    }
+
+    pub fn dim(&self) -> Option<Dim> {
+        match self {
+            Value::Quantity(q) => Some(q.dim),
+            Value::Signal(s) => Some(s.dim),
+            Value::List(items) => items.first().map(|q| q.dim),
+            Value::Str(_) => None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spanned<T> {
+    pub value: T,
+    pub span: Span,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ElementKind {
+    Mass,
+    Disk,
+    Bar,
+    Node,
+    Spring,
+    Damper,
+    Friction,
+    Force,
+    Moment,
+    Support,
+}
+
+impl ElementKind {
+    pub fn from_word(w: &str) -> Option<ElementKind> {
+        Some(match w {
+            "mass" => ElementKind::Mass,
+            "disk" => ElementKind::Disk,
+            "bar" => ElementKind::Bar,
+            "node" => ElementKind::Node,
+            "spring" => ElementKind::Spring,
+            "damper" => ElementKind::Damper,
+            "friction" => ElementKind::Friction,
+            "force" => ElementKind::Force,
+            "moment" => ElementKind::Moment,
+            "support" => ElementKind::Support,
+            _ => return None,
+        })
+    }
+
+    pub fn word(self) -> &'static str {
+        match self {
+            ElementKind::Mass => "mass",
+            ElementKind::Disk => "disk",
+            ElementKind::Bar => "bar",
+            ElementKind::Node => "node",
+            ElementKind::Spring => "spring",
+            ElementKind::Damper => "damper",
+            ElementKind::Friction => "friction",
+            ElementKind::Force => "force",
+            ElementKind::Moment => "moment",
+            ElementKind::Support => "support",
+        }
+    }
+
+    /// The keys a block of this kind may hold.
+    pub fn keys(self) -> &'static [&'static str] {
+        match self {
+            ElementKind::Mass => &["weight"],
+            ElementKind::Disk => &["radius"],
+            ElementKind::Bar => &["mass", "length", "pivot", "inertia", "cg"],
+            ElementKind::Spring => &["loss"],
+            ElementKind::Friction => &["force", "mu", "static", "normal"],
+            _ => &[],
+        }
+    }
+}
+
+/// A port with its position evaluated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PortRef {
+    /// `None` is `ground`.
+    pub base: Option<Ident>,
+    pub access: PortAccessRef,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum PortAccessRef {
+    Whole,
+    Field(Ident),
+    /// Signed position (the `-` of `P@-0.1 m` already applied), in its own units.
+    At(Spanned<Quantity>),
+}
+
+impl PortRef {
+    pub fn text(&self) -> String {
+        let base = self.base.as_ref().map_or("ground", |b| b.text.as_str());
+        match &self.access {
+            PortAccessRef::Whole => base.to_string(),
+            PortAccessRef::Field(f) => format!("{base}.{}", f.text),
+            PortAccessRef::At(q) => format!("{base}@{}", crate::units::format_quantity(q.value)),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum ConnectionRef {
+    Between(PortRef, PortRef),
+    On(PortRef),
+    At(PortRef),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ElementDef {
+    pub kind: ElementKind,
+    pub name: Ident,
+    pub value: Option<Spanned<Value>>,
+    pub params: Vec<(Ident, Spanned<Value>)>,
+    pub connection: Option<ConnectionRef>,
+    pub connection_span: Option<Span>,
+    pub span: Span,
+}
+
+impl ElementDef {
+    pub fn param(&self, key: &str) -> Option<&Spanned<Value>> {
+        self.params
+            .iter()
+            .find(|(k, _)| k.text == key)
+            .map(|(_, v)| v)
+    }
+}
+
+/// `constrain COORD = sum of coefficient * port`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConstraintDef {
+    pub coordinate: PortRef,
+    pub terms: Vec<(Quantity, PortRef)>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum ZetaSpec {
+    All(f64),
+    PerMode(Vec<f64>),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModalDampingDef {
+    pub zeta: ZetaSpec,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct RayleighDef {
+    /// 1/s
+    pub alpha: f64,
+    /// s
+    pub beta: f64,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct InitialDef {
+    pub coordinate: PortRef,
+    pub displacement: Option<Spanned<Quantity>>,
+    pub velocity: Option<Spanned<Quantity>>,
+    pub span: Span,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum AnalysisKind {
+    Modes,
+    Matrices,
+    Static,
+    Equivalent,
+    Harmonic,
+    Frf,
+    Transient,
+}
+
+impl AnalysisKind {
+    pub const ALL: &'static [AnalysisKind] = &[
+        AnalysisKind::Modes,
+        AnalysisKind::Matrices,
+        AnalysisKind::Static,
+        AnalysisKind::Equivalent,
+        AnalysisKind::Harmonic,
+        AnalysisKind::Frf,
+        AnalysisKind::Transient,
+    ];
+
+    pub fn word(self) -> &'static str {
+        match self {
+            AnalysisKind::Modes => "modes",
+            AnalysisKind::Matrices => "matrices",
+            AnalysisKind::Static => "static",
+            AnalysisKind::Equivalent => "equivalent",
+            AnalysisKind::Harmonic => "harmonic",
+            AnalysisKind::Frf => "frf",
+            AnalysisKind::Transient => "transient",
+        }
+    }
+
+    pub fn from_word(w: &str) -> Option<AnalysisKind> {
+        AnalysisKind::ALL.iter().copied().find(|k| k.word() == w)
+    }
+
+    /// Keys of the analysis block, and for each the option words it accepts (`None`: any
+    /// word is passed on, e.g. a coordinate name; `Some([])`: an expression only).
+    pub fn keys(self) -> &'static [(&'static str, Option<&'static [&'static str]>)] {
+        const NONE: Option<&[&str]> = Some(&[]);
+        match self {
+            AnalysisKind::Modes => &[("count", NONE), ("normalize", None)],
+            AnalysisKind::Matrices | AnalysisKind::Static | AnalysisKind::Equivalent => &[],
+            AnalysisKind::Harmonic => &[("frequency", NONE), ("times", NONE)],
+            AnalysisKind::Frf => &[
+                ("input", None),
+                ("output", None),
+                ("from", NONE),
+                ("to", NONE),
+                ("points", NONE),
+                (
+                    "quantity",
+                    Some(&["displacement", "velocity", "acceleration", "force"]),
+                ),
+                ("spacing", Some(&["linear", "log"])),
+            ],
+            AnalysisKind::Transient => &[
+                ("until", NONE),
+                ("step", NONE),
+                (
+                    "method",
+                    Some(&["exact", "newmark", "rk4", "euler", "trapezoid"]),
+                ),
+                ("hold", Some(&["constant", "linear", "midpoint"])),
+                ("times", NONE),
+                ("trace", Some(&["true", "false"])),
+            ],
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum OptionValue {
+    Word(Ident),
+    Value(Spanned<Value>),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnalysisDef {
+    pub kind: AnalysisKind,
+    pub kind_span: Span,
+    pub label: Option<String>,
+    /// 1-based among the analyses of this kind, in file order.
+    pub number: usize,
+    pub options: Vec<(Ident, OptionValue)>,
+    pub span: Span,
+}
+
+impl AnalysisDef {
+    pub fn option(&self, key: &str) -> Option<&OptionValue> {
+        self.options
+            .iter()
+            .find(|(k, _)| k.text == key)
+            .map(|(_, v)| v)
+    }
+
+    /// A short name for reports: `modes`, `modes 2`, `harmonic "run-up"`.
+    pub fn title(&self, several: bool) -> String {
+        match (&self.label, several) {
+            (Some(l), _) => format!("{} \"{l}\"", self.kind.word()),
+            (None, true) => format!("{} {}", self.kind.word(), self.number),
+            (None, false) => self.kind.word().to_string(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Tolerance {
+    /// Fraction of the expected value.
+    Relative(f64),
+    /// In the result's unit.
+    Absolute(Quantity),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExpectDef {
+    pub path: Path,
+    pub expected: Spanned<Quantity>,
+    pub tolerance: Tolerance,
+    pub tolerance_span: Option<Span>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShowDef {
+    pub items: Vec<(String, Spanned<Value>)>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct GravityDef {
+    /// m/s^2
+    pub g: f64,
+    /// Where `let g` set it, if it did.
+    pub set_at: Option<Span>,
+    pub along: Vec<PortRef>,
+    pub span: Option<Span>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Program {
+    pub title: Option<String>,
+    pub parameters: Vec<(Ident, Value)>,
+    pub elements: Vec<ElementDef>,
+    pub constraints: Vec<ConstraintDef>,
+    pub modal_damping: Option<ModalDampingDef>,
+    pub rayleigh: Option<RayleighDef>,
+    pub gravity: GravityDef,
+    pub initials: Vec<InitialDef>,
+    pub analyses: Vec<AnalysisDef>,
+    pub expects: Vec<ExpectDef>,
+    pub shows: Vec<ShowDef>,
+}
+
+impl Program {
+    pub fn parameter(&self, name: &str) -> Option<&Value> {
+        self.parameters
+            .iter()
+            .find(|(n, _)| n.text == name)
+            .map(|(_, v)| v)
+    }
+}

@@ -1,0 +1,194 @@
+//! Model diagnostics (`vib::model::*`): the equation graph cannot be built as written.
+
+use crate::syntax::Span;
+use miette::Diagnostic;
+use thiserror::Error;
+
+#[derive(Debug, Clone, PartialEq, Error, Diagnostic)]
+pub enum ModelError {
+    #[error("{what} must be positive")]
+    #[diagnostic(code(vib::model::non_positive_mass), help("an inertia is positive; remove the element if it is not there"))]
+    NonPositiveMass {
+        #[label("this is {value}")]
+        span: Span,
+        what: String,
+        value: String,
+    },
+
+    #[error("`{name}` is not a port")]
+    #[diagnostic(code(vib::model::not_a_port))]
+    NotAPort {
+        #[label("a {kind}, which has no coordinate")]
+        span: Span,
+        name: String,
+        kind: String,
+        #[help]
+        help: Option<String>,
+    },
+
+    #[error("unknown port `{name}`")]
+    #[diagnostic(code(vib::model::unknown_port))]
+    UnknownPort {
+        #[label("no element of that name")]
+        span: Span,
+        name: String,
+        #[help]
+        help: Option<String>,
+    },
+
+    #[error("{message}")]
+    #[diagnostic(code(vib::model::bad_port))]
+    BadPort {
+        #[label("{label}")]
+        span: Span,
+        message: String,
+        label: String,
+        #[help]
+        help: Option<String>,
+    },
+
+    #[error("`{name}` joins a translation and a rotation with no lever arm")]
+    #[diagnostic(code(vib::model::mixed_kinds))]
+    MixedKinds {
+        #[label("{from} moves in {from_kind}, {to} in {to_kind}")]
+        span: Span,
+        name: String,
+        from: String,
+        to: String,
+        from_kind: String,
+        to_kind: String,
+        #[help]
+        help: String,
+    },
+
+    #[error("node `{name}` has {count} connection{plural}")]
+    #[diagnostic(code(vib::model::dangling_node), help("a node joins at least two elements; connect it or remove it"))]
+    DanglingNode {
+        #[label("declared here")]
+        span: Span,
+        name: String,
+        count: usize,
+        plural: String,
+    },
+
+    #[error("the model has no inertia")]
+    #[diagnostic(code(vib::model::no_inertia), help("add a `mass`, `disk` or `bar` with mass; springs and dampers alone do not vibrate"))]
+    NoInertia {
+        #[label("first element")]
+        span: Span,
+    },
+
+    #[error("constraints form a cycle: {chain}")]
+    #[diagnostic(code(vib::model::constraint_cycle), help("each `constrain` eliminates its left coordinate; one of these must be left free"))]
+    ConstraintCycle {
+        #[label("this constraint is part of the cycle")]
+        span: Span,
+        chain: String,
+    },
+
+    #[error("`{name}` is constrained twice")]
+    #[diagnostic(code(vib::model::constrained_twice))]
+    ConstrainedTwice {
+        #[label("second constraint")]
+        span: Span,
+        name: String,
+        #[label("first constraint")]
+        first: Span,
+    },
+
+    #[error("`initial` on `{name}`, which a `constrain` eliminates")]
+    #[diagnostic(code(vib::model::initial_on_eliminated))]
+    InitialOnEliminated {
+        #[label("eliminated coordinate")]
+        span: Span,
+        name: String,
+        #[help]
+        help: String,
+    },
+
+    #[error("{message}")]
+    #[diagnostic(code(vib::model::missing))]
+    Missing {
+        #[label("{label}")]
+        span: Span,
+        message: String,
+        label: String,
+        #[help]
+        help: Option<String>,
+    },
+
+    #[error("{context}: expected {expected}, found {found}")]
+    #[diagnostic(code(vib::units::mismatch))]
+    Mismatch {
+        #[label("this is {found}")]
+        span: Span,
+        context: String,
+        expected: String,
+        found: String,
+        #[help]
+        help: Option<String>,
+    },
+
+    #[error("a weight where a mass is expected")]
+    #[diagnostic(code(vib::units::weight_for_mass))]
+    WeightForMass {
+        #[label("this is a force")]
+        span: Span,
+        #[help]
+        help: String,
+    },
+
+    #[error("{what} needs an angle unit")]
+    #[diagnostic(code(vib::units::angle_required))]
+    AngleRequired {
+        #[label("a plain number here")]
+        span: Span,
+        what: String,
+        #[help]
+        help: String,
+    },
+
+    #[error("position {value} is outside the bar `{name}` (0 to {length})")]
+    #[diagnostic(code(vib::model::outside_bar), help("positions are measured from end A, within the bar's length"))]
+    OutsideBar {
+        #[label("here")]
+        span: Span,
+        name: String,
+        value: String,
+        length: String,
+    },
+}
+
+#[derive(Debug, Clone, PartialEq, Error, Diagnostic)]
+pub enum ModelWarning {
+    #[error("spring `{name}` has stiffness {value}: the model may be unstable")]
+    #[diagnostic(
+        code(vib::model::non_positive_stiffness),
+        severity(Warning),
+        help("a zero or negative spring adds no restoring force; check its sign (the modes report flags an unstable mode)")
+    )]
+    NonPositiveStiffness {
+        #[label("not positive")]
+        span: Span,
+        name: String,
+        value: String,
+    },
+
+    #[error("damper `{name}` has a negative coefficient {value}")]
+    #[diagnostic(code(vib::model::negative_damping), severity(Warning), help("a negative damper feeds energy in"))]
+    NegativeDamping {
+        #[label("negative")]
+        span: Span,
+        name: String,
+        value: String,
+    },
+
+    #[error("`friction` makes the model nonlinear; {what} leaves `{name}` out")]
+    #[diagnostic(code(vib::model::friction_ignored), severity(Warning), help("Coulomb friction is analysed in the time domain (and by equivalent damping under harmonic load) in a later version"))]
+    FrictionIgnored {
+        #[label("left out")]
+        span: Span,
+        name: String,
+        what: String,
+    },
+}

@@ -1,0 +1,1492 @@
+//! The equation graph: coordinates are the nodes, elements the edges. Every port resolves
+//! to a linear combination of coordinates (plus, for a support, its prescribed motion).
+//!
+//! Sign conventions (language reference): a port's positive direction is that of its
+//! displacement expression; a spring between P and Q stretches by delta = u(Q) - u(P).
+
+use super::error::{ModelError, ModelWarning};
+use crate::eval::{
+    ConnectionRef, ElementDef, ElementKind, PortAccessRef, PortRef, Program, Spanned, TypedSignal,
+    Value,
+};
+use crate::suggest::closest;
+use crate::syntax::Span;
+use crate::units::{format_quantity, unit_string, Dim, Quantity};
+use serde::Serialize;
+use std::collections::HashMap;
+
+/// Index of a coordinate of the full (unconstrained) model. Not a bare usize across stages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct CoordId(pub u32);
+
+impl CoordId {
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CoordKind {
+    Translation,
+    Rotation,
+}
+
+impl CoordKind {
+    pub fn dim(self) -> Dim {
+        match self {
+            CoordKind::Translation => Dim::LENGTH,
+            CoordKind::Rotation => Dim::RADIAN,
+        }
+    }
+    pub fn word(self) -> &'static str {
+        match self {
+            CoordKind::Translation => "translation",
+            CoordKind::Rotation => "rotation",
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Coordinate {
+    pub name: String,
+    pub kind: CoordKind,
+    /// The element that owns it.
+    pub owner: String,
+    pub span: Span,
+    /// A `node` or a massless bar: no inertia of its own.
+    pub massless: bool,
+}
+
+/// A displacement: sum of coefficient * coordinate, plus coefficient * support motion.
+#[derive(Clone, Debug, PartialEq, Default, Serialize)]
+pub struct Lin {
+    pub terms: Vec<(CoordId, f64)>,
+    pub support: Option<(usize, f64)>,
+}
+
+impl Lin {
+    pub fn coord(c: CoordId) -> Lin {
+        Lin {
+            terms: vec![(c, 1.0)],
+            support: None,
+        }
+    }
+    pub fn scaled(&self, s: f64) -> Lin {
+        Lin {
+            terms: self.terms.iter().map(|&(c, k)| (c, k * s)).collect(),
+            support: self.support.map(|(i, k)| (i, k * s)),
+        }
+    }
+    /// self + s * other
+    pub fn add_scaled(&self, other: &Lin, s: f64) -> Lin {
+        let mut out = self.clone();
+        for &(c, k) in &other.terms {
+            match out.terms.iter_mut().find(|(d, _)| *d == c) {
+                Some(t) => t.1 += k * s,
+                None => out.terms.push((c, k * s)),
+            }
+        }
+        out.support = match (self.support, other.support) {
+            (None, None) => None,
+            (Some(a), None) => Some(a),
+            (None, Some((i, k))) => Some((i, k * s)),
+            (Some((i, a)), Some((j, b))) if i == j => Some((i, a + b * s)),
+            // Two different supports in one element's deflection: keep the first; the
+            // model stage refuses this case before it gets here.
+            (Some(a), Some(_)) => Some(a),
+        };
+        out.terms.retain(|(_, k)| *k != 0.0);
+        out
+    }
+    pub fn is_ground(&self) -> bool {
+        self.terms.is_empty() && self.support.is_none()
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PortKind {
+    Ground,
+    Translation,
+    Rotation,
+}
+
+impl PortKind {
+    fn of(k: CoordKind) -> PortKind {
+        match k {
+            CoordKind::Translation => PortKind::Translation,
+            CoordKind::Rotation => PortKind::Rotation,
+        }
+    }
+    pub fn word(self) -> &'static str {
+        match self {
+            PortKind::Ground => "ground",
+            PortKind::Translation => "translation",
+            PortKind::Rotation => "rotation",
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Port {
+    pub lin: Lin,
+    pub kind: PortKind,
+    pub text: String,
+    pub span: Span,
+}
+
+/// M += value * lin lin^T
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct InertiaStamp {
+    pub element: String,
+    pub span: Span,
+    pub value: f64,
+    /// kg for a translation, kg*m^2 for a rotation
+    pub kind: CoordKind,
+    pub lin: Lin,
+    /// How the value was made, for reports (e.g. "10 kg * (2 m)^2 / 12 + ...").
+    pub derivation: Option<String>,
+}
+
+/// An element acting along a deflection: a spring (K += k a a^T) or a damper (C += c a a^T).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Link {
+    pub element: String,
+    pub span: Span,
+    pub value: f64,
+    pub kind: CoordKind,
+    /// delta = u(to) - u(from)
+    pub delta: Lin,
+    /// Hysteretic loss factor (springs).
+    pub loss: f64,
+    pub from: String,
+    pub to: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Load {
+    pub element: String,
+    pub span: Span,
+    pub signal: TypedSignal,
+    pub kind: CoordKind,
+    /// The generalized force is signal * lin (virtual work).
+    pub on: Lin,
+    pub port: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Support {
+    pub name: String,
+    pub span: Span,
+    pub signal: TypedSignal,
+    pub kind: CoordKind,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Friction {
+    pub name: String,
+    pub span: Span,
+    pub delta: Lin,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Constraint {
+    pub coordinate: CoordId,
+    pub terms: Vec<(CoordId, f64)>,
+    pub span: Span,
+}
+
+/// The weight of a body, acting at its centre of mass.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Weight {
+    pub element: String,
+    pub mass: f64,
+    pub lin: Lin,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Initial {
+    pub coordinate: CoordId,
+    pub displacement: f64,
+    pub velocity: f64,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Model {
+    pub coordinates: Vec<Coordinate>,
+    pub inertias: Vec<InertiaStamp>,
+    pub springs: Vec<Link>,
+    pub dampers: Vec<Link>,
+    pub frictions: Vec<Friction>,
+    pub loads: Vec<Load>,
+    pub supports: Vec<Support>,
+    pub constraints: Vec<Constraint>,
+    pub weights: Vec<Weight>,
+    /// Coordinates listed in `gravity along`.
+    pub vertical: Vec<CoordId>,
+    pub g: f64,
+    pub g_set_in_file: bool,
+    /// Masses given by weight (name, weight N), for the report's statement of g.
+    pub from_weight: Vec<(String, f64)>,
+    pub initials: Vec<Initial>,
+    /// Connection count per coordinate (for the dangling-node check and `vib graph`).
+    pub edges: Vec<Edge>,
+}
+
+/// One edge of the graph, for `vib graph`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Edge {
+    pub element: String,
+    pub kind: String,
+    pub from: Vec<CoordId>,
+    pub to: Vec<CoordId>,
+    pub label: String,
+}
+
+pub struct Built {
+    pub model: Model,
+    pub errors: Vec<ModelError>,
+    pub warnings: Vec<ModelWarning>,
+}
+
+#[derive(Clone, Copy)]
+enum Owner {
+    Mass(CoordId),
+    CarriedMass,
+    Disk(CoordId, Option<f64>),
+    PivotBar {
+        angle: CoordId,
+        pivot: f64,
+        length: f64,
+    },
+    FreeBar {
+        x: CoordId,
+        angle: CoordId,
+        cg: f64,
+        length: f64,
+    },
+    Node(CoordId),
+    Support(usize),
+    Other,
+}
+
+struct Builder<'p> {
+    program: &'p Program,
+    model: Model,
+    owners: HashMap<String, (Owner, ElementKind)>,
+    errors: Vec<ModelError>,
+    warnings: Vec<ModelWarning>,
+    node_kinds: HashMap<CoordId, CoordKind>,
+}
+
+type R<T> = Result<T, ()>;
+
+pub fn build(program: &Program) -> Built {
+    let mut b = Builder {
+        program,
+        model: Model {
+            coordinates: Vec::new(),
+            inertias: Vec::new(),
+            springs: Vec::new(),
+            dampers: Vec::new(),
+            frictions: Vec::new(),
+            loads: Vec::new(),
+            supports: Vec::new(),
+            constraints: Vec::new(),
+            weights: Vec::new(),
+            vertical: Vec::new(),
+            g: program.gravity.g,
+            g_set_in_file: program.gravity.set_at.is_some(),
+            from_weight: Vec::new(),
+            initials: Vec::new(),
+            edges: Vec::new(),
+        },
+        owners: HashMap::new(),
+        errors: Vec::new(),
+        warnings: Vec::new(),
+        node_kinds: HashMap::new(),
+    };
+    b.bodies();
+    b.infer_node_kinds();
+    b.connections();
+    b.constraints();
+    b.gravity();
+    b.initials();
+    b.checks();
+    Built {
+        model: b.model,
+        errors: b.errors,
+        warnings: b.warnings,
+    }
+}
+
+fn slot_err(span: Span, what: &str, expected: Dim, found: Dim) -> ModelError {
+    if expected == Dim::MASS && found.same_ignoring_angles(Dim::FORCE) {
+        return ModelError::WeightForMass {
+            span,
+            help: "a weight is a force: write `mass NAME { weight = ... }`, or use `lbm` for pound-mass".into(),
+        };
+    }
+    ModelError::Mismatch {
+        span,
+        context: what.into(),
+        expected: crate::eval::unit_label(expected),
+        found: crate::eval::unit_label(found),
+        help: None,
+    }
+}
+
+const KG_M2: Dim = Dim::new(1, 2, 0, 0);
+
+impl Builder<'_> {
+    fn new_coord(&mut self, name: String, kind: CoordKind, owner: &str, span: Span, massless: bool) -> CoordId {
+        let id = CoordId(self.model.coordinates.len() as u32);
+        self.model.coordinates.push(Coordinate {
+            name,
+            kind,
+            owner: owner.to_string(),
+            span,
+            massless,
+        });
+        id
+    }
+
+    fn bind(&mut self, v: &Spanned<Value>, slot: Dim, what: &str) -> R<f64> {
+        match &v.value {
+            Value::Quantity(q) => match q.bind(slot) {
+                Ok(x) => Ok(x),
+                Err(_) => {
+                    self.errors.push(slot_err(v.span, what, slot, q.dim));
+                    Err(())
+                }
+            },
+            other => {
+                self.errors.push(ModelError::Mismatch {
+                    span: v.span,
+                    context: what.into(),
+                    expected: crate::eval::unit_label(slot),
+                    found: other.describe(),
+                    help: None,
+                });
+                Err(())
+            }
+        }
+    }
+
+    fn need<'a>(&mut self, e: &'a ElementDef, key: &str, help: &str) -> R<&'a Spanned<Value>> {
+        match e.param(key) {
+            Some(v) => Ok(v),
+            None => {
+                self.errors.push(ModelError::Missing {
+                    span: e.name.span,
+                    message: format!("`{} {}` needs `{key}`", e.kind.word(), e.name.text),
+                    label: format!("no `{key}`"),
+                    help: Some(help.into()),
+                });
+                Err(())
+            }
+        }
+    }
+
+    fn positive(&mut self, v: f64, span: Span, what: &str, dim: Dim) -> R<f64> {
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            self.errors.push(ModelError::NonPositiveMass {
+                span,
+                what: what.into(),
+                value: format_quantity(Quantity::new(v, dim)),
+            });
+            Err(())
+        }
+    }
+
+    /// Pass 1: every element that owns coordinates gets them, with its inertia.
+    fn bodies(&mut self) {
+        let program = self.program;
+        for e in &program.elements {
+            let name = e.name.text.clone();
+            let owner = match e.kind {
+                ElementKind::Mass => {
+                    if matches!(e.connection, Some(ConnectionRef::At(_))) {
+                        Owner::CarriedMass
+                    } else {
+                        let c = self.new_coord(name.clone(), CoordKind::Translation, &name, e.name.span, false);
+                        Owner::Mass(c)
+                    }
+                }
+                ElementKind::Disk => {
+                    let c = self.new_coord(name.clone(), CoordKind::Rotation, &name, e.name.span, false);
+                    let radius = e
+                        .param("radius")
+                        .and_then(|r| self.bind(r, Dim::LENGTH, "a disk radius").ok());
+                    if let Some(v) = &e.value {
+                        if let Ok(j) = self.bind(v, KG_M2, "a disk's moment of inertia") {
+                            if self.positive(j, v.span, "a disk's moment of inertia", KG_M2).is_ok() {
+                                self.model.inertias.push(InertiaStamp {
+                                    element: name.clone(),
+                                    span: v.span,
+                                    value: j,
+                                    kind: CoordKind::Rotation,
+                                    lin: Lin::coord(c),
+                                    derivation: None,
+                                });
+                            }
+                        }
+                    } else {
+                        self.errors.push(ModelError::Missing {
+                            span: e.name.span,
+                            message: format!("disk `{name}` needs its moment of inertia"),
+                            label: "no value".into(),
+                            help: Some(format!("e.g. `disk {name} = 0.5 kg*m^2`")),
+                        });
+                    }
+                    Owner::Disk(c, radius)
+                }
+                ElementKind::Bar => match self.bar(e) {
+                    Ok(o) => o,
+                    Err(()) => Owner::Other,
+                },
+                ElementKind::Node => {
+                    // Kind settled once connections are known; translation until then.
+                    let c = self.new_coord(name.clone(), CoordKind::Translation, &name, e.name.span, true);
+                    Owner::Node(c)
+                }
+                ElementKind::Support => {
+                    let i = self.model.supports.len();
+                    match &e.value {
+                        Some(v) => {
+                            let sig = match &v.value {
+                                Value::Signal(s) => Some(s.clone()),
+                                Value::Quantity(q) => Some(TypedSignal {
+                                    signal: crate::eval::Signal::Constant { value: q.value },
+                                    dim: q.dim,
+                                }),
+                                _ => None,
+                            };
+                            let kind = sig.as_ref().and_then(|s| {
+                                let one = Quantity::new(1.0, s.dim);
+                                if one.bind(Dim::LENGTH).is_ok() && !s.dim.without_angles().is_none() {
+                                    Some(CoordKind::Translation)
+                                } else if one.bind(Dim::RADIAN).is_ok() {
+                                    Some(CoordKind::Rotation)
+                                } else {
+                                    None
+                                }
+                            });
+                            match (sig, kind) {
+                                (Some(mut s), Some(kind)) => {
+                                    // Bring a rotation in cycles or degrees to radians.
+                                    let f = Quantity::new(1.0, s.dim).bind(kind.dim()).unwrap_or(1.0);
+                                    if f != 1.0 {
+                                        s.signal = crate::eval::Signal::Scaled { factor: f, signal: Box::new(s.signal) };
+                                    }
+                                    s.dim = kind.dim();
+                                    self.model.supports.push(Support {
+                                        name: name.clone(),
+                                        span: e.name.span,
+                                        signal: s,
+                                        kind,
+                                    });
+                                }
+                                (s, _) => {
+                                    self.errors.push(ModelError::Mismatch {
+                                        span: v.span,
+                                        context: "a support's motion".into(),
+                                        expected: "a displacement (`m`) or a rotation (`rad`)".into(),
+                                        found: s.map_or("not a time function".into(), |s| crate::eval::unit_label(s.dim)),
+                                        help: Some("e.g. `support base = harmonic(amplitude = 2 mm, frequency = 10 Hz)`".into()),
+                                    });
+                                }
+                            }
+                        }
+                        None => self.errors.push(ModelError::Missing {
+                            span: e.name.span,
+                            message: format!("support `{name}` needs its motion"),
+                            label: "no value".into(),
+                            help: Some(format!("e.g. `support {name} = harmonic(amplitude = 1 mm, frequency = 5 Hz)`")),
+                        }),
+                    }
+                    if self.model.supports.len() > i {
+                        Owner::Support(i)
+                    } else {
+                        Owner::Other
+                    }
+                }
+                _ => Owner::Other,
+            };
+            self.owners.insert(name, (owner, e.kind));
+        }
+    }
+
+    fn bar(&mut self, e: &ElementDef) -> R<Owner> {
+        let name = e.name.text.clone();
+        let help = "e.g. `bar AB { mass = 10 kg, length = 2 m, pivot = 0.5 m }`";
+        let mv = self.need(e, "mass", help)?;
+        let m = self.bind(mv, Dim::MASS, "a bar's mass")?;
+        if m < 0.0 {
+            self.errors.push(ModelError::NonPositiveMass {
+                span: mv.span,
+                what: "a bar's mass".into(),
+                value: format_quantity(Quantity::new(m, Dim::MASS)),
+            });
+            return Err(());
+        }
+        let lv = self.need(e, "length", help)?;
+        let l = self.bind(lv, Dim::LENGTH, "a bar's length")?;
+        self.positive(l, lv.span, "a bar's length", Dim::LENGTH)?;
+        let cg = match e.param("cg") {
+            Some(v) => {
+                let x = self.bind(v, Dim::LENGTH, "a bar's centre of mass")?;
+                self.within_bar(x, v.span, &name, l)?;
+                x
+            }
+            None => l / 2.0,
+        };
+        let (i_cg, i_text) = match e.param("inertia") {
+            Some(v) => {
+                let i = self.bind(v, KG_M2, "a bar's moment of inertia")?;
+                if i < 0.0 {
+                    self.positive(i, v.span, "a bar's moment of inertia", KG_M2)?;
+                }
+                (i, format_quantity(Quantity::new(i, KG_M2)))
+            }
+            None => (
+                m * l * l / 12.0,
+                format!(
+                    "{} * ({})^2 / 12",
+                    format_quantity(Quantity::new(m, Dim::MASS)),
+                    format_quantity(Quantity::new(l, Dim::LENGTH))
+                ),
+            ),
+        };
+        let massless = m == 0.0 && i_cg == 0.0;
+        match e.param("pivot") {
+            Some(pv) => {
+                let pivot = self.bind(pv, Dim::LENGTH, "a bar's pivot position")?;
+                self.within_bar(pivot, pv.span, &name, l)?;
+                let angle = self.new_coord(name.clone(), CoordKind::Rotation, &name, e.name.span, massless);
+                let arm = cg - pivot;
+                // Parallel-axis theorem: I_pivot = I_cg + m d^2.
+                let i_pivot = i_cg + m * arm * arm;
+                if i_pivot > 0.0 {
+                    let derivation = if arm != 0.0 {
+                        format!(
+                            "{i_text} + {} * ({})^2",
+                            format_quantity(Quantity::new(m, Dim::MASS)),
+                            format_quantity(Quantity::new(arm.abs(), Dim::LENGTH))
+                        )
+                    } else {
+                        i_text
+                    };
+                    self.model.inertias.push(InertiaStamp {
+                        element: name.clone(),
+                        span: e.name.span,
+                        value: i_pivot,
+                        kind: CoordKind::Rotation,
+                        lin: Lin::coord(angle),
+                        derivation: Some(derivation),
+                    });
+                }
+                if m > 0.0 {
+                    self.model.weights.push(Weight {
+                        element: name.clone(),
+                        mass: m,
+                        lin: Lin {
+                            terms: vec![(angle, arm)],
+                            support: None,
+                        },
+                    });
+                }
+                Ok(Owner::PivotBar { angle, pivot, length: l })
+            }
+            None => {
+                let x = self.new_coord(format!("{name}.x"), CoordKind::Translation, &name, e.name.span, m == 0.0);
+                let angle = self.new_coord(format!("{name}.angle"), CoordKind::Rotation, &name, e.name.span, i_cg == 0.0);
+                if m > 0.0 {
+                    self.model.inertias.push(InertiaStamp {
+                        element: name.clone(),
+                        span: e.name.span,
+                        value: m,
+                        kind: CoordKind::Translation,
+                        lin: Lin::coord(x),
+                        derivation: None,
+                    });
+                    self.model.weights.push(Weight {
+                        element: name.clone(),
+                        mass: m,
+                        lin: Lin::coord(x),
+                    });
+                }
+                if i_cg > 0.0 {
+                    self.model.inertias.push(InertiaStamp {
+                        element: name.clone(),
+                        span: e.name.span,
+                        value: i_cg,
+                        kind: CoordKind::Rotation,
+                        lin: Lin::coord(angle),
+                        derivation: Some(i_text),
+                    });
+                }
+                Ok(Owner::FreeBar { x, angle, cg, length: l })
+            }
+        }
+    }
+
+    fn within_bar(&mut self, x: f64, span: Span, name: &str, l: f64) -> R<()> {
+        if x < -1e-12 * l || x > l * (1.0 + 1e-12) {
+            self.errors.push(ModelError::OutsideBar {
+                span,
+                name: name.into(),
+                value: format_quantity(Quantity::new(x, Dim::LENGTH)),
+                length: format_quantity(Quantity::new(l, Dim::LENGTH)),
+            });
+            return Err(());
+        }
+        Ok(())
+    }
+
+    /// A node's kind comes from what connects to it.
+    fn infer_node_kinds(&mut self) {
+        let program = self.program;
+        for _ in 0..8 {
+            let mut changed = false;
+            for e in &program.elements {
+                if let Some(ConnectionRef::Between(a, b)) = &e.connection {
+                    let ka = self.peek_kind(a);
+                    let kb = self.peek_kind(b);
+                    for (p, other) in [(a, kb), (b, ka)] {
+                        if let (Some(c), Some(k)) = (self.node_of(p), other) {
+                            if !self.node_kinds.contains_key(&c) {
+                                self.node_kinds.insert(c, k);
+                                changed = true;
+                            }
+                        }
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        for (c, k) in self.node_kinds.clone() {
+            self.model.coordinates[c.index()].kind = k;
+        }
+    }
+
+    fn node_of(&self, p: &PortRef) -> Option<CoordId> {
+        let b = p.base.as_ref()?;
+        match self.owners.get(&b.text) {
+            Some((Owner::Node(c), _)) if matches!(p.access, PortAccessRef::Whole) => Some(*c),
+            _ => None,
+        }
+    }
+
+    fn peek_kind(&self, p: &PortRef) -> Option<CoordKind> {
+        let b = p.base.as_ref()?;
+        let (owner, _) = self.owners.get(&b.text)?;
+        match (owner, &p.access) {
+            (Owner::Node(c), PortAccessRef::Whole) => self.node_kinds.get(c).copied(),
+            (Owner::Mass(_), _) => Some(CoordKind::Translation),
+            (Owner::Disk(..), PortAccessRef::Whole) => Some(CoordKind::Rotation),
+            (Owner::Disk(..), _) => Some(CoordKind::Translation),
+            (Owner::PivotBar { .. } | Owner::FreeBar { .. }, PortAccessRef::At(_)) => Some(CoordKind::Translation),
+            (Owner::PivotBar { .. }, _) => Some(CoordKind::Rotation),
+            (Owner::FreeBar { .. }, PortAccessRef::Field(f)) if f.text == "x" => Some(CoordKind::Translation),
+            (Owner::FreeBar { .. }, _) => Some(CoordKind::Rotation),
+            (Owner::Support(i), _) => self.model.supports.get(*i).map(|s| s.kind),
+            _ => None,
+        }
+    }
+
+    fn position(&mut self, q: &Spanned<Quantity>) -> R<f64> {
+        match q.value.bind(Dim::LENGTH) {
+            Ok(x) => Ok(x),
+            Err(_) => {
+                self.errors.push(slot_err(q.span, "a position on a body", Dim::LENGTH, q.value.dim));
+                Err(())
+            }
+        }
+    }
+
+    /// Resolve a port to its displacement.
+    fn port(&mut self, p: &PortRef) -> R<Port> {
+        let text = p.text();
+        let Some(base) = &p.base else {
+            return Ok(Port {
+                lin: Lin::default(),
+                kind: PortKind::Ground,
+                text,
+                span: p.span,
+            });
+        };
+        let Some(&(owner, ekind)) = self.owners.get(&base.text) else {
+            let names: Vec<&str> = self.owners.keys().map(|s| s.as_str()).collect();
+            let help = closest(&base.text, &names).map(|s| format!("did you mean `{s}`?"));
+            let is_param = self.program.parameter(&base.text).is_some();
+            self.errors.push(ModelError::UnknownPort {
+                span: base.span,
+                name: base.text.clone(),
+                help: if is_param {
+                    Some(format!("`{}` is a parameter; a port is `ground`, a body, a node or a support", base.text))
+                } else {
+                    help
+                },
+            });
+            return Err(());
+        };
+        let bad_field = |s: &mut Self, f: &crate::syntax::Ident, allowed: &str| {
+            s.errors.push(ModelError::BadPort {
+                span: f.span,
+                message: format!("`{}` has no port `.{}`", base.text, f.text),
+                label: "unknown port".into(),
+                help: Some(allowed.into()),
+            });
+        };
+        let port = |lin: Lin, kind: PortKind| Port {
+            lin,
+            kind,
+            text: text.clone(),
+            span: p.span,
+        };
+        match owner {
+            Owner::Mass(c) => match &p.access {
+                PortAccessRef::Whole => Ok(port(Lin::coord(c), PortKind::Translation)),
+                PortAccessRef::Field(f) => {
+                    bad_field(self, f, &format!("a mass is a port itself: write `{}`", base.text));
+                    Err(())
+                }
+                PortAccessRef::At(q) => {
+                    self.errors.push(ModelError::BadPort {
+                        span: q.span,
+                        message: format!("a point mass `{}` has no points", base.text),
+                        label: "no `@` on a mass".into(),
+                        help: Some(format!("write `{}`", base.text)),
+                    });
+                    Err(())
+                }
+            },
+            Owner::Disk(c, radius) => match &p.access {
+                PortAccessRef::Whole => Ok(port(Lin::coord(c), PortKind::Rotation)),
+                PortAccessRef::At(q) => {
+                    let r = self.position(q)?;
+                    Ok(port(Lin { terms: vec![(c, r)], support: None }, PortKind::Translation))
+                }
+                PortAccessRef::Field(f) if f.text == "rim" => match radius {
+                    Some(r) => Ok(port(Lin { terms: vec![(c, r)], support: None }, PortKind::Translation)),
+                    None => {
+                        self.errors.push(ModelError::BadPort {
+                            span: f.span,
+                            message: format!("`{}.rim` needs the disk's radius", base.text),
+                            label: "no radius".into(),
+                            help: Some(format!("give `disk {} = ... {{ radius = ... }}`, or write `{}@0.1 m`", base.text, base.text)),
+                        });
+                        Err(())
+                    }
+                },
+                PortAccessRef::Field(f) if f.text == "angle" => Ok(port(Lin::coord(c), PortKind::Rotation)),
+                PortAccessRef::Field(f) => {
+                    bad_field(self, f, &format!("a disk's ports are `{0}`, `{0}.rim` and `{0}@r`", base.text));
+                    Err(())
+                }
+            },
+            Owner::PivotBar { angle, pivot, length } => match &p.access {
+                PortAccessRef::Whole => Ok(port(Lin::coord(angle), PortKind::Rotation)),
+                PortAccessRef::Field(f) if f.text == "angle" => Ok(port(Lin::coord(angle), PortKind::Rotation)),
+                PortAccessRef::At(q) => {
+                    let d = self.position(q)?;
+                    self.within_bar(d, q.span, &base.text, length)?;
+                    Ok(port(Lin { terms: vec![(angle, d - pivot)], support: None }, PortKind::Translation))
+                }
+                PortAccessRef::Field(f) => {
+                    bad_field(self, f, &format!("a pivoted bar turns about its pivot: its ports are `{0}` (the angle) and `{0}@d`", base.text));
+                    Err(())
+                }
+            },
+            Owner::FreeBar { x, angle, cg, length } => match &p.access {
+                PortAccessRef::Whole => {
+                    self.errors.push(ModelError::BadPort {
+                        span: p.span,
+                        message: format!("`{}` has two coordinates", base.text),
+                        label: "which one?".into(),
+                        help: Some(format!("write `{0}.x`, `{0}.angle`, or a point `{0}@d`", base.text)),
+                    });
+                    Err(())
+                }
+                PortAccessRef::Field(f) if f.text == "x" => Ok(port(Lin::coord(x), PortKind::Translation)),
+                PortAccessRef::Field(f) if f.text == "angle" => Ok(port(Lin::coord(angle), PortKind::Rotation)),
+                PortAccessRef::At(q) => {
+                    let d = self.position(q)?;
+                    self.within_bar(d, q.span, &base.text, length)?;
+                    Ok(port(
+                        Lin {
+                            terms: vec![(x, 1.0), (angle, d - cg)],
+                            support: None,
+                        },
+                        PortKind::Translation,
+                    ))
+                }
+                PortAccessRef::Field(f) => {
+                    bad_field(self, f, &format!("a free bar's ports are `{0}.x`, `{0}.angle` and `{0}@d`", base.text));
+                    Err(())
+                }
+            },
+            Owner::Node(c) => match &p.access {
+                PortAccessRef::Whole => {
+                    let k = self.model.coordinates[c.index()].kind;
+                    Ok(port(Lin::coord(c), PortKind::of(k)))
+                }
+                _ => {
+                    self.errors.push(ModelError::BadPort {
+                        span: p.span,
+                        message: format!("node `{}` is a single point", base.text),
+                        label: "no `.` or `@` on a node".into(),
+                        help: Some(format!("write `{}`", base.text)),
+                    });
+                    Err(())
+                }
+            },
+            Owner::Support(i) => {
+                let kind = self.model.supports[i].kind;
+                Ok(port(
+                    Lin {
+                        terms: Vec::new(),
+                        support: Some((i, 1.0)),
+                    },
+                    PortKind::of(kind),
+                ))
+            }
+            Owner::CarriedMass | Owner::Other => {
+                self.errors.push(ModelError::NotAPort {
+                    span: base.span,
+                    name: base.text.clone(),
+                    kind: if matches!(owner, Owner::CarriedMass) { "carried mass".into() } else { ekind.word().into() },
+                    help: Some(if matches!(owner, Owner::CarriedMass) {
+                        "a carried mass moves with the point it is `at`; connect to that point".into()
+                    } else {
+                        "ports are `ground`, masses, disks, bars (and their points), nodes and supports".into()
+                    }),
+                });
+                Err(())
+            }
+        }
+    }
+
+    fn coords_of(lin: &Lin) -> Vec<CoordId> {
+        lin.terms.iter().map(|(c, _)| *c).collect()
+    }
+
+    /// Pass 2: the edges.
+    fn connections(&mut self) {
+        let program = self.program;
+        for e in &program.elements {
+            let name = e.name.text.clone();
+            match e.kind {
+                ElementKind::Spring | ElementKind::Damper | ElementKind::Friction => {
+                    let Some(ConnectionRef::Between(a, b)) = &e.connection else {
+                        self.errors.push(ModelError::Missing {
+                            span: e.name.span,
+                            message: format!("{} `{name}` needs its two ends", e.kind.word()),
+                            label: "no `between P and Q`".into(),
+                            help: Some(format!("e.g. `{} {name} = ... between ground and m1`", e.kind.word())),
+                        });
+                        continue;
+                    };
+                    let (Ok(pa), Ok(pb)) = (self.port(a), self.port(b)) else { continue };
+                    if let (Some((i, _)), Some((j, _))) = (pa.lin.support, pb.lin.support) {
+                        if i != j {
+                            self.errors.push(ModelError::BadPort {
+                                span: e.connection_span.unwrap_or(e.name.span),
+                                message: "an element between two supports moves nothing".into(),
+                                label: "both ends prescribed".into(),
+                                help: None,
+                            });
+                            continue;
+                        }
+                    }
+                    let kind = match (pa.kind, pb.kind) {
+                        (PortKind::Ground, PortKind::Ground) => {
+                            self.errors.push(ModelError::BadPort {
+                                span: e.connection_span.unwrap_or(e.name.span),
+                                message: format!("`{name}` joins ground to ground"),
+                                label: "both ends fixed".into(),
+                                help: None,
+                            });
+                            continue;
+                        }
+                        (PortKind::Ground, k) | (k, PortKind::Ground) => k,
+                        (x, y) if x == y => x,
+                        (x, y) => {
+                            let (rot, trans) = if x == PortKind::Rotation { (&pa, &pb) } else { (&pb, &pa) };
+                            self.errors.push(ModelError::MixedKinds {
+                                span: e.connection_span.unwrap_or(e.name.span),
+                                name: name.clone(),
+                                from: pa.text.clone(),
+                                to: pb.text.clone(),
+                                from_kind: x.word().into(),
+                                to_kind: y.word().into(),
+                                help: format!(
+                                    "attach `{}` to a point of the rotating body at its lever arm, e.g. `{}@0.1 m`, so its rotation moves the point",
+                                    trans.text, rot.text.split(['.', '@']).next().unwrap_or("J")
+                                ),
+                            });
+                            continue;
+                        }
+                    };
+                    let ck = if kind == PortKind::Rotation { CoordKind::Rotation } else { CoordKind::Translation };
+                    let delta = pb.lin.add_scaled(&pa.lin, -1.0);
+                    self.model.edges.push(Edge {
+                        element: name.clone(),
+                        kind: e.kind.word().into(),
+                        from: Self::coords_of(&pa.lin),
+                        to: Self::coords_of(&pb.lin),
+                        label: String::new(),
+                    });
+                    match e.kind {
+                        ElementKind::Spring => {
+                            let slot = match ck {
+                                CoordKind::Translation => Dim::new(1, 0, -2, 0),
+                                CoordKind::Rotation => Dim::new(1, 2, -2, -1),
+                            };
+                            let Some(v) = &e.value else {
+                                self.missing_value(e, "stiffness", "2 kN/m");
+                                continue;
+                            };
+                            let Ok(k) = self.bind(v, slot, &format!("a {} spring's stiffness", ck.word())) else { continue };
+                            if k <= 0.0 {
+                                self.warnings.push(ModelWarning::NonPositiveStiffness {
+                                    span: v.span,
+                                    name: name.clone(),
+                                    value: format_quantity(Quantity::new(k, slot)),
+                                });
+                            }
+                            let loss = match e.param("loss") {
+                                Some(l) => match self.bind(l, Dim::NONE, "a loss factor") {
+                                    Ok(x) => x,
+                                    Err(()) => continue,
+                                },
+                                None => 0.0,
+                            };
+                            if let Some(last) = self.model.edges.last_mut() {
+                                last.label = format!("{name} = {}", format_quantity(Quantity::new(k, slot)));
+                            }
+                            self.model.springs.push(Link {
+                                element: name.clone(),
+                                span: v.span,
+                                value: k,
+                                kind: ck,
+                                delta,
+                                loss,
+                                from: pa.text.clone(),
+                                to: pb.text.clone(),
+                            });
+                        }
+                        ElementKind::Damper => {
+                            let slot = match ck {
+                                CoordKind::Translation => Dim::new(1, 0, -1, 0),
+                                CoordKind::Rotation => Dim::new(1, 2, -1, -1),
+                            };
+                            let Some(v) = &e.value else {
+                                self.missing_value(e, "coefficient", "50 N*s/m");
+                                continue;
+                            };
+                            let Ok(c) = self.bind(v, slot, &format!("a {} damper's coefficient", ck.word())) else { continue };
+                            if c < 0.0 {
+                                self.warnings.push(ModelWarning::NegativeDamping {
+                                    span: v.span,
+                                    name: name.clone(),
+                                    value: format_quantity(Quantity::new(c, slot)),
+                                });
+                            }
+                            if let Some(last) = self.model.edges.last_mut() {
+                                last.label = format!("{name} = {}", format_quantity(Quantity::new(c, slot)));
+                            }
+                            self.model.dampers.push(Link {
+                                element: name.clone(),
+                                span: v.span,
+                                value: c,
+                                kind: ck,
+                                delta,
+                                loss: 0.0,
+                                from: pa.text.clone(),
+                                to: pb.text.clone(),
+                            });
+                        }
+                        _ => {
+                            if self.friction_params(e).is_ok() {
+                                if let Some(last) = self.model.edges.last_mut() {
+                                    last.label = format!("{name} (friction)");
+                                }
+                                self.model.frictions.push(Friction {
+                                    name: name.clone(),
+                                    span: e.name.span,
+                                    delta,
+                                });
+                            }
+                        }
+                    }
+                }
+                ElementKind::Force | ElementKind::Moment => {
+                    let Some(ConnectionRef::On(p)) = &e.connection else {
+                        self.errors.push(ModelError::Missing {
+                            span: e.name.span,
+                            message: format!("{} `{name}` needs the port it acts on", e.kind.word()),
+                            label: "no `on PORT`".into(),
+                            help: Some(format!("e.g. `{} {name} = ... on m1`", e.kind.word())),
+                        });
+                        continue;
+                    };
+                    let Ok(port) = self.port(p) else { continue };
+                    let want = if e.kind == ElementKind::Force { PortKind::Translation } else { PortKind::Rotation };
+                    if port.kind != want {
+                        self.errors.push(ModelError::BadPort {
+                            span: p.span,
+                            message: format!("a {} acts on a {}", e.kind.word(), want.word()),
+                            label: format!("this port is a {}", port.kind.word()),
+                            help: Some(if e.kind == ElementKind::Force {
+                                "use `moment` on a rotation, or a point of the body (`AB@d`, `J1@r`)".into()
+                            } else {
+                                "use `force` on a translation".into()
+                            }),
+                        });
+                        continue;
+                    }
+                    if port.lin.support.is_some() {
+                        self.errors.push(ModelError::BadPort {
+                            span: p.span,
+                            message: "a load on a support does nothing: its motion is prescribed".into(),
+                            label: "a support".into(),
+                            help: None,
+                        });
+                        continue;
+                    }
+                    let Some(v) = &e.value else {
+                        self.missing_value(e, "time function", "harmonic(amplitude = 100 N, frequency = 10 Hz)");
+                        continue;
+                    };
+                    let slot = if e.kind == ElementKind::Force { Dim::FORCE } else { Dim::new(1, 2, -2, 0) };
+                    let signal = match &v.value {
+                        Value::Signal(s) => s.clone(),
+                        Value::Quantity(q) => TypedSignal {
+                            signal: crate::eval::Signal::Constant { value: q.value },
+                            dim: q.dim,
+                        },
+                        other => {
+                            self.errors.push(ModelError::Mismatch {
+                                span: v.span,
+                                context: format!("a {}", e.kind.word()),
+                                expected: crate::eval::unit_label(slot),
+                                found: other.describe(),
+                                help: None,
+                            });
+                            continue;
+                        }
+                    };
+                    let Ok(f) = Quantity::new(1.0, signal.dim).bind(slot) else {
+                        self.errors.push(slot_err(v.span, &format!("a {}", e.kind.word()), slot, signal.dim));
+                        continue;
+                    };
+                    let mut signal = signal;
+                    if f != 1.0 {
+                        signal.signal = crate::eval::Signal::Scaled { factor: f, signal: Box::new(signal.signal) };
+                    }
+                    signal.dim = slot;
+                    self.model.edges.push(Edge {
+                        element: name.clone(),
+                        kind: e.kind.word().into(),
+                        from: Vec::new(),
+                        to: Self::coords_of(&port.lin),
+                        label: format!("{name} ({})", signal.signal.form()),
+                    });
+                    self.model.loads.push(Load {
+                        element: name.clone(),
+                        span: v.span,
+                        signal,
+                        kind: if e.kind == ElementKind::Force { CoordKind::Translation } else { CoordKind::Rotation },
+                        on: port.lin,
+                        port: port.text,
+                    });
+                }
+                ElementKind::Mass => {
+                    let m = match (&e.value, e.param("weight")) {
+                        (Some(v), None) => {
+                            let Ok(m) = self.bind(v, Dim::MASS, "a mass") else { continue };
+                            let Ok(m) = self.positive(m, v.span, "a mass", Dim::MASS) else { continue };
+                            m
+                        }
+                        (None, Some(w)) => {
+                            let Ok(wv) = self.bind(w, Dim::FORCE, "a weight") else { continue };
+                            let Ok(wv) = self.positive(wv, w.span, "a weight", Dim::FORCE) else { continue };
+                            self.model.from_weight.push((name.clone(), wv));
+                            wv / self.model.g
+                        }
+                        (Some(v), Some(_)) => {
+                            self.errors.push(ModelError::BadPort {
+                                span: v.span,
+                                message: "a mass is given by value or by weight, not both".into(),
+                                label: "value".into(),
+                                help: Some("keep one".into()),
+                            });
+                            continue;
+                        }
+                        (None, None) => {
+                            self.missing_value(e, "mass", "2 kg");
+                            continue;
+                        }
+                    };
+                    let (lin, kind) = match (&e.connection, self.owners.get(&name).map(|o| o.0)) {
+                        (Some(ConnectionRef::At(p)), _) => {
+                            let Ok(port) = self.port(p) else { continue };
+                            if port.kind != PortKind::Translation || port.lin.support.is_some() {
+                                self.errors.push(ModelError::BadPort {
+                                    span: p.span,
+                                    message: "a carried mass rides on a point of a body".into(),
+                                    label: format!("this is a {}", if port.lin.support.is_some() { "support" } else { port.kind.word() }),
+                                    help: Some("e.g. `mass m = 2 kg at AB@0.3 m`".into()),
+                                });
+                                continue;
+                            }
+                            self.model.edges.push(Edge {
+                                element: name.clone(),
+                                kind: "carried mass".into(),
+                                from: Vec::new(),
+                                to: Self::coords_of(&port.lin),
+                                label: name.clone(),
+                            });
+                            (port.lin, CoordKind::Translation)
+                        }
+                        (None, Some(Owner::Mass(c))) => (Lin::coord(c), CoordKind::Translation),
+                        (Some(c), _) => {
+                            let span = match c {
+                                ConnectionRef::Between(p, _) | ConnectionRef::On(p) | ConnectionRef::At(p) => p.span,
+                            };
+                            self.errors.push(ModelError::BadPort {
+                                span,
+                                message: "a mass is free (its own coordinate) or `at` a point".into(),
+                                label: "not allowed here".into(),
+                                help: Some(format!("write `mass {name} = ...` or `mass {name} = ... at AB@d`")),
+                            });
+                            continue;
+                        }
+                        _ => continue,
+                    };
+                    self.model.weights.push(Weight {
+                        element: name.clone(),
+                        mass: m,
+                        lin: lin.clone(),
+                    });
+                    self.model.inertias.push(InertiaStamp {
+                        element: name.clone(),
+                        span: e.value.as_ref().map_or(e.name.span, |v| v.span),
+                        value: m,
+                        kind,
+                        lin,
+                        derivation: None,
+                    });
+                }
+                _ => {
+                    if let Some(c) = &e.connection {
+                        if !matches!(e.kind, ElementKind::Mass) {
+                            let span = e.connection_span.unwrap_or(e.name.span);
+                            let _ = c;
+                            self.errors.push(ModelError::BadPort {
+                                span,
+                                message: format!("a {} takes no connection", e.kind.word()),
+                                label: "not allowed here".into(),
+                                help: None,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn missing_value(&mut self, e: &ElementDef, what: &str, example: &str) {
+        self.errors.push(ModelError::Missing {
+            span: e.name.span,
+            message: format!("{} `{}` needs its {what}", e.kind.word(), e.name.text),
+            label: "no value".into(),
+            help: Some(format!("e.g. `{} {} = {example} ...`", e.kind.word(), e.name.text)),
+        });
+    }
+
+    fn friction_params(&mut self, e: &ElementDef) -> R<()> {
+        match (e.param("force"), e.param("mu")) {
+            (Some(f), None) => {
+                self.bind(f, Dim::FORCE, "a friction force")?;
+            }
+            (None, Some(mu)) => {
+                self.bind(mu, Dim::NONE, "a friction coefficient")?;
+                if let Some(s) = e.param("static") {
+                    self.bind(s, Dim::NONE, "a static friction coefficient")?;
+                }
+                if let Some(n) = e.param("normal") {
+                    self.bind(n, Dim::FORCE, "a normal force")?;
+                }
+            }
+            _ => {
+                self.errors.push(ModelError::Missing {
+                    span: e.name.span,
+                    message: format!("friction `{}` needs `force` or `mu`", e.name.text),
+                    label: "one of them".into(),
+                    help: Some("e.g. `friction f { mu = 0.1 } between ground and m` or `{ force = 9.81 N }`".into()),
+                });
+                return Err(());
+            }
+        }
+        Ok(())
+    }
+
+    fn single_coord(&mut self, p: &PortRef, what: &str) -> R<CoordId> {
+        let port = self.port(p)?;
+        match (port.lin.terms.as_slice(), port.lin.support) {
+            ([(c, k)], None) if *k == 1.0 => Ok(*c),
+            _ => {
+                self.errors.push(ModelError::BadPort {
+                    span: p.span,
+                    message: format!("{what} names one coordinate"),
+                    label: "not a coordinate".into(),
+                    help: Some("a coordinate is a mass, a disk, a pivoted bar, `AB.x`, `AB.angle` or a node".into()),
+                });
+                Err(())
+            }
+        }
+    }
+
+    fn constraints(&mut self) {
+        let program = self.program;
+        let mut seen: HashMap<CoordId, Span> = HashMap::new();
+        for c in &program.constraints {
+            let Ok(left) = self.single_coord(&c.coordinate, "the left side of `constrain`") else { continue };
+            let left_kind = self.model.coordinates[left.index()].kind;
+            let mut lin = Lin::default();
+            let mut ok = true;
+            for (coef, p) in &c.terms {
+                let Ok(port) = self.port(p) else {
+                    ok = false;
+                    continue;
+                };
+                if port.lin.support.is_some() || port.kind == PortKind::Ground {
+                    self.errors.push(ModelError::BadPort {
+                        span: p.span,
+                        message: "a constraint ties coordinates".into(),
+                        label: format!("this is {}", if port.kind == PortKind::Ground { "ground" } else { "a support" }),
+                        help: Some("a fixed coordinate is simply not declared; a moving one is a `support`".into()),
+                    });
+                    ok = false;
+                    continue;
+                }
+                let port_dim = if port.kind == PortKind::Rotation { Dim::RADIAN } else { Dim::LENGTH };
+                let term = Quantity::new(coef.value, coef.dim.mul(port_dim));
+                match term.bind(left_kind.dim()) {
+                    Ok(k) => lin = lin.add_scaled(&port.lin, k),
+                    Err(_) => {
+                        self.errors.push(slot_err(
+                            p.span,
+                            &format!("a term of the constraint on `{}`", self.model.coordinates[left.index()].name),
+                            left_kind.dim(),
+                            term.dim,
+                        ));
+                        ok = false;
+                    }
+                }
+            }
+            if !ok {
+                continue;
+            }
+            if let Some(&first) = seen.get(&left) {
+                self.errors.push(ModelError::ConstrainedTwice {
+                    span: c.span,
+                    name: self.model.coordinates[left.index()].name.clone(),
+                    first,
+                });
+                continue;
+            }
+            if lin.terms.iter().any(|(x, _)| *x == left) {
+                self.errors.push(ModelError::ConstraintCycle {
+                    span: c.span,
+                    chain: format!("`{0}` -> `{0}`", self.model.coordinates[left.index()].name),
+                });
+                continue;
+            }
+            seen.insert(left, c.span);
+            self.model.edges.push(Edge {
+                element: format!("constrain {}", self.model.coordinates[left.index()].name),
+                kind: "constraint".into(),
+                from: vec![left],
+                to: Self::coords_of(&lin),
+                label: "constrain".into(),
+            });
+            self.model.constraints.push(Constraint {
+                coordinate: left,
+                terms: lin.terms,
+                span: c.span,
+            });
+        }
+        self.constraint_cycles();
+    }
+
+    fn constraint_cycles(&mut self) {
+        let by_left: HashMap<CoordId, usize> = self
+            .model
+            .constraints
+            .iter()
+            .enumerate()
+            .map(|(i, c)| (c.coordinate, i))
+            .collect();
+        let n = self.model.constraints.len();
+        let mut state = vec![0u8; n]; // 0 new, 1 on stack, 2 done
+        let mut bad = vec![false; n];
+        for start in 0..n {
+            if state[start] != 0 {
+                continue;
+            }
+            // Iterative DFS keeping the path, so the cycle can be named.
+            let mut path: Vec<(usize, usize)> = vec![(start, 0)];
+            state[start] = 1;
+            while let Some(&mut (node, ref mut next)) = path.last_mut() {
+                let terms = &self.model.constraints[node].terms;
+                if *next < terms.len() {
+                    let dep = terms[*next].0;
+                    *next += 1;
+                    if let Some(&j) = by_left.get(&dep) {
+                        if state[j] == 1 {
+                            let from = path.iter().position(|(x, _)| *x == j).unwrap_or(0);
+                            let mut names: Vec<String> = path[from..]
+                                .iter()
+                                .map(|(x, _)| format!("`{}`", self.model.coordinates[self.model.constraints[*x].coordinate.index()].name))
+                                .collect();
+                            names.push(names[0].clone());
+                            if !bad[j] {
+                                self.errors.push(ModelError::ConstraintCycle {
+                                    span: self.model.constraints[j].span,
+                                    chain: names.join(" -> "),
+                                });
+                            }
+                            for (x, _) in &path[from..] {
+                                bad[*x] = true;
+                            }
+                        } else if state[j] == 0 {
+                            state[j] = 1;
+                            path.push((j, 0));
+                        }
+                    }
+                } else {
+                    state[node] = 2;
+                    path.pop();
+                }
+            }
+        }
+        if bad.iter().any(|b| *b) {
+            let mut i = 0;
+            self.model.constraints.retain(|_| {
+                let keep = !bad[i];
+                i += 1;
+                keep
+            });
+        }
+    }
+
+    fn gravity(&mut self) {
+        let program = self.program;
+        for p in &program.gravity.along {
+            if let Ok(c) = self.single_coord(p, "`gravity along`") {
+                self.model.vertical.push(c);
+            }
+        }
+    }
+
+    fn initials(&mut self) {
+        let program = self.program;
+        for i in &program.initials {
+            let Ok(c) = self.single_coord(&i.coordinate, "`initial`") else { continue };
+            let coord = &self.model.coordinates[c.index()];
+            let kind = coord.kind;
+            if let Some(con) = self.model.constraints.iter().find(|x| x.coordinate == c) {
+                let by: Vec<String> = con
+                    .terms
+                    .iter()
+                    .map(|(d, _)| format!("`{}`", self.model.coordinates[d.index()].name))
+                    .collect();
+                self.errors.push(ModelError::InitialOnEliminated {
+                    span: i.coordinate.span,
+                    name: coord.name.clone(),
+                    help: format!("give the initial condition on {} instead", by.join(" or ")),
+                });
+                continue;
+            }
+            let mut x0 = 0.0;
+            let mut v0 = 0.0;
+            if let Some(d) = &i.displacement {
+                if kind == CoordKind::Rotation && !d.value.dim.has_angle() && d.value.value != 0.0 {
+                    self.errors.push(ModelError::AngleRequired {
+                        span: d.span,
+                        what: format!("the initial displacement of rotation `{}`", coord.name),
+                        help: "write e.g. `displacement = 2 deg` or `0.01 rad`".into(),
+                    });
+                    continue;
+                }
+                match d.value.bind(kind.dim()) {
+                    Ok(x) => x0 = x,
+                    Err(_) => {
+                        self.errors.push(slot_err(d.span, "an initial displacement", kind.dim(), d.value.dim));
+                        continue;
+                    }
+                }
+            }
+            if let Some(v) = &i.velocity {
+                let slot = kind.dim().div(Dim::TIME);
+                match v.value.bind(slot) {
+                    Ok(x) => v0 = x,
+                    Err(_) => {
+                        self.errors.push(slot_err(v.span, "an initial velocity", slot, v.value.dim));
+                        continue;
+                    }
+                }
+            }
+            self.model.initials.push(Initial {
+                coordinate: c,
+                displacement: x0,
+                velocity: v0,
+                span: i.span,
+            });
+        }
+    }
+
+    fn checks(&mut self) {
+        // Dangling nodes: a node joins at least two elements (a constraint counts as one).
+        let mut count = vec![0usize; self.model.coordinates.len()];
+        for e in &self.model.edges {
+            let mut touched: Vec<CoordId> = e.from.iter().chain(e.to.iter()).copied().collect();
+            touched.sort();
+            touched.dedup();
+            for c in touched {
+                count[c.index()] += 1;
+            }
+        }
+        for (i, c) in self.model.coordinates.iter().enumerate() {
+            let is_node = matches!(self.owners.get(&c.owner), Some((Owner::Node(_), _)));
+            if is_node && count[i] < 2 {
+                self.errors.push(ModelError::DanglingNode {
+                    span: c.span,
+                    name: c.name.clone(),
+                    count: count[i],
+                    plural: if count[i] == 1 { String::new() } else { "s".into() },
+                });
+            }
+        }
+        let any_inertia = !self.model.inertias.is_empty();
+        let any_body = self.program.elements.iter().any(|e| {
+            matches!(e.kind, ElementKind::Mass | ElementKind::Disk | ElementKind::Bar)
+        });
+        if !any_inertia && !self.program.elements.is_empty() && (!any_body || self.errors.is_empty()) {
+            self.errors.push(ModelError::NoInertia {
+                span: self.program.elements[0].name.span,
+            });
+        }
+        let _ = unit_string;
+    }
+}

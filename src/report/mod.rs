@@ -1,0 +1,8 @@
+//! Stage 6: reports. Text, JSON and DOT from the analyses' result values; diagnostics
+//! rendered with miette.
+
+pub mod diagnostics;
+pub mod dot;
+pub mod json;
+pub mod table;
+pub mod text;

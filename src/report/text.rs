@@ -1,0 +1,390 @@
+//! The text report: 4 significant figures, units on every number, the normalization stated
+//! on every mode table, residuals as bounds.
+
+use super::table::Table;
+use crate::analysis::equivalent::{Contribution, EquivalentResult};
+use crate::analysis::harmonic::HarmonicResult;
+use crate::analysis::matrices::{entry_dim, MatricesResult};
+use crate::analysis::modes::{DampingForm, ModesResult};
+use crate::analysis::statics::StaticResult;
+use crate::analysis::Output;
+use crate::driver::Outcome;
+use crate::model::CoordKind;
+use crate::units::{format_quantity, format_sig, unit_string, Dim, Quantity};
+use std::fmt::Write;
+
+const SIG: usize = 4;
+
+fn q(v: f64, d: Dim) -> String {
+    format_quantity(Quantity::new(v, d))
+}
+
+fn num(v: f64) -> String {
+    format_sig(v, SIG)
+}
+
+/// A residual as a bound, so reports do not churn on the last bits.
+pub fn residual_bound(r: f64) -> String {
+    for e in [-14, -13, -12, -11, -10, -9, -8, -7, -6] {
+        if r < 10f64.powi(e) {
+            return format!("< 1e{e}");
+        }
+    }
+    format_sig(r, 2)
+}
+
+pub fn render(out: &Outcome) -> String {
+    let mut s = String::new();
+    let Some(program) = &out.program else { return s };
+    if let Some(t) = &program.title {
+        let _ = writeln!(s, "model \"{t}\"");
+    }
+    if let Some(a) = &out.assembled {
+        let coords: Vec<String> = a
+            .dofs
+            .iter()
+            .map(|d| format!("{} ({})", d.name, d.kind.word()))
+            .collect();
+        let _ = writeln!(
+            s,
+            "{} coordinate{}: {}",
+            coords.len(),
+            if coords.len() == 1 { "" } else { "s" },
+            coords.join(", ")
+        );
+        if let Some(t) = &a.transformation {
+            let _ = writeln!(s, "eliminated by constrain: {}", t.eliminated.join(", "));
+        }
+        if let Some(m) = &out.model {
+            if !m.from_weight.is_empty() {
+                let list: Vec<String> = m
+                    .from_weight
+                    .iter()
+                    .map(|(n, w)| format!("{n} = {} / g = {}", q(*w, Dim::FORCE), q(w / m.g, Dim::MASS)))
+                    .collect();
+                let _ = writeln!(
+                    s,
+                    "masses from weight with g = {}{}: {}",
+                    q(m.g, Dim::new(0, 1, -2, 0)),
+                    if m.g_set_in_file { " (set in the file)" } else { "" },
+                    list.join(", ")
+                );
+            }
+        }
+    }
+    for show in &program.shows {
+        for (text, v) in &show.items {
+            let _ = writeln!(s, "show {text} = {}", v.value.describe());
+        }
+    }
+    for run in &out.runs {
+        s.push('\n');
+        let _ = writeln!(s, "== {} ==", run.title);
+        match &run.output {
+            Output::Modes(r) => modes(&mut s, r),
+            Output::Matrices(r) => matrices(&mut s, r),
+            Output::Static(r) => statics(&mut s, r),
+            Output::Equivalent(r) => equivalent(&mut s, r),
+            Output::Harmonic(r) => harmonic(&mut s, r),
+        }
+        for u in &run.untrusted {
+            let _ = writeln!(s, "  NOT TRUSTED: {u}");
+        }
+    }
+    if !out.expects.is_empty() {
+        s.push('\n');
+        let _ = writeln!(s, "== expect ==");
+        for e in &out.expects {
+            let _ = writeln!(
+                s,
+                "  {} {} = {} (expected {} within {})",
+                if e.passed { "ok  " } else { "FAIL" },
+                e.path,
+                q(e.actual, e.dim),
+                q(e.expected, e.dim),
+                e.tolerance
+            );
+        }
+        let failed = out.failed_expects();
+        let _ = writeln!(s, "  {} passed, {} failed", out.expects.len() - failed, failed);
+    }
+    s
+}
+
+fn modes(s: &mut String, r: &ModesResult) {
+    let mut t = Table::new(vec![
+        vec!["mode".into(), "w".into(), "f".into(), "period".into(), "w^2".into(), "".into()],
+        vec!["".into(), "rad/s".into(), "Hz".into(), "s".into(), "rad^2/s^2".into(), "".into()],
+    ]);
+    for (i, m) in r.modes.iter().enumerate() {
+        let note = if m.rigid {
+            "rigid-body".to_string()
+        } else if let Some(g) = m.growth {
+            format!("unstable, grows as e^({} t)", num(g))
+        } else {
+            String::new()
+        };
+        let (w, f, p) = if m.omega > 0.0 {
+            (num(m.omega), num(m.omega / (2.0 * std::f64::consts::PI)), num(2.0 * std::f64::consts::PI / m.omega))
+        } else {
+            ("0".into(), "0".into(), if m.growth.is_some() { "-".into() } else { "inf".into() })
+        };
+        t.row(vec![format!("{}", i + 1), w, f, p, num(m.omega2), note]);
+    }
+    s.push_str(&t.render("  "));
+    let _ = writeln!(s, "  mode shapes ({}):", r.normalization.describe());
+    let mut header = vec!["coordinate".to_string()];
+    header.extend((1..=r.modes.len()).map(|i| format!("{i}")));
+    let mut t = Table::new(vec![header]);
+    for (ci, c) in r.coordinates.iter().enumerate() {
+        let mut row = vec![format!("{c} ({})", if r.kinds[ci] == CoordKind::Rotation { "rad" } else { "m" })];
+        for m in &r.modes {
+            let v = m.shape[ci];
+            let largest = m.shape.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            row.push(if v.abs() <= 1e-9 * largest { "0".into() } else { num(v) });
+        }
+        t.row(row);
+    }
+    s.push_str(&t.render("  "));
+    match &r.damping {
+        DampingForm::None => {}
+        DampingForm::Proportional(src) => {
+            let _ = writeln!(s, "  damping (proportional, from {src}):");
+            let mut t = Table::new(vec![
+                vec!["mode".into(), "zeta".into(), "w_d".into()],
+                vec!["".into(), "".into(), "rad/s".into()],
+            ]);
+            for (i, m) in r.modes.iter().enumerate() {
+                t.row(vec![
+                    format!("{}", i + 1),
+                    m.zeta.map_or("-".into(), num),
+                    m.damped.map_or("-".into(), |w| if m.zeta.is_some_and(|z| z >= 1.0) { "overdamped".into() } else { num(w) }),
+                ]);
+            }
+            s.push_str(&t.render("  "));
+        }
+        DampingForm::General => {
+            let _ = writeln!(s, "  damping (non-proportional: state-space eigenvalues s = -zeta w_n +- i w_d, state [x, x']):");
+            let mut t = Table::new(vec![
+                vec!["mode".into(), "w_n".into(), "zeta".into(), "w_d".into(), "decay".into()],
+                vec!["".into(), "rad/s".into(), "".into(), "rad/s".into(), "1/s".into()],
+            ]);
+            for (i, d) in r.damped.iter().enumerate() {
+                t.row(vec![format!("{}", i + 1), num(d.omega_n), num(d.zeta), num(d.omega_d), num(d.decay)]);
+            }
+            s.push_str(&t.render("  "));
+            if !r.real_roots.is_empty() {
+                let roots: Vec<String> = r.real_roots.iter().map(|x| num(*x)).collect();
+                let _ = writeln!(s, "  non-oscillating roots (1/s): {}", roots.join(", "));
+            }
+        }
+    }
+    if let Some(l) = &r.loss_factors {
+        let v: Vec<String> = l.iter().take(r.modes.len()).map(|x| num(*x)).collect();
+        let _ = writeln!(s, "  hysteretic loss factor per mode: {}", v.join(", "));
+    }
+    if !r.condensed.is_empty() {
+        let _ = writeln!(s, "  condensed (massless, springs only): {}", r.condensed.join(", "));
+    }
+    if !r.first_order.is_empty() {
+        let _ = writeln!(s, "  first-order states (massless, held by a damper): {}", r.first_order.join(", "));
+    }
+    let _ = writeln!(s, "  eigen-residual {}", residual_bound(r.max_residual));
+}
+
+fn matrix(s: &mut String, name: char, labels: &[String], kinds: &[CoordKind], m: &faer::Mat<f64>) {
+    let mut header = vec![format!("{name}")];
+    header.extend(labels.iter().cloned());
+    let mut t = Table::new(vec![header]);
+    for i in 0..labels.len() {
+        let mut row = vec![labels[i].clone()];
+        for j in 0..labels.len() {
+            let v = m[(i, j)];
+            row.push(if v == 0.0 { "0".into() } else { num(v) });
+        }
+        t.row(row);
+    }
+    s.push_str(&t.render("  "));
+    // Units per entry kind, stated once.
+    let mut units: Vec<String> = Vec::new();
+    for a in [CoordKind::Translation, CoordKind::Rotation] {
+        for b in [CoordKind::Translation, CoordKind::Rotation] {
+            if kinds.contains(&a) && kinds.contains(&b) && !(a == CoordKind::Rotation && b == CoordKind::Translation) {
+                units.push(format!("{}-{}: {}", short(a), short(b), unit_string(entry_dim(name, a, b))));
+            }
+        }
+    }
+    let _ = writeln!(s, "  units: {}", units.join(", "));
+}
+
+fn short(k: CoordKind) -> &'static str {
+    match k {
+        CoordKind::Translation => "translation",
+        CoordKind::Rotation => "rotation",
+    }
+}
+
+fn matrices(s: &mut String, r: &MatricesResult) {
+    matrix(s, 'M', &r.coordinates, &r.kinds, &r.m);
+    matrix(s, 'C', &r.coordinates, &r.kinds, &r.c);
+    matrix(s, 'K', &r.coordinates, &r.kinds, &r.k);
+    if let Some(kl) = &r.k_loss {
+        let _ = writeln!(s, "  hysteretic part (imaginary stiffness):");
+        matrix(s, 'K', &r.coordinates, &r.kinds, kl);
+    }
+    if let Some((full, reduced, t)) = &r.t {
+        let _ = writeln!(s, "  T (q_full = T q):");
+        let mut header = vec!["T".to_string()];
+        header.extend(reduced.iter().cloned());
+        let mut tab = Table::new(vec![header]);
+        for (i, f) in full.iter().enumerate() {
+            let mut row = vec![f.clone()];
+            for j in 0..reduced.len() {
+                let v = t[(i, j)];
+                row.push(if v == 0.0 { "0".into() } else { num(v) });
+            }
+            tab.row(row);
+        }
+        s.push_str(&tab.render("  "));
+    }
+    for n in &r.notes {
+        let _ = writeln!(s, "  note: {n}");
+    }
+}
+
+fn statics(s: &mut String, r: &StaticResult) {
+    if let Some(g) = r.gravity {
+        let _ = writeln!(s, "  gravity g = {} (linearized about the equilibrium)", q(g, Dim::new(0, 1, -2, 0)));
+    }
+    if !r.loads_used.is_empty() {
+        let _ = writeln!(s, "  static loads: {}", r.loads_used.join(", "));
+    }
+    if !r.loads_skipped.is_empty() {
+        let _ = writeln!(s, "  skipped (no static part): {}", r.loads_skipped.join(", "));
+    }
+    let mut t = Table::new(vec![vec!["coordinate".into(), "displacement".into()]]);
+    for (i, c) in r.coordinates.iter().enumerate() {
+        t.row(vec![c.clone(), q(r.displacement[i], r.kinds[i].dim())]);
+    }
+    s.push_str(&t.render("  "));
+    if !r.forces.is_empty() {
+        let mut t = Table::new(vec![vec!["spring".into(), "force (tension +)".into()]]);
+        for (n, f, k) in &r.forces {
+            let d = if *k == CoordKind::Rotation { Dim::new(1, 2, -2, 0) } else { Dim::FORCE };
+            t.row(vec![n.clone(), q(*f, d)]);
+        }
+        s.push_str(&t.render("  "));
+    }
+}
+
+fn contribution_line(c: &Contribution, total_dim: Dim) -> String {
+    let value = match &c.derivation {
+        Some(d) => format!("({d})"),
+        None => q(c.value, c.value_dim),
+    };
+    let body = if (c.factor - 1.0).abs() < 1e-12 && c.factor_dim.is_none() {
+        format!("{}: {}", c.element, value)
+    } else if c.factor_dim.is_none() {
+        format!("{}: {} * ({})^2", c.element, value, num(c.factor))
+    } else {
+        format!("{}: {} * ({})^2", c.element, value, q(c.factor, c.factor_dim))
+    };
+    format!("{body} = {}", q(c.total, total_dim))
+}
+
+fn equivalent(s: &mut String, r: &EquivalentResult) {
+    let (md, kd, cd) = r.dims();
+    let (mn, kn, cn) = match r.kind {
+        CoordKind::Translation => ("m_eq", "k_eq", "c_eq"),
+        CoordKind::Rotation => ("I_eq", "k_t,eq", "c_t,eq"),
+    };
+    let _ = writeln!(s, "  coordinate {} ({})", r.coordinate, r.kind.word());
+    let section = |s: &mut String, name: &str, total: f64, dim: Dim, terms: &[Contribution]| {
+        let _ = writeln!(s, "  {name} = {}", q(total, dim));
+        for c in terms.iter().filter(|c| c.total != 0.0) {
+            let _ = writeln!(s, "    {}", contribution_line(c, dim));
+        }
+    };
+    section(s, mn, r.mass, md, &r.mass_terms);
+    section(s, kn, r.stiffness, kd, &r.stiffness_terms);
+    if r.damping != 0.0 {
+        section(s, cn, r.damping, cd, &r.damping_terms);
+    }
+    if !r.condensed.is_empty() {
+        let _ = writeln!(s, "  (through the condensed coordinates {}: the totals combine them in series)", r.condensed.join(", "));
+    }
+    let _ = writeln!(
+        s,
+        "  w_n = sqrt({kn}/{mn}) = {} = {}, period {}",
+        q(r.omega, Dim::new(0, 0, -1, 1)),
+        q(r.omega / (2.0 * std::f64::consts::PI), Dim::new(0, 0, -1, 0)),
+        if r.omega > 0.0 { q(2.0 * std::f64::consts::PI / r.omega, Dim::TIME) } else { "inf".into() }
+    );
+    if r.damping != 0.0 {
+        let _ = writeln!(s, "  zeta = {cn} / (2 sqrt({kn} {mn})) = {}", num(r.zeta));
+        if r.zeta < 1.0 {
+            let _ = writeln!(s, "  w_d = w_n sqrt(1 - zeta^2) = {}", q(r.omega * (1.0 - r.zeta * r.zeta).sqrt(), Dim::new(0, 0, -1, 1)));
+        } else {
+            let _ = writeln!(s, "  overdamped (zeta >= 1): no oscillation");
+        }
+    }
+    if let Some(d) = r.static_deflection {
+        let _ = writeln!(s, "  static deflection under gravity (g = {}) = {}", q(r.g, Dim::new(0, 1, -2, 0)), q(d, r.kind.dim()));
+    }
+}
+
+fn harmonic(s: &mut String, r: &HarmonicResult) {
+    let _ = writeln!(s, "  at w = {} ({})", q(r.omega, Dim::new(0, 0, -1, 1)), q(r.omega / (2.0 * std::f64::consts::PI), Dim::new(0, 0, -1, 0)));
+    if !r.inputs.is_empty() {
+        let _ = writeln!(s, "  inputs evaluated at w: {}", r.inputs.join(", "));
+    }
+    if !r.skipped.is_empty() {
+        let _ = writeln!(s, "  skipped (not frequency-domain): {}", r.skipped.join(", "));
+    }
+    let one = r.one_dof.is_some();
+    let mut t = Table::new(vec![vec![
+        "coordinate".into(),
+        "amplitude".into(),
+        if one { "phase lag (0..180)".into() } else { "phase lag".into() },
+        "in phase".into(),
+        "quadrature".into(),
+    ]]);
+    let largest = r.largest();
+    for (i, c) in r.coordinates.iter().enumerate() {
+        let d = r.kinds[i].dim();
+        let amp = r.amplitude(i);
+        let (a, p) = if amp <= 1e-9 * largest {
+            ("0".to_string(), "-".to_string())
+        } else {
+            (q(amp, d), r.lag_deg(i).map_or("-".into(), |x| format!("{} deg", num(x))))
+        };
+        let clean = |v: f64| if v.abs() <= 1e-9 * largest { "0".to_string() } else { q(v, d) };
+        t.row(vec![c.clone(), a, p, clean(r.x[i].0), clean(r.x[i].1)]);
+    }
+    s.push_str(&t.render("  "));
+    let _ = writeln!(s, "  x(t) = amplitude sin(w t - lag); in phase and quadrature are the sin(w t) and cos(w t) parts");
+    if let Some(o) = &r.one_dof {
+        let _ = writeln!(s, "  w_n = {}, zeta = {}, r = w/w_n = {}", q(o.omega_n, Dim::new(0, 0, -1, 1)), num(o.zeta), num(o.r));
+        let _ = writeln!(s, "  magnification M(r, zeta) = X k / F = {}", num(o.magnification));
+        if let Some((name, v)) = &o.ratio {
+            let _ = writeln!(s, "  {name} = {}", num(*v));
+        }
+        let fd = if r.kinds.first() == Some(&CoordKind::Rotation) { Dim::new(1, 2, -2, 0) } else { Dim::FORCE };
+        let _ = writeln!(s, "  force transmitted to ground and supports: {}", q(o.transmitted_force, fd));
+    }
+    if !r.times.is_empty() {
+        let mut header = vec!["t".to_string()];
+        header.extend(r.coordinates.iter().cloned());
+        let mut t = Table::new(vec![header]);
+        for &time in &r.times {
+            let mut row = vec![q(time, Dim::TIME)];
+            for (i, (a, b)) in r.x.iter().enumerate() {
+                let v = a * (r.omega * time).sin() + b * (r.omega * time).cos();
+                row.push(q(v, r.kinds[i].dim()));
+            }
+            t.row(row);
+        }
+        let _ = writeln!(s, "  steady state at the requested times:");
+        s.push_str(&t.render("  "));
+    }
+}
