@@ -176,7 +176,7 @@ pub fn quantities(r: &EquivalentResult) -> Quantities {
     q.push("stiffness", Node::value(r.stiffness, kd));
     q.push("damping", Node::value(r.damping, cd));
     q.push("frequency", Node::value(r.omega, Dim::new(0, 0, -1, 1)));
-    q.push("frequency_hz", Node::value(r.omega / (2.0 * std::f64::consts::PI), Dim::new(0, 0, -1, 0)));
+    q.push("frequency_hz", Node::value(r.omega / (2.0 * std::f64::consts::PI), Dim::with_cycle(0, 0, -1, 0, 1)));
     q.push(
         "period",
         Node::value(if r.omega > 0.0 { 2.0 * std::f64::consts::PI / r.omega } else { f64::INFINITY }, Dim::TIME),

@@ -37,24 +37,28 @@ pub fn generalized_symmetric(k: &Mat<f64>, m: &Mat<f64>) -> Result<(Vec<f64>, Ma
     Ok((lambdas, phi))
 }
 
-/// Relative eigen-residual of each pair: |K phi - lambda M phi| / (|K phi| + |lambda M phi|).
+/// Eigen-residual of each pair, relative to the size of the problem:
+/// |K phi - lambda M phi| / ((|K| + |lambda| |M|) |phi|), Frobenius norms. (Relative to
+/// |K phi| alone it would be meaningless for a rigid-body mode, where K phi is ~0.)
 pub fn residuals(k: &Mat<f64>, m: &Mat<f64>, lambdas: &[f64], phi: &Mat<f64>) -> Vec<f64> {
     let kp = k * phi;
     let mp = m * phi;
+    let nk = k.norm_l2();
+    let nm = m.norm_l2();
     (0..lambdas.len())
         .map(|j| {
             let mut num = 0.0f64;
-            let mut den = 0.0f64;
+            let mut p2 = 0.0f64;
             for i in 0..phi.nrows() {
-                let a = kp[(i, j)];
-                let b = lambdas[j] * mp[(i, j)];
-                num += (a - b) * (a - b);
-                den += a * a + b * b;
+                let r = kp[(i, j)] - lambdas[j] * mp[(i, j)];
+                num += r * r;
+                p2 += phi[(i, j)] * phi[(i, j)];
             }
+            let den = (nk + lambdas[j].abs() * nm) * p2.sqrt();
             if den == 0.0 {
                 0.0
             } else {
-                (num / den).sqrt()
+                num.sqrt() / den
             }
         })
         .collect()

@@ -472,7 +472,7 @@ pub fn quantities(r: &ModesResult) -> Quantities {
     q.push("frequency", Node::values(&w, rad_s));
     q.push(
         "frequency_hz",
-        Node::values(&w.iter().map(|w| w / (2.0 * std::f64::consts::PI)).collect::<Vec<_>>(), Dim::new(0, 0, -1, 0)),
+        Node::values(&w.iter().map(|w| w / (2.0 * std::f64::consts::PI)).collect::<Vec<_>>(), Dim::with_cycle(0, 0, -1, 0, 1)),
     );
     q.push(
         "period",

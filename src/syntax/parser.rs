@@ -764,7 +764,7 @@ fn translate(e: &pest::error::Error<Rule>, text: &str, offset: usize) -> SyntaxE
         for t in attempts.expected_tokens() {
             // Literal tokens print as themselves; character ranges and built-ins do not help.
             let token = t.to_string();
-            if token.trim().is_empty() || token.contains("..") || token == "BUILTIN_RULE" {
+            if token.trim().is_empty() || token.contains("..") || token == "BUILTIN_RULE" || token == "_" {
                 continue;
             }
             push(format!("`{token}`"));
@@ -795,6 +795,14 @@ fn translate(e: &pest::error::Error<Rule>, text: &str, offset: usize) -> SyntaxE
     }
     if rest.starts_with('_') && text[..pos].ends_with(|c: char| c.is_ascii_digit()) {
         help = Some("numbers have no `_` separators".into());
+    }
+    const RESERVED: &[&str] = &[
+        "let", "show", "model", "initial", "analysis", "constrain", "damping", "gravity", "expect",
+        "within", "along", "between", "and", "on", "at", "ground", "t",
+    ];
+    let word = found.trim_matches('`');
+    if RESERVED.contains(&word) && (expected.contains("a name") || expected.contains("a port")) {
+        help = Some(format!("`{word}` is a reserved word and cannot name things; choose another name"));
     }
     if rest.starts_with('{') {
         help = Some("a `{` block opens on its statement's own line, after the statement".into());

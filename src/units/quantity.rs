@@ -118,9 +118,8 @@ impl Quantity {
     ///    a speed or frequency squared is angular);
     /// 2. a negative power of cycles is dropped as cycles (one over a
     ///    frequency is a period: 1/(50 Hz) binds as 0.02 s);
-    /// 3. then, if the slot has no rad exponent, radians are dropped; if the
-    ///    slot has a rad exponent and the value has none, radians are
-    ///    assumed; if both have one they must be equal.
+    /// 3. then the value takes the slot's radian exponent (radians are
+    ///    dimensionless: dropped where the slot has none, assumed where it has).
     ///
     /// After that the non-angle dims must equal the slot's, else
     /// `Mismatch { expected: slot, found: original dim }`.
@@ -144,9 +143,11 @@ impl Quantity {
             rad = rad + c;
         }
 
-        if !slot_rad.is_zero() && !rad.is_zero() && rad != slot_rad {
-            return Err(mismatch);
-        }
+        // Radians are dimensionless in SI: once cycles are settled, a value takes the
+        // slot's radian exponent (J w^2 in kg*m^2*rad^2/s^2 is a torsional stiffness in
+        // N*m/rad). Only the two angle slots that demand a unit check further, where they
+        // are bound.
+        let _ = (rad, slot_rad);
 
         if !self.dim.same_ignoring_angles(slot) {
             return Err(mismatch);
@@ -265,7 +266,8 @@ mod tests {
         assert!(close(per_s.bind(rad_s()).unwrap(), 1.0));
         let w = unit("rad/s");
         assert!(close(w.bind(Dim::new(0, 0, -1, 0)).unwrap(), 1.0));
-        assert!(unit("rad^2/s").bind(rad_s()).is_err());
+        // Radians are dimensionless: a torsional J w^2 binds to N*m/rad.
+        assert!(unit("rad^2/s").bind(rad_s()).is_ok());
         assert!(unit("m").bind(Dim::TIME).is_err());
     }
 
