@@ -24,6 +24,14 @@ pub struct ExpectOutcome {
     pub dim: Dim,
 }
 
+/// `0.1000` -> `0.1`: a tolerance reads as the user wrote it.
+fn trim(s: String) -> String {
+    if s.contains('e') || !s.contains('.') {
+        return s;
+    }
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
 pub fn path_text(e: &ExpectDef) -> String {
     let mut s = e.path.root.text.clone();
     for seg in &e.path.segments {
@@ -235,7 +243,7 @@ pub fn check(program: &Program, runs: &[Run]) -> (Vec<ExpectOutcome>, Vec<Analys
         let (passed, tol_text) = match &e.tolerance {
             Tolerance::Relative(r) => (
                 (actual - expected).abs() <= r * expected.abs() || actual == expected,
-                format!("{} %", format_sig(r * 100.0, 3)),
+                format!("{} %", trim(format_sig(r * 100.0, 4))),
             ),
             Tolerance::Absolute(q) => match q.bind(dim).or_else(|_| if q.dim.is_none() { Ok(q.value) } else { Err(()) }.map_err(|_| ())) {
                 Ok(t) => ((actual - expected).abs() <= t.abs(), format_quantity(Quantity::new(t.abs(), dim))),

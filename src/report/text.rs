@@ -14,6 +14,7 @@ use crate::units::{format_quantity, format_sig, unit_string, Dim, Quantity};
 use std::fmt::Write;
 
 const SIG: usize = 4;
+const HZ: Dim = Dim::with_cycle(0, 0, -1, 0, 1);
 
 fn q(v: f64, d: Dim) -> String {
     format_quantity(Quantity::new(v, d))
@@ -104,6 +105,7 @@ pub fn render(out: &Outcome) -> String {
                 q(e.expected, e.dim),
                 e.tolerance
             );
+            let _ = &e.tolerance;
         }
         let failed = out.failed_expects();
         let _ = writeln!(s, "  {} passed, {} failed", out.expects.len() - failed, failed);
@@ -137,7 +139,7 @@ fn modes(s: &mut String, r: &ModesResult) {
     header.extend((1..=r.modes.len()).map(|i| format!("{i}")));
     let mut t = Table::new(vec![header]);
     for (ci, c) in r.coordinates.iter().enumerate() {
-        let mut row = vec![format!("{c} ({})", if r.kinds[ci] == CoordKind::Rotation { "rad" } else { "m" })];
+        let mut row = vec![c.clone()];
         for m in &r.modes {
             let v = m.shape[ci];
             let largest = m.shape.iter().fold(0.0f64, |a, x| a.max(x.abs()));
@@ -282,9 +284,13 @@ fn contribution_line(c: &Contribution, total_dim: Dim) -> String {
         Some(d) => format!("({d})"),
         None => q(c.value, c.value_dim),
     };
-    let body = if (c.factor - 1.0).abs() < 1e-12 && c.factor_dim.is_none() {
-        format!("{}: {}", c.element, value)
-    } else if c.factor_dim.is_none() {
+    if (c.factor - 1.0).abs() < 1e-12 && c.factor_dim.is_none() {
+        return match &c.derivation {
+            Some(_) => format!("{}: {value} = {}", c.element, q(c.total, total_dim)),
+            None => format!("{}: {value}", c.element),
+        };
+    }
+    let body = if c.factor_dim.is_none() {
         format!("{}: {} * ({})^2", c.element, value, num(c.factor))
     } else {
         format!("{}: {} * ({})^2", c.element, value, q(c.factor, c.factor_dim))
@@ -317,7 +323,7 @@ fn equivalent(s: &mut String, r: &EquivalentResult) {
         s,
         "  w_n = sqrt({kn}/{mn}) = {} = {}, period {}",
         q(r.omega, Dim::new(0, 0, -1, 1)),
-        q(r.omega / (2.0 * std::f64::consts::PI), Dim::new(0, 0, -1, 0)),
+        q(r.omega / (2.0 * std::f64::consts::PI), HZ),
         if r.omega > 0.0 { q(2.0 * std::f64::consts::PI / r.omega, Dim::TIME) } else { "inf".into() }
     );
     if r.damping != 0.0 {
@@ -334,7 +340,7 @@ fn equivalent(s: &mut String, r: &EquivalentResult) {
 }
 
 fn harmonic(s: &mut String, r: &HarmonicResult) {
-    let _ = writeln!(s, "  at w = {} ({})", q(r.omega, Dim::new(0, 0, -1, 1)), q(r.omega / (2.0 * std::f64::consts::PI), Dim::new(0, 0, -1, 0)));
+    let _ = writeln!(s, "  at w = {} ({})", q(r.omega, Dim::new(0, 0, -1, 1)), q(r.omega / (2.0 * std::f64::consts::PI), HZ));
     if !r.inputs.is_empty() {
         let _ = writeln!(s, "  inputs evaluated at w: {}", r.inputs.join(", "));
     }
