@@ -16,7 +16,11 @@ pub mod exit {
 }
 
 #[derive(Parser, Debug)]
-#[command(name = "vib", version, about = "Run .vib vibration models: modes, matrices, static and harmonic response, with units")]
+#[command(
+    name = "vib",
+    version,
+    about = "Run .vib vibration models: modes, matrices, static and harmonic response, with units"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -79,7 +83,9 @@ pub enum Command {
 fn parse_sets(sets: &[String]) -> Result<Vec<(String, String)>, String> {
     sets.iter()
         .map(|s| match s.split_once('=') {
-            Some((k, v)) if !k.trim().is_empty() && !v.trim().is_empty() => Ok((k.trim().to_string(), v.trim().to_string())),
+            Some((k, v)) if !k.trim().is_empty() && !v.trim().is_empty() => {
+                Ok((k.trim().to_string(), v.trim().to_string()))
+            }
             _ => Err(format!("--set takes NAME=EXPR, got `{s}`")),
         })
         .collect()
@@ -91,7 +97,12 @@ fn style() -> Style {
     Style { color, width }
 }
 
-fn load(file: &PathBuf, common: &Common, check_only: bool, extra: Option<String>) -> Result<Outcome, i32> {
+fn load(
+    file: &std::path::Path,
+    common: &Common,
+    check_only: bool,
+    extra: Option<String>,
+) -> Result<Outcome, i32> {
     let overrides = parse_sets(&common.set).map_err(|e| {
         eprintln!("error: {e}");
         exit::USAGE
@@ -227,13 +238,24 @@ pub fn main_with(cli: Cli) -> i32 {
             }
             worst
         }
-        Command::Matrices { file, common } => match load(&file, &common, false, Some("analysis matrices \"vib matrices\"".into())) {
+        Command::Matrices { file, common } => match load(
+            &file,
+            &common,
+            false,
+            Some("analysis matrices \"vib matrices\"".into()),
+        ) {
             Ok(out) => {
                 let mut body = String::new();
                 let text = report::text::render(&out);
                 // Keep the header and the matrices section only.
                 if let Some(pos) = text.find("== matrices \"vib matrices\" ==") {
-                    body.push_str(text.lines().take_while(|l| !l.starts_with("==") && !l.is_empty()).map(|l| format!("{l}\n")).collect::<String>().as_str());
+                    body.push_str(
+                        text.lines()
+                            .take_while(|l| !l.starts_with("==") && !l.is_empty())
+                            .map(|l| format!("{l}\n"))
+                            .collect::<String>()
+                            .as_str(),
+                    );
                     let rest = &text[pos..];
                     let end = rest[3..].find("\n==").map_or(rest.len(), |e| e + 3);
                     body.push('\n');
@@ -250,7 +272,9 @@ pub fn main_with(cli: Cli) -> i32 {
         },
         Command::Graph { file, common } => match load(&file, &common, true, None) {
             Ok(out) => {
-                let body = out.model.as_ref().map(|m| report::dot::render(m, out.program.as_ref().and_then(|p| p.title.as_deref())));
+                let body = out.model.as_ref().map(|m| {
+                    report::dot::render(m, out.program.as_ref().and_then(|p| p.title.as_deref()))
+                });
                 finish(&out, &common, body, false)
             }
             Err(c) => c,

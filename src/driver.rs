@@ -78,7 +78,12 @@ pub struct Options {
 
 pub fn run_file(path: &Path, opts: &Options) -> std::io::Result<Outcome> {
     let source = std::fs::read_to_string(path)?;
-    Ok(run_source(&path.display().to_string(), &source, path.parent(), opts))
+    Ok(run_source(
+        &path.display().to_string(),
+        &source,
+        path.parent(),
+        opts,
+    ))
 }
 
 pub fn run_source(name: &str, source: &str, base_dir: Option<&Path>, opts: &Options) -> Outcome {
@@ -156,7 +161,10 @@ pub fn run_source(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opti
         return out;
     }
     let needs_dynamic = program.analyses.iter().any(|a| {
-        !matches!(a.kind, crate::eval::AnalysisKind::Matrices | crate::eval::AnalysisKind::Static)
+        !matches!(
+            a.kind,
+            crate::eval::AnalysisKind::Matrices | crate::eval::AnalysisKind::Static
+        )
     });
     let dynamic = if needs_dynamic {
         assembly::dynamic(&assembled)

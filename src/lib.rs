@@ -4,13 +4,13 @@
 //! `syntax` (source -> AST) -> `eval` (parameters, units) -> `model` (the equation graph)
 //! -> `assembly` (M, C, K, F) -> `analysis` -> `report`.
 
-pub mod suggest;
-pub mod units;
+pub mod analysis;
+pub mod assembly;
+pub mod cli;
+pub mod driver;
 pub mod eval;
 pub mod model;
-pub mod assembly;
-pub mod analysis;
 pub mod report;
-pub mod driver;
-pub mod cli;
+pub mod suggest;
 pub mod syntax;
+pub mod units;

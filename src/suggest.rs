@@ -35,7 +35,10 @@ mod tests {
     #[test]
     fn finds_typos() {
         assert_eq!(closest("mas", &["mass", "disk"]), Some("mass"));
-        assert_eq!(closest("frequncy", &["frequency", "count"]), Some("frequency"));
+        assert_eq!(
+            closest("frequncy", &["frequency", "count"]),
+            Some("frequency")
+        );
         assert_eq!(closest("zzz", &["mass"]), None);
     }
 }

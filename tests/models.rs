@@ -27,7 +27,10 @@ fn slug(p: &Path) -> String {
         .and_then(|d| d.file_name())
         .map(|d| d.to_string_lossy().to_string())
         .unwrap_or_default();
-    let stem = p.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+    let stem = p
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
     format!("{dir}__{}", stem.replace('.', "_"))
 }
 
@@ -42,22 +45,30 @@ fn every_model_passes_vib_test() {
         .expect("run vib");
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "vib test failed:\n{stdout}\n{stderr}");
     assert!(
-        out.status.success(),
-        "vib test failed:\n{stdout}\n{stderr}"
+        stdout.contains(&format!("vib test: {} passed, 0 failed", files.len())),
+        "{stdout}"
     );
-    assert!(stdout.contains(&format!("vib test: {} passed, 0 failed", files.len())), "{stdout}");
 }
 
 #[test]
 fn every_example_runs_with_exit_zero() {
-    for f in model_files().iter().filter(|p| p.to_string_lossy().contains("examples")) {
+    for f in model_files()
+        .iter()
+        .filter(|p| p.to_string_lossy().contains("examples"))
+    {
         let out = Command::new(env!("CARGO_BIN_EXE_vib"))
             .arg("run")
             .arg(f)
             .output()
             .expect("run vib");
-        assert!(out.status.success(), "{}: {}", f.display(), String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}: {}",
+            f.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
 }
 
@@ -66,7 +77,12 @@ fn ast_snapshots() {
     for f in model_files() {
         let src = std::fs::read_to_string(&f).expect("read");
         let parsed = vib::syntax::parse(&src);
-        assert!(parsed.errors.is_empty(), "{}: {:?}", f.display(), parsed.errors);
+        assert!(
+            parsed.errors.is_empty(),
+            "{}: {:?}",
+            f.display(),
+            parsed.errors
+        );
         let mut text = String::new();
         for s in &parsed.file.statements {
             text.push_str(&statement(s, &src));
@@ -81,10 +97,15 @@ fn report_snapshots() {
     for f in model_files() {
         // A relative name, so snapshots do not depend on where the checkout lives.
         let src = std::fs::read_to_string(&f).expect("read");
-        let rel = f.strip_prefix(env!("CARGO_MANIFEST_DIR")).unwrap_or(&f).display().to_string();
+        let rel = f
+            .strip_prefix(env!("CARGO_MANIFEST_DIR"))
+            .unwrap_or(&f)
+            .display()
+            .to_string();
         let out = vib::driver::run_source(&rel, &src, f.parent(), &vib::driver::Options::default());
         let mut text = vib::report::text::render(&out);
-        let diags = vib::report::diagnostics::render_all(&out, &vib::report::diagnostics::Style::plain());
+        let diags =
+            vib::report::diagnostics::render_all(&out, &vib::report::diagnostics::Style::plain());
         if !diags.is_empty() {
             text.push_str("\n-- diagnostics --\n");
             text.push_str(&diags);
@@ -130,7 +151,9 @@ fn statement(s: &Statement, src: &str) -> String {
             }
             if let Some(c) = &e.connection {
                 s += &match c {
-                    Connection::Between { from, to, .. } => format!(" (between {} {})", port(from), port(to)),
+                    Connection::Between { from, to, .. } => {
+                        format!(" (between {} {})", port(from), port(to))
+                    }
                     Connection::On { port: p, .. } => format!(" (on {})", port(p)),
                     Connection::At { port: p, .. } => format!(" (at {})", port(p)),
                 };
@@ -146,20 +169,37 @@ fn statement(s: &Statement, src: &str) -> String {
             "(gravity {})",
             along.iter().map(port).collect::<Vec<_>>().join(" ")
         ),
-        StatementKind::Initial { coordinate, block: b } => {
+        StatementKind::Initial {
+            coordinate,
+            block: b,
+        } => {
             format!("(initial {}{})", port(coordinate), block(b))
         }
-        StatementKind::Analysis { kind, label, block: b } => format!(
+        StatementKind::Analysis {
+            kind,
+            label,
+            block: b,
+        } => format!(
             "(analysis {}{}{})",
             kind.text,
-            label.as_ref().map(|l| format!(" {l:?}")).unwrap_or_default(),
+            label
+                .as_ref()
+                .map(|l| format!(" {l:?}"))
+                .unwrap_or_default(),
             block(b)
         ),
-        StatementKind::Expect { path, value, tolerance } => format!(
+        StatementKind::Expect {
+            path,
+            value,
+            tolerance,
+        } => format!(
             "(expect {} {}{})",
             path_text(path),
             expr(value),
-            tolerance.as_ref().map(|t| format!(" (within {})", expr(t))).unwrap_or_default()
+            tolerance
+                .as_ref()
+                .map(|t| format!(" (within {})", expr(t)))
+                .unwrap_or_default()
         ),
     };
     format!("{at:>3}: {body}")
@@ -185,7 +225,11 @@ fn port(p: &Port) -> String {
         PortAccess::Whole => base,
         PortAccess::Field { field } => format!("{base}.{}", field.text),
         PortAccess::At { position, negative } => {
-            format!("{base}@{}{}", if *negative { "-" } else { "" }, expr(position))
+            format!(
+                "{base}@{}{}",
+                if *negative { "-" } else { "" },
+                expr(position)
+            )
         }
     }
 }
@@ -215,7 +259,9 @@ fn expr(e: &Expr) -> String {
         ExprKind::Time => "t".into(),
         ExprKind::Str(s) => format!("{s:?}"),
         ExprKind::Neg(a) => format!("(- {})", expr(a)),
-        ExprKind::Binary { op, lhs, rhs } => format!("({} {} {})", op.symbol(), expr(lhs), expr(rhs)),
+        ExprKind::Binary { op, lhs, rhs } => {
+            format!("({} {} {})", op.symbol(), expr(lhs), expr(rhs))
+        }
         ExprKind::Call { function, args } => format!(
             "({}{})",
             function.text,
@@ -228,7 +274,9 @@ fn expr(e: &Expr) -> String {
         ),
         ExprKind::Field { base, field } => format!("{}.{}", expr(base), field.text),
         ExprKind::Index { base, index } => format!("{}[{}]", expr(base), expr(index)),
-        ExprKind::List(items) => format!("[{}]", items.iter().map(expr).collect::<Vec<_>>().join(" ")),
+        ExprKind::List(items) => {
+            format!("[{}]", items.iter().map(expr).collect::<Vec<_>>().join(" "))
+        }
         ExprKind::Port(p) => port(p),
     }
 }

@@ -44,16 +44,27 @@ impl EquivalentResult {
     pub fn dims(&self) -> (Dim, Dim, Dim) {
         match self.kind {
             CoordKind::Translation => (Dim::MASS, Dim::new(1, 0, -2, 0), Dim::new(1, 0, -1, 0)),
-            CoordKind::Rotation => (Dim::new(1, 2, 0, 0), Dim::new(1, 2, -2, -1), Dim::new(1, 2, -1, -1)),
+            CoordKind::Rotation => (
+                Dim::new(1, 2, 0, 0),
+                Dim::new(1, 2, -2, -1),
+                Dim::new(1, 2, -1, -1),
+            ),
         }
     }
 }
 
 fn factor_of(lin: &RLin, dof: usize) -> f64 {
-    lin.terms.iter().filter(|(d, _)| d.index() == dof).map(|(_, k)| *k).sum()
+    lin.terms
+        .iter()
+        .filter(|(d, _)| d.index() == dof)
+        .map(|(_, k)| *k)
+        .sum()
 }
 
-pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(EquivalentResult, Quantities), AnalysisError> {
+pub fn run(
+    ctx: &Context,
+    def: &AnalysisDef,
+) -> Result<(EquivalentResult, Quantities), AnalysisError> {
     let dynamic = ctx.dynamic()?;
     let n = dynamic.n();
     if n != 1 || !dynamic.first_order.is_empty() {
@@ -73,17 +84,35 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(EquivalentResult, Quanti
     let per_element = dynamic.condensed.is_empty();
     let (md, kd, cd) = match kind {
         CoordKind::Translation => (Dim::MASS, Dim::new(1, 0, -2, 0), Dim::new(1, 0, -1, 0)),
-        CoordKind::Rotation => (Dim::new(1, 2, 0, 0), Dim::new(1, 2, -2, -1), Dim::new(1, 2, -1, -1)),
+        CoordKind::Rotation => (
+            Dim::new(1, 2, 0, 0),
+            Dim::new(1, 2, -2, -1),
+            Dim::new(1, 2, -1, -1),
+        ),
     };
-    let contribution = |element: &str, value: f64, ekind: CoordKind, lin: &RLin, which: Dim, derivation: Option<String>| {
+    let contribution = |element: &str,
+                        value: f64,
+                        ekind: CoordKind,
+                        lin: &RLin,
+                        which: Dim,
+                        derivation: Option<String>| {
         let f = factor_of(lin, dof);
-        let value_dim = which
-            .mul(dof_dim.mul(dof_dim))
-            .div(ekind.dim().without_angles().mul(ekind.dim().without_angles()));
+        let value_dim = which.mul(dof_dim.mul(dof_dim)).div(
+            ekind
+                .dim()
+                .without_angles()
+                .mul(ekind.dim().without_angles()),
+        );
         let value_dim = if ekind == CoordKind::Rotation && which != md {
-            Dim { rad: crate::units::Ratio::int(-1), ..value_dim }
+            Dim {
+                rad: crate::units::Ratio::int(-1),
+                ..value_dim
+            }
         } else if ekind == CoordKind::Translation {
-            Dim { rad: crate::units::Ratio::ZERO, ..value_dim }
+            Dim {
+                rad: crate::units::Ratio::ZERO,
+                ..value_dim
+            }
         } else {
             value_dim
         };
@@ -102,13 +131,24 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(EquivalentResult, Quanti
     let mut damping_terms = Vec::new();
     if per_element {
         for i in &a.inertias {
-            mass_terms.push(contribution(&i.element, i.value, i.kind, &i.lin, md, i.derivation.clone()));
+            mass_terms.push(contribution(
+                &i.element,
+                i.value,
+                i.kind,
+                &i.lin,
+                md,
+                i.derivation.clone(),
+            ));
         }
         for s in &a.springs {
-            stiffness_terms.push(contribution(&s.element, s.value, s.kind, &s.delta, kd, None));
+            stiffness_terms.push(contribution(
+                &s.element, s.value, s.kind, &s.delta, kd, None,
+            ));
         }
         for d in &a.dampers {
-            damping_terms.push(contribution(&d.element, d.value, d.kind, &d.delta, cd, None));
+            damping_terms.push(contribution(
+                &d.element, d.value, d.kind, &d.delta, cd, None,
+            ));
         }
         if let Some(r) = &a.rayleigh {
             damping_terms.push(Contribution {
@@ -131,7 +171,10 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(EquivalentResult, Quanti
         let cz = 2.0 * z * (k.max(0.0) * m).sqrt();
         c += cz;
         damping_terms.push(Contribution {
-            element: format!("damping {{ zeta = {} }}: 2 zeta sqrt(k m)", crate::units::format_sig(z, 4)),
+            element: format!(
+                "damping {{ zeta = {} }}: 2 zeta sqrt(k m)",
+                crate::units::format_sig(z, 4)
+            ),
             value: cz,
             value_dim: cd,
             factor: 1.0,
@@ -140,8 +183,16 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(EquivalentResult, Quanti
             derivation: None,
         });
     }
-    let omega = if k > 0.0 && m > 0.0 { (k / m).sqrt() } else { 0.0 };
-    let zeta = if k > 0.0 && m > 0.0 { c / (2.0 * (k * m).sqrt()) } else { 0.0 };
+    let omega = if k > 0.0 && m > 0.0 {
+        (k / m).sqrt()
+    } else {
+        0.0
+    };
+    let zeta = if k > 0.0 && m > 0.0 {
+        c / (2.0 * (k * m).sqrt())
+    } else {
+        0.0
+    };
     let static_deflection = a.gravity.as_ref().and_then(|g| {
         let fg = dynamic.project(g);
         if k > 0.0 {
@@ -176,15 +227,37 @@ pub fn quantities(r: &EquivalentResult) -> Quantities {
     q.push("stiffness", Node::value(r.stiffness, kd));
     q.push("damping", Node::value(r.damping, cd));
     q.push("frequency", Node::value(r.omega, Dim::new(0, 0, -1, 1)));
-    q.push("frequency_hz", Node::value(r.omega / (2.0 * std::f64::consts::PI), Dim::with_cycle(0, 0, -1, 0, 1)));
+    q.push(
+        "frequency_hz",
+        Node::value(
+            r.omega / (2.0 * std::f64::consts::PI),
+            Dim::with_cycle(0, 0, -1, 0, 1),
+        ),
+    );
     q.push(
         "period",
-        Node::value(if r.omega > 0.0 { 2.0 * std::f64::consts::PI / r.omega } else { f64::INFINITY }, Dim::TIME),
+        Node::value(
+            if r.omega > 0.0 {
+                2.0 * std::f64::consts::PI / r.omega
+            } else {
+                f64::INFINITY
+            },
+            Dim::TIME,
+        ),
     );
     q.push("zeta", Node::value(r.zeta, Dim::NONE));
-    q.push("critical_damping", Node::value(2.0 * (r.stiffness.max(0.0) * r.mass).sqrt(), cd));
+    q.push(
+        "critical_damping",
+        Node::value(2.0 * (r.stiffness.max(0.0) * r.mass).sqrt(), cd),
+    );
     if r.zeta < 1.0 {
-        q.push("damped_frequency", Node::value(r.omega * (1.0 - r.zeta * r.zeta).sqrt(), Dim::new(0, 0, -1, 1)));
+        q.push(
+            "damped_frequency",
+            Node::value(
+                r.omega * (1.0 - r.zeta * r.zeta).sqrt(),
+                Dim::new(0, 0, -1, 1),
+            ),
+        );
     }
     if let Some(d) = r.static_deflection {
         q.push("static_deflection", Node::value(d, r.kind.dim()));

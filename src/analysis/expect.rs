@@ -76,37 +76,67 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
                 let span = *span;
                 let n = *n as usize;
                 segs.next();
-                of_kind.iter().find(|a| a.number == n).copied().ok_or_else(|| {
-                    path_err(span, format!("there is no `{}` analysis number {n}", root.text), "out of range", Some(format!("the file has {} of them", of_kind.len())))
-                })?
+                of_kind
+                    .iter()
+                    .find(|a| a.number == n)
+                    .copied()
+                    .ok_or_else(|| {
+                        path_err(
+                            span,
+                            format!("there is no `{}` analysis number {n}", root.text),
+                            "out of range",
+                            Some(format!("the file has {} of them", of_kind.len())),
+                        )
+                    })?
             }
             Some(PathSegment::Label(l, span)) => {
                 let span = *span;
                 let l = l.clone();
                 segs.next();
-                of_kind.iter().find(|a| a.label.as_deref() == Some(l.as_str())).copied().ok_or_else(|| {
-                    path_err(span, format!("no `{}` analysis is labelled \"{l}\"", root.text), "unknown label", None)
-                })?
+                of_kind
+                    .iter()
+                    .find(|a| a.label.as_deref() == Some(l.as_str()))
+                    .copied()
+                    .ok_or_else(|| {
+                        path_err(
+                            span,
+                            format!("no `{}` analysis is labelled \"{l}\"", root.text),
+                            "unknown label",
+                            None,
+                        )
+                    })?
             }
             _ if of_kind.len() > 1 => {
                 return Err(path_err(
                     root.span,
                     format!("the file has {} `{}` analyses", of_kind.len(), root.text),
                     "which one?",
-                    Some(format!("write `{0}.1.…` (by number) or `{0}.\"label\".…`", root.text)),
+                    Some(format!(
+                        "write `{0}.1.…` (by number) or `{0}.\"label\".…`",
+                        root.text
+                    )),
                 ))
             }
             _ => of_kind[0],
         };
         let Some(run) = runs.iter().find(|r| r.def.span == chosen.span) else {
-            return Err(path_err(root.span, format!("`analysis {}` has no result (it failed)", root.text), "no result", None));
+            return Err(path_err(
+                root.span,
+                format!("`analysis {}` has no result (it failed)", root.text),
+                "no result",
+                None,
+            ));
         };
         let Some(PathSegment::Field(q)) = segs.next() else {
             return Err(path_err(
                 e.path.span,
                 "a result path names a quantity".into(),
                 "after the analysis",
-                Some(format!("e.g. `{}.{}`", root.text, run.quantities.names().first().unwrap_or(&"frequency"))),
+                Some(format!(
+                    "e.g. `{}.{}`",
+                    root.text,
+                    run.quantities.names().first().unwrap_or(&"frequency")
+                )),
             ));
         };
         let Some(mut node) = run.quantities.get(&q.text) else {
@@ -123,19 +153,34 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
         for seg in segs {
             let Node::List { items, labels } = node else {
                 let span = seg_span(seg).unwrap_or(e.path.span);
-                return Err(path_err(span, "this quantity takes no more indices".into(), "one index too many", None));
+                return Err(path_err(
+                    span,
+                    "this quantity takes no more indices".into(),
+                    "one index too many",
+                    None,
+                ));
             };
             node = match seg {
                 PathSegment::IndexNumber(n, span) => {
                     let i = *n as usize;
                     if i == 0 || i > items.len() {
-                        return Err(path_err(*span, format!("index {i} is out of range 1..{}", items.len()), "out of range", Some("modes and rows are numbered from 1".into())));
+                        return Err(path_err(
+                            *span,
+                            format!("index {i} is out of range 1..{}", items.len()),
+                            "out of range",
+                            Some("modes and rows are numbered from 1".into()),
+                        ));
                     }
                     &items[i - 1]
                 }
                 PathSegment::IndexName(id) => {
                     let Some(labels) = labels else {
-                        return Err(path_err(id.span, "this list is indexed by number".into(), "not a number", Some("e.g. `[1]`".into())));
+                        return Err(path_err(
+                            id.span,
+                            "this list is indexed by number".into(),
+                            "not a number",
+                            Some("e.g. `[1]`".into()),
+                        ));
                     };
                     match labels.iter().position(|l| *l == id.text) {
                         Some(i) => &items[i],
@@ -151,13 +196,23 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
                 }
                 other => {
                     let span = seg_span(other).unwrap_or(e.path.span);
-                    return Err(path_err(span, "an index is a number or a coordinate name".into(), "here", None));
+                    return Err(path_err(
+                        span,
+                        "an index is a number or a coordinate name".into(),
+                        "here",
+                        None,
+                    ));
                 }
             };
         }
         return match node {
             Node::Value { value, dim } => Ok((*value, *dim)),
-            Node::Text(t) => Err(path_err(e.path.span, format!("this result is `{t}`, not a number"), "no value", None)),
+            Node::Text(t) => Err(path_err(
+                e.path.span,
+                format!("this result is `{t}`, not a number"),
+                "no value",
+                None,
+            )),
             Node::List { items, .. } => Err(path_err(
                 e.path.span,
                 format!("this names a list of {}; add an index", items.len()),
@@ -169,13 +224,23 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
     // A parameter, or an element's property.
     if let Some(v) = program.parameter(&root.text) {
         if !e.path.segments.is_empty() {
-            return Err(path_err(e.path.span, format!("`{}` is a parameter: it has no fields", root.text), "here", None));
+            return Err(path_err(
+                e.path.span,
+                format!("`{}` is a parameter: it has no fields", root.text),
+                "here",
+                None,
+            ));
         }
         return value_of(v, root.span);
     }
     if let Some(el) = program.elements.iter().find(|x| x.name.text == root.text) {
         let Some(PathSegment::Field(f)) = e.path.segments.first() else {
-            return Err(path_err(root.span, format!("`{}` is an element", root.text), "here", Some(format!("write `{}.value`", root.text))));
+            return Err(path_err(
+                root.span,
+                format!("`{}` is an element", root.text),
+                "here",
+                Some(format!("write `{}.value`", root.text)),
+            ));
         };
         return element_field(el, &f.text, f.span);
     }
@@ -193,14 +258,22 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
 fn seg_span(s: &PathSegment) -> Option<Span> {
     match s {
         PathSegment::Field(f) | PathSegment::IndexName(f) => Some(f.span),
-        PathSegment::Number(_, s) | PathSegment::Label(_, s) | PathSegment::IndexNumber(_, s) | PathSegment::IndexLabel(_, s) => Some(*s),
+        PathSegment::Number(_, s)
+        | PathSegment::Label(_, s)
+        | PathSegment::IndexNumber(_, s)
+        | PathSegment::IndexLabel(_, s) => Some(*s),
     }
 }
 
 fn value_of(v: &Value, span: Span) -> Result<(f64, Dim), AnalysisError> {
     match v {
         Value::Quantity(q) => Ok((q.value, q.dim)),
-        other => Err(path_err(span, format!("this is {}, not a number", other.describe()), "no value", None)),
+        other => Err(path_err(
+            span,
+            format!("this is {}, not a number", other.describe()),
+            "no value",
+            None,
+        )),
     }
 }
 
@@ -212,7 +285,12 @@ fn element_field(el: &ElementDef, field: &str, span: Span) -> Result<(f64, Dim),
     }
     match el.param(field) {
         Some(v) => value_of(&v.value, span),
-        None => Err(path_err(span, format!("`{}` has no `{field}`", el.name.text), "unknown", None)),
+        None => Err(path_err(
+            span,
+            format!("`{}` has no `{field}`", el.name.text),
+            "unknown",
+            None,
+        )),
     }
 }
 
@@ -245,8 +323,18 @@ pub fn check(program: &Program, runs: &[Run]) -> (Vec<ExpectOutcome>, Vec<Analys
                 (actual - expected).abs() <= r * expected.abs() || actual == expected,
                 format!("{} %", trim(format_sig(r * 100.0, 4))),
             ),
-            Tolerance::Absolute(q) => match q.bind(dim).or_else(|_| if q.dim.is_none() { Ok(q.value) } else { Err(()) }.map_err(|_| ())) {
-                Ok(t) => ((actual - expected).abs() <= t.abs(), format_quantity(Quantity::new(t.abs(), dim))),
+            Tolerance::Absolute(q) => match q.bind(dim).or_else(|_| {
+                if q.dim.is_none() {
+                    Ok(q.value)
+                } else {
+                    Err(())
+                }
+                .map_err(|_| ())
+            }) {
+                Ok(t) => (
+                    (actual - expected).abs() <= t.abs(),
+                    format_quantity(Quantity::new(t.abs(), dim)),
+                ),
                 Err(_) => {
                     errors.push(AnalysisError::ExpectUnit {
                         span: e.tolerance_span.unwrap_or(e.span),

@@ -80,7 +80,10 @@ impl HarmonicResult {
     }
 }
 
-pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(HarmonicResult, Quantities), AnalysisError> {
+pub fn run(
+    ctx: &Context,
+    def: &AnalysisDef,
+) -> Result<(HarmonicResult, Quantities), AnalysisError> {
     let Some(opt) = def.option("frequency") else {
         return Err(AnalysisError::NotAvailable {
             span: def.kind_span,
@@ -100,7 +103,10 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(HarmonicResult, Quantiti
     let w = match &v.value {
         Value::Quantity(q) => q.bind(slot).map_err(|_| AnalysisError::Option {
             span: v.span,
-            message: format!("`frequency` is a frequency, found {}", crate::eval::unit_label(q.dim)),
+            message: format!(
+                "`frequency` is a frequency, found {}",
+                crate::eval::unit_label(q.dim)
+            ),
             label: "not a frequency".into(),
             help: Some("e.g. `frequency = 50 rad/s`, `10 Hz` or `1200 rpm`".into()),
         })?,
@@ -154,7 +160,13 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(HarmonicResult, Quantiti
                     fi[d.index()] += im * c;
                 }
                 inputs.push(l.element.clone());
-                forms.push(if matches!(strip(&l.signal.signal), Signal::Unbalance { .. }) { InputForm::Unbalance } else { InputForm::Force });
+                forms.push(
+                    if matches!(strip(&l.signal.signal), Signal::Unbalance { .. }) {
+                        InputForm::Unbalance
+                    } else {
+                        InputForm::Force
+                    },
+                );
                 phases.push(im.atan2(re));
             }
             None => skipped.push(format!("{} ({})", l.element, l.signal.signal.form())),
@@ -180,7 +192,9 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(HarmonicResult, Quantiti
     for (name, span) in skipped.iter().zip(std::iter::repeat(def.span)) {
         ctx.warn(AnalysisWarning::Note {
             span,
-            message: format!("`analysis harmonic` skips the input {name}: it is not a frequency-domain input"),
+            message: format!(
+                "`analysis harmonic` skips the input {name}: it is not a frequency-domain input"
+            ),
             label: "this analysis".into(),
             help: Some("harmonic(...), unbalance(...) and their sums are frequency-domain".into()),
         });
@@ -191,13 +205,17 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(HarmonicResult, Quantiti
     // Damping: elements + Rayleigh (in C) + modal.
     let mut c = dynamic.c.clone();
     if let Some(md) = &a.modal_damping {
-        let eig = undamped(dynamic).map_err(|what| AnalysisError::SingularMass { span: def.span, what })?;
-        let zetas = modal_zetas(&md.zeta, eig.lambdas.len()).map_err(|given| AnalysisError::Option {
-            span: md.span,
-            message: format!("`zeta` has {given} values for {} modes", eig.lambdas.len()),
-            label: "one value per mode".into(),
-            help: None,
+        let eig = undamped(dynamic).map_err(|what| AnalysisError::SingularMass {
+            span: def.span,
+            what,
         })?;
+        let zetas =
+            modal_zetas(&md.zeta, eig.lambdas.len()).map_err(|given| AnalysisError::Option {
+                span: md.span,
+                message: format!("`zeta` has {given} values for {} modes", eig.lambdas.len()),
+                label: "one value per mode".into(),
+                help: None,
+            })?;
         c = &c + modal_damping_matrix(dynamic, &eig, &zetas);
     }
     let re = &dynamic.k - &dynamic.m * faer::Scale(w * w);
@@ -224,9 +242,21 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(HarmonicResult, Quantiti
         let m = dynamic.m[(0, 0)];
         let k = dynamic.k[(0, 0)];
         let cc = c[(0, 0)];
-        let omega_n = if k > 0.0 && m > 0.0 { (k / m).sqrt() } else { 0.0 };
-        let zeta = if k > 0.0 && m > 0.0 { cc / (2.0 * (k * m).sqrt()) } else { 0.0 };
-        let r = if omega_n > 0.0 { w / omega_n } else { f64::INFINITY };
+        let omega_n = if k > 0.0 && m > 0.0 {
+            (k / m).sqrt()
+        } else {
+            0.0
+        };
+        let zeta = if k > 0.0 && m > 0.0 {
+            cc / (2.0 * (k * m).sqrt())
+        } else {
+            0.0
+        };
+        let r = if omega_n > 0.0 {
+            w / omega_n
+        } else {
+            f64::INFINITY
+        };
         let xa = xk[0].norm();
         let fa = fkr[0].hypot(fki[0]);
         let form = if forms.iter().all(|f| *f == InputForm::Force) {
@@ -241,7 +271,9 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(HarmonicResult, Quantiti
         let magnification = if fa > 0.0 { xa * k / fa } else { 0.0 };
         let ratio = match form {
             InputForm::Unbalance => Some(("Lambda = r^2 M".to_string(), r * r * magnification)),
-            InputForm::Support if support_amp > 0.0 => Some(("T = X/Y".to_string(), xa / support_amp)),
+            InputForm::Support if support_amp > 0.0 => {
+                Some(("T = X/Y".to_string(), xa / support_amp))
+            }
             _ => None,
         };
         // Force through every element tied to ground or a support: (k + i w c)(x - y).
@@ -252,7 +284,12 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(HarmonicResult, Quantiti
             if !grounded {
                 return;
             }
-            let coef: f64 = lin.terms.iter().filter(|(d, _)| d.index() == dof).map(|(_, k)| *k).sum();
+            let coef: f64 = lin
+                .terms
+                .iter()
+                .filter(|(d, _)| d.index() == dof)
+                .map(|(_, k)| *k)
+                .sum();
             let mut dr = coef * x[dof].0;
             let mut di = coef * x[dof].1;
             if let Some((si, s)) = lin.support {
@@ -295,7 +332,11 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(HarmonicResult, Quantiti
     } else {
         None
     };
-    let reference_phase = if one_dof.is_some() && phases.len() == 1 { phases[0] } else { 0.0 };
+    let reference_phase = if one_dof.is_some() && phases.len() == 1 {
+        phases[0]
+    } else {
+        0.0
+    };
     let r = HarmonicResult {
         omega: w,
         coordinates: a.dofs.iter().map(|d| d.name.clone()).collect(),
@@ -334,7 +375,10 @@ pub fn quantities(r: &HarmonicResult) -> Quantities {
         })
         .collect();
     q.push("frequency", Node::value(r.omega, Dim::new(0, 0, -1, 1)));
-    q.push("amplitude", Node::labelled_values(&r.coordinates, &amps, &dims));
+    q.push(
+        "amplitude",
+        Node::labelled_values(&r.coordinates, &amps, &dims),
+    );
     let phases: Vec<Node> = (0..r.x.len())
         .map(|i| match r.lag_deg(i) {
             Some(d) => Node::value(d * PI / 180.0, Dim::RADIAN),
@@ -344,32 +388,65 @@ pub fn quantities(r: &HarmonicResult) -> Quantities {
     q.push("phase", Node::labelled(r.coordinates.clone(), phases));
     q.push(
         "in_phase",
-        Node::labelled_values(&r.coordinates, &r.x.iter().map(|z| z.0).collect::<Vec<_>>(), &dims),
+        Node::labelled_values(
+            &r.coordinates,
+            &r.x.iter().map(|z| z.0).collect::<Vec<_>>(),
+            &dims,
+        ),
     );
     q.push(
         "quadrature",
-        Node::labelled_values(&r.coordinates, &r.x.iter().map(|z| z.1).collect::<Vec<_>>(), &dims),
+        Node::labelled_values(
+            &r.coordinates,
+            &r.x.iter().map(|z| z.1).collect::<Vec<_>>(),
+            &dims,
+        ),
     );
     let vdims: Vec<Dim> = dims.iter().map(|d| d.div(Dim::TIME)).collect();
-    let adims: Vec<Dim> = dims.iter().map(|d| d.div(Dim::TIME).div(Dim::TIME)).collect();
+    let adims: Vec<Dim> = dims
+        .iter()
+        .map(|d| d.div(Dim::TIME).div(Dim::TIME))
+        .collect();
     q.push(
         "velocity",
-        Node::labelled_values(&r.coordinates, &amps.iter().map(|a| a * r.omega).collect::<Vec<_>>(), &vdims),
+        Node::labelled_values(
+            &r.coordinates,
+            &amps.iter().map(|a| a * r.omega).collect::<Vec<_>>(),
+            &vdims,
+        ),
     );
     q.push(
         "acceleration",
-        Node::labelled_values(&r.coordinates, &amps.iter().map(|a| a * r.omega * r.omega).collect::<Vec<_>>(), &adims),
+        Node::labelled_values(
+            &r.coordinates,
+            &amps
+                .iter()
+                .map(|a| a * r.omega * r.omega)
+                .collect::<Vec<_>>(),
+            &adims,
+        ),
     );
     if let Some(o) = &r.one_dof {
-        q.push("natural_frequency", Node::value(o.omega_n, Dim::new(0, 0, -1, 1)));
+        q.push(
+            "natural_frequency",
+            Node::value(o.omega_n, Dim::new(0, 0, -1, 1)),
+        );
         q.push("zeta", Node::value(o.zeta, Dim::NONE));
         q.push("frequency_ratio", Node::value(o.r, Dim::NONE));
         q.push("magnification", Node::value(o.magnification, Dim::NONE));
         if let Some((name, v)) = &o.ratio {
-            let key = if name.starts_with("Lambda") { "lambda" } else { "transmissibility" };
+            let key = if name.starts_with("Lambda") {
+                "lambda"
+            } else {
+                "transmissibility"
+            };
             q.push(key, Node::value(*v, Dim::NONE));
         }
-        let fd = if r.kinds.first() == Some(&CoordKind::Rotation) { Dim::new(1, 2, -2, 0) } else { Dim::FORCE };
+        let fd = if r.kinds.first() == Some(&CoordKind::Rotation) {
+            Dim::new(1, 2, -2, 0)
+        } else {
+            Dim::FORCE
+        };
         q.push("transmitted_force", Node::value(o.transmitted_force, fd));
     }
     if !r.times.is_empty() {
@@ -377,11 +454,10 @@ pub fn quantities(r: &HarmonicResult) -> Quantities {
             .times
             .iter()
             .map(|&t| {
-                let vals: Vec<f64> = r
-                    .x
-                    .iter()
-                    .map(|(a, b)| a * (r.omega * t).sin() + b * (r.omega * t).cos())
-                    .collect();
+                let vals: Vec<f64> =
+                    r.x.iter()
+                        .map(|(a, b)| a * (r.omega * t).sin() + b * (r.omega * t).cos())
+                        .collect();
                 Node::labelled_values(&r.coordinates, &vals, &dims)
             })
             .collect();

@@ -13,12 +13,17 @@ pub enum LinalgError {
 /// All eigenpairs of K phi = lambda M phi with M symmetric positive definite, ascending,
 /// mass-normalized (phi^T M phi = 1). The standard reduction: M = L L^T,
 /// A = L^-1 K L^-T, A y = lambda y, phi = L^-T y (the route LAPACK's sygv takes).
-pub fn generalized_symmetric(k: &Mat<f64>, m: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>), LinalgError> {
+pub fn generalized_symmetric(
+    k: &Mat<f64>,
+    m: &Mat<f64>,
+) -> Result<(Vec<f64>, Mat<f64>), LinalgError> {
     let n = k.nrows();
     if n == 0 {
         return Ok((Vec::new(), Mat::zeros(0, 0)));
     }
-    let llt = m.llt(Side::Lower).map_err(|_| LinalgError::MassNotDefinite)?;
+    let llt = m
+        .llt(Side::Lower)
+        .map_err(|_| LinalgError::MassNotDefinite)?;
     let l = llt.L();
     // X = L^-1 K
     let mut x = k.clone();
@@ -29,7 +34,9 @@ pub fn generalized_symmetric(k: &Mat<f64>, m: &Mat<f64>) -> Result<(Vec<f64>, Ma
     // Symmetrize against rounding so the self-adjoint solver sees what it assumes.
     let at = a.transpose().to_owned();
     let a = (&a + &at) * faer::Scale(0.5);
-    let evd = a.self_adjoint_eigen(Side::Lower).map_err(|_| LinalgError::EigenFailed)?;
+    let evd = a
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|_| LinalgError::EigenFailed)?;
     let s = evd.S();
     let lambdas: Vec<f64> = (0..n).map(|i| s[i]).collect();
     let mut phi = evd.U().to_owned();
@@ -90,7 +97,11 @@ pub fn solve_complex(a: &Mat<f64>, b: &Mat<f64>, fr: &[f64], fi: &[f64]) -> (Vec
         r.norm_max() / scale
     };
     let out = (0..n).map(|i| c64::new(x[(i, 0)], x[(i + n, 0)])).collect();
-    let resid = if resid.is_finite() { resid } else { f64::INFINITY };
+    let resid = if resid.is_finite() {
+        resid
+    } else {
+        f64::INFINITY
+    };
     (out, resid)
 }
 
@@ -105,8 +116,19 @@ pub fn solve_real(k: &Mat<f64>, f: &[f64]) -> (Vec<f64>, f64) {
     let x = lu.solve(&rhs);
     let r = k * &x - &rhs;
     let scale = k.norm_max() * x.norm_max() + rhs.norm_max();
-    let resid = if scale == 0.0 { 0.0 } else { r.norm_max() / scale };
-    ((0..n).map(|i| x[(i, 0)]).collect(), if resid.is_finite() { resid } else { f64::INFINITY })
+    let resid = if scale == 0.0 {
+        0.0
+    } else {
+        r.norm_max() / scale
+    };
+    (
+        (0..n).map(|i| x[(i, 0)]).collect(),
+        if resid.is_finite() {
+            resid
+        } else {
+            f64::INFINITY
+        },
+    )
 }
 
 /// Eigenvalues of the first-order form of M x'' + C x' + K x = 0. Coordinates listed in
@@ -144,7 +166,9 @@ pub fn state_space_eigenvalues(
     } else {
         (Mat::zeros(0, na), Mat::zeros(0, 0), Mat::zeros(0, na))
     };
-    let llt = maa.llt(Side::Lower).map_err(|_| LinalgError::MassNotDefinite)?;
+    let llt = maa
+        .llt(Side::Lower)
+        .map_err(|_| LinalgError::MassNotDefinite)?;
     let minv = |x: Mat<f64>| -> Mat<f64> { llt.solve(&x) };
     // v_a' = M^-1 [ -(Kaa + Cab P) x_a - (Kab + Cab Q) x_b - (Caa + Cab S) v_a ]
     let ax = minv(-(&kaa + &cab * &p));

@@ -32,7 +32,9 @@ fn kdim(k: CoordKind) -> Dim {
 /// (N*m/rad), as engineers write torsional stiffness; mixed entries drop it (N).
 pub fn entry_dim(which: char, a: CoordKind, b: CoordKind) -> Dim {
     let energy = Dim::new(1, 2, -2, 0);
-    let mut d = energy.div(kdim(a).without_angles()).div(kdim(b).without_angles());
+    let mut d = energy
+        .div(kdim(a).without_angles())
+        .div(kdim(b).without_angles());
     let rot = (a == CoordKind::Rotation) as i32 + (b == CoordKind::Rotation) as i32;
     let t = match which {
         'M' => 2,
@@ -46,14 +48,21 @@ pub fn entry_dim(which: char, a: CoordKind, b: CoordKind) -> Dim {
     d
 }
 
-pub fn run(ctx: &Context, _def: &AnalysisDef) -> Result<(MatricesResult, Quantities), AnalysisError> {
+pub fn run(
+    ctx: &Context,
+    _def: &AnalysisDef,
+) -> Result<(MatricesResult, Quantities), AnalysisError> {
     let a = ctx.assembled;
     let coordinates: Vec<String> = a.dofs.iter().map(|d| d.name.clone()).collect();
     let kinds: Vec<CoordKind> = a.dofs.iter().map(|d| d.kind).collect();
     let m = a.m.to_dense();
     let c = a.c.to_dense();
     let k = a.k.to_dense();
-    let k_loss = if a.k_loss.is_zero() { None } else { Some(a.k_loss.to_dense()) };
+    let k_loss = if a.k_loss.is_zero() {
+        None
+    } else {
+        Some(a.k_loss.to_dense())
+    };
     let mut full_kinds = Vec::new();
     let t = a.transformation.as_ref().map(|t| {
         let mut mat = Mat::<f64>::zeros(t.full.len(), t.reduced.len());
@@ -69,9 +78,17 @@ pub fn run(ctx: &Context, _def: &AnalysisDef) -> Result<(MatricesResult, Quantit
     if let Some(md) = &a.modal_damping {
         let z = match &md.zeta {
             crate::eval::ZetaSpec::All(z) => crate::units::format_sig(*z, 4),
-            crate::eval::ZetaSpec::PerMode(zs) => format!("[{}]", zs.iter().map(|z| crate::units::format_sig(*z, 4)).collect::<Vec<_>>().join(", ")),
+            crate::eval::ZetaSpec::PerMode(zs) => format!(
+                "[{}]",
+                zs.iter()
+                    .map(|z| crate::units::format_sig(*z, 4))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
         };
-        notes.push(format!("modal damping (zeta = {z}) acts per mode and is not in C"));
+        notes.push(format!(
+            "modal damping (zeta = {z}) acts per mode and is not in C"
+        ));
     }
     if let Some(r) = &a.rayleigh {
         notes.push(format!(
@@ -80,9 +97,17 @@ pub fn run(ctx: &Context, _def: &AnalysisDef) -> Result<(MatricesResult, Quantit
             crate::units::format_sig(r.beta, 4)
         ));
     }
-    let massless: Vec<&str> = a.dofs.iter().filter(|d| d.massless).map(|d| d.name.as_str()).collect();
+    let massless: Vec<&str> = a
+        .dofs
+        .iter()
+        .filter(|d| d.massless)
+        .map(|d| d.name.as_str())
+        .collect();
     if !massless.is_empty() {
-        notes.push(format!("massless coordinates (condensed or first-order in dynamic analyses): {}", massless.join(", ")));
+        notes.push(format!(
+            "massless coordinates (condensed or first-order in dynamic analyses): {}",
+            massless.join(", ")
+        ));
     }
     let r = MatricesResult {
         coordinates,
@@ -126,7 +151,12 @@ pub fn quantities(r: &MatricesResult) -> Quantities {
     if let Some((full, reduced, t)) = &r.t {
         let kinds_red: Vec<CoordKind> = reduced
             .iter()
-            .map(|n| r.coordinates.iter().position(|c| c == n).map_or(CoordKind::Translation, |i| r.kinds[i]))
+            .map(|n| {
+                r.coordinates
+                    .iter()
+                    .position(|c| c == n)
+                    .map_or(CoordKind::Translation, |i| r.kinds[i])
+            })
             .collect();
         q.push(
             "T",
@@ -138,7 +168,14 @@ pub fn quantities(r: &MatricesResult) -> Quantities {
                             reduced.clone(),
                             (0..reduced.len())
                                 .map(|j| {
-                                    let d = r.full_kinds.get(i).copied().unwrap_or(CoordKind::Translation).dim().without_angles().div(kinds_red[j].dim().without_angles());
+                                    let d = r
+                                        .full_kinds
+                                        .get(i)
+                                        .copied()
+                                        .unwrap_or(CoordKind::Translation)
+                                        .dim()
+                                        .without_angles()
+                                        .div(kinds_red[j].dim().without_angles());
                                     Node::value(t[(i, j)], d)
                                 })
                                 .collect(),

@@ -74,7 +74,12 @@ impl<'a> Context<'a> {
         match self.dynamic {
             Ok(d) => Ok(d),
             Err(e) => Err(AnalysisError::Failed {
-                span: self.program.analyses.first().map(|a| a.span).unwrap_or_default(),
+                span: self
+                    .program
+                    .analyses
+                    .first()
+                    .map(|a| a.span)
+                    .unwrap_or_default(),
                 message: e.to_string(),
             }),
         }
@@ -141,9 +146,13 @@ pub fn run_all(ctx: &Context) -> Outcome {
         for (name, span) in &ctx.assembled.friction_names {
             ctx.warn(AnalysisWarning::Note {
                 span: *span,
-                message: format!("`friction` makes the model nonlinear; the linear analyses leave `{name}` out"),
+                message: format!(
+                    "`friction` makes the model nonlinear; the linear analyses leave `{name}` out"
+                ),
                 label: "left out".into(),
-                help: Some("Coulomb friction is analysed in the time domain in a later version".into()),
+                help: Some(
+                    "Coulomb friction is analysed in the time domain in a later version".into(),
+                ),
             });
         }
     }

@@ -103,10 +103,14 @@ pub struct Eigen {
 
 pub fn undamped(dynamic: &Dynamic) -> Result<Eigen, String> {
     let n = dynamic.n();
-    let inertial: Vec<usize> = (0..n).filter(|i| !dynamic.first_order.contains(i)).collect();
+    let inertial: Vec<usize> = (0..n)
+        .filter(|i| !dynamic.first_order.contains(i))
+        .collect();
     let fo = &dynamic.first_order;
     let na = inertial.len();
-    let sub = |x: &Mat<f64>, r: &[usize], c: &[usize]| Mat::<f64>::from_fn(r.len(), c.len(), |i, j| x[(r[i], c[j])]);
+    let sub = |x: &Mat<f64>, r: &[usize], c: &[usize]| {
+        Mat::<f64>::from_fn(r.len(), c.len(), |i, j| x[(r[i], c[j])])
+    };
     let m = sub(&dynamic.m, &inertial, &inertial);
     let mut k = sub(&dynamic.k, &inertial, &inertial);
     // For the conservative problem a damper-held massless coordinate is held by springs
@@ -123,9 +127,8 @@ pub fn undamped(dynamic: &Dynamic) -> Result<Eigen, String> {
             back = -x;
         }
     }
-    let (lambdas, phi) = generalized_symmetric(&k, &m).map_err(|_| {
-        "a combination of coordinates carries no inertia".to_string()
-    })?;
+    let (lambdas, phi) = generalized_symmetric(&k, &m)
+        .map_err(|_| "a combination of coordinates carries no inertia".to_string())?;
     let res = residuals(&k, &m, &lambdas, &phi);
     let mut phi_full = Mat::<f64>::zeros(n, na);
     for (p, &i) in inertial.iter().enumerate() {
@@ -230,7 +233,9 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
             }
         };
         let c = match v {
-            Value::Quantity(q) if q.dim.is_none() && q.value >= 1.0 && q.value.fract() == 0.0 => q.value as usize,
+            Value::Quantity(q) if q.dim.is_none() && q.value >= 1.0 && q.value.fract() == 0.0 => {
+                q.value as usize
+            }
             _ => {
                 return Err(AnalysisError::Option {
                     span,
@@ -245,7 +250,15 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
                 span,
                 count: c,
                 dofs: n_modes,
-                help: format!("the model has {n_modes} degree{} of freedom{}", if n_modes == 1 { "" } else { "s" }, if dynamic.n() != n_modes { " with inertia" } else { "" }),
+                help: format!(
+                    "the model has {n_modes} degree{} of freedom{}",
+                    if n_modes == 1 { "" } else { "s" },
+                    if dynamic.n() != n_modes {
+                        " with inertia"
+                    } else {
+                        ""
+                    }
+                ),
             });
         }
         count = c;
@@ -257,12 +270,19 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
                 let has_t = kinds.contains(&CoordKind::Translation);
                 let has_r = kinds.contains(&CoordKind::Rotation);
                 if has_t && has_r {
-                    let t = labels.iter().zip(&kinds).find(|(_, k)| **k == CoordKind::Translation).map(|(l, _)| l.clone()).unwrap_or_default();
+                    let t = labels
+                        .iter()
+                        .zip(&kinds)
+                        .find(|(_, k)| **k == CoordKind::Translation)
+                        .map(|(l, _)| l.clone())
+                        .unwrap_or_default();
                     return Err(AnalysisError::Option {
                         span: w.span,
                         message: "`normalize = max` compares translations with rotations".into(),
                         label: "mixed coordinate kinds".into(),
-                        help: Some(format!("name a coordinate to scale to 1, e.g. `normalize = {t}`")),
+                        help: Some(format!(
+                            "name a coordinate to scale to 1, e.g. `normalize = {t}`"
+                        )),
                     });
                 }
                 normalization = Normalization::Max;
@@ -271,7 +291,12 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
                 if !labels.contains(&w.text) {
                     let help = crate::suggest::closest(&w.text, &labels)
                         .map(|s| format!("did you mean `{s}`?"))
-                        .or_else(|| Some(format!("`normalize` is `mass`, `max` or one of {}", labels.join(", "))));
+                        .or_else(|| {
+                            Some(format!(
+                                "`normalize` is `mass`, `max` or one of {}",
+                                labels.join(", ")
+                            ))
+                        });
                     return Err(AnalysisError::Option {
                         span: w.span,
                         message: format!("`{}` is not a coordinate of the modes", w.text),
@@ -292,7 +317,11 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         }
     }
 
-    let wmax = eig.lambdas.iter().fold(0.0f64, |m, l| m.max(l.abs())).sqrt();
+    let wmax = eig
+        .lambdas
+        .iter()
+        .fold(0.0f64, |m, l| m.max(l.abs()))
+        .sqrt();
     let norm_idx = match &normalization {
         Normalization::Coordinate(c) => labels.iter().position(|l| l == c),
         _ => None,
@@ -303,13 +332,19 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         let lambda = eig.lambdas[j];
         let omega_abs = lambda.abs().sqrt();
         let rigid = omega_abs < RIGID_TOL * wmax || wmax == 0.0;
-        let growth = if !rigid && lambda < 0.0 { Some(omega_abs) } else { None };
+        let growth = if !rigid && lambda < 0.0 {
+            Some(omega_abs)
+        } else {
+            None
+        };
         let mut mass_shape: Vec<f64> = (0..dynamic.n()).map(|i| eig.phi_full[(i, j)]).collect();
         sign_rule(&mut mass_shape);
         let shape = match &normalization {
             Normalization::Mass => mass_shape.clone(),
             Normalization::Max => {
-                let m = mass_shape.iter().fold(0.0f64, |a, x| if x.abs() > a.abs() { *x } else { a });
+                let m = mass_shape
+                    .iter()
+                    .fold(0.0f64, |a, x| if x.abs() > a.abs() { *x } else { a });
                 mass_shape.iter().map(|x| x / m).collect()
             }
             Normalization::Coordinate(c) => {
@@ -319,7 +354,10 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
                 if v.abs() <= 1e-9 * largest {
                     warnings.push(AnalysisWarning::Note {
                         span: def.span,
-                        message: format!("mode {} does not move `{c}`; it is shown mass-normalized", j + 1),
+                        message: format!(
+                            "mode {} does not move `{c}`; it is shown mass-normalized",
+                            j + 1
+                        ),
                         label: "this analysis".into(),
                         help: Some("normalize by another coordinate to see it scaled".into()),
                     });
@@ -331,7 +369,11 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         };
         modes.push(Mode {
             omega2: if rigid { 0.0 } else { lambda },
-            omega: if rigid || growth.is_some() { 0.0 } else { omega_abs },
+            omega: if rigid || growth.is_some() {
+                0.0
+            } else {
+                omega_abs
+            },
             rigid,
             growth,
             shape,
@@ -377,14 +419,19 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
                 }
             }
         }
-        let proportional = dynamic.first_order.is_empty() && off <= 1e-9 * diag_max.max(f64::MIN_POSITIVE);
+        let proportional =
+            dynamic.first_order.is_empty() && off <= 1e-9 * diag_max.max(f64::MIN_POSITIVE);
         if proportional {
             damping = DampingForm::Proportional(sources.join(" and "));
             for (i, mode) in modes.iter_mut().enumerate() {
                 if mode.omega > 0.0 {
                     let z = d[(i, i)] / (2.0 * mode.omega);
                     mode.zeta = Some(z);
-                    mode.damped = Some(if z < 1.0 { mode.omega * (1.0 - z * z).sqrt() } else { 0.0 });
+                    mode.damped = Some(if z < 1.0 {
+                        mode.omega * (1.0 - z * z).sqrt()
+                    } else {
+                        0.0
+                    });
                 } else if mode.rigid {
                     mode.zeta = Some(0.0);
                     mode.damped = Some(0.0);
@@ -392,11 +439,12 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
             }
         } else {
             damping = DampingForm::General;
-            let ev = state_space_eigenvalues(&dynamic.m, &c_total, &dynamic.k, &dynamic.first_order)
-                .map_err(|_| AnalysisError::Failed {
-                    span: def.span,
-                    message: "the state-space eigenvalue problem failed".into(),
-                })?;
+            let ev =
+                state_space_eigenvalues(&dynamic.m, &c_total, &dynamic.k, &dynamic.first_order)
+                    .map_err(|_| AnalysisError::Failed {
+                        span: def.span,
+                        message: "the state-space eigenvalue problem failed".into(),
+                    })?;
             let scale = ev.iter().fold(0.0f64, |m, e| m.max(e.norm()));
             for e in &ev {
                 if e.im > 1e-9 * scale {
@@ -472,18 +520,34 @@ pub fn quantities(r: &ModesResult) -> Quantities {
     q.push("frequency", Node::values(&w, rad_s));
     q.push(
         "frequency_hz",
-        Node::values(&w.iter().map(|w| w / (2.0 * std::f64::consts::PI)).collect::<Vec<_>>(), Dim::with_cycle(0, 0, -1, 0, 1)),
+        Node::values(
+            &w.iter()
+                .map(|w| w / (2.0 * std::f64::consts::PI))
+                .collect::<Vec<_>>(),
+            Dim::with_cycle(0, 0, -1, 0, 1),
+        ),
     );
     q.push(
         "period",
         Node::values(
-            &w.iter().map(|w| if *w > 0.0 { 2.0 * std::f64::consts::PI / w } else { f64::INFINITY }).collect::<Vec<_>>(),
+            &w.iter()
+                .map(|w| {
+                    if *w > 0.0 {
+                        2.0 * std::f64::consts::PI / w
+                    } else {
+                        f64::INFINITY
+                    }
+                })
+                .collect::<Vec<_>>(),
             Dim::TIME,
         ),
     );
     q.push(
         "omega_squared",
-        Node::values(&r.modes.iter().map(|m| m.omega2).collect::<Vec<_>>(), Dim::new(0, 0, -2, 2)),
+        Node::values(
+            &r.modes.iter().map(|m| m.omega2).collect::<Vec<_>>(),
+            Dim::new(0, 0, -2, 2),
+        ),
     );
     let dims = vec![Dim::NONE; r.coordinates.len()];
     q.push(
@@ -497,44 +561,82 @@ pub fn quantities(r: &ModesResult) -> Quantities {
     );
     q.push(
         "residual",
-        Node::values(&r.modes.iter().map(|m| m.residual).collect::<Vec<_>>(), Dim::NONE),
+        Node::values(
+            &r.modes.iter().map(|m| m.residual).collect::<Vec<_>>(),
+            Dim::NONE,
+        ),
     );
     if r.modes.iter().any(|m| m.growth.is_some()) {
         q.push(
             "growth_rate",
-            Node::values(&r.modes.iter().map(|m| m.growth.unwrap_or(0.0)).collect::<Vec<_>>(), Dim::new(0, 0, -1, 0)),
+            Node::values(
+                &r.modes
+                    .iter()
+                    .map(|m| m.growth.unwrap_or(0.0))
+                    .collect::<Vec<_>>(),
+                Dim::new(0, 0, -1, 0),
+            ),
         );
     }
     match r.damping {
         DampingForm::General => {
-            q.push("zeta", Node::values(&r.damped.iter().map(|d| d.zeta).collect::<Vec<_>>(), Dim::NONE));
+            q.push(
+                "zeta",
+                Node::values(
+                    &r.damped.iter().map(|d| d.zeta).collect::<Vec<_>>(),
+                    Dim::NONE,
+                ),
+            );
             q.push(
                 "damped_frequency",
-                Node::values(&r.damped.iter().map(|d| d.omega_d).collect::<Vec<_>>(), rad_s),
+                Node::values(
+                    &r.damped.iter().map(|d| d.omega_d).collect::<Vec<_>>(),
+                    rad_s,
+                ),
             );
             q.push(
                 "decay_rate",
-                Node::values(&r.damped.iter().map(|d| d.decay).collect::<Vec<_>>(), Dim::new(0, 0, -1, 0)),
+                Node::values(
+                    &r.damped.iter().map(|d| d.decay).collect::<Vec<_>>(),
+                    Dim::new(0, 0, -1, 0),
+                ),
             );
             q.push(
                 "damped_natural_frequency",
-                Node::values(&r.damped.iter().map(|d| d.omega_n).collect::<Vec<_>>(), rad_s),
+                Node::values(
+                    &r.damped.iter().map(|d| d.omega_n).collect::<Vec<_>>(),
+                    rad_s,
+                ),
             );
             if !r.real_roots.is_empty() {
-                q.push("real_root", Node::values(&r.real_roots, Dim::new(0, 0, -1, 0)));
+                q.push(
+                    "real_root",
+                    Node::values(&r.real_roots, Dim::new(0, 0, -1, 0)),
+                );
             }
         }
         _ => {
             let z: Vec<f64> = r.modes.iter().map(|m| m.zeta.unwrap_or(0.0)).collect();
-            let wd: Vec<f64> = r.modes.iter().map(|m| m.damped.unwrap_or(m.omega)).collect();
-            let decay: Vec<f64> = r.modes.iter().map(|m| m.zeta.unwrap_or(0.0) * m.omega).collect();
+            let wd: Vec<f64> = r
+                .modes
+                .iter()
+                .map(|m| m.damped.unwrap_or(m.omega))
+                .collect();
+            let decay: Vec<f64> = r
+                .modes
+                .iter()
+                .map(|m| m.zeta.unwrap_or(0.0) * m.omega)
+                .collect();
             q.push("zeta", Node::values(&z, Dim::NONE));
             q.push("damped_frequency", Node::values(&wd, rad_s));
             q.push("decay_rate", Node::values(&decay, Dim::new(0, 0, -1, 0)));
         }
     }
     if let Some(l) = &r.loss_factors {
-        q.push("loss_factor", Node::values(&l[..r.modes.len().min(l.len())], Dim::NONE));
+        q.push(
+            "loss_factor",
+            Node::values(&l[..r.modes.len().min(l.len())], Dim::NONE),
+        );
     }
     q
 }

@@ -7,7 +7,10 @@ use serde::{Serialize, Serializer};
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Node {
-    Value { value: f64, dim: Dim },
+    Value {
+        value: f64,
+        dim: Dim,
+    },
     Text(String),
     /// Items addressed by 1-based position, or by label when labels are given.
     List {

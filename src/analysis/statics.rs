@@ -59,10 +59,12 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
     }
     let k = a.k.to_dense();
     // A singular K has a rigid-body mode: name it rather than return garbage.
-    let evd = k.self_adjoint_eigen(Side::Lower).map_err(|_| AnalysisError::Failed {
-        span: def.span,
-        message: "the stiffness eigen-decomposition failed".into(),
-    })?;
+    let evd = k
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|_| AnalysisError::Failed {
+            span: def.span,
+            message: "the stiffness eigen-decomposition failed".into(),
+        })?;
     let s = evd.S();
     let kmax = (0..n).fold(0.0f64, |m, i| m.max(s[i].abs()));
     for i in 0..n {
@@ -71,7 +73,13 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
             let largest = (0..n).fold(0.0f64, |m, r| m.max(u[(r, i)].abs()));
             let parts: Vec<String> = (0..n)
                 .filter(|&r| u[(r, i)].abs() > 1e-6 * largest)
-                .map(|r| format!("{} = {}", a.dofs[r].name, format_sig(u[(r, i)] / largest, 4)))
+                .map(|r| {
+                    format!(
+                        "{} = {}",
+                        a.dofs[r].name,
+                        format_sig(u[(r, i)] / largest, 4)
+                    )
+                })
                 .collect();
             return Err(AnalysisError::SingularStiffness {
                 span: def.span,
@@ -113,13 +121,22 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
 pub fn quantities(r: &StaticResult) -> Quantities {
     let mut q = Quantities::default();
     let dims: Vec<Dim> = r.kinds.iter().map(|k| k.dim()).collect();
-    q.push("displacement", Node::labelled_values(&r.coordinates, &r.displacement, &dims));
+    q.push(
+        "displacement",
+        Node::labelled_values(&r.coordinates, &r.displacement, &dims),
+    );
     let names: Vec<String> = r.forces.iter().map(|f| f.0.clone()).collect();
     let vals: Vec<f64> = r.forces.iter().map(|f| f.1).collect();
     let fd: Vec<Dim> = r
         .forces
         .iter()
-        .map(|f| if f.2 == CoordKind::Rotation { Dim::new(1, 2, -2, 0) } else { Dim::FORCE })
+        .map(|f| {
+            if f.2 == CoordKind::Rotation {
+                Dim::new(1, 2, -2, 0)
+            } else {
+                Dim::FORCE
+            }
+        })
         .collect();
     q.push("force", Node::labelled_values(&names, &vals, &fd));
     q

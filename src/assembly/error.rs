@@ -13,6 +13,9 @@ pub enum AssemblyError {
     UnheldMassless { names: Vec<String> },
 
     #[error("{n} coordinates is more than the dense solvers take ({limit})")]
-    #[diagnostic(code(vib::assembly::too_large), help("split the model, or reduce it; sparse eigen-solution is not in this version"))]
+    #[diagnostic(
+        code(vib::assembly::too_large),
+        help("split the model, or reduce it; sparse eigen-solution is not in this version")
+    )]
     TooLarge { n: usize, limit: usize },
 }

@@ -234,7 +234,11 @@ pub fn assemble(
     let nsup = model.supports.len();
     let mut k_cols = vec![vec![0.0; n]; nsup];
     let mut c_cols = vec![vec![0.0; n]; nsup];
-    let link = |l: &crate::model::Link, mat: &mut Triplets, loss: Option<&mut Triplets>, cols: &mut Vec<Vec<f64>>| -> LinkR {
+    let link = |l: &crate::model::Link,
+                mat: &mut Triplets,
+                loss: Option<&mut Triplets>,
+                cols: &mut Vec<Vec<f64>>|
+     -> LinkR {
         let delta = reduce(&l.delta);
         mat.add_outer(&delta.terms, l.value);
         if let Some(kl) = loss {
@@ -340,7 +344,11 @@ pub fn assemble(
             }
         })
         .collect();
-    let transformation = if t.eliminated.is_empty() { None } else { Some(t) };
+    let transformation = if t.eliminated.is_empty() {
+        None
+    } else {
+        Some(t)
+    };
     let _ = nfull;
     Assembled {
         dofs,
@@ -359,7 +367,11 @@ pub fn assemble(
         modal_damping: modal_damping.cloned(),
         rayleigh: rayleigh.cloned(),
         has_friction: !model.frictions.is_empty(),
-        friction_names: model.frictions.iter().map(|f| (f.name.clone(), f.span)).collect(),
+        friction_names: model
+            .frictions
+            .iter()
+            .map(|f| (f.name.clone(), f.span))
+            .collect(),
         initial,
     }
 }

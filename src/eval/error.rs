@@ -17,7 +17,10 @@ pub enum EvalError {
     },
 
     #[error("`{name}` is declared twice")]
-    #[diagnostic(code(vib::eval::duplicate_name), help("give each parameter and element its own name"))]
+    #[diagnostic(
+        code(vib::eval::duplicate_name),
+        help("give each parameter and element its own name")
+    )]
     DuplicateName {
         #[label("second declaration")]
         span: Span,
@@ -27,7 +30,10 @@ pub enum EvalError {
     },
 
     #[error("`{name}` is built in and cannot be redefined")]
-    #[diagnostic(code(vib::eval::builtin), help("`g` is the only built-in a `let` may shadow; choose another name"))]
+    #[diagnostic(
+        code(vib::eval::builtin),
+        help("`g` is the only built-in a `let` may shadow; choose another name")
+    )]
     Builtin {
         #[label("here")]
         span: Span,
@@ -167,7 +173,10 @@ pub enum EvalError {
     },
 
     #[error("more than one `damping {{ {form} }}` statement")]
-    #[diagnostic(code(vib::eval::duplicate_damping), help("one statement of each form at most; add the values into one"))]
+    #[diagnostic(
+        code(vib::eval::duplicate_damping),
+        help("one statement of each form at most; add the values into one")
+    )]
     DuplicateDamping {
         #[label("second one")]
         span: Span,

@@ -113,8 +113,7 @@ impl<'a> Evaluator<'a> {
                                 self.let_index.insert(&name.text, i);
                             }
                             None => {
-                                let names: Vec<&str> =
-                                    self.let_index.keys().copied().collect();
+                                let names: Vec<&str> = self.let_index.keys().copied().collect();
                                 let help = closest(&name.text, &names)
                                     .map(|s| format!("did you mean `{s}`?"));
                                 self.errors.push(EvalError::UnknownOverride {
@@ -271,8 +270,7 @@ impl<'a> Evaluator<'a> {
                 }
                 StatementKind::Analysis { kind, label, block } => {
                     let Some(k) = AnalysisKind::from_word(&kind.text) else {
-                        let words: Vec<&str> =
-                            AnalysisKind::ALL.iter().map(|k| k.word()).collect();
+                        let words: Vec<&str> = AnalysisKind::ALL.iter().map(|k| k.word()).collect();
                         let help = closest(&kind.text, &words)
                             .map(|s| format!("did you mean `{s}`?"))
                             .or_else(|| Some(format!("the analyses are {}", words.join(", "))));
@@ -358,7 +356,8 @@ impl<'a> Evaluator<'a> {
                         match q.bind(Dim::NONE) {
                             Ok(z) => out.push(z),
                             Err(_) => {
-                                let _: R<()> = self.mismatch(e.span, "a damping ratio", Dim::NONE, q.dim);
+                                let _: R<()> =
+                                    self.mismatch(e.span, "a damping ratio", Dim::NONE, q.dim);
                                 return;
                             }
                         }
@@ -377,9 +376,15 @@ impl<'a> Evaluator<'a> {
             for (k, e) in &pairs {
                 let Ok(v) = self.expr(e) else { return };
                 let (slot, what) = if k.text == "alpha" {
-                    (Dim::new(0, 0, -1, 0), "Rayleigh `alpha` (C = alpha M + beta K)")
+                    (
+                        Dim::new(0, 0, -1, 0),
+                        "Rayleigh `alpha` (C = alpha M + beta K)",
+                    )
                 } else {
-                    (Dim::new(0, 0, 1, 0), "Rayleigh `beta` (C = alpha M + beta K)")
+                    (
+                        Dim::new(0, 0, 1, 0),
+                        "Rayleigh `beta` (C = alpha M + beta K)",
+                    )
                 };
                 let Ok(x) = self.bind_quantity(&v, slot, what, e.span) else {
                     return;
@@ -394,7 +399,12 @@ impl<'a> Evaluator<'a> {
         }
     }
 
-    fn initial(&mut self, coordinate: &ast::Port, block: &'a ast::Block, span: Span) -> R<InitialDef> {
+    fn initial(
+        &mut self,
+        coordinate: &ast::Port,
+        block: &'a ast::Block,
+        span: Span,
+    ) -> R<InitialDef> {
         let coordinate = self.port(coordinate)?;
         let pairs = self.check_keys(block, &["displacement", "velocity"], "`initial`")?;
         let mut def = InitialDef {
@@ -447,11 +457,9 @@ impl<'a> Evaluator<'a> {
                 let is_param = self.let_index.contains_key(word.text.as_str());
                 match words {
                     // Any word goes through (a coordinate or element name, checked later).
-                    None => {
-                        if !is_param || word.text == "mass" || word.text == "max" {
-                            out.push((key.clone(), OptionValue::Word(word.clone())));
-                            continue;
-                        }
+                    None if !is_param || word.text == "mass" || word.text == "max" => {
+                        out.push((key.clone(), OptionValue::Word(word.clone())));
+                        continue;
                     }
                     Some(ws) if ws.contains(&word.text.as_str()) => {
                         if is_param {
@@ -466,7 +474,9 @@ impl<'a> Evaluator<'a> {
                     Some(ws) if !ws.is_empty() && !is_param => {
                         let help = closest(&word.text, ws)
                             .map(|s| format!("did you mean `{s}`?"))
-                            .or_else(|| Some(format!("`{}` is one of {}", key.text, ws.join(", "))));
+                            .or_else(|| {
+                                Some(format!("`{}` is one of {}", key.text, ws.join(", ")))
+                            });
                         self.errors.push(EvalError::Argument {
                             span: word.span,
                             message: format!("`{}` is not a value of `{}`", word.text, key.text),
@@ -510,7 +520,8 @@ impl<'a> Evaluator<'a> {
         let (tol, tol_span) = match tolerance {
             None => (Tolerance::Relative(0.001), None),
             Some(t) => {
-                let relative = matches!(&t.kind, ExprKind::Number { unit: Some(u), .. } if u.text == "%");
+                let relative =
+                    matches!(&t.kind, ExprKind::Number { unit: Some(u), .. } if u.text == "%");
                 let tv = self.expr(t)?;
                 let Value::Quantity(q) = tv else {
                     return self.err(EvalError::Argument {
@@ -733,13 +744,11 @@ impl<'a> Evaluator<'a> {
         match self.memo.get(&key) {
             Some(State::Done(r)) => return r.clone(),
             Some(State::InProgress) => {
-                let start = self
-                    .chain
+                let start = self.chain.iter().position(|(n, _)| n == name).unwrap_or(0);
+                let mut names: Vec<String> = self.chain[start..]
                     .iter()
-                    .position(|(n, _)| n == name)
-                    .unwrap_or(0);
-                let mut names: Vec<String> =
-                    self.chain[start..].iter().map(|(n, _)| format!("`{n}`")).collect();
+                    .map(|(n, _)| format!("`{n}`"))
+                    .collect();
                 names.push(format!("`{name}`"));
                 let span = self.chain.get(start).map_or(expr.span, |(_, s)| *s);
                 return self.err(EvalError::Cycle {
@@ -797,16 +806,14 @@ impl<'a> Evaluator<'a> {
     /// point is a port and everything else must evaluate to a coefficient.
     fn linear(&mut self, e: &Expr) -> R<Vec<(Quantity, PortRef)>> {
         match &e.kind {
-            ExprKind::Name(id) if self.element_index.contains_key(id.text.as_str()) => {
-                Ok(vec![(
-                    Quantity::number(1.0),
-                    PortRef {
-                        base: Some(id.clone()),
-                        access: PortAccessRef::Whole,
-                        span: e.span,
-                    },
-                )])
-            }
+            ExprKind::Name(id) if self.element_index.contains_key(id.text.as_str()) => Ok(vec![(
+                Quantity::number(1.0),
+                PortRef {
+                    base: Some(id.clone()),
+                    access: PortAccessRef::Whole,
+                    span: e.span,
+                },
+            )]),
             ExprKind::Field { base, field }
                 if matches!(&base.kind, ExprKind::Name(id) if self.element_index.contains_key(id.text.as_str()))
                     && matches!(field.text.as_str(), "x" | "angle" | "rim") =>
@@ -878,7 +885,9 @@ impl<'a> Evaluator<'a> {
                     span: e.span,
                     message: "a constraint is a linear combination of coordinates".into(),
                     label: "not linear in the coordinates".into(),
-                    help: Some("write it as a sum of coefficient * coordinate, e.g. `0.1 m * P`".into()),
+                    help: Some(
+                        "write it as a sum of coefficient * coordinate, e.g. `0.1 m * P`".into(),
+                    ),
                 }),
             },
             _ => self.err(EvalError::Argument {
@@ -923,7 +932,10 @@ impl<'a> Evaluator<'a> {
                 None => Ok(Value::Quantity(Quantity::number(*value))),
                 Some(u) => {
                     let scale = self.unit(u)?;
-                    Ok(Value::Quantity(Quantity::new(value * scale.value, scale.dim)))
+                    Ok(Value::Quantity(Quantity::new(
+                        value * scale.value,
+                        scale.dim,
+                    )))
                 }
             },
             ExprKind::Name(id) => self.name(id),
@@ -1023,7 +1035,10 @@ impl<'a> Evaluator<'a> {
                 span: p.span,
                 name: "a point".into(),
                 what: "a port".into(),
-                help: Some("points name places on a body; they are used in connections and `constrain`".into()),
+                help: Some(
+                    "points name places on a body; they are used in connections and `constrain`"
+                        .into(),
+                ),
             }),
         }
     }
@@ -1078,7 +1093,12 @@ impl<'a> Evaluator<'a> {
         }
         match id.text.as_str() {
             "pi" => return Ok(Value::Quantity(Quantity::number(PI))),
-            "g" => return Ok(Value::Quantity(Quantity::new(DEFAULT_G, Dim::new(0, 1, -2, 0)))),
+            "g" => {
+                return Ok(Value::Quantity(Quantity::new(
+                    DEFAULT_G,
+                    Dim::new(0, 1, -2, 0),
+                )))
+            }
             _ => {}
         }
         if let Some(&i) = self.element_index.get(id.text.as_str()) {
@@ -1128,19 +1148,28 @@ impl<'a> Evaluator<'a> {
             (Value::Quantity(x), Value::Quantity(y)) => {
                 self.quantity_op(e, op, x, y, lhs, rhs).map(Value::Quantity)
             }
-            (Value::List(xs), Value::Quantity(y)) if matches!(op, BinaryOp::Mul | BinaryOp::Div) => {
+            (Value::List(xs), Value::Quantity(y))
+                if matches!(op, BinaryOp::Mul | BinaryOp::Div) =>
+            {
                 Ok(Value::List(
                     xs.into_iter()
-                        .map(|x| if op == BinaryOp::Mul { x.mul(y) } else { x.div(y) })
+                        .map(|x| {
+                            if op == BinaryOp::Mul {
+                                x.mul(y)
+                            } else {
+                                x.div(y)
+                            }
+                        })
                         .collect(),
                 ))
             }
             (Value::Quantity(x), Value::List(ys)) if op == BinaryOp::Mul => {
                 Ok(Value::List(ys.into_iter().map(|y| x.mul(y)).collect()))
             }
-            (a @ (Value::Signal(_) | Value::Quantity(_)), b @ (Value::Signal(_) | Value::Quantity(_))) => {
-                self.signal_op(e, op, a, b, lhs, rhs).map(Value::Signal)
-            }
+            (
+                a @ (Value::Signal(_) | Value::Quantity(_)),
+                b @ (Value::Signal(_) | Value::Quantity(_)),
+            ) => self.signal_op(e, op, a, b, lhs, rhs).map(Value::Signal),
             (a, b) => {
                 let bad = if matches!(a, Value::Quantity(_) | Value::Signal(_)) {
                     (rhs.span, b)
@@ -1163,7 +1192,11 @@ impl<'a> Evaluator<'a> {
     ) -> R<Quantity> {
         match op {
             BinaryOp::Add | BinaryOp::Sub => {
-                let r = if op == BinaryOp::Add { x.add(y) } else { x.sub(y) };
+                let r = if op == BinaryOp::Add {
+                    x.add(y)
+                } else {
+                    x.sub(y)
+                };
                 match r {
                     Ok(q) => Ok(q),
                     Err(_) => self.err(EvalError::Mismatch {
@@ -1171,7 +1204,11 @@ impl<'a> Evaluator<'a> {
                         context: format!("both sides of `{}` need one dimension", op.symbol()),
                         expected: unit_label(x.dim),
                         found: unit_label(y.dim),
-                        help: Some(format!("the left side `{}` is {}", expr_text(lhs), unit_label(x.dim))),
+                        help: Some(format!(
+                            "the left side `{}` is {}",
+                            expr_text(lhs),
+                            unit_label(x.dim)
+                        )),
                     }),
                 }
             }
@@ -1352,7 +1389,8 @@ impl<'a> Evaluator<'a> {
                         None => {
                             return self.err(EvalError::Domain {
                                 span: e.span,
-                                message: "a quantity with a unit takes only a rational exponent".into(),
+                                message: "a quantity with a unit takes only a rational exponent"
+                                    .into(),
                                 label: "this exponent".into(),
                             })
                         }
@@ -1405,7 +1443,8 @@ impl<'a> Evaluator<'a> {
     fn warn_two_pi(&mut self, e: &Expr, lhs: &Expr, rhs: &Expr, a: &Value, b: &Value) {
         let cycles = |v: &Value| v.dim().is_some_and(|d| d.cycle.is_positive());
         if (mentions_pi(lhs) && cycles(b)) || (mentions_pi(rhs) && cycles(a)) {
-            self.warnings.push(EvalWarning::TwoPiCycles { span: e.span });
+            self.warnings
+                .push(EvalWarning::TwoPiCycles { span: e.span });
         }
     }
 
@@ -1457,19 +1496,34 @@ impl<'a> Evaluator<'a> {
                 let m = self.arg_value(&a, 0)?;
                 let at = self.opt_time(&a, 1, 0.0)?;
                 let (mag, dim) = (m.value, m.dim);
-                Ok(sig(Signal::Impulse { magnitude: mag, at }, dim.div(Dim::TIME)))
+                Ok(sig(
+                    Signal::Impulse { magnitude: mag, at },
+                    dim.div(Dim::TIME),
+                ))
             }
             "step" => {
                 let a = self.args(e, "step", args, &["amplitude", "start"], 1)?;
                 let amp = self.arg_value(&a, 0)?;
                 let start = self.opt_time(&a, 1, 0.0)?;
-                Ok(sig(Signal::Step { amplitude: amp.value, start }, amp.dim))
+                Ok(sig(
+                    Signal::Step {
+                        amplitude: amp.value,
+                        start,
+                    },
+                    amp.dim,
+                ))
             }
             "ramp" => {
                 let a = self.args(e, "ramp", args, &["slope", "start"], 1)?;
                 let s = self.arg_value(&a, 0)?;
                 let start = self.opt_time(&a, 1, 0.0)?;
-                Ok(sig(Signal::Ramp { slope: s.value, start }, s.dim.mul(Dim::TIME)))
+                Ok(sig(
+                    Signal::Ramp {
+                        slope: s.value,
+                        start,
+                    },
+                    s.dim.mul(Dim::TIME),
+                ))
             }
             "rectangular" | "triangular" | "decaying_triangle" | "half_sine" => {
                 let shape = match function.text.as_str() {
@@ -1478,7 +1532,13 @@ impl<'a> Evaluator<'a> {
                     "decaying_triangle" => PulseShape::DecayingTriangle,
                     _ => PulseShape::HalfSine,
                 };
-                let a = self.args(e, &function.text, args, &["amplitude", "duration", "start"], 2)?;
+                let a = self.args(
+                    e,
+                    &function.text,
+                    args,
+                    &["amplitude", "duration", "start"],
+                    2,
+                )?;
                 let amp = self.arg_value(&a, 0)?;
                 let duration = self.opt_time(&a, 1, 0.0)?;
                 let start = self.opt_time(&a, 2, 0.0)?;
@@ -1503,7 +1563,9 @@ impl<'a> Evaluator<'a> {
             "table" => self.table(e, args),
             "periodic" => {
                 let a = self.args(e, "periodic", args, &["shape", "period", "harmonics"], 3)?;
-                let Some(shape_e) = a[0] else { return Err(Reported) };
+                let Some(shape_e) = a[0] else {
+                    return Err(Reported);
+                };
                 let shape = match self.expr(shape_e)? {
                     Value::Signal(s) => s,
                     Value::Quantity(q) => TypedSignal {
@@ -1631,7 +1693,14 @@ impl<'a> Evaluator<'a> {
                     span: e.span,
                     key: n.to_string(),
                     owner: format!("`{fname}`"),
-                    help: Some(format!("`{fname}({})`", names.iter().map(|n| format!("{n} = ...")).collect::<Vec<_>>().join(", "))),
+                    help: Some(format!(
+                        "`{fname}({})`",
+                        names
+                            .iter()
+                            .map(|n| format!("{n} = ..."))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )),
                 });
             }
         }
@@ -1680,18 +1749,34 @@ impl<'a> Evaluator<'a> {
     }
 
     fn unbalance(&mut self, e: &Expr, args: &[ast::Arg]) -> R<Value> {
-        let has = |n: &str| args.iter().any(|a| a.name.as_ref().is_some_and(|x| x.text == n));
+        let has = |n: &str| {
+            args.iter()
+                .any(|a| a.name.as_ref().is_some_and(|x| x.text == n))
+        };
         let (moment, speed_i, phase_i, a) = if has("moment") {
             let a = self.args(e, "unbalance", args, &["moment", "speed", "phase"], 2)?;
             let m = self.arg_value(&a, 0)?;
             let span = a[0].map_or(e.span, |x| x.span);
             let mv = match m.bind(Dim::new(1, 1, 0, 0)) {
                 Ok(v) => v,
-                Err(_) => return self.mismatch(span, "an unbalance moment (mass * eccentricity)", Dim::new(1, 1, 0, 0), m.dim),
+                Err(_) => {
+                    return self.mismatch(
+                        span,
+                        "an unbalance moment (mass * eccentricity)",
+                        Dim::new(1, 1, 0, 0),
+                        m.dim,
+                    )
+                }
             };
             (mv, 1, 2, a)
         } else {
-            let a = self.args(e, "unbalance", args, &["mass", "eccentricity", "speed", "phase"], 3)?;
+            let a = self.args(
+                e,
+                "unbalance",
+                args,
+                &["mass", "eccentricity", "speed", "phase"],
+                3,
+            )?;
             let m = self.arg_value(&a, 0)?;
             let ecc = self.arg_value(&a, 1)?;
             let ms = a[0].map_or(e.span, |x| x.span);
@@ -1708,7 +1793,14 @@ impl<'a> Evaluator<'a> {
         };
         let omega = self.frequency_arg(&a, speed_i)?;
         let phase = self.phase_arg(&a, phase_i)?;
-        Ok(sig(Signal::Unbalance { moment, omega, phase }, Dim::FORCE))
+        Ok(sig(
+            Signal::Unbalance {
+                moment,
+                omega,
+                phase,
+            },
+            Dim::FORCE,
+        ))
     }
 
     fn frequency_arg(&mut self, a: &[Option<&Expr>], i: usize) -> R<f64> {
@@ -1748,7 +1840,12 @@ impl<'a> Evaluator<'a> {
         if !arity.contains(&args.len()) {
             return self.err(EvalError::Argument {
                 span: e.span,
-                message: format!("`{}` takes {} argument{}", function.text, if f == Func::Atan2 { "2" } else { "1" }, if f == Func::Atan2 { "s" } else { "" }),
+                message: format!(
+                    "`{}` takes {} argument{}",
+                    function.text,
+                    if f == Func::Atan2 { "2" } else { "1" },
+                    if f == Func::Atan2 { "s" } else { "" }
+                ),
                 label: format!("{} given", args.len()),
                 help: None,
             });
@@ -1778,17 +1875,30 @@ impl<'a> Evaluator<'a> {
             Func::Heaviside => (None, Dim::NONE),
             Func::Atan2 | Func::Min | Func::Max => {
                 for (i, d) in dims.iter().enumerate().skip(1) {
-                    if Quantity::new(1.0, dims[0]).add(Quantity::new(1.0, *d)).is_err() {
+                    if Quantity::new(1.0, dims[0])
+                        .add(Quantity::new(1.0, *d))
+                        .is_err()
+                    {
                         return self.err(EvalError::Mismatch {
                             span: vals[i].1,
-                            context: format!("the arguments of `{}` share one dimension", function.text),
+                            context: format!(
+                                "the arguments of `{}` share one dimension",
+                                function.text
+                            ),
                             expected: unit_label(dims[0]),
                             found: unit_label(*d),
                             help: None,
                         });
                     }
                 }
-                (None, if f == Func::Atan2 { Dim::RADIAN } else { dims[0] })
+                (
+                    None,
+                    if f == Func::Atan2 {
+                        Dim::RADIAN
+                    } else {
+                        dims[0]
+                    },
+                )
             }
         };
         // Scale factors that bring each argument to its slot (cycles to radians, etc.).
@@ -1799,7 +1909,9 @@ impl<'a> Evaluator<'a> {
                     Ok(x) => x,
                     Err(_) => {
                         let what = match f {
-                            Func::Sin | Func::Cos | Func::Tan => "the argument of a trigonometric function (an angle)",
+                            Func::Sin | Func::Cos | Func::Tan => {
+                                "the argument of a trigonometric function (an angle)"
+                            }
                             _ => "the argument of `exp`/`ln` (a plain number)",
                         };
                         return self.mismatch(vals[i].1, what, slot, *d);
@@ -1855,7 +1967,11 @@ impl<'a> Evaluator<'a> {
         if !domain_ok {
             return self.err(EvalError::Domain {
                 span: vals[0].1,
-                message: format!("`{}` of a {} number", function.text, if xs[0] == 0.0 { "zero" } else { "negative" }),
+                message: format!(
+                    "`{}` of a {} number",
+                    function.text,
+                    if xs[0] == 0.0 { "zero" } else { "negative" }
+                ),
                 label: format!("this is {}", format_quantity(Quantity::new(xs[0], dims[0]))),
             });
         }
@@ -1972,7 +2088,11 @@ pub fn expr_text(e: &Expr) -> String {
                 ExprKind::Binary { .. } => format!("({})", expr_text(x)),
                 _ => expr_text(x),
             };
-            let sep = if matches!(op, BinaryOp::Add | BinaryOp::Sub) { " " } else { "" };
+            let sep = if matches!(op, BinaryOp::Add | BinaryOp::Sub) {
+                " "
+            } else {
+                ""
+            };
             format!("{}{sep}{}{sep}{}", wrap(lhs), op.symbol(), wrap(rhs))
         }
         ExprKind::Call { function, args } => format!(
@@ -2008,8 +2128,12 @@ fn read_table(text: &str) -> Result<(Vec<f64>, Vec<f64>, Dim), String> {
         return Err("the header has two columns, e.g. `t [s], F [N]`".into());
     }
     let unit_of = |c: &str| -> Result<Quantity, String> {
-        let open = c.find('[').ok_or(format!("column `{}` has no unit in [ ]", c.trim()))?;
-        let close = c.find(']').ok_or(format!("column `{}` has no closing ]", c.trim()))?;
+        let open = c
+            .find('[')
+            .ok_or(format!("column `{}` has no unit in [ ]", c.trim()))?;
+        let close = c
+            .find(']')
+            .ok_or(format!("column `{}` has no closing ]", c.trim()))?;
         parse_unit(c[open + 1..close].trim()).map_err(|e| e.to_string())
     };
     let tu = unit_of(cols[0])?;
@@ -2024,8 +2148,14 @@ fn read_table(text: &str) -> Result<(Vec<f64>, Vec<f64>, Dim), String> {
         if parts.len() != 2 {
             return Err(format!("row {} has {} columns", n + 2, parts.len()));
         }
-        let t: f64 = parts[0].trim().parse().map_err(|_| format!("row {}: not a number", n + 2))?;
-        let v: f64 = parts[1].trim().parse().map_err(|_| format!("row {}: not a number", n + 2))?;
+        let t: f64 = parts[0]
+            .trim()
+            .parse()
+            .map_err(|_| format!("row {}: not a number", n + 2))?;
+        let v: f64 = parts[1]
+            .trim()
+            .parse()
+            .map_err(|_| format!("row {}: not a number", n + 2))?;
         let t = t * tu.value;
         if times.last().is_some_and(|&p| t < p) {
             return Err(format!("row {}: times must increase", n + 2));

@@ -13,7 +13,9 @@ use serde::Serialize;
 #[serde(tag = "form", rename_all = "snake_case")]
 pub enum Signal {
     /// A constant (a plain quantity used as a load).
-    Constant { value: f64 },
+    Constant {
+        value: f64,
+    },
     /// amplitude * sin(omega t + phase)
     Harmonic {
         amplitude: f64,
@@ -22,11 +24,24 @@ pub enum Signal {
     },
     /// A rotating unbalance: amplitude moment * w^2 at the analysis frequency w, a sine at
     /// its own speed otherwise.
-    Unbalance { moment: f64, omega: f64, phase: f64 },
+    Unbalance {
+        moment: f64,
+        omega: f64,
+        phase: f64,
+    },
     /// An impulse: a velocity jump of magnitude/m at `at`.
-    Impulse { magnitude: f64, at: f64 },
-    Step { amplitude: f64, start: f64 },
-    Ramp { slope: f64, start: f64 },
+    Impulse {
+        magnitude: f64,
+        at: f64,
+    },
+    Step {
+        amplitude: f64,
+        start: f64,
+    },
+    Ramp {
+        slope: f64,
+        start: f64,
+    },
     Pulse {
         shape: PulseShape,
         amplitude: f64,
@@ -34,7 +49,10 @@ pub enum Signal {
         start: f64,
     },
     /// Samples from a CSV file, linear between samples, zero outside.
-    Table { times: Vec<f64>, values: Vec<f64> },
+    Table {
+        times: Vec<f64>,
+        values: Vec<f64>,
+    },
     /// `shape` on one period, repeated; `harmonics` terms of its Fourier series in the
     /// frequency domain.
     Periodic {
@@ -42,8 +60,13 @@ pub enum Signal {
         period: f64,
         harmonics: u32,
     },
-    Sum { parts: Vec<Signal> },
-    Scaled { factor: f64, signal: Box<Signal> },
+    Sum {
+        parts: Vec<Signal>,
+    },
+    Scaled {
+        factor: f64,
+        signal: Box<Signal>,
+    },
     /// Any other expression in `t`.
     Expr(Box<TimeExpr>),
 }
@@ -61,16 +84,25 @@ pub enum PulseShape {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "node", rename_all = "snake_case")]
 pub enum TimeExpr {
-    Const { value: f64 },
+    Const {
+        value: f64,
+    },
     Time,
-    Signal { signal: Signal },
-    Neg { arg: Box<TimeExpr> },
+    Signal {
+        signal: Signal,
+    },
+    Neg {
+        arg: Box<TimeExpr>,
+    },
     Binary {
         op: BinaryOpS,
         lhs: Box<TimeExpr>,
         rhs: Box<TimeExpr>,
     },
-    Call { function: Func, args: Vec<TimeExpr> },
+    Call {
+        function: Func,
+        args: Vec<TimeExpr>,
+    },
 }
 
 /// Serializable mirror of the syntax's operator.

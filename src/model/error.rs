@@ -7,7 +7,10 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error, Diagnostic)]
 pub enum ModelError {
     #[error("{what} must be positive")]
-    #[diagnostic(code(vib::model::non_positive_mass), help("an inertia is positive; remove the element if it is not there"))]
+    #[diagnostic(
+        code(vib::model::non_positive_mass),
+        help("an inertia is positive; remove the element if it is not there")
+    )]
     NonPositiveMass {
         #[label("this is {value}")]
         span: Span,
@@ -62,7 +65,10 @@ pub enum ModelError {
     },
 
     #[error("node `{name}` has {count} connection{plural}")]
-    #[diagnostic(code(vib::model::dangling_node), help("a node joins at least two elements; connect it or remove it"))]
+    #[diagnostic(
+        code(vib::model::dangling_node),
+        help("a node joins at least two elements; connect it or remove it")
+    )]
     DanglingNode {
         #[label("declared here")]
         span: Span,
@@ -72,14 +78,20 @@ pub enum ModelError {
     },
 
     #[error("the model has no inertia")]
-    #[diagnostic(code(vib::model::no_inertia), help("add a `mass`, `disk` or `bar` with mass; springs and dampers alone do not vibrate"))]
+    #[diagnostic(
+        code(vib::model::no_inertia),
+        help("add a `mass`, `disk` or `bar` with mass; springs and dampers alone do not vibrate")
+    )]
     NoInertia {
         #[label("first element")]
         span: Span,
     },
 
     #[error("constraints form a cycle: {chain}")]
-    #[diagnostic(code(vib::model::constraint_cycle), help("each `constrain` eliminates its left coordinate; one of these must be left free"))]
+    #[diagnostic(
+        code(vib::model::constraint_cycle),
+        help("each `constrain` eliminates its left coordinate; one of these must be left free")
+    )]
     ConstraintCycle {
         #[label("this constraint is part of the cycle")]
         span: Span,
@@ -149,7 +161,10 @@ pub enum ModelError {
     },
 
     #[error("position {value} is outside the bar `{name}` (0 to {length})")]
-    #[diagnostic(code(vib::model::outside_bar), help("positions are measured from end A, within the bar's length"))]
+    #[diagnostic(
+        code(vib::model::outside_bar),
+        help("positions are measured from end A, within the bar's length")
+    )]
     OutsideBar {
         #[label("here")]
         span: Span,
@@ -175,7 +190,11 @@ pub enum ModelWarning {
     },
 
     #[error("damper `{name}` has a negative coefficient {value}")]
-    #[diagnostic(code(vib::model::negative_damping), severity(Warning), help("a negative damper feeds energy in"))]
+    #[diagnostic(
+        code(vib::model::negative_damping),
+        severity(Warning),
+        help("a negative damper feeds energy in")
+    )]
     NegativeDamping {
         #[label("negative")]
         span: Span,

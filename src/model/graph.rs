@@ -341,7 +341,14 @@ fn slot_err(span: Span, what: &str, expected: Dim, found: Dim) -> ModelError {
 const KG_M2: Dim = Dim::new(1, 2, 0, 0);
 
 impl Builder<'_> {
-    fn new_coord(&mut self, name: String, kind: CoordKind, owner: &str, span: Span, massless: bool) -> CoordId {
+    fn new_coord(
+        &mut self,
+        name: String,
+        kind: CoordKind,
+        owner: &str,
+        span: Span,
+        massless: bool,
+    ) -> CoordId {
         let id = CoordId(self.model.coordinates.len() as u32);
         self.model.coordinates.push(Coordinate {
             name,
@@ -413,18 +420,33 @@ impl Builder<'_> {
                     if matches!(e.connection, Some(ConnectionRef::At(_))) {
                         Owner::CarriedMass
                     } else {
-                        let c = self.new_coord(name.clone(), CoordKind::Translation, &name, e.name.span, false);
+                        let c = self.new_coord(
+                            name.clone(),
+                            CoordKind::Translation,
+                            &name,
+                            e.name.span,
+                            false,
+                        );
                         Owner::Mass(c)
                     }
                 }
                 ElementKind::Disk => {
-                    let c = self.new_coord(name.clone(), CoordKind::Rotation, &name, e.name.span, false);
+                    let c = self.new_coord(
+                        name.clone(),
+                        CoordKind::Rotation,
+                        &name,
+                        e.name.span,
+                        false,
+                    );
                     let radius = e
                         .param("radius")
                         .and_then(|r| self.bind(r, Dim::LENGTH, "a disk radius").ok());
                     if let Some(v) = &e.value {
                         if let Ok(j) = self.bind(v, KG_M2, "a disk's moment of inertia") {
-                            if self.positive(j, v.span, "a disk's moment of inertia", KG_M2).is_ok() {
+                            if self
+                                .positive(j, v.span, "a disk's moment of inertia", KG_M2)
+                                .is_ok()
+                            {
                                 self.model.inertias.push(InertiaStamp {
                                     element: name.clone(),
                                     span: v.span,
@@ -451,7 +473,13 @@ impl Builder<'_> {
                 },
                 ElementKind::Node => {
                     // Kind settled once connections are known; translation until then.
-                    let c = self.new_coord(name.clone(), CoordKind::Translation, &name, e.name.span, true);
+                    let c = self.new_coord(
+                        name.clone(),
+                        CoordKind::Translation,
+                        &name,
+                        e.name.span,
+                        true,
+                    );
                     Owner::Node(c)
                 }
                 ElementKind::Support => {
@@ -567,7 +595,13 @@ impl Builder<'_> {
             Some(pv) => {
                 let pivot = self.bind(pv, Dim::LENGTH, "a bar's pivot position")?;
                 self.within_bar(pivot, pv.span, &name, l)?;
-                let angle = self.new_coord(name.clone(), CoordKind::Rotation, &name, e.name.span, massless);
+                let angle = self.new_coord(
+                    name.clone(),
+                    CoordKind::Rotation,
+                    &name,
+                    e.name.span,
+                    massless,
+                );
                 let arm = cg - pivot;
                 // Parallel-axis theorem: I_pivot = I_cg + m d^2.
                 let i_pivot = i_cg + m * arm * arm;
@@ -600,11 +634,27 @@ impl Builder<'_> {
                         },
                     });
                 }
-                Ok(Owner::PivotBar { angle, pivot, length: l })
+                Ok(Owner::PivotBar {
+                    angle,
+                    pivot,
+                    length: l,
+                })
             }
             None => {
-                let x = self.new_coord(format!("{name}.x"), CoordKind::Translation, &name, e.name.span, m == 0.0);
-                let angle = self.new_coord(format!("{name}.angle"), CoordKind::Rotation, &name, e.name.span, i_cg == 0.0);
+                let x = self.new_coord(
+                    format!("{name}.x"),
+                    CoordKind::Translation,
+                    &name,
+                    e.name.span,
+                    m == 0.0,
+                );
+                let angle = self.new_coord(
+                    format!("{name}.angle"),
+                    CoordKind::Rotation,
+                    &name,
+                    e.name.span,
+                    i_cg == 0.0,
+                );
                 if m > 0.0 {
                     self.model.inertias.push(InertiaStamp {
                         element: name.clone(),
@@ -630,7 +680,12 @@ impl Builder<'_> {
                         derivation: Some(i_text),
                     });
                 }
-                Ok(Owner::FreeBar { x, angle, cg, length: l })
+                Ok(Owner::FreeBar {
+                    x,
+                    angle,
+                    cg,
+                    length: l,
+                })
             }
         }
     }
@@ -659,8 +714,10 @@ impl Builder<'_> {
                     let kb = self.peek_kind(b);
                     for (p, other) in [(a, kb), (b, ka)] {
                         if let (Some(c), Some(k)) = (self.node_of(p), other) {
-                            if !self.node_kinds.contains_key(&c) {
-                                self.node_kinds.insert(c, k);
+                            if let std::collections::hash_map::Entry::Vacant(v) =
+                                self.node_kinds.entry(c)
+                            {
+                                v.insert(k);
                                 changed = true;
                             }
                         }
@@ -692,9 +749,13 @@ impl Builder<'_> {
             (Owner::Mass(_), _) => Some(CoordKind::Translation),
             (Owner::Disk(..), PortAccessRef::Whole) => Some(CoordKind::Rotation),
             (Owner::Disk(..), _) => Some(CoordKind::Translation),
-            (Owner::PivotBar { .. } | Owner::FreeBar { .. }, PortAccessRef::At(_)) => Some(CoordKind::Translation),
+            (Owner::PivotBar { .. } | Owner::FreeBar { .. }, PortAccessRef::At(_)) => {
+                Some(CoordKind::Translation)
+            }
             (Owner::PivotBar { .. }, _) => Some(CoordKind::Rotation),
-            (Owner::FreeBar { .. }, PortAccessRef::Field(f)) if f.text == "x" => Some(CoordKind::Translation),
+            (Owner::FreeBar { .. }, PortAccessRef::Field(f)) if f.text == "x" => {
+                Some(CoordKind::Translation)
+            }
             (Owner::FreeBar { .. }, _) => Some(CoordKind::Rotation),
             (Owner::Support(i), _) => self.model.supports.get(*i).map(|s| s.kind),
             _ => None,
@@ -705,7 +766,12 @@ impl Builder<'_> {
         match q.value.bind(Dim::LENGTH) {
             Ok(x) => Ok(x),
             Err(_) => {
-                self.errors.push(slot_err(q.span, "a position on a body", Dim::LENGTH, q.value.dim));
+                self.errors.push(slot_err(
+                    q.span,
+                    "a position on a body",
+                    Dim::LENGTH,
+                    q.value.dim,
+                ));
                 Err(())
             }
         }
@@ -730,7 +796,10 @@ impl Builder<'_> {
                 span: base.span,
                 name: base.text.clone(),
                 help: if is_param {
-                    Some(format!("`{}` is a parameter; a port is `ground`, a body, a node or a support", base.text))
+                    Some(format!(
+                        "`{}` is a parameter; a port is `ground`, a body, a node or a support",
+                        base.text
+                    ))
                 } else {
                     help
                 },
@@ -755,7 +824,11 @@ impl Builder<'_> {
             Owner::Mass(c) => match &p.access {
                 PortAccessRef::Whole => Ok(port(Lin::coord(c), PortKind::Translation)),
                 PortAccessRef::Field(f) => {
-                    bad_field(self, f, &format!("a mass is a port itself: write `{}`", base.text));
+                    bad_field(
+                        self,
+                        f,
+                        &format!("a mass is a port itself: write `{}`", base.text),
+                    );
                     Err(())
                 }
                 PortAccessRef::At(q) => {
@@ -772,51 +845,96 @@ impl Builder<'_> {
                 PortAccessRef::Whole => Ok(port(Lin::coord(c), PortKind::Rotation)),
                 PortAccessRef::At(q) => {
                     let r = self.position(q)?;
-                    Ok(port(Lin { terms: vec![(c, r)], support: None }, PortKind::Translation))
+                    Ok(port(
+                        Lin {
+                            terms: vec![(c, r)],
+                            support: None,
+                        },
+                        PortKind::Translation,
+                    ))
                 }
                 PortAccessRef::Field(f) if f.text == "rim" => match radius {
-                    Some(r) => Ok(port(Lin { terms: vec![(c, r)], support: None }, PortKind::Translation)),
+                    Some(r) => Ok(port(
+                        Lin {
+                            terms: vec![(c, r)],
+                            support: None,
+                        },
+                        PortKind::Translation,
+                    )),
                     None => {
                         self.errors.push(ModelError::BadPort {
                             span: f.span,
                             message: format!("`{}.rim` needs the disk's radius", base.text),
                             label: "no radius".into(),
-                            help: Some(format!("give `disk {} = ... {{ radius = ... }}`, or write `{}@0.1 m`", base.text, base.text)),
+                            help: Some(format!(
+                                "give `disk {} = ... {{ radius = ... }}`, or write `{}@0.1 m`",
+                                base.text, base.text
+                            )),
                         });
                         Err(())
                     }
                 },
-                PortAccessRef::Field(f) if f.text == "angle" => Ok(port(Lin::coord(c), PortKind::Rotation)),
+                PortAccessRef::Field(f) if f.text == "angle" => {
+                    Ok(port(Lin::coord(c), PortKind::Rotation))
+                }
                 PortAccessRef::Field(f) => {
-                    bad_field(self, f, &format!("a disk's ports are `{0}`, `{0}.rim` and `{0}@r`", base.text));
+                    bad_field(
+                        self,
+                        f,
+                        &format!("a disk's ports are `{0}`, `{0}.rim` and `{0}@r`", base.text),
+                    );
                     Err(())
                 }
             },
-            Owner::PivotBar { angle, pivot, length } => match &p.access {
+            Owner::PivotBar {
+                angle,
+                pivot,
+                length,
+            } => match &p.access {
                 PortAccessRef::Whole => Ok(port(Lin::coord(angle), PortKind::Rotation)),
-                PortAccessRef::Field(f) if f.text == "angle" => Ok(port(Lin::coord(angle), PortKind::Rotation)),
+                PortAccessRef::Field(f) if f.text == "angle" => {
+                    Ok(port(Lin::coord(angle), PortKind::Rotation))
+                }
                 PortAccessRef::At(q) => {
                     let d = self.position(q)?;
                     self.within_bar(d, q.span, &base.text, length)?;
-                    Ok(port(Lin { terms: vec![(angle, d - pivot)], support: None }, PortKind::Translation))
+                    Ok(port(
+                        Lin {
+                            terms: vec![(angle, d - pivot)],
+                            support: None,
+                        },
+                        PortKind::Translation,
+                    ))
                 }
                 PortAccessRef::Field(f) => {
                     bad_field(self, f, &format!("a pivoted bar turns about its pivot: its ports are `{0}` (the angle) and `{0}@d`", base.text));
                     Err(())
                 }
             },
-            Owner::FreeBar { x, angle, cg, length } => match &p.access {
+            Owner::FreeBar {
+                x,
+                angle,
+                cg,
+                length,
+            } => match &p.access {
                 PortAccessRef::Whole => {
                     self.errors.push(ModelError::BadPort {
                         span: p.span,
                         message: format!("`{}` has two coordinates", base.text),
                         label: "which one?".into(),
-                        help: Some(format!("write `{0}.x`, `{0}.angle`, or a point `{0}@d`", base.text)),
+                        help: Some(format!(
+                            "write `{0}.x`, `{0}.angle`, or a point `{0}@d`",
+                            base.text
+                        )),
                     });
                     Err(())
                 }
-                PortAccessRef::Field(f) if f.text == "x" => Ok(port(Lin::coord(x), PortKind::Translation)),
-                PortAccessRef::Field(f) if f.text == "angle" => Ok(port(Lin::coord(angle), PortKind::Rotation)),
+                PortAccessRef::Field(f) if f.text == "x" => {
+                    Ok(port(Lin::coord(x), PortKind::Translation))
+                }
+                PortAccessRef::Field(f) if f.text == "angle" => {
+                    Ok(port(Lin::coord(angle), PortKind::Rotation))
+                }
                 PortAccessRef::At(q) => {
                     let d = self.position(q)?;
                     self.within_bar(d, q.span, &base.text, length)?;
@@ -829,7 +947,14 @@ impl Builder<'_> {
                     ))
                 }
                 PortAccessRef::Field(f) => {
-                    bad_field(self, f, &format!("a free bar's ports are `{0}.x`, `{0}.angle` and `{0}@d`", base.text));
+                    bad_field(
+                        self,
+                        f,
+                        &format!(
+                            "a free bar's ports are `{0}.x`, `{0}.angle` and `{0}@d`",
+                            base.text
+                        ),
+                    );
                     Err(())
                 }
             },
@@ -890,11 +1015,16 @@ impl Builder<'_> {
                             span: e.name.span,
                             message: format!("{} `{name}` needs its two ends", e.kind.word()),
                             label: "no `between P and Q`".into(),
-                            help: Some(format!("e.g. `{} {name} = ... between ground and m1`", e.kind.word())),
+                            help: Some(format!(
+                                "e.g. `{} {name} = ... between ground and m1`",
+                                e.kind.word()
+                            )),
                         });
                         continue;
                     };
-                    let (Ok(pa), Ok(pb)) = (self.port(a), self.port(b)) else { continue };
+                    let (Ok(pa), Ok(pb)) = (self.port(a), self.port(b)) else {
+                        continue;
+                    };
                     if let (Some((i, _)), Some((j, _))) = (pa.lin.support, pb.lin.support) {
                         if i != j {
                             self.errors.push(ModelError::BadPort {
@@ -919,7 +1049,11 @@ impl Builder<'_> {
                         (PortKind::Ground, k) | (k, PortKind::Ground) => k,
                         (x, y) if x == y => x,
                         (x, y) => {
-                            let (rot, trans) = if x == PortKind::Rotation { (&pa, &pb) } else { (&pb, &pa) };
+                            let (rot, trans) = if x == PortKind::Rotation {
+                                (&pa, &pb)
+                            } else {
+                                (&pb, &pa)
+                            };
                             self.errors.push(ModelError::MixedKinds {
                                 span: e.connection_span.unwrap_or(e.name.span),
                                 name: name.clone(),
@@ -935,7 +1069,11 @@ impl Builder<'_> {
                             continue;
                         }
                     };
-                    let ck = if kind == PortKind::Rotation { CoordKind::Rotation } else { CoordKind::Translation };
+                    let ck = if kind == PortKind::Rotation {
+                        CoordKind::Rotation
+                    } else {
+                        CoordKind::Translation
+                    };
                     let delta = pb.lin.add_scaled(&pa.lin, -1.0);
                     self.model.edges.push(Edge {
                         element: name.clone(),
@@ -954,7 +1092,11 @@ impl Builder<'_> {
                                 self.missing_value(e, "stiffness", "2 kN/m");
                                 continue;
                             };
-                            let Ok(k) = self.bind(v, slot, &format!("a {} spring's stiffness", ck.word())) else { continue };
+                            let Ok(k) =
+                                self.bind(v, slot, &format!("a {} spring's stiffness", ck.word()))
+                            else {
+                                continue;
+                            };
                             if k <= 0.0 {
                                 self.warnings.push(ModelWarning::NonPositiveStiffness {
                                     span: v.span,
@@ -970,7 +1112,8 @@ impl Builder<'_> {
                                 None => 0.0,
                             };
                             if let Some(last) = self.model.edges.last_mut() {
-                                last.label = format!("{name} = {}", format_quantity(Quantity::new(k, slot)));
+                                last.label =
+                                    format!("{name} = {}", format_quantity(Quantity::new(k, slot)));
                             }
                             self.model.springs.push(Link {
                                 element: name.clone(),
@@ -992,7 +1135,13 @@ impl Builder<'_> {
                                 self.missing_value(e, "coefficient", "50 N*s/m");
                                 continue;
                             };
-                            let Ok(c) = self.bind(v, slot, &format!("a {} damper's coefficient", ck.word())) else { continue };
+                            let Ok(c) = self.bind(
+                                v,
+                                slot,
+                                &format!("a {} damper's coefficient", ck.word()),
+                            ) else {
+                                continue;
+                            };
                             if c < 0.0 {
                                 self.warnings.push(ModelWarning::NegativeDamping {
                                     span: v.span,
@@ -1001,7 +1150,8 @@ impl Builder<'_> {
                                 });
                             }
                             if let Some(last) = self.model.edges.last_mut() {
-                                last.label = format!("{name} = {}", format_quantity(Quantity::new(c, slot)));
+                                last.label =
+                                    format!("{name} = {}", format_quantity(Quantity::new(c, slot)));
                             }
                             self.model.dampers.push(Link {
                                 element: name.clone(),
@@ -1032,14 +1182,21 @@ impl Builder<'_> {
                     let Some(ConnectionRef::On(p)) = &e.connection else {
                         self.errors.push(ModelError::Missing {
                             span: e.name.span,
-                            message: format!("{} `{name}` needs the port it acts on", e.kind.word()),
+                            message: format!(
+                                "{} `{name}` needs the port it acts on",
+                                e.kind.word()
+                            ),
                             label: "no `on PORT`".into(),
                             help: Some(format!("e.g. `{} {name} = ... on m1`", e.kind.word())),
                         });
                         continue;
                     };
                     let Ok(port) = self.port(p) else { continue };
-                    let want = if e.kind == ElementKind::Force { PortKind::Translation } else { PortKind::Rotation };
+                    let want = if e.kind == ElementKind::Force {
+                        PortKind::Translation
+                    } else {
+                        PortKind::Rotation
+                    };
                     if port.kind != want {
                         self.errors.push(ModelError::BadPort {
                             span: p.span,
@@ -1056,17 +1213,26 @@ impl Builder<'_> {
                     if port.lin.support.is_some() {
                         self.errors.push(ModelError::BadPort {
                             span: p.span,
-                            message: "a load on a support does nothing: its motion is prescribed".into(),
+                            message: "a load on a support does nothing: its motion is prescribed"
+                                .into(),
                             label: "a support".into(),
                             help: None,
                         });
                         continue;
                     }
                     let Some(v) = &e.value else {
-                        self.missing_value(e, "time function", "harmonic(amplitude = 100 N, frequency = 10 Hz)");
+                        self.missing_value(
+                            e,
+                            "time function",
+                            "harmonic(amplitude = 100 N, frequency = 10 Hz)",
+                        );
                         continue;
                     };
-                    let slot = if e.kind == ElementKind::Force { Dim::FORCE } else { Dim::new(1, 2, -2, 0) };
+                    let slot = if e.kind == ElementKind::Force {
+                        Dim::FORCE
+                    } else {
+                        Dim::new(1, 2, -2, 0)
+                    };
                     let signal = match &v.value {
                         Value::Signal(s) => s.clone(),
                         Value::Quantity(q) => TypedSignal {
@@ -1085,12 +1251,20 @@ impl Builder<'_> {
                         }
                     };
                     let Ok(f) = Quantity::new(1.0, signal.dim).bind(slot) else {
-                        self.errors.push(slot_err(v.span, &format!("a {}", e.kind.word()), slot, signal.dim));
+                        self.errors.push(slot_err(
+                            v.span,
+                            &format!("a {}", e.kind.word()),
+                            slot,
+                            signal.dim,
+                        ));
                         continue;
                     };
                     let mut signal = signal;
                     if f != 1.0 {
-                        signal.signal = crate::eval::Signal::Scaled { factor: f, signal: Box::new(signal.signal) };
+                        signal.signal = crate::eval::Signal::Scaled {
+                            factor: f,
+                            signal: Box::new(signal.signal),
+                        };
                     }
                     signal.dim = slot;
                     self.model.edges.push(Edge {
@@ -1104,7 +1278,11 @@ impl Builder<'_> {
                         element: name.clone(),
                         span: v.span,
                         signal,
-                        kind: if e.kind == ElementKind::Force { CoordKind::Translation } else { CoordKind::Rotation },
+                        kind: if e.kind == ElementKind::Force {
+                            CoordKind::Translation
+                        } else {
+                            CoordKind::Rotation
+                        },
                         on: port.lin,
                         port: port.text,
                     });
@@ -1112,13 +1290,21 @@ impl Builder<'_> {
                 ElementKind::Mass => {
                     let m = match (&e.value, e.param("weight")) {
                         (Some(v), None) => {
-                            let Ok(m) = self.bind(v, Dim::MASS, "a mass") else { continue };
-                            let Ok(m) = self.positive(m, v.span, "a mass", Dim::MASS) else { continue };
+                            let Ok(m) = self.bind(v, Dim::MASS, "a mass") else {
+                                continue;
+                            };
+                            let Ok(m) = self.positive(m, v.span, "a mass", Dim::MASS) else {
+                                continue;
+                            };
                             m
                         }
                         (None, Some(w)) => {
-                            let Ok(wv) = self.bind(w, Dim::FORCE, "a weight") else { continue };
-                            let Ok(wv) = self.positive(wv, w.span, "a weight", Dim::FORCE) else { continue };
+                            let Ok(wv) = self.bind(w, Dim::FORCE, "a weight") else {
+                                continue;
+                            };
+                            let Ok(wv) = self.positive(wv, w.span, "a weight", Dim::FORCE) else {
+                                continue;
+                            };
                             self.model.from_weight.push((name.clone(), wv));
                             wv / self.model.g
                         }
@@ -1143,7 +1329,14 @@ impl Builder<'_> {
                                 self.errors.push(ModelError::BadPort {
                                     span: p.span,
                                     message: "a carried mass rides on a point of a body".into(),
-                                    label: format!("this is a {}", if port.lin.support.is_some() { "support" } else { port.kind.word() }),
+                                    label: format!(
+                                        "this is a {}",
+                                        if port.lin.support.is_some() {
+                                            "support"
+                                        } else {
+                                            port.kind.word()
+                                        }
+                                    ),
                                     help: Some("e.g. `mass m = 2 kg at AB@0.3 m`".into()),
                                 });
                                 continue;
@@ -1160,13 +1353,18 @@ impl Builder<'_> {
                         (None, Some(Owner::Mass(c))) => (Lin::coord(c), CoordKind::Translation),
                         (Some(c), _) => {
                             let span = match c {
-                                ConnectionRef::Between(p, _) | ConnectionRef::On(p) | ConnectionRef::At(p) => p.span,
+                                ConnectionRef::Between(p, _)
+                                | ConnectionRef::On(p)
+                                | ConnectionRef::At(p) => p.span,
                             };
                             self.errors.push(ModelError::BadPort {
                                 span,
-                                message: "a mass is free (its own coordinate) or `at` a point".into(),
+                                message: "a mass is free (its own coordinate) or `at` a point"
+                                    .into(),
                                 label: "not allowed here".into(),
-                                help: Some(format!("write `mass {name} = ...` or `mass {name} = ... at AB@d`")),
+                                help: Some(format!(
+                                    "write `mass {name} = ...` or `mass {name} = ... at AB@d`"
+                                )),
                             });
                             continue;
                         }
@@ -1209,7 +1407,11 @@ impl Builder<'_> {
             span: e.name.span,
             message: format!("{} `{}` needs its {what}", e.kind.word(), e.name.text),
             label: "no value".into(),
-            help: Some(format!("e.g. `{} {} = {example} ...`", e.kind.word(), e.name.text)),
+            help: Some(format!(
+                "e.g. `{} {} = {example} ...`",
+                e.kind.word(),
+                e.name.text
+            )),
         });
     }
 
@@ -1260,7 +1462,9 @@ impl Builder<'_> {
         let program = self.program;
         let mut seen: HashMap<CoordId, Span> = HashMap::new();
         for c in &program.constraints {
-            let Ok(left) = self.single_coord(&c.coordinate, "the left side of `constrain`") else { continue };
+            let Ok(left) = self.single_coord(&c.coordinate, "the left side of `constrain`") else {
+                continue;
+            };
             let left_kind = self.model.coordinates[left.index()].kind;
             let mut lin = Lin::default();
             let mut ok = true;
@@ -1279,14 +1483,21 @@ impl Builder<'_> {
                     ok = false;
                     continue;
                 }
-                let port_dim = if port.kind == PortKind::Rotation { Dim::RADIAN } else { Dim::LENGTH };
+                let port_dim = if port.kind == PortKind::Rotation {
+                    Dim::RADIAN
+                } else {
+                    Dim::LENGTH
+                };
                 let term = Quantity::new(coef.value, coef.dim.mul(port_dim));
                 match term.bind(left_kind.dim()) {
                     Ok(k) => lin = lin.add_scaled(&port.lin, k),
                     Err(_) => {
                         self.errors.push(slot_err(
                             p.span,
-                            &format!("a term of the constraint on `{}`", self.model.coordinates[left.index()].name),
+                            &format!(
+                                "a term of the constraint on `{}`",
+                                self.model.coordinates[left.index()].name
+                            ),
                             left_kind.dim(),
                             term.dim,
                         ));
@@ -1357,7 +1568,14 @@ impl Builder<'_> {
                             let from = path.iter().position(|(x, _)| *x == j).unwrap_or(0);
                             let mut names: Vec<String> = path[from..]
                                 .iter()
-                                .map(|(x, _)| format!("`{}`", self.model.coordinates[self.model.constraints[*x].coordinate.index()].name))
+                                .map(|(x, _)| {
+                                    format!(
+                                        "`{}`",
+                                        self.model.coordinates
+                                            [self.model.constraints[*x].coordinate.index()]
+                                        .name
+                                    )
+                                })
                                 .collect();
                             names.push(names[0].clone());
                             if !bad[j] {
@@ -1402,7 +1620,9 @@ impl Builder<'_> {
     fn initials(&mut self) {
         let program = self.program;
         for i in &program.initials {
-            let Ok(c) = self.single_coord(&i.coordinate, "`initial`") else { continue };
+            let Ok(c) = self.single_coord(&i.coordinate, "`initial`") else {
+                continue;
+            };
             let coord = &self.model.coordinates[c.index()];
             let kind = coord.kind;
             if let Some(con) = self.model.constraints.iter().find(|x| x.coordinate == c) {
@@ -1432,7 +1652,12 @@ impl Builder<'_> {
                 match d.value.bind(kind.dim()) {
                     Ok(x) => x0 = x,
                     Err(_) => {
-                        self.errors.push(slot_err(d.span, "an initial displacement", kind.dim(), d.value.dim));
+                        self.errors.push(slot_err(
+                            d.span,
+                            "an initial displacement",
+                            kind.dim(),
+                            d.value.dim,
+                        ));
                         continue;
                     }
                 }
@@ -1442,7 +1667,12 @@ impl Builder<'_> {
                 match v.value.bind(slot) {
                     Ok(x) => v0 = x,
                     Err(_) => {
-                        self.errors.push(slot_err(v.span, "an initial velocity", slot, v.value.dim));
+                        self.errors.push(slot_err(
+                            v.span,
+                            "an initial velocity",
+                            slot,
+                            v.value.dim,
+                        ));
                         continue;
                     }
                 }
@@ -1474,15 +1704,25 @@ impl Builder<'_> {
                     span: c.span,
                     name: c.name.clone(),
                     count: count[i],
-                    plural: if count[i] == 1 { String::new() } else { "s".into() },
+                    plural: if count[i] == 1 {
+                        String::new()
+                    } else {
+                        "s".into()
+                    },
                 });
             }
         }
         let any_inertia = !self.model.inertias.is_empty();
         let any_body = self.program.elements.iter().any(|e| {
-            matches!(e.kind, ElementKind::Mass | ElementKind::Disk | ElementKind::Bar)
+            matches!(
+                e.kind,
+                ElementKind::Mass | ElementKind::Disk | ElementKind::Bar
+            )
         });
-        if !any_inertia && !self.program.elements.is_empty() && (!any_body || self.errors.is_empty()) {
+        if !any_inertia
+            && !self.program.elements.is_empty()
+            && (!any_body || self.errors.is_empty())
+        {
             self.errors.push(ModelError::NoInertia {
                 span: self.program.elements[0].name.span,
             });

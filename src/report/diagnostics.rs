@@ -62,7 +62,10 @@ pub fn render_item(item: &Item, out: &Outcome, style: &Style) -> String {
             Some(self.src)
         }
     }
-    let w = WithSource { inner: diag, src: &src };
+    let w = WithSource {
+        inner: diag,
+        src: &src,
+    };
     if handler.render_report(&mut s, &w).is_err() {
         s = format!("{}\n", item.report);
     }
@@ -74,7 +77,11 @@ pub fn render_all(out: &Outcome, style: &Style) -> String {
     // Errors first, then warnings, each in source order.
     let mut items: Vec<&Item> = out.items.iter().collect();
     items.sort_by_key(|i| {
-        let start = i.report.labels().and_then(|mut l| l.next()).map_or(0, |l| l.offset());
+        let start = i
+            .report
+            .labels()
+            .and_then(|mut l| l.next())
+            .map_or(0, |l| l.offset());
         (i.warning, start)
     });
     for i in items {

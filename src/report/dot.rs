@@ -28,12 +28,18 @@ pub fn render(model: &Model, title: Option<&str>) -> String {
             if ids.is_empty() {
                 vec!["ground".to_string()]
             } else {
-                ids.iter().map(|c| model.coordinates[c.index()].name.clone()).collect()
+                ids.iter()
+                    .map(|c| model.coordinates[c.index()].name.clone())
+                    .collect()
             }
         };
         let from = name(&e.from);
         let to = name(&e.to);
-        let label = if e.label.is_empty() { e.element.clone() } else { e.label.clone() };
+        let label = if e.label.is_empty() {
+            e.element.clone()
+        } else {
+            e.label.clone()
+        };
         let style = match e.kind.as_str() {
             "damper" => " style=dashed",
             "constraint" => " style=dotted",
@@ -43,7 +49,13 @@ pub fn render(model: &Model, title: Option<&str>) -> String {
         for a in &from {
             for b in &to {
                 if a != b || from.len() == 1 {
-                    let _ = writeln!(s, "  {} -- {} [label={}{style}];", quote(a), quote(b), quote(&label));
+                    let _ = writeln!(
+                        s,
+                        "  {} -- {} [label={}{style}];",
+                        quote(a),
+                        quote(b),
+                        quote(&label)
+                    );
                 }
             }
         }

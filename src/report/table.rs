@@ -44,7 +44,8 @@ impl Table {
             out.push_str(line.trim_end());
             out.push('\n');
             if ri + 1 == self.header_rows && self.header_rows > 0 {
-                let total: usize = widths.iter().sum::<usize>() + 2 * widths.len().saturating_sub(1);
+                let total: usize =
+                    widths.iter().sum::<usize>() + 2 * widths.len().saturating_sub(1);
                 out.push_str(indent);
                 out.push_str(&"-".repeat(total));
                 out.push('\n');

@@ -36,7 +36,9 @@ pub fn residual_bound(r: f64) -> String {
 
 pub fn render(out: &Outcome) -> String {
     let mut s = String::new();
-    let Some(program) = &out.program else { return s };
+    let Some(program) = &out.program else {
+        return s;
+    };
     if let Some(t) = &program.title {
         let _ = writeln!(s, "model \"{t}\"");
     }
@@ -61,13 +63,23 @@ pub fn render(out: &Outcome) -> String {
                 let list: Vec<String> = m
                     .from_weight
                     .iter()
-                    .map(|(n, w)| format!("{n} = {} / g = {}", q(*w, Dim::FORCE), q(w / m.g, Dim::MASS)))
+                    .map(|(n, w)| {
+                        format!(
+                            "{n} = {} / g = {}",
+                            q(*w, Dim::FORCE),
+                            q(w / m.g, Dim::MASS)
+                        )
+                    })
                     .collect();
                 let _ = writeln!(
                     s,
                     "masses from weight with g = {}{}: {}",
                     q(m.g, Dim::new(0, 1, -2, 0)),
-                    if m.g_set_in_file { " (set in the file)" } else { "" },
+                    if m.g_set_in_file {
+                        " (set in the file)"
+                    } else {
+                        ""
+                    },
                     list.join(", ")
                 );
             }
@@ -108,15 +120,34 @@ pub fn render(out: &Outcome) -> String {
             let _ = &e.tolerance;
         }
         let failed = out.failed_expects();
-        let _ = writeln!(s, "  {} passed, {} failed", out.expects.len() - failed, failed);
+        let _ = writeln!(
+            s,
+            "  {} passed, {} failed",
+            out.expects.len() - failed,
+            failed
+        );
     }
     s
 }
 
 fn modes(s: &mut String, r: &ModesResult) {
     let mut t = Table::new(vec![
-        vec!["mode".into(), "w".into(), "f".into(), "period".into(), "w^2".into(), "".into()],
-        vec!["".into(), "rad/s".into(), "Hz".into(), "s".into(), "rad^2/s^2".into(), "".into()],
+        vec![
+            "mode".into(),
+            "w".into(),
+            "f".into(),
+            "period".into(),
+            "w^2".into(),
+            "".into(),
+        ],
+        vec![
+            "".into(),
+            "rad/s".into(),
+            "Hz".into(),
+            "s".into(),
+            "rad^2/s^2".into(),
+            "".into(),
+        ],
     ]);
     for (i, m) in r.modes.iter().enumerate() {
         let note = if m.rigid {
@@ -127,9 +158,21 @@ fn modes(s: &mut String, r: &ModesResult) {
             String::new()
         };
         let (w, f, p) = if m.omega > 0.0 {
-            (num(m.omega), num(m.omega / (2.0 * std::f64::consts::PI)), num(2.0 * std::f64::consts::PI / m.omega))
+            (
+                num(m.omega),
+                num(m.omega / (2.0 * std::f64::consts::PI)),
+                num(2.0 * std::f64::consts::PI / m.omega),
+            )
         } else {
-            ("0".into(), "0".into(), if m.growth.is_some() { "-".into() } else { "inf".into() })
+            (
+                "0".into(),
+                "0".into(),
+                if m.growth.is_some() {
+                    "-".into()
+                } else {
+                    "inf".into()
+                },
+            )
         };
         t.row(vec![format!("{}", i + 1), w, f, p, num(m.omega2), note]);
     }
@@ -143,7 +186,11 @@ fn modes(s: &mut String, r: &ModesResult) {
         for m in &r.modes {
             let v = m.shape[ci];
             let largest = m.shape.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-            row.push(if v.abs() <= 1e-9 * largest { "0".into() } else { num(v) });
+            row.push(if v.abs() <= 1e-9 * largest {
+                "0".into()
+            } else {
+                num(v)
+            });
         }
         t.row(row);
     }
@@ -160,7 +207,13 @@ fn modes(s: &mut String, r: &ModesResult) {
                 t.row(vec![
                     format!("{}", i + 1),
                     m.zeta.map_or("-".into(), num),
-                    m.damped.map_or("-".into(), |w| if m.zeta.is_some_and(|z| z >= 1.0) { "overdamped".into() } else { num(w) }),
+                    m.damped.map_or("-".into(), |w| {
+                        if m.zeta.is_some_and(|z| z >= 1.0) {
+                            "overdamped".into()
+                        } else {
+                            num(w)
+                        }
+                    }),
                 ]);
             }
             s.push_str(&t.render("  "));
@@ -168,11 +221,29 @@ fn modes(s: &mut String, r: &ModesResult) {
         DampingForm::General => {
             let _ = writeln!(s, "  damping (non-proportional: state-space eigenvalues s = -zeta w_n +- i w_d, state [x, x']):");
             let mut t = Table::new(vec![
-                vec!["mode".into(), "w_n".into(), "zeta".into(), "w_d".into(), "decay".into()],
-                vec!["".into(), "rad/s".into(), "".into(), "rad/s".into(), "1/s".into()],
+                vec![
+                    "mode".into(),
+                    "w_n".into(),
+                    "zeta".into(),
+                    "w_d".into(),
+                    "decay".into(),
+                ],
+                vec![
+                    "".into(),
+                    "rad/s".into(),
+                    "".into(),
+                    "rad/s".into(),
+                    "1/s".into(),
+                ],
             ]);
             for (i, d) in r.damped.iter().enumerate() {
-                t.row(vec![format!("{}", i + 1), num(d.omega_n), num(d.zeta), num(d.omega_d), num(d.decay)]);
+                t.row(vec![
+                    format!("{}", i + 1),
+                    num(d.omega_n),
+                    num(d.zeta),
+                    num(d.omega_d),
+                    num(d.decay),
+                ]);
             }
             s.push_str(&t.render("  "));
             if !r.real_roots.is_empty() {
@@ -186,10 +257,18 @@ fn modes(s: &mut String, r: &ModesResult) {
         let _ = writeln!(s, "  hysteretic loss factor per mode: {}", v.join(", "));
     }
     if !r.condensed.is_empty() {
-        let _ = writeln!(s, "  condensed (massless, springs only): {}", r.condensed.join(", "));
+        let _ = writeln!(
+            s,
+            "  condensed (massless, springs only): {}",
+            r.condensed.join(", ")
+        );
     }
     if !r.first_order.is_empty() {
-        let _ = writeln!(s, "  first-order states (massless, held by a damper): {}", r.first_order.join(", "));
+        let _ = writeln!(
+            s,
+            "  first-order states (massless, held by a damper): {}",
+            r.first_order.join(", ")
+        );
     }
     let _ = writeln!(s, "  eigen-residual {}", residual_bound(r.max_residual));
 }
@@ -211,8 +290,16 @@ fn matrix(s: &mut String, name: char, labels: &[String], kinds: &[CoordKind], m:
     let mut units: Vec<String> = Vec::new();
     for a in [CoordKind::Translation, CoordKind::Rotation] {
         for b in [CoordKind::Translation, CoordKind::Rotation] {
-            if kinds.contains(&a) && kinds.contains(&b) && !(a == CoordKind::Rotation && b == CoordKind::Translation) {
-                units.push(format!("{}-{}: {}", short(a), short(b), unit_string(entry_dim(name, a, b))));
+            if kinds.contains(&a)
+                && kinds.contains(&b)
+                && !(a == CoordKind::Rotation && b == CoordKind::Translation)
+            {
+                units.push(format!(
+                    "{}-{}: {}",
+                    short(a),
+                    short(b),
+                    unit_string(entry_dim(name, a, b))
+                ));
             }
         }
     }
@@ -256,13 +343,21 @@ fn matrices(s: &mut String, r: &MatricesResult) {
 
 fn statics(s: &mut String, r: &StaticResult) {
     if let Some(g) = r.gravity {
-        let _ = writeln!(s, "  gravity g = {} (linearized about the equilibrium)", q(g, Dim::new(0, 1, -2, 0)));
+        let _ = writeln!(
+            s,
+            "  gravity g = {} (linearized about the equilibrium)",
+            q(g, Dim::new(0, 1, -2, 0))
+        );
     }
     if !r.loads_used.is_empty() {
         let _ = writeln!(s, "  static loads: {}", r.loads_used.join(", "));
     }
     if !r.loads_skipped.is_empty() {
-        let _ = writeln!(s, "  skipped (no static part): {}", r.loads_skipped.join(", "));
+        let _ = writeln!(
+            s,
+            "  skipped (no static part): {}",
+            r.loads_skipped.join(", ")
+        );
     }
     let mut t = Table::new(vec![vec!["coordinate".into(), "displacement".into()]]);
     for (i, c) in r.coordinates.iter().enumerate() {
@@ -272,7 +367,11 @@ fn statics(s: &mut String, r: &StaticResult) {
     if !r.forces.is_empty() {
         let mut t = Table::new(vec![vec!["spring".into(), "force (tension +)".into()]]);
         for (n, f, k) in &r.forces {
-            let d = if *k == CoordKind::Rotation { Dim::new(1, 2, -2, 0) } else { Dim::FORCE };
+            let d = if *k == CoordKind::Rotation {
+                Dim::new(1, 2, -2, 0)
+            } else {
+                Dim::FORCE
+            };
             t.row(vec![n.clone(), q(*f, d)]);
         }
         s.push_str(&t.render("  "));
@@ -293,7 +392,12 @@ fn contribution_line(c: &Contribution, total_dim: Dim) -> String {
     let body = if c.factor_dim.is_none() {
         format!("{}: {} * ({})^2", c.element, value, num(c.factor))
     } else {
-        format!("{}: {} * ({})^2", c.element, value, q(c.factor, c.factor_dim))
+        format!(
+            "{}: {} * ({})^2",
+            c.element,
+            value,
+            q(c.factor, c.factor_dim)
+        )
     };
     format!("{body} = {}", q(c.total, total_dim))
 }
@@ -317,41 +421,74 @@ fn equivalent(s: &mut String, r: &EquivalentResult) {
         section(s, cn, r.damping, cd, &r.damping_terms);
     }
     if !r.condensed.is_empty() {
-        let _ = writeln!(s, "  (through the condensed coordinates {}: the totals combine them in series)", r.condensed.join(", "));
+        let _ = writeln!(
+            s,
+            "  (through the condensed coordinates {}: the totals combine them in series)",
+            r.condensed.join(", ")
+        );
     }
     let _ = writeln!(
         s,
         "  w_n = sqrt({kn}/{mn}) = {} = {}, period {}",
         q(r.omega, Dim::new(0, 0, -1, 1)),
         q(r.omega / (2.0 * std::f64::consts::PI), HZ),
-        if r.omega > 0.0 { q(2.0 * std::f64::consts::PI / r.omega, Dim::TIME) } else { "inf".into() }
+        if r.omega > 0.0 {
+            q(2.0 * std::f64::consts::PI / r.omega, Dim::TIME)
+        } else {
+            "inf".into()
+        }
     );
     if r.damping != 0.0 {
         let _ = writeln!(s, "  zeta = {cn} / (2 sqrt({kn} {mn})) = {}", num(r.zeta));
         if r.zeta < 1.0 {
-            let _ = writeln!(s, "  w_d = w_n sqrt(1 - zeta^2) = {}", q(r.omega * (1.0 - r.zeta * r.zeta).sqrt(), Dim::new(0, 0, -1, 1)));
+            let _ = writeln!(
+                s,
+                "  w_d = w_n sqrt(1 - zeta^2) = {}",
+                q(
+                    r.omega * (1.0 - r.zeta * r.zeta).sqrt(),
+                    Dim::new(0, 0, -1, 1)
+                )
+            );
         } else {
             let _ = writeln!(s, "  overdamped (zeta >= 1): no oscillation");
         }
     }
     if let Some(d) = r.static_deflection {
-        let _ = writeln!(s, "  static deflection under gravity (g = {}) = {}", q(r.g, Dim::new(0, 1, -2, 0)), q(d, r.kind.dim()));
+        let _ = writeln!(
+            s,
+            "  static deflection under gravity (g = {}) = {}",
+            q(r.g, Dim::new(0, 1, -2, 0)),
+            q(d, r.kind.dim())
+        );
     }
 }
 
 fn harmonic(s: &mut String, r: &HarmonicResult) {
-    let _ = writeln!(s, "  at w = {} ({})", q(r.omega, Dim::new(0, 0, -1, 1)), q(r.omega / (2.0 * std::f64::consts::PI), HZ));
+    let _ = writeln!(
+        s,
+        "  at w = {} ({})",
+        q(r.omega, Dim::new(0, 0, -1, 1)),
+        q(r.omega / (2.0 * std::f64::consts::PI), HZ)
+    );
     if !r.inputs.is_empty() {
         let _ = writeln!(s, "  inputs evaluated at w: {}", r.inputs.join(", "));
     }
     if !r.skipped.is_empty() {
-        let _ = writeln!(s, "  skipped (not frequency-domain): {}", r.skipped.join(", "));
+        let _ = writeln!(
+            s,
+            "  skipped (not frequency-domain): {}",
+            r.skipped.join(", ")
+        );
     }
     let one = r.one_dof.is_some();
     let mut t = Table::new(vec![vec![
         "coordinate".into(),
         "amplitude".into(),
-        if one { "phase lag (0..180)".into() } else { "phase lag".into() },
+        if one {
+            "phase lag (0..180)".into()
+        } else {
+            "phase lag".into()
+        },
         "in phase".into(),
         "quadrature".into(),
     ]]);
@@ -362,21 +499,49 @@ fn harmonic(s: &mut String, r: &HarmonicResult) {
         let (a, p) = if amp <= 1e-9 * largest {
             ("0".to_string(), "-".to_string())
         } else {
-            (q(amp, d), r.lag_deg(i).map_or("-".into(), |x| format!("{} deg", num(x))))
+            (
+                q(amp, d),
+                r.lag_deg(i)
+                    .map_or("-".into(), |x| format!("{} deg", num(x))),
+            )
         };
-        let clean = |v: f64| if v.abs() <= 1e-9 * largest { "0".to_string() } else { q(v, d) };
+        let clean = |v: f64| {
+            if v.abs() <= 1e-9 * largest {
+                "0".to_string()
+            } else {
+                q(v, d)
+            }
+        };
         t.row(vec![c.clone(), a, p, clean(r.x[i].0), clean(r.x[i].1)]);
     }
     s.push_str(&t.render("  "));
     let _ = writeln!(s, "  x(t) = amplitude sin(w t - lag); in phase and quadrature are the sin(w t) and cos(w t) parts");
     if let Some(o) = &r.one_dof {
-        let _ = writeln!(s, "  w_n = {}, zeta = {}, r = w/w_n = {}", q(o.omega_n, Dim::new(0, 0, -1, 1)), num(o.zeta), num(o.r));
-        let _ = writeln!(s, "  magnification M(r, zeta) = X k / F = {}", num(o.magnification));
+        let _ = writeln!(
+            s,
+            "  w_n = {}, zeta = {}, r = w/w_n = {}",
+            q(o.omega_n, Dim::new(0, 0, -1, 1)),
+            num(o.zeta),
+            num(o.r)
+        );
+        let _ = writeln!(
+            s,
+            "  magnification M(r, zeta) = X k / F = {}",
+            num(o.magnification)
+        );
         if let Some((name, v)) = &o.ratio {
             let _ = writeln!(s, "  {name} = {}", num(*v));
         }
-        let fd = if r.kinds.first() == Some(&CoordKind::Rotation) { Dim::new(1, 2, -2, 0) } else { Dim::FORCE };
-        let _ = writeln!(s, "  force transmitted to ground and supports: {}", q(o.transmitted_force, fd));
+        let fd = if r.kinds.first() == Some(&CoordKind::Rotation) {
+            Dim::new(1, 2, -2, 0)
+        } else {
+            Dim::FORCE
+        };
+        let _ = writeln!(
+            s,
+            "  force transmitted to ground and supports: {}",
+            q(o.transmitted_force, fd)
+        );
     }
     if !r.times.is_empty() {
         let mut header = vec!["t".to_string()];

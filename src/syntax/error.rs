@@ -119,10 +119,7 @@ pub enum SyntaxError {
     },
 
     #[error("two `{{ }}` blocks on one statement")]
-    #[diagnostic(
-        code(vib::syntax::two_blocks),
-        help("put every key in one block")
-    )]
+    #[diagnostic(code(vib::syntax::two_blocks), help("put every key in one block"))]
     TwoBlocks {
         #[label("second block")]
         span: Span,

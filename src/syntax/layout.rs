@@ -205,14 +205,23 @@ mod tests {
 
     #[test]
     fn statements_are_lines() {
-        assert_eq!(cut("let a = 1\n\nlet b = 2 # c\n"), ["let a = 1", "let b = 2"]);
+        assert_eq!(
+            cut("let a = 1\n\nlet b = 2 # c\n"),
+            ["let a = 1", "let b = 2"]
+        );
     }
 
     #[test]
     fn brackets_join_lines_but_blocks_keep_newlines() {
         assert_eq!(cut("let a = (1 +\n 2)\n"), ["let a = (1 +  2)"]);
-        assert_eq!(cut("damping {\n zeta = 1\n}\n"), ["damping {\n zeta = 1\n}"]);
-        assert_eq!(cut("analysis x {\n a = [1,\n 2]\n}"), ["analysis x {\n a = [1,  2]\n}"]);
+        assert_eq!(
+            cut("damping {\n zeta = 1\n}\n"),
+            ["damping {\n zeta = 1\n}"]
+        );
+        assert_eq!(
+            cut("analysis x {\n a = [1,\n 2]\n}"),
+            ["analysis x {\n a = [1,  2]\n}"]
+        );
     }
 
     #[test]
@@ -225,7 +234,10 @@ mod tests {
         let l = layout("let a = (1 +\nlet b = 2\n");
         assert_eq!(l.errors.len(), 1);
         assert_eq!(l.statements.len(), 1);
-        assert_eq!(&l.text[l.statements[0].start..l.statements[0].end], "let b = 2");
+        assert_eq!(
+            &l.text[l.statements[0].start..l.statements[0].end],
+            "let b = 2"
+        );
     }
 
     #[test]

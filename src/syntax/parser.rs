@@ -456,8 +456,7 @@ impl Builder {
             }
         }
         operands.push((prefixes, current?));
-        if operands.len() > MAX_EXPR_DEPTH
-            || operands.iter().any(|(p, _)| p.len() > MAX_EXPR_DEPTH)
+        if operands.len() > MAX_EXPR_DEPTH || operands.iter().any(|(p, _)| p.len() > MAX_EXPR_DEPTH)
         {
             self.errors.push(SyntaxError::ExprTooDeep {
                 span,
@@ -596,10 +595,7 @@ fn climb(operands: Vec<(Vec<Span>, Expr)>, ops: Vec<(BinaryOp, Span)>) -> Expr {
     let mut stack: Vec<StackOp> = Vec::new();
     let mut operands = operands.into_iter();
     let mut ops = ops.into_iter();
-    loop {
-        let Some((prefixes, e)) = operands.next() else {
-            break;
-        };
+    while let Some((prefixes, e)) = operands.next() {
         for p in prefixes {
             stack.push(StackOp::Neg(p));
         }
@@ -764,7 +760,11 @@ fn translate(e: &pest::error::Error<Rule>, text: &str, offset: usize) -> SyntaxE
         for t in attempts.expected_tokens() {
             // Literal tokens print as themselves; character ranges and built-ins do not help.
             let token = t.to_string();
-            if token.trim().is_empty() || token.contains("..") || token == "BUILTIN_RULE" || token == "_" {
+            if token.trim().is_empty()
+                || token.contains("..")
+                || token == "BUILTIN_RULE"
+                || token == "_"
+            {
                 continue;
             }
             push(format!("`{token}`"));
@@ -797,12 +797,29 @@ fn translate(e: &pest::error::Error<Rule>, text: &str, offset: usize) -> SyntaxE
         help = Some("numbers have no `_` separators".into());
     }
     const RESERVED: &[&str] = &[
-        "let", "show", "model", "initial", "analysis", "constrain", "damping", "gravity", "expect",
-        "within", "along", "between", "and", "on", "at", "ground", "t",
+        "let",
+        "show",
+        "model",
+        "initial",
+        "analysis",
+        "constrain",
+        "damping",
+        "gravity",
+        "expect",
+        "within",
+        "along",
+        "between",
+        "and",
+        "on",
+        "at",
+        "ground",
+        "t",
     ];
     let word = found.trim_matches('`');
     if RESERVED.contains(&word) && (expected.contains("a name") || expected.contains("a port")) {
-        help = Some(format!("`{word}` is a reserved word and cannot name things; choose another name"));
+        help = Some(format!(
+            "`{word}` is a reserved word and cannot name things; choose another name"
+        ));
     }
     if rest.starts_with('{') {
         help = Some("a `{` block opens on its statement's own line, after the statement".into());
@@ -905,7 +922,10 @@ mod tests {
         assert_eq!(expr("2^-1"), "(2 ^ (-1))");
         assert_eq!(expr("a - b - c"), "((a - b) - c)");
         assert_eq!(expr("a^b^c"), "(a ^ (b ^ c))");
-        assert_eq!(expr("G * pi * d^4 / 32 / 1.2 m"), "((((G * pi) * (d ^ 4)) / 32) / 1.2[m])");
+        assert_eq!(
+            expr("G * pi * d^4 / 32 / 1.2 m"),
+            "((((G * pi) * (d ^ 4)) / 32) / 1.2[m])"
+        );
         assert_eq!(expr("-a*b"), "((-a) * b)");
     }
 
@@ -920,7 +940,9 @@ mod tests {
     #[test]
     fn reserved_words_end_a_unit() {
         let f = ok("spring k1 = 3 between ground and m1");
-        assert!(matches!(&f.statements[0].kind, StatementKind::Element(e) if e.connection.is_some()));
+        assert!(
+            matches!(&f.statements[0].kind, StatementKind::Element(e) if e.connection.is_some())
+        );
         ok("expect modes.frequency[1] = 35.25 rad/s within 0.1 %");
         ok("expect x.value = 3 within 1 %");
     }
@@ -933,7 +955,11 @@ mod tests {
         ok("constrain p = P@0.2 m");
         ok("constrain J2 = -J1/3");
         let p = parse("spring k = 1 N/m between ground and AB@L/4");
-        assert!(matches!(p.errors[0], SyntaxError::PortPosition { .. }), "{:?}", p.errors);
+        assert!(
+            matches!(p.errors[0], SyntaxError::PortPosition { .. }),
+            "{:?}",
+            p.errors
+        );
     }
 
     #[test]
@@ -950,7 +976,9 @@ mod tests {
     fn several_errors_in_one_run() {
         let p = parse("let a = \nlet b = 2 +\nmas m = 1 kg\n");
         assert_eq!(p.errors.len(), 3, "{:?}", p.errors);
-        assert!(matches!(&p.errors[2], SyntaxError::UnknownKind { help: Some(h), .. } if h.contains("mass")));
+        assert!(
+            matches!(&p.errors[2], SyntaxError::UnknownKind { help: Some(h), .. } if h.contains("mass"))
+        );
     }
 
     #[test]
@@ -963,8 +991,14 @@ mod tests {
     #[test]
     fn deep_prefix_chains_are_refused() {
         let src = format!("let a = {}1", "-".repeat(10_000));
-        assert!(matches!(parse(&src).errors[0], SyntaxError::ExprTooDeep { .. }));
+        assert!(matches!(
+            parse(&src).errors[0],
+            SyntaxError::ExprTooDeep { .. }
+        ));
         let src = format!("let a = 1{}", "+1".repeat(10_000));
-        assert!(matches!(parse(&src).errors[0], SyntaxError::ExprTooDeep { .. }));
+        assert!(matches!(
+            parse(&src).errors[0],
+            SyntaxError::ExprTooDeep { .. }
+        ));
     }
 }
