@@ -593,9 +593,9 @@ fn climb(operands: Vec<(Vec<Span>, Expr)>, ops: Vec<(BinaryOp, Span)>) -> Expr {
     // signs apply after every `^` to its right has been applied.
     let mut out: Vec<Expr> = Vec::new();
     let mut stack: Vec<StackOp> = Vec::new();
-    let mut operands = operands.into_iter();
+    let operands = operands.into_iter();
     let mut ops = ops.into_iter();
-    while let Some((prefixes, e)) = operands.next() {
+    for (prefixes, e) in operands {
         for p in prefixes {
             stack.push(StackOp::Neg(p));
         }
