@@ -193,7 +193,8 @@ pub fn main_with(cli: Cli) -> i32 {
                 match load(f, &common, false, None) {
                     Ok(out) => {
                         let c = code(&out, common.deny_warnings, true);
-                        let diags = report::diagnostics::render_all(&out, &style());
+                        let mut diags = report::diagnostics::render_all(&out, &style());
+                        diags.push_str(&report::diagnostics::render_items(&out, &out.expect_failures, &style()));
                         let n_fail = out.failed_expects();
                         let n_ok = out.expects.len() - n_fail;
                         let ok = c == exit::OK;

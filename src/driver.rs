@@ -48,6 +48,8 @@ pub struct Outcome {
     pub assembled: Option<Assembled>,
     pub runs: Vec<Run>,
     pub expects: Vec<ExpectOutcome>,
+    /// A diagnostic for each failed expect, pointing at its line (shown by `vib test`).
+    pub expect_failures: Vec<Item>,
     pub stop: Stop,
 }
 
@@ -117,6 +119,7 @@ pub fn run_source(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opti
         assembled: None,
         runs: Vec::new(),
         expects: Vec::new(),
+        expect_failures: Vec::new(),
         stop: Stop::Failed,
     };
     let parsed = syntax::parse(&text);
@@ -179,6 +182,20 @@ pub fn run_source(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opti
     let (expects, errs) = analysis::expect::check(&program, &result.runs);
     let expect_errors = !errs.is_empty();
     out.items.extend(errs.into_iter().map(Item::new));
+    out.expect_failures = expects
+        .iter()
+        .filter(|e| !e.passed)
+        .map(|e| {
+            let q = |v: f64| crate::units::format_quantity(crate::units::Quantity::new(v, e.dim));
+            Item::new(crate::analysis::AnalysisError::ExpectFailed {
+                span: e.span,
+                path: e.path.clone(),
+                actual: q(e.actual),
+                expected: q(e.expected),
+                tolerance: e.tolerance.clone(),
+            })
+        })
+        .collect();
     out.runs = result.runs;
     out.expects = expects;
     out.program = Some(program);

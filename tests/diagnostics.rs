@@ -1,42 +1,1187 @@
-use vib::driver::{run_source, Options};
-use vib::report::diagnostics::render_all;
-use vib::report::diagnostics::Style;
+//! Diagnostics: one test per situation a user can get wrong. Each states a small model and
+//! asserts the codes produced (in source order), their severity, the exit code and the
+//! rendered diagnostics (an insta snapshot, plain theme, width 100).
+//!
+//! A test marked `#[ignore = "bug: ..."]` asserts the behaviour the product should have and
+//! does not have yet; it carries no snapshot, so the wrong output is not enshrined.
+
+use vib::cli;
+use vib::driver::{run_source, Options, Outcome, Stop};
+use vib::report::diagnostics::{render_all, Style};
+
+// ------------------------------------------------------------------ helpers
+
+fn run(src: &str) -> Outcome {
+    run_source("model.vib", src, None, &Options::default())
+}
+
+fn run_set(src: &str, sets: &[(&str, &str)]) -> Outcome {
+    let opts = Options {
+        overrides: sets.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
+        ..Options::default()
+    };
+    run_source("model.vib", src, None, &opts)
+}
+
+/// Byte offset of a diagnostic's first label (0 when it has none).
+fn offset(i: &vib::driver::Item) -> usize {
+    i.report.labels().and_then(|mut l| l.next()).map_or(0, |l| l.offset())
+}
+
+/// Every code, sorted by position in the source (stable for equal positions).
+fn codes(out: &Outcome) -> Vec<String> {
+    let mut items: Vec<_> = out.items.iter().collect();
+    items.sort_by_key(|i| offset(i));
+    items.iter().map(|i| i.code.clone()).collect()
+}
+
+/// The codes of the warnings only, by position.
+fn warnings(out: &Outcome) -> Vec<String> {
+    let mut items: Vec<_> = out.items.iter().filter(|i| i.warning).collect();
+    items.sort_by_key(|i| offset(i));
+    items.iter().map(|i| i.code.clone()).collect()
+}
+
+fn rendered(out: &Outcome) -> String {
+    render_all(out, &Style::plain())
+}
+
+/// Exit code of `vib run` / `vib check`.
+fn exit(out: &Outcome) -> i32 {
+    cli::code(out, false, false)
+}
+
+/// Exit code of `vib test`.
+fn exit_test(out: &Outcome) -> i32 {
+    cli::code(out, false, true)
+}
+
+const NONE: [&str; 0] = [];
+
+/// A one-DOF model to append situations to.
+const SDOF: &str = "mass m = 1 kg\nspring k = 10 N/m between ground and m\n";
+
+// ------------------------------------------------------------------ syntax
 
 #[test]
-fn explore() {
-    let mut names: Vec<_> = std::fs::read_dir(std::env::var("CASES").unwrap())
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    names.sort();
-    for p in names {
-        let src = std::fs::read_to_string(&p).unwrap();
-        let stem = p.file_stem().unwrap().to_string_lossy().to_string();
-        let out =
-            std::panic::catch_unwind(|| run_source("model.vib", &src, None, &Options::default()));
-        match out {
-            Err(_) => println!("##### {stem}: PANIC"),
-            Ok(out) => {
-                let mut items: Vec<_> = out
-                    .items
-                    .iter()
-                    .map(|i| (i.code.clone(), i.warning))
-                    .collect();
-                let _ = &mut items;
-                println!(
-                    "##### {stem}: stop={:?} code={} test={} items={:?}",
-                    out.stop,
-                    vib::cli::code(&out, false, false),
-                    vib::cli::code(&out, false, true),
-                    items
-                );
-                if !stem.starts_with("deep") {
-                    print!("{}", render_all(&out, &Style::plain()));
-                } else {
-                    let r = render_all(&out, &Style::plain());
-                    println!("{}", &r[..r.len().min(3000)]);
-                }
-            }
+fn syntax_unexpected_token_says_what_was_expected() {
+    let out = run("mass m = 1 kg\nspring k = 10 N/m between ground m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::syntax::unexpected"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("expected `and`"), "{r}");
+    insta::assert_snapshot!("syntax_unexpected_token", r);
+}
+
+#[test]
+fn syntax_messages_never_name_grammar_rules() {
+    // A spread of wrong statements: no message may leak a pest rule name.
+    let cases = [
+        "mass m == 1 kg\n",
+        "let = 5\n",
+        "mass m = 1 kg kg\n",
+        "spring k = 10 N/m beteen ground and m\n",
+        "spring k = 10 N/m between ground and\n",
+        "analysis modes { count = }\n",
+        "expect = 3\n",
+        "constrain = a\n",
+        "initial m { displacement }\n",
+        "let x = 1 +* 2\n",
+        "force F = on m\n",
+        "gravity along\n",
+    ];
+    for src in cases {
+        let out = run(src);
+        assert!(out.errors() > 0, "no error for {src:?}");
+        let r = rendered(&out);
+        for rule in ["EOI", "Rule::", "_stmt", "expr_", "ident", "WHITESPACE", "primary", "_kw"] {
+            assert!(!r.contains(rule), "rule name `{rule}` in the message for {src:?}:\n{r}");
         }
     }
+}
+
+#[test]
+fn syntax_several_errors_in_one_run() {
+    let out = run("mass m = 1 kg +\nspring k = 10 N/m between ground m\nmas n = 1 kg\nanalysis modes {\n");
+    assert_eq!(
+        codes(&out),
+        [
+            "vib::syntax::unexpected",
+            "vib::syntax::unexpected",
+            "vib::syntax::unknown_kind",
+            "vib::syntax::unclosed"
+        ]
+    );
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("syntax_several_errors", rendered(&out));
+}
+
+#[test]
+fn syntax_unclosed_bracket() {
+    let out = run("mass m = (1 kg\nspring k = 10 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::syntax::unclosed"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("syntax_unclosed_bracket", rendered(&out));
+}
+
+#[test]
+fn syntax_mismatched_bracket() {
+    let out = run("mass m = (1 kg]\nspring k = 10 N/m between ground and m\n");
+    assert_eq!(codes(&out), ["vib::syntax::mismatched_bracket"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("syntax_mismatched_bracket", rendered(&out));
+}
+
+#[test]
+fn syntax_unmatched_close() {
+    let out = run("mass m = 1 kg)\nspring k = 10 N/m between ground and m\n");
+    assert_eq!(codes(&out), ["vib::syntax::unmatched_close"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("syntax_unmatched_close", rendered(&out));
+}
+
+#[test]
+fn syntax_unterminated_string() {
+    let out = run(&format!("model \"abc\n{SDOF}"));
+    assert_eq!(codes(&out), ["vib::syntax::unterminated_string"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("syntax_unterminated_string", rendered(&out));
+}
+
+#[test]
+fn syntax_nesting_10000_deep_is_a_clean_error() {
+    // On one line, as in the spec: a clean error, not a stack overflow (the test thread's
+    // stack is the default 2 MiB).
+    let src = format!("let x = {}1{}\n{SDOF}", "(".repeat(10_000), ")".repeat(10_000));
+    let out = run(&src);
+    assert_eq!(codes(&out), ["vib::syntax::too_deep"]);
+    assert_eq!(exit(&out), 1);
+    assert!(rendered(&out).contains("brackets nested more than 64 deep"));
+    // The same on one bracket a line, so the snapshot shows where it stops.
+    let src = format!("let x = {}1{}\n{SDOF}", "(\n".repeat(10_000), ")".repeat(10_000));
+    let out = run(&src);
+    assert_eq!(codes(&out), ["vib::syntax::too_deep"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("syntax_nesting_too_deep", rendered(&out));
+}
+
+#[test]
+fn syntax_other_deep_nestings_are_clean_errors() {
+    let deep = [
+        format!("let x = {}1{}", "[".repeat(10_000), "]".repeat(10_000)),
+        format!("let x = {}1{}", "sqrt(".repeat(10_000), ")".repeat(10_000)),
+        format!("let x = {}1{}", "-(".repeat(10_000), ")".repeat(10_000)),
+        format!("let x = {}1", "-".repeat(10_000)),
+        format!("let x = 1{}", "+1".repeat(10_000)),
+        format!("let x = 1{}", "^1".repeat(10_000)),
+        format!("let x = 1{}", "[1]".repeat(10_000)),
+    ];
+    for src in deep {
+        let out = run(&format!("{src}\n{SDOF}"));
+        assert_eq!(codes(&out), ["vib::syntax::too_deep"], "{}", &src[..40]);
+        assert_eq!(exit(&out), 1);
+    }
+    // Unclosed and too deep at once: both are said, nothing overflows.
+    let out = run(&format!("let x = {}\n{SDOF}", "(".repeat(10_000)));
+    assert!(codes(&out).contains(&"vib::syntax::too_deep".to_string()), "{:?}", codes(&out));
+    assert_eq!(exit(&out), 1);
+}
+
+#[test]
+fn syntax_nesting_60_deep_is_fine() {
+    let src = format!("let x = {}1 kg{}\nmass m = x\nspring k = 10 N/m between ground and m\nanalysis modes\n", "(".repeat(60), ")".repeat(60));
+    let out = run(&src);
+    assert_eq!(codes(&out), NONE);
+    assert_eq!(exit(&out), 0);
+}
+
+#[test]
+#[ignore = "bug: `.5` gets no help line offering `0.5`, and the expected list shows a bare `\"`"]
+fn syntax_number_leading_point() {
+    let out = run(&format!("mass m = .5 kg\nspring k = 10 N/m between ground and m\n"));
+    assert_eq!(codes(&out), ["vib::syntax::unexpected"]);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("help:") && r.contains("`0.5`"), "{r}");
+    assert!(!r.contains("`\"`"), "{r}");
+}
+
+#[test]
+#[ignore = "bug: `5. kg` reports \"unexpected ` `, expected a name\" at the space instead of the number `5.`"]
+fn syntax_number_trailing_point() {
+    let out = run("mass m = 5. kg\nspring k = 10 N/m between ground and m\n");
+    assert_eq!(codes(&out), ["vib::syntax::unexpected"]);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(!r.contains("unexpected ` `"), "{r}");
+    // The label should be under `5.` (column 10) and the help offer `5.0` or `5`.
+    assert!(r.contains("model.vib:1:10"), "{r}");
+    assert!(r.contains("`5.0`") || r.contains("`5`"), "{r}");
+}
+
+#[test]
+fn syntax_number_with_underscore_is_refused() {
+    let out = run(&format!("let x = 1_000\n{SDOF}"));
+    assert_eq!(exit(&out), 1);
+    assert!(codes(&out).iter().all(|c| c.starts_with("vib::syntax::")), "{:?}", codes(&out));
+}
+
+#[test]
+fn syntax_number_out_of_range() {
+    let out = run(&format!("let x = 1e999\n{SDOF}"));
+    assert_eq!(codes(&out), ["vib::syntax::bad_number"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("syntax_number_out_of_range", rendered(&out));
+}
+
+#[test]
+fn syntax_non_ascii() {
+    let out = run(&format!("{SDOF}let θ = 30 deg\nanalysis modes\n"));
+    assert_eq!(codes(&out), ["vib::syntax::non_ascii"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("syntax_non_ascii", rendered(&out));
+}
+
+#[test]
+fn syntax_non_ascii_in_comment_and_string_is_fine() {
+    let out = run(&format!("model \"Schwingung θ\"  # Größe\n{SDOF}analysis modes\n"));
+    assert_eq!(codes(&out), NONE);
+    assert_eq!(exit(&out), 0);
+}
+
+#[test]
+fn syntax_port_position_operator_needs_parentheses() {
+    let out = run(
+        "let L = 2 m\nbar AB { mass = 10 kg, length = L, pivot = 0 m }\nspring k = 1 kN/m between ground and AB@L/4\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::syntax::port_position"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("`AB@(L/4)`"), "{r}");
+    insta::assert_snapshot!("syntax_port_position", r);
+}
+
+#[test]
+#[ignore = "bug: the `AB@a*2` help says `AB@(L*4)` (made-up text) instead of `AB@(a*2)`"]
+fn syntax_port_position_help_uses_the_written_text() {
+    let out = run(
+        "let a = 0.5 m\nbar AB { mass = 10 kg, length = 2 m, pivot = 0 m }\nspring k = 1 kN/m between ground and AB@a*2\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::syntax::port_position"]);
+    let r = rendered(&out);
+    assert!(r.contains("`AB@(a*2)`"), "{r}");
+}
+
+#[test]
+fn syntax_unit_after_power() {
+    let out = run(&format!("let d = 40 mm\nlet A = d^2 m\n{SDOF}analysis modes\n"));
+    assert_eq!(codes(&out), ["vib::syntax::unit_after_power"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("syntax_unit_after_power", rendered(&out));
+}
+
+#[test]
+fn syntax_unknown_element_kind_did_you_mean() {
+    let out = run("mas m = 1 kg\nspring k = 10 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::syntax::unknown_kind"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("did you mean `mass`?"), "{r}");
+    insta::assert_snapshot!("syntax_unknown_kind", r);
+}
+
+#[test]
+fn syntax_reserved_word_as_a_name() {
+    let out = run("mass and = 1 kg\nspring k = 10 N/m between ground and m\n");
+    assert_eq!(codes(&out), ["vib::syntax::unexpected"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("syntax_reserved_word_as_name", rendered(&out));
+}
+
+#[test]
+fn syntax_two_blocks() {
+    let out = run("bar AB { mass = 1 kg } { length = 1 m, pivot = 0 m }\nspring k = 10 N/m between ground and AB@1 m\n");
+    assert_eq!(codes(&out), ["vib::syntax::two_blocks"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("syntax_two_blocks", rendered(&out));
+}
+
+// ------------------------------------------------------------------ names
+
+#[test]
+fn eval_unknown_name_did_you_mean() {
+    let out = run("let stiffness = 10 N/m\nmass m = 1 kg\nspring k = stifness between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::unknown_name"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("did you mean `stiffness`?"), "{r}");
+    insta::assert_snapshot!("eval_unknown_name", r);
+}
+
+#[test]
+fn eval_duplicate_name() {
+    let out = run("mass m = 1 kg\nmass m = 2 kg\nspring k = 10 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::duplicate_name"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_duplicate_name", rendered(&out));
+}
+
+#[test]
+fn eval_circular_let_names_the_chain() {
+    let out = run("let a = b + 1 kg\nlet b = c\nlet c = a\nmass m = a\nspring k = 10 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::cycle"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("`a` -> `b` -> `c` -> `a`"), "{r}");
+    insta::assert_snapshot!("eval_circular_let", r);
+}
+
+#[test]
+fn eval_builtin_cannot_be_redefined() {
+    let out = run(&format!("let pi = 3\n{SDOF}"));
+    assert_eq!(codes(&out), ["vib::eval::builtin"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_builtin_pi", rendered(&out));
+}
+
+#[test]
+fn eval_g_may_be_shadowed() {
+    let out = run(&format!("let g = 9.80665 m/s^2\n{SDOF}analysis modes\n"));
+    assert_eq!(codes(&out), NONE);
+    assert_eq!(exit(&out), 0);
+}
+
+#[test]
+fn eval_unknown_function_did_you_mean() {
+    let out = run(&format!("let x = sqr(4)\n{SDOF}"));
+    assert_eq!(codes(&out), ["vib::eval::unknown_function"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_unknown_function", rendered(&out));
+}
+
+#[test]
+fn eval_bare_element_is_not_a_value() {
+    let out = run(&format!("{SDOF}let x = k * 2\n"));
+    assert_eq!(codes(&out), ["vib::eval::not_a_value"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_bare_element_not_a_value", rendered(&out));
+}
+
+#[test]
+fn eval_unknown_element_property() {
+    let out = run(&format!("{SDOF}let x = k.stiffnes\n"));
+    assert_eq!(codes(&out), ["vib::eval::unknown_key"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_unknown_element_property", rendered(&out));
+}
+
+#[test]
+fn eval_division_by_zero() {
+    let out = run(&format!("let x = 1 m / 0\n{SDOF}"));
+    assert_eq!(codes(&out), ["vib::eval::domain"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_division_by_zero", rendered(&out));
+}
+
+#[test]
+fn eval_sqrt_of_negative() {
+    let out = run(&format!("let x = sqrt(-1 m^2)\n{SDOF}"));
+    assert_eq!(codes(&out), ["vib::eval::domain"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_sqrt_of_negative", rendered(&out));
+}
+
+#[test]
+fn eval_table_file_missing() {
+    let out = run(&format!("{SDOF}force F = table(\"missing.csv\") on m\nanalysis modes\n"));
+    assert_eq!(codes(&out), ["vib::eval::table"]);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("cannot read `missing.csv`"), "{r}");
+}
+
+// ------------------------------------------------------------------ units
+
+#[test]
+fn units_unknown_unit_run() {
+    let out = run(&format!("let k = 3\nlet d = 20mm*k\n{SDOF}analysis modes\n"));
+    assert_eq!(codes(&out), ["vib::units::unknown_unit"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("unknown unit `mm*k`"), "{r}");
+    insta::assert_snapshot!("units_unknown_unit_run", r);
+}
+
+#[test]
+#[ignore = "bug: the help for `20mm*k` says write `mm * k` (drops the number) instead of `20 mm * k`"]
+fn units_unknown_unit_run_help_keeps_the_number() {
+    let out = run(&format!("let k = 3\nlet d = 20mm*k\n{SDOF}analysis modes\n"));
+    assert_eq!(codes(&out), ["vib::units::unknown_unit"]);
+    let r = rendered(&out);
+    assert!(r.contains("`20 mm * k`"), "{r}");
+}
+
+#[test]
+fn units_no_implicit_multiplication() {
+    let out = run(&format!("let w = 2 pi\n{SDOF}analysis modes\n"));
+    assert_eq!(codes(&out), ["vib::units::unknown_unit"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("`2*pi`"), "{r}");
+    insta::assert_snapshot!("units_no_implicit_multiplication", r);
+}
+
+#[test]
+#[ignore = "bug: the help for `4 pi` offers `2*pi` (a fixed example) instead of `4*pi`"]
+fn units_no_implicit_multiplication_help_uses_the_number() {
+    let out = run(&format!("let w = 4 pi\n{SDOF}analysis modes\n"));
+    assert_eq!(codes(&out), ["vib::units::unknown_unit"]);
+    let r = rendered(&out);
+    assert!(r.contains("`4*pi`"), "{r}");
+}
+
+#[test]
+fn units_mismatch_spring_stiffness() {
+    let out = run("mass m = 1 kg\nspring k = 2 kg between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::units::mismatch"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("units_mismatch_spring", rendered(&out));
+}
+
+#[test]
+fn units_mismatch_disk_inertia() {
+    let out = run("disk J = 2 kg\nspring k = 10 N*m/rad between ground and J\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::units::mismatch"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("units_mismatch_disk", rendered(&out));
+}
+
+#[test]
+fn units_mismatch_in_a_sum() {
+    let out = run(&format!("let x = 1 m + 1 s\n{SDOF}analysis modes\n"));
+    assert_eq!(codes(&out), ["vib::units::mismatch"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("units_mismatch_sum", rendered(&out));
+}
+
+#[test]
+fn units_mismatch_frequency_argument() {
+    let out = run(&format!(
+        "{SDOF}force F = harmonic(amplitude = 1 N, frequency = 5 m) on m\nanalysis harmonic {{ frequency = 1 Hz }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::units::mismatch"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("units_mismatch_frequency", rendered(&out));
+}
+
+#[test]
+fn units_mismatch_in_a_list() {
+    let out = run(&format!("{SDOF}damping {{ zeta = [0.1, 1 m] }}\nanalysis modes\n"));
+    assert_eq!(codes(&out), ["vib::units::mismatch"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("units_mismatch_list", rendered(&out));
+}
+
+#[test]
+fn units_phase_needs_an_angle_unit() {
+    let out = run(&format!(
+        "{SDOF}force F = harmonic(amplitude = 1 N, frequency = 1 Hz, phase = 30) on m\nanalysis harmonic {{ frequency = 1 Hz }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::units::angle_required"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("`30 deg`"), "{r}");
+    insta::assert_snapshot!("units_phase_without_unit", r);
+}
+
+#[test]
+fn units_phase_in_hz_is_a_mismatch() {
+    let out = run(&format!(
+        "{SDOF}force F = harmonic(amplitude = 1 N, frequency = 1 Hz, phase = 1 Hz) on m\nanalysis harmonic {{ frequency = 1 Hz }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::units::mismatch"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("units_phase_in_hz", rendered(&out));
+}
+
+#[test]
+fn units_initial_rotation_needs_an_angle_unit() {
+    let out = run("disk J = 1 kg*m^2\nspring k = 100 N*m/rad between ground and J\ninitial J { displacement = 0.1 }\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::units::angle_required"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("units_initial_rotation_without_angle", rendered(&out));
+}
+
+#[test]
+fn units_weight_in_lb_for_a_mass() {
+    let out = run("mass m = 100 lb\nspring k = 10 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::units::weight_for_mass"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("{ weight = ... }"), "{r}");
+    insta::assert_snapshot!("units_weight_lb_for_mass", r);
+}
+
+#[test]
+fn units_weight_in_newton_for_a_mass() {
+    let out = run("mass m = 981 N\nspring k = 10 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::units::weight_for_mass"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("{ weight = ... }"), "{r}");
+    insta::assert_snapshot!("units_weight_newton_for_mass", r);
+}
+
+#[test]
+fn units_weight_block_is_accepted() {
+    let out = run("mass m { weight = 981 N }\nspring k = 10 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), NONE);
+    assert_eq!(exit(&out), 0);
+}
+
+#[test]
+fn units_two_pi_times_hz_warns() {
+    let out = run(&format!(
+        "let f = 50 Hz\nlet w = 2*pi*f\n{SDOF}force F = harmonic(amplitude = 1 N, frequency = w) on m\nanalysis harmonic {{ frequency = 50 Hz }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::units::two_pi_hz"]);
+    assert_eq!(warnings(&out), ["vib::units::two_pi_hz"]);
+    assert_eq!(exit(&out), 0);
+    assert_eq!(cli::code(&out, true, false), 1, "--deny-warnings turns it into a failure");
+    insta::assert_snapshot!("units_two_pi_hz", rendered(&out));
+}
+
+#[test]
+fn units_one_over_two_m_warns() {
+    let out = run(&format!("let x = 1/2 m\n{SDOF}analysis modes\n"));
+    assert_eq!(codes(&out), ["vib::units::unit_binds_to_number"]);
+    assert_eq!(warnings(&out), ["vib::units::unit_binds_to_number"]);
+    assert_eq!(exit(&out), 0);
+    let r = rendered(&out);
+    assert!(r.contains("1/(2 m)"), "{r}");
+    insta::assert_snapshot!("units_one_over_two_m", r);
+}
+
+// ------------------------------------------------------------------ keys and blocks
+
+#[test]
+fn eval_unknown_key_did_you_mean() {
+    let out = run("bar AB { mas = 1 kg, length = 1 m, pivot = 0 m }\nspring k = 10 N/m between ground and AB@1 m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::unknown_key"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("did you mean `mass`?"), "{r}");
+    insta::assert_snapshot!("eval_unknown_key", r);
+}
+
+#[test]
+fn eval_unknown_analysis_option_did_you_mean() {
+    let out = run(&format!("{SDOF}analysis modes {{ normalise = max }}\n"));
+    assert_eq!(codes(&out), ["vib::eval::unknown_key"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_unknown_analysis_option", rendered(&out));
+}
+
+#[test]
+fn eval_duplicate_key() {
+    let out = run("bar AB { mass = 1 kg, length = 1 m, mass = 2 kg, pivot = 0 m }\nspring k = 10 N/m between ground and AB@1 m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::duplicate_key"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_duplicate_key", rendered(&out));
+}
+
+#[test]
+fn eval_unknown_analysis_kind_did_you_mean() {
+    let out = run(&format!("{SDOF}analysis mode\n"));
+    assert_eq!(codes(&out), ["vib::eval::unknown_analysis"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("did you mean `modes`?"), "{r}");
+    insta::assert_snapshot!("eval_unknown_analysis", r);
+}
+
+#[test]
+fn eval_duplicate_damping_statement() {
+    let out = run(&format!("{SDOF}damping {{ zeta = 0.05 }}\ndamping {{ zeta = 0.02 }}\nanalysis modes\n"));
+    assert_eq!(codes(&out), ["vib::eval::duplicate_damping"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_duplicate_damping", rendered(&out));
+}
+
+#[test]
+fn eval_option_word_shadows_parameter_warns() {
+    let out = run(&format!(
+        "{SDOF}damper c = 1 N*s/m between ground and m\nforce F = harmonic(amplitude = 1 N, frequency = 1 Hz) on m\nlet velocity = 1\nanalysis frf {{ input = F, output = m, from = 0.1 Hz, to = 10 Hz, points = 10, quantity = velocity }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::analysis::not_available", "vib::eval::word_shadows_parameter"]);
+    assert_eq!(warnings(&out), ["vib::eval::word_shadows_parameter"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_word_shadows_parameter", rendered(&out));
+}
+
+#[test]
+#[ignore = "bug: `normalize = mass` with a `let mass` in the file silently takes the word, with no word_shadows_parameter warning"]
+fn eval_normalize_word_shadows_parameter_warns() {
+    let out = run(&format!("let mass = 2 kg\n{SDOF}analysis modes {{ normalize = mass }}\n"));
+    assert_eq!(codes(&out), ["vib::eval::word_shadows_parameter"]);
+    assert_eq!(warnings(&out), ["vib::eval::word_shadows_parameter"]);
+    assert_eq!(exit(&out), 0);
+}
+
+// ------------------------------------------------------------------ the equation graph
+
+#[test]
+fn model_zero_mass_is_an_error() {
+    let out = run("mass m = 0 kg\nspring k = 10 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::non_positive_mass"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("model_zero_mass", rendered(&out));
+}
+
+#[test]
+fn model_negative_mass_is_an_error() {
+    let out = run("mass m = -2 kg\nspring k = 10 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::non_positive_mass"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("model_negative_mass", rendered(&out));
+}
+
+#[test]
+fn model_negative_stiffness_warns_and_modes_report_unstable() {
+    let out = run("mass m = 1 kg\nspring k = -10 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::non_positive_stiffness", "vib::modes::unstable"]);
+    assert_eq!(warnings(&out), ["vib::model::non_positive_stiffness", "vib::modes::unstable"]);
+    assert_eq!(out.stop, Stop::Done);
+    assert_eq!(exit(&out), 0);
+    assert_eq!(cli::code(&out, true, false), 1);
+    let r = rendered(&out);
+    assert!(r.contains("unstable"), "{r}");
+    insta::assert_snapshot!("model_negative_stiffness", r);
+}
+
+#[test]
+fn model_zero_stiffness_warns() {
+    let out = run("mass m = 1 kg\nspring k = 0 N/m between ground and m\nspring k2 = 5 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::non_positive_stiffness"]);
+    assert_eq!(warnings(&out), ["vib::model::non_positive_stiffness"]);
+    assert_eq!(exit(&out), 0);
+    insta::assert_snapshot!("model_zero_stiffness", rendered(&out));
+}
+
+#[test]
+fn model_negative_damper_warns() {
+    let out = run(&format!("{SDOF}damper c = -1 N*s/m between ground and m\nanalysis modes\n"));
+    assert_eq!(codes(&out), ["vib::model::negative_damping"]);
+    assert_eq!(warnings(&out), ["vib::model::negative_damping"]);
+    assert_eq!(exit(&out), 0);
+    insta::assert_snapshot!("model_negative_damper", rendered(&out));
+}
+
+#[test]
+fn model_translation_spring_to_rotation_without_lever_arm() {
+    let out = run(
+        "mass m = 1 kg\ndisk J = 1 kg*m^2\nspring k = 10 N/m between m and J\nspring kg1 = 10 N/m between ground and m\nspring kt = 10 N*m/rad between ground and J\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::model::mixed_kinds"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("model_mixed_kinds", rendered(&out));
+}
+
+#[test]
+fn model_dangling_node() {
+    let out = run("mass m = 1 kg\nnode n\nspring k1 = 10 N/m between ground and m\nspring k2 = 10 N/m between m and n\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::dangling_node"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("node `n` has 1 connection"), "{r}");
+    insta::assert_snapshot!("model_dangling_node", r);
+}
+
+#[test]
+fn model_unconnected_node() {
+    let out = run("mass m = 1 kg\nnode n\nspring k1 = 10 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::dangling_node"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("node `n` has 0 connections"), "{r}");
+    insta::assert_snapshot!("model_unconnected_node", r);
+}
+
+#[test]
+fn model_no_inertia() {
+    let out = run("node n\nspring k1 = 10 N/m between ground and n\nspring k2 = 10 N/m between n and ground\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::no_inertia"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("model_no_inertia", rendered(&out));
+}
+
+#[test]
+fn model_unknown_port_did_you_mean() {
+    let out = run(&format!("{SDOF}spring k2 = 10 N/m between m and m2\nanalysis modes\n"));
+    assert_eq!(codes(&out), ["vib::model::unknown_port"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("model_unknown_port", rendered(&out));
+}
+
+#[test]
+fn model_element_is_not_a_port() {
+    let out = run(&format!("{SDOF}spring k2 = 10 N/m between m and k\nanalysis modes\n"));
+    assert_eq!(codes(&out), ["vib::model::not_a_port"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("model_not_a_port", rendered(&out));
+}
+
+#[test]
+fn model_position_outside_bar() {
+    let out = run("bar AB { mass = 10 kg, length = 2 m, pivot = 0 m }\nspring k = 1 kN/m between ground and AB@3 m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::outside_bar"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("model_outside_bar", rendered(&out));
+}
+
+#[test]
+fn model_bar_missing_length() {
+    let out = run("bar AB { mass = 1 kg, pivot = 0 m }\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::missing"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("model_bar_missing_length", rendered(&out));
+}
+
+#[test]
+#[ignore = "bug: a bar with a bad key also reports every port on it as `AB` is not a port (\"a bar, which has no coordinate\"): a cascade"]
+fn model_bad_bar_is_not_reported_again_at_its_ports() {
+    let out = run("bar AB { mass = 1 m, length = 1 m, pivot = 0 m }\nspring k = 10 N/m between ground and AB@1 m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::units::mismatch"]);
+    let out = run("bar AB { mass = 1 kg }\nspring k = 10 N/m between ground and AB@1 m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::missing"]);
+}
+
+#[test]
+fn model_constraint_cycle() {
+    let out = run(
+        "mass a = 1 kg\nmass b = 1 kg\nspring k1 = 10 N/m between ground and a\nspring k2 = 10 N/m between a and b\nconstrain a = b\nconstrain b = a\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::model::constraint_cycle"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("`a` -> `b` -> `a`"), "{r}");
+    insta::assert_snapshot!("model_constraint_cycle", r);
+}
+
+#[test]
+fn model_constrained_twice() {
+    let out = run(
+        "mass a = 1 kg\nmass b = 1 kg\nmass c = 1 kg\nspring k1 = 10 N/m between ground and a\nspring k2 = 10 N/m between a and b\nspring k3 = 10 N/m between b and c\nconstrain a = b\nconstrain a = c\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::model::constrained_twice"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("model_constrained_twice", rendered(&out));
+}
+
+#[test]
+fn model_initial_on_eliminated_coordinate() {
+    let out = run(
+        "mass a = 1 kg\nmass b = 1 kg\nspring k1 = 10 N/m between ground and a\nspring k2 = 10 N/m between a and b\nconstrain b = a\ninitial b { displacement = 1 mm }\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::model::initial_on_eliminated"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("`a` instead"), "{r}");
+    insta::assert_snapshot!("model_initial_on_eliminated", r);
+}
+
+#[test]
+fn model_friction_is_left_out_of_linear_analyses() {
+    let out = run(&format!("{SDOF}friction f {{ force = 1 N }} between ground and m\nanalysis modes\n"));
+    assert_eq!(warnings(&out).len(), 1);
+    assert_eq!(out.errors(), 0);
+    assert_eq!(exit(&out), 0);
+    insta::assert_snapshot!("model_friction_left_out", rendered(&out));
+}
+
+// ------------------------------------------------------------------ analyses
+
+#[test]
+fn modes_rigid_body_two_disks_on_a_shaft() {
+    let out = run("disk J1 = 0.5 kg*m^2\ndisk J2 = 1.0 kg*m^2\nspring shaft = 1000 N*m/rad between J1 and J2\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::modes::rigid_body"]);
+    assert_eq!(warnings(&out), ["vib::modes::rigid_body"]);
+    assert_eq!(exit(&out), 0);
+    let r = rendered(&out);
+    assert!(r.contains("rigid-body mode 1 (J1 = 1.000, J2 = 1.000)"), "{r}");
+    insta::assert_snapshot!("modes_rigid_body_disks", r);
+}
+
+#[test]
+fn modes_rigid_body_free_masses() {
+    let out = run("mass a = 1 kg\nmass b = 2 kg\nspring k = 10 N/m between a and b\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::modes::rigid_body"]);
+    assert_eq!(warnings(&out), ["vib::modes::rigid_body"]);
+    assert_eq!(exit(&out), 0);
+    insta::assert_snapshot!("modes_rigid_body_masses", rendered(&out));
+}
+
+#[test]
+fn modes_count_above_dofs() {
+    let out = run(
+        "mass a = 1 kg\nmass b = 1 kg\nspring k1 = 10 N/m between ground and a\nspring k2 = 10 N/m between a and b\nanalysis modes { count = 3 }\n",
+    );
+    assert_eq!(codes(&out), ["vib::modes::count_too_large"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("modes_count_too_large", rendered(&out));
+}
+
+#[test]
+#[ignore = "bug: on one DOF the message says \"more than the 1 degrees of freedom\" (plural)"]
+fn modes_count_above_one_dof_reads_singular() {
+    let out = run(&format!("{SDOF}analysis modes {{ count = 3 }}\n"));
+    assert_eq!(codes(&out), ["vib::modes::count_too_large"]);
+    let r = rendered(&out);
+    assert!(!r.contains("1 degrees"), "{r}");
+}
+
+#[test]
+fn modes_count_zero() {
+    let out = run(&format!("{SDOF}analysis modes {{ count = 0 }}\n"));
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("modes_count_zero", rendered(&out));
+}
+
+#[test]
+fn modes_normalize_unknown_word() {
+    let out = run(&format!("{SDOF}analysis modes {{ normalize = maximum }}\n"));
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("modes_normalize_unknown_word", rendered(&out));
+}
+
+#[test]
+fn modes_normalize_max_on_mixed_coordinates() {
+    let out = run(
+        "bar AB { mass = 10 kg, length = 2 m }\nspring kA = 2 kN/m between ground and AB@0 m\nspring kB = 3 kN/m between ground and AB@2 m\nanalysis modes { normalize = max }\n",
+    );
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("`normalize = AB.x`"), "{r}");
+    insta::assert_snapshot!("modes_normalize_max_mixed", r);
+}
+
+#[test]
+fn modes_zeta_list_of_wrong_length() {
+    let out = run(
+        "mass a = 1 kg\nmass b = 1 kg\nspring k1 = 10 N/m between ground and a\nspring k2 = 10 N/m between a and b\ndamping { zeta = [0.1, 0.2, 0.3] }\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("modes_zeta_list_length", rendered(&out));
+}
+
+#[test]
+#[ignore = "bug: two nodes joined only to each other (spring + damper) give \"the state-space eigenvalue problem failed\" instead of naming the unheld nodes"]
+fn assembly_unheld_massless_nodes_are_named() {
+    let out = run(&format!(
+        "{SDOF}node a\nnode b\nspring s = 10 N/m between a and b\ndamper c = 1 N*s/m between a and b\nanalysis modes\n"
+    ));
+    assert_eq!(codes(&out), ["vib::assembly::unheld_massless"]);
+    let r = rendered(&out);
+    assert!(r.contains("a, b"), "{r}");
+}
+
+#[test]
+fn static_on_an_unrestrained_model() {
+    let out = run("mass a = 1 kg\nmass b = 1 kg\nspring k = 100 N/m between a and b\nforce F = step(amplitude = 1 N, start = 0 s) on a\nanalysis static\n");
+    assert_eq!(codes(&out), ["vib::analysis::singular_stiffness"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("a = 1.000, b = 1.000"), "{r}");
+    insta::assert_snapshot!("static_singular_stiffness", r);
+}
+
+#[test]
+fn equivalent_on_two_dofs() {
+    let out = run(
+        "mass a = 1 kg\nmass b = 1 kg\nspring k1 = 10 N/m between ground and a\nspring k2 = 10 N/m between a and b\nanalysis equivalent\n",
+    );
+    assert_eq!(codes(&out), ["vib::analysis::not_one_dof"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("equivalent_not_one_dof", rendered(&out));
+}
+
+#[test]
+fn transient_is_not_available() {
+    let out = run(&format!("{SDOF}initial m {{ displacement = 1 mm }}\nanalysis transient {{ until = 1 s }}\n"));
+    assert_eq!(codes(&out), ["vib::analysis::not_available"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("transient_not_available", rendered(&out));
+}
+
+#[test]
+fn frf_is_not_available() {
+    let out = run(&format!(
+        "{SDOF}force F = harmonic(amplitude = 1 N, frequency = 1 Hz) on m\nanalysis frf {{ input = F, output = m, from = 0.1 Hz, to = 10 Hz, points = 100 }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::analysis::not_available"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("frf_not_available", rendered(&out));
+}
+
+#[test]
+fn harmonic_without_frequency_is_not_available() {
+    let out = run(&format!("{SDOF}force F = harmonic(amplitude = 1 N, frequency = 1 Hz) on m\nanalysis harmonic\n"));
+    assert_eq!(codes(&out), ["vib::analysis::not_available"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("analysis harmonic { frequency = "), "{r}");
+    insta::assert_snapshot!("harmonic_without_frequency", r);
+}
+
+#[test]
+fn not_available_analyses_pass_a_check() {
+    // `vib check` does not solve: an analysis of a later version is not an error there.
+    let opts = Options { check_only: true, ..Options::default() };
+    let out = run_source("model.vib", &format!("{SDOF}analysis transient {{ until = 1 s }}\n"), None, &opts);
+    assert_eq!(codes(&out), NONE);
+    assert_eq!(out.stop, Stop::Checked);
+    assert_eq!(exit(&out), 0);
+}
+
+// ------------------------------------------------------------------ expect
+
+#[test]
+fn expect_that_fails() {
+    let out = run(&format!("{SDOF}analysis modes\nexpect modes.frequency[1] = 11 rad/s within 0.1 %\n"));
+    assert_eq!(codes(&out), NONE);
+    assert_eq!(out.failed_expects(), 1);
+    assert_eq!(exit(&out), 0, "`vib run` reports the expect but does not fail");
+    assert_eq!(exit_test(&out), 1, "`vib test` fails");
+    let e = &out.expects[0];
+    insta::assert_snapshot!(
+        "expect_fails",
+        format!(
+            "{} = {:.6} {}, expected {} within {}, passed = {}\n{}",
+            e.path,
+            e.actual,
+            e.unit,
+            e.expected,
+            e.tolerance,
+            e.passed,
+            rendered(&out)
+        )
+    );
+}
+
+#[test]
+fn expect_that_holds() {
+    let out = run(&format!("{SDOF}analysis modes\nexpect modes.frequency[1] = 3.162 rad/s\n"));
+    assert_eq!(codes(&out), NONE);
+    assert_eq!(out.failed_expects(), 0);
+    assert_eq!(exit(&out), 0);
+    assert_eq!(exit_test(&out), 0);
+}
+
+#[test]
+fn expect_unknown_quantity_did_you_mean() {
+    let out = run(&format!("{SDOF}analysis modes\nexpect modes.frequncy[1] = 10 rad/s\n"));
+    assert_eq!(codes(&out), ["vib::expect::path"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    assert_eq!(exit_test(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("did you mean `frequency`?"), "{r}");
+    insta::assert_snapshot!("expect_unknown_quantity", r);
+}
+
+#[test]
+fn expect_unknown_analysis_kind_did_you_mean() {
+    let out = run(&format!("{SDOF}analysis modes\nexpect mode.frequency[1] = 1 rad/s\n"));
+    assert_eq!(codes(&out), ["vib::expect::path"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("expect_unknown_kind", rendered(&out));
+}
+
+#[test]
+fn expect_several_analyses_of_one_kind_without_a_number() {
+    let out = run(&format!("{SDOF}analysis modes\nanalysis modes {{ normalize = max }}\nexpect modes.frequency[1] = 10 rad/s\n"));
+    assert_eq!(codes(&out), ["vib::expect::path"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("expect_ambiguous_analysis", rendered(&out));
+}
+
+#[test]
+fn expect_analysis_number_out_of_range() {
+    let out = run(&format!("{SDOF}analysis modes\nanalysis modes\nexpect modes.3.frequency[1] = 1 rad/s\n"));
+    assert_eq!(codes(&out), ["vib::expect::path"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("expect_analysis_number_out_of_range", rendered(&out));
+}
+
+#[test]
+fn expect_on_an_analysis_not_in_the_file() {
+    let out = run(&format!("{SDOF}analysis modes\nexpect static.displacement[m] = 1 mm\n"));
+    assert_eq!(codes(&out), ["vib::expect::path"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("expect_missing_analysis", rendered(&out));
+}
+
+#[test]
+fn expect_mode_index_out_of_range() {
+    let out = run(&format!("{SDOF}analysis modes\nexpect modes.frequency[5] = 10 rad/s\n"));
+    assert_eq!(codes(&out), ["vib::expect::path"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("expect_index_out_of_range", rendered(&out));
+}
+
+#[test]
+fn expect_unknown_coordinate() {
+    let out = run(&format!("{SDOF}analysis static\nexpect static.displacement[q] = 1 mm\n"));
+    assert_eq!(codes(&out), ["vib::expect::path"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("expect_unknown_coordinate", rendered(&out));
+}
+
+#[test]
+fn expect_value_in_the_wrong_unit() {
+    let out = run(&format!("{SDOF}analysis modes\nexpect modes.frequency[1] = 10 m\n"));
+    assert_eq!(codes(&out), ["vib::expect::unit"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("expect_wrong_unit", rendered(&out));
+}
+
+#[test]
+fn expect_tolerance_in_the_wrong_unit() {
+    let out = run(&format!("{SDOF}analysis modes\nexpect modes.frequency[1] = 3.162 rad/s within 1 m\n"));
+    assert_eq!(codes(&out), ["vib::expect::unit"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("expect_tolerance_wrong_unit", rendered(&out));
+}
+
+// ------------------------------------------------------------------ --set
+
+#[test]
+fn set_unknown_name_did_you_mean() {
+    let out = run_set(
+        "let stiffness = 10 N/m\nmass m = 1 kg\nspring k = stiffness between ground and m\nanalysis modes\n",
+        &[("stifness", "20 N/m")],
+    );
+    assert_eq!(codes(&out), ["vib::eval::unknown_override"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("did you mean `stiffness`?"), "{r}");
+    insta::assert_snapshot!("set_unknown_name", r);
+}
+
+#[test]
+fn set_value_with_a_unit_mismatch_points_at_the_override() {
+    let out = run_set(
+        "let stiffness = 10 N/m\nmass m = 1 kg\nspring k = stiffness between ground and m\nanalysis modes\n",
+        &[("stiffness", "20 kg")],
+    );
+    assert_eq!(codes(&out), ["vib::units::mismatch"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("set_value_mismatch", rendered(&out));
+}
+
+#[test]
+fn set_known_name_runs_clean() {
+    let out = run_set(
+        "let stiffness = 10 N/m\nmass m = 1 kg\nspring k = stiffness between ground and m\nanalysis modes\nexpect modes.frequency[1] = 4.472 rad/s\n",
+        &[("stiffness", "20 N/m")],
+    );
+    assert_eq!(codes(&out), NONE);
+    assert_eq!(out.failed_expects(), 0);
+    assert_eq!(exit_test(&out), 0);
+}
+
+// ------------------------------------------------------------------ a clean model
+
+#[test]
+fn big_valid_model_gives_no_diagnostics() {
+    let src = r#"model "Big valid model"
+# a chain, a shaft and a lever, with every core analysis that runs today
+let m = 1 kg
+let k = 1 kN/m
+let G = 80 GPa
+let d = 40 mm
+mass m1 = m
+mass m2 = 2*m
+mass m3 = 2*m
+mass heavy { weight = 98.1 N }
+spring k1 = k between ground and m1
+spring k2 = 2*k between m1 and m2
+spring k3 = k between m2 and m3
+spring k4 = k between m3 and heavy
+damper c1 = 5 N*s/m between ground and m1
+disk J1 = 0.5 kg*m^2
+disk J2 = 1.0 kg*m^2
+spring shaft = G * pi * d^4 / 32 / 1.2 m between J1 and J2
+spring t1 = 500 N*m/rad between ground and J1
+bar AB { mass = 10 kg, length = 2 m, pivot = 0.5 m }
+spring kA = 2 kN/m between ground and AB@0 m
+spring kB = 3 kN/m between ground and AB@(2 m)
+node n
+spring kn1 = k between m3 and n
+spring kn2 = k between n and ground
+force F = harmonic(amplitude = 10 N, frequency = 2 Hz, phase = 30 deg) on m1
+force W = step(amplitude = 5 N, start = 0 s) on m2
+force U = unbalance(mass = 0.5 kg, eccentricity = 20 mm, speed = 1200 rpm) on m3
+gravity along m1, m2, m3, heavy
+show k1.value, AB.length
+analysis modes
+analysis modes "first three" { count = 3, normalize = m1 }
+analysis matrices
+analysis static
+analysis harmonic { frequency = 2 Hz }
+expect modes.1.frequency[1] > 0 rad/s
+"#;
+    // The last line is not a form of the language; replace it with an expect that is.
+    let src = src.replace("expect modes.1.frequency[1] > 0 rad/s\n", "expect modes.\"first three\".frequency[1] = 1 rad/s within 1000 %\n");
+    let out = run(&src);
+    assert_eq!(codes(&out), NONE, "{}", rendered(&out));
+    assert_eq!(rendered(&out), "");
+    assert_eq!(out.stop, Stop::Done);
+    assert_eq!(out.failed_expects(), 0);
+    assert_eq!(exit(&out), 0);
+    assert_eq!(exit_test(&out), 0);
+    assert_eq!(cli::code(&out, true, true), 0);
 }

@@ -145,6 +145,18 @@ pub enum AnalysisWarning {
         help: Option<String>,
     },
 
+    #[error("`friction` makes the model nonlinear; the linear analyses leave `{name}` out")]
+    #[diagnostic(
+        code(vib::analysis::friction_ignored),
+        severity(Warning),
+        help("Coulomb friction is analysed in the time domain, and by equivalent damping under harmonic load, in a later version")
+    )]
+    FrictionIgnored {
+        #[label("left out")]
+        span: Span,
+        name: String,
+    },
+
     #[error("result not trusted: {reason}")]
     #[diagnostic(code(vib::analysis::untrusted), severity(Warning))]
     Untrusted {

@@ -144,15 +144,9 @@ pub fn run_all(ctx: &Context) -> Outcome {
     let kinds_count = |k: AnalysisKind| ctx.program.analyses.iter().filter(|a| a.kind == k).count();
     if ctx.assembled.has_friction && !ctx.program.analyses.is_empty() {
         for (name, span) in &ctx.assembled.friction_names {
-            ctx.warn(AnalysisWarning::Note {
+            ctx.warn(AnalysisWarning::FrictionIgnored {
                 span: *span,
-                message: format!(
-                    "`friction` makes the model nonlinear; the linear analyses leave `{name}` out"
-                ),
-                label: "left out".into(),
-                help: Some(
-                    "Coulomb friction is analysed in the time domain in a later version".into(),
-                ),
+                name: name.clone(),
             });
         }
     }

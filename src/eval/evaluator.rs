@@ -1423,8 +1423,9 @@ impl<'a> Evaluator<'a> {
             },
         ) = (&lhs.kind, &rhs.kind)
         {
-            // Only the unparenthesized form `1/2 m` surprises; `1/(2 m)` says what it means.
-            if rhs.span.start > 0 && e.span.len() == lhs.span.len() + 1 + rhs.span.len() {
+            // Only the unparenthesized form `1/2 m` surprises; `1/(2 m)` says what it means
+            // (a parenthesized operand's span runs past its unit, to the `)`).
+            if u.span.end == rhs.span.end && e.span.len() == lhs.span.len() + 1 + rhs.span.len() {
                 let d = format!("{den} {}", u.text);
                 self.warnings.push(EvalWarning::UnitOnDenominator {
                     span: e.span,

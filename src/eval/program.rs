@@ -18,7 +18,15 @@ pub enum Value {
 impl Value {
     pub fn describe(&self) -> String {
         match self {
-            Value::Quantity(q) => crate::units::format_quantity(*q),
+            // A negative power of cycles reads as a period (1/(50 Hz) is 0.02 s), as it
+            // binds; a positive one stays in cycles (1200 rpm shows as 20 Hz).
+            Value::Quantity(q) => {
+                let mut q = *q;
+                if q.dim.cycle.is_negative() {
+                    q.dim.cycle = crate::units::Ratio::ZERO;
+                }
+                crate::units::format_quantity(q)
+            }
             Value::Signal(s) => format!("a {} time function", s.signal.form()),
             Value::List(items) => format!("a list of {}", items.len()),
             Value::Str(_) => "a string".into(),

@@ -201,13 +201,4 @@ pub enum ModelWarning {
         name: String,
         value: String,
     },
-
-    #[error("`friction` makes the model nonlinear; {what} leaves `{name}` out")]
-    #[diagnostic(code(vib::model::friction_ignored), severity(Warning), help("Coulomb friction is analysed in the time domain (and by equivalent damping under harmonic load) in a later version"))]
-    FrictionIgnored {
-        #[label("left out")]
-        span: Span,
-        name: String,
-        what: String,
-    },
 }

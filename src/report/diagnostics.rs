@@ -73,9 +73,13 @@ pub fn render_item(item: &Item, out: &Outcome, style: &Style) -> String {
 }
 
 pub fn render_all(out: &Outcome, style: &Style) -> String {
+    render_items(out, &out.items, style)
+}
+
+pub fn render_items(out: &Outcome, items: &[Item], style: &Style) -> String {
     let mut s = String::new();
     // Errors first, then warnings, each in source order.
-    let mut items: Vec<&Item> = out.items.iter().collect();
+    let mut items: Vec<&Item> = items.iter().collect();
     items.sort_by_key(|i| {
         let start = i
             .report
