@@ -52,6 +52,9 @@ pub enum Command {
         file: PathBuf,
         #[command(flatten)]
         common: Common,
+        /// Write every table as CSV and every curve as SVG into this directory.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
     },
     /// Parse, evaluate, build the equation graph and report problems, without solving.
     Check {
@@ -158,9 +161,29 @@ pub fn code(out: &Outcome, deny_warnings: bool, test_mode: bool) -> i32 {
 
 pub fn main_with(cli: Cli) -> i32 {
     match cli.command {
-        Command::Run { file, common } => match load(&file, &common, false, None) {
+        Command::Run {
+            file,
+            common,
+            out: dir,
+        } => match load(&file, &common, false, None) {
             Ok(out) => {
-                let body = report::text::render(&out);
+                let mut body = report::text::render(&out);
+                if let Some(dir) = &dir {
+                    match report::files::write(&out, dir) {
+                        Ok(paths) => {
+                            body.push_str(&format!(
+                                "\nwrote {} file{} to {}\n",
+                                paths.len(),
+                                if paths.len() == 1 { "" } else { "s" },
+                                dir.display()
+                            ));
+                        }
+                        Err(e) => {
+                            eprintln!("error: cannot write to `{}`: {e}", dir.display());
+                            return exit::USAGE;
+                        }
+                    }
+                }
                 finish(&out, &common, Some(body), false)
             }
             Err(c) => c,
@@ -194,7 +217,11 @@ pub fn main_with(cli: Cli) -> i32 {
                     Ok(out) => {
                         let c = code(&out, common.deny_warnings, true);
                         let mut diags = report::diagnostics::render_all(&out, &style());
-                        diags.push_str(&report::diagnostics::render_items(&out, &out.expect_failures, &style()));
+                        diags.push_str(&report::diagnostics::render_items(
+                            &out,
+                            &out.expect_failures,
+                            &style(),
+                        ));
                         let n_fail = out.failed_expects();
                         let n_ok = out.expects.len() - n_fail;
                         let ok = c == exit::OK;

@@ -6,7 +6,7 @@ use thiserror::Error;
 
 #[derive(Debug, Clone, PartialEq, Error, Diagnostic)]
 pub enum AnalysisError {
-    #[error("`count = {count}` is more than the {dofs} degrees of freedom")]
+    #[error("`count = {count}` is more than the {dofs} degree{} of freedom", if *dofs == 1 { "" } else { "s" })]
     #[diagnostic(code(vib::modes::count_too_large))]
     CountTooLarge {
         #[label("at most {dofs}")]
@@ -65,6 +65,11 @@ pub enum AnalysisError {
         #[help]
         help: String,
     },
+
+    /// The system could not be put in dynamic form; the cause's own code and help show.
+    #[error(transparent)]
+    #[diagnostic(transparent)]
+    Assembly(crate::assembly::AssemblyError),
 
     #[error("{message}")]
     #[diagnostic(code(vib::analysis::failed))]

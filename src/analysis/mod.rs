@@ -4,6 +4,7 @@
 pub mod equivalent;
 pub mod error;
 pub mod expect;
+pub mod frf;
 pub mod harmonic;
 pub mod linalg;
 pub mod matrices;
@@ -35,6 +36,7 @@ pub enum Output {
     Static(statics::StaticResult),
     Equivalent(equivalent::EquivalentResult),
     Harmonic(harmonic::HarmonicResult),
+    Frf(frf::FrfResult),
 }
 
 #[derive(Clone, Debug)]
@@ -73,15 +75,7 @@ impl<'a> Context<'a> {
     pub fn dynamic(&self) -> Result<&Dynamic, AnalysisError> {
         match self.dynamic {
             Ok(d) => Ok(d),
-            Err(e) => Err(AnalysisError::Failed {
-                span: self
-                    .program
-                    .analyses
-                    .first()
-                    .map(|a| a.span)
-                    .unwrap_or_default(),
-                message: e.to_string(),
-            }),
+            Err(e) => Err(AnalysisError::Assembly(e.clone())),
         }
     }
 
@@ -176,11 +170,7 @@ pub fn run_all(ctx: &Context) -> Outcome {
                 let u = r.untrusted.clone();
                 (Output::Harmonic(r), q, u)
             }),
-            AnalysisKind::Frf => Err(AnalysisError::NotAvailable {
-                span: def.kind_span,
-                kind: "frf".into(),
-                help: "frequency-response sweeps come with the frequency-domain work; `analysis harmonic { frequency = ... }` solves one frequency today".into(),
-            }),
+            AnalysisKind::Frf => frf::run(ctx, def).map(|(r, q)| (Output::Frf(r), q, Vec::new())),
             AnalysisKind::Transient => Err(AnalysisError::NotAvailable {
                 span: def.kind_span,
                 kind: "transient".into(),
@@ -203,7 +193,12 @@ pub fn run_all(ctx: &Context) -> Outcome {
                     untrusted,
                 })
             }
-            Err(e) => errors.push(e),
+            // One cause (an unheld node, say) fails every analysis: report it once.
+            Err(e) => {
+                if !errors.contains(&e) {
+                    errors.push(e)
+                }
+            }
         }
     }
     Outcome {

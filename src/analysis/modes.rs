@@ -223,6 +223,14 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     if let Some(opt) = def.option("count") {
         let (v, span) = match opt {
             OptionValue::Value(v) => (&v.value, v.span),
+            OptionValue::Port(p) => {
+                return Err(AnalysisError::Option {
+                    span: p.span,
+                    message: "`count` is a whole number".into(),
+                    label: "a port".into(),
+                    help: None,
+                })
+            }
             OptionValue::Word(w) => {
                 return Err(AnalysisError::Option {
                     span: w.span,
@@ -263,7 +271,19 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         }
         count = c;
     }
-    if let Some(opt) = def.option("normalize") {
+    // `normalize = AB.x` names a coordinate with a dot in it.
+    let as_word;
+    let opt = match def.option("normalize") {
+        Some(OptionValue::Port(p)) => {
+            as_word = OptionValue::Word(crate::syntax::Ident {
+                text: p.text(),
+                span: p.span,
+            });
+            Some(&as_word)
+        }
+        other => other,
+    };
+    if let Some(opt) = opt {
         match opt {
             OptionValue::Word(w) if w.text == "mass" => normalization = Normalization::Mass,
             OptionValue::Word(w) if w.text == "max" => {
@@ -306,6 +326,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
                 }
                 normalization = Normalization::Coordinate(w.text.clone());
             }
+            OptionValue::Port(_) => {}
             OptionValue::Value(v) => {
                 return Err(AnalysisError::Option {
                     span: v.span,
@@ -352,15 +373,17 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
                 let v = mass_shape[i];
                 let largest = mass_shape.iter().fold(0.0f64, |a, x| a.max(x.abs()));
                 if v.abs() <= 1e-9 * largest {
-                    warnings.push(AnalysisWarning::Note {
-                        span: def.span,
-                        message: format!(
-                            "mode {} does not move `{c}`; it is shown mass-normalized",
-                            j + 1
-                        ),
-                        label: "this analysis".into(),
-                        help: Some("normalize by another coordinate to see it scaled".into()),
-                    });
+                    if j < count {
+                        warnings.push(AnalysisWarning::Note {
+                            span: def.span,
+                            message: format!(
+                                "mode {} does not move `{c}`; it is shown mass-normalized",
+                                j + 1
+                            ),
+                            label: "this analysis".into(),
+                            help: Some("normalize by another coordinate to see it scaled".into()),
+                        });
+                    }
                     mass_shape.clone()
                 } else {
                     mass_shape.iter().map(|x| x / v).collect()
@@ -396,7 +419,11 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     if let Some(md) = &ctx.assembled.modal_damping {
         let zetas = modal_zetas(&md.zeta, n_modes).map_err(|given| AnalysisError::Option {
             span: md.span,
-            message: format!("`zeta` has {given} values for {n_modes} modes"),
+            message: format!(
+                "`zeta` has {given} value{} for {n_modes} mode{}",
+                if given == 1 { "" } else { "s" },
+                if n_modes == 1 { "" } else { "s" }
+            ),
             label: "one value per mode".into(),
             help: Some("give one zeta for every mode, or a single value for all".into()),
         })?;

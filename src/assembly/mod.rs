@@ -155,8 +155,27 @@ pub struct Transformation {
     pub eliminated: Vec<String>,
 }
 
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum TargetR {
+    /// A port's displacement on the reduced coordinates, and its kind.
+    Port(RLin, crate::model::PortKind),
+    Load(usize),
+    Support(usize),
+    Spring(usize),
+    Damper(usize),
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Target {
+    pub span: Span,
+    pub text: String,
+    pub kind: TargetR,
+}
+
 pub struct Assembled {
     pub dofs: Vec<DofInfo>,
+    /// Ports and elements named by analysis options, by the option's span.
+    pub targets: Vec<Target>,
     pub m: Triplets,
     pub c: Triplets,
     pub k: Triplets,
@@ -344,6 +363,21 @@ pub fn assemble(
             }
         })
         .collect();
+    let targets = model
+        .targets
+        .iter()
+        .map(|x| Target {
+            span: x.span,
+            text: x.text.clone(),
+            kind: match &x.kind {
+                crate::model::TargetKind::Port(p) => TargetR::Port(reduce(&p.lin), p.kind),
+                crate::model::TargetKind::Load(i) => TargetR::Load(*i),
+                crate::model::TargetKind::Support(i) => TargetR::Support(*i),
+                crate::model::TargetKind::Spring(i) => TargetR::Spring(*i),
+                crate::model::TargetKind::Damper(i) => TargetR::Damper(*i),
+            },
+        })
+        .collect();
     let transformation = if t.eliminated.is_empty() {
         None
     } else {
@@ -352,6 +386,7 @@ pub fn assemble(
     let _ = nfull;
     Assembled {
         dofs,
+        targets,
         m,
         c,
         k,
@@ -505,6 +540,20 @@ pub fn dynamic(a: &Assembled) -> Result<Dynamic, AssemblyError> {
     }
     let mf = a.m.to_dense();
     let cf = a.c.to_dense();
+    // Damper-held massless coordinates move as C_bb x_b' = ...: C_bb must be invertible,
+    // or they are not held at all (e.g. two nodes joined only to each other).
+    if !first_order.is_empty() {
+        let idx: Vec<usize> = first_order.iter().map(|&p| keep[p].index()).collect();
+        let cbb = Mat::<f64>::from_fn(idx.len(), idx.len(), |i, j| cf[(idx[i], idx[j])]);
+        let svd = cbb.singular_values().unwrap_or_default();
+        let smax = svd.first().copied().unwrap_or(0.0);
+        let smin = svd.last().copied().unwrap_or(0.0);
+        if smax == 0.0 || smin <= 1e-12 * smax {
+            return Err(AssemblyError::UnheldMassless {
+                names: idx.iter().map(|&i| a.dofs[i].name.clone()).collect(),
+            });
+        }
+    }
     let kf = a.k.to_dense();
     let klf = a.k_loss.to_dense();
     let nk = keep.len();

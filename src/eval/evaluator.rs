@@ -458,6 +458,12 @@ impl<'a> Evaluator<'a> {
                 match words {
                     // Any word goes through (a coordinate or element name, checked later).
                     None if !is_param || word.text == "mass" || word.text == "max" => {
+                        if is_param {
+                            self.warnings.push(EvalWarning::WordShadowsParameter {
+                                span: word.span,
+                                word: word.text.clone(),
+                            });
+                        }
                         out.push((key.clone(), OptionValue::Word(word.clone())));
                         continue;
                     }
@@ -486,6 +492,31 @@ impl<'a> Evaluator<'a> {
                         continue;
                     }
                     _ => {}
+                }
+            }
+            // A key that takes any word also takes a port (`output = AB@0.3 m`, `AB.x`).
+            if words.is_none() {
+                let port = match &e.kind {
+                    ExprKind::Port(p) => Some(self.port(p)),
+                    ExprKind::Field { base, field } => match &base.kind {
+                        ExprKind::Name(id) if self.element_index.contains_key(id.text.as_str()) => {
+                            Some(Ok(PortRef {
+                                base: Some(id.clone()),
+                                access: PortAccessRef::Field(field.clone()),
+                                span: e.span,
+                            }))
+                        }
+                        _ => None,
+                    },
+                    _ => None,
+                };
+                match port {
+                    Some(Ok(p)) => {
+                        out.push((key.clone(), OptionValue::Port(p)));
+                        continue;
+                    }
+                    Some(Err(_)) => continue,
+                    None => {}
                 }
             }
             if let Ok(v) = self.expr(e) {
@@ -931,7 +962,7 @@ impl<'a> Evaluator<'a> {
             ExprKind::Number { value, unit, .. } => match unit {
                 None => Ok(Value::Quantity(Quantity::number(*value))),
                 Some(u) => {
-                    let scale = self.unit(u)?;
+                    let scale = self.unit(u, &e.kind)?;
                     Ok(Value::Quantity(Quantity::new(
                         value * scale.value,
                         scale.dim,
@@ -1043,7 +1074,11 @@ impl<'a> Evaluator<'a> {
         }
     }
 
-    fn unit(&mut self, u: &Ident) -> R<Quantity> {
+    fn unit(&mut self, u: &Ident, number: &ExprKind) -> R<Quantity> {
+        let num = match number {
+            ExprKind::Number { text, .. } => text.as_str(),
+            _ => "2",
+        };
         match parse_unit(&u.text) {
             Ok(q) => Ok(q),
             Err(UnitError::Unknown { run, part }) => {
@@ -1054,14 +1089,14 @@ impl<'a> Evaluator<'a> {
                 };
                 let help = if is_name(&run) {
                     Some(format!(
-                        "there is no implicit multiplication: write `*{run}` (e.g. `2*{run}`)"
+                        "there is no implicit multiplication: write `{num}*{run}`"
                     ))
                 } else if part != run && is_name(&part) {
                     let cut = run.rfind(&part).unwrap_or(0);
                     let unit_part = run[..cut].trim_end_matches(['*', '/']);
                     let op = run[..cut].chars().last().unwrap_or('*');
                     Some(format!(
-                        "a unit is one run without spaces; to use the parameter write `{unit_part} {op} {part}` with spaces"
+                        "a unit is one run without spaces: write `{num} {unit_part} {op} {part}`"
                     ))
                 } else {
                     let names = crate::units::unit_names();

@@ -252,6 +252,8 @@ impl AnalysisKind {
                 ("from", NONE),
                 ("to", NONE),
                 ("points", NONE),
+                ("method", Some(&["direct", "modal"])),
+                ("modes", NONE),
                 (
                     "quantity",
                     Some(&["displacement", "velocity", "acceleration", "force"]),
@@ -276,6 +278,8 @@ impl AnalysisKind {
 #[derive(Clone, Debug, PartialEq)]
 pub enum OptionValue {
     Word(Ident),
+    /// A port named by a key that takes one (`output = AB@0.3 m`).
+    Port(PortRef),
     Value(Spanned<Value>),
 }
 

@@ -233,6 +233,28 @@ pub struct Model {
     pub initials: Vec<Initial>,
     /// Connection count per coordinate (for the dangling-node check and `vib graph`).
     pub edges: Vec<Edge>,
+    pub targets: Vec<Target>,
+}
+
+/// What an analysis option such as `frf`'s `input` or `output` names.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum TargetKind {
+    Port(Port),
+    /// Index into `Model::loads`.
+    Load(usize),
+    /// Index into `Model::supports`.
+    Support(usize),
+    /// Indices into `Model::springs` / `Model::dampers` (an element's force).
+    Spring(usize),
+    Damper(usize),
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Target {
+    /// The option's span (analyses find their targets by it).
+    pub span: Span,
+    pub text: String,
+    pub kind: TargetKind,
 }
 
 /// One edge of the graph, for `vib graph`.
@@ -269,6 +291,9 @@ enum Owner {
     },
     Node(CoordId),
     Support(usize),
+    /// An element whose declaration already failed: its ports fail silently, so one
+    /// mistake is reported once.
+    Broken,
     Other,
 }
 
@@ -302,6 +327,7 @@ pub fn build(program: &Program) -> Built {
             from_weight: Vec::new(),
             initials: Vec::new(),
             edges: Vec::new(),
+            targets: Vec::new(),
         },
         owners: HashMap::new(),
         errors: Vec::new(),
@@ -314,6 +340,7 @@ pub fn build(program: &Program) -> Built {
     b.constraints();
     b.gravity();
     b.initials();
+    b.targets();
     b.checks();
     Built {
         model: b.model,
@@ -469,7 +496,7 @@ impl Builder<'_> {
                 }
                 ElementKind::Bar => match self.bar(e) {
                     Ok(o) => o,
-                    Err(()) => Owner::Other,
+                    Err(()) => Owner::Broken,
                 },
                 ElementKind::Node => {
                     // Kind settled once connections are known; translation until then.
@@ -540,7 +567,7 @@ impl Builder<'_> {
                     if self.model.supports.len() > i {
                         Owner::Support(i)
                     } else {
-                        Owner::Other
+                        Owner::Broken
                     }
                 }
                 _ => Owner::Other,
@@ -983,6 +1010,7 @@ impl Builder<'_> {
                     PortKind::of(kind),
                 ))
             }
+            Owner::Broken => Err(()),
             Owner::CarriedMass | Owner::Other => {
                 self.errors.push(ModelError::NotAPort {
                     span: base.span,
@@ -1683,6 +1711,75 @@ impl Builder<'_> {
                 velocity: v0,
                 span: i.span,
             });
+        }
+    }
+
+    /// Resolve the ports and elements that analysis options name.
+    fn targets(&mut self) {
+        let program = self.program;
+        for a in &program.analyses {
+            for (key, v) in &a.options {
+                if !matches!(key.text.as_str(), "input" | "output") {
+                    continue;
+                }
+                let (pref, span) = match v {
+                    crate::eval::OptionValue::Word(w) => (
+                        PortRef {
+                            base: Some(w.clone()),
+                            access: PortAccessRef::Whole,
+                            span: w.span,
+                        },
+                        w.span,
+                    ),
+                    crate::eval::OptionValue::Port(p) => (p.clone(), p.span),
+                    crate::eval::OptionValue::Value(v) => {
+                        self.errors.push(ModelError::BadPort {
+                            span: v.span,
+                            message: format!("`{}` names an element or a port", key.text),
+                            label: "a value".into(),
+                            help: Some(
+                                "e.g. `input = F`, `output = m2` or `output = AB@0.3 m`".into(),
+                            ),
+                        });
+                        continue;
+                    }
+                };
+                let text = pref.text();
+                let name = pref
+                    .base
+                    .as_ref()
+                    .map(|b| b.text.clone())
+                    .unwrap_or_default();
+                let whole = matches!(pref.access, PortAccessRef::Whole);
+                let find = |v: &[Link]| v.iter().position(|l| l.element == name);
+                let kind = if whole && self.model.loads.iter().any(|l| l.element == name) {
+                    TargetKind::Load(
+                        self.model
+                            .loads
+                            .iter()
+                            .position(|l| l.element == name)
+                            .unwrap_or(0),
+                    )
+                } else if whole && self.model.supports.iter().any(|l| l.name == name) {
+                    TargetKind::Support(
+                        self.model
+                            .supports
+                            .iter()
+                            .position(|l| l.name == name)
+                            .unwrap_or(0),
+                    )
+                } else if let (true, Some(i)) = (whole, find(&self.model.springs)) {
+                    TargetKind::Spring(i)
+                } else if let (true, Some(i)) = (whole, find(&self.model.dampers)) {
+                    TargetKind::Damper(i)
+                } else {
+                    match self.port(&pref) {
+                        Ok(p) => TargetKind::Port(p),
+                        Err(()) => continue,
+                    }
+                };
+                self.model.targets.push(Target { span, text, kind });
+            }
         }
     }
 

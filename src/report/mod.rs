@@ -3,6 +3,8 @@
 
 pub mod diagnostics;
 pub mod dot;
+pub mod files;
 pub mod json;
+pub mod svg;
 pub mod table;
 pub mod text;

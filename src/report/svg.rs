@@ -32,7 +32,9 @@ const LEFT: f64 = 80.0;
 const RIGHT: f64 = 20.0;
 const TOP: f64 = 40.0;
 const BOTTOM: f64 = 60.0;
-const COLORS: &[&str] = &["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf"];
+const COLORS: &[&str] = &[
+    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf",
+];
 
 fn fmt(x: f64) -> String {
     if x == 0.0 {
@@ -55,7 +57,9 @@ fn fmt(x: f64) -> String {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 struct Axis {
@@ -101,7 +105,9 @@ impl Axis {
     fn frac(&self, v: f64) -> f64 {
         match self.scale {
             Scale::Linear => (v - self.lo) / (self.hi - self.lo),
-            Scale::Log => (v.max(1e-300).log10() - self.lo.log10()) / (self.hi.log10() - self.lo.log10()),
+            Scale::Log => {
+                (v.max(1e-300).log10() - self.lo.log10()) / (self.hi.log10() - self.lo.log10())
+            }
         }
     }
 
@@ -151,8 +157,14 @@ fn nice_step(raw: f64) -> f64 {
 }
 
 pub fn render(p: &Plot) -> String {
-    let xa = Axis::new(p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)), p.x_scale);
-    let ya = Axis::new(p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1)), p.y_scale);
+    let xa = Axis::new(
+        p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)),
+        p.x_scale,
+    );
+    let ya = Axis::new(
+        p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1)),
+        p.y_scale,
+    );
     let pw = W - LEFT - RIGHT;
     let ph = H - TOP - BOTTOM;
     let px = |x: f64| LEFT + xa.frac(x).clamp(-0.05, 1.05) * pw;
@@ -163,19 +175,52 @@ pub fn render(p: &Plot) -> String {
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif" font-size="12">"#
     );
     let _ = writeln!(s, r#"<rect width="{W}" height="{H}" fill="white"/>"#);
-    let _ = writeln!(s, r#"<text x="{}" y="22" text-anchor="middle" font-size="15">{}</text>"#, W / 2.0, esc(&p.title));
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="22" text-anchor="middle" font-size="15">{}</text>"#,
+        W / 2.0,
+        esc(&p.title)
+    );
     for t in xa.ticks() {
         let x = px(t);
-        let _ = writeln!(s, r##"<line x1="{x:.1}" y1="{TOP}" x2="{x:.1}" y2="{:.1}" stroke="#e5e5e5"/>"##, TOP + ph);
-        let _ = writeln!(s, r#"<text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"#, TOP + ph + 18.0, fmt(t));
+        let _ = writeln!(
+            s,
+            r##"<line x1="{x:.1}" y1="{TOP}" x2="{x:.1}" y2="{:.1}" stroke="#e5e5e5"/>"##,
+            TOP + ph
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+            TOP + ph + 18.0,
+            fmt(t)
+        );
     }
     for t in ya.ticks() {
         let y = py(t);
-        let _ = writeln!(s, r##"<line x1="{LEFT}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#e5e5e5"/>"##, LEFT + pw);
-        let _ = writeln!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#, LEFT - 6.0, y + 4.0, fmt(t));
+        let _ = writeln!(
+            s,
+            r##"<line x1="{LEFT}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#e5e5e5"/>"##,
+            LEFT + pw
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#,
+            LEFT - 6.0,
+            y + 4.0,
+            fmt(t)
+        );
     }
-    let _ = writeln!(s, r##"<rect x="{LEFT}" y="{TOP}" width="{pw}" height="{ph}" fill="none" stroke="#333"/>"##);
-    let _ = writeln!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#, LEFT + pw / 2.0, H - 16.0, esc(&p.x_label));
+    let _ = writeln!(
+        s,
+        r##"<rect x="{LEFT}" y="{TOP}" width="{pw}" height="{ph}" fill="none" stroke="#333"/>"##
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+        LEFT + pw / 2.0,
+        H - 16.0,
+        esc(&p.x_label)
+    );
     let _ = writeln!(
         s,
         r#"<text x="18" y="{:.1}" text-anchor="middle" transform="rotate(-90 18 {:.1})">{}</text>"#,
@@ -188,23 +233,52 @@ pub fn render(p: &Plot) -> String {
             continue;
         }
         let xx = px(*x);
-        let _ = writeln!(s, r##"<line x1="{xx:.1}" y1="{TOP}" x2="{xx:.1}" y2="{:.1}" stroke="#999" stroke-dasharray="4 3"/>"##, TOP + ph);
-        let _ = writeln!(s, r##"<text x="{:.1}" y="{:.1}" fill="#666">{}</text>"##, xx + 3.0, TOP + 12.0, esc(label));
+        let _ = writeln!(
+            s,
+            r##"<line x1="{xx:.1}" y1="{TOP}" x2="{xx:.1}" y2="{:.1}" stroke="#999" stroke-dasharray="4 3"/>"##,
+            TOP + ph
+        );
+        let _ = writeln!(
+            s,
+            r##"<text x="{:.1}" y="{:.1}" fill="#666">{}</text>"##,
+            xx + 3.0,
+            TOP + 12.0,
+            esc(label)
+        );
     }
     for (i, ser) in p.series.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
         let pts: Vec<String> = ser
             .points
             .iter()
-            .filter(|(x, y)| x.is_finite() && y.is_finite() && (p.y_scale == Scale::Linear || *y > 0.0) && (p.x_scale == Scale::Linear || *x > 0.0))
+            .filter(|(x, y)| {
+                x.is_finite()
+                    && y.is_finite()
+                    && (p.y_scale == Scale::Linear || *y > 0.0)
+                    && (p.x_scale == Scale::Linear || *x > 0.0)
+            })
             .map(|(x, y)| format!("{:.2},{:.2}", px(*x), py(*y)))
             .collect();
-        let _ = writeln!(s, r#"<polyline fill="none" stroke="{color}" stroke-width="1.6" points="{}"/>"#, pts.join(" "));
+        let _ = writeln!(
+            s,
+            r#"<polyline fill="none" stroke="{color}" stroke-width="1.6" points="{}"/>"#,
+            pts.join(" ")
+        );
         if p.series.len() > 1 {
             let ly = TOP + 16.0 + 16.0 * i as f64;
             let lx = LEFT + pw - 150.0;
-            let _ = writeln!(s, r#"<line x1="{lx:.1}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{color}" stroke-width="2"/>"#, lx + 20.0);
-            let _ = writeln!(s, r#"<text x="{:.1}" y="{:.1}">{}</text>"#, lx + 26.0, ly + 4.0, esc(&ser.name));
+            let _ = writeln!(
+                s,
+                r#"<line x1="{lx:.1}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{color}" stroke-width="2"/>"#,
+                lx + 20.0
+            );
+            let _ = writeln!(
+                s,
+                r#"<text x="{:.1}" y="{:.1}">{}</text>"#,
+                lx + 26.0,
+                ly + 4.0,
+                esc(&ser.name)
+            );
         }
     }
     s.push_str("</svg>\n");

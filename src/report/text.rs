@@ -99,6 +99,7 @@ pub fn render(out: &Outcome) -> String {
             Output::Static(r) => statics(&mut s, r),
             Output::Equivalent(r) => equivalent(&mut s, r),
             Output::Harmonic(r) => harmonic(&mut s, r),
+            Output::Frf(r) => frf(&mut s, r),
         }
         for u in &run.untrusted {
             let _ = writeln!(s, "  NOT TRUSTED: {u}");
@@ -558,4 +559,55 @@ fn harmonic(s: &mut String, r: &HarmonicResult) {
         let _ = writeln!(s, "  steady state at the requested times:");
         s.push_str(&t.render("  "));
     }
+}
+
+fn frf(s: &mut String, r: &crate::analysis::frf::FrfResult) {
+    let _ = writeln!(
+        s,
+        "  {} of {} per unit {}",
+        r.quantity.word(),
+        r.output,
+        r.input
+    );
+    let _ = writeln!(s, "  {}; {} frequencies ({} requested, {} spacing, plus points clustered at each natural frequency)",
+        r.method, r.omegas.len(), r.user_points, if r.spacing_log { "log" } else { "linear" });
+    if !r.natural.is_empty() {
+        let w: Vec<String> = r.natural.iter().map(|w| num(*w)).collect();
+        let _ = writeln!(
+            s,
+            "  natural frequencies in range (rad/s): {}",
+            w.join(", ")
+        );
+    }
+    if r.peaks.is_empty() {
+        let _ = writeln!(s, "  no peak in range");
+    } else {
+        let unit = unit_string(r.h_dim);
+        let mut t = Table::new(vec![
+            vec![
+                "peak".into(),
+                "w".into(),
+                "|H|".into(),
+                "half-power w1, w2".into(),
+                "zeta ~ (w2-w1)/2w".into(),
+            ],
+            vec!["".into(), "rad/s".into(), unit, "rad/s".into(), "".into()],
+        ]);
+        for (i, p) in r.peaks.iter().enumerate() {
+            t.row(vec![
+                format!("{}", i + 1),
+                num(p.omega),
+                if p.unbounded {
+                    "unbounded (undamped)".into()
+                } else {
+                    num(p.magnitude)
+                },
+                p.half_power
+                    .map_or("-".into(), |(a, b)| format!("{}, {}", num(a), num(b))),
+                p.zeta.map_or("-".into(), num),
+            ]);
+        }
+        s.push_str(&t.render("  "));
+    }
+    let _ = writeln!(s, "  the full table and plot: `vib run --out DIR`");
 }

@@ -56,6 +56,7 @@ pub fn parse(source: &str) -> Parsed {
                 let Some(stmt) = pairs.next() else { continue };
                 let mut b = Builder {
                     offset: span.start,
+                    text,
                     errors: Vec::new(),
                 };
                 if let Some(s) = b.statement(stmt) {
@@ -75,14 +76,16 @@ pub fn parse(source: &str) -> Parsed {
     }
 }
 
-struct Builder {
+struct Builder<'t> {
     offset: usize,
+    /// The statement's text, for messages that quote it.
+    text: &'t str,
     errors: Vec<SyntaxError>,
 }
 
 type P<'a> = PPair<'a, Rule>;
 
-impl Builder {
+impl Builder<'_> {
     fn span(&self, p: &P) -> Span {
         let s = p.as_span();
         Span::new(s.start() + self.offset, s.end() + self.offset)
@@ -290,7 +293,7 @@ impl Builder {
                     };
                 }
                 Rule::port_trailing => {
-                    self.port_trailing(&p);
+                    self.port_trailing(&p, span.start);
                     return None;
                 }
                 _ => {}
@@ -299,12 +302,22 @@ impl Builder {
         Some(Port { base, access, span })
     }
 
-    fn port_trailing(&mut self, p: &P) {
-        let op = p.as_str().chars().next().unwrap_or('/');
-        self.errors.push(SyntaxError::PortPosition {
-            span: self.span(p),
-            help: format!("put a computed position in parentheses, e.g. `AB@(L{op}4)`"),
-        });
+    /// `AB@L/4`: the operator applies to the port, so suggest the parenthesized position.
+    fn port_trailing(&mut self, p: &P, port_start: usize) {
+        let span = self.span(p);
+        let whole = &self.text[(port_start - self.offset).min(self.text.len())
+            ..(span.end - self.offset).min(self.text.len())];
+        let help = match whole.split_once('@') {
+            Some((base, pos)) => {
+                let (minus, pos) = match pos.strip_prefix('-') {
+                    Some(rest) => ("-", rest),
+                    None => ("", pos),
+                };
+                format!("put a computed position in parentheses: `{base}@{minus}({pos})`")
+            }
+            None => "put a computed position in parentheses, e.g. `AB@(L/4)`".to_string(),
+        };
+        self.errors.push(SyntaxError::PortPosition { span, help });
     }
 
     fn port_at(&mut self, p: P) -> Option<PortAccess> {
@@ -563,7 +576,7 @@ impl Builder {
                 let base = PortBase::Named(self.ident(&it.next()?));
                 let access = self.port_at(it.next()?)?;
                 if let Some(t) = it.next() {
-                    self.port_trailing(&t);
+                    self.port_trailing(&t, span.start);
                     return None;
                 }
                 Expr {
@@ -770,6 +783,18 @@ fn translate(e: &pest::error::Error<Rule>, text: &str, offset: usize) -> SyntaxE
             push(format!("`{token}`"));
         }
     }
+    // Tokens that only start an expression say nothing beyond "an expression".
+    if expected.iter().any(|e| e == "an expression") {
+        expected.retain(|e| {
+            !matches!(
+                e.as_str(),
+                "`\"`" | "`(`" | "`[`" | "`+`" | "`-`" | "`t`" | "a name"
+            )
+        });
+    }
+    if expected.iter().any(|e| e == "an operator") {
+        expected.retain(|e| !matches!(e.as_str(), "`*`" | "`/`" | "`^`" | "`+`" | "`-`"));
+    }
     let at_statement_start = text[..pos.min(text.len())].trim().is_empty();
     if at_statement_start || expected.is_empty() {
         expected.retain(|s| s != "a name");
@@ -790,8 +815,36 @@ fn translate(e: &pest::error::Error<Rule>, text: &str, offset: usize) -> SyntaxE
     let rest = &text[pos.min(text.len())..];
     let (found, len) = token_at(rest);
     let mut help = None;
-    if rest.starts_with('.') && text[..pos].ends_with(|c: char| c.is_ascii_digit()) {
-        help = Some("a number needs digits after its point: write `5.0`".into());
+    let before = &text[..pos.min(text.len())];
+    if rest.starts_with('.')
+        && rest[1..].starts_with(|c: char| c.is_ascii_digit())
+        && !before.ends_with(|c: char| c.is_ascii_alphanumeric() || c == '_')
+    {
+        let digits: String = rest[1..]
+            .chars()
+            .take_while(|c| c.is_ascii_digit())
+            .collect();
+        help = Some(format!(
+            "a number needs a digit before its point: write `0.{digits}`"
+        ));
+    }
+    let trimmed = before.trim_end();
+    if trimmed.ends_with('.')
+        && trimmed[..trimmed.len() - 1].ends_with(|c: char| c.is_ascii_digit())
+    {
+        // `5. kg`: the point was read as a property access; point at the number.
+        let num_start = trimmed[..trimmed.len() - 1]
+            .rfind(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .map_or(0, |i| i + 1);
+        let number = &trimmed[num_start..trimmed.len() - 1];
+        return SyntaxError::Unexpected {
+            span: Span::new(offset + num_start, offset + trimmed.len()),
+            found: format!("`{number}.`"),
+            expected: "a digit after the point".into(),
+            help: Some(format!(
+                "a number needs digits after its point: write `{number}.0` or `{number}`"
+            )),
+        };
     }
     if rest.starts_with('_') && text[..pos].ends_with(|c: char| c.is_ascii_digit()) {
         help = Some("numbers have no `_` separators".into());

@@ -1,0 +1,754 @@
+//! `analysis frf { input, output, from, to, points [, quantity, spacing, method, modes] }`:
+//! the frequency response of an output port (or an element's force or deflection) to one
+//! input (a force or moment per unit amplitude, or a support's motion per unit displacement).
+//!
+//! Two routes. `direct` solves Z(w) X = F at every frequency (exact for any damping,
+//! hysteretic included). `modal` sums the undamped modes,
+//! H(w) = sum_r (o . phi_r)(phi_r . f) / (w_r^2 - w^2 + i w phi_r^T C phi_r), exact with all
+//! modes when the damping is proportional, and O(modes) per frequency. The default is
+//! modal where it is exact, direct otherwise.
+
+use super::error::{AnalysisError, AnalysisWarning};
+use super::linalg::solve_complex;
+use super::modes::{modal_damping_matrix, modal_zetas, undamped};
+use super::results::{Node, Quantities};
+use super::Context;
+use crate::assembly::TargetR;
+use crate::eval::{AnalysisDef, OptionValue, Value};
+use crate::model::{CoordKind, PortKind};
+use crate::units::{format_sig, Dim};
+use faer::{c64, Mat};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrfQuantity {
+    Displacement,
+    Velocity,
+    Acceleration,
+    Force,
+}
+
+impl FrfQuantity {
+    pub fn word(self) -> &'static str {
+        match self {
+            FrfQuantity::Displacement => "displacement",
+            FrfQuantity::Velocity => "velocity",
+            FrfQuantity::Acceleration => "acceleration",
+            FrfQuantity::Force => "force",
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Peak {
+    pub omega: f64,
+    /// |H| at the peak, per unit input.
+    pub magnitude: f64,
+    /// Half-power frequencies around it, where |H| = peak / sqrt 2.
+    pub half_power: Option<(f64, f64)>,
+    /// zeta ~ (w2 - w1) / (2 w_peak)
+    pub zeta: Option<f64>,
+    /// An undamped resonance: the response is unbounded there.
+    pub unbounded: bool,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrfResult {
+    pub input: String,
+    pub output: String,
+    pub quantity: FrfQuantity,
+    pub method: String,
+    pub modes_used: Option<usize>,
+    pub omegas: Vec<f64>,
+    /// Response per unit input.
+    pub h: Vec<c64>,
+    /// |input| at each frequency, for the input's declared amplitude (None: not frequency-domain).
+    pub input_amplitude: Option<Vec<f64>>,
+    pub h_dim: Dim,
+    pub out_dim: Dim,
+    pub peaks: Vec<Peak>,
+    pub natural: Vec<f64>,
+    pub user_points: usize,
+    pub spacing_log: bool,
+}
+
+/// How the response at one frequency is computed.
+enum Evaluator {
+    Direct {
+        k: Mat<f64>,
+        m: Mat<f64>,
+        c: Mat<f64>,
+        kl: Mat<f64>,
+    },
+    Modal {
+        w2: Vec<f64>,
+        /// phi_r^T C phi_r
+        d: Vec<f64>,
+        /// o . phi_r (complex parts: constant and times i w)
+        o0: Vec<c64>,
+        o1: Vec<c64>,
+        f0: Vec<f64>,
+        f1: Vec<f64>,
+    },
+}
+
+/// Input vector f(w) = f0 + i w f1, output o(w) = o0 + i w o1, feed-through d0 + i w d1.
+struct Io {
+    f0: Vec<f64>,
+    f1: Vec<f64>,
+    o0: Vec<f64>,
+    o1: Vec<f64>,
+    d0: f64,
+    d1: f64,
+}
+
+impl Evaluator {
+    fn h(&self, io: &Io, w: f64) -> c64 {
+        let iw = c64::new(0.0, w);
+        let base = match self {
+            Evaluator::Direct { k, m, c, kl } => {
+                let re = k - m * faer::Scale(w * w);
+                let im = c * faer::Scale(w) + kl;
+                let fr: Vec<f64> = io.f0.clone();
+                let fi: Vec<f64> = io.f1.iter().map(|x| x * w).collect();
+                let (x, _) = solve_complex(&re, &im, &fr, &fi);
+                x.iter()
+                    .enumerate()
+                    .map(|(i, xi)| c64::new(io.o0[i], w * io.o1[i]) * xi)
+                    .fold(c64::new(0.0, 0.0), |a, b| a + b)
+            }
+            Evaluator::Modal {
+                w2,
+                d,
+                o0,
+                o1,
+                f0,
+                f1,
+            } => {
+                let mut acc = c64::new(0.0, 0.0);
+                for r in 0..w2.len() {
+                    let den = c64::new(w2[r] - w * w, w * d[r]);
+                    let num = (o0[r] + iw * o1[r]) * c64::new(f0[r], w * f1[r]);
+                    acc += num / den;
+                }
+                acc
+            }
+        };
+        base + c64::new(io.d0, w * io.d1)
+    }
+}
+
+fn opt_freq(
+    def: &AnalysisDef,
+    key: &str,
+) -> Result<Option<(f64, crate::syntax::Span)>, AnalysisError> {
+    match def.option(key) {
+        None => Ok(None),
+        Some(OptionValue::Value(v)) => match &v.value {
+            Value::Quantity(q) => q
+                .bind(Dim::new(0, 0, -1, 1))
+                .map(|w| Some((w, v.span)))
+                .map_err(|_| AnalysisError::Option {
+                    span: v.span,
+                    message: format!(
+                        "`{key}` is a frequency, found {}",
+                        crate::eval::unit_label(q.dim)
+                    ),
+                    label: "not a frequency".into(),
+                    help: Some("e.g. `1 Hz`, `10 rad/s`, `600 rpm`".into()),
+                }),
+            other => Err(AnalysisError::Option {
+                span: v.span,
+                message: format!("`{key}` is a frequency, found {}", other.describe()),
+                label: "not a frequency".into(),
+                help: None,
+            }),
+        },
+        Some(_) => Err(AnalysisError::Option {
+            span: def.span,
+            message: format!("`{key}` is a frequency"),
+            label: "here".into(),
+            help: None,
+        }),
+    }
+}
+
+fn opt_count(
+    def: &AnalysisDef,
+    key: &str,
+) -> Result<Option<(usize, crate::syntax::Span)>, AnalysisError> {
+    match def.option(key) {
+        None => Ok(None),
+        Some(OptionValue::Value(v)) => match &v.value {
+            Value::Quantity(q)
+                if q.dim.is_none()
+                    && q.value >= 1.0
+                    && q.value.fract() == 0.0
+                    && q.value <= 1e6 =>
+            {
+                Ok(Some((q.value as usize, v.span)))
+            }
+            _ => Err(AnalysisError::Option {
+                span: v.span,
+                message: format!("`{key}` is a whole number"),
+                label: "not a count".into(),
+                help: None,
+            }),
+        },
+        Some(_) => Err(AnalysisError::Option {
+            span: def.span,
+            message: format!("`{key}` is a whole number"),
+            label: "here".into(),
+            help: None,
+        }),
+    }
+}
+
+fn word<'a>(def: &'a AnalysisDef, key: &str) -> Option<&'a str> {
+    match def.option(key) {
+        Some(OptionValue::Word(w)) => Some(w.text.as_str()),
+        _ => None,
+    }
+}
+
+fn option_span(def: &AnalysisDef, key: &str) -> Option<crate::syntax::Span> {
+    match def.option(key)? {
+        OptionValue::Word(w) => Some(w.span),
+        OptionValue::Port(p) => Some(p.span),
+        OptionValue::Value(v) => Some(v.span),
+    }
+}
+
+pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), AnalysisError> {
+    let a = ctx.assembled;
+    let dynamic = ctx.dynamic()?;
+    let missing = |key: &str, example: &str| AnalysisError::Option {
+        span: def.span,
+        message: format!("`analysis frf` needs `{key}`"),
+        label: format!("no `{key}`"),
+        help: Some(example.into()),
+    };
+    let target = |key: &str| -> Result<&crate::assembly::Target, AnalysisError> {
+        let span = option_span(def, key).ok_or_else(|| missing(key, "e.g. `analysis frf { input = F, output = m2, from = 1 rad/s, to = 100 rad/s, points = 400 }`"))?;
+        a.targets
+            .iter()
+            .find(|t| t.span == span)
+            .ok_or_else(|| AnalysisError::Failed {
+                span,
+                message: format!("`{key}` could not be resolved"),
+            })
+    };
+    let input = target("input")?;
+    let output = target("output")?;
+    let quantity = match word(def, "quantity") {
+        Some("velocity") => FrfQuantity::Velocity,
+        Some("acceleration") => FrfQuantity::Acceleration,
+        Some("force") => FrfQuantity::Force,
+        _ => FrfQuantity::Displacement,
+    };
+    let nred = a.dofs.len();
+    let n = dynamic.n();
+
+    // Input: f(w) = f0 + i w f1 on the reduced coordinates, and its declared amplitude.
+    let (f0, f1, in_dim, declared, input_kind): (
+        Vec<f64>,
+        Vec<f64>,
+        Dim,
+        Option<Box<dyn Fn(f64) -> f64>>,
+        Option<usize>,
+    ) = match &input.kind {
+        TargetR::Load(i) => {
+            let l = &a.loads[*i];
+            let sig = l.signal.signal.clone();
+            let declared: Option<Box<dyn Fn(f64) -> f64>> = if sig.is_frequency_domain() {
+                Some(Box::new(move |w| {
+                    sig.phasor_at(w).map_or(0.0, |(r, i)| r.hypot(i))
+                }))
+            } else {
+                None
+            };
+            (
+                l.on.dense(nred),
+                vec![0.0; nred],
+                l.signal.dim,
+                declared,
+                None,
+            )
+        }
+        TargetR::Support(i) => {
+            let s = &a.supports[*i];
+            let sig = s.signal.signal.clone();
+            let declared: Option<Box<dyn Fn(f64) -> f64>> = if sig.is_frequency_domain() {
+                Some(Box::new(move |w| {
+                    sig.phasor_at(w).map_or(0.0, |(r, i)| r.hypot(i))
+                }))
+            } else {
+                None
+            };
+            (
+                s.k_col.clone(),
+                s.c_col.clone(),
+                s.kind.dim(),
+                declared,
+                Some(*i),
+            )
+        }
+        _ => {
+            return Err(AnalysisError::Option {
+                span: input.span,
+                message: format!("`input = {}` names no force, moment or support", input.text),
+                label: "not an input".into(),
+                help: Some(
+                    "the input is a `force`, `moment` or `support` element of the model".into(),
+                ),
+            })
+        }
+    };
+
+    // Output functional o(w) = o0 + i w o1 on the reduced coordinates, plus feed-through
+    // from a support input into an element's force or deflection.
+    let mut d0 = 0.0;
+    let mut d1 = 0.0;
+    let (o0, o1, base_out_dim) = match (&output.kind, quantity) {
+        (TargetR::Port(lin, kind), q) if q != FrfQuantity::Force => {
+            let kind = match kind {
+                PortKind::Rotation => CoordKind::Rotation,
+                _ => CoordKind::Translation,
+            };
+            if let (Some(si), Some((sj, s))) = (input_kind, lin.support) {
+                if si == sj {
+                    d0 = s;
+                }
+            }
+            (lin.dense(nred), vec![0.0; nred], kind.dim())
+        }
+        (TargetR::Spring(i) | TargetR::Damper(i), q) => {
+            let link = if matches!(output.kind, TargetR::Spring(_)) {
+                &a.springs[*i]
+            } else {
+                &a.dampers[*i]
+            };
+            let delta = link.delta.dense(nred);
+            let s = match (input_kind, link.delta.support) {
+                (Some(si), Some((sj, s))) if si == sj => s,
+                _ => 0.0,
+            };
+            if q == FrfQuantity::Force {
+                // F = (k + i w c)(delta . x + s Y)
+                let (kk, cc) = if matches!(output.kind, TargetR::Spring(_)) {
+                    (link.value, 0.0)
+                } else {
+                    (0.0, link.value)
+                };
+                d0 = kk * s;
+                d1 = cc * s;
+                let dim = if link.kind == CoordKind::Rotation {
+                    Dim::new(1, 2, -2, 0)
+                } else {
+                    Dim::FORCE
+                };
+                (
+                    delta.iter().map(|x| x * kk).collect(),
+                    delta.iter().map(|x| x * cc).collect(),
+                    dim,
+                )
+            } else {
+                d0 = s;
+                (delta, vec![0.0; nred], link.kind.dim())
+            }
+        }
+        _ => {
+            return Err(AnalysisError::Option {
+                span: output.span,
+                message: format!(
+                    "`quantity = force` needs an element as `output`, not `{}`",
+                    output.text
+                ),
+                label: "a port".into(),
+                help: Some("name a spring or damper, whose force is the output".into()),
+            })
+        }
+    };
+    let out_dim = match quantity {
+        FrfQuantity::Velocity => base_out_dim.div(Dim::TIME),
+        FrfQuantity::Acceleration => base_out_dim.div(Dim::TIME).div(Dim::TIME),
+        _ => base_out_dim,
+    };
+    let h_dim = out_dim.div(in_dim.without_angles());
+
+    // Project onto the dynamic coordinates.
+    let pf0 = dynamic.project(&f0);
+    let pf1 = dynamic.project(&f1);
+    let po0 = dynamic.project(&o0);
+    let po1 = dynamic.project(&o1);
+
+    // Damping and the route.
+    let eig = undamped(dynamic).map_err(|what| AnalysisError::SingularMass {
+        span: def.span,
+        what,
+    })?;
+    let mut c = dynamic.c.clone();
+    if let Some(md) = &a.modal_damping {
+        let zetas =
+            modal_zetas(&md.zeta, eig.lambdas.len()).map_err(|given| AnalysisError::Option {
+                span: md.span,
+                message: format!("`zeta` has {given} values for {} modes", eig.lambdas.len()),
+                label: "one value per mode".into(),
+                help: None,
+            })?;
+        c = &c + modal_damping_matrix(dynamic, &eig, &zetas);
+    }
+    let phi = &eig.phi_full;
+    let nm = eig.lambdas.len();
+    let dmat = phi.transpose() * &c * phi;
+    let diag_max = (0..nm).fold(0.0f64, |m, i| m.max(dmat[(i, i)].abs()));
+    let mut off = 0.0f64;
+    for i in 0..nm {
+        for j in 0..nm {
+            if i != j {
+                off = off.max(dmat[(i, j)].abs());
+            }
+        }
+    }
+    let proportional = off <= 1e-9 * diag_max.max(f64::MIN_POSITIVE);
+    let modal_ok =
+        proportional && dynamic.first_order.is_empty() && dynamic.k_loss.norm_max() == 0.0;
+    let want = word(def, "method");
+    if want == Some("modal") && !modal_ok {
+        return Err(AnalysisError::Option {
+            span: option_span(def, "method").unwrap_or(def.span),
+            message: "modal superposition of the undamped modes is not exact here".into(),
+            label: "damping is not proportional (or hysteretic, or a node is damper-held)".into(),
+            help: Some("use `method = direct`".into()),
+        });
+    }
+    let modes_req = opt_count(def, "modes")?;
+    if let Some((k, span)) = modes_req {
+        if k > nm {
+            return Err(AnalysisError::CountTooLarge {
+                span,
+                count: k,
+                dofs: nm,
+                help: format!("the model has {nm} modes"),
+            });
+        }
+    }
+    let use_modal = want != Some("direct") && (modal_ok || want == Some("modal"));
+    let (eval, method, modes_used) = if use_modal {
+        let count = modes_req.map_or(nm, |x| x.0);
+        let mut w2 = Vec::new();
+        let mut d = Vec::new();
+        let (mut mo0, mut mo1, mut mf0, mut mf1) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for r in 0..count {
+            let col = |v: &[f64]| -> f64 { (0..n).map(|i| phi[(i, r)] * v[i]).sum() };
+            w2.push(eig.lambdas[r]);
+            d.push(dmat[(r, r)]);
+            mo0.push(c64::new(col(&po0), 0.0));
+            mo1.push(c64::new(col(&po1), 0.0));
+            mf0.push(col(&pf0));
+            mf1.push(col(&pf1));
+        }
+        let label = if count < nm {
+            format!("modal superposition, {count} of {nm} modes")
+        } else {
+            format!("modal superposition, all {nm} modes (exact)")
+        };
+        (
+            Evaluator::Modal {
+                w2,
+                d,
+                o0: mo0,
+                o1: mo1,
+                f0: mf0,
+                f1: mf1,
+            },
+            label,
+            Some(count),
+        )
+    } else {
+        (
+            Evaluator::Direct {
+                k: dynamic.k.clone(),
+                m: dynamic.m.clone(),
+                c: c.clone(),
+                kl: dynamic.k_loss.clone(),
+            },
+            "direct solve of Z(w) X = F".to_string(),
+            None,
+        )
+    };
+    let io = Io {
+        f0: pf0,
+        f1: pf1,
+        o0: po0,
+        o1: po1,
+        d0,
+        d1,
+    };
+    let scale = |w: f64, h: c64| -> c64 {
+        match quantity {
+            FrfQuantity::Velocity => c64::new(0.0, w) * h,
+            FrfQuantity::Acceleration => h * (-w * w),
+            _ => h,
+        }
+    };
+    let hq = |w: f64| scale(w, eval.h(&io, w));
+
+    // The grid: the user's points, plus points clustered around every natural frequency in
+    // range so no resonance is missed at a coarse grid.
+    let natural_all: Vec<f64> = eig.lambdas.iter().map(|l| l.max(0.0).sqrt()).collect();
+    let wmax = natural_all.iter().fold(0.0f64, |m, w| m.max(*w));
+    let (from, to) = match (opt_freq(def, "from")?, opt_freq(def, "to")?) {
+        (Some(f), Some(t)) => (f, t),
+        (f, t) => {
+            let lo = natural_all
+                .iter()
+                .copied()
+                .filter(|w| *w > 1e-6 * wmax)
+                .fold(f64::INFINITY, f64::min);
+            let lo = if lo.is_finite() { lo / 10.0 } else { 0.1 };
+            (
+                f.unwrap_or((lo, def.span)),
+                t.unwrap_or(((2.0 * wmax).max(lo * 10.0), def.span)),
+            )
+        }
+    };
+    if !(to.0 > from.0) || from.0 < 0.0 {
+        return Err(AnalysisError::Option {
+            span: to.1,
+            message: "`to` must be above `from` (both non-negative)".into(),
+            label: "empty range".into(),
+            help: None,
+        });
+    }
+    let spacing_log = word(def, "spacing") == Some("log");
+    if spacing_log && from.0 <= 0.0 {
+        return Err(AnalysisError::Option {
+            span: from.1,
+            message: "a log spacing needs `from` above zero".into(),
+            label: "zero".into(),
+            help: None,
+        });
+    }
+    let points = opt_count(def, "points")?.map_or(400, |x| x.0).max(2);
+    let mut omegas: Vec<f64> = (0..points)
+        .map(|i| {
+            let u = i as f64 / (points - 1) as f64;
+            if spacing_log {
+                from.0 * (to.0 / from.0).powf(u)
+            } else {
+                from.0 + (to.0 - from.0) * u
+            }
+        })
+        .collect();
+    let natural: Vec<f64> = natural_all
+        .iter()
+        .copied()
+        .filter(|w| *w > from.0 && *w < to.0 && *w > 1e-6 * wmax)
+        .collect();
+    for (r, &wr) in natural_all.iter().enumerate() {
+        if !(wr > from.0 && wr < to.0) || wr <= 1e-6 * wmax {
+            continue;
+        }
+        let zeta = if wr > 0.0 {
+            dmat[(r, r)] / (2.0 * wr)
+        } else {
+            0.0
+        };
+        let z = zeta.abs().max(1e-3);
+        for u in [
+            -6.0, -4.0, -3.0, -2.0, -1.5, -1.0, -0.7, -0.4, -0.2, -0.1, 0.1, 0.2, 0.4, 0.7, 1.0,
+            1.5, 2.0, 3.0, 4.0, 6.0,
+        ] {
+            let w = wr * (1.0 + z * u);
+            if w > from.0 && w < to.0 {
+                omegas.push(w);
+            }
+        }
+        if zeta > 0.0 {
+            omegas.push(wr);
+        }
+    }
+    omegas.sort_by(|a, b| a.total_cmp(b));
+    omegas.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * a.abs().max(1.0));
+    let h: Vec<c64> = omegas.iter().map(|&w| hq(w)).collect();
+
+    // Peaks: local maxima of |H|, refined by golden-section search, with half-power points.
+    let mag = |w: f64| hq(w).norm();
+    let mut peaks = Vec::new();
+    for i in 1..omegas.len().saturating_sub(1) {
+        let (a0, a1, a2) = (h[i - 1].norm(), h[i].norm(), h[i + 1].norm());
+        if a1 > a0 && a1 >= a2 && a1.is_finite() {
+            let (mut lo, mut hi) = (omegas[i - 1], omegas[i + 1]);
+            let g = 0.381_966_011_250_105_1;
+            for _ in 0..60 {
+                let x1 = lo + g * (hi - lo);
+                let x2 = hi - g * (hi - lo);
+                if mag(x1) > mag(x2) {
+                    hi = x2;
+                } else {
+                    lo = x1;
+                }
+            }
+            let wp = 0.5 * (lo + hi);
+            let hp = mag(wp);
+            // An undamped resonance: the grid straddles a natural frequency with no damping.
+            let near = natural_all
+                .iter()
+                .enumerate()
+                .find(|(_, wr)| (**wr - wp).abs() <= 1e-6 * wp.max(1e-300) * 1e4);
+            let unbounded = near
+                .is_some_and(|(r, _)| dmat[(r, r)].abs() <= 1e-12 * diag_max.max(1.0))
+                && (!hp.is_finite()
+                    || hp > 1e6 * a1.max(1e-300)
+                    || c.norm_max() == 0.0 && dynamic.k_loss.norm_max() == 0.0);
+            let half = if unbounded {
+                None
+            } else {
+                let target = hp / std::f64::consts::SQRT_2;
+                let bisect = |mut x_in: f64, mut x_out: f64| {
+                    for _ in 0..80 {
+                        let m = 0.5 * (x_in + x_out);
+                        if mag(m) > target {
+                            x_in = m;
+                        } else {
+                            x_out = m;
+                        }
+                    }
+                    0.5 * (x_in + x_out)
+                };
+                // Walk out along the grid to the first point below the half-power level.
+                let left = (0..i)
+                    .rev()
+                    .find(|&j| h[j].norm() < target)
+                    .map(|j| bisect(wp, omegas[j]));
+                let right = (i + 1..omegas.len())
+                    .find(|&j| h[j].norm() < target)
+                    .map(|j| bisect(wp, omegas[j]));
+                match (left, right) {
+                    (Some(l), Some(r)) => Some((l, r)),
+                    _ => None,
+                }
+            };
+            peaks.push(Peak {
+                omega: if unbounded {
+                    near.map_or(wp, |(_, w)| *w)
+                } else {
+                    wp
+                },
+                magnitude: if unbounded { f64::INFINITY } else { hp },
+                half_power: half,
+                zeta: half.map(|(l, r)| (r - l) / (2.0 * wp)),
+                unbounded,
+            });
+        }
+    }
+    let input_amplitude = declared
+        .as_ref()
+        .map(|f| omegas.iter().map(|&w| f(w)).collect());
+    if !use_modal && n > 50 && omegas.len() > 200 {
+        ctx.warn(AnalysisWarning::Note {
+            span: def.span,
+            message: format!(
+                "direct solve at {} frequencies on {n} coordinates",
+                omegas.len()
+            ),
+            label: "this analysis".into(),
+            help: Some(
+                "modal superposition is much faster when damping is proportional: `method = modal`"
+                    .into(),
+            ),
+        });
+    }
+    let r = FrfResult {
+        input: input.text.clone(),
+        output: output.text.clone(),
+        quantity,
+        method,
+        modes_used,
+        omegas,
+        h,
+        input_amplitude,
+        h_dim,
+        out_dim,
+        peaks,
+        natural,
+        user_points: points,
+        spacing_log,
+    };
+    let q = quantities(&r);
+    let _ = format_sig;
+    Ok((r, q))
+}
+
+pub fn quantities(r: &FrfResult) -> Quantities {
+    let mut q = Quantities::default();
+    let w = Dim::new(0, 0, -1, 1);
+    q.push("frequency", Node::values(&r.omegas, w));
+    q.push(
+        "magnitude",
+        Node::values(&r.h.iter().map(|h| h.norm()).collect::<Vec<_>>(), r.h_dim),
+    );
+    q.push(
+        "phase",
+        Node::values(
+            &r.h.iter().map(|h| -h.im.atan2(h.re)).collect::<Vec<_>>(),
+            Dim::RADIAN,
+        ),
+    );
+    q.push(
+        "real",
+        Node::values(&r.h.iter().map(|h| h.re).collect::<Vec<_>>(), r.h_dim),
+    );
+    q.push(
+        "imag",
+        Node::values(&r.h.iter().map(|h| h.im).collect::<Vec<_>>(), r.h_dim),
+    );
+    if let Some(a) = &r.input_amplitude {
+        q.push(
+            "amplitude",
+            Node::values(
+                &r.h.iter()
+                    .zip(a)
+                    .map(|(h, f)| h.norm() * f)
+                    .collect::<Vec<_>>(),
+                r.out_dim,
+            ),
+        );
+    }
+    q.push("natural_frequency", Node::values(&r.natural, w));
+    q.push(
+        "peak_frequency",
+        Node::values(&r.peaks.iter().map(|p| p.omega).collect::<Vec<_>>(), w),
+    );
+    q.push(
+        "peak",
+        Node::values(
+            &r.peaks.iter().map(|p| p.magnitude).collect::<Vec<_>>(),
+            r.h_dim,
+        ),
+    );
+    if let Some(a) = &r.input_amplitude {
+        let _ = a;
+    }
+    q.push(
+        "bandwidth",
+        Node::values(
+            &r.peaks
+                .iter()
+                .map(|p| p.half_power.map_or(f64::NAN, |(l, h)| h - l))
+                .collect::<Vec<_>>(),
+            w,
+        ),
+    );
+    q.push(
+        "peak_zeta",
+        Node::values(
+            &r.peaks
+                .iter()
+                .map(|p| p.zeta.unwrap_or(f64::NAN))
+                .collect::<Vec<_>>(),
+            Dim::NONE,
+        ),
+    );
+    q
+}

@@ -1,0 +1,216 @@
+//! `--out DIR`: every table as CSV (units in the header, `name [unit]`) and every curve as
+//! SVG. Nothing is written without `--out`.
+
+use super::svg::{self, Plot, Scale, Series};
+use crate::analysis::{Output, Run};
+use crate::driver::Outcome;
+use crate::units::unit_string;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+fn stem(run: &Run, several: bool) -> String {
+    let base = run.def.kind.word().to_string();
+    match (&run.def.label, several) {
+        (Some(l), _) => {
+            let clean: String = l
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() {
+                        c.to_ascii_lowercase()
+                    } else {
+                        '-'
+                    }
+                })
+                .collect();
+            format!("{base}-{clean}")
+        }
+        (None, true) => format!("{base}-{}", run.def.number),
+        (None, false) => base,
+    }
+}
+
+fn csv_num(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:e}")
+    } else {
+        String::new()
+    }
+}
+
+/// Write the files; returns their paths.
+pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir)?;
+    let mut written = Vec::new();
+    let mut put = |name: String, text: String| -> std::io::Result<()> {
+        let p = dir.join(name);
+        std::fs::write(&p, text)?;
+        written.push(p);
+        Ok(())
+    };
+    for run in &out.runs {
+        let several = out
+            .runs
+            .iter()
+            .filter(|r| r.def.kind == run.def.kind)
+            .count()
+            > 1;
+        let stem = stem(run, several);
+        match &run.output {
+            Output::Modes(r) => {
+                let mut s = String::from("mode,w [rad/s],f [Hz],period [s],w^2 [rad^2/s^2],zeta");
+                for c in &r.coordinates {
+                    let _ = write!(s, ",{c} shape");
+                }
+                s.push('\n');
+                for (i, m) in r.modes.iter().enumerate() {
+                    let period = if m.omega > 0.0 {
+                        2.0 * std::f64::consts::PI / m.omega
+                    } else {
+                        f64::INFINITY
+                    };
+                    let _ = write!(
+                        s,
+                        "{},{},{},{},{},{}",
+                        i + 1,
+                        csv_num(m.omega),
+                        csv_num(m.omega / (2.0 * std::f64::consts::PI)),
+                        csv_num(period),
+                        csv_num(m.omega2),
+                        m.zeta.map_or(String::new(), csv_num)
+                    );
+                    for v in &m.shape {
+                        let _ = write!(s, ",{}", csv_num(*v));
+                    }
+                    s.push('\n');
+                }
+                put(format!("{stem}.csv"), s)?;
+            }
+            Output::Matrices(r) => {
+                for (name, m) in [("M", &r.m), ("C", &r.c), ("K", &r.k)] {
+                    let mut s = format!("{name},{}\n", r.coordinates.join(","));
+                    for (i, c) in r.coordinates.iter().enumerate() {
+                        let row: Vec<String> = (0..r.coordinates.len())
+                            .map(|j| csv_num(m[(i, j)]))
+                            .collect();
+                        let _ = writeln!(s, "{c},{}", row.join(","));
+                    }
+                    put(format!("{stem}-{name}.csv"), s)?;
+                }
+            }
+            Output::Static(r) => {
+                let mut s = String::from("coordinate,displacement,unit\n");
+                for (i, c) in r.coordinates.iter().enumerate() {
+                    let _ = writeln!(
+                        s,
+                        "{c},{},{}",
+                        csv_num(r.displacement[i]),
+                        unit_string(r.kinds[i].dim())
+                    );
+                }
+                put(format!("{stem}.csv"), s)?;
+            }
+            Output::Equivalent(_) | Output::Harmonic(_) => {
+                let mut s = String::from("quantity,value,unit\n");
+                for (name, node) in &run.quantities.0 {
+                    flatten(&mut s, name, node);
+                }
+                put(format!("{stem}.csv"), s)?;
+            }
+            Output::Frf(r) => {
+                let hu = unit_string(r.h_dim);
+                let mut s =
+                    format!("w [rad/s],f [Hz],|H| [{hu}],phase lag [deg],re [{hu}],im [{hu}]");
+                if r.input_amplitude.is_some() {
+                    let _ = write!(s, ",amplitude [{}]", unit_string(r.out_dim));
+                }
+                s.push('\n');
+                for (i, (w, h)) in r.omegas.iter().zip(&r.h).enumerate() {
+                    let _ = write!(
+                        s,
+                        "{},{},{},{},{},{}",
+                        csv_num(*w),
+                        csv_num(w / (2.0 * std::f64::consts::PI)),
+                        csv_num(h.norm()),
+                        csv_num(-h.im.atan2(h.re).to_degrees()),
+                        csv_num(h.re),
+                        csv_num(h.im)
+                    );
+                    if let Some(a) = &r.input_amplitude {
+                        let _ = write!(s, ",{}", csv_num(h.norm() * a[i]));
+                    }
+                    s.push('\n');
+                }
+                put(format!("{stem}.csv"), s)?;
+                let markers: Vec<(f64, String)> = r
+                    .natural
+                    .iter()
+                    .enumerate()
+                    .map(|(i, w)| (*w, format!("w{}", i + 1)))
+                    .collect();
+                let x_scale = if r.spacing_log {
+                    Scale::Log
+                } else {
+                    Scale::Linear
+                };
+                let mag = Plot {
+                    title: format!("{} of {} per unit {}", r.quantity.word(), r.output, r.input),
+                    x_label: "w (rad/s)".into(),
+                    y_label: format!("|H| ({hu})"),
+                    x_scale,
+                    y_scale: Scale::Log,
+                    series: vec![Series {
+                        name: "|H|".into(),
+                        points: r
+                            .omegas
+                            .iter()
+                            .zip(&r.h)
+                            .map(|(w, h)| (*w, h.norm()))
+                            .collect(),
+                    }],
+                    markers: markers.clone(),
+                };
+                put(format!("{stem}.svg"), svg::render(&mag))?;
+                let phase = Plot {
+                    title: format!("phase lag of {} behind {}", r.output, r.input),
+                    x_label: "w (rad/s)".into(),
+                    y_label: "phase lag (deg)".into(),
+                    x_scale,
+                    y_scale: Scale::Linear,
+                    series: vec![Series {
+                        name: "lag".into(),
+                        points: r
+                            .omegas
+                            .iter()
+                            .zip(&r.h)
+                            .map(|(w, h)| (*w, -h.im.atan2(h.re).to_degrees()))
+                            .collect(),
+                    }],
+                    markers,
+                };
+                put(format!("{stem}-phase.svg"), svg::render(&phase))?;
+            }
+        }
+    }
+    Ok(written)
+}
+
+fn flatten(s: &mut String, prefix: &str, node: &crate::analysis::Node) {
+    use crate::analysis::Node;
+    match node {
+        Node::Value { value, dim } => {
+            let _ = writeln!(s, "{prefix},{},{}", csv_num(*value), unit_string(*dim));
+        }
+        Node::Text(t) => {
+            let _ = writeln!(s, "{prefix},{t},");
+        }
+        Node::List { items, labels } => {
+            for (i, it) in items.iter().enumerate() {
+                let key = match labels {
+                    Some(l) => format!("{prefix}[{}]", l[i]),
+                    None => format!("{prefix}[{}]", i + 1),
+                };
+                flatten(s, &key, it);
+            }
+        }
+    }
+}
