@@ -11,7 +11,8 @@
 //!    to benches/results/ so that the scipy script solves the same matrices.
 //!
 //! Every figure is the median of several repetitions (wall clock, std::time::Instant).
-//! `VIB_BENCH_REPS=N` overrides the repetition counts (useful for a quick look).
+//! `VIB_BENCH_REPS=N` overrides the repetition counts (useful for a quick look);
+//! `VIB_BENCH_ONLY=a` runs part a only (for profiling it, e.g. under `perf record`).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -104,11 +105,19 @@ fn opts() -> EvalOptions {
 /// The four front stages, checked for errors; returns the assembly.
 fn front(source: &str) -> Assembled {
     let parsed = syntax::parse(source);
-    assert!(parsed.errors.is_empty(), "syntax errors: {}", parsed.errors.len());
+    assert!(
+        parsed.errors.is_empty(),
+        "syntax errors: {}",
+        parsed.errors.len()
+    );
     let ev = eval::evaluate(&parsed.file, &opts());
     assert!(ev.errors.is_empty(), "eval errors: {}", ev.errors.len());
     let built = model::build(&ev.program);
-    assert!(built.errors.is_empty(), "model errors: {}", built.errors.len());
+    assert!(
+        built.errors.is_empty(),
+        "model errors: {}",
+        built.errors.len()
+    );
     assembly::assemble(
         &built.model,
         ev.program.modal_damping.as_ref(),
@@ -139,13 +148,21 @@ fn bench_pipeline(source: &str, reps: usize) -> (StageTimes, usize, usize) {
         let t0 = Instant::now();
         let parsed = syntax::parse(source);
         let t1 = Instant::now();
-        assert!(parsed.errors.is_empty(), "syntax errors: {}", parsed.errors.len());
+        assert!(
+            parsed.errors.is_empty(),
+            "syntax errors: {}",
+            parsed.errors.len()
+        );
         let ev = eval::evaluate(&parsed.file, &opts());
         let t2 = Instant::now();
         assert!(ev.errors.is_empty(), "eval errors: {}", ev.errors.len());
         let built = model::build(&ev.program);
         let t3 = Instant::now();
-        assert!(built.errors.is_empty(), "model errors: {}", built.errors.len());
+        assert!(
+            built.errors.is_empty(),
+            "model errors: {}",
+            built.errors.len()
+        );
         let a = assembly::assemble(
             &built.model,
             ev.program.modal_damping.as_ref(),
@@ -196,7 +213,12 @@ fn tridiagonal(a: &Mat<f64>, what: &str) -> (Vec<f64>, Vec<f64>) {
 fn write_tridiagonal(path: &Path, d: &[f64], e: &[f64]) {
     let mut s = String::new();
     writeln!(s, "{}", d.len()).unwrap();
-    let join = |v: &[f64]| v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(" ");
+    let join = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:?}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
     writeln!(s, "{}", join(d)).unwrap();
     writeln!(s, "{}", join(e)).unwrap();
     std::fs::write(path, s).unwrap();
@@ -225,8 +247,14 @@ fn main() {
     std::fs::create_dir_all(&results).unwrap();
     println!(
         "vib core benchmark ({} profile, {} threads available)",
-        if cfg!(debug_assertions) { "debug" } else { "release" },
-        std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+        if cfg!(debug_assertions) {
+            "debug"
+        } else {
+            "release"
+        },
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
     );
     println!();
 
@@ -245,7 +273,10 @@ fn main() {
         entries,
         src.len() / 1024
     );
-    println!("   {:<10} {:>10} {:>10} {:>10}", "stage", "median ms", "min ms", "max ms");
+    println!(
+        "   {:<10} {:>10} {:>10} {:>10}",
+        "stage", "median ms", "min ms", "max ms"
+    );
     for (name, v) in [
         ("parse", &t.parse),
         ("evaluate", &t.eval),
@@ -266,18 +297,27 @@ fn main() {
     let total = ms(median(t.total.clone()));
     println!(
         "   goal: total < {PIPELINE_GOAL_MS} ms -> {} ({:.2} ms, {:.2}x the goal)",
-        if total < PIPELINE_GOAL_MS { "PASS" } else { "MISS" },
+        if total < PIPELINE_GOAL_MS {
+            "PASS"
+        } else {
+            "MISS"
+        },
         total,
         total / PIPELINE_GOAL_MS
     );
     println!();
+    if std::env::var("VIB_BENCH_ONLY").is_ok_and(|v| v == "a") {
+        return;
+    }
 
     // ---- b + c. all modes of 1,000- and 2,000-DOF chains ------------------------------
     let scipy_path = results.join("scipy.json");
     let scipy: Option<serde_json::Value> = std::fs::read_to_string(&scipy_path)
         .ok()
         .and_then(|s| serde_json::from_str(&s).ok());
-    println!("b. all modes: generalized_symmetric(K, M) on dense K, M (varied chain); median of runs");
+    println!(
+        "b. all modes: generalized_symmetric(K, M) on dense K, M (varied chain); median of runs"
+    );
     let mut rows = Vec::new();
     for (n, default_reps) in [(1000usize, 5usize), (2000, 3)] {
         let a = front(&chain_source(n, true, None));
@@ -300,7 +340,13 @@ fn main() {
         }
         assert_eq!(lambdas.len(), n);
         write_eigs(&results.join(format!("vib_eigs_{n}.txt")), &lambdas);
-        rows.push((format!("generalized_symmetric n={n}"), n, r, median(times), true));
+        rows.push((
+            format!("generalized_symmetric n={n}"),
+            n,
+            r,
+            median(times),
+            true,
+        ));
     }
     // The whole `vib run` equivalent for n = 1000, `analysis modes`.
     {
@@ -312,14 +358,25 @@ fn main() {
             let t0 = Instant::now();
             let out = driver::run_source("chain1000.vib", &src, None, &driver::Options::default());
             times.push(t0.elapsed());
-            assert_eq!(out.stop, Stop::Done, "run_source failed with {} errors", out.errors());
+            assert_eq!(
+                out.stop,
+                Stop::Done,
+                "run_source failed with {} errors",
+                out.errors()
+            );
             std::hint::black_box(&out.runs);
         }
-        rows.push((format!("run_source modes n={n}"), n, r, median(times), false));
+        rows.push((
+            format!("run_source modes n={n}"),
+            n,
+            r,
+            median(times),
+            false,
+        ));
     }
     println!(
-        "   {:<30} {:>5} {:>10} {:>10} {:>10}  {}",
-        "case", "runs", "vib s", "scipy s", "vib/scipy", "goal: no slower than scipy eigh(K, M)"
+        "   {:<30} {:>5} {:>10} {:>10} {:>10}  goal: no slower than scipy eigh(K, M)",
+        "case", "runs", "vib s", "scipy s", "vib/scipy"
     );
     for (name, n, r, t, direct) in &rows {
         let s = t.as_secs_f64();
@@ -338,7 +395,10 @@ fn main() {
                     name, r, s, sp, ratio, verdict
                 );
             }
-            None => println!("   {:<30} {:>5} {:>10.4} {:>10} {:>10}  -", name, r, s, "-", "-"),
+            None => println!(
+                "   {:<30} {:>5} {:>10.4} {:>10} {:>10}  -",
+                name, r, s, "-", "-"
+            ),
         }
     }
     if scipy.is_none() {

@@ -237,9 +237,7 @@ fn syntax_nesting_60_deep_is_fine() {
 
 #[test]
 fn syntax_number_leading_point() {
-    let out = run(&format!(
-        "mass m = .5 kg\nspring k = 10 N/m between ground and m\n"
-    ));
+    let out = run(&"mass m = .5 kg\nspring k = 10 N/m between ground and m\n".to_string());
     assert_eq!(codes(&out), ["vib::syntax::unexpected"]);
     assert_eq!(exit(&out), 1);
     let r = rendered(&out);
@@ -1049,16 +1047,12 @@ fn frf_runs_without_diagnostics() {
 }
 
 #[test]
-fn harmonic_without_frequency_is_not_available() {
+fn harmonic_without_frequency_uses_the_inputs_own() {
     let out = run(&format!(
         "{SDOF}force F = harmonic(amplitude = 1 N, frequency = 1 Hz) on m\nanalysis harmonic\n"
     ));
-    assert_eq!(codes(&out), ["vib::analysis::not_available"]);
-    assert_eq!(warnings(&out), NONE);
-    assert_eq!(exit(&out), 1);
-    let r = rendered(&out);
-    assert!(r.contains("analysis harmonic { frequency = "), "{r}");
-    insta::assert_snapshot!("harmonic_without_frequency", r);
+    assert_eq!(codes(&out), NONE);
+    assert_eq!(exit(&out), 0);
 }
 
 #[test]

@@ -137,6 +137,16 @@ impl Evaluator {
     }
 }
 
+/// An input's forcing (f0 + i w f1), its dimension, its declared amplitude as a function of
+/// w, and the support it is (if it is one).
+type InputParts = (
+    Vec<f64>,
+    Vec<f64>,
+    Dim,
+    Option<Box<dyn Fn(f64) -> f64>>,
+    Option<usize>,
+);
+
 fn opt_freq(
     def: &AnalysisDef,
     key: &str,
@@ -249,13 +259,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     let n = dynamic.n();
 
     // Input: f(w) = f0 + i w f1 on the reduced coordinates, and its declared amplitude.
-    let (f0, f1, in_dim, declared, input_kind): (
-        Vec<f64>,
-        Vec<f64>,
-        Dim,
-        Option<Box<dyn Fn(f64) -> f64>>,
-        Option<usize>,
-    ) = match &input.kind {
+    let (f0, f1, in_dim, declared, input_kind): InputParts = match &input.kind {
         TargetR::Load(i) => {
             let l = &a.loads[*i];
             let sig = l.signal.signal.clone();
@@ -512,7 +516,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             )
         }
     };
-    if !(to.0 > from.0) || from.0 < 0.0 {
+    if to.0 <= from.0 || from.0 < 0.0 || to.0.is_nan() || from.0.is_nan() {
         return Err(AnalysisError::Option {
             span: to.1,
             message: "`to` must be above `from` (both non-negative)".into(),

@@ -9,9 +9,11 @@ use super::linalg::solve_complex;
 use super::modes::{modal_damping_matrix, modal_zetas, undamped};
 use super::results::{Node, Quantities};
 use super::Context;
+use crate::assembly::Dynamic;
 use crate::eval::{AnalysisDef, OptionValue, Signal, Value};
 use crate::model::CoordKind;
 use crate::units::{format_sig, Dim};
+use faer::{c64, Mat};
 use std::f64::consts::PI;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -32,12 +34,28 @@ pub struct OneDof {
     /// Lambda = r^2 M for an unbalance, T = |X|/|Y| for support motion.
     pub ratio: Option<(String, f64)>,
     pub transmitted_force: f64,
+    /// Lag of the transmitted force behind the input, deg.
+    pub transmitted_lag: f64,
+    /// F_T / F for a force or unbalance input.
+    pub force_transmissibility: Option<f64>,
     pub form: InputForm,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ElementResponse {
+    pub element: String,
+    pub kind: CoordKind,
+    /// Complex deflection u(to) - u(from) and force, as the coordinates' amplitudes.
+    pub deflection: (f64, f64),
+    pub force: (f64, f64),
 }
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct HarmonicResult {
     pub omega: f64,
+    /// No `frequency` was given: the inputs' own (single) frequency was used.
+    pub own_frequency: bool,
+    pub elements: Vec<ElementResponse>,
     pub coordinates: Vec<String>,
     pub kinds: Vec<CoordKind>,
     /// Complex amplitudes (re = in phase with sin(w t), im = with cos(w t)).
@@ -80,16 +98,29 @@ impl HarmonicResult {
     }
 }
 
-pub fn run(
-    ctx: &Context,
-    def: &AnalysisDef,
-) -> Result<(HarmonicResult, Quantities), AnalysisError> {
+/// A harmonic analysis gives one steady state, or the superposition of several inputs each
+/// at its own frequency.
+#[derive(Clone, Debug)]
+pub enum Output {
+    Single(HarmonicResult),
+    Superposed(super::superposition::SuperposedResult),
+}
+
+pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(Output, Quantities), AnalysisError> {
+    let times = times_option(def)?;
     let Some(opt) = def.option("frequency") else {
-        return Err(AnalysisError::NotAvailable {
-            span: def.kind_span,
-            kind: "harmonic".into(),
-            help: "this version solves one frequency: write `analysis harmonic { frequency = 50 rad/s }`; each input at its own frequency comes with the frequency-domain work".into(),
-        });
+        // Each input at its own frequency: one frequency is the single solve at it, several
+        // are superposed.
+        let spec = super::superposition::spectrum(ctx, def)?;
+        if let Some(w) = spec.single_frequency() {
+            let mut r = single(ctx, def, w, times)?;
+            r.own_frequency = true;
+            let q = quantities(&r);
+            return Ok((Output::Single(r), q));
+        }
+        let r = super::superposition::run(ctx, def, spec, &times)?;
+        let q = super::superposition::quantities(&r);
+        return Ok((Output::Superposed(r), q));
     };
     let OptionValue::Value(v) = opt else {
         return Err(AnalysisError::Option {
@@ -119,6 +150,13 @@ pub fn run(
             })
         }
     };
+    let r = single(ctx, def, w, times)?;
+    let q = quantities(&r);
+    Ok((Output::Single(r), q))
+}
+
+/// The `times = [...]` option, in seconds.
+pub fn times_option(def: &AnalysisDef) -> Result<Vec<f64>, AnalysisError> {
     let mut times = Vec::new();
     if let Some(OptionValue::Value(tv)) = def.option("times") {
         let items = match &tv.value {
@@ -140,6 +178,75 @@ pub fn run(
             }
         }
     }
+    Ok(times)
+}
+
+/// C of the dynamic system with modal damping added: C + M Phi diag(2 zeta w) Phi^T M.
+pub fn total_damping(
+    ctx: &Context,
+    def: &AnalysisDef,
+    dynamic: &Dynamic,
+) -> Result<Mat<f64>, AnalysisError> {
+    let mut c = dynamic.c.clone();
+    if let Some(md) = &ctx.assembled.modal_damping {
+        let eig = undamped(dynamic).map_err(|what| AnalysisError::SingularMass {
+            span: def.span,
+            what,
+        })?;
+        let zetas =
+            modal_zetas(&md.zeta, eig.lambdas.len()).map_err(|given| AnalysisError::Option {
+                span: md.span,
+                message: format!("`zeta` has {given} values for {} modes", eig.lambdas.len()),
+                label: "one value per mode".into(),
+                help: None,
+            })?;
+        c = &c + modal_damping_matrix(dynamic, &eig, &zetas);
+    }
+    Ok(c)
+}
+
+/// Solve Z(w) X = F on the dynamic coordinates; the relative residual comes back too.
+pub fn solve_at(
+    dynamic: &Dynamic,
+    c: &Mat<f64>,
+    w: f64,
+    fr: &[f64],
+    fi: &[f64],
+) -> (Vec<c64>, f64) {
+    let re = &dynamic.k - &dynamic.m * faer::Scale(w * w);
+    let im = c * faer::Scale(w) + &dynamic.k_loss;
+    solve_complex(&re, &im, fr, fi)
+}
+
+pub fn singular_note(w: f64, resid: f64) -> String {
+    format!(
+        "the impedance Z(w) is singular or ill-conditioned at {} rad/s (residual {}): w is at or very near an undamped natural frequency",
+        format_sig(w, 4),
+        format_sig(resid, 2)
+    )
+}
+
+/// Complex amplitudes on every reduced coordinate (condensed ones recovered).
+pub fn recover(dynamic: &Dynamic, xk: &[c64]) -> Vec<(f64, f64)> {
+    let n = dynamic.recover.nrows();
+    let mut x = vec![(0.0, 0.0); n];
+    for (i, xi) in x.iter_mut().enumerate() {
+        for (j, z) in xk.iter().enumerate() {
+            let g = dynamic.recover[(i, j)];
+            xi.0 += g * z.re;
+            xi.1 += g * z.im;
+        }
+    }
+    x
+}
+
+/// The steady state at one frequency w.
+pub fn single(
+    ctx: &Context,
+    def: &AnalysisDef,
+    w: f64,
+    times: Vec<f64>,
+) -> Result<HarmonicResult, AnalysisError> {
     let dynamic = ctx.dynamic()?;
     let a = ctx.assembled;
     let n = dynamic.n();
@@ -202,40 +309,36 @@ pub fn run(
     let fkr = dynamic.project(&fr);
     let fki = dynamic.project(&fi);
 
-    // Damping: elements + Rayleigh (in C) + modal.
-    let mut c = dynamic.c.clone();
-    if let Some(md) = &a.modal_damping {
-        let eig = undamped(dynamic).map_err(|what| AnalysisError::SingularMass {
-            span: def.span,
-            what,
-        })?;
-        let zetas =
-            modal_zetas(&md.zeta, eig.lambdas.len()).map_err(|given| AnalysisError::Option {
-                span: md.span,
-                message: format!("`zeta` has {given} values for {} modes", eig.lambdas.len()),
-                label: "one value per mode".into(),
-                help: None,
-            })?;
-        c = &c + modal_damping_matrix(dynamic, &eig, &zetas);
-    }
-    let re = &dynamic.k - &dynamic.m * faer::Scale(w * w);
-    let im = &c * faer::Scale(w) + &dynamic.k_loss;
-    let (xk, resid) = solve_complex(&re, &im, &fkr, &fki);
+    let c = total_damping(ctx, def, dynamic)?;
+    let (xk, resid) = solve_at(dynamic, &c, w, &fkr, &fki);
     let mut untrusted = Vec::new();
     if resid > 1e-8 || xk.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
-        untrusted.push(format!(
-            "the impedance Z(w) is singular or ill-conditioned at {} rad/s (residual {}): w is at or very near an undamped natural frequency",
-            format_sig(w, 4),
-            format_sig(resid, 2)
-        ));
+        untrusted.push(singular_note(w, resid));
     }
-    // Recover every reduced coordinate (condensed nodes too).
-    let mut x = vec![(0.0, 0.0); nred];
-    for (i, xi) in x.iter_mut().enumerate() {
-        for (j, z) in xk.iter().enumerate() {
-            let g = dynamic.recover[(i, j)];
-            xi.0 += g * z.re;
-            xi.1 += g * z.im;
+    let x = recover(dynamic, &xk);
+    // Each spring's and damper's deflection and force: (k + i w c)(delta . x + s Y).
+    let mut elements = Vec::new();
+    for (links, is_spring) in [(&a.springs, true), (&a.dampers, false)] {
+        for l in links.iter() {
+            let mut dr: f64 = l.delta.terms.iter().map(|(d, k)| k * x[d.index()].0).sum();
+            let mut di: f64 = l.delta.terms.iter().map(|(d, k)| k * x[d.index()].1).sum();
+            if let Some((si, sk)) = l.delta.support {
+                if let Some((yr, yi)) = a.supports[si].signal.signal.phasor_at(w) {
+                    dr += sk * yr;
+                    di += sk * yi;
+                }
+            }
+            let (kr, ki) = if is_spring {
+                (l.value, l.value * l.loss)
+            } else {
+                (0.0, l.value * w)
+            };
+            elements.push(ElementResponse {
+                element: l.element.clone(),
+                kind: l.kind,
+                deflection: (dr, di),
+                force: (kr * dr - ki * di, kr * di + ki * dr),
+            });
         }
     }
     let one_dof = if n == 1 && dynamic.first_order.is_empty() {
@@ -279,7 +382,8 @@ pub fn run(
         // Force through every element tied to ground or a support: (k + i w c)(x - y).
         let mut ft = (0.0, 0.0);
         let dof = dynamic.keep[0].index();
-        let mut tie = |value_k: f64, value_c: f64, lin: &crate::assembly::RLin| {
+        // (kr + i ki): a spring's k (1 + i loss), a damper's i w c.
+        let mut tie = |kr: f64, ki: f64, lin: &crate::assembly::RLin| {
             let grounded = lin.support.is_some() || lin.terms.len() == 1;
             if !grounded {
                 return;
@@ -298,17 +402,15 @@ pub fn run(
                     di += s * yi;
                 }
             }
-            // The element's force (k + i w c)(dr + i di) is what its ground end carries.
-            let kr = value_k;
-            let ki = value_c * w;
+            // The element's force (kr + i ki)(dr + i di) is what its ground end carries.
             ft.0 += kr * dr - ki * di;
             ft.1 += kr * di + ki * dr;
         };
         for s in &a.springs {
-            tie(s.value, 0.0, &s.delta);
+            tie(s.value, s.value * s.loss, &s.delta);
         }
         for d in &a.dampers {
-            tie(0.0, d.value, &d.delta);
+            tie(0.0, d.value * w, &d.delta);
         }
         if let Some(md) = &a.modal_damping {
             let z = match &md.zeta {
@@ -320,6 +422,18 @@ pub fn run(
             ft.0 -= cz * w * xi;
             ft.1 += cz * w * xr;
         }
+        let input_phase = if phases.len() == 1 { phases[0] } else { 0.0 };
+        let mut tlag = (input_phase - ft.1.atan2(ft.0))
+            .to_degrees()
+            .rem_euclid(360.0);
+        if tlag > 180.0 + 1e-9 {
+            tlag -= 360.0;
+        }
+        let force_ratio = if fa > 0.0 && form != InputForm::Support {
+            Some(ft.0.hypot(ft.1) / fa)
+        } else {
+            None
+        };
         Some(OneDof {
             omega_n,
             zeta,
@@ -327,6 +441,8 @@ pub fn run(
             magnification,
             ratio,
             transmitted_force: ft.0.hypot(ft.1),
+            transmitted_lag: tlag,
+            force_transmissibility: force_ratio,
             form,
         })
     } else {
@@ -339,6 +455,8 @@ pub fn run(
     };
     let r = HarmonicResult {
         omega: w,
+        own_frequency: false,
+        elements,
         coordinates: a.dofs.iter().map(|d| d.name.clone()).collect(),
         kinds: a.dofs.iter().map(|d| d.kind).collect(),
         x,
@@ -349,8 +467,7 @@ pub fn run(
         untrusted,
         reference_phase,
     };
-    let q = quantities(&r);
-    Ok((r, q))
+    Ok(r)
 }
 
 fn strip(s: &Signal) -> &Signal {
@@ -448,7 +565,51 @@ pub fn quantities(r: &HarmonicResult) -> Quantities {
             Dim::FORCE
         };
         q.push("transmitted_force", Node::value(o.transmitted_force, fd));
+        q.push(
+            "transmitted_phase",
+            Node::value(o.transmitted_lag.to_radians(), Dim::RADIAN),
+        );
+        if let Some(tr) = o.force_transmissibility {
+            q.push("force_transmissibility", Node::value(tr, Dim::NONE));
+            // Percent isolation 100 (1 - T_R).
+            q.push("isolation", Node::value(1.0 - tr, Dim::NONE));
+        }
     }
+    let names: Vec<String> = r.elements.iter().map(|e| e.element.clone()).collect();
+    let ddims: Vec<Dim> = r.elements.iter().map(|e| e.kind.dim()).collect();
+    let fdims: Vec<Dim> = r
+        .elements
+        .iter()
+        .map(|e| {
+            if e.kind == CoordKind::Rotation {
+                Dim::new(1, 2, -2, 0)
+            } else {
+                Dim::FORCE
+            }
+        })
+        .collect();
+    q.push(
+        "deflection",
+        Node::labelled_values(
+            &names,
+            &r.elements
+                .iter()
+                .map(|e| e.deflection.0.hypot(e.deflection.1))
+                .collect::<Vec<_>>(),
+            &ddims,
+        ),
+    );
+    q.push(
+        "element_force",
+        Node::labelled_values(
+            &names,
+            &r.elements
+                .iter()
+                .map(|e| e.force.0.hypot(e.force.1))
+                .collect::<Vec<_>>(),
+            &fdims,
+        ),
+    );
     if !r.times.is_empty() {
         let rows: Vec<Node> = r
             .times

@@ -21,6 +21,22 @@ pub fn generalized_symmetric(
     if n == 0 {
         return Ok((Vec::new(), Mat::zeros(0, 0)));
     }
+    // A diagonal M (point masses, disks, chains) needs no Cholesky: A = D^-1/2 K D^-1/2.
+    let diagonal_m = (0..n).all(|j| (0..n).all(|i| i == j || m[(i, j)] == 0.0));
+    if diagonal_m {
+        if (0..n).any(|i| m[(i, i)] <= 0.0 || m[(i, i)].is_nan()) {
+            return Err(LinalgError::MassNotDefinite);
+        }
+        let d: Vec<f64> = (0..n).map(|i| 1.0 / m[(i, i)].sqrt()).collect();
+        let a = Mat::<f64>::from_fn(n, n, |i, j| 0.5 * (k[(i, j)] + k[(j, i)]) * d[i] * d[j]);
+        let (lambdas, mut u) = symmetric_eigen(&a)?;
+        for j in 0..n {
+            for i in 0..n {
+                u[(i, j)] *= d[i];
+            }
+        }
+        return Ok((lambdas, u));
+    }
     let llt = m
         .llt(Side::Lower)
         .map_err(|_| LinalgError::MassNotDefinite)?;
@@ -34,14 +50,49 @@ pub fn generalized_symmetric(
     // Symmetrize against rounding so the self-adjoint solver sees what it assumes.
     let at = a.transpose().to_owned();
     let a = (&a + &at) * faer::Scale(0.5);
+    let (lambdas, mut phi) = symmetric_eigen(&a)?;
+    l.transpose().solve_upper_triangular_in_place(phi.as_mut());
+    Ok((lambdas, phi))
+}
+
+/// All eigenpairs of a symmetric A, ascending. A tridiagonal A (every chain model) goes
+/// straight to the tridiagonal divide-and-conquer solver, skipping the O(n^3) reduction
+/// that a dense solver spends first.
+pub fn symmetric_eigen(a: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>), LinalgError> {
+    let n = a.nrows();
+    let tridiagonal = (0..n).all(|j| (0..n).all(|i| i.abs_diff(j) <= 1 || a[(i, j)] == 0.0));
+    if tridiagonal && n > 2 {
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::linalg::evd;
+        let par = faer::get_global_parallelism();
+        let diag = faer::Col::<f64>::from_fn(n, |i| a[(i, i)]);
+        let sub = faer::Col::<f64>::from_fn(n, |i| if i + 1 < n { a[(i + 1, i)] } else { 0.0 });
+        let mut s = faer::diag::Diag::<f64>::zeros(n);
+        let mut u = Mat::<f64>::zeros(n, n);
+        let mut buf = MemBuffer::new(evd::self_adjoint_evd_scratch::<f64>(
+            n,
+            evd::ComputeEigenvectors::Yes,
+            par,
+            Default::default(),
+        ));
+        evd::tridiagonal_self_adjoint_evd(
+            diag.as_diagonal(),
+            sub.as_diagonal(),
+            s.as_mut(),
+            Some(u.as_mut()),
+            par,
+            MemStack::new(&mut buf),
+            Default::default(),
+        )
+        .map_err(|_| LinalgError::EigenFailed)?;
+        let sc = s.column_vector();
+        return Ok(((0..n).map(|i| sc[i]).collect(), u));
+    }
     let evd = a
         .self_adjoint_eigen(Side::Lower)
         .map_err(|_| LinalgError::EigenFailed)?;
     let s = evd.S();
-    let lambdas: Vec<f64> = (0..n).map(|i| s[i]).collect();
-    let mut phi = evd.U().to_owned();
-    l.transpose().solve_upper_triangular_in_place(phi.as_mut());
-    Ok((lambdas, phi))
+    Ok(((0..n).map(|i| s[i]).collect(), evd.U().to_owned()))
 }
 
 /// Eigen-residual of each pair, relative to the size of the problem:

@@ -11,6 +11,7 @@ pub mod matrices;
 pub mod modes;
 pub mod results;
 pub mod statics;
+pub mod superposition;
 
 pub use error::{AnalysisError, AnalysisWarning};
 pub use results::{Node, Quantities};
@@ -36,6 +37,7 @@ pub enum Output {
     Static(statics::StaticResult),
     Equivalent(equivalent::EquivalentResult),
     Harmonic(harmonic::HarmonicResult),
+    Superposed(superposition::SuperposedResult),
     Frf(frf::FrfResult),
 }
 
@@ -166,9 +168,15 @@ pub fn run_all(ctx: &Context) -> Outcome {
             AnalysisKind::Equivalent => {
                 equivalent::run(ctx, def).map(|(r, q)| (Output::Equivalent(r), q, Vec::new()))
             }
-            AnalysisKind::Harmonic => harmonic::run(ctx, def).map(|(r, q)| {
-                let u = r.untrusted.clone();
-                (Output::Harmonic(r), q, u)
+            AnalysisKind::Harmonic => harmonic::run(ctx, def).map(|(r, q)| match r {
+                harmonic::Output::Single(r) => {
+                    let u = r.untrusted.clone();
+                    (Output::Harmonic(r), q, u)
+                }
+                harmonic::Output::Superposed(r) => {
+                    let u = r.untrusted.clone();
+                    (Output::Superposed(r), q, u)
+                }
             }),
             AnalysisKind::Frf => frf::run(ctx, def).map(|(r, q)| (Output::Frf(r), q, Vec::new())),
             AnalysisKind::Transient => Err(AnalysisError::NotAvailable {

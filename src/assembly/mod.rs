@@ -153,6 +153,9 @@ pub struct Transformation {
     /// One sparse row per full coordinate.
     pub rows: Vec<Vec<(Dof, f64)>>,
     pub eliminated: Vec<String>,
+    /// Indices of the eliminated full coordinates, sorted.
+    #[serde(skip)]
+    pub eliminated_ids: std::collections::BTreeSet<usize>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -221,21 +224,19 @@ pub fn assemble(
             support: lin.support,
         }
     };
-    let mut dofs = Vec::with_capacity(n);
-    for name in &t.reduced {
-        let c = model
-            .coordinates
-            .iter()
-            .find(|c| &c.name == name)
-            .cloned()
-            .unwrap_or_else(|| model.coordinates[0].clone());
-        dofs.push(DofInfo {
-            name: c.name,
+    // The reduced coordinates are the full ones not eliminated, in order.
+    let dofs: Vec<DofInfo> = model
+        .coordinates
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !t.eliminated_ids.contains(i))
+        .map(|(_, c)| DofInfo {
+            name: c.name.clone(),
             kind: c.kind,
             massless: c.massless,
             span: c.span,
-        });
-    }
+        })
+        .collect();
 
     let mut m = Triplets::new(n);
     let mut inertias = Vec::new();
@@ -465,6 +466,11 @@ fn transformation(model: &Model) -> Transformation {
             .constraints
             .iter()
             .map(|c| model.coordinates[c.coordinate.index()].name.clone())
+            .collect(),
+        eliminated_ids: model
+            .constraints
+            .iter()
+            .map(|c| c.coordinate.index())
             .collect(),
     }
 }

@@ -63,6 +63,8 @@ pub struct Evaluator<'a> {
     errors: Vec<EvalError>,
     warnings: Vec<EvalWarning>,
     opts: &'a EvalOptions,
+    /// Unit runs seen so far: a large model writes the same few units thousands of times.
+    unit_cache: HashMap<String, Quantity>,
 }
 
 const BUILTINS: &[&str] = &["pi", "g"];
@@ -78,6 +80,7 @@ pub fn evaluate(file: &ast::File, opts: &EvalOptions) -> Evaluation {
         errors: Vec::new(),
         warnings: Vec::new(),
         opts,
+        unit_cache: HashMap::new(),
     };
     let program = ev.run(file);
     Evaluation {
@@ -1075,12 +1078,18 @@ impl<'a> Evaluator<'a> {
     }
 
     fn unit(&mut self, u: &Ident, number: &ExprKind) -> R<Quantity> {
+        if let Some(q) = self.unit_cache.get(&u.text) {
+            return Ok(*q);
+        }
         let num = match number {
             ExprKind::Number { text, .. } => text.as_str(),
             _ => "2",
         };
         match parse_unit(&u.text) {
-            Ok(q) => Ok(q),
+            Ok(q) => {
+                self.unit_cache.insert(u.text.clone(), q);
+                Ok(q)
+            }
             Err(UnitError::Unknown { run, part }) => {
                 let is_name = |s: &str| {
                     BUILTINS.contains(&s)

@@ -262,6 +262,9 @@ pub struct Target {
 pub struct Edge {
     pub element: String,
     pub kind: String,
+    /// The element's value, for the label (formatted only when a graph is drawn).
+    #[serde(skip)]
+    pub value: Option<(f64, Dim)>,
     pub from: Vec<CoordId>,
     pub to: Vec<CoordId>,
     pub label: String,
@@ -1109,6 +1112,7 @@ impl Builder<'_> {
                         from: Self::coords_of(&pa.lin),
                         to: Self::coords_of(&pb.lin),
                         label: String::new(),
+                        value: None,
                     });
                     match e.kind {
                         ElementKind::Spring => {
@@ -1140,8 +1144,7 @@ impl Builder<'_> {
                                 None => 0.0,
                             };
                             if let Some(last) = self.model.edges.last_mut() {
-                                last.label =
-                                    format!("{name} = {}", format_quantity(Quantity::new(k, slot)));
+                                last.value = Some((k, slot));
                             }
                             self.model.springs.push(Link {
                                 element: name.clone(),
@@ -1178,8 +1181,7 @@ impl Builder<'_> {
                                 });
                             }
                             if let Some(last) = self.model.edges.last_mut() {
-                                last.label =
-                                    format!("{name} = {}", format_quantity(Quantity::new(c, slot)));
+                                last.value = Some((c, slot));
                             }
                             self.model.dampers.push(Link {
                                 element: name.clone(),
@@ -1301,6 +1303,7 @@ impl Builder<'_> {
                         from: Vec::new(),
                         to: Self::coords_of(&port.lin),
                         label: format!("{name} ({})", signal.signal.form()),
+                        value: None,
                     });
                     self.model.loads.push(Load {
                         element: name.clone(),
@@ -1375,6 +1378,7 @@ impl Builder<'_> {
                                 from: Vec::new(),
                                 to: Self::coords_of(&port.lin),
                                 label: name.clone(),
+                                value: None,
                             });
                             (port.lin, CoordKind::Translation)
                         }
@@ -1558,6 +1562,7 @@ impl Builder<'_> {
                 from: vec![left],
                 to: Self::coords_of(&lin),
                 label: "constrain".into(),
+                value: None,
             });
             self.model.constraints.push(Constraint {
                 coordinate: left,

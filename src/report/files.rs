@@ -109,7 +109,7 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 }
                 put(format!("{stem}.csv"), s)?;
             }
-            Output::Equivalent(_) | Output::Harmonic(_) => {
+            Output::Equivalent(_) | Output::Harmonic(_) | Output::Superposed(_) => {
                 let mut s = String::from("quantity,value,unit\n");
                 for (name, node) in &run.quantities.0 {
                     flatten(&mut s, name, node);

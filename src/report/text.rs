@@ -100,6 +100,7 @@ pub fn render(out: &Outcome) -> String {
             Output::Equivalent(r) => equivalent(&mut s, r),
             Output::Harmonic(r) => harmonic(&mut s, r),
             Output::Frf(r) => frf(&mut s, r),
+            Output::Superposed(r) => superposed(&mut s, r),
         }
         for u in &run.untrusted {
             let _ = writeln!(s, "  NOT TRUSTED: {u}");
@@ -465,6 +466,12 @@ fn equivalent(s: &mut String, r: &EquivalentResult) {
 }
 
 fn harmonic(s: &mut String, r: &HarmonicResult) {
+    if r.own_frequency {
+        let _ = writeln!(
+            s,
+            "  every input is at this one frequency (no `frequency` given)"
+        );
+    }
     let _ = writeln!(
         s,
         "  at w = {} ({})",
@@ -610,4 +617,158 @@ fn frf(s: &mut String, r: &crate::analysis::frf::FrfResult) {
         s.push_str(&t.render("  "));
     }
     let _ = writeln!(s, "  the full table and plot: `vib run --out DIR`");
+}
+
+fn superposed(s: &mut String, r: &crate::analysis::superposition::SuperposedResult) {
+    let _ = writeln!(
+        s,
+        "  each input at its own frequency, superposed: {}",
+        r.inputs.join(", ")
+    );
+    if !r.skipped.is_empty() {
+        let _ = writeln!(
+            s,
+            "  skipped (not frequency-domain): {}",
+            r.skipped.join(", ")
+        );
+    }
+    for f in &r.fourier {
+        let _ = writeln!(s, "  Fourier series of {} (period {}, w0 = {}): F = a0/2 + sum a_i cos(i w0 t) + b_i sin(i w0 t) = a0/2 + sum c_i sin(i w0 t + kappa_i)",
+            f.input, q(f.period, Dim::TIME), q(f.omega0(), Dim::new(0, 0, -1, 1)));
+        let _ = writeln!(s, "  a0/2 = {}", q(f.a0 / 2.0, f.dim));
+        let u = unit_string(f.dim);
+        let mut t = Table::new(vec![
+            vec![
+                "i".into(),
+                "w_i".into(),
+                "a_i".into(),
+                "b_i".into(),
+                "c_i".into(),
+                "kappa_i".into(),
+            ],
+            vec![
+                "".into(),
+                "rad/s".into(),
+                u.clone(),
+                u.clone(),
+                u,
+                "deg".into(),
+            ],
+        ]);
+        for i in 0..f.a.len() {
+            let (c, k) = f.c(i);
+            let clean = |v: f64| {
+                if v.abs() <= 1e-9 * c.max(f.a0.abs()).max(1e-300) * 1e3 {
+                    "0".to_string()
+                } else {
+                    num(v)
+                }
+            };
+            t.row(vec![
+                format!("{}", i + 1),
+                num(f.omega0() * (i + 1) as f64),
+                clean(f.a[i]),
+                clean(f.b[i]),
+                clean(c),
+                if c > 0.0 {
+                    num(k.to_degrees())
+                } else {
+                    "-".into()
+                },
+            ]);
+        }
+        s.push_str(&t.render("  "));
+    }
+    let mut header = vec!["component".to_string(), "w (rad/s)".to_string()];
+    let one = r.components.first().is_some_and(|c| c.r.is_some());
+    if one {
+        header.push("r".into());
+        header.push("M".into());
+    }
+    for c in &r.coordinates {
+        header.push(format!("{c} amplitude"));
+        header.push("lag (deg)".into());
+    }
+    let mut t = Table::new(vec![header]);
+    for (k, c) in r.components.iter().enumerate() {
+        let mut row = vec![
+            format!("{} ({})", k + 1, c.sources.join(", ")),
+            num(c.omega),
+        ];
+        if one {
+            row.push(c.r.map_or("-".into(), num));
+            row.push(c.magnification.map_or("-".into(), num));
+        }
+        for (i, (re, im)) in c.x.iter().enumerate() {
+            row.push(q(re.hypot(*im), r.kinds[i].dim()));
+            row.push(num((-im.atan2(*re)).to_degrees()));
+        }
+        t.row(row);
+    }
+    s.push_str(&t.render("  "));
+    if let Some(sx) = &r.static_x {
+        let parts: Vec<String> = r
+            .coordinates
+            .iter()
+            .zip(sx)
+            .map(|(c, x)| format!("{c} = {}", q(*x, Dim::LENGTH)))
+            .collect();
+        let _ = writeln!(s, "  static part (mean load): {}", parts.join(", "));
+    }
+    let mut t = Table::new(vec![vec![
+        "coordinate".into(),
+        "bound (sum)".into(),
+        "peak of the sum".into(),
+        "acceleration bound".into(),
+        "acceleration peak".into(),
+    ]]);
+    for (i, c) in r.coordinates.iter().enumerate() {
+        let d = r.kinds[i].dim();
+        let ad = d.div(Dim::TIME).div(Dim::TIME);
+        t.row(vec![
+            c.clone(),
+            q(r.bound[0][i], d),
+            r.peak[0]
+                .as_ref()
+                .map_or("(not periodic)".into(), |p| q(p[i], d)),
+            q(r.bound[2][i], ad),
+            r.peak[2].as_ref().map_or("-".into(), |p| q(p[i], ad)),
+        ]);
+    }
+    s.push_str(&t.render("  "));
+    match r.period {
+        Some(tp) => {
+            let _ = writeln!(
+                s,
+                "  the components share the period {}: the peak is the maximum of |x(t)| over it",
+                q(tp, Dim::TIME)
+            );
+        }
+        None => {
+            let _ = writeln!(s, "  the frequencies are not commensurate: the sum never repeats, so the bound is the answer (stated as a bound)");
+        }
+    }
+    if let Some(b) = r.transmitted_bound {
+        let _ = writeln!(
+            s,
+            "  transmitted force: bound {}{}",
+            q(b, Dim::FORCE),
+            r.transmitted_peak
+                .map_or(String::new(), |p| format!(", peak {}", q(p, Dim::FORCE)))
+        );
+    }
+    if !r.times.is_empty() {
+        let mut header = vec!["t".to_string()];
+        header.extend(r.coordinates.iter().cloned());
+        let mut t = Table::new(vec![header]);
+        for &time in &r.times {
+            let mut row = vec![q(time, Dim::TIME)];
+            for i in 0..r.coordinates.len() {
+                row.push(q(r.at(i, time), r.kinds[i].dim()));
+            }
+            t.row(row);
+        }
+        let _ = writeln!(s, "  steady state at the requested times:");
+        s.push_str(&t.render("  "));
+    }
 }

@@ -44,8 +44,6 @@ pub struct Parsed {
 /// Parse a whole file. Statements with errors are left out of `file` and reported in
 /// `errors`; the others are still there, so later stages can report their problems too.
 pub fn parse(source: &str) -> Parsed {
-    // Literal tokens in "expected ..." need pest's attempt tracking.
-    pest::set_error_detail(true);
     let lay = layout(source);
     let mut errors = lay.errors;
     let mut statements = Vec::new();
@@ -66,7 +64,16 @@ pub fn parse(source: &str) -> Parsed {
                 }
                 errors.extend(b.errors);
             }
-            Err(e) => errors.push(translate(&e, text, span.start)),
+            Err(_) => {
+                // Literal tokens in "expected ..." need pest's attempt tracking, which costs
+                // (allocations per token tried): parse again with it only on an error.
+                pest::set_error_detail(true);
+                let again = VibParser::parse(Rule::statement, text);
+                pest::set_error_detail(false);
+                if let Err(e) = again {
+                    errors.push(translate(&e, text, span.start));
+                }
+            }
         }
     }
     errors.sort_by_key(|e| e.span().start);
