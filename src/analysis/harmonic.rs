@@ -42,6 +42,17 @@ pub struct OneDof {
 }
 
 #[derive(Clone, Debug, PartialEq)]
+pub struct FrictionResponse {
+    pub element: String,
+    /// Equivalent viscous coefficient, N*s/m.
+    pub c_eq: f64,
+    pub deflection: f64,
+    /// Friction force over the input force amplitude.
+    pub ratio: f64,
+    pub converged: bool,
+}
+
+#[derive(Clone, Debug, PartialEq)]
 pub struct ElementResponse {
     pub element: String,
     pub kind: CoordKind,
@@ -55,7 +66,10 @@ pub struct HarmonicResult {
     pub omega: f64,
     /// No `frequency` was given: the inputs' own (single) frequency was used.
     pub own_frequency: bool,
+    /// With one moving support: each coordinate's motion relative to it, X - Y (complex).
+    pub relative: Option<Vec<(f64, f64)>>,
     pub elements: Vec<ElementResponse>,
+    pub friction: Vec<FrictionResponse>,
     pub coordinates: Vec<String>,
     pub kinds: Vec<CoordKind>,
     /// Complex amplitudes (re = in phase with sin(w t), im = with cos(w t)).
@@ -240,6 +254,107 @@ pub fn recover(dynamic: &Dynamic, xk: &[c64]) -> Vec<(f64, f64)> {
     x
 }
 
+/// Coulomb friction under harmonic load, by equivalent viscous damping: each element gets
+/// c_eq = 4 F / (pi w D), D its deflection amplitude (equal energy dissipated per cycle),
+/// found by fixed-point iteration. On one DOF the result is valid only for a force ratio
+/// p = F / F0 below pi/4 (capabilities: X = (F0/k) sqrt(1 - (4p/pi)^2) / |1 - r^2|); beyond
+/// it the block sticks and slips and no steady harmonic motion exists.
+fn coulomb(
+    ctx: &Context,
+    dynamic: &Dynamic,
+    c0: &Mat<f64>,
+    w: f64,
+    fr: &[f64],
+    fi: &[f64],
+    input_amp: f64,
+) -> (Vec<FrictionResponse>, Mat<f64>, Vec<String>) {
+    let a = ctx.assembled;
+    let dirs: Vec<Vec<f64>> = a
+        .frictions
+        .iter()
+        .map(|f| dynamic.project(&f.delta.dense(a.dofs.len())))
+        .collect();
+    let mut notes = Vec::new();
+    let one_dof = dynamic.n() == 1;
+    let mut out = Vec::new();
+    let total_f: f64 = a.frictions.iter().map(|f| f.kinetic).sum();
+    let ratio = if input_amp > 0.0 {
+        total_f / input_amp
+    } else {
+        f64::INFINITY
+    };
+    if one_dof && ratio >= std::f64::consts::FRAC_PI_4 {
+        notes.push(format!(
+            "Coulomb friction: the force ratio F/F0 = {} is not below pi/4 = 0.7854, so the block sticks and slips; the equivalent-damping steady state does not exist (a transient run is the check)",
+            format_sig(ratio, 4)
+        ));
+        for f in &a.frictions {
+            out.push(FrictionResponse {
+                element: f.element.clone(),
+                c_eq: f64::INFINITY,
+                deflection: 0.0,
+                ratio,
+                converged: false,
+            });
+        }
+        return (out, c0.clone(), notes);
+    }
+    let n = dynamic.n();
+    let mut ceq = vec![0.0; a.frictions.len()];
+    let mut c = c0.clone();
+    let mut converged = false;
+    let mut defl = vec![0.0; a.frictions.len()];
+    for _ in 0..500 {
+        let (x, _) = solve_at(dynamic, &c, w, fr, fi);
+        let mut change = 0.0f64;
+        for (j, f) in a.frictions.iter().enumerate() {
+            let d = &dirs[j];
+            let re: f64 = (0..n).map(|i| d[i] * x[i].re).sum();
+            let im: f64 = (0..n).map(|i| d[i] * x[i].im).sum();
+            let amp = re.hypot(im);
+            defl[j] = amp;
+            let target = if amp > 0.0 {
+                4.0 * f.kinetic / (std::f64::consts::PI * w * amp)
+            } else {
+                1e12
+            };
+            // Relaxed update: the plain fixed point can oscillate near the limit.
+            let next = 0.5 * ceq[j] + 0.5 * target;
+            change = change.max((next - ceq[j]).abs() / next.abs().max(1e-300));
+            ceq[j] = next;
+        }
+        c = c0.clone();
+        for (j, d) in dirs.iter().enumerate() {
+            for p in 0..n {
+                for q in 0..n {
+                    c[(p, q)] += ceq[j] * d[p] * d[q];
+                }
+            }
+        }
+        if change < 1e-12 {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        notes.push("Coulomb friction: the equivalent-damping iteration did not converge".into());
+    }
+    for (j, f) in a.frictions.iter().enumerate() {
+        out.push(FrictionResponse {
+            element: f.element.clone(),
+            c_eq: ceq[j],
+            deflection: defl[j],
+            ratio: if input_amp > 0.0 {
+                f.kinetic / input_amp
+            } else {
+                f64::INFINITY
+            },
+            converged,
+        });
+    }
+    (out, c, notes)
+}
+
 /// The steady state at one frequency w.
 pub fn single(
     ctx: &Context,
@@ -309,13 +424,48 @@ pub fn single(
     let fkr = dynamic.project(&fr);
     let fki = dynamic.project(&fi);
 
-    let c = total_damping(ctx, def, dynamic)?;
-    let (xk, resid) = solve_at(dynamic, &c, w, &fkr, &fki);
+    let mut c = total_damping(ctx, def, dynamic)?;
     let mut untrusted = Vec::new();
+    let friction = if a.frictions.is_empty() {
+        Vec::new()
+    } else {
+        let input_amp = fkr
+            .iter()
+            .zip(&fki)
+            .map(|(r, i)| r.hypot(*i))
+            .fold(0.0f64, f64::max);
+        let (f, c_eq, notes) = coulomb(ctx, dynamic, &c, w, &fkr, &fki, input_amp);
+        c = c_eq;
+        untrusted.extend(notes);
+        f
+    };
+    let (xk, resid) = solve_at(dynamic, &c, w, &fkr, &fki);
     if resid > 1e-8 || xk.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
         untrusted.push(singular_note(w, resid));
     }
     let x = recover(dynamic, &xk);
+    // Base motion: the motion relative to the one moving support, for coordinates of its kind.
+    let moving: Vec<(usize, (f64, f64))> = a
+        .supports
+        .iter()
+        .enumerate()
+        .filter_map(|(i, s)| s.signal.signal.phasor_at(w).map(|y| (i, y)))
+        .collect();
+    let relative = match moving.as_slice() {
+        [(i, (yr, yi))] => Some(
+            x.iter()
+                .zip(&a.dofs)
+                .map(|((xr, xi), d)| {
+                    if d.kind == a.supports[*i].kind {
+                        (xr - yr, xi - yi)
+                    } else {
+                        (*xr, *xi)
+                    }
+                })
+                .collect(),
+        ),
+        _ => None,
+    };
     // Each spring's and damper's deflection and force: (k + i w c)(delta . x + s Y).
     let mut elements = Vec::new();
     for (links, is_spring) in [(&a.springs, true), (&a.dampers, false)] {
@@ -412,6 +562,11 @@ pub fn single(
         for d in &a.dampers {
             tie(0.0, d.value * w, &d.delta);
         }
+        for (f, fr) in a.frictions.iter().zip(&friction) {
+            if fr.c_eq.is_finite() {
+                tie(0.0, fr.c_eq * w, &f.delta);
+            }
+        }
         if let Some(md) = &a.modal_damping {
             let z = match &md.zeta {
                 crate::eval::ZetaSpec::All(z) => *z,
@@ -456,7 +611,9 @@ pub fn single(
     let r = HarmonicResult {
         omega: w,
         own_frequency: false,
+        relative,
         elements,
+        friction,
         coordinates: a.dofs.iter().map(|d| d.name.clone()).collect(),
         kinds: a.dofs.iter().map(|d| d.kind).collect(),
         x,
@@ -575,6 +732,32 @@ pub fn quantities(r: &HarmonicResult) -> Quantities {
             q.push("isolation", Node::value(1.0 - tr, Dim::NONE));
         }
     }
+    if let Some(rel) = &r.relative {
+        let amps: Vec<f64> = rel.iter().map(|(a, b)| a.hypot(*b)).collect();
+        q.push(
+            "relative",
+            Node::labelled_values(&r.coordinates, &amps, &dims),
+        );
+        q.push(
+            "relative_velocity",
+            Node::labelled_values(
+                &r.coordinates,
+                &amps.iter().map(|a| a * r.omega).collect::<Vec<_>>(),
+                &vdims,
+            ),
+        );
+        q.push(
+            "relative_acceleration",
+            Node::labelled_values(
+                &r.coordinates,
+                &amps
+                    .iter()
+                    .map(|a| a * r.omega * r.omega)
+                    .collect::<Vec<_>>(),
+                &adims,
+            ),
+        );
+    }
     let names: Vec<String> = r.elements.iter().map(|e| e.element.clone()).collect();
     let ddims: Vec<Dim> = r.elements.iter().map(|e| e.kind.dim()).collect();
     let fdims: Vec<Dim> = r
@@ -610,6 +793,25 @@ pub fn quantities(r: &HarmonicResult) -> Quantities {
             &fdims,
         ),
     );
+    if !r.friction.is_empty() {
+        let names: Vec<String> = r.friction.iter().map(|f| f.element.clone()).collect();
+        q.push(
+            "friction_damping",
+            Node::labelled_values(
+                &names,
+                &r.friction.iter().map(|f| f.c_eq).collect::<Vec<_>>(),
+                &vec![Dim::new(1, 0, -1, 0); names.len()],
+            ),
+        );
+        q.push(
+            "friction_ratio",
+            Node::labelled_values(
+                &names,
+                &r.friction.iter().map(|f| f.ratio).collect::<Vec<_>>(),
+                &vec![Dim::NONE; names.len()],
+            ),
+        );
+    }
     if !r.times.is_empty() {
         let rows: Vec<Node> = r
             .times

@@ -138,7 +138,13 @@ pub fn run_all(ctx: &Context) -> Outcome {
     let mut runs = Vec::new();
     let mut errors = Vec::new();
     let kinds_count = |k: AnalysisKind| ctx.program.analyses.iter().filter(|a| a.kind == k).count();
-    if ctx.assembled.has_friction && !ctx.program.analyses.is_empty() {
+    // Harmonic response takes friction in as equivalent damping; the others leave it out.
+    let ignoring = ctx
+        .program
+        .analyses
+        .iter()
+        .any(|a| a.kind != AnalysisKind::Harmonic);
+    if ctx.assembled.has_friction && ignoring {
         for (name, span) in &ctx.assembled.friction_names {
             ctx.warn(AnalysisWarning::FrictionIgnored {
                 span: *span,

@@ -134,6 +134,17 @@ pub struct LoadR {
     pub port: String,
 }
 
+/// A Coulomb friction element on the reduced coordinates.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FrictionR {
+    pub element: String,
+    pub span: Span,
+    pub delta: RLin,
+    pub kinetic: f64,
+    pub static_force: f64,
+    pub normal_note: Option<String>,
+}
+
 /// Support motion y(t) enters as F = k_col y + c_col y'.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SupportR {
@@ -197,6 +208,7 @@ pub struct Assembled {
     pub rayleigh: Option<RayleighDef>,
     pub has_friction: bool,
     pub friction_names: Vec<(String, Span)>,
+    pub frictions: Vec<FrictionR>,
     pub initial: Vec<(Dof, f64, f64)>,
 }
 
@@ -364,6 +376,18 @@ pub fn assemble(
             }
         })
         .collect();
+    let frictions = model
+        .frictions
+        .iter()
+        .map(|f| FrictionR {
+            element: f.name.clone(),
+            span: f.span,
+            delta: reduce(&f.delta),
+            kinetic: f.kinetic,
+            static_force: f.static_force,
+            normal_note: f.normal_note.clone(),
+        })
+        .collect();
     let targets = model
         .targets
         .iter()
@@ -403,6 +427,7 @@ pub fn assemble(
         modal_damping: modal_damping.cloned(),
         rayleigh: rayleigh.cloned(),
         has_friction: !model.frictions.is_empty(),
+        frictions,
         friction_names: model
             .frictions
             .iter()

@@ -188,6 +188,11 @@ pub struct Friction {
     pub name: String,
     pub span: Span,
     pub delta: Lin,
+    /// Kinetic friction force (N), and the static one (N): mu N, mu_s N, or a given force.
+    pub kinetic: f64,
+    pub static_force: f64,
+    /// How the normal force was found, for reports (e.g. "weight of m = 98.1 N").
+    pub normal_note: Option<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -307,6 +312,8 @@ struct Builder<'p> {
     errors: Vec<ModelError>,
     warnings: Vec<ModelWarning>,
     node_kinds: HashMap<CoordId, CoordKind>,
+    /// Friction elements waiting for the weight of their mass as the normal force.
+    pending_normal: Vec<usize>,
 }
 
 type R<T> = Result<T, ()>;
@@ -336,10 +343,12 @@ pub fn build(program: &Program) -> Built {
         errors: Vec::new(),
         warnings: Vec::new(),
         node_kinds: HashMap::new(),
+        pending_normal: Vec::new(),
     };
     b.bodies();
     b.infer_node_kinds();
     b.connections();
+    b.friction_normals();
     b.constraints();
     b.gravity();
     b.initials();
@@ -1195,7 +1204,7 @@ impl Builder<'_> {
                             });
                         }
                         _ => {
-                            if self.friction_params(e).is_ok() {
+                            if let Ok((kinetic, static_force, normal)) = self.friction_params(e) {
                                 if let Some(last) = self.model.edges.last_mut() {
                                     last.label = format!("{name} (friction)");
                                 }
@@ -1203,7 +1212,13 @@ impl Builder<'_> {
                                     name: name.clone(),
                                     span: e.name.span,
                                     delta,
+                                    kinetic,
+                                    static_force,
+                                    normal_note: None,
                                 });
+                                if normal.is_none() {
+                                    self.pending_normal.push(self.model.frictions.len() - 1);
+                                }
                             }
                         }
                     }
@@ -1447,18 +1462,27 @@ impl Builder<'_> {
         });
     }
 
-    fn friction_params(&mut self, e: &ElementDef) -> R<()> {
+    /// (kinetic, static, normal given): a `force`, or `mu` (and `static`) times `normal`.
+    /// Without `normal`, the coefficients are kept per newton and the weight of the mass
+    /// the element touches is applied once the masses are known (`friction_normals`).
+    fn friction_params(&mut self, e: &ElementDef) -> R<(f64, f64, Option<f64>)> {
         match (e.param("force"), e.param("mu")) {
             (Some(f), None) => {
-                self.bind(f, Dim::FORCE, "a friction force")?;
+                let f = self.bind(f, Dim::FORCE, "a friction force")?;
+                Ok((f.abs(), f.abs(), Some(f.abs())))
             }
             (None, Some(mu)) => {
-                self.bind(mu, Dim::NONE, "a friction coefficient")?;
-                if let Some(s) = e.param("static") {
-                    self.bind(s, Dim::NONE, "a static friction coefficient")?;
-                }
-                if let Some(n) = e.param("normal") {
-                    self.bind(n, Dim::FORCE, "a normal force")?;
+                let mu = self.bind(mu, Dim::NONE, "a friction coefficient")?;
+                let mu_s = match e.param("static") {
+                    Some(s) => self.bind(s, Dim::NONE, "a static friction coefficient")?,
+                    None => mu,
+                };
+                match e.param("normal") {
+                    Some(n) => {
+                        let n = self.bind(n, Dim::FORCE, "a normal force")?;
+                        Ok((mu * n, mu_s * n, Some(n)))
+                    }
+                    None => Ok((mu, mu_s, None)),
                 }
             }
             _ => {
@@ -1468,10 +1492,50 @@ impl Builder<'_> {
                     label: "one of them".into(),
                     help: Some("e.g. `friction f { mu = 0.1 } between ground and m` or `{ force = 9.81 N }`".into()),
                 });
-                return Err(());
+                Err(())
             }
         }
-        Ok(())
+    }
+
+    /// `normal` defaults to the weight of the one mass a friction element touches.
+    fn friction_normals(&mut self) {
+        for i in std::mem::take(&mut self.pending_normal) {
+            let f = &self.model.frictions[i];
+            let coords: Vec<CoordId> = f.delta.terms.iter().map(|(c, _)| *c).collect();
+            let masses: Vec<(String, f64)> = self
+                .model
+                .inertias
+                .iter()
+                .filter(|s| {
+                    s.kind == CoordKind::Translation
+                        && s.lin.terms.len() == 1
+                        && coords.contains(&s.lin.terms[0].0)
+                })
+                .map(|s| (s.element.clone(), s.value))
+                .collect();
+            match masses.as_slice() {
+                [(name, m)] => {
+                    let n = m * self.model.g;
+                    let f = &mut self.model.frictions[i];
+                    f.kinetic *= n;
+                    f.static_force *= n;
+                    f.normal_note = Some(format!(
+                        "normal force = weight of {name} = {} (g = {})",
+                        format_quantity(Quantity::new(n, Dim::FORCE)),
+                        format_quantity(Quantity::new(self.model.g, Dim::new(0, 1, -2, 0)))
+                    ));
+                }
+                _ => {
+                    let (name, span) = (f.name.clone(), f.span);
+                    self.errors.push(ModelError::Missing {
+                        span,
+                        message: format!("friction `{name}` touches {} masses: its normal force is not the weight of one", masses.len()),
+                        label: "no `normal`".into(),
+                        help: Some(format!("give it: `friction {name} {{ mu = ..., normal = 100 N }}`")),
+                    });
+                }
+            }
+        }
     }
 
     fn single_coord(&mut self, p: &PortRef, what: &str) -> R<CoordId> {

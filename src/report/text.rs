@@ -524,6 +524,16 @@ fn harmonic(s: &mut String, r: &HarmonicResult) {
     }
     s.push_str(&t.render("  "));
     let _ = writeln!(s, "  x(t) = amplitude sin(w t - lag); in phase and quadrature are the sin(w t) and cos(w t) parts");
+    for f in &r.friction {
+        let _ = writeln!(
+            s,
+            "  friction {}: equivalent viscous damping c_eq = 4 F / (pi w X) = {} (force ratio F/F0 = {}, valid below pi/4 = 0.7854){}",
+            f.element,
+            if f.c_eq.is_finite() { q(f.c_eq, Dim::new(1, 0, -1, 0)) } else { "-".into() },
+            num(f.ratio),
+            if f.converged { "" } else { "; NOT converged" }
+        );
+    }
     if let Some(o) = &r.one_dof {
         let _ = writeln!(
             s,
