@@ -574,7 +574,16 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     }
     omegas.sort_by(|a, b| a.total_cmp(b));
     omegas.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * a.abs().max(1.0));
-    let h: Vec<c64> = omegas.iter().map(|&w| hq(w)).collect();
+    let mut progress = crate::progress::Progress::new("frf", omegas.len());
+    let h: Vec<c64> = omegas
+        .iter()
+        .enumerate()
+        .map(|(i, &w)| {
+            progress.tick(i);
+            hq(w)
+        })
+        .collect();
+    drop(progress);
 
     // Peaks: local maxima of |H|, refined by golden-section search, with half-power points.
     let mag = |w: f64| hq(w).norm();

@@ -109,6 +109,18 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 }
                 put(format!("{stem}.csv"), s)?;
             }
+            Output::Harmonic(h) if h.one_dof.is_some() => {
+                let mut s = String::from("quantity,value,unit\n");
+                for (name, node) in &run.quantities.0 {
+                    flatten(&mut s, name, node);
+                }
+                put(format!("{stem}.csv"), s)?;
+                if let Some(o) = &h.one_dof {
+                    for (name, plot) in response_curves(o.r, o.zeta) {
+                        put(format!("{stem}-{name}.svg"), svg::render(&plot))?;
+                    }
+                }
+            }
             Output::Equivalent(_) | Output::Harmonic(_) | Output::Superposed(_) => {
                 let mut s = String::from("quantity,value,unit\n");
                 for (name, node) in &run.quantities.0 {
@@ -192,6 +204,68 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
         }
     }
     Ok(written)
+}
+
+/// M(r, zeta), Lambda(r, zeta) and T(r, zeta) for a family of damping ratios and the
+/// model's own, with the operating r marked (capabilities §0).
+fn response_curves(r_op: f64, zeta: f64) -> Vec<(&'static str, Plot)> {
+    let mut zetas = vec![0.05, 0.1, 0.2, 0.5, 1.0];
+    if !zetas.iter().any(|z| (z - zeta).abs() < 1e-9) {
+        zetas.insert(0, zeta);
+    }
+    let rmax = (r_op * 1.5).clamp(3.0, 10.0);
+    let rs: Vec<f64> = (0..=600).map(|i| rmax * i as f64 / 600.0).collect();
+    let m = |r: f64, z: f64| 1.0 / ((1.0 - r * r).powi(2) + (2.0 * z * r).powi(2)).sqrt();
+    let curves: [(&'static str, &'static str, Box<dyn Fn(f64, f64) -> f64>); 3] = [
+        (
+            "M",
+            "magnification M = 1/sqrt((1-r^2)^2 + (2 zeta r)^2)",
+            Box::new(m),
+        ),
+        (
+            "Lambda",
+            "Lambda = r^2 M (unbalance, relative base motion)",
+            Box::new(move |r, z| r * r * m(r, z)),
+        ),
+        (
+            "T",
+            "transmissibility T = sqrt(1 + (2 zeta r)^2) M",
+            Box::new(move |r, z| (1.0 + (2.0 * z * r).powi(2)).sqrt() * m(r, z)),
+        ),
+    ];
+    curves
+        .into_iter()
+        .map(|(name, title, f)| {
+            let series = zetas
+                .iter()
+                .map(|&z| Series {
+                    name: format!(
+                        "zeta = {}{}",
+                        crate::units::format_sig(z, 3),
+                        if (z - zeta).abs() < 1e-9 {
+                            " (model)"
+                        } else {
+                            ""
+                        }
+                    ),
+                    // Cap the undamped peak so the axis stays readable.
+                    points: rs.iter().map(|&r| (r, f(r, z).min(50.0))).collect(),
+                })
+                .collect();
+            (
+                name,
+                Plot {
+                    title: title.to_string(),
+                    x_label: "r = w / w_n".into(),
+                    y_label: name.into(),
+                    x_scale: Scale::Linear,
+                    y_scale: Scale::Log,
+                    series,
+                    markers: vec![(r_op, format!("r = {}", crate::units::format_sig(r_op, 4)))],
+                },
+            )
+        })
+        .collect()
 }
 
 fn flatten(s: &mut String, prefix: &str, node: &crate::analysis::Node) {
