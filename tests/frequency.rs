@@ -1,7 +1,7 @@
 //! Frequency-domain results against closed forms (capabilities §0, §2.3-2.7) and against
 //! each other (direct vs modal FRF; the superposition's peak against brute-force sampling).
 
-use vib::analysis::{Node, Output};
+use vib::analysis::Node;
 use vib::driver::{run_source, Options, Outcome};
 
 fn run(src: &str) -> Outcome {

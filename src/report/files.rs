@@ -206,6 +206,9 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
     Ok(written)
 }
 
+/// A named response function of (r, zeta) with its title.
+type Curve = (&'static str, &'static str, Box<dyn Fn(f64, f64) -> f64>);
+
 /// M(r, zeta), Lambda(r, zeta) and T(r, zeta) for a family of damping ratios and the
 /// model's own, with the operating r marked (capabilities §0).
 fn response_curves(r_op: f64, zeta: f64) -> Vec<(&'static str, Plot)> {
@@ -216,7 +219,7 @@ fn response_curves(r_op: f64, zeta: f64) -> Vec<(&'static str, Plot)> {
     let rmax = (r_op * 1.5).clamp(3.0, 10.0);
     let rs: Vec<f64> = (0..=600).map(|i| rmax * i as f64 / 600.0).collect();
     let m = |r: f64, z: f64| 1.0 / ((1.0 - r * r).powi(2) + (2.0 * z * r).powi(2)).sqrt();
-    let curves: [(&'static str, &'static str, Box<dyn Fn(f64, f64) -> f64>); 3] = [
+    let curves: [Curve; 3] = [
         (
             "M",
             "magnification M = 1/sqrt((1-r^2)^2 + (2 zeta r)^2)",
