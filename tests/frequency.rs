@@ -150,9 +150,8 @@ fn truncated_modal_frf_converges_to_the_direct_one() {
 #[test]
 fn base_motion_transmissibility_and_relative_deflection() {
     let out = run(
-        &"mass m = 2 kg\nspring k = 800 N/m between y and m\ndamper c = 4 N*s/m between y and m\n\
-         support y = harmonic(amplitude = 1 mm, frequency = 30 rad/s)\nanalysis harmonic\n"
-            .to_string(),
+        "mass m = 2 kg\nspring k = 800 N/m between y and m\ndamper c = 4 N*s/m between y and m\n\
+         support y = harmonic(amplitude = 1 mm, frequency = 30 rad/s)\nanalysis harmonic\n",
     );
     let (r, z): (f64, f64) = (1.5, 0.05);
     let t = (1.0 + (2.0 * z * r).powi(2)).sqrt() * m_factor(r, z);
