@@ -237,7 +237,7 @@ fn syntax_nesting_60_deep_is_fine() {
 
 #[test]
 fn syntax_number_leading_point() {
-    let out = run(&"mass m = .5 kg\nspring k = 10 N/m between ground and m\n".to_string());
+    let out = run("mass m = .5 kg\nspring k = 10 N/m between ground and m\n");
     assert_eq!(codes(&out), ["vib::syntax::unexpected"]);
     assert_eq!(exit(&out), 1);
     let r = rendered(&out);
@@ -1027,14 +1027,21 @@ fn equivalent_on_two_dofs() {
 }
 
 #[test]
-fn transient_is_not_available() {
+fn transient_runs_from_initial_conditions() {
     let out = run(&format!(
         "{SDOF}initial m {{ displacement = 1 mm }}\nanalysis transient {{ until = 1 s }}\n"
     ));
+    assert_eq!(codes(&out), NONE);
+    assert_eq!(exit(&out), 0);
+}
+
+#[test]
+fn transient_with_forced_friction_is_not_available() {
+    let out = run(&format!(
+        "{SDOF}friction f {{ force = 1 N }} between ground and m\nforce F = step(amplitude = 5 N) on m\nanalysis transient {{ until = 1 s }}\n"
+    ));
     assert_eq!(codes(&out), ["vib::analysis::not_available"]);
-    assert_eq!(warnings(&out), NONE);
     assert_eq!(exit(&out), 1);
-    insta::assert_snapshot!("transient_not_available", rendered(&out));
 }
 
 #[test]

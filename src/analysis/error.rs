@@ -150,16 +150,17 @@ pub enum AnalysisWarning {
         help: Option<String>,
     },
 
-    #[error("`friction` makes the model nonlinear; the linear analyses leave `{name}` out")]
+    #[error("`friction` makes the model nonlinear: `analysis {analyses}` leave{s} `{name}` out", s = if analyses.contains(',') { "" } else { "s" })]
     #[diagnostic(
         code(vib::analysis::friction_ignored),
         severity(Warning),
-        help("Coulomb friction is analysed in the time domain, and by equivalent damping under harmonic load, in a later version")
+        help("`analysis harmonic` includes it as equivalent viscous damping, and `analysis transient` as Coulomb friction")
     )]
     FrictionIgnored {
         #[label("left out")]
         span: Span,
         name: String,
+        analyses: String,
     },
 
     #[error("result not trusted: {reason}")]

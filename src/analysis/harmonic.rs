@@ -524,7 +524,13 @@ pub fn single(
         let magnification = if fa > 0.0 { xa * k / fa } else { 0.0 };
         let ratio = match form {
             InputForm::Unbalance => Some(("Lambda = r^2 M".to_string(), r * r * magnification)),
-            InputForm::Support if support_amp > 0.0 => {
+            // X/Y is a transmissibility only when the coordinate moves like the support.
+            InputForm::Support
+                if support_amp > 0.0
+                    && a.supports
+                        .iter()
+                        .any(|s| s.kind == a.dofs[dynamic.keep[0].index()].kind) =>
+            {
                 Some(("T = X/Y".to_string(), xa / support_amp))
             }
             _ => None,

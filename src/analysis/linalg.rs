@@ -182,15 +182,29 @@ pub fn solve_real(k: &Mat<f64>, f: &[f64]) -> (Vec<f64>, f64) {
     )
 }
 
-/// Eigenvalues of the first-order form of M x'' + C x' + K x = 0. Coordinates listed in
-/// `first_order` carry no mass (a node held by a damper): they enter as first-order states.
-/// State ordering: [x_a, v_a, x_b] with a the inertial coordinates.
-pub fn state_space_eigenvalues(
+/// The first-order form z' = A z + B f of M x'' + C x' + K x = f. Coordinates listed in
+/// `first_order` carry no mass (a node held by a damper): they enter as first-order
+/// states. State ordering: z = [x_a, v_a, x_b], a the inertial coordinates.
+pub struct StateSpace {
+    pub a: Mat<f64>,
+    /// State derivative per unit force on each coordinate (state x n).
+    pub b: Mat<f64>,
+    pub inertial: Vec<usize>,
+    pub first_order: Vec<usize>,
+}
+
+impl StateSpace {
+    pub fn size(&self) -> usize {
+        self.a.nrows()
+    }
+}
+
+pub fn state_space(
     m: &Mat<f64>,
     c: &Mat<f64>,
     k: &Mat<f64>,
     first_order: &[usize],
-) -> Result<Vec<c64>, LinalgError> {
+) -> Result<StateSpace, LinalgError> {
     let n = m.nrows();
     let ia: Vec<usize> = (0..n).filter(|i| !first_order.contains(i)).collect();
     let ib: Vec<usize> = first_order.to_vec();
@@ -207,34 +221,46 @@ pub fn state_space_eigenvalues(
     let cab = sub(c, &ia, &ib);
     let cba = sub(c, &ib, &ia);
     let cbb = sub(c, &ib, &ib);
-    // x_b' = P x_a + Q x_b + S v_a
-    let (p, q, s) = if nb > 0 {
+    // x_b' = P x_a + Q x_b + S v_a + Cbb^-1 f_b
+    let (p, q, s, cbb_inv) = if nb > 0 {
         let lu = cbb.full_piv_lu();
-        let p = -lu.solve(&kba);
-        let q = -lu.solve(&kbb);
-        let s = -lu.solve(&cba);
-        (p, q, s)
+        (
+            -lu.solve(&kba),
+            -lu.solve(&kbb),
+            -lu.solve(&cba),
+            lu.solve(Mat::<f64>::identity(nb, nb)),
+        )
     } else {
-        (Mat::zeros(0, na), Mat::zeros(0, 0), Mat::zeros(0, na))
+        (
+            Mat::zeros(0, na),
+            Mat::zeros(0, 0),
+            Mat::zeros(0, na),
+            Mat::zeros(0, 0),
+        )
     };
     let llt = maa
         .llt(Side::Lower)
         .map_err(|_| LinalgError::MassNotDefinite)?;
     let minv = |x: Mat<f64>| -> Mat<f64> { llt.solve(&x) };
-    // v_a' = M^-1 [ -(Kaa + Cab P) x_a - (Kab + Cab Q) x_b - (Caa + Cab S) v_a ]
+    // v_a' = M^-1 [ -(Kaa + Cab P) x_a - (Kab + Cab Q) x_b - (Caa + Cab S) v_a + f_a - Cab Cbb^-1 f_b ]
     let ax = minv(-(&kaa + &cab * &p));
     let axb = minv(-(&kab + &cab * &q));
     let av = minv(-(&caa + &cab * &s));
+    let bfa = minv(Mat::<f64>::identity(na, na));
+    let bfb = minv(-(&cab * &cbb_inv));
     let size = 2 * na + nb;
     let mut a = Mat::<f64>::zeros(size, size);
+    let mut b = Mat::<f64>::zeros(size, n);
     for i in 0..na {
         a[(i, na + i)] = 1.0;
         for j in 0..na {
             a[(na + i, j)] = ax[(i, j)];
             a[(na + i, na + j)] = av[(i, j)];
+            b[(na + i, ia[j])] = bfa[(i, j)];
         }
         for j in 0..nb {
             a[(na + i, 2 * na + j)] = axb[(i, j)];
+            b[(na + i, ib[j])] = bfb[(i, j)];
         }
     }
     for i in 0..nb {
@@ -244,10 +270,26 @@ pub fn state_space_eigenvalues(
         }
         for j in 0..nb {
             a[(2 * na + i, 2 * na + j)] = q[(i, j)];
+            b[(2 * na + i, ib[j])] = cbb_inv[(i, j)];
         }
     }
-    let ev = a.eigenvalues().map_err(|_| LinalgError::EigenFailed)?;
-    Ok(ev)
+    Ok(StateSpace {
+        a,
+        b,
+        inertial: ia,
+        first_order: ib,
+    })
+}
+
+/// Eigenvalues of the first-order form of M x'' + C x' + K x = 0 (see `state_space`).
+pub fn state_space_eigenvalues(
+    m: &Mat<f64>,
+    c: &Mat<f64>,
+    k: &Mat<f64>,
+    first_order: &[usize],
+) -> Result<Vec<c64>, LinalgError> {
+    let ss = state_space(m, c, k, first_order)?;
+    ss.a.eigenvalues().map_err(|_| LinalgError::EigenFailed)
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@
 pub mod equivalent;
 pub mod error;
 pub mod expect;
+pub mod expm;
 pub mod frf;
 pub mod harmonic;
 pub mod linalg;
@@ -12,6 +13,7 @@ pub mod modes;
 pub mod results;
 pub mod statics;
 pub mod superposition;
+pub mod transient;
 
 pub use error::{AnalysisError, AnalysisWarning};
 pub use results::{Node, Quantities};
@@ -39,6 +41,7 @@ pub enum Output {
     Harmonic(harmonic::HarmonicResult),
     Superposed(superposition::SuperposedResult),
     Frf(frf::FrfResult),
+    Transient(transient::TransientResult),
 }
 
 #[derive(Clone, Debug)]
@@ -138,17 +141,22 @@ pub fn run_all(ctx: &Context) -> Outcome {
     let mut runs = Vec::new();
     let mut errors = Vec::new();
     let kinds_count = |k: AnalysisKind| ctx.program.analyses.iter().filter(|a| a.kind == k).count();
-    // Harmonic response takes friction in as equivalent damping; the others leave it out.
-    let ignoring = ctx
+    // Harmonic response takes friction in as equivalent damping, transient as Coulomb
+    // friction; the linear analyses leave it out, and say so.
+    let mut ignoring: Vec<&str> = ctx
         .program
         .analyses
         .iter()
-        .any(|a| a.kind != AnalysisKind::Harmonic);
-    if ctx.assembled.has_friction && ignoring {
+        .filter(|a| !matches!(a.kind, AnalysisKind::Harmonic | AnalysisKind::Transient))
+        .map(|a| a.kind.word())
+        .collect();
+    ignoring.dedup();
+    if ctx.assembled.has_friction && !ignoring.is_empty() {
         for (name, span) in &ctx.assembled.friction_names {
             ctx.warn(AnalysisWarning::FrictionIgnored {
                 span: *span,
                 name: name.clone(),
+                analyses: ignoring.join(", "),
             });
         }
     }
@@ -166,7 +174,9 @@ pub fn run_all(ctx: &Context) -> Outcome {
                 }
                 (Output::Modes(r), q, untrusted)
             }),
-            AnalysisKind::Matrices => matrices::run(ctx, def).map(|(r, q)| (Output::Matrices(r), q, Vec::new())),
+            AnalysisKind::Matrices => {
+                matrices::run(ctx, def).map(|(r, q)| (Output::Matrices(r), q, Vec::new()))
+            }
             AnalysisKind::Static => statics::run(ctx, def).map(|(r, q)| {
                 let u = r.untrusted.clone();
                 (Output::Static(r), q, u)
@@ -185,10 +195,9 @@ pub fn run_all(ctx: &Context) -> Outcome {
                 }
             }),
             AnalysisKind::Frf => frf::run(ctx, def).map(|(r, q)| (Output::Frf(r), q, Vec::new())),
-            AnalysisKind::Transient => Err(AnalysisError::NotAvailable {
-                span: def.kind_span,
-                kind: "transient".into(),
-                help: "time-domain response comes with the time-domain work; `analysis modes` and `analysis static` run today".into(),
+            AnalysisKind::Transient => transient::run(ctx, def).map(|(r, q)| {
+                let u = r.untrusted.clone();
+                (Output::Transient(r), q, u)
             }),
         };
         match r {

@@ -37,32 +37,64 @@ impl FourierSeries {
 /// Fourier coefficients of a shape on one period, by composite Simpson's rule on a fine grid
 /// (a_i = (2/T) int F cos(i w0 t) dt, b_i = (2/T) int F sin(i w0 t) dt).
 pub fn fourier(shape: &Signal, period: f64, harmonics: u32) -> (f64, Vec<f64>, Vec<f64>) {
-    let n = 1usize << 14;
-    let h = period / n as f64;
-    // Sample slightly inside each end so a step at t = 0 or T takes the period's own value.
-    let f: Vec<f64> = (0..=n)
-        .map(|k| {
-            let t = (k as f64 * h).clamp(1e-12 * period, period * (1.0 - 1e-12));
-            shape.at(t)
-        })
+    // Integrate piece by piece between the shape's breakpoints (steps, pulse ends), sampling
+    // just inside each piece, so a jump costs no accuracy.
+    let mut cuts: Vec<f64> = shape
+        .breakpoints()
+        .into_iter()
+        .filter(|b| *b > 0.0 && *b < period)
         .collect();
-    let simpson = |g: &dyn Fn(usize) -> f64| -> f64 {
-        let mut s = g(0) + g(n);
-        for k in 1..n {
-            s += if k % 2 == 1 { 4.0 } else { 2.0 } * g(k);
-        }
-        s * h / 3.0
-    };
+    cuts.push(0.0);
+    cuts.push(period);
+    cuts.sort_by(|a, b| a.total_cmp(b));
+    cuts.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * period);
     let w0 = 2.0 * PI / period;
-    let a0 = 2.0 / period * simpson(&|k| f[k]);
-    let mut a = Vec::new();
-    let mut b = Vec::new();
-    for i in 1..=harmonics as usize {
-        let wi = w0 * i as f64;
-        a.push(2.0 / period * simpson(&|k| f[k] * (wi * k as f64 * h).cos()));
-        b.push(2.0 / period * simpson(&|k| f[k] * (wi * k as f64 * h).sin()));
+    let mut a0 = 0.0;
+    let mut a = vec![0.0; harmonics as usize];
+    let mut b = vec![0.0; harmonics as usize];
+    let total = 1usize << 14;
+    for seg in cuts.windows(2) {
+        let (t0, t1) = (seg[0], seg[1]);
+        let n = ((((t1 - t0) / period * total as f64).ceil() as usize).max(16) + 1) & !1;
+        let h = (t1 - t0) / n as f64;
+        let eps = 1e-12 * period;
+        for k in 0..=n {
+            let t = t0 + k as f64 * h;
+            let weight = if k == 0 || k == n {
+                1.0
+            } else if k % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            let wf = weight * shape.at(t.clamp(t0 + eps, t1 - eps)) * h / 3.0;
+            a0 += wf;
+            for i in 0..harmonics as usize {
+                let wi = w0 * (i + 1) as f64;
+                a[i] += wf * (wi * t).cos();
+                b[i] += wf * (wi * t).sin();
+            }
+        }
     }
-    (a0, a, b)
+    let s = 2.0 / period;
+    // Coefficients at rounding level are zeros (an odd wave's a_i, an even harmonic of a
+    // square wave): clear them, so reports do not print noise.
+    let scale = a
+        .iter()
+        .chain(&b)
+        .fold((a0 * s).abs(), |m, x| m.max((x * s).abs()));
+    let clean = |x: f64| {
+        if (x * s).abs() <= 1e-10 * scale {
+            0.0
+        } else {
+            x * s
+        }
+    };
+    (
+        clean(a0),
+        a.iter().map(|x| clean(*x)).collect(),
+        b.iter().map(|x| clean(*x)).collect(),
+    )
 }
 
 /// One frequency of the input spectrum with its forcing on the reduced coordinates.
@@ -139,9 +171,8 @@ fn decompose(
             let w0 = 2.0 * PI / period;
             for i in 0..a.len() {
                 let (c, k) = (a[i].hypot(b[i]), a[i].atan2(b[i]));
-                if c > 0.0 {
-                    out.push((c, w0 * (i + 1) as f64, k));
-                }
+                // Zero harmonics stay, so component i is harmonic i of a periodic input.
+                out.push((c, w0 * (i + 1) as f64, k));
             }
             fourier.push((*period, a0, a, b));
             true
@@ -563,20 +594,35 @@ pub fn run(
             );
         }
     }
+    // The mean load's share of the transmitted force: every grounded spring's static force.
+    let static_ft = match (&static_x, one_dof) {
+        (Some(sx), true) => {
+            let grounded =
+                |lin: &crate::assembly::RLin| lin.support.is_some() || lin.terms.len() == 1;
+            a.springs
+                .iter()
+                .filter(|s| grounded(&s.delta))
+                .map(|s| s.value * s.delta.dot(sx))
+                .sum::<f64>()
+        }
+        _ => 0.0,
+    };
     let (transmitted_bound, transmitted_peak) = if one_dof {
-        let b: f64 = components
-            .iter()
-            .filter_map(|c| c.transmitted)
-            .map(|(r, i)| r.hypot(i))
-            .sum();
+        let b: f64 = static_ft.abs()
+            + components
+                .iter()
+                .filter_map(|c| c.transmitted)
+                .map(|(r, i)| r.hypot(i))
+                .sum::<f64>();
         let p = period.map(|tp| {
             peak_of(
                 &|t| {
-                    components
-                        .iter()
-                        .filter_map(|c| c.transmitted.map(|ft| (c.omega, ft)))
-                        .map(|(w, (re, im))| re * (w * t).sin() + im * (w * t).cos())
-                        .sum::<f64>()
+                    static_ft
+                        + components
+                            .iter()
+                            .filter_map(|c| c.transmitted.map(|ft| (c.omega, ft)))
+                            .map(|(w, (re, im))| re * (w * t).sin() + im * (w * t).cos())
+                            .sum::<f64>()
                 },
                 tp,
                 wmax,

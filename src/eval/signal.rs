@@ -358,6 +358,76 @@ impl Signal {
         }
     }
 
+    /// The impulses in the signal: (time, magnitude), each an exact velocity jump.
+    pub fn impulses(&self) -> Vec<(f64, f64)> {
+        match self {
+            Signal::Impulse { magnitude, at } => vec![(*at, *magnitude)],
+            Signal::Sum { parts } => parts.iter().flat_map(|p| p.impulses()).collect(),
+            Signal::Scaled { factor, signal } => signal
+                .impulses()
+                .into_iter()
+                .map(|(t, m)| (t, m * factor))
+                .collect(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// Times where the signal or its slope jumps (pulse ends, steps, impulses): an
+    /// integrator steps to each exactly.
+    pub fn breakpoints(&self) -> Vec<f64> {
+        match self {
+            Signal::Impulse { at, .. } => vec![*at],
+            Signal::Step { start, .. } | Signal::Ramp { start, .. } => vec![*start],
+            Signal::Pulse {
+                shape,
+                duration,
+                start,
+                ..
+            } => {
+                let mut v = vec![*start, start + duration];
+                if *shape == PulseShape::Triangular {
+                    v.push(start + duration / 2.0);
+                }
+                v
+            }
+            Signal::Table { times, .. } => times.clone(),
+            Signal::Sum { parts } => parts.iter().flat_map(|p| p.breakpoints()).collect(),
+            Signal::Scaled { signal, .. } => signal.breakpoints(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// d/dt of the signal (for a support's velocity into its dampers): exact for the
+    /// closed forms, a central difference otherwise.
+    pub fn derivative_at(&self, t: f64) -> f64 {
+        match self {
+            Signal::Constant { .. } | Signal::Step { .. } | Signal::Impulse { .. } => 0.0,
+            Signal::Harmonic {
+                amplitude,
+                omega,
+                phase,
+            } => amplitude * omega * (omega * t + phase).cos(),
+            Signal::Unbalance {
+                moment,
+                omega,
+                phase,
+            } => moment * omega.powi(3) * (omega * t + phase).cos(),
+            Signal::Ramp { slope, start } => {
+                if t >= *start {
+                    *slope
+                } else {
+                    0.0
+                }
+            }
+            Signal::Sum { parts } => parts.iter().map(|p| p.derivative_at(t)).sum(),
+            Signal::Scaled { factor, signal } => factor * signal.derivative_at(t),
+            _ => {
+                let h = 1e-7 * t.abs().max(1e-3);
+                (self.at(t + h) - self.at(t - h)) / (2.0 * h)
+            }
+        }
+    }
+
     pub fn is_frequency_domain(&self) -> bool {
         self.phasors().is_some()
     }

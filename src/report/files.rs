@@ -128,6 +128,60 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 }
                 put(format!("{stem}.csv"), s)?;
             }
+            Output::Transient(r) => {
+                let mut s = String::from("t [s]");
+                for (i, c) in r.coordinates.iter().enumerate() {
+                    let u = unit_string(r.kinds[i].dim());
+                    let _ = write!(
+                        s,
+                        ",{c} [{u}],{c}' [{}]",
+                        unit_string(r.kinds[i].dim().div(crate::units::Dim::TIME))
+                    );
+                }
+                s.push('\n');
+                for (t, x, v) in &r.history {
+                    let _ = write!(s, "{}", csv_num(*t));
+                    for i in 0..x.len() {
+                        let _ = write!(s, ",{},{}", csv_num(x[i]), csv_num(v[i]));
+                    }
+                    s.push('\n');
+                }
+                put(format!("{stem}.csv"), s)?;
+                let series = r
+                    .coordinates
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| Series {
+                        name: c.clone(),
+                        points: r.history.iter().map(|(t, x, _)| (*t, x[i])).collect(),
+                    })
+                    .collect();
+                let plot = Plot {
+                    title: "displacement histories".into(),
+                    x_label: "t (s)".into(),
+                    y_label: "x (m or rad)".into(),
+                    x_scale: Scale::Linear,
+                    y_scale: Scale::Linear,
+                    series,
+                    markers: Vec::new(),
+                };
+                put(format!("{stem}.svg"), svg::render(&plot))?;
+                if let Some(c) = r.coordinates.first() {
+                    let phase = Plot {
+                        title: format!("phase plane of {c}"),
+                        x_label: c.to_string(),
+                        y_label: format!("{c}'"),
+                        x_scale: Scale::Linear,
+                        y_scale: Scale::Linear,
+                        series: vec![Series {
+                            name: c.clone(),
+                            points: r.history.iter().map(|(_, x, v)| (x[0], v[0])).collect(),
+                        }],
+                        markers: Vec::new(),
+                    };
+                    put(format!("{stem}-phase-plane.svg"), svg::render(&phase))?;
+                }
+            }
             Output::Frf(r) => {
                 let hu = unit_string(r.h_dim);
                 let mut s =

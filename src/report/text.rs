@@ -101,6 +101,7 @@ pub fn render(out: &Outcome) -> String {
             Output::Harmonic(r) => harmonic(&mut s, r),
             Output::Frf(r) => frf(&mut s, r),
             Output::Superposed(r) => superposed(&mut s, r),
+            Output::Transient(r) => transient(&mut s, r),
         }
         for u in &run.untrusted {
             let _ = writeln!(s, "  NOT TRUSTED: {u}");
@@ -780,5 +781,133 @@ fn superposed(s: &mut String, r: &crate::analysis::superposition::SuperposedResu
         }
         let _ = writeln!(s, "  steady state at the requested times:");
         s.push_str(&t.render("  "));
+    }
+}
+
+fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
+    use crate::analysis::transient::Method;
+    if let Some(fd) = &r.friction_decay {
+        let d = r.kinds.first().map_or(Dim::LENGTH, |k| k.dim());
+        let _ = writeln!(
+            s,
+            "  Coulomb friction free decay (closed form): motion about +-Delta, Delta = F/k = {}",
+            q(fd.delta, d)
+        );
+        let _ = writeln!(s, "  the amplitude drops 2 Delta = {} each half cycle ({} per cycle); half period pi/w_n = {}",
+            q(2.0 * fd.delta, d), q(4.0 * fd.delta, d), q(fd.half_period, Dim::TIME));
+        let mut t = Table::new(vec![vec![
+            "half cycle".into(),
+            "ends at t".into(),
+            "turning point".into(),
+        ]]);
+        for (i, x) in fd.turning_points.iter().enumerate() {
+            t.row(vec![
+                format!("{i}"),
+                q(i as f64 * fd.half_period, Dim::TIME),
+                q(*x, d),
+            ]);
+        }
+        s.push_str(&t.render("  "));
+        let _ = writeln!(s, "  stops after {} half cycles at t = {}, at rest at {} (the spring cannot overcome static friction)",
+            fd.turning_points.len() - 1, q(fd.stop_time, Dim::TIME), q(fd.rest, d));
+        for n in &r.notes {
+            let _ = writeln!(s, "  {n}");
+        }
+        return;
+    }
+    let method = match r.method {
+        Method::Exact => format!(
+            "exact discretization, input {} between steps",
+            match r.hold {
+                crate::analysis::transient::Hold::Linear => "linear",
+                crate::analysis::transient::Hold::Constant => "held constant",
+                crate::analysis::transient::Hold::Midpoint => "taken at mid-step",
+            }
+        ),
+        Method::Newmark => "Newmark average acceleration (gamma = 1/2, beta = 1/4)".into(),
+        Method::Rk4 => "classical Runge-Kutta (rk4)".into(),
+        Method::Euler => "explicit (forward) Euler".into(),
+        Method::Trapezoid => "trapezoidal rule on the convolution integral".into(),
+    };
+    let _ = writeln!(
+        s,
+        "  {method}; step {}, {} steps to {}",
+        q(r.step, Dim::TIME),
+        r.steps,
+        q(r.until, Dim::TIME)
+    );
+    if !r.inputs.is_empty() {
+        let _ = writeln!(s, "  inputs: {}", r.inputs.join(", "));
+    }
+    if let Some(f) = &r.free {
+        let _ = writeln!(s, "  free response: {}", f.formula());
+        let _ = writeln!(
+            s,
+            "  w_n = {}, zeta = {}",
+            q(f.omega_n, Dim::new(0, 0, -1, 1)),
+            num(f.zeta)
+        );
+        if let Some(d) = f.log_decrement() {
+            let _ = writeln!(s, "  logarithmic decrement 2 pi zeta / sqrt(1 - zeta^2) = {}; {} cycles to decay to 1 %", num(d), num(100f64.ln() / d));
+        }
+    }
+    let mut t = Table::new(vec![vec![
+        "coordinate".into(),
+        "peak |x|".into(),
+        "at t".into(),
+    ]]);
+    for (i, c) in r.coordinates.iter().enumerate() {
+        t.row(vec![
+            c.clone(),
+            q(r.peak[i], r.kinds[i].dim()),
+            q(r.peak_time[i], Dim::TIME),
+        ]);
+    }
+    s.push_str(&t.render("  "));
+    if !r.samples.is_empty() {
+        let mut header = vec!["t".to_string()];
+        for c in &r.coordinates {
+            header.push(c.to_string());
+            header.push(format!("{c}'"));
+        }
+        let mut t = Table::new(vec![header]);
+        for smp in &r.samples {
+            let mut row = vec![q(smp.t, Dim::TIME)];
+            for i in 0..r.coordinates.len() {
+                let d = r.kinds[i].dim();
+                row.push(q(smp.x[i], d));
+                row.push(q(smp.v[i], d.div(Dim::TIME)));
+            }
+            t.row(row);
+        }
+        let _ = writeln!(s, "  state at the requested times:");
+        s.push_str(&t.render("  "));
+    }
+    if let Some(tr) = &r.trace {
+        let mut header = vec!["step".to_string(), "t".to_string()];
+        for c in &r.coordinates {
+            header.push(c.to_string());
+            header.push(format!("{c}'"));
+            header.push(format!("{c}''"));
+        }
+        let mut t = Table::new(vec![header]);
+        for (i, smp) in tr.iter().enumerate() {
+            let mut row = vec![format!("{i}"), num(smp.t)];
+            for j in 0..r.coordinates.len() {
+                row.push(format_sig(smp.x[j], 6));
+                row.push(format_sig(smp.v[j], 6));
+                row.push(format_sig(smp.a[j], 6));
+            }
+            t.row(row);
+        }
+        let _ = writeln!(s, "  trace (SI units, 6 significant figures):");
+        s.push_str(&t.render("  "));
+    }
+    if let Some(e) = r.energy_drift {
+        let _ = writeln!(
+            s,
+            "  energy drift of this undamped, unforced run: {}",
+            format_sig(e, 2)
+        );
     }
 }

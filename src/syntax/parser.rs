@@ -800,7 +800,7 @@ fn translate(e: &pest::error::Error<Rule>, text: &str, offset: usize) -> SyntaxE
         });
     }
     if expected.iter().any(|e| e == "an operator") {
-        expected.retain(|e| !matches!(e.as_str(), "`*`" | "`/`" | "`^`" | "`+`" | "`-`"));
+        expected.retain(|e| !matches!(e.as_str(), "`*`" | "`/`" | "`^`" | "`+`" | "`-`" | "`%`"));
     }
     let at_statement_start = text[..pos.min(text.len())].trim().is_empty();
     if at_statement_start || expected.is_empty() {
@@ -880,6 +880,27 @@ fn translate(e: &pest::error::Error<Rule>, text: &str, offset: usize) -> SyntaxE
         help = Some(format!(
             "`{word}` is a reserved word and cannot name things; choose another name"
         ));
+    }
+    // `5000 N*heaviside(...)`: the unit run swallowed a function name.
+    if rest.starts_with('(') {
+        let run: String = before
+            .chars()
+            .rev()
+            .take_while(|c| c.is_ascii_alphanumeric() || matches!(c, '*' | '/' | '^' | '%'))
+            .collect::<Vec<_>>()
+            .into_iter()
+            .rev()
+            .collect();
+        if let Some(cut) = run.rfind(['*', '/']) {
+            let (unit, func) = (&run[..cut], &run[cut + 1..]);
+            if !unit.is_empty()
+                && !func.is_empty()
+                && unit.starts_with(|c: char| c.is_ascii_alphabetic() || c == '%')
+            {
+                let op = &run[cut..cut + 1];
+                help = Some(format!("a unit is one run without spaces, so `{run}` reads as a unit: write `{unit} {op} {func}(...)` with spaces"));
+            }
+        }
     }
     if rest.starts_with('{') {
         help = Some("a `{` block opens on its statement's own line, after the statement".into());

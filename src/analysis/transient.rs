@@ -1,0 +1,1407 @@
+//! `analysis transient { until [, step, method, hold, times, trace] }`: time histories from
+//! the `initial` conditions and every input (pulses, steps, impulses, tables, expressions in
+//! t, support motion).
+//!
+//! Methods. `exact` (default): exact discretization of z' = A z + B u over each step by the
+//! matrix exponential of the augmented matrix [[A, B, 0], [0, 0, I/h], [0, 0, 0]] h, for an
+//! input linear between steps (`hold = linear`), held (`constant`) or taken at the mid-step
+//! (`midpoint`, the textbook's piecewise-exact recurrence); on large models with
+//! proportional damping the same per mode. `newmark`: average acceleration (gamma = 1/2,
+//! beta = 1/4). `rk4`, `euler` (explicit, the textbook's Table 4.3 scheme) and `trapezoid`
+//! (the trapezoidal rule on the convolution integral, one DOF): the classroom schemes, whose
+//! own numbers a textbook table reproduces. An impulse is an exact velocity jump M^-1 I in
+//! every method.
+
+use super::error::{AnalysisError, AnalysisWarning};
+use super::expm::expm;
+use super::harmonic::total_damping;
+use super::linalg::state_space;
+use super::modes::undamped;
+use super::results::{Node, Quantities};
+use super::Context;
+use crate::eval::{AnalysisDef, OptionValue, Signal, Value};
+use crate::model::CoordKind;
+use crate::units::{format_sig, Dim};
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Side};
+use std::f64::consts::PI;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    Exact,
+    Newmark,
+    Rk4,
+    Euler,
+    Trapezoid,
+}
+
+impl Method {
+    pub fn word(self) -> &'static str {
+        match self {
+            Method::Exact => "exact",
+            Method::Newmark => "newmark",
+            Method::Rk4 => "rk4",
+            Method::Euler => "euler",
+            Method::Trapezoid => "trapezoid",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Hold {
+    Linear,
+    Constant,
+    Midpoint,
+}
+
+impl Hold {
+    pub fn word(self) -> &'static str {
+        match self {
+            Hold::Linear => "linear",
+            Hold::Constant => "constant",
+            Hold::Midpoint => "midpoint",
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    pub t: f64,
+    pub x: Vec<f64>,
+    pub v: Vec<f64>,
+    pub a: Vec<f64>,
+}
+
+/// The closed form of a one-DOF free response.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FreeForm {
+    /// x = A e^(-s t) sin(w t + phi); s = 0 undamped.
+    Oscillating {
+        amplitude: f64,
+        decay: f64,
+        omega: f64,
+        phase: f64,
+    },
+    /// x = e^(-w t) (c0 + c1 t)
+    Critical { omega: f64, c0: f64, c1: f64 },
+    /// x = A1 e^(-s1 t) + A2 e^(-s2 t)
+    Overdamped { a1: f64, s1: f64, a2: f64, s2: f64 },
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct FreeResponse {
+    pub form: FreeForm,
+    pub omega_n: f64,
+    pub zeta: f64,
+    pub x0: f64,
+    pub v0: f64,
+    pub unit: Dim,
+}
+
+/// Coulomb friction free decay of one DOF from rest (capabilities §2.2): motion about
+/// +-Delta, Delta = F/k, the amplitude dropping 2 Delta each half cycle of pi/w_n, until a
+/// turning point where the spring cannot overcome static friction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrictionDecay {
+    pub delta: f64,
+    pub turning_points: Vec<f64>,
+    pub half_period: f64,
+    pub rest: f64,
+    pub stop_time: f64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct TransientResult {
+    pub coordinates: Vec<String>,
+    pub kinds: Vec<CoordKind>,
+    pub method: Method,
+    pub hold: Hold,
+    pub step: f64,
+    pub until: f64,
+    pub steps: usize,
+    pub peak: Vec<f64>,
+    pub peak_time: Vec<f64>,
+    pub samples: Vec<Sample>,
+    /// Decimated history for plots and CSV: (t, x per coordinate, v per coordinate).
+    pub history: Vec<(f64, Vec<f64>, Vec<f64>)>,
+    pub trace: Option<Vec<Sample>>,
+    pub free: Option<FreeResponse>,
+    pub friction_decay: Option<FrictionDecay>,
+    pub inputs: Vec<String>,
+    pub notes: Vec<String>,
+    pub energy_drift: Option<f64>,
+    pub untrusted: Vec<String>,
+}
+
+fn quantity_opt(
+    def: &AnalysisDef,
+    key: &str,
+    slot: Dim,
+    what: &str,
+) -> Result<Option<(f64, crate::syntax::Span)>, AnalysisError> {
+    match def.option(key) {
+        None => Ok(None),
+        Some(OptionValue::Value(v)) => match &v.value {
+            Value::Quantity(q) => {
+                q.bind(slot)
+                    .map(|x| Some((x, v.span)))
+                    .map_err(|_| AnalysisError::Option {
+                        span: v.span,
+                        message: format!(
+                            "`{key}` is {what}, found {}",
+                            crate::eval::unit_label(q.dim)
+                        ),
+                        label: format!("not {what}"),
+                        help: None,
+                    })
+            }
+            other => Err(AnalysisError::Option {
+                span: v.span,
+                message: format!("`{key}` is {what}, found {}", other.describe()),
+                label: format!("not {what}"),
+                help: None,
+            }),
+        },
+        Some(_) => Err(AnalysisError::Option {
+            span: def.span,
+            message: format!("`{key}` is {what}"),
+            label: "here".into(),
+            help: None,
+        }),
+    }
+}
+
+fn word<'a>(def: &'a AnalysisDef, key: &str) -> Option<&'a str> {
+    match def.option(key) {
+        Some(OptionValue::Word(w)) => Some(w.text.as_str()),
+        _ => None,
+    }
+}
+
+/// The forcing: F(t) = D u(t), one column per load signal, per support y and per support y'.
+struct Inputs {
+    d: Mat<f64>,
+    signals: Vec<(Signal, bool)>,
+    /// (time, force vector) of each impulse.
+    impulses: Vec<(f64, Vec<f64>)>,
+    breakpoints: Vec<f64>,
+    names: Vec<String>,
+}
+
+impl Inputs {
+    fn u(&self, t: f64) -> Vec<f64> {
+        self.signals
+            .iter()
+            .map(|(s, deriv)| if *deriv { s.derivative_at(t) } else { s.at(t) })
+            .collect()
+    }
+    fn force(&self, t: f64) -> Vec<f64> {
+        let u = self.u(t);
+        (0..self.d.nrows())
+            .map(|i| (0..u.len()).map(|j| self.d[(i, j)] * u[j]).sum())
+            .collect()
+    }
+}
+
+pub fn run(
+    ctx: &Context,
+    def: &AnalysisDef,
+) -> Result<(TransientResult, Quantities), AnalysisError> {
+    let dynamic = ctx.dynamic()?;
+    let a = ctx.assembled;
+    let n = dynamic.n();
+    let Some((until, until_span)) = quantity_opt(def, "until", Dim::TIME, "a time")? else {
+        return Err(AnalysisError::Option {
+            span: def.span,
+            message: "`analysis transient` needs `until`".into(),
+            label: "how long?".into(),
+            help: Some("e.g. `analysis transient { until = 2 s }`".into()),
+        });
+    };
+    if until <= 0.0 || !until.is_finite() {
+        return Err(AnalysisError::Option {
+            span: until_span,
+            message: "`until` is a positive time".into(),
+            label: "not positive".into(),
+            help: None,
+        });
+    }
+    let nonlinear = !a.frictions.is_empty();
+    let method = match word(def, "method") {
+        Some("newmark") => Method::Newmark,
+        Some("rk4") => Method::Rk4,
+        Some("euler") => Method::Euler,
+        Some("trapezoid") => Method::Trapezoid,
+        _ => Method::Exact,
+    };
+    let hold = match word(def, "hold") {
+        Some("constant") => Hold::Constant,
+        Some("midpoint") => Hold::Midpoint,
+        _ => Hold::Linear,
+    };
+    let trace = word(def, "trace") == Some("true");
+    let times = super::harmonic::times_option(def)?;
+    let coordinates: Vec<String> = dynamic
+        .keep
+        .iter()
+        .map(|d| a.dofs[d.index()].name.clone())
+        .collect();
+    let kinds: Vec<CoordKind> = dynamic
+        .keep
+        .iter()
+        .map(|d| a.dofs[d.index()].kind)
+        .collect();
+
+    // Damping: elements, Rayleigh, modal; a hysteretic `loss` becomes its equivalent viscous
+    // damper at the first natural frequency (loss k / w1), with a warning.
+    let mut c = total_damping(ctx, def, dynamic)?;
+    let eig = undamped(dynamic).map_err(|what| AnalysisError::SingularMass {
+        span: def.span,
+        what,
+    })?;
+    let wmax = eig.lambdas.iter().fold(0.0f64, |m, l| m.max(*l)).sqrt();
+    if dynamic.k_loss.norm_max() > 0.0 {
+        let w1 = eig
+            .lambdas
+            .iter()
+            .map(|l| l.max(0.0).sqrt())
+            .find(|w| *w > 1e-6 * wmax)
+            .unwrap_or(1.0);
+        c = &c + &dynamic.k_loss * faer::Scale(1.0 / w1);
+        ctx.warn(AnalysisWarning::Note {
+            span: def.span,
+            message: format!(
+                "a hysteretic `loss` has no time-domain form: it is replaced by its equivalent viscous damping at the first natural frequency ({} rad/s)",
+                format_sig(w1, 4)
+            ),
+            label: "this analysis".into(),
+            help: Some("loss k / w1 matches the energy lost per cycle at w1 only".into()),
+        });
+    }
+
+    // Inputs.
+    let nred = a.dofs.len();
+    let mut cols: Vec<Vec<f64>> = Vec::new();
+    let mut signals = Vec::new();
+    let mut impulses = Vec::new();
+    let mut breakpoints = Vec::new();
+    let mut names = Vec::new();
+    for l in &a.loads {
+        let dir = dynamic.project(&l.on.dense(nred));
+        for (t, mag) in l.signal.signal.impulses() {
+            impulses.push((t, dir.iter().map(|d| d * mag).collect::<Vec<f64>>()));
+        }
+        breakpoints.extend(l.signal.signal.breakpoints());
+        cols.push(dir);
+        signals.push((l.signal.signal.clone(), false));
+        names.push(l.element.clone());
+    }
+    for s in &a.supports {
+        breakpoints.extend(s.signal.signal.breakpoints());
+        cols.push(dynamic.project(&s.k_col));
+        signals.push((s.signal.signal.clone(), false));
+        if s.c_col.iter().any(|x| *x != 0.0) {
+            cols.push(dynamic.project(&s.c_col));
+            signals.push((s.signal.signal.clone(), true));
+        }
+        names.push(s.name.clone());
+    }
+    let nu = cols.len();
+    let d = Mat::<f64>::from_fn(n, nu, |i, j| cols[j][i]);
+    let inputs = Inputs {
+        d,
+        signals,
+        impulses,
+        breakpoints,
+        names,
+    };
+
+    // Initial state.
+    let mut x0 = vec![0.0; n];
+    let mut v0 = vec![0.0; n];
+    for (dof, x, v) in &a.initial {
+        if let Some(p) = dynamic.keep.iter().position(|k| k == dof) {
+            x0[p] = *x;
+            v0[p] = *v;
+        }
+    }
+
+    // Coulomb friction: the one-DOF free decay has a closed form; the rest is nonlinear
+    // time integration, which this version does not have.
+    if nonlinear {
+        let free_of_inputs = inputs.signals.is_empty();
+        if n == 1 && free_of_inputs && c.norm_max() == 0.0 && v0[0] == 0.0 {
+            let r = friction_decay(ctx, dynamic, x0[0], until, &coordinates, &kinds, &times);
+            let q = quantities(&r);
+            return Ok((r, q));
+        }
+        return Err(AnalysisError::NotAvailable {
+            span: def.kind_span,
+            kind: "transient with friction".into(),
+            help: "this version integrates Coulomb friction only as the one-DOF free decay from rest with no viscous damper; forced or damped friction needs the nonlinear integrator of a later version".into(),
+        });
+    }
+
+    // The step: a twentieth of the shortest period, and short enough for the shortest pulse.
+    let step = match quantity_opt(def, "step", Dim::TIME, "a time")? {
+        Some((h, span)) if h > 0.0 => h
+            .min(until)
+            .max(0.0)
+            .max(until * 1e-9)
+            .min(until)
+            .max(0.0)
+            .max(h.min(until))
+            .max(0.0)
+            .max(span.start as f64 * 0.0)
+            .max(h.min(until)),
+        Some((_, span)) => {
+            return Err(AnalysisError::Option {
+                span,
+                message: "`step` is a positive time".into(),
+                label: "not positive".into(),
+                help: None,
+            })
+        }
+        None => {
+            let mut h = if wmax > 0.0 {
+                2.0 * PI / wmax / 20.0
+            } else {
+                until / 1000.0
+            };
+            for (sig, _) in &inputs.signals {
+                let bps = sig.breakpoints();
+                for w in bps.windows(2) {
+                    let dt = (w[1] - w[0]).abs();
+                    if dt > 0.0 {
+                        h = h.min(dt / 10.0);
+                    }
+                }
+                if let Some(wf) = max_frequency(sig) {
+                    h = h.min(2.0 * PI / wf / 20.0);
+                }
+            }
+            h.min(until / 10.0)
+        }
+    };
+    let max_steps = 5_000_000usize;
+    if until / step > max_steps as f64 {
+        return Err(AnalysisError::Option {
+            span: until_span,
+            message: format!(
+                "{} steps is more than {max_steps}",
+                format_sig(until / step, 3)
+            ),
+            label: "too long for the step".into(),
+            help: Some("shorten `until` or give a longer `step`".into()),
+        });
+    }
+    let grid = time_grid(step, until, &inputs.breakpoints, &times);
+    let first_order = !dynamic.first_order.is_empty();
+    if first_order && method != Method::Exact {
+        return Err(AnalysisError::Option {
+            span: def.span,
+            message: format!("`method = {}` needs inertia on every coordinate; a damper-held node is a first-order state", method.word()),
+            label: "use the exact method".into(),
+            help: Some("the default `method = exact` handles first-order states".into()),
+        });
+    }
+    if method == Method::Trapezoid && n != 1 {
+        return Err(AnalysisError::Option {
+            span: def.span,
+            message: "`method = trapezoid` is the convolution quadrature of a one-DOF model".into(),
+            label: format!("this model has {n} coordinates"),
+            help: Some("use `exact`, `newmark` or `rk4`".into()),
+        });
+    }
+
+    let mut rec = Recorder::new(n, &grid, &times, trace, until);
+    let m = dynamic.m.clone();
+    let k = dynamic.k.clone();
+    let mut untrusted = Vec::new();
+    match method {
+        Method::Exact => exact(
+            dynamic, &m, &c, &k, &inputs, &grid, hold, &x0, &v0, &mut rec, &eig,
+        )
+        .map_err(|message| AnalysisError::Failed {
+            span: def.span,
+            message,
+        })?,
+        Method::Newmark => {
+            newmark(&m, &c, &k, &inputs, &grid, &x0, &v0, &mut rec).map_err(|message| {
+                AnalysisError::Failed {
+                    span: def.span,
+                    message,
+                }
+            })?
+        }
+        Method::Rk4 | Method::Euler => explicit(
+            &m,
+            &c,
+            &k,
+            &inputs,
+            &grid,
+            &x0,
+            &v0,
+            &mut rec,
+            method == Method::Rk4,
+        )
+        .map_err(|message| AnalysisError::Failed {
+            span: def.span,
+            message,
+        })?,
+        Method::Trapezoid => trapezoid(&m, &c, &k, &inputs, &grid, &x0, &v0, &mut rec),
+    }
+    if rec.peak.iter().any(|p| !p.is_finite()) {
+        untrusted.push(format!(
+            "the {} integration diverged: the step is too long for this method",
+            method.word()
+        ));
+    }
+    // Energy balance of an undamped, unforced run.
+    let energy = |x: &[f64], v: &[f64]| -> f64 {
+        let mut e = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                e += 0.5 * (v[i] * m[(i, j)] * v[j] + x[i] * k[(i, j)] * x[j]);
+            }
+        }
+        e
+    };
+    let energy_drift = if c.norm_max() == 0.0 && inputs.signals.is_empty() && rec.last.is_some() {
+        let e0 = energy(&x0, &v0);
+        rec.last.as_ref().map(|(x, v)| {
+            if e0 > 0.0 {
+                (energy(x, v) - e0) / e0
+            } else {
+                0.0
+            }
+        })
+    } else {
+        None
+    };
+    let free = if n == 1 && inputs.signals.is_empty() && !first_order {
+        Some(free_response(
+            m[(0, 0)],
+            c[(0, 0)],
+            k[(0, 0)],
+            x0[0],
+            v0[0],
+            kinds[0].dim(),
+        ))
+    } else {
+        None
+    };
+    let r = TransientResult {
+        coordinates,
+        kinds,
+        method,
+        hold,
+        step,
+        until,
+        steps: grid.len() - 1,
+        peak: rec.peak.clone(),
+        peak_time: rec.peak_time.clone(),
+        samples: rec.samples.clone(),
+        history: rec.history.clone(),
+        trace: rec.trace.clone(),
+        free,
+        friction_decay: None,
+        inputs: inputs.names.clone(),
+        notes: Vec::new(),
+        energy_drift,
+        untrusted,
+    };
+    let q = quantities(&r);
+    Ok((r, q))
+}
+
+fn max_frequency(s: &Signal) -> Option<f64> {
+    match s {
+        Signal::Harmonic { omega, .. } | Signal::Unbalance { omega, .. } => Some(*omega),
+        Signal::Sum { parts } => parts.iter().filter_map(max_frequency).reduce(f64::max),
+        Signal::Scaled { signal, .. } => max_frequency(signal),
+        Signal::Periodic {
+            period, harmonics, ..
+        } => Some(2.0 * PI / period * *harmonics as f64),
+        _ => None,
+    }
+}
+
+/// Uniform steps from 0 to `until`, with every breakpoint and requested time inserted
+/// exactly (a step that would cross one is cut there).
+fn time_grid(h: f64, until: f64, breakpoints: &[f64], times: &[f64]) -> Vec<f64> {
+    let n = (until / h - 1e-9).ceil().max(1.0) as usize;
+    let mut grid: Vec<f64> = (0..=n).map(|i| (i as f64 * h).min(until)).collect();
+    let eps = h * 1e-9;
+    for &b in breakpoints.iter().chain(times) {
+        if b > 0.0 && b < until {
+            grid.push(b);
+        }
+    }
+    grid.sort_by(|a, b| a.total_cmp(b));
+    grid.dedup_by(|a, b| (*a - *b).abs() <= eps);
+    if let Some(last) = grid.last_mut() {
+        *last = until;
+    }
+    grid
+}
+
+/// Collects peaks, requested samples, the decimated history and the trace.
+struct Recorder {
+    peak: Vec<f64>,
+    peak_time: Vec<f64>,
+    samples: Vec<Sample>,
+    wanted: Vec<f64>,
+    history: Vec<(f64, Vec<f64>, Vec<f64>)>,
+    every: usize,
+    count: usize,
+    trace: Option<Vec<Sample>>,
+    last: Option<(Vec<f64>, Vec<f64>)>,
+    prev: Option<(f64, Vec<f64>, Vec<f64>)>,
+}
+
+impl Recorder {
+    fn new(n: usize, grid: &[f64], wanted: &[f64], trace: bool, _until: f64) -> Recorder {
+        Recorder {
+            peak: vec![0.0; n],
+            peak_time: vec![0.0; n],
+            samples: Vec::new(),
+            wanted: wanted.to_vec(),
+            history: Vec::new(),
+            every: (grid.len() / 4000).max(1),
+            count: 0,
+            trace: if trace { Some(Vec::new()) } else { None },
+            last: None,
+            prev: None,
+        }
+    }
+
+    fn record(&mut self, t: f64, x: &[f64], v: &[f64], acc: &dyn Fn() -> Vec<f64>) {
+        // A peak between two steps: where the velocity changes sign, the cubic Hermite
+        // interpolant of (x, v) at both ends locates it to O(h^4).
+        if let Some((t0, x0, v0)) = &self.prev {
+            let h = t - t0;
+            for i in 0..x.len() {
+                if v0[i] * v[i] < 0.0 && h > 0.0 {
+                    let (p0, m0, p1, m1) = (x0[i], h * v0[i], x[i], h * v[i]);
+                    // p'(s) = a s^2 + b s + c
+                    let a = 6.0 * p0 + 3.0 * m0 - 6.0 * p1 + 3.0 * m1;
+                    let b = -6.0 * p0 - 4.0 * m0 + 6.0 * p1 - 2.0 * m1;
+                    let c = m0;
+                    let mut roots = Vec::new();
+                    if a.abs() < 1e-300 {
+                        if b != 0.0 {
+                            roots.push(-c / b);
+                        }
+                    } else {
+                        let disc = b * b - 4.0 * a * c;
+                        if disc >= 0.0 {
+                            roots.push((-b + disc.sqrt()) / (2.0 * a));
+                            roots.push((-b - disc.sqrt()) / (2.0 * a));
+                        }
+                    }
+                    for r in roots.into_iter().filter(|r| *r > 0.0 && *r < 1.0) {
+                        let (s2, s3) = (r * r, r * r * r);
+                        let val = (2.0 * s3 - 3.0 * s2 + 1.0) * p0
+                            + (s3 - 2.0 * s2 + r) * m0
+                            + (-2.0 * s3 + 3.0 * s2) * p1
+                            + (s3 - s2) * m1;
+                        if val.abs() > self.peak[i] {
+                            self.peak[i] = val.abs();
+                            self.peak_time[i] = t0 + r * h;
+                        }
+                    }
+                }
+            }
+        }
+        self.prev = Some((t, x.to_vec(), v.to_vec()));
+        for (i, xi) in x.iter().enumerate() {
+            if xi.abs() > self.peak[i] || !xi.is_finite() {
+                self.peak[i] = if xi.is_finite() {
+                    xi.abs()
+                } else {
+                    f64::INFINITY
+                };
+                self.peak_time[i] = t;
+            }
+        }
+        let want = self
+            .wanted
+            .iter()
+            .any(|w| (w - t).abs() <= 1e-9 * t.abs().max(1e-12));
+        if want {
+            self.samples.push(Sample {
+                t,
+                x: x.to_vec(),
+                v: v.to_vec(),
+                a: acc(),
+            });
+        }
+        if self.count.is_multiple_of(self.every) {
+            self.history.push((t, x.to_vec(), v.to_vec()));
+        }
+        if let Some(tr) = &mut self.trace {
+            if tr.len() < 20_000 {
+                tr.push(Sample {
+                    t,
+                    x: x.to_vec(),
+                    v: v.to_vec(),
+                    a: acc(),
+                });
+            }
+        }
+        self.count += 1;
+        self.last = Some((x.to_vec(), v.to_vec()));
+    }
+}
+
+fn minv_of(m: &Mat<f64>) -> Result<Mat<f64>, String> {
+    let n = m.nrows();
+    let llt = m
+        .llt(Side::Lower)
+        .map_err(|_| "the mass matrix is singular".to_string())?;
+    Ok(llt.solve(Mat::<f64>::identity(n, n)))
+}
+
+fn accel(minv: &Mat<f64>, c: &Mat<f64>, k: &Mat<f64>, f: &[f64], x: &[f64], v: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let r: Vec<f64> = (0..n)
+        .map(|i| {
+            f[i] - (0..n)
+                .map(|j| c[(i, j)] * v[j] + k[(i, j)] * x[j])
+                .sum::<f64>()
+        })
+        .collect();
+    (0..n)
+        .map(|i| (0..n).map(|j| minv[(i, j)] * r[j]).sum())
+        .collect()
+}
+
+fn impulse_at(inputs: &Inputs, t0: f64, t1: f64, first: bool) -> Option<Vec<f64>> {
+    let mut total: Option<Vec<f64>> = None;
+    for (ti, f) in &inputs.impulses {
+        let inside = if first {
+            *ti >= t0 - 1e-12 && *ti < t1 - 1e-12
+        } else {
+            *ti >= t0 + 1e-12 && *ti < t1 - 1e-12
+        } || (*ti - t0).abs() <= 1e-12 * t1.max(1e-12);
+        if inside && (*ti - t0).abs() <= 1e-9 * t1.max(1e-9) {
+            let acc = total.get_or_insert_with(|| vec![0.0; f.len()]);
+            for (a, b) in acc.iter_mut().zip(f) {
+                *a += b;
+            }
+        }
+    }
+    total
+}
+
+/// One step length's exact discretization: (h, Phi, Gamma1, Gamma2).
+type Discrete = (f64, Mat<f64>, Mat<f64>, Mat<f64>);
+
+#[allow(clippy::too_many_arguments)]
+fn exact(
+    dynamic: &crate::assembly::Dynamic,
+    m: &Mat<f64>,
+    c: &Mat<f64>,
+    k: &Mat<f64>,
+    inputs: &Inputs,
+    grid: &[f64],
+    hold: Hold,
+    x0: &[f64],
+    v0: &[f64],
+    rec: &mut Recorder,
+    eig: &super::modes::Eigen,
+) -> Result<(), String> {
+    let n = x0.len();
+    let ss = state_space(m, c, k, &dynamic.first_order)
+        .map_err(|_| "the mass matrix is singular".to_string())?;
+    let s = ss.size();
+    let nu = inputs.d.ncols();
+    let (na, ia, ib) = (
+        ss.inertial.len(),
+        ss.inertial.clone(),
+        ss.first_order.clone(),
+    );
+    let bu = &ss.b * &inputs.d;
+    let mut z = vec![0.0; s];
+    for (p, &i) in ia.iter().enumerate() {
+        z[p] = x0[i];
+        z[na + p] = v0[i];
+    }
+    for (p, &i) in ib.iter().enumerate() {
+        z[2 * na + p] = x0[i];
+    }
+    // M_aa^-1 for impulses.
+    let maa = Mat::<f64>::from_fn(na, na, |i, j| m[(ia[i], ia[j])]);
+    let minv = minv_of(&maa)?;
+    let unpack = |z: &[f64]| -> (Vec<f64>, Vec<f64>) {
+        let mut x = vec![0.0; n];
+        let mut v = vec![0.0; n];
+        for (p, &i) in ia.iter().enumerate() {
+            x[i] = z[p];
+            v[i] = z[na + p];
+        }
+        for (p, &i) in ib.iter().enumerate() {
+            x[i] = z[2 * na + p];
+        }
+        (x, v)
+    };
+    let accel_of = |z: &[f64], u: &[f64]| -> Vec<f64> {
+        // z' = A z + Bu u; the acceleration is the v_a part.
+        let mut a = vec![0.0; n];
+        for (p, &i) in ia.iter().enumerate() {
+            let r = na + p;
+            let mut acc = 0.0;
+            for (j, zj) in z.iter().enumerate() {
+                acc += ss.a[(r, j)] * zj;
+            }
+            for (j, uj) in u.iter().enumerate() {
+                acc += bu[(r, j)] * uj;
+            }
+            a[i] = acc;
+        }
+        a
+    };
+    let _ = eig;
+    // Discretizations by step length (a few distinct ones: the uniform step and the cuts).
+    let mut cache: Vec<Discrete> = Vec::new();
+    let discretize = |cache: &mut Vec<Discrete>, h: f64| -> usize {
+        if let Some(i) = cache
+            .iter()
+            .position(|(hh, ..)| (hh - h).abs() <= 1e-12 * h)
+        {
+            return i;
+        }
+        let size = s + 2 * nu;
+        let mut big = Mat::<f64>::zeros(size, size);
+        for i in 0..s {
+            for j in 0..s {
+                big[(i, j)] = ss.a[(i, j)] * h;
+            }
+            for j in 0..nu {
+                big[(i, s + j)] = bu[(i, j)] * h;
+            }
+        }
+        for j in 0..nu {
+            big[(s + j, s + nu + j)] = 1.0;
+        }
+        let e = expm(&big);
+        let phi = Mat::<f64>::from_fn(s, s, |i, j| e[(i, j)]);
+        let g1 = Mat::<f64>::from_fn(s, nu, |i, j| e[(i, s + j)]);
+        let g2 = Mat::<f64>::from_fn(s, nu, |i, j| e[(i, s + nu + j)]);
+        cache.push((h, phi, g1, g2));
+        cache.len() - 1
+    };
+    let u0 = inputs.u(grid[0]);
+    {
+        let (x, v) = unpack(&z);
+        let acc = accel_of(&z, &u0);
+        rec.record(grid[0], &x, &v, &|| acc.clone());
+    }
+    let mut znew = vec![0.0; s];
+    for w in grid.windows(2) {
+        let (t0, t1) = (w[0], w[1]);
+        if let Some(f) = impulse_at(inputs, t0, t1, true) {
+            let fa: Vec<f64> = ia.iter().map(|&i| f[i]).collect();
+            for p in 0..na {
+                z[na + p] += (0..na).map(|q| minv[(p, q)] * fa[q]).sum::<f64>();
+            }
+        }
+        let h = t1 - t0;
+        let idx = discretize(&mut cache, h);
+        let (_, phi, g1, g2) = &cache[idx];
+        let ua = match hold {
+            Hold::Midpoint => inputs.u(0.5 * (t0 + t1)),
+            _ => inputs.u(t0),
+        };
+        let ub = inputs.u(t1);
+        for i in 0..s {
+            let mut acc = 0.0;
+            for j in 0..s {
+                acc += phi[(i, j)] * z[j];
+            }
+            for j in 0..nu {
+                acc += match hold {
+                    Hold::Linear => (g1[(i, j)] - g2[(i, j)]) * ua[j] + g2[(i, j)] * ub[j],
+                    _ => g1[(i, j)] * ua[j],
+                };
+            }
+            znew[i] = acc;
+        }
+        std::mem::swap(&mut z, &mut znew);
+        let (x, v) = unpack(&z);
+        let acc = accel_of(&z, &ub);
+        rec.record(t1, &x, &v, &|| acc.clone());
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn newmark(
+    m: &Mat<f64>,
+    c: &Mat<f64>,
+    k: &Mat<f64>,
+    inputs: &Inputs,
+    grid: &[f64],
+    x0: &[f64],
+    v0: &[f64],
+    rec: &mut Recorder,
+) -> Result<(), String> {
+    let n = x0.len();
+    let (gamma, beta) = (0.5, 0.25);
+    let minv = minv_of(m)?;
+    let mut x = x0.to_vec();
+    let mut v = v0.to_vec();
+    let mut a = accel(&minv, c, k, &inputs.force(grid[0]), &x, &v);
+    {
+        let acc = a.clone();
+        rec.record(grid[0], &x, &v, &|| acc.clone());
+    }
+    let mut cache: Vec<(f64, faer::linalg::solvers::PartialPivLu<f64>)> = Vec::new();
+    for w in grid.windows(2) {
+        let (t0, t1) = (w[0], w[1]);
+        if let Some(f) = impulse_at(inputs, t0, t1, true) {
+            let dv: Vec<f64> = (0..n)
+                .map(|i| (0..n).map(|j| minv[(i, j)] * f[j]).sum())
+                .collect();
+            for i in 0..n {
+                v[i] += dv[i];
+            }
+            a = accel(&minv, c, k, &inputs.force(t0), &x, &v);
+        }
+        let h = t1 - t0;
+        let idx = match cache.iter().position(|(hh, _)| (hh - h).abs() <= 1e-12 * h) {
+            Some(i) => i,
+            None => {
+                let khat =
+                    k + c * faer::Scale(gamma / (beta * h)) + m * faer::Scale(1.0 / (beta * h * h));
+                cache.push((h, khat.partial_piv_lu()));
+                cache.len() - 1
+            }
+        };
+        let f1 = inputs.force(t1);
+        let mut rhs = Mat::<f64>::zeros(n, 1);
+        for i in 0..n {
+            let mut r = f1[i];
+            for j in 0..n {
+                r += m[(i, j)]
+                    * (x[j] / (beta * h * h) + v[j] / (beta * h) + (0.5 / beta - 1.0) * a[j]);
+                r += c[(i, j)]
+                    * (gamma / (beta * h) * x[j]
+                        + (gamma / beta - 1.0) * v[j]
+                        + h * (gamma / (2.0 * beta) - 1.0) * a[j]);
+            }
+            rhs[(i, 0)] = r;
+        }
+        let xn = cache[idx].1.solve(&rhs);
+        let mut an = vec![0.0; n];
+        for i in 0..n {
+            an[i] = (xn[(i, 0)] - x[i]) / (beta * h * h)
+                - v[i] / (beta * h)
+                - (0.5 / beta - 1.0) * a[i];
+            v[i] += h * ((1.0 - gamma) * a[i] + gamma * an[i]);
+            x[i] = xn[(i, 0)];
+        }
+        a = an;
+        let acc = a.clone();
+        rec.record(t1, &x, &v, &|| acc.clone());
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn explicit(
+    m: &Mat<f64>,
+    c: &Mat<f64>,
+    k: &Mat<f64>,
+    inputs: &Inputs,
+    grid: &[f64],
+    x0: &[f64],
+    v0: &[f64],
+    rec: &mut Recorder,
+    rk4: bool,
+) -> Result<(), String> {
+    let n = x0.len();
+    let minv = minv_of(m)?;
+    let mut x = x0.to_vec();
+    let mut v = v0.to_vec();
+    {
+        let a0 = accel(&minv, c, k, &inputs.force(grid[0]), &x, &v);
+        rec.record(grid[0], &x, &v, &|| a0.clone());
+    }
+    let add = |a: &[f64], b: &[f64], s: f64| -> Vec<f64> {
+        a.iter().zip(b).map(|(x, y)| x + s * y).collect()
+    };
+    for w in grid.windows(2) {
+        let (t0, t1) = (w[0], w[1]);
+        if let Some(f) = impulse_at(inputs, t0, t1, true) {
+            for i in 0..n {
+                v[i] += (0..n).map(|j| minv[(i, j)] * f[j]).sum::<f64>();
+            }
+        }
+        let h = t1 - t0;
+        if rk4 {
+            // Classical Runge-Kutta on (x, v), the force taken at t, t + h/2 and t + h.
+            let fm = inputs.force(t0 + 0.5 * h);
+            let k1x = v.clone();
+            let k1v = accel(&minv, c, k, &inputs.force(t0), &x, &v);
+            let x2 = add(&x, &k1x, 0.5 * h);
+            let v2 = add(&v, &k1v, 0.5 * h);
+            let k2x = v2.clone();
+            let k2v = accel(&minv, c, k, &fm, &x2, &v2);
+            let x3 = add(&x, &k2x, 0.5 * h);
+            let v3 = add(&v, &k2v, 0.5 * h);
+            let k3x = v3.clone();
+            let k3v = accel(&minv, c, k, &fm, &x3, &v3);
+            let x4 = add(&x, &k3x, h);
+            let v4 = add(&v, &k3v, h);
+            let k4x = v4.clone();
+            let k4v = accel(&minv, c, k, &inputs.force(t1), &x4, &v4);
+            for i in 0..n {
+                x[i] += h / 6.0 * (k1x[i] + 2.0 * k2x[i] + 2.0 * k3x[i] + k4x[i]);
+                v[i] += h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
+            }
+        } else {
+            // Forward Euler: x_{i+1} = x_i + h v_i, v_{i+1} = v_i + h a_i (Table 4.3).
+            let a = accel(&minv, c, k, &inputs.force(t0), &x, &v);
+            for i in 0..n {
+                x[i] += h * v[i];
+                v[i] += h * a[i];
+            }
+        }
+        let an = accel(&minv, c, k, &inputs.force(t1), &x, &v);
+        rec.record(t1, &x, &v, &|| an.clone());
+    }
+    Ok(())
+}
+
+/// The trapezoidal rule on the convolution integral of one DOF:
+/// x_j = x_free(t_j) + sum_i alpha_i h_i F(t_i) g(t_j - t_i), alpha = 1/2 at the ends,
+/// g(t) = e^(-zeta w t) sin(w_d t) / (m w_d) (SP 4.26). O(n^2), as the textbook's.
+#[allow(clippy::too_many_arguments)]
+fn trapezoid(
+    m: &Mat<f64>,
+    c: &Mat<f64>,
+    k: &Mat<f64>,
+    inputs: &Inputs,
+    grid: &[f64],
+    x0: &[f64],
+    v0: &[f64],
+    rec: &mut Recorder,
+) {
+    let (mm, cc, kk) = (m[(0, 0)], c[(0, 0)], k[(0, 0)]);
+    let free = free_response(mm, cc, kk, x0[0], v0[0], Dim::LENGTH);
+    let wn = (kk / mm).sqrt();
+    let zeta = cc / (2.0 * (kk * mm).sqrt());
+    let g = |t: f64| -> f64 {
+        if zeta < 1.0 {
+            let wd = wn * (1.0 - zeta * zeta).sqrt();
+            (-zeta * wn * t).exp() * (wd * t).sin() / (mm * wd)
+        } else {
+            let s = wn * (zeta * zeta - 1.0).sqrt();
+            if s == 0.0 {
+                t * (-wn * t).exp() / mm
+            } else {
+                (-zeta * wn * t).exp() * (s * t).sinh() / (mm * s)
+            }
+        }
+    };
+    let gd = |t: f64| -> f64 {
+        let h = 1e-7 * t.abs().max(1e-6);
+        (g(t + h) - g((t - h).max(0.0))) / (t + h - (t - h).max(0.0))
+    };
+    let forces: Vec<f64> = grid.iter().map(|&t| inputs.force(t)[0]).collect();
+    let impulses: Vec<(f64, f64)> = inputs.impulses.iter().map(|(t, f)| (*t, f[0])).collect();
+    for (j, &tj) in grid.iter().enumerate() {
+        let mut x = free.at(tj);
+        let mut v = free.velocity(tj);
+        for i in 0..=j {
+            let w = if j == 0 {
+                0.0
+            } else if i == 0 {
+                0.5 * (grid[1] - grid[0])
+            } else if i == j {
+                0.5 * (grid[j] - grid[j - 1])
+            } else {
+                0.5 * (grid[i + 1] - grid[i - 1])
+            };
+            x += w * forces[i] * g(tj - grid[i]);
+            v += w * forces[i] * gd(tj - grid[i]);
+        }
+        for (ti, f) in &impulses {
+            if *ti <= tj {
+                x += f * g(tj - ti);
+                v += f * gd(tj - ti);
+            }
+        }
+        let a = (forces[j] - cc * v - kk * x) / mm;
+        rec.record(tj, &[x], &[v], &|| vec![a]);
+    }
+}
+
+pub fn free_response(m: f64, c: f64, k: f64, x0: f64, v0: f64, unit: Dim) -> FreeResponse {
+    let wn = if m > 0.0 && k > 0.0 {
+        (k / m).sqrt()
+    } else {
+        0.0
+    };
+    let zeta = if wn > 0.0 {
+        c / (2.0 * (k * m).sqrt())
+    } else {
+        0.0
+    };
+    let form = if (zeta - 1.0).abs() < 1e-9 {
+        FreeForm::Critical {
+            omega: wn,
+            c0: x0,
+            c1: v0 + wn * x0,
+        }
+    } else if zeta > 1.0 {
+        let r = (zeta * zeta - 1.0).sqrt();
+        let (s1, s2) = (wn * (zeta - r), wn * (zeta + r));
+        FreeForm::Overdamped {
+            a1: (v0 + s2 * x0) / (s2 - s1),
+            s1,
+            a2: -(v0 + s1 * x0) / (s2 - s1),
+            s2,
+        }
+    } else {
+        let wd = wn * (1.0 - zeta * zeta).sqrt();
+        let decay = zeta * wn;
+        let amplitude = if wd > 0.0 {
+            (x0 * x0 + ((v0 + decay * x0) / wd).powi(2)).sqrt()
+        } else {
+            x0.abs()
+        };
+        let phase = (x0 * wd).atan2(v0 + decay * x0);
+        FreeForm::Oscillating {
+            amplitude,
+            decay,
+            omega: wd,
+            phase,
+        }
+    };
+    FreeResponse {
+        form,
+        omega_n: wn,
+        zeta,
+        x0,
+        v0,
+        unit,
+    }
+}
+
+impl FreeResponse {
+    pub fn at(&self, t: f64) -> f64 {
+        match self.form {
+            FreeForm::Oscillating {
+                amplitude,
+                decay,
+                omega,
+                phase,
+            } => {
+                if omega == 0.0 {
+                    self.x0 + self.v0 * t
+                } else {
+                    amplitude * (-decay * t).exp() * (omega * t + phase).sin()
+                }
+            }
+            FreeForm::Critical { omega, c0, c1 } => (-omega * t).exp() * (c0 + c1 * t),
+            FreeForm::Overdamped { a1, s1, a2, s2 } => a1 * (-s1 * t).exp() + a2 * (-s2 * t).exp(),
+        }
+    }
+
+    pub fn velocity(&self, t: f64) -> f64 {
+        match self.form {
+            FreeForm::Oscillating {
+                amplitude,
+                decay,
+                omega,
+                phase,
+            } => {
+                if omega == 0.0 {
+                    self.v0
+                } else {
+                    amplitude
+                        * (-decay * t).exp()
+                        * (omega * (omega * t + phase).cos() - decay * (omega * t + phase).sin())
+                }
+            }
+            FreeForm::Critical { omega, c0, c1 } => {
+                (-omega * t).exp() * (c1 - omega * (c0 + c1 * t))
+            }
+            FreeForm::Overdamped { a1, s1, a2, s2 } => {
+                -a1 * s1 * (-s1 * t).exp() - a2 * s2 * (-s2 * t).exp()
+            }
+        }
+    }
+
+    /// The formula with its numbers, as a textbook writes it.
+    pub fn formula(&self) -> String {
+        let u = crate::units::unit_string(self.unit);
+        let n = |x: f64| format_sig(x, 4);
+        match self.form {
+            FreeForm::Oscillating {
+                amplitude,
+                decay,
+                omega,
+                phase,
+            } => {
+                if omega == 0.0 {
+                    format!("x(t) = {} + {} t", n(self.x0), n(self.v0))
+                } else if decay == 0.0 {
+                    format!(
+                        "x(t) = {} {u} sin({} t + {})",
+                        n(amplitude),
+                        n(omega),
+                        n(phase)
+                    )
+                } else {
+                    format!(
+                        "x(t) = {} {u} e^(-{} t) sin({} t + {})",
+                        n(amplitude),
+                        n(decay),
+                        n(omega),
+                        n(phase)
+                    )
+                }
+            }
+            FreeForm::Critical { omega, c0, c1 } => {
+                format!("x(t) = e^(-{} t) ({} + {} t) {u}", n(omega), n(c0), n(c1))
+            }
+            FreeForm::Overdamped { a1, s1, a2, s2 } => format!(
+                "x(t) = {} {u} e^(-{} t) + {} {u} e^(-{} t)",
+                n(a1),
+                n(s1),
+                n(a2),
+                n(s2)
+            ),
+        }
+    }
+
+    /// Logarithmic decrement 2 pi zeta / sqrt(1 - zeta^2) (underdamped).
+    pub fn log_decrement(&self) -> Option<f64> {
+        if self.zeta > 0.0 && self.zeta < 1.0 {
+            Some(2.0 * PI * self.zeta / (1.0 - self.zeta * self.zeta).sqrt())
+        } else {
+            None
+        }
+    }
+}
+
+fn friction_decay(
+    ctx: &Context,
+    dynamic: &crate::assembly::Dynamic,
+    x0: f64,
+    until: f64,
+    coordinates: &[String],
+    kinds: &[CoordKind],
+    times: &[f64],
+) -> TransientResult {
+    let a = ctx.assembled;
+    let m = dynamic.m[(0, 0)];
+    let k = dynamic.k[(0, 0)];
+    // The friction force acting on the coordinate: the element force times its lever factor.
+    let fk: f64 = a
+        .frictions
+        .iter()
+        .map(|f| f.kinetic * f.delta.terms.iter().map(|(_, c)| c.abs()).sum::<f64>())
+        .sum();
+    let fs: f64 = a
+        .frictions
+        .iter()
+        .map(|f| f.static_force * f.delta.terms.iter().map(|(_, c)| c.abs()).sum::<f64>())
+        .sum();
+    let wn = (k / m).sqrt();
+    let half = PI / wn;
+    let delta = fk / k;
+    let mut turning = vec![x0];
+    let mut xt = x0;
+    let mut t = 0.0;
+    let mut history = vec![(0.0, vec![x0], vec![0.0])];
+    // Motion starts only if the spring overcomes static friction.
+    while (k * xt).abs() > fs && turning.len() < 100_000 {
+        // Moving towards the origin: friction opposes the velocity, so the motion is a half
+        // cosine about the centre c = sign(x) * Delta.
+        let centre = xt.signum() * delta;
+        let next = 2.0 * centre - xt;
+        for s in 1..=20 {
+            let tau = half * s as f64 / 20.0;
+            let x = centre + (xt - centre) * (wn * tau).cos();
+            let v = -(xt - centre) * wn * (wn * tau).sin();
+            if t + tau <= until {
+                history.push((t + tau, vec![x], vec![v]));
+            }
+        }
+        t += half;
+        xt = next;
+        turning.push(xt);
+        if (xt - centre).abs() < 1e-15 {
+            break;
+        }
+    }
+    let peak = turning.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let samples = times
+        .iter()
+        .map(|&tq| {
+            // Locate the half cycle containing tq.
+            let i = ((tq / half).floor() as usize).min(turning.len().saturating_sub(1));
+            let (x, v) = if i + 1 < turning.len() {
+                let xt = turning[i];
+                let centre = xt.signum() * delta;
+                let tau = tq - i as f64 * half;
+                (
+                    centre + (xt - centre) * (wn * tau).cos(),
+                    -(xt - centre) * wn * (wn * tau).sin(),
+                )
+            } else {
+                (*turning.last().unwrap_or(&x0), 0.0)
+            };
+            Sample {
+                t: tq,
+                x: vec![x],
+                v: vec![v],
+                a: vec![0.0],
+            }
+        })
+        .collect();
+    let rest = *turning.last().unwrap_or(&x0);
+    TransientResult {
+        coordinates: coordinates.to_vec(),
+        kinds: kinds.to_vec(),
+        method: Method::Exact,
+        hold: Hold::Linear,
+        step: half / 20.0,
+        until,
+        steps: history.len(),
+        peak: vec![peak],
+        peak_time: vec![0.0],
+        samples,
+        history,
+        trace: None,
+        free: None,
+        friction_decay: Some(FrictionDecay {
+            delta,
+            turning_points: turning,
+            half_period: half,
+            rest,
+            stop_time: t,
+        }),
+        inputs: Vec::new(),
+        notes: a
+            .frictions
+            .iter()
+            .filter_map(|f| f.normal_note.clone())
+            .collect(),
+        energy_drift: None,
+        untrusted: Vec::new(),
+    }
+}
+
+pub fn quantities(r: &TransientResult) -> Quantities {
+    let mut q = Quantities::default();
+    let dims: Vec<Dim> = r.kinds.iter().map(|k| k.dim()).collect();
+    let vd: Vec<Dim> = dims.iter().map(|d| d.div(Dim::TIME)).collect();
+    let ad: Vec<Dim> = vd.iter().map(|d| d.div(Dim::TIME)).collect();
+    q.push("step", Node::value(r.step, Dim::TIME));
+    q.push(
+        "peak",
+        Node::labelled_values(&r.coordinates, &r.peak, &dims),
+    );
+    q.push(
+        "peak_time",
+        Node::labelled_values(&r.coordinates, &r.peak_time, &vec![Dim::TIME; dims.len()]),
+    );
+    q.push(
+        "time",
+        Node::values(
+            &r.samples.iter().map(|s| s.t).collect::<Vec<_>>(),
+            Dim::TIME,
+        ),
+    );
+    q.push(
+        "displacement",
+        Node::list(
+            r.samples
+                .iter()
+                .map(|s| Node::labelled_values(&r.coordinates, &s.x, &dims))
+                .collect(),
+        ),
+    );
+    q.push(
+        "velocity",
+        Node::list(
+            r.samples
+                .iter()
+                .map(|s| Node::labelled_values(&r.coordinates, &s.v, &vd))
+                .collect(),
+        ),
+    );
+    q.push(
+        "acceleration",
+        Node::list(
+            r.samples
+                .iter()
+                .map(|s| Node::labelled_values(&r.coordinates, &s.a, &ad))
+                .collect(),
+        ),
+    );
+    if let Some(f) = &r.free {
+        let hz = Dim::new(0, 0, -1, 0);
+        q.push(
+            "natural_frequency",
+            Node::value(f.omega_n, Dim::new(0, 0, -1, 1)),
+        );
+        q.push("zeta", Node::value(f.zeta, Dim::NONE));
+        match f.form {
+            FreeForm::Oscillating {
+                amplitude,
+                decay,
+                omega,
+                phase,
+            } => {
+                q.push("free_amplitude", Node::value(amplitude, f.unit));
+                q.push("free_phase", Node::value(phase, Dim::RADIAN));
+                q.push("decay_rate", Node::value(decay, hz));
+                q.push(
+                    "damped_frequency",
+                    Node::value(omega, Dim::new(0, 0, -1, 1)),
+                );
+                if let Some(d) = f.log_decrement() {
+                    q.push("log_decrement", Node::value(d, Dim::NONE));
+                    // Cycles for the amplitude to fall to 1 % and the 2 % settling time.
+                    q.push(
+                        "cycles_to_1_percent",
+                        Node::value((100f64).ln() / d, Dim::NONE),
+                    );
+                }
+                if decay > 0.0 {
+                    q.push("settling_time", Node::value(4.0 / decay, Dim::TIME));
+                }
+            }
+            FreeForm::Critical { omega, .. } => {
+                q.push("decay_rate", Node::value(omega, hz));
+            }
+            FreeForm::Overdamped { a1, s1, a2, s2 } => {
+                q.push("root", Node::values(&[s1, s2], hz));
+                q.push("coefficient", Node::values(&[a1, a2], f.unit));
+            }
+        }
+    }
+    if let Some(fd) = &r.friction_decay {
+        let d = dims.first().copied().unwrap_or(Dim::LENGTH);
+        q.push("loss_per_half_cycle", Node::value(2.0 * fd.delta, d));
+        q.push("loss_per_cycle", Node::value(4.0 * fd.delta, d));
+        q.push(
+            "half_cycles",
+            Node::value((fd.turning_points.len() - 1) as f64, Dim::NONE),
+        );
+        q.push("turning_point", Node::values(&fd.turning_points, d));
+        q.push("rest_position", Node::value(fd.rest, d));
+        q.push("stop_time", Node::value(fd.stop_time, Dim::TIME));
+    }
+    if let Some(e) = r.energy_drift {
+        q.push("energy_drift", Node::value(e, Dim::NONE));
+    }
+    q
+}
