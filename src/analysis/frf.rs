@@ -123,6 +123,27 @@ impl Evaluator {
                 o1,
                 f0,
                 f1,
+            } if io.o1.iter().all(|x| *x == 0.0) && io.f1.iter().all(|x| *x == 0.0) => {
+                // Residues r = (o . phi)(phi . f) are real here: sum r / (w_r^2 - w^2 + i w d_r).
+                let _ = (o1, f1);
+                let mut re = 0.0;
+                let mut im = 0.0;
+                for r in 0..w2.len() {
+                    let res = o0[r].re * f0[r];
+                    let (a, b) = (w2[r] - w * w, w * d[r]);
+                    let den = a * a + b * b;
+                    re += res * a / den;
+                    im -= res * b / den;
+                }
+                c64::new(re, im)
+            }
+            Evaluator::Modal {
+                w2,
+                d,
+                o0,
+                o1,
+                f0,
+                f1,
             } => {
                 let mut acc = c64::new(0.0, 0.0);
                 for r in 0..w2.len() {
@@ -559,10 +580,9 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             0.0
         };
         let z = zeta.abs().max(1e-3);
-        for u in [
-            -6.0, -4.0, -3.0, -2.0, -1.5, -1.0, -0.7, -0.4, -0.2, -0.1, 0.1, 0.2, 0.4, 0.7, 1.0,
-            1.5, 2.0, 3.0, 4.0, 6.0,
-        ] {
+        // Within a few half-power bandwidths (zeta w_r) of the resonance; the peak itself is
+        // then found by search, so a handful of points suffices.
+        for u in [-4.0, -2.0, -1.0, -0.5, 0.5, 1.0, 2.0, 4.0] {
             let w = wr * (1.0 + z * u);
             if w > from.0 && w < to.0 {
                 omegas.push(w);
@@ -592,14 +612,24 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
         let (a0, a1, a2) = (h[i - 1].norm(), h[i].norm(), h[i + 1].norm());
         if a1 > a0 && a1 >= a2 && a1.is_finite() {
             let (mut lo, mut hi) = (omegas[i - 1], omegas[i + 1]);
+            // Golden-section search, one evaluation per step, to 1e-9 relative (far below
+            // what a report prints or a tolerance asks).
             let g = 0.381_966_011_250_105_1;
-            for _ in 0..60 {
-                let x1 = lo + g * (hi - lo);
-                let x2 = hi - g * (hi - lo);
-                if mag(x1) > mag(x2) {
+            let (mut x1, mut x2) = (lo + g * (hi - lo), hi - g * (hi - lo));
+            let (mut f1, mut f2) = (mag(x1), mag(x2));
+            while hi - lo > 1e-9 * hi {
+                if f1 > f2 {
                     hi = x2;
+                    x2 = x1;
+                    f2 = f1;
+                    x1 = lo + g * (hi - lo);
+                    f1 = mag(x1);
                 } else {
                     lo = x1;
+                    x1 = x2;
+                    f1 = f2;
+                    x2 = hi - g * (hi - lo);
+                    f2 = mag(x2);
                 }
             }
             let wp = 0.5 * (lo + hi);
@@ -619,7 +649,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             } else {
                 let target = hp / std::f64::consts::SQRT_2;
                 let bisect = |mut x_in: f64, mut x_out: f64| {
-                    for _ in 0..80 {
+                    while (x_in - x_out).abs() > 1e-9 * x_in.abs() {
                         let m = 0.5 * (x_in + x_out);
                         if mag(m) > target {
                             x_in = m;

@@ -112,6 +112,10 @@ pub struct FrictionDecay {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct TransientResult {
+    /// (element, kind, peak |force|, its time) for every spring and damper.
+    pub force_peaks: Vec<(String, CoordKind, f64, f64)>,
+    /// Peak of the force into ground and supports, and its time.
+    pub transmitted_peak: Option<(f64, f64)>,
     pub coordinates: Vec<String>,
     pub kinds: Vec<CoordKind>,
     pub method: Method,
@@ -200,6 +204,20 @@ impl Inputs {
         (0..self.d.nrows())
             .map(|i| (0..u.len()).map(|j| self.d[(i, j)] * u[j]).sum())
             .collect()
+    }
+    /// The one-sided values at a step's ends: a pulse that ends at t1 is on just before t1
+    /// and off just after, so a step must see it so (or a jump would leak into the next).
+    fn u_after(&self, t: f64, h: f64) -> Vec<f64> {
+        self.u(t + 1e-9 * h)
+    }
+    fn u_before(&self, t: f64, h: f64) -> Vec<f64> {
+        self.u(t - 1e-9 * h)
+    }
+    fn force_after(&self, t: f64, h: f64) -> Vec<f64> {
+        self.force(t + 1e-9 * h)
+    }
+    fn force_before(&self, t: f64, h: f64) -> Vec<f64> {
+        self.force(t - 1e-9 * h)
     }
 }
 
@@ -415,6 +433,47 @@ pub fn run(
     }
 
     let mut rec = Recorder::new(n, &grid, &times, trace, until);
+    let support_names: Vec<&str> = a.supports.iter().map(|s| s.name.as_str()).collect();
+    let grounded = |port: &str| port == "ground" || support_names.contains(&port);
+    for (links, spring) in [(&a.springs, true), (&a.dampers, false)] {
+        for l in links.iter() {
+            rec.probes.push(Probe {
+                name: l.element.clone(),
+                kind: l.kind,
+                k: if spring { l.value } else { 0.0 },
+                c: if spring { 0.0 } else { l.value },
+                d: dynamic.project(&l.delta.dense(nred)),
+                support: l
+                    .delta
+                    .support
+                    .map(|(i, s)| (a.supports[i].signal.signal.clone(), s)),
+                ground_sign: if grounded(&l.from) {
+                    1.0
+                } else if grounded(&l.to) {
+                    -1.0
+                } else {
+                    0.0
+                },
+            });
+        }
+    }
+    // On one DOF modal damping is a dashpot to ground: its force goes into the ground too.
+    if let (Some(md), 1) = (&a.modal_damping, n) {
+        let z = match &md.zeta {
+            crate::eval::ZetaSpec::All(z) => *z,
+            crate::eval::ZetaSpec::PerMode(zs) => zs.first().copied().unwrap_or(0.0),
+        };
+        rec.probes.push(Probe {
+            name: "damping { zeta }".into(),
+            kind: kinds[0],
+            k: 0.0,
+            c: 2.0 * z * (dynamic.k[(0, 0)].max(0.0) * dynamic.m[(0, 0)]).sqrt(),
+            d: vec![1.0],
+            support: None,
+            ground_sign: 1.0,
+        });
+    }
+    rec.force_peak = vec![(0.0, 0.0); rec.probes.len()];
     let m = dynamic.m.clone();
     let k = dynamic.k.clone();
     let mut untrusted = Vec::new();
@@ -491,7 +550,20 @@ pub fn run(
     } else {
         None
     };
+    let force_peaks = rec
+        .probes
+        .iter()
+        .zip(&rec.force_peak)
+        .map(|(p, (f, t))| (p.name.clone(), p.kind, *f, *t))
+        .collect();
+    let transmitted_peak = if rec.probes.iter().any(|p| p.ground_sign != 0.0) {
+        Some(rec.transmitted_peak)
+    } else {
+        None
+    };
     let r = TransientResult {
+        force_peaks,
+        transmitted_peak,
         coordinates,
         kinds,
         method,
@@ -546,6 +618,82 @@ fn time_grid(h: f64, until: f64, breakpoints: &[f64], times: &[f64]) -> Vec<f64>
     grid
 }
 
+/// The extremum of the cubic Hermite interpolant of (f, f') between two samples, when f'
+/// changes sign there: (time, |value|).
+fn hermite_peak(t0: f64, f0: f64, d0: f64, t1: f64, f1: f64, d1: f64) -> Option<(f64, f64)> {
+    let h = t1 - t0;
+    if d0 * d1 >= 0.0 || h <= 0.0 {
+        return None;
+    }
+    let (p0, m0, p1, m1) = (f0, h * d0, f1, h * d1);
+    // p'(s) = a s^2 + b s + c on s in (0, 1)
+    let a = 6.0 * p0 + 3.0 * m0 - 6.0 * p1 + 3.0 * m1;
+    let b = -6.0 * p0 - 4.0 * m0 + 6.0 * p1 - 2.0 * m1;
+    let c = m0;
+    let mut roots = Vec::new();
+    if a.abs() < 1e-300 {
+        if b != 0.0 {
+            roots.push(-c / b);
+        }
+    } else {
+        let disc = b * b - 4.0 * a * c;
+        if disc >= 0.0 {
+            roots.push((-b + disc.sqrt()) / (2.0 * a));
+            roots.push((-b - disc.sqrt()) / (2.0 * a));
+        }
+    }
+    roots
+        .into_iter()
+        .filter(|r| *r > 0.0 && *r < 1.0)
+        .map(|r| {
+            let (s2, s3) = (r * r, r * r * r);
+            let val = (2.0 * s3 - 3.0 * s2 + 1.0) * p0
+                + (s3 - 2.0 * s2 + r) * m0
+                + (-2.0 * s3 + 3.0 * s2) * p1
+                + (s3 - s2) * m1;
+            (t0 + r * h, val.abs())
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// Springs and dampers whose force is followed through the run: F = k (d.x + s y) +
+/// c (d.v + s y'), and the force into ground and supports (tension on a grounded `from`
+/// end pulls the ground along +, on a grounded `to` end along -).
+struct Probe {
+    name: String,
+    kind: CoordKind,
+    k: f64,
+    c: f64,
+    d: Vec<f64>,
+    support: Option<(Signal, f64)>,
+    /// +1 or -1 when the element is tied to ground or a support, 0 otherwise.
+    ground_sign: f64,
+}
+
+impl Probe {
+    /// dF/dt = k (d.v + s y') + c (d.a + s y'').
+    fn rate(&self, t: f64, v: &[f64], a: &[f64]) -> f64 {
+        let mut dv: f64 = self.d.iter().zip(v).map(|(p, q)| p * q).sum();
+        let mut da: f64 = self.d.iter().zip(a).map(|(p, q)| p * q).sum();
+        if let Some((sig, s)) = &self.support {
+            dv += s * sig.derivative_at(t);
+            let h = 1e-6 * t.abs().max(1e-3);
+            da += s * (sig.derivative_at(t + h) - sig.derivative_at(t - h)) / (2.0 * h);
+        }
+        self.k * dv + self.c * da
+    }
+
+    fn force(&self, t: f64, x: &[f64], v: &[f64]) -> f64 {
+        let mut dx: f64 = self.d.iter().zip(x).map(|(a, b)| a * b).sum();
+        let mut dv: f64 = self.d.iter().zip(v).map(|(a, b)| a * b).sum();
+        if let Some((sig, s)) = &self.support {
+            dx += s * sig.at(t);
+            dv += s * sig.derivative_at(t);
+        }
+        self.k * dx + self.c * dv
+    }
+}
+
 /// Collects peaks, requested samples, the decimated history and the trace.
 struct Recorder {
     peak: Vec<f64>,
@@ -558,6 +706,11 @@ struct Recorder {
     trace: Option<Vec<Sample>>,
     last: Option<(Vec<f64>, Vec<f64>)>,
     prev: Option<(f64, Vec<f64>, Vec<f64>)>,
+    probes: Vec<Probe>,
+    force_peak: Vec<(f64, f64)>,
+    transmitted_peak: (f64, f64),
+    prev_forces: Option<(f64, Vec<(f64, f64)>)>,
+    prev_transmitted: (f64, f64),
 }
 
 impl Recorder {
@@ -573,6 +726,11 @@ impl Recorder {
             trace: if trace { Some(Vec::new()) } else { None },
             last: None,
             prev: None,
+            probes: Vec::new(),
+            force_peak: Vec::new(),
+            transmitted_peak: (0.0, 0.0),
+            prev_forces: None,
+            prev_transmitted: (0.0, 0.0),
         }
     }
 
@@ -580,41 +738,60 @@ impl Recorder {
         // A peak between two steps: where the velocity changes sign, the cubic Hermite
         // interpolant of (x, v) at both ends locates it to O(h^4).
         if let Some((t0, x0, v0)) = &self.prev {
-            let h = t - t0;
             for i in 0..x.len() {
-                if v0[i] * v[i] < 0.0 && h > 0.0 {
-                    let (p0, m0, p1, m1) = (x0[i], h * v0[i], x[i], h * v[i]);
-                    // p'(s) = a s^2 + b s + c
-                    let a = 6.0 * p0 + 3.0 * m0 - 6.0 * p1 + 3.0 * m1;
-                    let b = -6.0 * p0 - 4.0 * m0 + 6.0 * p1 - 2.0 * m1;
-                    let c = m0;
-                    let mut roots = Vec::new();
-                    if a.abs() < 1e-300 {
-                        if b != 0.0 {
-                            roots.push(-c / b);
-                        }
-                    } else {
-                        let disc = b * b - 4.0 * a * c;
-                        if disc >= 0.0 {
-                            roots.push((-b + disc.sqrt()) / (2.0 * a));
-                            roots.push((-b - disc.sqrt()) / (2.0 * a));
-                        }
-                    }
-                    for r in roots.into_iter().filter(|r| *r > 0.0 && *r < 1.0) {
-                        let (s2, s3) = (r * r, r * r * r);
-                        let val = (2.0 * s3 - 3.0 * s2 + 1.0) * p0
-                            + (s3 - 2.0 * s2 + r) * m0
-                            + (-2.0 * s3 + 3.0 * s2) * p1
-                            + (s3 - s2) * m1;
-                        if val.abs() > self.peak[i] {
-                            self.peak[i] = val.abs();
-                            self.peak_time[i] = t0 + r * h;
-                        }
+                if let Some((tp, val)) = hermite_peak(*t0, x0[i], v0[i], t, x[i], v[i]) {
+                    if val > self.peak[i] {
+                        self.peak[i] = val;
+                        self.peak_time[i] = tp;
                     }
                 }
             }
         }
         self.prev = Some((t, x.to_vec(), v.to_vec()));
+        if !self.probes.is_empty() {
+            let a = acc();
+            let mut transmitted = (0.0, 0.0);
+            let mut now = Vec::with_capacity(self.probes.len());
+            for (j, p) in self.probes.iter().enumerate() {
+                let (f, df) = (p.force(t, x, v), p.rate(t, v, &a));
+                now.push((f, df));
+                let mut best = f.abs();
+                let mut best_t = t;
+                if let Some((t0, prev)) = &self.prev_forces {
+                    if let Some((tp, val)) = hermite_peak(*t0, prev[j].0, prev[j].1, t, f, df) {
+                        if val > best {
+                            best = val;
+                            best_t = tp;
+                        }
+                    }
+                }
+                if best > self.force_peak[j].0 {
+                    self.force_peak[j] = (best, best_t);
+                }
+                transmitted.0 += p.ground_sign * f;
+                transmitted.1 += p.ground_sign * df;
+            }
+            let mut best = (transmitted.0.abs(), t);
+            if let Some((t0, _)) = &self.prev_forces {
+                if let Some((tp, val)) = hermite_peak(
+                    *t0,
+                    self.prev_transmitted.0,
+                    self.prev_transmitted.1,
+                    t,
+                    transmitted.0,
+                    transmitted.1,
+                ) {
+                    if val > best.0 {
+                        best = (val, tp);
+                    }
+                }
+            }
+            if best.0 > self.transmitted_peak.0 {
+                self.transmitted_peak = best;
+            }
+            self.prev_transmitted = transmitted;
+            self.prev_forces = Some((t, now));
+        }
         for (i, xi) in x.iter().enumerate() {
             if xi.abs() > self.peak[i] || !xi.is_finite() {
                 self.peak[i] = if xi.is_finite() {
@@ -677,15 +854,12 @@ fn accel(minv: &Mat<f64>, c: &Mat<f64>, k: &Mat<f64>, f: &[f64], x: &[f64], v: &
         .collect()
 }
 
-fn impulse_at(inputs: &Inputs, t0: f64, t1: f64, first: bool) -> Option<Vec<f64>> {
+/// The impulses at time t (the grid holds every impulse time exactly). The state reported
+/// at t is the one just after the jump, as x(0+) of an impact.
+fn impulse_now(inputs: &Inputs, t: f64, eps: f64) -> Option<Vec<f64>> {
     let mut total: Option<Vec<f64>> = None;
     for (ti, f) in &inputs.impulses {
-        let inside = if first {
-            *ti >= t0 - 1e-12 && *ti < t1 - 1e-12
-        } else {
-            *ti >= t0 + 1e-12 && *ti < t1 - 1e-12
-        } || (*ti - t0).abs() <= 1e-12 * t1.max(1e-12);
-        if inside && (*ti - t0).abs() <= 1e-9 * t1.max(1e-9) {
+        if (*ti - t).abs() <= eps {
             let acc = total.get_or_insert_with(|| vec![0.0; f.len()]);
             for (a, b) in acc.iter_mut().zip(f) {
                 *a += b;
@@ -792,6 +966,16 @@ fn exact(
         cache.push((h, phi, g1, g2));
         cache.len() - 1
     };
+    let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
+    let kick = |z: &mut Vec<f64>, t: f64| {
+        if let Some(f) = impulse_now(inputs, t, eps) {
+            let fa: Vec<f64> = ia.iter().map(|&i| f[i]).collect();
+            for p in 0..na {
+                z[na + p] += (0..na).map(|q| minv[(p, q)] * fa[q]).sum::<f64>();
+            }
+        }
+    };
+    kick(&mut z, grid[0]);
     let u0 = inputs.u(grid[0]);
     {
         let (x, v) = unpack(&z);
@@ -801,20 +985,14 @@ fn exact(
     let mut znew = vec![0.0; s];
     for w in grid.windows(2) {
         let (t0, t1) = (w[0], w[1]);
-        if let Some(f) = impulse_at(inputs, t0, t1, true) {
-            let fa: Vec<f64> = ia.iter().map(|&i| f[i]).collect();
-            for p in 0..na {
-                z[na + p] += (0..na).map(|q| minv[(p, q)] * fa[q]).sum::<f64>();
-            }
-        }
         let h = t1 - t0;
         let idx = discretize(&mut cache, h);
         let (_, phi, g1, g2) = &cache[idx];
         let ua = match hold {
             Hold::Midpoint => inputs.u(0.5 * (t0 + t1)),
-            _ => inputs.u(t0),
+            _ => inputs.u_after(t0, h),
         };
-        let ub = inputs.u(t1);
+        let ub = inputs.u_before(t1, h);
         for i in 0..s {
             let mut acc = 0.0;
             for j in 0..s {
@@ -829,6 +1007,7 @@ fn exact(
             znew[i] = acc;
         }
         std::mem::swap(&mut z, &mut znew);
+        kick(&mut z, t1);
         let (x, v) = unpack(&z);
         let acc = accel_of(&z, &ub);
         rec.record(t1, &x, &v, &|| acc.clone());
@@ -852,6 +1031,19 @@ fn newmark(
     let minv = minv_of(m)?;
     let mut x = x0.to_vec();
     let mut v = v0.to_vec();
+    let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
+    let kick = |v: &mut Vec<f64>, t: f64| -> bool {
+        match impulse_now(inputs, t, eps) {
+            Some(f) => {
+                for i in 0..n {
+                    v[i] += (0..n).map(|j| minv[(i, j)] * f[j]).sum::<f64>();
+                }
+                true
+            }
+            None => false,
+        }
+    };
+    kick(&mut v, grid[0]);
     let mut a = accel(&minv, c, k, &inputs.force(grid[0]), &x, &v);
     {
         let acc = a.clone();
@@ -860,16 +1052,12 @@ fn newmark(
     let mut cache: Vec<(f64, faer::linalg::solvers::PartialPivLu<f64>)> = Vec::new();
     for w in grid.windows(2) {
         let (t0, t1) = (w[0], w[1]);
-        if let Some(f) = impulse_at(inputs, t0, t1, true) {
-            let dv: Vec<f64> = (0..n)
-                .map(|i| (0..n).map(|j| minv[(i, j)] * f[j]).sum())
-                .collect();
-            for i in 0..n {
-                v[i] += dv[i];
-            }
-            a = accel(&minv, c, k, &inputs.force(t0), &x, &v);
-        }
         let h = t1 - t0;
+        // A load that jumps at t0 changes the starting acceleration.
+        let fa = inputs.force_after(t0, h);
+        if fa != inputs.force_before(t0, h) {
+            a = accel(&minv, c, k, &fa, &x, &v);
+        }
         let idx = match cache.iter().position(|(hh, _)| (hh - h).abs() <= 1e-12 * h) {
             Some(i) => i,
             None => {
@@ -879,7 +1067,7 @@ fn newmark(
                 cache.len() - 1
             }
         };
-        let f1 = inputs.force(t1);
+        let f1 = inputs.force_before(t1, h);
         let mut rhs = Mat::<f64>::zeros(n, 1);
         for i in 0..n {
             let mut r = f1[i];
@@ -903,6 +1091,9 @@ fn newmark(
             x[i] = xn[(i, 0)];
         }
         a = an;
+        if kick(&mut v, t1) {
+            a = accel(&minv, c, k, &f1, &x, &v);
+        }
         let acc = a.clone();
         rec.record(t1, &x, &v, &|| acc.clone());
     }
@@ -925,6 +1116,15 @@ fn explicit(
     let minv = minv_of(m)?;
     let mut x = x0.to_vec();
     let mut v = v0.to_vec();
+    let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
+    let kick = |v: &mut Vec<f64>, t: f64| {
+        if let Some(f) = impulse_now(inputs, t, eps) {
+            for i in 0..n {
+                v[i] += (0..n).map(|j| minv[(i, j)] * f[j]).sum::<f64>();
+            }
+        }
+    };
+    kick(&mut v, grid[0]);
     {
         let a0 = accel(&minv, c, k, &inputs.force(grid[0]), &x, &v);
         rec.record(grid[0], &x, &v, &|| a0.clone());
@@ -934,17 +1134,12 @@ fn explicit(
     };
     for w in grid.windows(2) {
         let (t0, t1) = (w[0], w[1]);
-        if let Some(f) = impulse_at(inputs, t0, t1, true) {
-            for i in 0..n {
-                v[i] += (0..n).map(|j| minv[(i, j)] * f[j]).sum::<f64>();
-            }
-        }
         let h = t1 - t0;
         if rk4 {
             // Classical Runge-Kutta on (x, v), the force taken at t, t + h/2 and t + h.
             let fm = inputs.force(t0 + 0.5 * h);
             let k1x = v.clone();
-            let k1v = accel(&minv, c, k, &inputs.force(t0), &x, &v);
+            let k1v = accel(&minv, c, k, &inputs.force_after(t0, h), &x, &v);
             let x2 = add(&x, &k1x, 0.5 * h);
             let v2 = add(&v, &k1v, 0.5 * h);
             let k2x = v2.clone();
@@ -956,19 +1151,20 @@ fn explicit(
             let x4 = add(&x, &k3x, h);
             let v4 = add(&v, &k3v, h);
             let k4x = v4.clone();
-            let k4v = accel(&minv, c, k, &inputs.force(t1), &x4, &v4);
+            let k4v = accel(&minv, c, k, &inputs.force_before(t1, h), &x4, &v4);
             for i in 0..n {
                 x[i] += h / 6.0 * (k1x[i] + 2.0 * k2x[i] + 2.0 * k3x[i] + k4x[i]);
                 v[i] += h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
             }
         } else {
             // Forward Euler: x_{i+1} = x_i + h v_i, v_{i+1} = v_i + h a_i (Table 4.3).
-            let a = accel(&minv, c, k, &inputs.force(t0), &x, &v);
+            let a = accel(&minv, c, k, &inputs.force_after(t0, h), &x, &v);
             for i in 0..n {
                 x[i] += h * v[i];
                 v[i] += h * a[i];
             }
         }
+        kick(&mut v, t1);
         let an = accel(&minv, c, k, &inputs.force(t1), &x, &v);
         rec.record(t1, &x, &v, &|| an.clone());
     }
@@ -1267,6 +1463,8 @@ fn friction_decay(
         .collect();
     let rest = *turning.last().unwrap_or(&x0);
     TransientResult {
+        force_peaks: Vec::new(),
+        transmitted_peak: None,
         coordinates: coordinates.to_vec(),
         kinds: kinds.to_vec(),
         method: Method::Exact,
@@ -1402,6 +1600,45 @@ pub fn quantities(r: &TransientResult) -> Quantities {
     }
     if let Some(e) = r.energy_drift {
         q.push("energy_drift", Node::value(e, Dim::NONE));
+    }
+    if !r.force_peaks.is_empty() {
+        let names: Vec<String> = r.force_peaks.iter().map(|f| f.0.clone()).collect();
+        let fd: Vec<Dim> = r
+            .force_peaks
+            .iter()
+            .map(|f| {
+                if f.1 == CoordKind::Rotation {
+                    Dim::new(1, 2, -2, 0)
+                } else {
+                    Dim::FORCE
+                }
+            })
+            .collect();
+        q.push(
+            "force_peak",
+            Node::labelled_values(
+                &names,
+                &r.force_peaks.iter().map(|f| f.2).collect::<Vec<_>>(),
+                &fd,
+            ),
+        );
+        q.push(
+            "force_peak_time",
+            Node::labelled_values(
+                &names,
+                &r.force_peaks.iter().map(|f| f.3).collect::<Vec<_>>(),
+                &vec![Dim::TIME; names.len()],
+            ),
+        );
+    }
+    if let Some((f, t)) = r.transmitted_peak {
+        let fd = if r.kinds.first() == Some(&CoordKind::Rotation) {
+            Dim::new(1, 2, -2, 0)
+        } else {
+            Dim::FORCE
+        };
+        q.push("transmitted_force_peak", Node::value(f, fd));
+        q.push("transmitted_force_peak_time", Node::value(t, Dim::TIME));
     }
     q
 }

@@ -1533,6 +1533,9 @@ impl<'a> Evaluator<'a> {
         if let Some(f) = Func::from_name(&function.text) {
             return self.numeric_call(e, f, function, args);
         }
+        if let Some(f) = super::library::lookup(&function.text) {
+            return self.library_call(e, f, args);
+        }
         match function.text.as_str() {
             "harmonic" => self.harmonic(e, args),
             "unbalance" => self.unbalance(e, args),
@@ -1660,11 +1663,55 @@ impl<'a> Evaluator<'a> {
                     "table",
                     "periodic",
                 ]);
+                names.extend(super::library::names());
                 let help = closest(&function.text, &names).map(|s| format!("did you mean `{s}`?"));
                 self.err(EvalError::UnknownFunction {
                     span: function.span,
                     name: function.text.clone(),
                     help,
+                })
+            }
+        }
+    }
+
+    /// A function of the element library (springs from geometry, inertias, series and
+    /// parallel): every argument is a value with its unit.
+    fn library_call(
+        &mut self,
+        e: &Expr,
+        f: &'static super::library::LibFn,
+        args: &[ast::Arg],
+    ) -> R<Value> {
+        let mut lib_args = Vec::with_capacity(args.len());
+        for a in args {
+            match self.expr(&a.value)? {
+                Value::Quantity(q) => lib_args.push(super::library::LibArg {
+                    name: a.name.as_ref().map(|n| n.text.clone()),
+                    value: q,
+                }),
+                v => {
+                    return self.err(EvalError::Argument {
+                        span: a.value.span,
+                        message: format!("`{}` takes values, not time functions", f.name),
+                        label: format!("this is {}", v.describe()),
+                        help: None,
+                    })
+                }
+            }
+        }
+        match super::library::call(f, &lib_args) {
+            Ok(q) => Ok(Value::Quantity(q)),
+            Err(err) => {
+                let span = err.arg.and_then(|i| args.get(i)).map_or(e.span, |a| {
+                    a.name
+                        .as_ref()
+                        .map_or(a.value.span, |n| n.span.join(a.value.span))
+                });
+                self.err(EvalError::Argument {
+                    span,
+                    message: format!("`{}`: {}", f.name, err.message),
+                    label: "here".into(),
+                    help: err.help,
                 })
             }
         }

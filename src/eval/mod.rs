@@ -3,6 +3,7 @@
 
 pub mod error;
 pub mod evaluator;
+pub mod library;
 pub mod program;
 pub mod signal;
 

@@ -903,6 +903,30 @@ fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
         let _ = writeln!(s, "  trace (SI units, 6 significant figures):");
         s.push_str(&t.render("  "));
     }
+    if !r.force_peaks.is_empty() {
+        let mut t = Table::new(vec![vec![
+            "element".into(),
+            "peak |force|".into(),
+            "at t".into(),
+        ]]);
+        for (name, kind, f, time) in &r.force_peaks {
+            let d = if *kind == CoordKind::Rotation {
+                Dim::new(1, 2, -2, 0)
+            } else {
+                Dim::FORCE
+            };
+            t.row(vec![name.clone(), q(*f, d), q(*time, Dim::TIME)]);
+        }
+        s.push_str(&t.render("  "));
+    }
+    if let Some((f, time)) = r.transmitted_peak {
+        let _ = writeln!(
+            s,
+            "  peak force into ground and supports: {} at t = {}",
+            q(f, Dim::FORCE),
+            q(time, Dim::TIME)
+        );
+    }
     if let Some(e) = r.energy_drift {
         let _ = writeln!(
             s,

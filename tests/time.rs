@@ -1,0 +1,212 @@
+//! Time-domain results against closed forms (capabilities §2.2, §2.9) and against each other:
+//! every method converges to the exact solution at its own order.
+
+use vib::analysis::Node;
+use vib::driver::{run_source, Options, Outcome};
+
+fn run(src: &str) -> Outcome {
+    let out = run_source("t.vib", src, None, &Options::default());
+    let errors: Vec<String> = out
+        .items
+        .iter()
+        .filter(|i| !i.warning)
+        .map(|i| format!("{:?}", i.report))
+        .collect();
+    assert!(errors.is_empty(), "{errors:#?}");
+    out
+}
+
+fn get(out: &Outcome, run: usize, name: &str, idx: &[&str]) -> f64 {
+    let mut node = out.runs[run]
+        .quantities
+        .get(name)
+        .unwrap_or_else(|| panic!("no {name}"));
+    for i in idx {
+        node = match node {
+            Node::List { items, labels } => match labels {
+                Some(l) => {
+                    &items[l
+                        .iter()
+                        .position(|x| x == i)
+                        .unwrap_or_else(|| panic!("no {i}"))]
+                }
+                None => &items[i.parse::<usize>().expect("index") - 1],
+            },
+            _ => panic!("not a list"),
+        };
+    }
+    match node {
+        Node::Value { value, .. } => *value,
+        other => panic!("{other:?}"),
+    }
+}
+
+// m = 2 kg, k = 800 N/m (w_n = 20 rad/s), c = 4 N*s/m (zeta = 0.05).
+const SDOF: &str = "mass m = 2 kg\nspring k = 800 N/m between ground and m\ndamper c = 4 N*s/m between ground and m\n";
+
+fn free_exact(t: f64) -> f64 {
+    // x0 = 10 mm, v0 = 0.5 m/s: x = e^(-zeta wn t) (x0 cos wd t + (v0 + zeta wn x0)/wd sin wd t)
+    let (wn, z, x0, v0): (f64, f64, f64, f64) = (20.0, 0.05, 0.01, 0.5);
+    let wd = wn * (1.0 - z * z).sqrt();
+    (-z * wn * t).exp() * (x0 * (wd * t).cos() + (v0 + z * wn * x0) / wd * (wd * t).sin())
+}
+
+fn free_x(method: &str, step: f64) -> f64 {
+    let out = run(&format!(
+        "{SDOF}initial m {{ displacement = 10 mm, velocity = 0.5 m/s }}\nanalysis transient {{ until = 0.5 s, step = {step} s, method = {method}, times = [0.5 s] }}\n"
+    ));
+    get(&out, 0, "displacement", &["1", "m"])
+}
+
+#[test]
+fn exact_method_is_exact_for_free_vibration() {
+    let x = free_x("exact", 0.01);
+    assert!(
+        (x - free_exact(0.5)).abs() < 1e-12,
+        "{x} vs {}",
+        free_exact(0.5)
+    );
+}
+
+#[test]
+fn methods_converge_at_their_orders() {
+    let exact = free_exact(0.5);
+    // Error ratio when the step halves: 2^p for a method of order p.
+    for (method, order, h) in [
+        ("euler", 1.0, 1e-4),
+        ("newmark", 2.0, 1e-3),
+        ("rk4", 4.0, 4e-3),
+    ] {
+        let e1 = (free_x(method, h) - exact).abs();
+        let e2 = (free_x(method, h / 2.0) - exact).abs();
+        let p = (e1 / e2).log2();
+        assert!(
+            (p - order).abs() < 0.25,
+            "{method}: observed order {p} ({e1} -> {e2})"
+        );
+    }
+}
+
+#[test]
+fn undamped_runs_keep_their_energy() {
+    for method in ["exact", "newmark"] {
+        let out = run(&format!(
+            "mass m = 2 kg\nspring k = 800 N/m between ground and m\ninitial m {{ displacement = 10 mm }}\nanalysis transient {{ until = 5 s, method = {method}, step = 1 ms }}\n"
+        ));
+        let drift = get(&out, 0, "energy_drift", &[]);
+        assert!(drift.abs() < 1e-9, "{method}: {drift}");
+    }
+}
+
+#[test]
+fn free_response_closed_form_and_log_decrement() {
+    let out = run(&format!("{SDOF}initial m {{ displacement = 10 mm, velocity = 0.5 m/s }}\nanalysis transient {{ until = 1 s }}\n"));
+    let z: f64 = 0.05;
+    let wd = 20.0 * (1.0 - z * z).sqrt();
+    let a = (0.01f64.powi(2) + ((0.5 + z * 20.0 * 0.01) / wd).powi(2)).sqrt();
+    assert!((get(&out, 0, "free_amplitude", &[]) - a).abs() < 1e-12);
+    assert!(
+        (get(&out, 0, "log_decrement", &[])
+            - 2.0 * std::f64::consts::PI * z / (1.0 - z * z).sqrt())
+        .abs()
+            < 1e-12
+    );
+    assert!((get(&out, 0, "damped_frequency", &[]) - wd).abs() < 1e-12);
+}
+
+#[test]
+fn long_rectangular_pulse_peaks_at_twice_the_static_deflection() {
+    // Undamped: a pulse longer than half a period gives 2 F0/k (capabilities, pulse catalogue).
+    let out = run("mass m = 2 kg\nspring k = 800 N/m between ground and m\nforce F = rectangular(amplitude = 100 N, duration = 1 s) on m\nanalysis transient { until = 2 s }\n");
+    let peak = get(&out, 0, "peak", &["m"]);
+    assert!((peak - 2.0 * 100.0 / 800.0).abs() < 1e-9, "{peak}");
+}
+
+#[test]
+fn short_rectangular_pulse_follows_the_residual_spectrum() {
+    // t0 < Tn/2: x_max = 2 (F0/k) sin(pi t0 / Tn).
+    let tn = 2.0 * std::f64::consts::PI / 20.0;
+    let t0 = 0.2 * tn;
+    let out = run(&format!(
+        "mass m = 2 kg\nspring k = 800 N/m between ground and m\nforce F = rectangular(amplitude = 100 N, duration = {t0} s) on m\nanalysis transient {{ until = 2 s }}\n"
+    ));
+    let peak = get(&out, 0, "peak", &["m"]);
+    let want = 2.0 * 100.0 / 800.0 * (std::f64::consts::PI * t0 / tn).sin();
+    // The peak falls between steps: cubic Hermite interpolation finds it to ~1e-6.
+    assert!((peak - want).abs() < 1e-5 * want, "{peak} vs {want}");
+}
+
+#[test]
+fn impulse_is_an_exact_velocity_jump() {
+    // I = 2 N*s on 2 kg: v = 1 m/s, x = (I / (m w)) sin(w t), peak 0.05 m.
+    for method in ["exact", "newmark", "rk4", "euler"] {
+        let out = run(&format!(
+            "mass m = 2 kg\nspring k = 800 N/m between ground and m\nforce hit = impulse(magnitude = 2 N*s, at = 0.1 s) on m\nanalysis transient {{ until = 1 s, method = {method}, step = 1e-5 s, times = [0.1 s, 0.2 s] }}\n"
+        ));
+        let x = get(&out, 0, "displacement", &["2", "m"]);
+        let want = 0.05 * (20.0f64 * 0.1).sin();
+        assert!((x - want).abs() < 2e-4 * 0.05, "{method}: {x} vs {want}");
+    }
+}
+
+#[test]
+fn ramp_is_exact_with_a_linear_hold() {
+    // x = (s/k)(t - sin(w t)/w) under F = s t, undamped, from rest.
+    let out = run("mass m = 2 kg\nspring k = 800 N/m between ground and m\nforce F = ramp(slope = 100 N/s) on m\nanalysis transient { until = 1 s, step = 0.05 s, times = [0.95 s] }\n");
+    let t: f64 = 0.95;
+    let want = 100.0 / 800.0 * (t - (20.0 * t).sin() / 20.0);
+    assert!((get(&out, 0, "displacement", &["1", "m"]) - want).abs() < 1e-12);
+}
+
+#[test]
+fn two_dof_step_matches_modal_superposition() {
+    // D 6.3: x(t) = sum_i phi_i phi_i^T F (1 - cos w_i t) / w_i^2.
+    let out = run("mass m1 = 1 kg\nmass m2 = 1 kg\nspring k1 = 100 N/m between ground and m1\nspring k2 = 100 N/m between m1 and m2\n\
+         force F = step(amplitude = 10 N) on m2\nanalysis transient { until = 1 s, times = [1 s] }\n");
+    let s5 = 5f64.sqrt();
+    let l = [100.0 * (3.0 - s5) / 2.0, 100.0 * (3.0 + s5) / 2.0];
+    let mut x = [0.0; 2];
+    for lam in l {
+        // (K - lam M) phi = 0 with K = 100 [[2,-1],[-1,1]]: phi = [1, 2 - lam/100], normalized.
+        let phi = [1.0, 2.0 - lam / 100.0];
+        let nrm = (phi[0] * phi[0] + phi[1] * phi[1]).sqrt();
+        let p = [phi[0] / nrm, phi[1] / nrm];
+        let q = p[1] * 10.0 * (1.0 - (lam.sqrt() * 1.0).cos()) / lam;
+        x[0] += p[0] * q;
+        x[1] += p[1] * q;
+    }
+    assert!((get(&out, 0, "displacement", &["1", "m1"]) - x[0]).abs() < 1e-12);
+    assert!((get(&out, 0, "displacement", &["1", "m2"]) - x[1]).abs() < 1e-12);
+}
+
+#[test]
+fn trapezoid_convolution_converges_to_the_exact_step_response() {
+    let exact = |t: f64| -> f64 {
+        let (wn, z): (f64, f64) = (20.0, 0.05);
+        let wd = wn * (1.0 - z * z).sqrt();
+        100.0 / 800.0
+            * (1.0
+                - (-z * wn * t).exp()
+                    * ((wd * t).cos() + z / (1.0 - z * z).sqrt() * (wd * t).sin()))
+    };
+    let mut errs = Vec::new();
+    for h in [2e-3, 1e-3] {
+        let out = run(&format!(
+            "{SDOF}force F = step(amplitude = 100 N) on m\nanalysis transient {{ until = 0.3 s, step = {h} s, method = trapezoid, times = [0.3 s] }}\n"
+        ));
+        errs.push((get(&out, 0, "displacement", &["1", "m"]) - exact(0.3)).abs());
+    }
+    let p = (errs[0] / errs[1]).log2();
+    assert!((p - 2.0).abs() < 0.3, "order {p}: {errs:?}");
+}
+
+#[test]
+fn coulomb_free_decay() {
+    // D 2.5: m = 10 kg, k = 1000 N/m, mu = 0.1 from 100 mm: 5 half cycles, rest -1.9 mm at 1.5708 s.
+    let out = run("mass m = 10 kg\nspring k = 1000 N/m between ground and m\nfriction f { mu = 0.1 } between ground and m\n\
+         initial m { displacement = 100 mm }\nanalysis transient { until = 3 s }\n");
+    assert_eq!(get(&out, 0, "half_cycles", &[]), 5.0);
+    assert!((get(&out, 0, "rest_position", &[]) + 0.0019).abs() < 1e-9);
+    assert!((get(&out, 0, "stop_time", &[]) - std::f64::consts::PI / 2.0).abs() < 1e-12);
+    assert!((get(&out, 0, "loss_per_cycle", &[]) - 4.0 * 0.981 / 100.0).abs() < 1e-12);
+}
