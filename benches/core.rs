@@ -9,17 +9,30 @@
 //!    (written by benches/run_scipy.sh); goal: no slower than scipy.
 //! c. writes the exact K and M of the n = 1,000 and 2,000 chains, and vib's eigenvalues,
 //!    to benches/results/ so that the scipy script solves the same matrices.
+//! d. the FRF of a 200-DOF varied chain with Rayleigh damping (alpha = 0.1 1/s,
+//!    beta = 1e-4 s), unit force on the last mass, displacement of the last mass, 2,000
+//!    linearly spaced frequencies over [0.1, 65] rad/s: the whole `driver::run_source`
+//!    with `analysis frf` (default method: modal, exact here) and with `method = direct`,
+//!    plus the parse+assemble share; cross-checked against an independent tridiagonal
+//!    (Thomas) solve at the 2,000 user frequencies; writes frf_K/M/C.txt, frf_w.txt and
+//!    frf_vib.txt for scipy (`solve_banded` and dense `numpy.linalg.solve` per frequency);
+//!    goal: faster than both scipy routes, by at least 5x over the banded solve.
 //!
 //! Every figure is the median of several repetitions (wall clock, std::time::Instant).
 //! `VIB_BENCH_REPS=N` overrides the repetition counts (useful for a quick look);
-//! `VIB_BENCH_ONLY=a` runs part a only (for profiling it, e.g. under `perf record`).
+//! `VIB_BENCH_ONLY=a` runs part a only (for profiling it, e.g. under `perf record`);
+//! `VIB_BENCH_ONLY=d` runs part d only. The direct FRF is slow: by default it is timed
+//! (one run) when its estimate from two short probe runs is under 60 s at points = 2000,
+//! else at points = 200 (scaled by the evaluation count) when that is under 60 s, else
+//! only the estimate is printed; `VIB_BENCH_DIRECT=full|200|skip` forces one of the three.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use faer::Mat;
+use faer::{c64, Mat};
 use vib::analysis::linalg::generalized_symmetric;
+use vib::analysis::Node;
 use vib::assembly::{self, Assembled};
 use vib::driver::{self, Stop};
 use vib::eval::{self, EvalOptions};
@@ -315,6 +328,13 @@ fn main() {
     let scipy: Option<serde_json::Value> = std::fs::read_to_string(&scipy_path)
         .ok()
         .and_then(|s| serde_json::from_str(&s).ok());
+    if !std::env::var("VIB_BENCH_ONLY").is_ok_and(|v| v == "d") {
+        part_bc(&results, &scipy_path, &scipy);
+    }
+    part_d(&results, &scipy_path, &scipy);
+}
+
+fn part_bc(results: &Path, scipy_path: &Path, scipy: &Option<serde_json::Value>) {
     println!(
         "b. all modes: generalized_symmetric(K, M) on dense K, M (varied chain); median of runs"
     );
@@ -380,7 +400,7 @@ fn main() {
     );
     for (name, n, r, t, direct) in &rows {
         let s = t.as_secs_f64();
-        match scipy_median(&scipy, *n) {
+        match scipy_median(scipy, *n) {
             Some(sp) => {
                 let ratio = s / sp;
                 let verdict = if !direct {
@@ -412,6 +432,439 @@ fn main() {
     println!();
     println!(
         "c. wrote K_N.txt, M_N.txt and vib_eigs_N.txt (N = 1000, 2000) to {}",
+        results.display()
+    );
+}
+
+// ---- d. FRF of a 200-DOF chain at 2,000 frequencies -----------------------------------
+
+const FRF_N: usize = 200;
+const FRF_POINTS: usize = 2000;
+const FRF_FROM: f64 = 0.1;
+const FRF_TO: f64 = 65.0;
+const FRF_ALPHA: f64 = 0.1;
+const FRF_BETA: f64 = 1e-4;
+const FRF_GOAL_X: f64 = 5.0;
+const DIRECT_CAP_S: f64 = 60.0;
+
+/// The part-d chain (masses and springs varied as in part b, seeded by n = 200), Rayleigh
+/// damping, a 1 N harmonic force on the last mass, and optionally an `analysis frf`.
+fn frf_source(frf: Option<(f64, f64, usize, Option<&str>)>) -> String {
+    let n = FRF_N;
+    let mut extra = format!(
+        "damping {{ alpha = {FRF_ALPHA} 1/s, beta = {FRF_BETA} s }}\n\
+         force F = harmonic(amplitude = 1 N, frequency = 1 rad/s) on m{n}"
+    );
+    if let Some((from, to, points, method)) = frf {
+        let method = method.map_or(String::new(), |m| format!(", method = {m}"));
+        write!(
+            extra,
+            "\nanalysis frf {{ input = F, output = m{n}, from = {from} rad/s, to = {to} rad/s, \
+             points = {points}{method} }}"
+        )
+        .unwrap();
+    }
+    chain_source(n, true, Some(&extra))
+}
+
+fn node_values(node: Option<&Node>, what: &str) -> Vec<f64> {
+    match node {
+        Some(Node::List { items, .. }) => items
+            .iter()
+            .map(|it| match it {
+                Node::Value { value, .. } => *value,
+                _ => panic!("{what}: not a value"),
+            })
+            .collect(),
+        _ => panic!("{what}: missing or not a list"),
+    }
+}
+
+/// What one FRF run returned.
+struct FrfRun {
+    time: Duration,
+    method: String,
+    omegas: Vec<f64>,
+    h: Vec<c64>,
+    /// Function evaluations H(w) the run made: the grid plus the peak refinements
+    /// (60 golden-section steps of 2 evaluations, 1 at the peak, 80 bisection steps for
+    /// each half-power point found; a peak without a bandwidth is counted with one).
+    evals: usize,
+    peaks: usize,
+}
+
+fn run_frf(source: &str) -> FrfRun {
+    let t0 = Instant::now();
+    let out = driver::run_source("frf200.vib", source, None, &driver::Options::default());
+    let time = t0.elapsed();
+    assert_eq!(
+        out.stop,
+        Stop::Done,
+        "run_source failed with {} errors",
+        out.errors()
+    );
+    let run = &out.runs[0];
+    let q = &run.quantities;
+    let omegas = node_values(q.get("frequency"), "frequency");
+    let re = node_values(q.get("real"), "real");
+    let im = node_values(q.get("imag"), "imag");
+    let bw = node_values(q.get("bandwidth"), "bandwidth");
+    let method = match &run.output {
+        vib::analysis::Output::Frf(r) => r.method.clone(),
+        _ => panic!("not an frf output"),
+    };
+    let evals = omegas.len()
+        + bw.iter()
+            .map(|b| if b.is_finite() { 121 + 160 } else { 121 + 80 })
+            .sum::<usize>();
+    FrfRun {
+        time,
+        method,
+        h: re.iter().zip(&im).map(|(&r, &i)| c64::new(r, i)).collect(),
+        omegas,
+        evals,
+        peaks: bw.len(),
+    }
+}
+
+/// Z(w) x = e_last for symmetric tridiagonal K, M, C (diagonals d, sub-diagonals e):
+/// Thomas algorithm (no pivoting) in complex arithmetic; returns x_last.
+fn thomas_last(
+    k: &(Vec<f64>, Vec<f64>),
+    m: &(Vec<f64>, Vec<f64>),
+    c: &(Vec<f64>, Vec<f64>),
+    w: f64,
+) -> c64 {
+    let n = k.0.len();
+    let w2 = w * w;
+    let z = |kk: f64, mm: f64, cc: f64| c64::new(kk - w2 * mm, w * cc);
+    // Forward elimination: only the modified diagonal is needed, the right-hand side is
+    // zero until the last row.
+    let mut dd = z(k.0[0], m.0[0], c.0[0]);
+    for i in 1..n {
+        let e = z(k.1[i - 1], m.1[i - 1], c.1[i - 1]);
+        dd = z(k.0[i], m.0[i], c.0[i]) - e * e / dd;
+    }
+    c64::new(1.0, 0.0) / dd
+}
+
+fn scipy_frf(json: &Option<serde_json::Value>, route: &str) -> Option<f64> {
+    json.as_ref()?
+        .get("frf200")?
+        .get(route)?
+        .get("median_s")?
+        .as_f64()
+}
+
+fn part_d(results: &Path, scipy_path: &Path, scipy: &Option<serde_json::Value>) {
+    let n = FRF_N;
+    println!(
+        "d. FRF of a {n}-DOF chain (varied as in b, Rayleigh alpha = {FRF_ALPHA} 1/s, beta = {FRF_BETA} s), \
+         1 N on m{n}, displacement of m{n}, {FRF_POINTS} points over [{FRF_FROM}, {FRF_TO}] rad/s"
+    );
+
+    // Matrices for the cross-check and for scipy.
+    let a = front(&frf_source(None));
+    assert_eq!(a.dofs.len(), n);
+    let kt = tridiagonal(&a.k.to_dense(), "K");
+    let mt = tridiagonal(&a.m.to_dense(), "M");
+    let ct = tridiagonal(&a.c.to_dense(), "C");
+    // C really is alpha M + beta K.
+    let mut c_err = 0.0f64;
+    for (cv, (mv, kv)) in
+        ct.0.iter()
+            .chain(&ct.1)
+            .zip(mt.0.iter().chain(&mt.1).zip(kt.0.iter().chain(&kt.1)))
+    {
+        let want = FRF_ALPHA * mv + FRF_BETA * kv;
+        c_err = c_err.max((cv - want).abs() / want.abs().max(1e-300));
+    }
+    assert!(
+        c_err < 1e-14,
+        "C differs from alpha M + beta K by {c_err:e}"
+    );
+    write_tridiagonal(&results.join("frf_K.txt"), &kt.0, &kt.1);
+    write_tridiagonal(&results.join("frf_M.txt"), &mt.0, &mt.1);
+    write_tridiagonal(&results.join("frf_C.txt"), &ct.0, &ct.1);
+    // The user's grid, computed as vib computes it.
+    let user: Vec<f64> = (0..FRF_POINTS)
+        .map(|i| {
+            let u = i as f64 / (FRF_POINTS - 1) as f64;
+            FRF_FROM + (FRF_TO - FRF_FROM) * u
+        })
+        .collect();
+    {
+        let mut s = String::new();
+        for w in &user {
+            writeln!(s, "{w:?}").unwrap();
+        }
+        std::fs::write(results.join("frf_w.txt"), s).unwrap();
+    }
+
+    // Parse + evaluate + build + assemble share: the same model without the analysis.
+    let src_front = frf_source(None);
+    let r = reps(11);
+    let mut tf = Vec::new();
+    for rep in 0..=r {
+        let t0 = Instant::now();
+        let out = driver::run_source("frf200.vib", &src_front, None, &driver::Options::default());
+        let t = t0.elapsed();
+        assert_eq!(out.stop, Stop::Done);
+        std::hint::black_box(&out.runs);
+        if rep > 0 {
+            tf.push(t);
+        }
+    }
+    let t_front = median(tf);
+
+    // Modal (the default method), median of runs after a warm-up.
+    let src_modal = frf_source(Some((FRF_FROM, FRF_TO, FRF_POINTS, None)));
+    let r = reps(7);
+    let mut times = Vec::new();
+    let mut modal = run_frf(&src_modal);
+    for _ in 0..r {
+        modal = run_frf(&src_modal);
+        times.push(modal.time);
+    }
+    let t_modal = median(times);
+    assert!(
+        modal.method.starts_with("modal"),
+        "default method: {}",
+        modal.method
+    );
+
+    // Cross-check at the user's frequencies, which are all in vib's (sorted) list.
+    let t0 = Instant::now();
+    let mut h_th = Vec::with_capacity(FRF_POINTS);
+    for &w in &user {
+        h_th.push(thomas_last(&kt, &mt, &ct, w));
+    }
+    let t_thomas = t0.elapsed();
+    std::hint::black_box(&h_th);
+    let mut j = 0;
+    let mut vib_user = Vec::with_capacity(FRF_POINTS);
+    for &w in &user {
+        while j < modal.omegas.len() && modal.omegas[j] < w * (1.0 - 1e-12) {
+            j += 1;
+        }
+        assert!(
+            j < modal.omegas.len() && (modal.omegas[j] - w).abs() <= 1e-12 * w,
+            "user frequency {w} not in vib's list"
+        );
+        vib_user.push(modal.h[j]);
+    }
+    let (mut rel_mag, mut rel_c) = (0.0f64, 0.0f64);
+    for (hv, ht) in vib_user.iter().zip(&h_th) {
+        rel_mag = rel_mag.max((hv.norm() - ht.norm()).abs() / ht.norm());
+        rel_c = rel_c.max((hv - ht).norm() / ht.norm());
+    }
+    {
+        let mut s = String::new();
+        for h in &vib_user {
+            writeln!(s, "{:?}", h.norm()).unwrap();
+        }
+        std::fs::write(results.join("frf_vib.txt"), s).unwrap();
+    }
+
+    // Direct: cost of one evaluation from two probe runs over a band below the first
+    // natural frequency (exactly `points` evaluations: no clustered points, no peaks).
+    let nat = node_values(
+        // natural frequencies in range, ascending
+        Some(&{
+            let out =
+                driver::run_source("frf200.vib", &src_modal, None, &driver::Options::default());
+            out.runs[0]
+                .quantities
+                .get("natural_frequency")
+                .unwrap()
+                .clone()
+        }),
+        "natural_frequency",
+    );
+    let w1 = nat[0];
+    let probe_to = FRF_FROM + 0.5 * (w1 - FRF_FROM);
+    let (p1, p2) = (4usize, 24usize);
+    let probe = |p: usize| {
+        let src = frf_source(Some((FRF_FROM, probe_to, p, Some("direct"))));
+        let mut ts = Vec::new();
+        let mut last = None;
+        for _ in 0..3 {
+            let f = run_frf(&src);
+            ts.push(f.time);
+            last = Some(f);
+        }
+        let f = last.unwrap();
+        assert!(f.method.starts_with("direct"), "{}", f.method);
+        assert_eq!(f.omegas.len(), p, "probe grid");
+        assert_eq!(f.peaks, 0, "probe peaks");
+        median(ts).as_secs_f64()
+    };
+    let (tp1, tp2) = (probe(p1), probe(p2));
+    let per_eval = (tp2 - tp1) / (p2 - p1) as f64;
+    let fixed = (tp1 - p1 as f64 * per_eval).max(0.0);
+    let estimate = |evals: usize| fixed + evals as f64 * per_eval;
+    let est_full = estimate(modal.evals);
+    let mode = std::env::var("VIB_BENCH_DIRECT").unwrap_or_default();
+    // (points, measured run, scaled/estimated total at 2000 points, how)
+    let direct: (usize, Option<FrfRun>, f64, String) = if mode == "skip" {
+        (
+            FRF_POINTS,
+            None,
+            est_full,
+            "estimate only (VIB_BENCH_DIRECT=skip)".into(),
+        )
+    } else if (est_full <= DIRECT_CAP_S && mode != "200") || mode == "full" {
+        let f = run_frf(&frf_source(Some((
+            FRF_FROM,
+            FRF_TO,
+            FRF_POINTS,
+            Some("direct"),
+        ))));
+        let t = f.time.as_secs_f64();
+        (FRF_POINTS, Some(f), t, "measured, one run".into())
+    } else {
+        // points = 200: the clustered points and the peak refinements do not shrink with
+        // the user's points, so predict its cost first.
+        let src200 = frf_source(Some((FRF_FROM, FRF_TO, 200, Some("direct"))));
+        let modal200 = run_frf(&frf_source(Some((FRF_FROM, FRF_TO, 200, None))));
+        let est200 = estimate(modal200.evals);
+        if est200 <= DIRECT_CAP_S || mode == "200" {
+            let f = run_frf(&src200);
+            let t = f.time.as_secs_f64();
+            let scaled = t + (modal.evals as f64 - f.evals as f64) * per_eval;
+            (
+                200,
+                Some(f),
+                scaled,
+                "one run at points = 200, scaled by the evaluation count".into(),
+            )
+        } else {
+            (
+                200,
+                None,
+                est_full,
+                format!(
+                    "estimate only: even points = 200 would take ~{est200:.0} s \
+                     ({} evaluations); VIB_BENCH_DIRECT=200 or full forces a run",
+                    modal200.evals
+                ),
+            )
+        }
+    };
+
+    let nf = modal.omegas.len();
+    println!(
+        "   vib's grid: {FRF_POINTS} user points + clustered points around the {} natural \
+         frequencies in range = {nf} frequencies; {} peaks refined; ~{} evaluations of H(w) in all",
+        nat.len(),
+        modal.peaks,
+        modal.evals
+    );
+    println!("   modal: {}", modal.method);
+    println!(
+        "   cross-check at the {FRF_POINTS} user frequencies vs an independent tridiagonal (Thomas) \
+         solve: max rel diff |H| {rel_mag:.1e}, complex H {rel_c:.1e} (Thomas: {:.2} ms for {FRF_POINTS})",
+        ms(t_thomas)
+    );
+    println!(
+        "   direct: {:.2} ms per evaluation (probe), fixed {:.1} ms; {}",
+        per_eval * 1e3,
+        fixed * 1e3,
+        direct.3
+    );
+    println!(
+        "   {:<40} {:>10} {:>11} {:>12}",
+        "case", "vib s", "frequencies", "us per freq"
+    );
+    println!(
+        "   {:<40} {:>10.4} {:>11} {:>12}",
+        "parse+eval+build+assemble (no analysis)",
+        t_front.as_secs_f64(),
+        "-",
+        "-"
+    );
+    let tm = t_modal.as_secs_f64();
+    println!(
+        "   {:<40} {:>10.4} {:>11} {:>12.2}",
+        format!("run_source frf modal, median of {r}"),
+        tm,
+        nf,
+        tm / nf as f64 * 1e6
+    );
+    if let Some(f) = &direct.1 {
+        let t = f.time.as_secs_f64();
+        println!(
+            "   {:<40} {:>10.3} {:>11} {:>12.1}",
+            format!("run_source frf direct, points = {}", direct.0),
+            t,
+            f.omegas.len(),
+            t / f.omegas.len() as f64 * 1e6
+        );
+    }
+    if direct.0 != FRF_POINTS || direct.1.is_none() {
+        println!(
+            "   {:<40} {:>10.1} {:>11} {:>12.1}",
+            if direct.1.is_some() {
+                "run_source frf direct, 2000 (scaled)"
+            } else {
+                "run_source frf direct, 2000 (estimate)"
+            },
+            direct.2,
+            nf,
+            direct.2 / nf as f64 * 1e6
+        );
+    }
+    println!(
+        "   parse+assemble share of the modal run: {:.1} %",
+        100.0 * t_front.as_secs_f64() / tm
+    );
+    let goal = "FRF of a 200-DOF chain at 2,000 frequencies: faster than both scipy routes, \
+                by at least 5x over the banded solve";
+    match (scipy_frf(scipy, "banded"), scipy_frf(scipy, "dense")) {
+        (Some(b), Some(d)) => {
+            println!(
+                "   {:<40} {:>10} {:>12} {:>12}",
+                "vib (modal, whole run_source) vs", "scipy s", "scipy/vib", ""
+            );
+            println!(
+                "   {:<40} {:>10.4} {:>12.2}",
+                "scipy solve_banded per frequency",
+                b,
+                b / tm
+            );
+            println!(
+                "   {:<40} {:>10.4} {:>12.2}",
+                "numpy.linalg.solve (dense) per frequency",
+                d,
+                d / tm
+            );
+            let pass = b / tm >= FRF_GOAL_X && d / tm > 1.0;
+            println!(
+                "   goal: {goal} -> {} (banded/vib {:.2}x, dense/vib {:.2}x)",
+                if pass { "PASS" } else { "MISS" },
+                b / tm,
+                d / tm
+            );
+            if let Some(x) = scipy.as_ref().and_then(|j| j.get("frf200")) {
+                for key in [
+                    "max_rel_diff_banded_vs_dense",
+                    "max_rel_diff_banded_vs_vib",
+                    "max_rel_diff_dense_vs_vib",
+                ] {
+                    if let Some(v) = x.get(key).and_then(|v| v.as_f64()) {
+                        println!("   scipy {key}: {v:.1e}");
+                    }
+                }
+            }
+        }
+        _ => println!(
+            "   goal: {goal} -> - (no frf200 entry in {} yet: run `bash benches/run_scipy.sh`, \
+             then this bench again)",
+            scipy_path.display()
+        ),
+    }
+    println!(
+        "   wrote frf_K.txt, frf_M.txt, frf_C.txt, frf_w.txt, frf_vib.txt to {}",
         results.display()
     );
 }

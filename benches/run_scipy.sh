@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Reference timings of scipy.linalg.eigh(K, M) on the matrices `cargo bench --bench core`
-# writes to benches/results/ (run that first). NOT part of CI: it creates its own
-# virtualenv under benches/.venv and needs network access to PyPI to install numpy and
-# scipy the first time. Writes benches/results/scipy.json, which the Rust bench reads
-# on its next run to print the vib/scipy ratios.
+# Reference timings of scipy.linalg.eigh(K, M) (parts b, c) and of the part-d FRF
+# (scipy.linalg.solve_banded and numpy.linalg.solve per frequency) on the matrices
+# `cargo bench --bench core` writes to benches/results/ (run that first). NOT part of
+# CI: it creates its own virtualenv under benches/.venv and needs network access to PyPI
+# to install numpy and scipy the first time. Writes benches/results/scipy.json, which
+# the Rust bench reads on its next run to print the vib/scipy ratios.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 venv="$here/.venv"
