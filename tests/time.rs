@@ -210,3 +210,35 @@ fn coulomb_free_decay() {
     assert!((get(&out, 0, "stop_time", &[]) - std::f64::consts::PI / 2.0).abs() < 1e-12);
     assert!((get(&out, 0, "loss_per_cycle", &[]) - 4.0 * 0.981 / 100.0).abs() < 1e-12);
 }
+
+#[test]
+fn modal_exact_on_a_large_chain_agrees_with_newmark_and_the_dense_route() {
+    let chain = |n: usize, extra: &str| {
+        let mut s = String::new();
+        for i in 1..=n {
+            s += &format!("mass m{i} = 1 kg\n");
+            let prev = if i == 1 {
+                "ground".to_string()
+            } else {
+                format!("m{}", i - 1)
+            };
+            s += &format!("spring k{i} = 1000 N/m between {prev} and m{i}\n");
+        }
+        s += "force F = step(amplitude = 1 N) on m";
+        s += &format!("{n}\n{extra}");
+        s
+    };
+    // 45 coordinates: the modal route (more than 40, proportional by construction).
+    let src = chain(45, "damping { alpha = 0.1 1/s, beta = 1e-4 s }\nanalysis transient { until = 1 s, times = [1 s] }\nanalysis transient { until = 1 s, times = [1 s], method = newmark, step = 1e-4 s }\n");
+    let out = run(&src);
+    let a = get(&out, 0, "displacement", &["1", "m45"]);
+    let b = get(&out, 1, "displacement", &["1", "m45"]);
+    assert!((a - b).abs() < 1e-4 * a.abs(), "{a} vs {b}");
+    // 40 coordinates: the dense state-space route; the same chain one mass shorter agrees
+    // with its own Newmark run to the same accuracy.
+    let src = chain(40, "damping { alpha = 0.1 1/s, beta = 1e-4 s }\nanalysis transient { until = 1 s, times = [1 s] }\nanalysis transient { until = 1 s, times = [1 s], method = newmark, step = 1e-4 s }\n");
+    let out = run(&src);
+    let a = get(&out, 0, "displacement", &["1", "m40"]);
+    let b = get(&out, 1, "displacement", &["1", "m40"]);
+    assert!((a - b).abs() < 1e-4 * a.abs(), "{a} vs {b}");
+}

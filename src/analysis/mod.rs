@@ -1,6 +1,8 @@
 //! Stage 5: the analyses. Each takes the assembled system and returns a result value with
 //! units and labels; formatting lives in `report`.
 
+pub mod banded;
+pub mod classical;
 pub mod equivalent;
 pub mod error;
 pub mod expect;

@@ -442,7 +442,7 @@ pub fn run(
                 kind: l.kind,
                 k: if spring { l.value } else { 0.0 },
                 c: if spring { 0.0 } else { l.value },
-                d: dynamic.project(&l.delta.dense(nred)),
+                d: sparse(&dynamic.project(&l.delta.dense(nred))),
                 support: l
                     .delta
                     .support
@@ -468,7 +468,7 @@ pub fn run(
             kind: kinds[0],
             k: 0.0,
             c: 2.0 * z * (dynamic.k[(0, 0)].max(0.0) * dynamic.m[(0, 0)]).sqrt(),
-            d: vec![1.0],
+            d: vec![(0, 1.0)],
             support: None,
             ground_sign: 1.0,
         });
@@ -478,6 +478,31 @@ pub fn run(
     let k = dynamic.k.clone();
     let mut untrusted = Vec::new();
     match method {
+        // Large models with damping proportional by construction (Rayleigh, modal, none):
+        // exact per mode, reconstructed in blocks; otherwise the dense state space.
+        Method::Exact
+            if n > 40
+                && !first_order
+                && a.dampers.is_empty()
+                && dynamic.k_loss.norm_max() == 0.0 =>
+        {
+            let (alpha, beta) = a
+                .rayleigh
+                .as_ref()
+                .map_or((0.0, 0.0), |r| (r.alpha, r.beta));
+            let zetas = match &a.modal_damping {
+                Some(md) => super::modes::modal_zetas(&md.zeta, eig.lambdas.len())
+                    .unwrap_or_else(|_| vec![0.0; eig.lambdas.len()]),
+                None => vec![0.0; eig.lambdas.len()],
+            };
+            let d: Vec<f64> = eig
+                .lambdas
+                .iter()
+                .zip(&zetas)
+                .map(|(l, z)| alpha + beta * l + 2.0 * z * l.max(0.0).sqrt())
+                .collect();
+            exact_modal(&eig, &d, &m, &inputs, &grid, hold, &x0, &v0, &mut rec)
+        }
         Method::Exact => exact(
             dynamic, &m, &c, &k, &inputs, &grid, hold, &x0, &v0, &mut rec, &eig,
         )
@@ -618,6 +643,14 @@ fn time_grid(h: f64, until: f64, breakpoints: &[f64], times: &[f64]) -> Vec<f64>
     grid
 }
 
+fn sparse(v: &[f64]) -> Vec<(usize, f64)> {
+    v.iter()
+        .enumerate()
+        .filter(|(_, x)| **x != 0.0)
+        .map(|(i, x)| (i, *x))
+        .collect()
+}
+
 /// The extremum of the cubic Hermite interpolant of (f, f') between two samples, when f'
 /// changes sign there: (time, |value|).
 fn hermite_peak(t0: f64, f0: f64, d0: f64, t1: f64, f1: f64, d1: f64) -> Option<(f64, f64)> {
@@ -664,7 +697,8 @@ struct Probe {
     kind: CoordKind,
     k: f64,
     c: f64,
-    d: Vec<f64>,
+    /// The deflection's coefficients on the dynamic coordinates, nonzeros only.
+    d: Vec<(usize, f64)>,
     support: Option<(Signal, f64)>,
     /// +1 or -1 when the element is tied to ground or a support, 0 otherwise.
     ground_sign: f64,
@@ -673,8 +707,8 @@ struct Probe {
 impl Probe {
     /// dF/dt = k (d.v + s y') + c (d.a + s y'').
     fn rate(&self, t: f64, v: &[f64], a: &[f64]) -> f64 {
-        let mut dv: f64 = self.d.iter().zip(v).map(|(p, q)| p * q).sum();
-        let mut da: f64 = self.d.iter().zip(a).map(|(p, q)| p * q).sum();
+        let mut dv: f64 = self.d.iter().map(|(i, p)| p * v[*i]).sum();
+        let mut da: f64 = self.d.iter().map(|(i, p)| p * a[*i]).sum();
         if let Some((sig, s)) = &self.support {
             dv += s * sig.derivative_at(t);
             let h = 1e-6 * t.abs().max(1e-3);
@@ -684,8 +718,8 @@ impl Probe {
     }
 
     fn force(&self, t: f64, x: &[f64], v: &[f64]) -> f64 {
-        let mut dx: f64 = self.d.iter().zip(x).map(|(a, b)| a * b).sum();
-        let mut dv: f64 = self.d.iter().zip(v).map(|(a, b)| a * b).sum();
+        let mut dx: f64 = self.d.iter().map(|(i, p)| p * x[*i]).sum();
+        let mut dv: f64 = self.d.iter().map(|(i, p)| p * v[*i]).sum();
         if let Some((sig, s)) = &self.support {
             dx += s * sig.at(t);
             dv += s * sig.derivative_at(t);
@@ -869,6 +903,163 @@ fn impulse_now(inputs: &Inputs, t: f64, eps: f64) -> Option<Vec<f64>> {
     total
 }
 
+/// The exact method mode by mode (proportional damping): each q_r'' + d_r q_r' + w_r^2 q_r =
+/// phi_r^T F(t) advanced by its own 2x2 exact discretization; x = Phi q rebuilt a block of
+/// steps at a time as one matrix product (the per-step reconstruction dominates otherwise).
+#[allow(clippy::too_many_arguments)]
+fn exact_modal(
+    eig: &super::modes::Eigen,
+    d: &[f64],
+    m: &Mat<f64>,
+    inputs: &Inputs,
+    grid: &[f64],
+    hold: Hold,
+    x0: &[f64],
+    v0: &[f64],
+    rec: &mut Recorder,
+) {
+    let phi = &eig.phi_full;
+    let (n, nm) = (phi.nrows(), phi.ncols());
+    let nu = inputs.d.ncols();
+    let bm = phi.transpose() * &inputs.d;
+    let x0m = Mat::<f64>::from_fn(n, 1, |i, _| x0[i]);
+    let v0m = Mat::<f64>::from_fn(n, 1, |i, _| v0[i]);
+    let q0 = phi.transpose() * (m * &x0m);
+    let qd0 = phi.transpose() * (m * &v0m);
+    let mut q: Vec<f64> = (0..nm).map(|r| q0[(r, 0)]).collect();
+    let mut qd: Vec<f64> = (0..nm).map(|r| qd0[(r, 0)]).collect();
+    let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
+    let kick = |qd: &mut Vec<f64>, t: f64| {
+        if let Some(f) = impulse_now(inputs, t, eps) {
+            for (r, v) in qd.iter_mut().enumerate() {
+                *v += (0..n).map(|i| phi[(i, r)] * f[i]).sum::<f64>();
+            }
+        }
+    };
+    // Per mode and step length: Phi_r (2x2) and Gamma_1, Gamma_2 (2 x nu each), row-major.
+    type ModalDiscrete = (f64, Vec<[f64; 4]>, Vec<Vec<f64>>, Vec<Vec<f64>>);
+    let mut cache: Vec<ModalDiscrete> = Vec::new();
+    let discretize = |cache: &mut Vec<ModalDiscrete>, h: f64| -> usize {
+        if let Some(i) = cache
+            .iter()
+            .position(|(hh, ..)| (hh - h).abs() <= 1e-12 * h)
+        {
+            return i;
+        }
+        let size = 2 + 2 * nu;
+        let mut phis = Vec::with_capacity(nm);
+        let mut g1s = Vec::with_capacity(nm);
+        let mut g2s = Vec::with_capacity(nm);
+        for r in 0..nm {
+            let mut big = Mat::<f64>::zeros(size, size);
+            big[(0, 1)] = h;
+            big[(1, 0)] = -eig.lambdas[r] * h;
+            big[(1, 1)] = -d[r] * h;
+            for j in 0..nu {
+                big[(1, 2 + j)] = bm[(r, j)] * h;
+                big[(2 + j, 2 + nu + j)] = 1.0;
+            }
+            let e = expm(&big);
+            phis.push([e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]]);
+            g1s.push(
+                (0..2)
+                    .flat_map(|i| (0..nu).map(move |j| (i, j)))
+                    .map(|(i, j)| e[(i, 2 + j)])
+                    .collect(),
+            );
+            g2s.push(
+                (0..2)
+                    .flat_map(|i| (0..nu).map(move |j| (i, j)))
+                    .map(|(i, j)| e[(i, 2 + nu + j)])
+                    .collect(),
+            );
+        }
+        cache.push((h, phis, g1s, g2s));
+        cache.len() - 1
+    };
+    let block = 64usize;
+    let mut qx = Mat::<f64>::zeros(nm, block);
+    let mut qv = Mat::<f64>::zeros(nm, block);
+    let mut qa = Mat::<f64>::zeros(nm, block);
+    let mut times = Vec::with_capacity(block);
+    let modal_accel = |q: &[f64], qd: &[f64], u: &[f64], r: usize| -> f64 {
+        let p: f64 = (0..nu).map(|j| bm[(r, j)] * u[j]).sum();
+        p - eig.lambdas[r] * q[r] - d[r] * qd[r]
+    };
+    let flush =
+        |qx: &Mat<f64>, qv: &Mat<f64>, qa: &Mat<f64>, times: &mut Vec<f64>, rec: &mut Recorder| {
+            let cols = times.len();
+            if cols == 0 {
+                return;
+            }
+            let x = phi * qx.subcols(0, cols);
+            let v = phi * qv.subcols(0, cols);
+            let a = phi * qa.subcols(0, cols);
+            for (j, t) in times.iter().enumerate() {
+                let xs: Vec<f64> = (0..n).map(|i| x[(i, j)]).collect();
+                let vs: Vec<f64> = (0..n).map(|i| v[(i, j)]).collect();
+                let accs: Vec<f64> = (0..n).map(|i| a[(i, j)]).collect();
+                rec.record(*t, &xs, &vs, &|| accs.clone());
+            }
+            times.clear();
+        };
+    let push = |t: f64,
+                q: &[f64],
+                qd: &[f64],
+                u: &[f64],
+                qx: &mut Mat<f64>,
+                qv: &mut Mat<f64>,
+                qa: &mut Mat<f64>,
+                times: &mut Vec<f64>| {
+        let j = times.len();
+        for r in 0..nm {
+            qx[(r, j)] = q[r];
+            qv[(r, j)] = qd[r];
+            qa[(r, j)] = modal_accel(q, qd, u, r);
+        }
+        times.push(t);
+    };
+    kick(&mut qd, grid[0]);
+    let u0 = inputs.u(grid[0]);
+    push(grid[0], &q, &qd, &u0, &mut qx, &mut qv, &mut qa, &mut times);
+    for w in grid.windows(2) {
+        let (t0, t1) = (w[0], w[1]);
+        let h = t1 - t0;
+        let idx = discretize(&mut cache, h);
+        let (_, phis, g1s, g2s) = &cache[idx];
+        let ua = match hold {
+            Hold::Midpoint => inputs.u(0.5 * (t0 + t1)),
+            _ => inputs.u_after(t0, h),
+        };
+        let ub = inputs.u_before(t1, h);
+        for r in 0..nm {
+            let p = &phis[r];
+            let (g1, g2) = (&g1s[r], &g2s[r]);
+            let mut nq = p[0] * q[r] + p[1] * qd[r];
+            let mut nqd = p[2] * q[r] + p[3] * qd[r];
+            for j in 0..nu {
+                let (a0, a1) = match hold {
+                    Hold::Linear => (
+                        (g1[j] - g2[j]) * ua[j] + g2[j] * ub[j],
+                        (g1[nu + j] - g2[nu + j]) * ua[j] + g2[nu + j] * ub[j],
+                    ),
+                    _ => (g1[j] * ua[j], g1[nu + j] * ua[j]),
+                };
+                nq += a0;
+                nqd += a1;
+            }
+            q[r] = nq;
+            qd[r] = nqd;
+        }
+        kick(&mut qd, t1);
+        if times.len() == block {
+            flush(&qx, &qv, &qa, &mut times, rec);
+        }
+        push(t1, &q, &qd, &ub, &mut qx, &mut qv, &mut qa, &mut times);
+    }
+    flush(&qx, &qv, &qa, &mut times, rec);
+}
+
 /// One step length's exact discretization: (h, Phi, Gamma1, Gamma2).
 type Discrete = (f64, Mat<f64>, Mat<f64>, Mat<f64>);
 
@@ -1049,7 +1240,26 @@ fn newmark(
         let acc = a.clone();
         rec.record(grid[0], &x, &v, &|| acc.clone());
     }
-    let mut cache: Vec<(f64, faer::linalg::solvers::PartialPivLu<f64>)> = Vec::new();
+    // A narrow band (chains, beams) is solved banded: O(n b^2) once, O(n b) per step.
+    let bw = super::banded::bandwidth(&[m, c, k]);
+    let banded = n > 16 && 4 * bw < n;
+    let (mb, cb) = if banded {
+        (
+            Some(super::banded::Band::from_dense(m, bw)),
+            Some(super::banded::Band::from_dense(c, bw)),
+        )
+    } else {
+        (None, None)
+    };
+    enum Factor {
+        Dense(faer::linalg::solvers::PartialPivLu<f64>),
+        Band(super::banded::Band),
+    }
+    let mut cache: Vec<(f64, Factor)> = Vec::new();
+    let mut t1v = vec![0.0; n];
+    let mut t2v = vec![0.0; n];
+    let mut mv = vec![0.0; n];
+    let mut cv = vec![0.0; n];
     for w in grid.windows(2) {
         let (t0, t1) = (w[0], w[1]);
         let h = t1 - t0;
@@ -1063,32 +1273,53 @@ fn newmark(
             None => {
                 let khat =
                     k + c * faer::Scale(gamma / (beta * h)) + m * faer::Scale(1.0 / (beta * h * h));
-                cache.push((h, khat.partial_piv_lu()));
+                let f = if banded {
+                    match super::banded::Band::from_dense(&khat, bw).cholesky() {
+                        Some(l) => Factor::Band(l),
+                        None => Factor::Dense(khat.partial_piv_lu()),
+                    }
+                } else {
+                    Factor::Dense(khat.partial_piv_lu())
+                };
+                cache.push((h, f));
                 cache.len() - 1
             }
         };
         let f1 = inputs.force_before(t1, h);
-        let mut rhs = Mat::<f64>::zeros(n, 1);
         for i in 0..n {
-            let mut r = f1[i];
-            for j in 0..n {
-                r += m[(i, j)]
-                    * (x[j] / (beta * h * h) + v[j] / (beta * h) + (0.5 / beta - 1.0) * a[j]);
-                r += c[(i, j)]
-                    * (gamma / (beta * h) * x[j]
-                        + (gamma / beta - 1.0) * v[j]
-                        + h * (gamma / (2.0 * beta) - 1.0) * a[j]);
-            }
-            rhs[(i, 0)] = r;
+            t1v[i] = x[i] / (beta * h * h) + v[i] / (beta * h) + (0.5 / beta - 1.0) * a[i];
+            t2v[i] = gamma / (beta * h) * x[i]
+                + (gamma / beta - 1.0) * v[i]
+                + h * (gamma / (2.0 * beta) - 1.0) * a[i];
         }
-        let xn = cache[idx].1.solve(&rhs);
+        match (&mb, &cb) {
+            (Some(mb), Some(cb)) => {
+                mb.matvec(&t1v, &mut mv);
+                cb.matvec(&t2v, &mut cv);
+            }
+            _ => {
+                for i in 0..n {
+                    mv[i] = (0..n).map(|j| m[(i, j)] * t1v[j]).sum();
+                    cv[i] = (0..n).map(|j| c[(i, j)] * t2v[j]).sum();
+                }
+            }
+        }
+        let mut r: Vec<f64> = (0..n).map(|i| f1[i] + mv[i] + cv[i]).collect();
+        match &cache[idx].1 {
+            Factor::Band(l) => l.solve(&mut r),
+            Factor::Dense(lu) => {
+                let rhs = Mat::<f64>::from_fn(n, 1, |i, _| r[i]);
+                let xs = lu.solve(&rhs);
+                for (i, ri) in r.iter_mut().enumerate() {
+                    *ri = xs[(i, 0)];
+                }
+            }
+        }
         let mut an = vec![0.0; n];
         for i in 0..n {
-            an[i] = (xn[(i, 0)] - x[i]) / (beta * h * h)
-                - v[i] / (beta * h)
-                - (0.5 / beta - 1.0) * a[i];
+            an[i] = (r[i] - x[i]) / (beta * h * h) - v[i] / (beta * h) - (0.5 / beta - 1.0) * a[i];
             v[i] += h * ((1.0 - gamma) * a[i] + gamma * an[i]);
-            x[i] = xn[(i, 0)];
+            x[i] = r[i];
         }
         a = an;
         if kick(&mut v, t1) {
