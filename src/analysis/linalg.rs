@@ -156,6 +156,17 @@ pub fn solve_complex(a: &Mat<f64>, b: &Mat<f64>, fr: &[f64], fi: &[f64]) -> (Vec
     (out, resid)
 }
 
+/// A^-1 by LU, or None when A is singular.
+pub fn inverse(a: &Mat<f64>) -> Option<Mat<f64>> {
+    let n = a.nrows();
+    let x = a.full_piv_lu().solve(Mat::<f64>::identity(n, n));
+    if x.norm_max().is_finite() {
+        Some(x)
+    } else {
+        None
+    }
+}
+
 /// Solve K x = f (real), with the relative residual, for a static analysis.
 pub fn solve_real(k: &Mat<f64>, f: &[f64]) -> (Vec<f64>, f64) {
     let n = k.nrows();

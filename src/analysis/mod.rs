@@ -9,8 +9,10 @@ pub mod expect;
 pub mod expm;
 pub mod frf;
 pub mod harmonic;
+pub mod influence;
 pub mod linalg;
 pub mod matrices;
+pub mod methods;
 pub mod modes;
 pub mod results;
 pub mod statics;
@@ -44,6 +46,7 @@ pub enum Output {
     Superposed(superposition::SuperposedResult),
     Frf(frf::FrfResult),
     Transient(transient::TransientResult),
+    Flexibility(influence::FlexibilityResult),
 }
 
 #[derive(Clone, Debug)]
@@ -197,6 +200,9 @@ pub fn run_all(ctx: &Context) -> Outcome {
                 }
             }),
             AnalysisKind::Frf => frf::run(ctx, def).map(|(r, q)| (Output::Frf(r), q, Vec::new())),
+            AnalysisKind::Flexibility => {
+                influence::run(ctx, def).map(|(r, q)| (Output::Flexibility(r), q, Vec::new()))
+            }
             AnalysisKind::Transient => transient::run(ctx, def).map(|(r, q)| {
                 let u = r.untrusted.clone();
                 (Output::Transient(r), q, u)

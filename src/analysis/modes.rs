@@ -70,7 +70,7 @@ pub enum DampingForm {
     General,
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct ModesResult {
     pub coordinates: Vec<String>,
     pub kinds: Vec<CoordKind>,
@@ -85,6 +85,8 @@ pub struct ModesResult {
     pub first_order: Vec<String>,
     pub total_dofs: usize,
     pub max_residual: f64,
+    /// A classical method asked for with `method = ...`, beside the exact solution.
+    pub method: Option<super::methods::MethodReport>,
 }
 
 /// The undamped eigen-solution of the dynamic system, shared by the analyses that need
@@ -533,10 +535,24 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
             .collect(),
         total_dofs: dynamic.n(),
         max_residual,
+        method: None,
     };
+    let mut result = result;
+    let mut extra = None;
+    if let Some(OptionValue::Word(w)) = def.option("method") {
+        if w.text != "eigen" {
+            let exact: Vec<f64> = eig.lambdas.iter().map(|l| l.max(0.0).sqrt()).collect();
+            let (report, q) = super::methods::run(ctx, def, &w.text, &exact, &result.coordinates)?;
+            result.method = Some(report);
+            extra = Some(q);
+        }
+    }
     ctx.warn_all(warnings);
     ctx.modes_warnings(def, &result);
-    let q = quantities(&result);
+    let mut q = quantities(&result);
+    if let Some(extra) = extra {
+        q.0.extend(extra.0);
+    }
     Ok((result, q))
 }
 

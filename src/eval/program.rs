@@ -209,6 +209,7 @@ pub enum AnalysisKind {
     Harmonic,
     Frf,
     Transient,
+    Flexibility,
 }
 
 impl AnalysisKind {
@@ -220,6 +221,7 @@ impl AnalysisKind {
         AnalysisKind::Harmonic,
         AnalysisKind::Frf,
         AnalysisKind::Transient,
+        AnalysisKind::Flexibility,
     ];
 
     pub fn word(self) -> &'static str {
@@ -231,6 +233,7 @@ impl AnalysisKind {
             AnalysisKind::Harmonic => "harmonic",
             AnalysisKind::Frf => "frf",
             AnalysisKind::Transient => "transient",
+            AnalysisKind::Flexibility => "flexibility",
         }
     }
 
@@ -243,8 +246,32 @@ impl AnalysisKind {
     pub fn keys(self) -> &'static [(&'static str, Option<&'static [&'static str]>)] {
         const NONE: Option<&[&str]> = Some(&[]);
         match self {
-            AnalysisKind::Modes => &[("count", NONE), ("normalize", None)],
-            AnalysisKind::Matrices | AnalysisKind::Static | AnalysisKind::Equivalent => &[],
+            AnalysisKind::Modes => &[
+                ("count", NONE),
+                ("normalize", None),
+                (
+                    "method",
+                    Some(&[
+                        "eigen",
+                        "iteration",
+                        "stodola",
+                        "highest",
+                        "holzer",
+                        "dunkerley",
+                        "rayleigh",
+                    ]),
+                ),
+                ("mode", NONE),
+                ("start", NONE),
+                ("trace", Some(&["true", "false"])),
+                ("from", NONE),
+                ("to", NONE),
+                ("points", NONE),
+            ],
+            AnalysisKind::Matrices
+            | AnalysisKind::Static
+            | AnalysisKind::Equivalent
+            | AnalysisKind::Flexibility => &[],
             AnalysisKind::Harmonic => &[("frequency", NONE), ("times", NONE)],
             AnalysisKind::Frf => &[
                 ("input", None),

@@ -97,6 +97,18 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                     put(format!("{stem}-{name}.csv"), s)?;
                 }
             }
+            Output::Flexibility(r) => {
+                if let Some(a) = &r.a {
+                    let mut s = format!("A,{}\n", r.coordinates.join(","));
+                    for (i, c) in r.coordinates.iter().enumerate() {
+                        let row: Vec<String> = (0..r.coordinates.len())
+                            .map(|j| csv_num(a[(i, j)]))
+                            .collect();
+                        let _ = writeln!(s, "{c},{}", row.join(","));
+                    }
+                    put(format!("{stem}-A.csv"), s)?;
+                }
+            }
             Output::Static(r) => {
                 let mut s = String::from("coordinate,displacement,unit\n");
                 for (i, c) in r.coordinates.iter().enumerate() {

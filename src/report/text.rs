@@ -102,6 +102,7 @@ pub fn render(out: &Outcome) -> String {
             Output::Frf(r) => frf(&mut s, r),
             Output::Superposed(r) => superposed(&mut s, r),
             Output::Transient(r) => transient(&mut s, r),
+            Output::Flexibility(r) => flexibility(&mut s, r),
         }
         for u in &run.untrusted {
             let _ = writeln!(s, "  NOT TRUSTED: {u}");
@@ -274,6 +275,108 @@ fn modes(s: &mut String, r: &ModesResult) {
         );
     }
     let _ = writeln!(s, "  eigen-residual {}", residual_bound(r.max_residual));
+    if let Some(m) = &r.method {
+        method_report(s, m);
+    }
+}
+
+fn method_report(s: &mut String, m: &crate::analysis::methods::MethodReport) {
+    let w = Dim::new(0, 0, -1, 1);
+    let name = match m.method.as_str() {
+        "iteration" => "matrix iteration (power method on the dynamic matrix)",
+        "stodola" => "Stodola's method (deflections under the inertia loads)",
+        "highest" => "matrix iteration on M^-1 K (the highest mode)",
+        "holzer" => "Holzer's method (residual torque over a frequency scan)",
+        "dunkerley" => "Dunkerley's estimate 1/w1^2 ~ sum a_ii m_i (a lower bound)",
+        "rayleigh" => "Rayleigh's quotient x^T K x / x^T M x (an upper bound)",
+        other => other,
+    };
+    let _ = writeln!(s, "  {name}:");
+    if let Some(it) = &m.iteration {
+        if let Some(d) = &m.iterated {
+            let _ = writeln!(s, "  iterated matrix:");
+            matrix_plain(s, "D", &m.coordinates, d);
+        }
+        if let Some(sw) = &it.sweep {
+            let _ = writeln!(s, "  sweeping matrix (orthogonal to the lower modes):");
+            matrix_plain(s, "S", &m.coordinates, sw);
+        }
+        let mut header = vec!["iterate".to_string()];
+        header.extend(m.coordinates.iter().cloned());
+        header.push("scale".into());
+        let mut t = Table::new(vec![header]);
+        let shown: Vec<(usize, &crate::analysis::classical::Iterate)> =
+            if m.trace || it.iterates.len() <= 12 {
+                it.iterates.iter().enumerate().collect()
+            } else {
+                let n = it.iterates.len();
+                it.iterates
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| *i < 5 || *i + 3 >= n)
+                    .collect()
+            };
+        for (i, iter) in shown {
+            let mut row = vec![format!("{}", i + 1)];
+            row.extend(iter.vector.iter().map(|x| num(*x)));
+            row.push(num(iter.scale));
+            t.row(row);
+        }
+        s.push_str(&t.render("  "));
+        let _ = writeln!(
+            s,
+            "  {} after {} iterates: eigenvalue {}, shape [{}]",
+            if it.converged {
+                "converged"
+            } else {
+                "NOT converged"
+            },
+            it.iterates.len(),
+            num(it.eigenvalue),
+            it.shape
+                .iter()
+                .map(|x| num(*x))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    if let Some(h) = &m.holzer {
+        let roots: Vec<String> = h.roots.iter().map(|x| num(*x)).collect();
+        let _ = writeln!(s, "  roots of the residual (rad/s): {}", roots.join(", "));
+        for (root, table) in h.roots.iter().zip(&h.tables) {
+            if *root == 0.0 {
+                continue;
+            }
+            let _ = writeln!(s, "  station table at w = {} rad/s:", num(*root));
+            let mut t = Table::new(vec![vec![
+                "station".into(),
+                "J".into(),
+                "theta".into(),
+                "w^2 J theta".into(),
+                "torque".into(),
+                "k".into(),
+            ]]);
+            for row in table {
+                t.row(vec![
+                    format!("{}", row.station),
+                    num(row.inertia),
+                    num(row.angle),
+                    num(row.inertia_torque),
+                    num(row.torque),
+                    row.stiffness.map_or("-".into(), num),
+                ]);
+            }
+            s.push_str(&t.render("  "));
+        }
+    }
+    let _ = writeln!(
+        s,
+        "  estimate of mode {}: {}; exact {}; error {} %",
+        m.mode,
+        q(m.estimate, w),
+        q(m.exact, w),
+        num(100.0 * (m.estimate - m.exact) / m.exact)
+    );
 }
 
 fn matrix(s: &mut String, name: char, labels: &[String], kinds: &[CoordKind], m: &faer::Mat<f64>) {
@@ -934,4 +1037,92 @@ fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
             format_sig(e, 2)
         );
     }
+}
+
+fn flexibility(s: &mut String, r: &crate::analysis::influence::FlexibilityResult) {
+    match &r.a {
+        Some(a) => {
+            let _ = writeln!(
+                s,
+                "  flexibility A = K^-1 (column j: displacements under a unit load at j):"
+            );
+            matrix_plain(s, "A", &r.coordinates, a);
+            if let Some(d) = &r.dynamic_matrix {
+                let _ = writeln!(s, "  dynamic matrix A M:");
+                matrix_plain(s, "AM", &r.coordinates, d);
+            }
+        }
+        None => {
+            let parts: Vec<String> = r
+                .rigid_mode
+                .as_ref()
+                .map(|m| {
+                    r.coordinates
+                        .iter()
+                        .zip(m)
+                        .filter(|(_, x)| x.abs() > 1e-9)
+                        .map(|(c, x)| format!("{c} = {}", num(*x)))
+                        .collect()
+                })
+                .unwrap_or_default();
+            let _ = writeln!(
+                s,
+                "  K is singular: no flexibility matrix exists (rigid-body mode {})",
+                parts.join(", ")
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "  det K = {} (SI units of the coordinates)",
+        format_sig(r.det_k, 6)
+    );
+    if let Some(p) = &r.polynomial {
+        let n = p.len() - 1;
+        let terms: Vec<String> = p
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let pw = n - i;
+                match pw {
+                    0 => num(*c),
+                    1 => format!("{} w^2", num(*c)),
+                    _ => format!("{} w^{}", num(*c), 2 * pw),
+                }
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "  characteristic polynomial det(K - w^2 M) = {} = 0",
+            terms.join(" + ").replace("+ -", "- ")
+        );
+    }
+    let _ = writeln!(s, "  orthogonality of the mass-normalized modes: phi_i^T M phi_j (identity) and phi_i^T K phi_j (diag w_i^2):");
+    let labels: Vec<String> = (1..=r.mass_products.nrows())
+        .map(|i| format!("{i}"))
+        .collect();
+    matrix_plain(s, "M", &labels, &r.mass_products);
+    matrix_plain(s, "K", &labels, &r.stiffness_products);
+}
+
+fn matrix_plain(s: &mut String, name: &str, labels: &[String], m: &faer::Mat<f64>) {
+    let mut header = vec![name.to_string()];
+    header.extend(labels.iter().cloned());
+    let mut t = Table::new(vec![header]);
+    let big = (0..m.nrows())
+        .flat_map(|i| (0..m.ncols()).map(move |j| (i, j)))
+        .fold(0.0f64, |a, (i, j)| a.max(m[(i, j)].abs()));
+    for i in 0..labels.len() {
+        let mut row = vec![labels[i].clone()];
+        for j in 0..labels.len() {
+            let v = m[(i, j)];
+            row.push(if v.abs() <= 1e-12 * big {
+                "0".into()
+            } else {
+                num(v)
+            });
+        }
+        t.row(row);
+    }
+    s.push_str(&t.render("  "));
 }
