@@ -15,6 +15,7 @@ pub mod matrices;
 pub mod methods;
 pub mod modes;
 pub mod results;
+pub mod spectrum;
 pub mod statics;
 pub mod superposition;
 pub mod transient;
@@ -47,6 +48,7 @@ pub enum Output {
     Frf(frf::FrfResult),
     Transient(transient::TransientResult),
     Flexibility(influence::FlexibilityResult),
+    Spectrum(spectrum::SpectrumResult),
 }
 
 #[derive(Clone, Debug)]
@@ -200,6 +202,9 @@ pub fn run_all(ctx: &Context) -> Outcome {
                 }
             }),
             AnalysisKind::Frf => frf::run(ctx, def).map(|(r, q)| (Output::Frf(r), q, Vec::new())),
+            AnalysisKind::Spectrum => {
+                spectrum::run(ctx, def).map(|(r, q)| (Output::Spectrum(r), q, Vec::new()))
+            }
             AnalysisKind::Flexibility => {
                 influence::run(ctx, def).map(|(r, q)| (Output::Flexibility(r), q, Vec::new()))
             }

@@ -210,6 +210,7 @@ pub enum AnalysisKind {
     Frf,
     Transient,
     Flexibility,
+    Spectrum,
 }
 
 impl AnalysisKind {
@@ -222,6 +223,7 @@ impl AnalysisKind {
         AnalysisKind::Frf,
         AnalysisKind::Transient,
         AnalysisKind::Flexibility,
+        AnalysisKind::Spectrum,
     ];
 
     pub fn word(self) -> &'static str {
@@ -234,6 +236,7 @@ impl AnalysisKind {
             AnalysisKind::Frf => "frf",
             AnalysisKind::Transient => "transient",
             AnalysisKind::Flexibility => "flexibility",
+            AnalysisKind::Spectrum => "spectrum",
         }
     }
 
@@ -286,6 +289,13 @@ impl AnalysisKind {
                     Some(&["displacement", "velocity", "acceleration", "force"]),
                 ),
                 ("spacing", Some(&["linear", "log"])),
+            ],
+            AnalysisKind::Spectrum => &[
+                ("pulse", None),
+                ("zeta", NONE),
+                ("from", NONE),
+                ("to", NONE),
+                ("points", NONE),
             ],
             AnalysisKind::Transient => &[
                 ("until", NONE),

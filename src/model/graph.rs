@@ -1788,7 +1788,7 @@ impl Builder<'_> {
         let program = self.program;
         for a in &program.analyses {
             for (key, v) in &a.options {
-                if !matches!(key.text.as_str(), "input" | "output") {
+                if !matches!(key.text.as_str(), "input" | "output" | "pulse") {
                     continue;
                 }
                 let (pref, span) = match v {

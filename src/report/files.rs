@@ -97,6 +97,52 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                     put(format!("{stem}-{name}.csv"), s)?;
                 }
             }
+            Output::Spectrum(r) => {
+                let mut s = String::from("t0/Tn");
+                for z in &r.zetas {
+                    let _ = write!(s, ",displacement zeta={z},force zeta={z}");
+                }
+                s.push('\n');
+                for (i, ratio) in r.ratios.iter().enumerate() {
+                    let _ = write!(s, "{}", csv_num(*ratio));
+                    for j in 0..r.zetas.len() {
+                        let _ = write!(
+                            s,
+                            ",{},{}",
+                            csv_num(r.displacement[j][i]),
+                            csv_num(r.force[j][i])
+                        );
+                    }
+                    s.push('\n');
+                }
+                put(format!("{stem}.csv"), s)?;
+                for (name, data, label) in [
+                    ("displacement", &r.displacement, "k x_max / F0"),
+                    ("force", &r.force, "F_T,max / F0"),
+                ] {
+                    let plot = Plot {
+                        title: format!("response spectrum of {}: {label}", r.pulse),
+                        x_label: "t0 / Tn".into(),
+                        y_label: label.into(),
+                        x_scale: Scale::Linear,
+                        y_scale: Scale::Linear,
+                        series: r
+                            .zetas
+                            .iter()
+                            .zip(data.iter())
+                            .map(|(z, d)| Series {
+                                name: format!("zeta = {}", crate::units::format_sig(*z, 3)),
+                                points: r.ratios.iter().copied().zip(d.iter().copied()).collect(),
+                            })
+                            .collect(),
+                        markers: r
+                            .model
+                            .map(|m| vec![(m.0, "this model".to_string())])
+                            .unwrap_or_default(),
+                    };
+                    put(format!("{stem}-{name}.svg"), svg::render(&plot))?;
+                }
+            }
             Output::Flexibility(r) => {
                 if let Some(a) = &r.a {
                     let mut s = format!("A,{}\n", r.coordinates.join(","));

@@ -103,6 +103,7 @@ pub fn render(out: &Outcome) -> String {
             Output::Superposed(r) => superposed(&mut s, r),
             Output::Transient(r) => transient(&mut s, r),
             Output::Flexibility(r) => flexibility(&mut s, r),
+            Output::Spectrum(r) => spectrum(&mut s, r),
         }
         for u in &run.untrusted {
             let _ = writeln!(s, "  NOT TRUSTED: {u}");
@@ -1125,4 +1126,32 @@ fn matrix_plain(s: &mut String, name: &str, labels: &[String], m: &faer::Mat<f64
         t.row(row);
     }
     s.push_str(&t.render("  "));
+}
+
+fn spectrum(s: &mut String, r: &crate::analysis::spectrum::SpectrumResult) {
+    let _ = writeln!(s, "  response spectrum of {} (duration t0 = {}, peak F0 = {}): peak over all time, residual phase included",
+        r.pulse, q(r.duration, Dim::TIME), q(r.peak_force, Dim::FORCE));
+    for (label, data) in [
+        ("displacement k x_max / F0", &r.displacement),
+        ("transmitted force max |k x + c x'| / F0", &r.force),
+    ] {
+        let _ = writeln!(s, "  {label}:");
+        let mut header = vec!["t0/Tn".to_string()];
+        header.extend(r.zetas.iter().map(|z| format!("zeta = {}", num(*z))));
+        let mut t = Table::new(vec![header]);
+        let stride = (r.ratios.len() / 20).max(1);
+        for (i, ratio) in r.ratios.iter().enumerate() {
+            if i % stride != 0 && i + 1 != r.ratios.len() {
+                continue;
+            }
+            let mut row = vec![num(*ratio)];
+            row.extend(data.iter().map(|d| num(d[i])));
+            t.row(row);
+        }
+        s.push_str(&t.render("  "));
+    }
+    if let Some((ratio, z, sd, xmax, sf, fmax)) = r.model {
+        let _ = writeln!(s, "  this model: t0/Tn = {}, zeta = {}: k x_max/F0 = {}, x_max = {}; F_T,max/F0 = {}, F_T,max = {}",
+            num(ratio), num(z), num(sd), q(xmax, Dim::LENGTH), num(sf), q(fmax, Dim::FORCE));
+    }
 }
