@@ -23,6 +23,9 @@ pub struct MethodReport {
     pub exact: f64,
     pub mode: usize,
     pub trace: bool,
+    /// For the second mode: the book's sweeping matrix (the constraint X1^T M u = 0 solved
+    /// for u_1, Kelly SP 5.50) and the swept matrix D S it gives.
+    pub book_sweep: Option<(Mat<f64>, Mat<f64>)>,
 }
 
 fn count(def: &AnalysisDef, key: &str) -> Result<Option<usize>, AnalysisError> {
@@ -105,6 +108,7 @@ pub fn run(
         exact: f64::NAN,
         mode: 1,
         trace,
+        book_sweep: None,
     };
     let positive: Vec<f64> = exact.iter().copied().filter(|w| *w > 0.0).collect();
     match method {
@@ -131,6 +135,13 @@ pub fn run(
                 Target::Lowest => 1,
                 Target::Mode(k) => k,
             };
+            if let (Target::Mode(2), Some(d)) = (target, &report.iterated) {
+                let eig = super::modes::undamped(dynamic).map_err(fail)?;
+                let phi1: Vec<f64> = (0..n).map(|i| eig.phi_full[(i, 0)]).collect();
+                let s = classical::book_sweeping_matrix(m, &phi1);
+                let q = d * &s;
+                report.book_sweep = Some((s, q));
+            }
             report.estimate = result.omega;
             report.exact = exact.get(report.mode - 1).copied().unwrap_or(f64::NAN);
             report.iteration = Some(result);
@@ -261,6 +272,24 @@ pub fn quantities(r: &MethodReport) -> Quantities {
         if let Some(s) = &it.swept {
             q.push("swept_matrix", mat(s));
         }
+    }
+    if let Some((s, sw)) = &r.book_sweep {
+        let mat = |m: &Mat<f64>| {
+            Node::labelled(
+                r.coordinates.clone(),
+                (0..m.nrows())
+                    .map(|i| {
+                        Node::labelled_values(
+                            &r.coordinates,
+                            &(0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>(),
+                            &dims,
+                        )
+                    })
+                    .collect(),
+            )
+        };
+        q.push("book_sweeping_matrix", mat(s));
+        q.push("book_swept_matrix", mat(sw));
     }
     if let Some(h) = &r.holzer {
         q.push("holzer_root", Node::values(&h.roots, w));

@@ -299,6 +299,11 @@ enum Owner {
     },
     Node(CoordId),
     Support(usize),
+    /// A pendulum hanging from a pivot (ground or a moving point): its angle, its length.
+    Pendulum {
+        angle: CoordId,
+        length: f64,
+    },
     /// An element whose declaration already failed: its ports fail silently, so one
     /// mistake is reported once.
     Broken,
@@ -314,6 +319,8 @@ struct Builder<'p> {
     node_kinds: HashMap<CoordId, CoordKind>,
     /// Friction elements waiting for the weight of their mass as the normal force.
     pending_normal: Vec<usize>,
+    /// Each pendulum's pivot displacement (ground, or the point it hangs from).
+    pivots: HashMap<String, Lin>,
 }
 
 type R<T> = Result<T, ()>;
@@ -344,9 +351,11 @@ pub fn build(program: &Program) -> Built {
         warnings: Vec::new(),
         node_kinds: HashMap::new(),
         pending_normal: Vec::new(),
+        pivots: HashMap::new(),
     };
     b.bodies();
     b.infer_node_kinds();
+    b.pendulums();
     b.connections();
     b.friction_normals();
     b.constraints();
@@ -510,6 +519,41 @@ impl Builder<'_> {
                     Ok(o) => o,
                     Err(()) => Owner::Broken,
                 },
+                ElementKind::Pendulum => {
+                    let c = self.new_coord(
+                        name.clone(),
+                        CoordKind::Rotation,
+                        &name,
+                        e.name.span,
+                        false,
+                    );
+                    match e
+                        .param("length")
+                        .map(|l| self.bind(l, Dim::LENGTH, "a pendulum's length"))
+                    {
+                        Some(Ok(l)) if l > 0.0 => Owner::Pendulum {
+                            angle: c,
+                            length: l,
+                        },
+                        Some(Ok(l)) => {
+                            let span = e.param("length").map_or(e.name.span, |v| v.span);
+                            let _ = self.positive(l, span, "a pendulum's length", Dim::LENGTH);
+                            Owner::Broken
+                        }
+                        Some(Err(())) => Owner::Broken,
+                        None => {
+                            self.errors.push(ModelError::Missing {
+                                span: e.name.span,
+                                message: format!("`pendulum {name}` needs `length`"),
+                                label: "no `length`".into(),
+                                help: Some(
+                                    "e.g. `pendulum P { mass = 1 kg, length = 0.5 m }`".into(),
+                                ),
+                            });
+                            Owner::Broken
+                        }
+                    }
+                }
                 ElementKind::Node => {
                     // Kind settled once connections are known; translation until then.
                     let c = self.new_coord(
@@ -797,8 +841,123 @@ impl Builder<'_> {
             }
             (Owner::FreeBar { .. }, _) => Some(CoordKind::Rotation),
             (Owner::Support(i), _) => self.model.supports.get(*i).map(|s| s.kind),
+            (Owner::Pendulum { .. }, PortAccessRef::At(_)) => Some(CoordKind::Translation),
+            (Owner::Pendulum { .. }, _) => Some(CoordKind::Rotation),
             _ => None,
         }
+    }
+
+    /// Pendulums: a bob (or a body with its centre of mass `cg` from the pivot and its own
+    /// `inertia`) hanging under gravity. T = 1/2 m (u_pivot' + cg theta')^2 + 1/2 I theta'^2;
+    /// V = m g cg (1 - cos theta) ~ 1/2 m g cg theta^2, linearized about the hanging
+    /// equilibrium: a torsional stiffness m g cg on the angle.
+    fn pendulums(&mut self) {
+        let program = self.program;
+        for e in &program.elements {
+            if e.kind != ElementKind::Pendulum {
+                continue;
+            }
+            let name = e.name.text.clone();
+            let Some(&(Owner::Pendulum { angle, length }, _)) = self.owners.get(&name) else {
+                continue;
+            };
+            let pivot = match &e.connection {
+                Some(ConnectionRef::At(p)) => match self.port(p) {
+                    Ok(port) if port.kind != PortKind::Rotation => port.lin,
+                    Ok(_) => {
+                        self.errors.push(ModelError::BadPort {
+                            span: p.span,
+                            message: "a pendulum hangs from a point that translates".into(),
+                            label: "a rotation".into(),
+                            help: Some(
+                                "hang it from a mass, a point of a body (`AB@d`) or a support"
+                                    .into(),
+                            ),
+                        });
+                        continue;
+                    }
+                    Err(()) => continue,
+                },
+                None => Lin::default(),
+                Some(_) => {
+                    self.errors.push(ModelError::BadPort {
+                        span: e.connection_span.unwrap_or(e.name.span),
+                        message: "a pendulum hangs `at` a point, or from a fixed pivot".into(),
+                        label: "not allowed here".into(),
+                        help: Some(format!("write `pendulum {name} {{ ... }} at block`")),
+                    });
+                    continue;
+                }
+            };
+            let mass = match e.param("mass") {
+                Some(v) => match self.bind(v, Dim::MASS, "a pendulum's mass") {
+                    Ok(m) if m >= 0.0 => m,
+                    Ok(m) => {
+                        let _ = self.positive(m, v.span, "a pendulum's mass", Dim::MASS);
+                        continue;
+                    }
+                    Err(()) => continue,
+                },
+                None => 0.0,
+            };
+            let cg = match e.param("cg") {
+                Some(v) => match self.bind(v, Dim::LENGTH, "a pendulum's centre of mass") {
+                    Ok(x) => {
+                        if self.within_bar(x, v.span, &name, length).is_err() {
+                            continue;
+                        }
+                        x
+                    }
+                    Err(()) => continue,
+                },
+                None => length,
+            };
+            let inertia = match e.param("inertia") {
+                Some(v) => match self.bind(v, KG_M2, "a pendulum's moment of inertia") {
+                    Ok(i) => i,
+                    Err(()) => continue,
+                },
+                None => 0.0,
+            };
+            let cg_lin = pivot.add_scaled(&Lin::coord(angle), cg);
+            if mass > 0.0 {
+                self.model.inertias.push(InertiaStamp {
+                    element: name.clone(),
+                    span: e.name.span,
+                    value: mass,
+                    kind: CoordKind::Translation,
+                    lin: cg_lin,
+                    derivation: None,
+                });
+                self.gravity_link(&name, e.name.span, mass, cg, angle);
+            }
+            if inertia > 0.0 {
+                self.model.inertias.push(InertiaStamp {
+                    element: name.clone(),
+                    span: e.name.span,
+                    value: inertia,
+                    kind: CoordKind::Rotation,
+                    lin: Lin::coord(angle),
+                    derivation: None,
+                });
+            }
+            self.pivots.insert(name, pivot);
+        }
+    }
+
+    /// The gravity stiffness m g d of a mass hanging d below a pendulum's pivot.
+    fn gravity_link(&mut self, name: &str, span: Span, mass: f64, d: f64, angle: CoordId) {
+        let g = self.model.g;
+        self.model.springs.push(Link {
+            element: format!("{name} (gravity)"),
+            span,
+            value: mass * g * d,
+            kind: CoordKind::Rotation,
+            delta: Lin::coord(angle),
+            loss: 0.0,
+            from: "ground".into(),
+            to: name.to_string(),
+        });
     }
 
     fn position(&mut self, q: &Spanned<Quantity>) -> R<f64> {
@@ -1022,6 +1181,25 @@ impl Builder<'_> {
                     PortKind::of(kind),
                 ))
             }
+            Owner::Pendulum { angle, length } => match &p.access {
+                PortAccessRef::Whole => Ok(port(Lin::coord(angle), PortKind::Rotation)),
+                PortAccessRef::Field(f) if f.text == "angle" => {
+                    Ok(port(Lin::coord(angle), PortKind::Rotation))
+                }
+                PortAccessRef::At(q) => {
+                    let d = self.position(q)?;
+                    self.within_bar(d, q.span, &base.text, length)?;
+                    let pivot = self.pivots.get(&base.text).cloned().unwrap_or_default();
+                    Ok(port(
+                        pivot.add_scaled(&Lin::coord(angle), d),
+                        PortKind::Translation,
+                    ))
+                }
+                PortAccessRef::Field(f) => {
+                    bad_field(self, f, &format!("a pendulum's ports are `{0}` (the angle) and `{0}@d`, d below the pivot", base.text));
+                    Err(())
+                }
+            },
             Owner::Broken => Err(()),
             Owner::CarriedMass | Owner::Other => {
                 self.errors.push(ModelError::NotAPort {
@@ -1387,6 +1565,15 @@ impl Builder<'_> {
                                 });
                                 continue;
                             }
+                            if let (Some(b), PortAccessRef::At(q)) = (&p.base, &p.access) {
+                                if let Some(&(Owner::Pendulum { angle, .. }, _)) =
+                                    self.owners.get(&b.text)
+                                {
+                                    if let Ok(d) = q.value.bind(Dim::LENGTH) {
+                                        self.gravity_link(&name, e.name.span, m, d, angle);
+                                    }
+                                }
+                            }
                             self.model.edges.push(Edge {
                                 element: name.clone(),
                                 kind: "carried mass".into(),
@@ -1431,6 +1618,7 @@ impl Builder<'_> {
                         derivation: None,
                     });
                 }
+                ElementKind::Pendulum => {}
                 _ => {
                     if let Some(c) = &e.connection {
                         if !matches!(e.kind, ElementKind::Mass) {

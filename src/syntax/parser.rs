@@ -18,7 +18,8 @@ pub const MAX_EXPR_DEPTH: usize = 200;
 
 /// Element kinds of the core language. A kind is a keyword only at a statement's start.
 pub const ELEMENT_KINDS: &[&str] = &[
-    "mass", "disk", "bar", "node", "spring", "damper", "friction", "force", "moment", "support",
+    "mass", "disk", "bar", "pendulum", "node", "spring", "damper", "friction", "force", "moment",
+    "support",
 ];
 
 /// Words kept for the continuous members of a later version.
