@@ -314,3 +314,25 @@ fn frf_writes_csv_and_svg_only_with_out() {
     assert!(svg.starts_with("<svg") && svg.contains("<polyline"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn superposed_steady_state_matches_a_long_transient_run() {
+    // Two harmonic forces on a damped one-DOF system: after the transient has decayed
+    // (zeta w_n t = 0.05 * 20 * 40 = 40 time constants), the time history equals the sum of
+    // the per-frequency steady states.
+    let out = run(&format!(
+        "{SDOF}force F1 = harmonic(amplitude = 10 N, frequency = 10 rad/s) on m\n\
+         force F2 = harmonic(amplitude = 5 N, frequency = 30 rad/s, phase = 30 deg) on m\n\
+         analysis harmonic {{ times = [40 s, 40.1 s, 40.2 s] }}\n\
+         analysis transient {{ until = 40.2 s, step = 0.2 ms, times = [40 s, 40.1 s, 40.2 s] }}\n"
+    ));
+    for j in ["1", "2", "3"] {
+        let steady = get(&out, 0, "x", &[j, "m"]);
+        let transient = get(&out, 1, "displacement", &[j, "m"]);
+        // The exact method holds the load linear between steps: h^2 w^2 / 12 ~ 3e-6 here.
+        assert!(
+            (steady - transient).abs() < 5e-6 * steady.abs(),
+            "t[{j}]: {steady} vs {transient}"
+        );
+    }
+}

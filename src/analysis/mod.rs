@@ -37,6 +37,9 @@ pub struct Context<'a> {
     rigid_warned: RefCell<bool>,
 }
 
+/// One analysis's result. A run holds one per analysis statement, so the size spread of
+/// the variants costs nothing worth boxing for.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum Output {
     Modes(modes::ModesResult),
