@@ -1036,12 +1036,12 @@ fn transient_runs_from_initial_conditions() {
 }
 
 #[test]
-fn transient_with_forced_friction_is_not_available() {
+fn transient_with_forced_friction_runs() {
     let out = run(&format!(
         "{SDOF}friction f {{ force = 1 N }} between ground and m\nforce F = step(amplitude = 5 N) on m\nanalysis transient {{ until = 1 s }}\n"
     ));
-    assert_eq!(codes(&out), ["vib::analysis::not_available"]);
-    assert_eq!(exit(&out), 1);
+    assert_eq!(codes(&out), NONE);
+    assert_eq!(exit(&out), 0);
 }
 
 #[test]

@@ -242,3 +242,15 @@ fn modal_exact_on_a_large_chain_agrees_with_newmark_and_the_dense_route() {
     let b = get(&out, 1, "displacement", &["1", "m40"]);
     assert!((a - b).abs() < 1e-4 * a.abs(), "{a} vs {b}");
 }
+
+#[test]
+fn friction_integration_with_events_agrees_with_the_closed_form_decay() {
+    // The D 2.5 block with a negligible damper goes through the RK4-with-events integrator;
+    // it must stop where the closed form says: -1.9 mm, at 5 half periods.
+    let out = run("mass m = 10 kg\nspring k = 1000 N/m between ground and m\ndamper c = 1e-9 N*s/m between ground and m\n\
+        friction f { mu = 0.1 } between ground and m\ninitial m { displacement = 100 mm }\n\
+        analysis transient { until = 3 s, step = 1 ms, times = [1.6 s, 3 s] }\n");
+    assert!((get(&out, 0, "displacement", &["1", "m"]) + 0.0019).abs() < 1e-8);
+    assert!((get(&out, 0, "displacement", &["2", "m"]) + 0.0019).abs() < 1e-8);
+    assert_eq!(get(&out, 0, "velocity", &["2", "m"]), 0.0);
+}

@@ -353,25 +353,25 @@ pub fn run(
             let q = quantities(&r);
             return Ok((r, q));
         }
-        return Err(AnalysisError::NotAvailable {
-            span: def.kind_span,
-            kind: "transient with friction".into(),
-            help: "this version integrates Coulomb friction only as the one-DOF free decay from rest with no viscous damper; forced or damped friction needs the nonlinear integrator of a later version".into(),
-        });
+        // Otherwise: RK4 with event location at each velocity reversal and a stick test,
+        // for friction elements that act on one coordinate each.
+        let fdirs: Vec<Vec<(usize, f64)>> = a
+            .frictions
+            .iter()
+            .map(|f| sparse(&dynamic.project(&f.delta.dense(nred))))
+            .collect();
+        if fdirs.iter().any(|d| d.len() != 1) || !dynamic.first_order.is_empty() {
+            return Err(AnalysisError::NotAvailable {
+                span: def.kind_span,
+                kind: "transient with this friction".into(),
+                help: "Coulomb friction is integrated for elements that act on one coordinate each (a block on ground or on a support); this one couples several".into(),
+            });
+        }
     }
 
     // The step: a twentieth of the shortest period, and short enough for the shortest pulse.
     let step = match quantity_opt(def, "step", Dim::TIME, "a time")? {
-        Some((h, span)) if h > 0.0 => h
-            .min(until)
-            .max(0.0)
-            .max(until * 1e-9)
-            .min(until)
-            .max(0.0)
-            .max(h.min(until))
-            .max(0.0)
-            .max(span.start as f64 * 0.0)
-            .max(h.min(until)),
+        Some((h, _)) if h > 0.0 => h.min(until),
         Some((_, span)) => {
             return Err(AnalysisError::Option {
                 span,
@@ -477,7 +477,29 @@ pub fn run(
     let m = dynamic.m.clone();
     let k = dynamic.k.clone();
     let mut untrusted = Vec::new();
+    let mut notes = Vec::new();
     match method {
+        _ if nonlinear => {
+            let fdirs: Vec<(usize, f64, f64, f64)> = a
+                .frictions
+                .iter()
+                .filter_map(|f| {
+                    let d = sparse(&dynamic.project(&f.delta.dense(nred)));
+                    d.first()
+                        .map(|&(i, coef)| (i, coef, f.kinetic, f.static_force))
+                })
+                .collect();
+            let stops = friction_rk4(&m, &c, &k, &inputs, &grid, &x0, &v0, &fdirs, &mut rec);
+            notes.push(format!(
+                "Coulomb friction: RK4 with event location at every velocity reversal ({stops} reversal{}); at each, the block sticks if the other forces are within static friction",
+                if stops == 1 { "" } else { "s" }
+            ));
+            for f in &a.frictions {
+                if let Some(n) = &f.normal_note {
+                    notes.push(n.clone());
+                }
+            }
+        }
         // Large models with damping proportional by construction (Rayleigh, modal, none):
         // exact per mode, reconstructed in blocks; otherwise the dense state space.
         Method::Exact
@@ -563,7 +585,7 @@ pub fn run(
     } else {
         None
     };
-    let free = if n == 1 && inputs.signals.is_empty() && !first_order {
+    let free = if n == 1 && inputs.signals.is_empty() && !first_order && !nonlinear {
         Some(free_response(
             m[(0, 0)],
             c[(0, 0)],
@@ -591,7 +613,8 @@ pub fn run(
         transmitted_peak,
         coordinates,
         kinds,
-        method,
+        // Friction is always integrated by RK4 with events, whatever was asked.
+        method: if nonlinear { Method::Rk4 } else { method },
         hold,
         step,
         until,
@@ -604,7 +627,7 @@ pub fn run(
         free,
         friction_decay: None,
         inputs: inputs.names.clone(),
-        notes: Vec::new(),
+        notes,
         energy_drift,
         untrusted,
     };
@@ -1400,6 +1423,154 @@ fn explicit(
         rec.record(t1, &x, &v, &|| an.clone());
     }
     Ok(())
+}
+
+/// Coulomb friction by RK4 with event location. Each friction element acts on one coordinate
+/// c with coefficient a (its deflection a q_c): while slipping it adds -F_k sgn(a v_c) a to
+/// the generalized force, the sign frozen over a step; a step in which a v_c changes sign is
+/// cut at the reversal (bisection on the sub-step); there the coordinate sticks if the rest
+/// of the force on it is within static friction, and stays stuck until it is not.
+/// Returns the number of reversals.
+#[allow(clippy::too_many_arguments)]
+fn friction_rk4(
+    m: &Mat<f64>,
+    c: &Mat<f64>,
+    k: &Mat<f64>,
+    inputs: &Inputs,
+    grid: &[f64],
+    x0: &[f64],
+    v0: &[f64],
+    frictions: &[(usize, f64, f64, f64)],
+    rec: &mut Recorder,
+) -> usize {
+    let n = x0.len();
+    let minv = match minv_of(m) {
+        Ok(mi) => mi,
+        Err(_) => return 0,
+    };
+    let mut x = x0.to_vec();
+    let mut v = v0.to_vec();
+    // Sliding direction of each element (+1, -1), or 0 when stuck.
+    let mut dir: Vec<f64> = frictions
+        .iter()
+        .map(|&(i, a, _, _)| (a * v[i]).signum())
+        .collect();
+    let stuck_coords = |dir: &[f64]| -> Vec<usize> {
+        frictions
+            .iter()
+            .zip(dir)
+            .filter(|(_, d)| **d == 0.0)
+            .map(|(f, _)| f.0)
+            .collect()
+    };
+    let rhs = |t: f64, x: &[f64], v: &[f64], dir: &[f64]| -> Vec<f64> {
+        let mut f = inputs.force(t);
+        for (j, &(i, a, fk, _)) in frictions.iter().enumerate() {
+            f[i] -= fk * dir[j] * a;
+        }
+        let mut acc = accel(&minv, c, k, &f, x, v);
+        for i in stuck_coords(dir) {
+            acc[i] = 0.0;
+        }
+        acc
+    };
+    let rk4 = |t: f64, h: f64, x: &[f64], v: &[f64], dir: &[f64]| -> (Vec<f64>, Vec<f64>) {
+        let add = |a: &[f64], b: &[f64], s: f64| -> Vec<f64> {
+            a.iter().zip(b).map(|(p, q)| p + s * q).collect()
+        };
+        let k1v = rhs(t, x, v, dir);
+        let k1x = v.to_vec();
+        let (x2, v2) = (add(x, &k1x, 0.5 * h), add(v, &k1v, 0.5 * h));
+        let k2v = rhs(t + 0.5 * h, &x2, &v2, dir);
+        let (x3, v3) = (add(x, &v2, 0.5 * h), add(v, &k2v, 0.5 * h));
+        let k3v = rhs(t + 0.5 * h, &x3, &v3, dir);
+        let (x4, v4) = (add(x, &v3, h), add(v, &k3v, h));
+        let k4v = rhs(t + h, &x4, &v4, dir);
+        let nx: Vec<f64> = (0..n)
+            .map(|i| x[i] + h / 6.0 * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]))
+            .collect();
+        let mut nv: Vec<f64> = (0..n)
+            .map(|i| v[i] + h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]))
+            .collect();
+        for i in stuck_coords(dir) {
+            nv[i] = 0.0;
+        }
+        (nx, nv)
+    };
+    // Stick or slip at a coordinate at rest: the force the friction must hold.
+    let decide = |t: f64, x: &[f64], v: &[f64], dir: &mut Vec<f64>| {
+        for (j, &(i, a, _, fs)) in frictions.iter().enumerate() {
+            if v[i] != 0.0 && dir[j] != 0.0 {
+                continue;
+            }
+            let f = inputs.force(t);
+            let held: f64 = f[i]
+                - (0..n)
+                    .map(|q| k[(i, q)] * x[q] + c[(i, q)] * v[q])
+                    .sum::<f64>();
+            // The element's own force along its deflection: |held / a| against F_s.
+            dir[j] = if held.abs() <= fs * a.abs() * (1.0 + 1e-12) {
+                0.0
+            } else {
+                (held * a).signum()
+            };
+        }
+    };
+    let mut reversals = 0;
+    decide(grid[0], &x, &v, &mut dir);
+    {
+        let a0 = rhs(grid[0], &x, &v, &dir);
+        rec.record(grid[0], &x, &v, &|| a0.clone());
+    }
+    for w in grid.windows(2) {
+        let (mut t, t1) = (w[0], w[1]);
+        let mut guard = 0;
+        while t < t1 - 1e-15 * t1.abs().max(1.0) && guard < 1000 {
+            guard += 1;
+            let h = t1 - t;
+            let (nx, nv) = rk4(t, h, &x, &v, &dir);
+            // A reversal inside the step: the first element whose velocity changes sign.
+            let crossing = frictions
+                .iter()
+                .zip(&dir)
+                .position(|(&(i, a, _, _), d)| *d != 0.0 && (a * nv[i]).signum() != *d);
+            match crossing {
+                None => {
+                    x = nx;
+                    v = nv;
+                    t = t1;
+                }
+                Some(j) => {
+                    let (i, a) = (frictions[j].0, frictions[j].1);
+                    let (mut lo, mut hi) = (0.0f64, h);
+                    for _ in 0..60 {
+                        let mid = 0.5 * (lo + hi);
+                        let (_, mv) = rk4(t, mid, &x, &v, &dir);
+                        if (a * mv[i]).signum() == dir[j] {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    let (ex, mut ev) = rk4(t, hi, &x, &v, &dir);
+                    ev[i] = 0.0;
+                    x = ex;
+                    v = ev;
+                    t += hi;
+                    reversals += 1;
+                    dir[j] = 0.0;
+                    decide(t, &x, &v, &mut dir);
+                }
+            }
+            // A stuck element breaks away when the force it must hold exceeds static friction.
+            if dir.iter().any(|d| *d == 0.0) {
+                decide(t, &x, &v, &mut dir);
+            }
+        }
+        let acc = rhs(t1, &x, &v, &dir);
+        rec.record(t1, &x, &v, &|| acc.clone());
+    }
+    reversals
 }
 
 /// The trapezoidal rule on the convolution integral of one DOF:

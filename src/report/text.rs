@@ -943,6 +943,9 @@ fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
     if !r.inputs.is_empty() {
         let _ = writeln!(s, "  inputs: {}", r.inputs.join(", "));
     }
+    for n in &r.notes {
+        let _ = writeln!(s, "  {n}");
+    }
     if let Some(f) = &r.free {
         let _ = writeln!(s, "  free response: {}", f.formula());
         let _ = writeln!(
