@@ -1563,7 +1563,7 @@ fn friction_rk4(
                 }
             }
             // A stuck element breaks away when the force it must hold exceeds static friction.
-            if dir.iter().any(|d| *d == 0.0) {
+            if dir.contains(&0.0) {
                 decide(t, &x, &v, &mut dir);
             }
         }
