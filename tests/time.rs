@@ -254,3 +254,15 @@ fn friction_integration_with_events_agrees_with_the_closed_form_decay() {
     assert!((get(&out, 0, "displacement", &["2", "m"]) + 0.0019).abs() < 1e-8);
     assert_eq!(get(&out, 0, "velocity", &["2", "m"]), 0.0);
 }
+
+#[test]
+fn closed_form_peaks_are_reported_beside_the_numerical_ones() {
+    // A damped step: (F0/k)(1 + e^(-zeta pi / sqrt(1 - zeta^2))).
+    let out = run(&format!(
+        "{SDOF}force F = step(amplitude = 100 N) on m\nanalysis transient {{ until = 2 s }}\n"
+    ));
+    let z: f64 = 0.05;
+    let want = 100.0 / 800.0 * (1.0 + (-z * std::f64::consts::PI / (1.0 - z * z).sqrt()).exp());
+    assert!((get(&out, 0, "closed_form_peak", &[]) - want).abs() < 1e-12);
+    assert!((get(&out, 0, "peak", &["m"]) - want).abs() < 1e-5 * want);
+}

@@ -112,6 +112,8 @@ pub struct FrictionDecay {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct TransientResult {
+    /// A one-DOF standard pulse from rest: the Duhamel closed-form peak and its formula.
+    pub closed_form: Option<(f64, String)>,
     /// (element, kind, peak |force|, its time) for every spring and damper.
     pub force_peaks: Vec<(String, CoordKind, f64, f64)>,
     /// Peak of the force into ground and supports, and its time.
@@ -608,7 +610,25 @@ pub fn run(
     } else {
         None
     };
+    let closed_form = if n == 1
+        && !nonlinear
+        && x0[0] == 0.0
+        && v0[0] == 0.0
+        && inputs.signals.len() == 1
+        && a.supports.is_empty()
+    {
+        duhamel_peak(
+            m[(0, 0)],
+            c[(0, 0)],
+            k[(0, 0)],
+            &inputs.signals[0].0,
+            inputs.d[(0, 0)],
+        )
+    } else {
+        None
+    };
     let r = TransientResult {
+        closed_form,
         force_peaks,
         transmitted_peak,
         coordinates,
@@ -1637,6 +1657,55 @@ fn trapezoid(
     }
 }
 
+/// The peak of a one-DOF response from rest to a standard input, by the convolution
+/// (Duhamel) integral in closed form (capabilities, pulse catalogue): a step F0 gives
+/// (F0/k)(1 + e^(-zeta pi / sqrt(1 - zeta^2))); an undamped rectangular pulse 2 F0/k for
+/// t0 >= Tn/2, else 2 (F0/k) sin(pi t0/Tn); an impulse I, undamped, I/(m w_n).
+fn duhamel_peak(m: f64, c: f64, k: f64, sig: &Signal, scale: f64) -> Option<(f64, String)> {
+    let (sig, scale) = match sig {
+        Signal::Scaled { factor, signal } => (signal.as_ref(), scale * factor),
+        other => (other, scale),
+    };
+    if m <= 0.0 || k <= 0.0 {
+        return None;
+    }
+    let wn = (k / m).sqrt();
+    let zeta = c / (2.0 * (k * m).sqrt());
+    let tn = 2.0 * PI / wn;
+    match sig {
+        Signal::Step { amplitude, .. } if zeta < 1.0 => {
+            let f0 = (amplitude * scale).abs();
+            let over = (-zeta * PI / (1.0 - zeta * zeta).sqrt()).exp();
+            Some((
+                f0 / k * (1.0 + over),
+                "step: (F0/k)(1 + e^(-zeta pi/sqrt(1 - zeta^2)))".into(),
+            ))
+        }
+        Signal::Pulse {
+            shape: super::super::eval::signal::PulseShape::Rectangular,
+            amplitude,
+            duration,
+            ..
+        } if zeta == 0.0 => {
+            let f0 = (amplitude * scale).abs();
+            let a = duration / tn;
+            if a >= 0.5 {
+                Some((2.0 * f0 / k, "rectangular pulse, t0 >= Tn/2: 2 F0/k".into()))
+            } else {
+                Some((
+                    2.0 * f0 / k * (PI * a).sin(),
+                    "rectangular pulse, t0 < Tn/2: 2 (F0/k) sin(pi t0/Tn)".into(),
+                ))
+            }
+        }
+        Signal::Impulse { magnitude, .. } if zeta == 0.0 => Some((
+            (magnitude * scale).abs() / (m * wn),
+            "impulse: I/(m w_n)".into(),
+        )),
+        _ => None,
+    }
+}
+
 pub fn free_response(m: f64, c: f64, k: f64, x0: f64, v0: f64, unit: Dim) -> FreeResponse {
     let wn = if m > 0.0 && k > 0.0 {
         (k / m).sqrt()
@@ -1865,6 +1934,7 @@ fn friction_decay(
         .collect();
     let rest = *turning.last().unwrap_or(&x0);
     TransientResult {
+        closed_form: None,
         force_peaks: Vec::new(),
         transmitted_peak: None,
         coordinates: coordinates.to_vec(),
@@ -2002,6 +2072,12 @@ pub fn quantities(r: &TransientResult) -> Quantities {
     }
     if let Some(e) = r.energy_drift {
         q.push("energy_drift", Node::value(e, Dim::NONE));
+    }
+    if let Some((p, _)) = &r.closed_form {
+        q.push(
+            "closed_form_peak",
+            Node::value(*p, dims.first().copied().unwrap_or(Dim::LENGTH)),
+        );
     }
     if !r.force_peaks.is_empty() {
         let names: Vec<String> = r.force_peaks.iter().map(|f| f.0.clone()).collect();

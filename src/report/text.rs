@@ -971,6 +971,15 @@ fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
         ]);
     }
     s.push_str(&t.render("  "));
+    if let Some((p, formula)) = &r.closed_form {
+        let d = r.kinds.first().map_or(Dim::LENGTH, |k| k.dim());
+        let _ = writeln!(
+            s,
+            "  closed form (convolution integral), {formula}: peak {} beside the numerical {}",
+            q(*p, d),
+            q(r.peak[0], d)
+        );
+    }
     if !r.samples.is_empty() {
         let mut header = vec!["t".to_string()];
         for c in &r.coordinates {
