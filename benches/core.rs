@@ -17,6 +17,11 @@
 //!    (Thomas) solve at the 2,000 user frequencies; writes frf_K/M/C.txt, frf_w.txt and
 //!    frf_vib.txt for scipy (`solve_banded` and dense `numpy.linalg.solve` per frequency);
 //!    goal: faster than both scipy routes, by at least 5x over the banded solve.
+//! e. time integration (`analysis transient`, whole `driver::run_source`): a 3-DOF chain,
+//!    10^6 steps, `exact` and `newmark` (goal: under 0.1 s and faster than scipy lsim and
+//!    solve_ivp RK45), and the 2,000-DOF chain of b with Rayleigh damping, 10^4 steps
+//!    (estimated from 10^2 and 10^3 steps first, one run under a 600 s cap; goal: faster
+//!    than scipy lsim, RK45 and BDF); writes transient3.json and tr2000_*.txt for scipy.
 //!
 //! Every figure is the median of several repetitions (wall clock, std::time::Instant).
 //! `VIB_BENCH_REPS=N` overrides the repetition counts (useful for a quick look);
@@ -328,10 +333,17 @@ fn main() {
     let scipy: Option<serde_json::Value> = std::fs::read_to_string(&scipy_path)
         .ok()
         .and_then(|s| serde_json::from_str(&s).ok());
-    if !std::env::var("VIB_BENCH_ONLY").is_ok_and(|v| v == "d") {
+    let only = std::env::var("VIB_BENCH_ONLY").unwrap_or_default();
+    if only.is_empty() {
         part_bc(&results, &scipy_path, &scipy);
     }
-    part_d(&results, &scipy_path, &scipy);
+    if only.is_empty() || only == "d" {
+        part_d(&results, &scipy_path, &scipy);
+        println!();
+    }
+    if only.is_empty() || only == "e" {
+        part_e(&results, &scipy_path, &scipy);
+    }
 }
 
 fn part_bc(results: &Path, scipy_path: &Path, scipy: &Option<serde_json::Value>) {
@@ -866,5 +878,460 @@ fn part_d(results: &Path, scipy_path: &Path, scipy: &Option<serde_json::Value>) 
     println!(
         "   wrote frf_K.txt, frf_M.txt, frf_C.txt, frf_w.txt, frf_vib.txt to {}",
         results.display()
+    );
+}
+
+// ---- e. time integration (transient) ---------------------------------------------------
+
+const TR3_STEP: f64 = 1e-4;
+const TR3_UNTIL: f64 = 100.0;
+const TR3_GOAL_S: f64 = 0.1;
+const TR3_TIMES: [f64; 3] = [1.0, 10.0, 100.0];
+const TRN: usize = 2000;
+const TRN_STEP: f64 = 1e-3;
+const TRN_UNTIL: f64 = 10.0;
+
+/// The part-e 3-DOF chain: masses 1, 2, 1.5 kg; springs 1000, 2000, 1500 N/m; a 5 N*s/m
+/// damper from ground to m1; 10 sin(7 t) N on m3; x1(0) = 1 mm.
+fn tr3_source(method: &str, times: bool) -> String {
+    let times = if times {
+        ", times = [1 s, 10 s, 100 s]"
+    } else {
+        ""
+    };
+    format!(
+        "mass m1 = 1 kg\n\
+         mass m2 = 2 kg\n\
+         mass m3 = 1.5 kg\n\
+         spring k1 = 1000 N/m between ground and m1\n\
+         spring k2 = 2000 N/m between m1 and m2\n\
+         spring k3 = 1500 N/m between m2 and m3\n\
+         damper c1 = 5 N*s/m between ground and m1\n\
+         force F = harmonic(amplitude = 10 N, frequency = 7 rad/s) on m3\n\
+         initial m1 {{ displacement = 1 mm }}\n\
+         analysis transient {{ until = {TR3_UNTIL} s, step = {TR3_STEP:e} s, method = {method}{times} }}\n"
+    )
+}
+
+/// The part-e 2,000-DOF chain (varied as in part b, same seed as its n = 2000), Rayleigh
+/// damping, a 1 N step on the last mass; `until` seconds at step 1e-3 s.
+fn trn_source(method: Option<&str>, until: f64) -> String {
+    let mut extra = format!(
+        "damping {{ alpha = {FRF_ALPHA} 1/s, beta = {FRF_BETA} s }}\n\
+         force F = step(amplitude = 1 N) on m{TRN}"
+    );
+    if let Some(method) = method {
+        write!(
+            extra,
+            "\nanalysis transient {{ until = {until} s, step = {TRN_STEP} s, method = {method}, \
+             times = [{until} s] }}"
+        )
+        .unwrap();
+    }
+    chain_source(TRN, true, Some(&extra))
+}
+
+struct TrRun {
+    time: Duration,
+    steps: usize,
+    method: String,
+    /// Sampled displacements (one vector per requested time, in coordinate order).
+    x: Vec<Vec<f64>>,
+}
+
+fn run_transient(name: &str, source: &str) -> TrRun {
+    let t0 = Instant::now();
+    let out = driver::run_source(name, source, None, &driver::Options::default());
+    let time = t0.elapsed();
+    assert_eq!(
+        out.stop,
+        Stop::Done,
+        "run_source failed with {} errors",
+        out.errors()
+    );
+    let run = &out.runs[0];
+    let (steps, method) = match &run.output {
+        vib::analysis::Output::Transient(r) => (r.steps, r.method.word().to_string()),
+        _ => panic!("not a transient output"),
+    };
+    let x = match run.quantities.get("displacement") {
+        Some(Node::List { items, .. }) => items
+            .iter()
+            .map(|it| node_values(Some(it), "displacement sample"))
+            .collect(),
+        _ => panic!("displacement: missing or not a list"),
+    };
+    std::hint::black_box(&out.runs);
+    TrRun {
+        time,
+        steps,
+        method,
+        x,
+    }
+}
+
+fn dense_rows(a: &Mat<f64>) -> serde_json::Value {
+    serde_json::Value::from(
+        (0..a.nrows())
+            .map(|i| (0..a.ncols()).map(|j| a[(i, j)]).collect::<Vec<f64>>())
+            .collect::<Vec<_>>(),
+    )
+}
+
+fn scipy_tr(json: &Option<serde_json::Value>, entry: &str, route: &str) -> Option<(f64, bool)> {
+    let r = json.as_ref()?.get(entry)?.get(route)?;
+    let over = r.get("over_cap").and_then(|v| v.as_bool()).unwrap_or(false);
+    Some((r.get("time_s")?.as_f64()?, over))
+}
+
+fn cap_s() -> f64 {
+    std::env::var("VIB_BENCH_TRANSIENT_CAP")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(600.0)
+}
+
+/// A 2,000-DOF result: measured (one run) or estimated from the 10^2 and 10^3 probes.
+#[derive(Clone)]
+struct BigRun {
+    method: String,
+    t100: f64,
+    t1000: f64,
+    per_step: f64,
+    fixed: f64,
+    estimate: f64,
+    measured: Option<f64>,
+    x_last: Option<f64>,
+    how: String,
+}
+
+impl BigRun {
+    fn time(&self) -> f64 {
+        self.measured.unwrap_or(self.estimate)
+    }
+    fn json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "method": self.method, "t100_s": self.t100, "t1000_s": self.t1000,
+            "per_step_s": self.per_step, "fixed_s": self.fixed, "estimate_s": self.estimate,
+            "measured_s": self.measured, "x_last_at_until": self.x_last, "how": self.how,
+        })
+    }
+    fn from_json(v: &serde_json::Value) -> Option<BigRun> {
+        Some(BigRun {
+            method: v.get("method")?.as_str()?.to_string(),
+            t100: v.get("t100_s")?.as_f64()?,
+            t1000: v.get("t1000_s")?.as_f64()?,
+            per_step: v.get("per_step_s")?.as_f64()?,
+            fixed: v.get("fixed_s")?.as_f64()?,
+            estimate: v.get("estimate_s")?.as_f64()?,
+            measured: v.get("measured_s").and_then(|x| x.as_f64()),
+            x_last: v.get("x_last_at_until").and_then(|x| x.as_f64()),
+            how: v.get("how")?.as_str()?.to_string(),
+        })
+    }
+}
+
+fn big_run(method: &str) -> BigRun {
+    let probe = |until: f64| {
+        let r = run_transient("chain2000.vib", &trn_source(Some(method), until));
+        assert_eq!(r.method, method);
+        let want = (until / TRN_STEP).round() as usize;
+        assert_eq!(r.steps, want, "steps");
+        r.time.as_secs_f64()
+    };
+    let t100 = probe(100.0 * TRN_STEP);
+    println!("   {method}: 10^2 steps {t100:.2} s");
+    let t1000 = probe(1000.0 * TRN_STEP);
+    let per_step = (t1000 - t100) / 900.0;
+    let fixed = (t100 - 100.0 * per_step).max(0.0);
+    let estimate = fixed + 1e4 * per_step;
+    println!(
+        "   {method}: 10^3 steps {t1000:.2} s -> {:.1} ms per step, fixed {fixed:.1} s, \
+         10^4 steps ~{estimate:.0} s",
+        per_step * 1e3
+    );
+    let cap = cap_s();
+    let mut b = BigRun {
+        method: method.into(),
+        t100,
+        t1000,
+        per_step,
+        fixed,
+        estimate,
+        measured: None,
+        x_last: None,
+        how: String::new(),
+    };
+    if estimate <= cap {
+        let r = run_transient("chain2000.vib", &trn_source(Some(method), TRN_UNTIL));
+        assert_eq!(r.steps, 10_000);
+        b.measured = Some(r.time.as_secs_f64());
+        // The per-step cost from the 10^2 and 10^4 step runs (the fixed cost dominates).
+        b.per_step = (r.time.as_secs_f64() - t100) / 9900.0;
+        b.fixed = (t100 - 100.0 * b.per_step).max(0.0);
+        b.x_last = r.x.last().and_then(|x| x.last().copied());
+        b.how = "measured, one run".into();
+    } else {
+        b.how = format!("estimate from the 10^2 and 10^3 step runs (over the {cap:.0} s cap)");
+    }
+    b
+}
+
+fn part_e(results: &Path, scipy_path: &Path, scipy: &Option<serde_json::Value>) {
+    println!(
+        "e. time integration: analysis transient through driver::run_source (whole run, no files)"
+    );
+    // -- 3-DOF, 10^6 steps.
+    let src_front = tr3_source("exact", true).replace("analysis transient", "# analysis transient");
+    let a = front(&src_front);
+    assert_eq!(a.dofs.len(), 3);
+    let (m3, c3, k3) = (a.m.to_dense(), a.c.to_dense(), a.k.to_dense());
+    let r = reps(3);
+    let mut rows3 = Vec::new();
+    let mut xs = serde_json::Map::new();
+    for method in ["exact", "newmark"] {
+        let src = tr3_source(method, true);
+        let mut times = Vec::new();
+        let mut last = run_transient("tr3.vib", &src); // warm-up
+        for _ in 0..r {
+            last = run_transient("tr3.vib", &src);
+            times.push(last.time);
+        }
+        assert_eq!(last.method, method);
+        assert_eq!(last.steps, 1_000_000, "steps of the 3-DOF run");
+        assert_eq!(last.x.len(), 3, "samples at 1, 10, 100 s");
+        xs.insert(method.into(), serde_json::Value::from(last.x.clone()));
+        rows3.push((method, median(times), last));
+    }
+    let tr3 = serde_json::json!({
+        "M": dense_rows(&m3), "C": dense_rows(&c3), "K": dense_rows(&k3),
+        "force_on": 2, "amplitude": 10.0, "omega": 7.0,
+        "x0": [1e-3, 0.0, 0.0], "v0": [0.0, 0.0, 0.0],
+        "step": TR3_STEP, "until": TR3_UNTIL, "times": TR3_TIMES, "vib_x": xs,
+    });
+    std::fs::write(
+        results.join("transient3.json"),
+        serde_json::to_string_pretty(&tr3).unwrap(),
+    )
+    .unwrap();
+    // Front share.
+    let t_front = {
+        let mut ts = Vec::new();
+        for _ in 0..5 {
+            let t0 = Instant::now();
+            let out = driver::run_source("tr3.vib", &src_front, None, &driver::Options::default());
+            ts.push(t0.elapsed());
+            assert_eq!(out.stop, Stop::Done);
+        }
+        median(ts)
+    };
+    let d = rows3[0].2.x[2]
+        .iter()
+        .zip(&rows3[1].2.x[2])
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "   3-DOF chain, h = {TR3_STEP:e} s to {TR3_UNTIL} s = 10^6 steps; median of {r} after a warm-up; \
+         parse..assemble {:.3} ms; |x_exact - x_newmark| at 100 s: {d:.1e} m",
+        ms(t_front)
+    );
+    println!(
+        "   {:<28} {:>10} {:>14} {:>12} {:>12}",
+        "case", "vib s", "steps/s", "scipy s", "scipy/vib"
+    );
+    let lsim3 = scipy_tr(scipy, "transient3", "lsim");
+    let rk3 = scipy_tr(scipy, "transient3", "rk45");
+    for (method, t, _) in &rows3 {
+        let s = t.as_secs_f64();
+        println!(
+            "   {:<28} {:>10.4} {:>14.3e} {:>12} {:>12}",
+            format!("run_source {method}"),
+            s,
+            1e6 / s,
+            "",
+            ""
+        );
+    }
+    for (name, v) in [
+        ("scipy lsim (FOH, 10^6 steps)", lsim3),
+        ("scipy solve_ivp RK45", rk3),
+    ] {
+        if let Some((sp, over)) = v {
+            let fastest = rows3
+                .iter()
+                .map(|(_, t, _)| t.as_secs_f64())
+                .fold(f64::INFINITY, f64::min);
+            println!(
+                "   {:<28} {:>10} {:>14} {:>12.4} {:>12.1}{}",
+                name,
+                "",
+                "",
+                sp,
+                sp / fastest,
+                if over { "  (over the cap)" } else { "" }
+            );
+        }
+    }
+    for (method, t, _) in &rows3 {
+        let s = t.as_secs_f64();
+        let vs = match (lsim3, rk3) {
+            (Some((l, _)), Some((k, _))) => {
+                format!(
+                    "; faster than lsim ({:.1}x) and RK45 ({:.1}x): {}",
+                    l / s,
+                    k / s,
+                    if s < l && s < k { "PASS" } else { "MISS" }
+                )
+            }
+            _ => "; vs scipy: - (no transient3 in scipy.json yet)".into(),
+        };
+        println!(
+            "   goal {method}: 10^6 steps under {TR3_GOAL_S} s -> {} ({s:.3} s, {:.1}x the goal){vs}",
+            if s < TR3_GOAL_S { "PASS" } else { "MISS" },
+            s / TR3_GOAL_S
+        );
+    }
+    if let Some(x) = scipy.as_ref().and_then(|j| j.get("transient3")) {
+        for key in [
+            "max_rel_diff_lsim_vs_vib_exact",
+            "max_rel_diff_lsim_vs_vib_newmark",
+            "max_rel_diff_rk45_vs_vib_exact",
+            "max_rel_diff_rk45_vs_lsim",
+        ] {
+            if let Some(v) = x.get(key).and_then(|v| v.as_f64()) {
+                println!("   scipy {key}: {v:.1e}");
+            }
+        }
+    }
+
+    // -- 2,000-DOF chain, 10^4 steps.
+    let mode = std::env::var("VIB_BENCH_E_BIG").unwrap_or_default();
+    if mode == "skip" {
+        println!("   2,000-DOF chain skipped (VIB_BENCH_E_BIG=skip)");
+        return;
+    }
+    let a = front(&trn_source(None, TRN_UNTIL));
+    assert_eq!(a.dofs.len(), TRN);
+    let kt = tridiagonal(&a.k.to_dense(), "K");
+    let mt = tridiagonal(&a.m.to_dense(), "M");
+    let ct = tridiagonal(&a.c.to_dense(), "C");
+    write_tridiagonal(&results.join("tr2000_K.txt"), &kt.0, &kt.1);
+    write_tridiagonal(&results.join("tr2000_M.txt"), &mt.0, &mt.1);
+    write_tridiagonal(&results.join("tr2000_C.txt"), &ct.0, &ct.1);
+    let cache_path = results.join("vib_transient2000.json");
+    let cached: Option<serde_json::Value> = std::fs::read_to_string(&cache_path)
+        .ok()
+        .and_then(|s| serde_json::from_str(&s).ok());
+    let mut bigs = Vec::new();
+    for method in ["exact", "newmark"] {
+        let reuse = (mode == "cached")
+            .then(|| cached.as_ref()?.get(method).and_then(BigRun::from_json))
+            .flatten();
+        let b = match reuse {
+            Some(mut b) => {
+                b.how = format!(
+                    "{} (VIB_BENCH_E_BIG=cached: from {})",
+                    b.how,
+                    cache_path.display()
+                );
+                b
+            }
+            None => big_run(method),
+        };
+        bigs.push(b);
+    }
+    if mode != "cached" {
+        let mut j = serde_json::Map::new();
+        for b in &bigs {
+            j.insert(b.method.clone(), b.json());
+        }
+        std::fs::write(&cache_path, serde_json::to_string_pretty(&j).unwrap()).unwrap();
+    }
+    println!(
+        "   2,000-DOF chain (varied as in b, Rayleigh alpha = {FRF_ALPHA} 1/s, beta = {FRF_BETA} s, \
+         1 N step on m{TRN}), h = {TRN_STEP} s to {TRN_UNTIL} s = 10^4 steps"
+    );
+    println!(
+        "   {:<22} {:>10} {:>10} {:>12} {:>10} {:>12}  how",
+        "case", "10^2 s", "10^3 s", "ms per step", "fixed s", "10^4 s"
+    );
+    for b in &bigs {
+        println!(
+            "   {:<22} {:>10.2} {:>10.2} {:>12.2} {:>10.2} {:>12.1}  {}",
+            format!("run_source {}", b.method),
+            b.t100,
+            b.t1000,
+            b.per_step * 1e3,
+            b.fixed,
+            b.time(),
+            b.how
+        );
+    }
+    let routes = [
+        ("lsim", "scipy lsim (FOH, 10^4 steps)"),
+        ("rk45", "scipy solve_ivp RK45"),
+        ("bdf", "scipy solve_ivp BDF"),
+    ];
+    let mut sc = Vec::new();
+    for (key, name) in routes {
+        if let Some((sp, over)) = scipy_tr(scipy, "transient2000", key) {
+            println!(
+                "   {:<40} {:>10.1} s{}",
+                name,
+                sp,
+                if over {
+                    " (over the cap: at least this)"
+                } else {
+                    ""
+                }
+            );
+            sc.push((key, sp, over));
+        }
+    }
+    if let Some(x) = scipy
+        .as_ref()
+        .and_then(|j| j.get("transient2000"))
+        .and_then(|e| e.get("x_last_at_until"))
+    {
+        println!("   scipy x_last at {TRN_UNTIL} s: {x}");
+    }
+    for b in &bigs {
+        if let Some(x) = b.x_last {
+            println!("   vib {} x_last at {TRN_UNTIL} s: {x:e}", b.method);
+        }
+    }
+    for b in &bigs {
+        let t = b.time();
+        let verdict = if sc.is_empty() {
+            "- (no transient2000 in scipy.json yet)".to_string()
+        } else {
+            // A scipy route over the cap took at least its recorded time.
+            let beaten = sc.iter().all(|(_, sp, _)| t < *sp);
+            let ratios: Vec<String> = sc
+                .iter()
+                .map(|(k, sp, over)| {
+                    format!("{k}/vib {}{:.2}x", if *over { ">=" } else { "" }, sp / t)
+                })
+                .collect();
+            format!(
+                "{}{} ({})",
+                if beaten { "PASS" } else { "MISS" },
+                if b.measured.is_none() {
+                    " (vib estimated)"
+                } else {
+                    ""
+                },
+                ratios.join(", ")
+            )
+        };
+        println!(
+            "   goal {}: 10^4 steps of the 2,000-DOF chain faster than scipy -> {verdict}",
+            b.method
+        );
+    }
+    println!(
+        "   wrote transient3.json, tr2000_K/M/C.txt, vib_transient2000.json to {}; scipy: {}",
+        results.display(),
+        scipy_path.display()
     );
 }

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Reference timings of scipy.linalg.eigh(K, M) (parts b, c) and of the part-d FRF
-# (scipy.linalg.solve_banded and numpy.linalg.solve per frequency) on the matrices
+# (scipy.linalg.solve_banded and numpy.linalg.solve per frequency) and of the part-e
+# transients (scipy.signal.lsim, scipy.integrate.solve_ivp RK45/BDF) on the matrices
 # `cargo bench --bench core` writes to benches/results/ (run that first). NOT part of
 # CI: it creates its own virtualenv under benches/.venv and needs network access to PyPI
 # to install numpy and scipy the first time. Writes benches/results/scipy.json, which

@@ -209,6 +209,15 @@ impl Inputs {
     }
     /// The one-sided values at a step's ends: a pulse that ends at t1 is on just before t1
     /// and off just after, so a step must see it so (or a jump would leak into the next).
+    fn u_into(&self, t: f64, out: &mut [f64]) {
+        for (o, (sig, deriv)) in out.iter_mut().zip(&self.signals) {
+            *o = if *deriv {
+                sig.derivative_at(t)
+            } else {
+                sig.at(t)
+            };
+        }
+    }
     fn u_after(&self, t: f64, h: f64) -> Vec<f64> {
         self.u(t + 1e-9 * h)
     }
@@ -275,12 +284,29 @@ pub fn run(
     // Damping: elements, Rayleigh, modal; a hysteretic `loss` becomes its equivalent viscous
     // damper at the first natural frequency (loss k / w1), with a warning.
     let mut c = total_damping(ctx, def, dynamic)?;
-    let eig = undamped(dynamic).map_err(|what| AnalysisError::SingularMass {
-        span: def.span,
-        what,
-    })?;
-    let wmax = eig.lambdas.iter().fold(0.0f64, |m, l| m.max(*l)).sqrt();
-    if dynamic.k_loss.norm_max() > 0.0 {
+    // The undamped modes cost O(n^3): computed only when the default step, a `loss` or the
+    // modal route needs them.
+    let modal_route = matches!(method, Method::Exact)
+        && n > 40
+        && dynamic.first_order.is_empty()
+        && a.dampers.is_empty()
+        && dynamic.k_loss.norm_max() == 0.0
+        && !nonlinear;
+    let needs_eig = def.option("step").is_none() || dynamic.k_loss.norm_max() > 0.0 || modal_route;
+    let eig = if needs_eig {
+        Some(
+            undamped(dynamic).map_err(|what| AnalysisError::SingularMass {
+                span: def.span,
+                what,
+            })?,
+        )
+    } else {
+        None
+    };
+    let wmax = eig.as_ref().map_or(0.0, |e| {
+        e.lambdas.iter().fold(0.0f64, |m, l| m.max(*l)).sqrt()
+    });
+    if let (true, Some(eig)) = (dynamic.k_loss.norm_max() > 0.0, &eig) {
         let w1 = eig
             .lambdas
             .iter()
@@ -504,31 +530,28 @@ pub fn run(
         }
         // Large models with damping proportional by construction (Rayleigh, modal, none):
         // exact per mode, reconstructed in blocks; otherwise the dense state space.
-        Method::Exact
-            if n > 40
-                && !first_order
-                && a.dampers.is_empty()
-                && dynamic.k_loss.norm_max() == 0.0 =>
-        {
+        Method::Exact if modal_route && eig.is_some() => {
             let (alpha, beta) = a
                 .rayleigh
                 .as_ref()
                 .map_or((0.0, 0.0), |r| (r.alpha, r.beta));
-            let zetas = match &a.modal_damping {
-                Some(md) => super::modes::modal_zetas(&md.zeta, eig.lambdas.len())
-                    .unwrap_or_else(|_| vec![0.0; eig.lambdas.len()]),
-                None => vec![0.0; eig.lambdas.len()],
-            };
-            let d: Vec<f64> = eig
-                .lambdas
-                .iter()
-                .zip(&zetas)
-                .map(|(l, z)| alpha + beta * l + 2.0 * z * l.max(0.0).sqrt())
-                .collect();
-            exact_modal(&eig, &d, &m, &inputs, &grid, hold, &x0, &v0, &mut rec)
+            if let Some(eig) = &eig {
+                let zetas = match &a.modal_damping {
+                    Some(md) => super::modes::modal_zetas(&md.zeta, eig.lambdas.len())
+                        .unwrap_or_else(|_| vec![0.0; eig.lambdas.len()]),
+                    None => vec![0.0; eig.lambdas.len()],
+                };
+                let d: Vec<f64> = eig
+                    .lambdas
+                    .iter()
+                    .zip(&zetas)
+                    .map(|(l, z)| alpha + beta * l + 2.0 * z * l.max(0.0).sqrt())
+                    .collect();
+                exact_modal(eig, &d, &m, &inputs, &grid, hold, &x0, &v0, &mut rec);
+            }
         }
         Method::Exact => exact(
-            dynamic, &m, &c, &k, &inputs, &grid, hold, &x0, &v0, &mut rec, &eig,
+            dynamic, &m, &c, &k, &inputs, &grid, hold, &x0, &v0, &mut rec,
         )
         .map_err(|message| AnalysisError::Failed {
             span: def.span,
@@ -782,11 +805,14 @@ struct Recorder {
     count: usize,
     trace: Option<Vec<Sample>>,
     last: Option<(Vec<f64>, Vec<f64>)>,
-    prev: Option<(f64, Vec<f64>, Vec<f64>)>,
+    prev_t: Option<f64>,
+    prev_x: Vec<f64>,
+    prev_v: Vec<f64>,
     probes: Vec<Probe>,
     force_peak: Vec<(f64, f64)>,
     transmitted_peak: (f64, f64),
     prev_forces: Option<(f64, Vec<(f64, f64)>)>,
+    scratch: Vec<(f64, f64)>,
     prev_transmitted: (f64, f64),
 }
 
@@ -802,21 +828,24 @@ impl Recorder {
             count: 0,
             trace: if trace { Some(Vec::new()) } else { None },
             last: None,
-            prev: None,
+            prev_t: None,
+            prev_x: Vec::new(),
+            prev_v: Vec::new(),
             probes: Vec::new(),
             force_peak: Vec::new(),
             transmitted_peak: (0.0, 0.0),
             prev_forces: None,
+            scratch: Vec::new(),
             prev_transmitted: (0.0, 0.0),
         }
     }
 
-    fn record(&mut self, t: f64, x: &[f64], v: &[f64], acc: &dyn Fn() -> Vec<f64>) {
+    fn record(&mut self, t: f64, x: &[f64], v: &[f64], acc: &[f64]) {
         // A peak between two steps: where the velocity changes sign, the cubic Hermite
         // interpolant of (x, v) at both ends locates it to O(h^4).
-        if let Some((t0, x0, v0)) = &self.prev {
+        if let (Some(t0), x0, v0) = (self.prev_t, &self.prev_x, &self.prev_v) {
             for i in 0..x.len() {
-                if let Some((tp, val)) = hermite_peak(*t0, x0[i], v0[i], t, x[i], v[i]) {
+                if let Some((tp, val)) = hermite_peak(t0, x0[i], v0[i], t, x[i], v[i]) {
                     if val > self.peak[i] {
                         self.peak[i] = val;
                         self.peak_time[i] = tp;
@@ -824,13 +853,19 @@ impl Recorder {
                 }
             }
         }
-        self.prev = Some((t, x.to_vec(), v.to_vec()));
+        // Buffers reused step to step: no allocation on the hot path.
+        self.prev_t = Some(t);
+        self.prev_x.clear();
+        self.prev_x.extend_from_slice(x);
+        self.prev_v.clear();
+        self.prev_v.extend_from_slice(v);
         if !self.probes.is_empty() {
-            let a = acc();
+            let a = acc;
             let mut transmitted = (0.0, 0.0);
-            let mut now = Vec::with_capacity(self.probes.len());
+            let mut now = std::mem::take(&mut self.scratch);
+            now.clear();
             for (j, p) in self.probes.iter().enumerate() {
-                let (f, df) = (p.force(t, x, v), p.rate(t, v, &a));
+                let (f, df) = (p.force(t, x, v), p.rate(t, v, a));
                 now.push((f, df));
                 let mut best = f.abs();
                 let mut best_t = t;
@@ -867,7 +902,13 @@ impl Recorder {
                 self.transmitted_peak = best;
             }
             self.prev_transmitted = transmitted;
+            // Swap the buffers: last step's forces become the scratch for the next.
+            let old = match self.prev_forces.take() {
+                Some((_, v)) => v,
+                None => Vec::new(),
+            };
             self.prev_forces = Some((t, now));
+            self.scratch = old;
         }
         for (i, xi) in x.iter().enumerate() {
             if xi.abs() > self.peak[i] || !xi.is_finite() {
@@ -888,7 +929,7 @@ impl Recorder {
                 t,
                 x: x.to_vec(),
                 v: v.to_vec(),
-                a: acc(),
+                a: acc.to_vec(),
             });
         }
         if self.count.is_multiple_of(self.every) {
@@ -900,7 +941,7 @@ impl Recorder {
                     t,
                     x: x.to_vec(),
                     v: v.to_vec(),
-                    a: acc(),
+                    a: acc.to_vec(),
                 });
             }
         }
@@ -1042,7 +1083,7 @@ fn exact_modal(
                 let xs: Vec<f64> = (0..n).map(|i| x[(i, j)]).collect();
                 let vs: Vec<f64> = (0..n).map(|i| v[(i, j)]).collect();
                 let accs: Vec<f64> = (0..n).map(|i| a[(i, j)]).collect();
-                rec.record(*t, &xs, &vs, &|| accs.clone());
+                rec.record(*t, &xs, &vs, &accs);
             }
             times.clear();
         };
@@ -1103,9 +1144,6 @@ fn exact_modal(
     flush(&qx, &qv, &qa, &mut times, rec);
 }
 
-/// One step length's exact discretization: (h, Phi, Gamma1, Gamma2).
-type Discrete = (f64, Mat<f64>, Mat<f64>, Mat<f64>);
-
 #[allow(clippy::too_many_arguments)]
 fn exact(
     dynamic: &crate::assembly::Dynamic,
@@ -1118,7 +1156,6 @@ fn exact(
     x0: &[f64],
     v0: &[f64],
     rec: &mut Recorder,
-    eig: &super::modes::Eigen,
 ) -> Result<(), String> {
     let n = x0.len();
     let ss = state_space(m, c, k, &dynamic.first_order)
@@ -1142,9 +1179,8 @@ fn exact(
     // M_aa^-1 for impulses.
     let maa = Mat::<f64>::from_fn(na, na, |i, j| m[(ia[i], ia[j])]);
     let minv = minv_of(&maa)?;
-    let unpack = |z: &[f64]| -> (Vec<f64>, Vec<f64>) {
-        let mut x = vec![0.0; n];
-        let mut v = vec![0.0; n];
+    // Buffers reused every step: the hot loop allocates nothing.
+    let unpack = |z: &[f64], x: &mut [f64], v: &mut [f64]| {
         for (p, &i) in ia.iter().enumerate() {
             x[i] = z[p];
             v[i] = z[na + p];
@@ -1152,32 +1188,29 @@ fn exact(
         for (p, &i) in ib.iter().enumerate() {
             x[i] = z[2 * na + p];
         }
-        (x, v)
     };
-    let accel_of = |z: &[f64], u: &[f64]| -> Vec<f64> {
+    let a_rows: Vec<f64> = (0..na)
+        .flat_map(|p| (0..s).map(move |j| (p, j)))
+        .map(|(p, j)| ss.a[(na + p, j)])
+        .collect();
+    let b_rows: Vec<f64> = (0..na)
+        .flat_map(|p| (0..nu).map(move |j| (p, j)))
+        .map(|(p, j)| bu[(na + p, j)])
+        .collect();
+    let accel_of = |z: &[f64], u: &[f64], out: &mut [f64]| {
         // z' = A z + Bu u; the acceleration is the v_a part.
-        let mut a = vec![0.0; n];
         for (p, &i) in ia.iter().enumerate() {
-            let r = na + p;
-            let mut acc = 0.0;
-            for (j, zj) in z.iter().enumerate() {
-                acc += ss.a[(r, j)] * zj;
-            }
-            for (j, uj) in u.iter().enumerate() {
-                acc += bu[(r, j)] * uj;
-            }
-            a[i] = acc;
+            let zr = &a_rows[p * s..(p + 1) * s];
+            let ur = &b_rows[p * nu..(p + 1) * nu];
+            out[i] = zr.iter().zip(z).map(|(a, b)| a * b).sum::<f64>()
+                + ur.iter().zip(u).map(|(a, b)| a * b).sum::<f64>();
         }
-        a
     };
-    let _ = eig;
-    // Discretizations by step length (a few distinct ones: the uniform step and the cuts).
+    // Discretizations by step length (a few distinct ones: the uniform step and the cuts),
+    // flattened row-major: Phi (s x s), and the input gains at the step's start and end.
     let mut cache: Vec<Discrete> = Vec::new();
     let discretize = |cache: &mut Vec<Discrete>, h: f64| -> usize {
-        if let Some(i) = cache
-            .iter()
-            .position(|(hh, ..)| (hh - h).abs() <= 1e-12 * h)
-        {
+        if let Some(i) = cache.iter().position(|d| (d.h - h).abs() <= 1e-12 * h) {
             return i;
         }
         let size = s + 2 * nu;
@@ -1194,10 +1227,22 @@ fn exact(
             big[(s + j, s + nu + j)] = 1.0;
         }
         let e = expm(&big);
-        let phi = Mat::<f64>::from_fn(s, s, |i, j| e[(i, j)]);
-        let g1 = Mat::<f64>::from_fn(s, nu, |i, j| e[(i, s + j)]);
-        let g2 = Mat::<f64>::from_fn(s, nu, |i, j| e[(i, s + nu + j)]);
-        cache.push((h, phi, g1, g2));
+        let phi: Vec<f64> = (0..s)
+            .flat_map(|i| (0..s).map(move |j| (i, j)))
+            .map(|(i, j)| e[(i, j)])
+            .collect();
+        // Linear hold: z1 = Phi z0 + (G1 - G2) u0 + G2 u1; a held input: Phi z0 + G1 u0.
+        let (ga, gb): (Vec<f64>, Vec<f64>) = (0..s)
+            .flat_map(|i| (0..nu).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                let (g1, g2) = (e[(i, s + j)], e[(i, s + nu + j)]);
+                match hold {
+                    Hold::Linear => (g1 - g2, g2),
+                    _ => (g1, 0.0),
+                }
+            })
+            .unzip();
+        cache.push(Discrete { h, phi, ga, gb });
         cache.len() - 1
     };
     let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
@@ -1209,44 +1254,52 @@ fn exact(
             }
         }
     };
+    let (mut x, mut v, mut acc) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut ua, mut ub) = (vec![0.0; nu], vec![0.0; nu]);
     kick(&mut z, grid[0]);
-    let u0 = inputs.u(grid[0]);
-    {
-        let (x, v) = unpack(&z);
-        let acc = accel_of(&z, &u0);
-        rec.record(grid[0], &x, &v, &|| acc.clone());
-    }
+    inputs.u_into(grid[0], &mut ua);
+    unpack(&z, &mut x, &mut v);
+    accel_of(&z, &ua, &mut acc);
+    rec.record(grid[0], &x, &v, &acc);
     let mut znew = vec![0.0; s];
+    let has_impulses = !inputs.impulses.is_empty();
     for w in grid.windows(2) {
         let (t0, t1) = (w[0], w[1]);
         let h = t1 - t0;
         let idx = discretize(&mut cache, h);
-        let (_, phi, g1, g2) = &cache[idx];
-        let ua = match hold {
-            Hold::Midpoint => inputs.u(0.5 * (t0 + t1)),
-            _ => inputs.u_after(t0, h),
-        };
-        let ub = inputs.u_before(t1, h);
+        let Discrete { phi, ga, gb, .. } = &cache[idx];
+        match hold {
+            Hold::Midpoint => inputs.u_into(0.5 * (t0 + t1), &mut ua),
+            _ => inputs.u_into(t0 + 1e-9 * h, &mut ua),
+        }
+        inputs.u_into(t1 - 1e-9 * h, &mut ub);
         for i in 0..s {
-            let mut acc = 0.0;
-            for j in 0..s {
-                acc += phi[(i, j)] * z[j];
-            }
+            let row = &phi[i * s..(i + 1) * s];
+            let mut acc_i: f64 = row.iter().zip(&z).map(|(a, b)| a * b).sum();
+            let (ra, rb) = (&ga[i * nu..(i + 1) * nu], &gb[i * nu..(i + 1) * nu]);
             for j in 0..nu {
-                acc += match hold {
-                    Hold::Linear => (g1[(i, j)] - g2[(i, j)]) * ua[j] + g2[(i, j)] * ub[j],
-                    _ => g1[(i, j)] * ua[j],
-                };
+                acc_i += ra[j] * ua[j] + rb[j] * ub[j];
             }
-            znew[i] = acc;
+            znew[i] = acc_i;
         }
         std::mem::swap(&mut z, &mut znew);
-        kick(&mut z, t1);
-        let (x, v) = unpack(&z);
-        let acc = accel_of(&z, &ub);
-        rec.record(t1, &x, &v, &|| acc.clone());
+        if has_impulses {
+            kick(&mut z, t1);
+        }
+        unpack(&z, &mut x, &mut v);
+        accel_of(&z, &ub, &mut acc);
+        rec.record(t1, &x, &v, &acc);
     }
     Ok(())
+}
+
+/// One step length's exact discretization, flattened row-major: Phi (s x s) and the input
+/// gains applied to the step's start and end values.
+struct Discrete {
+    h: f64,
+    phi: Vec<f64>,
+    ga: Vec<f64>,
+    gb: Vec<f64>,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -1281,7 +1334,7 @@ fn newmark(
     let mut a = accel(&minv, c, k, &inputs.force(grid[0]), &x, &v);
     {
         let acc = a.clone();
-        rec.record(grid[0], &x, &v, &|| acc.clone());
+        rec.record(grid[0], &x, &v, &acc);
     }
     // A narrow band (chains, beams) is solved banded: O(n b^2) once, O(n b) per step.
     let bw = super::banded::bandwidth(&[m, c, k]);
@@ -1369,7 +1422,7 @@ fn newmark(
             a = accel(&minv, c, k, &f1, &x, &v);
         }
         let acc = a.clone();
-        rec.record(t1, &x, &v, &|| acc.clone());
+        rec.record(t1, &x, &v, &acc);
     }
     Ok(())
 }
@@ -1401,7 +1454,7 @@ fn explicit(
     kick(&mut v, grid[0]);
     {
         let a0 = accel(&minv, c, k, &inputs.force(grid[0]), &x, &v);
-        rec.record(grid[0], &x, &v, &|| a0.clone());
+        rec.record(grid[0], &x, &v, &a0);
     }
     let add = |a: &[f64], b: &[f64], s: f64| -> Vec<f64> {
         a.iter().zip(b).map(|(x, y)| x + s * y).collect()
@@ -1440,7 +1493,7 @@ fn explicit(
         }
         kick(&mut v, t1);
         let an = accel(&minv, c, k, &inputs.force(t1), &x, &v);
-        rec.record(t1, &x, &v, &|| an.clone());
+        rec.record(t1, &x, &v, &an);
     }
     Ok(())
 }
@@ -1540,7 +1593,7 @@ fn friction_rk4(
     decide(grid[0], &x, &v, &mut dir);
     {
         let a0 = rhs(grid[0], &x, &v, &dir);
-        rec.record(grid[0], &x, &v, &|| a0.clone());
+        rec.record(grid[0], &x, &v, &a0);
     }
     for w in grid.windows(2) {
         let (mut t, t1) = (w[0], w[1]);
@@ -1588,7 +1641,7 @@ fn friction_rk4(
             }
         }
         let acc = rhs(t1, &x, &v, &dir);
-        rec.record(t1, &x, &v, &|| acc.clone());
+        rec.record(t1, &x, &v, &acc);
     }
     reversals
 }
@@ -1653,7 +1706,7 @@ fn trapezoid(
             }
         }
         let a = (forces[j] - cc * v - kk * x) / mm;
-        rec.record(tj, &[x], &[v], &|| vec![a]);
+        rec.record(tj, &[x], &[v], &[a]);
     }
 }
 

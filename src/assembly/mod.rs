@@ -528,10 +528,14 @@ impl Dynamic {
     /// A reduced-coordinate load vector expressed on the kept coordinates: G^T f.
     pub fn project(&self, f: &[f64]) -> Vec<f64> {
         let n = self.n();
+        // Without condensation G only selects the kept coordinates: no product needed.
+        if self.condensed.is_empty() {
+            return self.keep.iter().map(|d| f[d.index()]).collect();
+        }
         let mut out = vec![0.0; n];
-        for (j, o) in out.iter_mut().enumerate() {
-            for (i, fi) in f.iter().enumerate() {
-                if *fi != 0.0 {
+        for (i, fi) in f.iter().enumerate() {
+            if *fi != 0.0 {
+                for (j, o) in out.iter_mut().enumerate() {
                     *o += self.recover[(i, j)] * fi;
                 }
             }
