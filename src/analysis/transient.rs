@@ -187,6 +187,8 @@ fn word<'a>(def: &'a AnalysisDef, key: &str) -> Option<&'a str> {
 /// The forcing: F(t) = D u(t), one column per load signal, per support y and per support y'.
 struct Inputs {
     d: Mat<f64>,
+    /// D's columns, nonzeros only: a load acts on a few coordinates of a large model.
+    d_cols: Vec<Vec<(usize, f64)>>,
     signals: Vec<(Signal, bool)>,
     /// (time, force vector) of each impulse.
     impulses: Vec<(f64, Vec<f64>)>,
@@ -206,6 +208,16 @@ impl Inputs {
         (0..self.d.nrows())
             .map(|i| (0..u.len()).map(|j| self.d[(i, j)] * u[j]).sum())
             .collect()
+    }
+    /// F(t) into `out`, `u` being scratch for the signal values: the per-step form.
+    fn force_into(&self, t: f64, u: &mut [f64], out: &mut [f64]) {
+        self.u_into(t, u);
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for (col, uj) in self.d_cols.iter().zip(u.iter()) {
+            for (i, dij) in col {
+                out[*i] += dij * uj;
+            }
+        }
     }
     /// The one-sided values at a step's ends: a pulse that ends at t1 is on just before t1
     /// and off just after, so a step must see it so (or a jump would leak into the next).
@@ -354,8 +366,10 @@ pub fn run(
     }
     let nu = cols.len();
     let d = Mat::<f64>::from_fn(n, nu, |i, j| cols[j][i]);
+    let d_cols = cols.iter().map(|c| sparse(c)).collect();
     let inputs = Inputs {
         d,
+        d_cols,
         signals,
         impulses,
         breakpoints,
@@ -598,9 +612,9 @@ pub fn run(
         }
         e
     };
-    let energy_drift = if c.norm_max() == 0.0 && inputs.signals.is_empty() && rec.last.is_some() {
+    let energy_drift = if c.norm_max() == 0.0 && inputs.signals.is_empty() && rec.last().is_some() {
         let e0 = energy(&x0, &v0);
-        rec.last.as_ref().map(|(x, v)| {
+        rec.last().map(|(x, v)| {
             if e0 > 0.0 {
                 (energy(x, v) - e0) / e0
             } else {
@@ -662,11 +676,11 @@ pub fn run(
         step,
         until,
         steps: grid.len() - 1,
-        peak: rec.peak.clone(),
-        peak_time: rec.peak_time.clone(),
-        samples: rec.samples.clone(),
-        history: rec.history.clone(),
-        trace: rec.trace.clone(),
+        peak: std::mem::take(&mut rec.peak),
+        peak_time: std::mem::take(&mut rec.peak_time),
+        samples: std::mem::take(&mut rec.samples),
+        history: std::mem::take(&mut rec.history),
+        trace: rec.trace.take(),
         free,
         friction_decay: None,
         inputs: inputs.names.clone(),
@@ -696,12 +710,17 @@ fn time_grid(h: f64, until: f64, breakpoints: &[f64], times: &[f64]) -> Vec<f64>
     let n = (until / h - 1e-9).ceil().max(1.0) as usize;
     let mut grid: Vec<f64> = (0..=n).map(|i| (i as f64 * h).min(until)).collect();
     let eps = h * 1e-9;
+    let uniform = grid.len();
     for &b in breakpoints.iter().chain(times) {
-        if b > 0.0 && b < until {
+        // A time already on the uniform grid needs no cut (the common case: round times).
+        let nearest = (b / h).round() * h;
+        if b > 0.0 && b < until && (b - nearest).abs() > eps {
             grid.push(b);
         }
     }
-    grid.sort_by(|a, b| a.total_cmp(b));
+    if grid.len() > uniform {
+        grid.sort_by(|a, b| a.total_cmp(b));
+    }
     grid.dedup_by(|a, b| (*a - *b).abs() <= eps);
     if let Some(last) = grid.last_mut() {
         *last = until;
@@ -729,16 +748,17 @@ fn hermite_peak(t0: f64, f0: f64, d0: f64, t1: f64, f1: f64, d1: f64) -> Option<
     let a = 6.0 * p0 + 3.0 * m0 - 6.0 * p1 + 3.0 * m1;
     let b = -6.0 * p0 - 4.0 * m0 + 6.0 * p1 - 2.0 * m1;
     let c = m0;
-    let mut roots = Vec::new();
+    // At most two roots; a fixed array keeps this off the allocator (it runs every step).
+    let mut roots = [f64::NAN; 2];
     if a.abs() < 1e-300 {
         if b != 0.0 {
-            roots.push(-c / b);
+            roots[0] = -c / b;
         }
     } else {
         let disc = b * b - 4.0 * a * c;
         if disc >= 0.0 {
-            roots.push((-b + disc.sqrt()) / (2.0 * a));
-            roots.push((-b - disc.sqrt()) / (2.0 * a));
+            roots[0] = (-b + disc.sqrt()) / (2.0 * a);
+            roots[1] = (-b - disc.sqrt()) / (2.0 * a);
         }
     }
     roots
@@ -771,26 +791,48 @@ struct Probe {
 }
 
 impl Probe {
-    /// dF/dt = k (d.v + s y') + c (d.a + s y'').
-    fn rate(&self, t: f64, v: &[f64], a: &[f64]) -> f64 {
-        let mut dv: f64 = self.d.iter().map(|(i, p)| p * v[*i]).sum();
-        let mut da: f64 = self.d.iter().map(|(i, p)| p * a[*i]).sum();
+    /// (F, dF/dt) in one pass over the deflection's coefficients: the per-step form.
+    #[inline]
+    fn eval(&self, t: f64, x: &[f64], v: &[f64], a: &[f64]) -> (f64, f64) {
+        let (mut dx, mut dv, mut da) = (0.0, 0.0, 0.0);
+        for &(i, p) in &self.d {
+            dx += p * x[i];
+            dv += p * v[i];
+            da += p * a[i];
+        }
         if let Some((sig, s)) = &self.support {
-            dv += s * sig.derivative_at(t);
+            dx += s * sig.at(t);
+            let y1 = sig.derivative_at(t);
+            dv += s * y1;
             let h = 1e-6 * t.abs().max(1e-3);
             da += s * (sig.derivative_at(t + h) - sig.derivative_at(t - h)) / (2.0 * h);
         }
-        self.k * dv + self.c * da
+        (self.k * dx + self.c * dv, self.k * dv + self.c * da)
+    }
+}
+
+/// Walks the inputs' sorted breakpoints along the (increasing) step ends: only there can a
+/// load jump, so elsewhere a step's end value is the next step's start value.
+struct Breaks {
+    at: Vec<f64>,
+    next: usize,
+}
+
+impl Breaks {
+    fn new(inputs: &Inputs) -> Breaks {
+        let mut at = inputs.breakpoints.clone();
+        at.sort_by(|a, b| a.total_cmp(b));
+        Breaks { at, next: 0 }
     }
 
-    fn force(&self, t: f64, x: &[f64], v: &[f64]) -> f64 {
-        let mut dx: f64 = self.d.iter().map(|(i, p)| p * x[*i]).sum();
-        let mut dv: f64 = self.d.iter().map(|(i, p)| p * v[*i]).sum();
-        if let Some((sig, s)) = &self.support {
-            dx += s * sig.at(t);
-            dv += s * sig.derivative_at(t);
+    /// Whether t (within tol) is a breakpoint; calls must come in increasing t.
+    fn is_break(&mut self, t: f64, tol: f64) -> bool {
+        while self.at.get(self.next).is_some_and(|b| *b < t - tol) {
+            self.next += 1;
         }
-        self.k * dx + self.c * dv
+        self.at
+            .get(self.next)
+            .is_some_and(|b| (*b - t).abs() <= tol)
     }
 }
 
@@ -804,7 +846,9 @@ struct Recorder {
     every: usize,
     count: usize,
     trace: Option<Vec<Sample>>,
-    last: Option<(Vec<f64>, Vec<f64>)>,
+    /// The next requested sample time not yet reached (`wanted` is sorted).
+    next_wanted: usize,
+    /// The last recorded step: its time and state (the run's final state once done).
     prev_t: Option<f64>,
     prev_x: Vec<f64>,
     prev_v: Vec<f64>,
@@ -822,12 +866,18 @@ impl Recorder {
             peak: vec![0.0; n],
             peak_time: vec![0.0; n],
             samples: Vec::new(),
-            wanted: wanted.to_vec(),
+            wanted: {
+                let mut w = wanted.to_vec();
+                w.sort_by(|a, b| a.total_cmp(b));
+                w
+            },
             history: Vec::new(),
-            every: (grid.len() / 4000).max(1),
+            // Up to 4,000 history points, fewer on a large model so the history stays
+            // within ~2 million numbers (16 MB): enough for any plot.
+            every: (grid.len() / (2_000_000 / (2 * n).max(1)).clamp(100, 4000)).max(1),
             count: 0,
             trace: if trace { Some(Vec::new()) } else { None },
-            last: None,
+            next_wanted: 0,
             prev_t: None,
             prev_x: Vec::new(),
             prev_v: Vec::new(),
@@ -845,6 +895,10 @@ impl Recorder {
         // interpolant of (x, v) at both ends locates it to O(h^4).
         if let (Some(t0), x0, v0) = (self.prev_t, &self.prev_x, &self.prev_v) {
             for i in 0..x.len() {
+                // The sign test first: most steps have no turning point to locate.
+                if v0[i] * v[i] >= 0.0 {
+                    continue;
+                }
                 if let Some((tp, val)) = hermite_peak(t0, x0[i], v0[i], t, x[i], v[i]) {
                     if val > self.peak[i] {
                         self.peak[i] = val;
@@ -865,11 +919,13 @@ impl Recorder {
             let mut now = std::mem::take(&mut self.scratch);
             now.clear();
             for (j, p) in self.probes.iter().enumerate() {
-                let (f, df) = (p.force(t, x, v), p.rate(t, v, a));
+                let (f, df) = p.eval(t, x, v, a);
                 now.push((f, df));
                 let mut best = f.abs();
                 let mut best_t = t;
-                if let Some((t0, prev)) = &self.prev_forces {
+                if let Some((t0, prev)) =
+                    self.prev_forces.as_ref().filter(|(_, p)| p[j].1 * df < 0.0)
+                {
                     if let Some((tp, val)) = hermite_peak(*t0, prev[j].0, prev[j].1, t, f, df) {
                         if val > best {
                             best = val;
@@ -920,10 +976,17 @@ impl Recorder {
                 self.peak_time[i] = t;
             }
         }
-        let want = self
-            .wanted
-            .iter()
-            .any(|w| (w - t).abs() <= 1e-9 * t.abs().max(1e-12));
+        // Steps come in increasing time, so one cursor walks the sorted requests.
+        let tol = 1e-9 * t.abs().max(1e-12);
+        let mut want = false;
+        while let Some(&w) = self.wanted.get(self.next_wanted) {
+            if w < t - tol {
+                self.next_wanted += 1;
+            } else {
+                want = (w - t).abs() <= tol;
+                break;
+            }
+        }
         if want {
             self.samples.push(Sample {
                 t,
@@ -946,7 +1009,12 @@ impl Recorder {
             }
         }
         self.count += 1;
-        self.last = Some((x.to_vec(), v.to_vec()));
+    }
+
+    /// The state at the last recorded step.
+    fn last(&self) -> Option<(&[f64], &[f64])> {
+        self.prev_t
+            .map(|_| (self.prev_x.as_slice(), self.prev_v.as_slice()))
     }
 }
 
@@ -1263,6 +1331,10 @@ fn exact(
     rec.record(grid[0], &x, &v, &acc);
     let mut znew = vec![0.0; s];
     let has_impulses = !inputs.impulses.is_empty();
+    // Between breakpoints the inputs are continuous, so a step's start value is the last
+    // step's end value: one evaluation per step instead of two.
+    let mut breaks = Breaks::new(inputs);
+    let mut carried = false;
     for w in grid.windows(2) {
         let (t0, t1) = (w[0], w[1]);
         let h = t1 - t0;
@@ -1270,9 +1342,13 @@ fn exact(
         let Discrete { phi, ga, gb, .. } = &cache[idx];
         match hold {
             Hold::Midpoint => inputs.u_into(0.5 * (t0 + t1), &mut ua),
+            _ if carried => std::mem::swap(&mut ua, &mut ub),
             _ => inputs.u_into(t0 + 1e-9 * h, &mut ua),
         }
-        inputs.u_into(t1 - 1e-9 * h, &mut ub);
+        let at_break = breaks.is_break(t1, 1e-9 * h);
+        // At a breakpoint the step ends on the left limit; elsewhere the value is exact.
+        inputs.u_into(if at_break { t1 - 1e-9 * h } else { t1 }, &mut ub);
+        carried = !at_break && !has_impulses;
         for i in 0..s {
             let row = &phi[i * s..(i + 1) * s];
             let mut acc_i: f64 = row.iter().zip(&z).map(|(a, b)| a * b).sum();
@@ -1314,6 +1390,9 @@ fn newmark(
     rec: &mut Recorder,
 ) -> Result<(), String> {
     let n = x0.len();
+    let nu = inputs.signals.len();
+    // Average acceleration (Newmark gamma = 1/2, beta = 1/4): unconditionally stable,
+    // second order, no numerical damping.
     let (gamma, beta) = (0.5, 0.25);
     let minv = minv_of(m)?;
     let mut x = x0.to_vec();
@@ -1332,10 +1411,7 @@ fn newmark(
     };
     kick(&mut v, grid[0]);
     let mut a = accel(&minv, c, k, &inputs.force(grid[0]), &x, &v);
-    {
-        let acc = a.clone();
-        rec.record(grid[0], &x, &v, &acc);
-    }
+    rec.record(grid[0], &x, &v, &a);
     // A narrow band (chains, beams) is solved banded: O(n b^2) once, O(n b) per step.
     let bw = super::banded::bandwidth(&[m, c, k]);
     let banded = n > 16 && 4 * bw < n;
@@ -1347,7 +1423,19 @@ fn newmark(
     } else {
         (None, None)
     };
+    // Small dense models keep K^-1 flat: a matrix-vector product per step is cheaper than
+    // a triangular solve through a general factorization.
+    const SMALL: usize = 64;
+    let (mflat, cflat): (Vec<f64>, Vec<f64>) = if n <= SMALL {
+        (
+            (0..n * n).map(|p| m[(p / n, p % n)]).collect(),
+            (0..n * n).map(|p| c[(p / n, p % n)]).collect(),
+        )
+    } else {
+        (Vec::new(), Vec::new())
+    };
     enum Factor {
+        Inverse(Vec<f64>),
         Dense(faer::linalg::solvers::PartialPivLu<f64>),
         Band(super::banded::Band),
     }
@@ -1356,13 +1444,24 @@ fn newmark(
     let mut t2v = vec![0.0; n];
     let mut mv = vec![0.0; n];
     let mut cv = vec![0.0; n];
+    let mut r = vec![0.0; n];
+    let mut sol = vec![0.0; n];
+    let mut u = vec![0.0; nu];
+    let mut fa = vec![0.0; n];
+    let mut f1 = vec![0.0; n];
+    let mut breaks = Breaks::new(inputs);
+    // f1 of the last step is the load at this step's start unless a breakpoint is there.
+    let mut carried = false;
     for w in grid.windows(2) {
         let (t0, t1) = (w[0], w[1]);
         let h = t1 - t0;
         // A load that jumps at t0 changes the starting acceleration.
-        let fa = inputs.force_after(t0, h);
-        if fa != inputs.force_before(t0, h) {
-            a = accel(&minv, c, k, &fa, &x, &v);
+        if !carried {
+            inputs.force_into(t0 + 1e-9 * h, &mut u, &mut fa);
+            inputs.force_into(t0 - 1e-9 * h, &mut u, &mut f1);
+            if fa != f1 {
+                a = accel(&minv, c, k, &fa, &x, &v);
+            }
         }
         let idx = match cache.iter().position(|(hh, _)| (hh - h).abs() <= 1e-12 * h) {
             Some(i) => i,
@@ -1374,6 +1473,9 @@ fn newmark(
                         Some(l) => Factor::Band(l),
                         None => Factor::Dense(khat.partial_piv_lu()),
                     }
+                } else if n <= SMALL {
+                    let inv = khat.partial_piv_lu().solve(Mat::<f64>::identity(n, n));
+                    Factor::Inverse((0..n * n).map(|p| inv[(p / n, p % n)]).collect())
                 } else {
                     Factor::Dense(khat.partial_piv_lu())
                 };
@@ -1381,7 +1483,9 @@ fn newmark(
                 cache.len() - 1
             }
         };
-        let f1 = inputs.force_before(t1, h);
+        let at_break = breaks.is_break(t1, 1e-9 * h);
+        // At a breakpoint the step ends on the left limit; elsewhere the value is exact.
+        inputs.force_into(if at_break { t1 - 1e-9 * h } else { t1 }, &mut u, &mut f1);
         for i in 0..n {
             t1v[i] = x[i] / (beta * h * h) + v[i] / (beta * h) + (0.5 / beta - 1.0) * a[i];
             t2v[i] = gamma / (beta * h) * x[i]
@@ -1393,6 +1497,13 @@ fn newmark(
                 mb.matvec(&t1v, &mut mv);
                 cb.matvec(&t2v, &mut cv);
             }
+            _ if n <= SMALL => {
+                for i in 0..n {
+                    let (mr, cr) = (&mflat[i * n..(i + 1) * n], &cflat[i * n..(i + 1) * n]);
+                    mv[i] = mr.iter().zip(&t1v).map(|(a, b)| a * b).sum();
+                    cv[i] = cr.iter().zip(&t2v).map(|(a, b)| a * b).sum();
+                }
+            }
             _ => {
                 for i in 0..n {
                     mv[i] = (0..n).map(|j| m[(i, j)] * t1v[j]).sum();
@@ -1400,9 +1511,21 @@ fn newmark(
                 }
             }
         }
-        let mut r: Vec<f64> = (0..n).map(|i| f1[i] + mv[i] + cv[i]).collect();
+        for i in 0..n {
+            r[i] = f1[i] + mv[i] + cv[i];
+        }
         match &cache[idx].1 {
             Factor::Band(l) => l.solve(&mut r),
+            Factor::Inverse(inv) => {
+                for i in 0..n {
+                    sol[i] = inv[i * n..(i + 1) * n]
+                        .iter()
+                        .zip(&r)
+                        .map(|(a, b)| a * b)
+                        .sum();
+                }
+                std::mem::swap(&mut r, &mut sol);
+            }
             Factor::Dense(lu) => {
                 let rhs = Mat::<f64>::from_fn(n, 1, |i, _| r[i]);
                 let xs = lu.solve(&rhs);
@@ -1411,18 +1534,17 @@ fn newmark(
                 }
             }
         }
-        let mut an = vec![0.0; n];
         for i in 0..n {
-            an[i] = (r[i] - x[i]) / (beta * h * h) - v[i] / (beta * h) - (0.5 / beta - 1.0) * a[i];
-            v[i] += h * ((1.0 - gamma) * a[i] + gamma * an[i]);
+            let an = (r[i] - x[i]) / (beta * h * h) - v[i] / (beta * h) - (0.5 / beta - 1.0) * a[i];
+            v[i] += h * ((1.0 - gamma) * a[i] + gamma * an);
             x[i] = r[i];
+            a[i] = an;
         }
-        a = an;
         if kick(&mut v, t1) {
             a = accel(&minv, c, k, &f1, &x, &v);
         }
-        let acc = a.clone();
-        rec.record(t1, &x, &v, &acc);
+        carried = !at_break && inputs.impulses.is_empty();
+        rec.record(t1, &x, &v, &a);
     }
     Ok(())
 }
@@ -2172,4 +2294,48 @@ pub fn quantities(r: &TransientResult) -> Quantities {
         q.push("transmitted_force_peak_time", Node::value(t, Dim::TIME));
     }
     q
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_grid_cuts_off_grid_breakpoints_and_keeps_on_grid_ones() {
+        let g = time_grid(0.1, 1.0, &[0.25, 0.3], &[0.5, 0.95]);
+        // 11 uniform points, plus 0.25 and 0.95; 0.3 and 0.5 are already there.
+        assert_eq!(g.len(), 13);
+        assert!(g.windows(2).all(|w| w[0] < w[1]));
+        assert!(g.iter().any(|t| (*t - 0.25).abs() < 1e-15));
+        assert!(g.iter().any(|t| (*t - 0.95).abs() < 1e-15));
+        assert_eq!(*g.last().unwrap(), 1.0);
+    }
+
+    #[test]
+    fn the_break_cursor_walks_forward() {
+        let inputs = Inputs {
+            d: Mat::<f64>::zeros(1, 0),
+            d_cols: Vec::new(),
+            signals: Vec::new(),
+            impulses: Vec::new(),
+            breakpoints: vec![0.5, 0.2],
+            names: Vec::new(),
+        };
+        let mut b = Breaks::new(&inputs);
+        let hits: Vec<bool> = [0.1, 0.2, 0.3, 0.5, 0.6]
+            .iter()
+            .map(|t| b.is_break(*t, 1e-12))
+            .collect();
+        assert_eq!(hits, [false, true, false, true, false]);
+    }
+
+    #[test]
+    fn a_turning_point_between_samples_is_located() {
+        // x = sin t sampled around its maximum at pi/2: the cubic's peak is within O(h^4).
+        let (t0, t1) = (1.4, 1.7);
+        let (tp, val) = hermite_peak(t0, t0.sin(), t0.cos(), t1, t1.sin(), t1.cos()).unwrap();
+        assert!((tp - std::f64::consts::FRAC_PI_2).abs() < 1e-3, "{tp}");
+        assert!((val - 1.0).abs() < 1e-4, "{val}");
+        assert!(hermite_peak(0.0, 0.0, 1.0, 0.1, 0.1, 1.0).is_none());
+    }
 }
