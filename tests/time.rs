@@ -266,3 +266,35 @@ fn closed_form_peaks_are_reported_beside_the_numerical_ones() {
     assert!((get(&out, 0, "closed_form_peak", &[]) - want).abs() < 1e-12);
     assert!((get(&out, 0, "peak", &["m"]) - want).abs() < 1e-5 * want);
 }
+
+#[test]
+fn banded_newmark_handles_jumps_and_impulses_like_the_exact_route() {
+    // A 30-mass chain (Newmark's banded path) hit by a rectangular pulse and an impulse:
+    // the load jumps restart the acceleration through the banded mass solve.
+    let mut s = String::new();
+    for i in 1..=30 {
+        s += &format!("mass m{i} = 1 kg\n");
+        let prev = if i == 1 {
+            "ground".to_string()
+        } else {
+            format!("m{}", i - 1)
+        };
+        s += &format!("spring k{i} = 1000 N/m between {prev} and m{i}\n");
+    }
+    s += "damping { alpha = 0.1 1/s, beta = 1e-4 s }\n";
+    s += "force P = rectangular(amplitude = 5 N, duration = 0.2 s) on m30\n";
+    s += "force hit = impulse(magnitude = 0.5 N*s, at = 0.3 s) on m15\n";
+    s += "analysis transient { until = 1 s, times = [0.25 s, 1 s] }\n";
+    s += "analysis transient { until = 1 s, times = [0.25 s, 1 s], method = newmark, step = 1e-4 s }\n";
+    let out = run(&s);
+    for (t, m) in [("1", "m30"), ("2", "m30"), ("2", "m15")] {
+        let a = get(&out, 0, "displacement", &[t, m]);
+        let b = get(&out, 1, "displacement", &[t, m]);
+        let scale = get(&out, 0, "peak", &[m]);
+        assert!(
+            a.abs() > 1e-2 * scale,
+            "sample {t} {m}: {a} is too small to compare"
+        );
+        assert!((a - b).abs() < 1e-3 * scale, "sample {t} {m}: {a} vs {b}");
+    }
+}

@@ -18,49 +18,64 @@ pub fn bandwidth(ms: &[&Mat<f64>]) -> usize {
     b
 }
 
-/// A symmetric matrix stored by its lower band: row i holds columns i-b..=i.
+/// A symmetric matrix stored by its lower band, flat: row i holds columns i-b..=i in
+/// b + 1 slots (the slots left of column 0 hold zeros), so every row has the same stride
+/// and the per-step loops run without bounds juggling.
 pub struct Band {
     n: usize,
     b: usize,
-    rows: Vec<Vec<f64>>,
+    data: Vec<f64>,
+    /// 1 / L_ii once factored (a multiply per row instead of a divide in each solve).
+    inv_diag: Vec<f64>,
 }
 
 impl Band {
     pub fn from_dense(m: &Mat<f64>, b: usize) -> Band {
         let n = m.nrows();
-        let rows = (0..n)
-            .map(|i| {
-                let lo = i.saturating_sub(b);
-                (lo..=i).map(|j| m[(i, j)]).collect()
-            })
-            .collect();
-        Band { n, b, rows }
+        let w = b + 1;
+        let mut data = vec![0.0; n * w];
+        for i in 0..n {
+            for j in i.saturating_sub(b)..=i {
+                data[i * w + (j + b - i)] = m[(i, j)];
+            }
+        }
+        Band {
+            n,
+            b,
+            data,
+            inv_diag: Vec::new(),
+        }
     }
 
+    /// Entry (i, j) with i >= j; zero outside the band.
     fn get(&self, i: usize, j: usize) -> f64 {
-        // i >= j, within the band
-        let lo = i.saturating_sub(self.b);
-        if j < lo {
+        if i - j > self.b {
             0.0
         } else {
-            self.rows[i][j - lo]
+            self.data[i * (self.b + 1) + (j + self.b - i)]
         }
+    }
+
+    fn set(&mut self, i: usize, j: usize, v: f64) {
+        let w = self.b + 1;
+        self.data[i * w + (j + self.b - i)] = v;
     }
 
     /// y = A x for the symmetric A.
     pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
-        for yi in y.iter_mut() {
-            *yi = 0.0;
-        }
+        let (b, w) = (self.b, self.b + 1);
+        y.iter_mut().for_each(|yi| *yi = 0.0);
         for i in 0..self.n {
-            let lo = i.saturating_sub(self.b);
-            for (k, a) in self.rows[i].iter().enumerate() {
+            let row = &self.data[i * w..(i + 1) * w];
+            let lo = i.saturating_sub(b);
+            let off = lo + b - i;
+            let mut acc = row[b] * x[i];
+            for (k, a) in row[off..b].iter().enumerate() {
                 let j = lo + k;
-                y[i] += a * x[j];
-                if j != i {
-                    y[j] += a * x[i];
-                }
+                acc += a * x[j];
+                y[j] += a * x[i];
             }
+            y[i] += acc;
         }
     }
 
@@ -70,9 +85,8 @@ impl Band {
         let mut l = Band {
             n,
             b,
-            rows: (0..n)
-                .map(|i| vec![0.0; i - i.saturating_sub(b) + 1])
-                .collect(),
+            data: vec![0.0; self.data.len()],
+            inv_diag: vec![0.0; n],
         };
         for j in 0..n {
             let lo = j.saturating_sub(b);
@@ -85,15 +99,15 @@ impl Band {
                 return None;
             }
             let d = s.sqrt();
-            let jl = j - lo;
-            l.rows[j][jl] = d;
+            l.set(j, j, d);
+            l.inv_diag[j] = 1.0 / d;
             for i in j + 1..(j + b + 1).min(n) {
                 let ilo = i.saturating_sub(b);
                 let mut s = self.get(i, j);
                 for k in ilo.max(lo)..j {
                     s -= l.get(i, k) * l.get(j, k);
                 }
-                l.rows[i][j - ilo] = s / d;
+                l.set(i, j, s / d);
             }
         }
         Some(l)
@@ -101,21 +115,25 @@ impl Band {
 
     /// Solve L L^T x = r in place, self being the factor L.
     pub fn solve(&self, r: &mut [f64]) {
-        let n = self.n;
+        let (n, b, w) = (self.n, self.b, self.b + 1);
         for i in 0..n {
-            let lo = i.saturating_sub(self.b);
+            let row = &self.data[i * w..i * w + b];
+            let lo = i.saturating_sub(b);
+            let off = lo + b - i;
             let mut s = r[i];
-            for (k, v) in self.rows[i][..i - lo].iter().enumerate() {
-                s -= v * r[lo + k];
+            for (v, rk) in row[off..].iter().zip(&r[lo..i]) {
+                s -= v * rk;
             }
-            r[i] = s / self.rows[i][i - lo];
+            r[i] = s * self.inv_diag[i];
         }
         for i in (0..n).rev() {
-            let lo = i.saturating_sub(self.b);
-            r[i] /= self.rows[i][i - lo];
+            r[i] *= self.inv_diag[i];
             let xi = r[i];
-            for (k, v) in self.rows[i][..i - lo].iter().enumerate() {
-                r[lo + k] -= v * xi;
+            let row = &self.data[i * w..i * w + b];
+            let lo = i.saturating_sub(b);
+            let off = lo + b - i;
+            for (v, rk) in row[off..].iter().zip(&mut r[lo..i]) {
+                *rk -= v * xi;
             }
         }
     }
@@ -142,5 +160,32 @@ mod tests {
         for i in 0..n {
             assert!((r[i] - x[i]).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn wider_band_matches_dense() {
+        // A pentadiagonal SPD matrix (a beam's band): matvec and solve against dense faer.
+        let n = 9;
+        let a = Mat::<f64>::from_fn(n, n, |i, j| match i.abs_diff(j) {
+            0 => 10.0 + i as f64,
+            1 => -2.0,
+            2 => 0.5,
+            _ => 0.0,
+        });
+        let band = Band::from_dense(&a, bandwidth(&[&a]));
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).cos()).collect();
+        let mut y = vec![0.0; n];
+        band.matvec(&x, &mut y);
+        for i in 0..n {
+            let want: f64 = (0..n).map(|j| a[(i, j)] * x[j]).sum();
+            assert!((y[i] - want).abs() < 1e-12);
+        }
+        let l = band.cholesky().unwrap();
+        l.solve(&mut y);
+        for i in 0..n {
+            assert!((y[i] - x[i]).abs() < 1e-12);
+        }
+        let not_spd = Mat::<f64>::from_fn(3, 3, |i, j| if i == j { -1.0 } else { 0.0 });
+        assert!(Band::from_dense(&not_spd, 0).cholesky().is_none());
     }
 }

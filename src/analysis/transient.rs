@@ -1018,6 +1018,27 @@ impl Recorder {
     }
 }
 
+/// M^-1 applied to a vector: a dense inverse, or a banded Cholesky factor of M.
+enum MassSolve {
+    Dense(Mat<f64>),
+    Band(super::banded::Band),
+}
+
+impl MassSolve {
+    fn apply(&self, f: &[f64]) -> Vec<f64> {
+        match self {
+            MassSolve::Dense(minv) => (0..f.len())
+                .map(|i| (0..f.len()).map(|j| minv[(i, j)] * f[j]).sum())
+                .collect(),
+            MassSolve::Band(l) => {
+                let mut r = f.to_vec();
+                l.solve(&mut r);
+                r
+            }
+        }
+    }
+}
+
 fn minv_of(m: &Mat<f64>) -> Result<Mat<f64>, String> {
     let n = m.nrows();
     let llt = m
@@ -1394,15 +1415,59 @@ fn newmark(
     // Average acceleration (Newmark gamma = 1/2, beta = 1/4): unconditionally stable,
     // second order, no numerical damping.
     let (gamma, beta) = (0.5, 0.25);
-    let minv = minv_of(m)?;
+    // A narrow band (chains, beams) is solved banded: O(n b^2) once, O(n b) per step.
+    let bw = super::banded::bandwidth(&[m, c, k]);
+    let banded = n > 16 && 4 * bw < n;
+    let (mb, cb, kb) = if banded {
+        (
+            Some(super::banded::Band::from_dense(m, bw)),
+            Some(super::banded::Band::from_dense(c, bw)),
+            Some(super::banded::Band::from_dense(k, bw)),
+        )
+    } else {
+        (None, None, None)
+    };
+    // M^-1 applied banded when the model is (a dense inverse would cost n^3 up front).
+    let mass = match &mb {
+        Some(mb) => MassSolve::Band(
+            mb.cholesky()
+                .ok_or_else(|| "the mass matrix is singular".to_string())?,
+        ),
+        None => MassSolve::Dense(minv_of(m)?),
+    };
+    let accel_now = |f: &[f64], x: &[f64], v: &[f64]| -> Vec<f64> {
+        match (&mass, &cb, &kb) {
+            (MassSolve::Band(l), Some(cb), Some(kb)) => {
+                let (mut cv, mut kx) = (vec![0.0; n], vec![0.0; n]);
+                cb.matvec(v, &mut cv);
+                kb.matvec(x, &mut kx);
+                let mut r: Vec<f64> = (0..n).map(|i| f[i] - cv[i] - kx[i]).collect();
+                l.solve(&mut r);
+                r
+            }
+            (MassSolve::Dense(minv), ..) => accel(minv, c, k, f, x, v),
+            (MassSolve::Band(l), ..) => {
+                let mut r: Vec<f64> = (0..n)
+                    .map(|i| {
+                        f[i] - (0..n)
+                            .map(|j| c[(i, j)] * v[j] + k[(i, j)] * x[j])
+                            .sum::<f64>()
+                    })
+                    .collect();
+                l.solve(&mut r);
+                r
+            }
+        }
+    };
     let mut x = x0.to_vec();
     let mut v = v0.to_vec();
     let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
     let kick = |v: &mut Vec<f64>, t: f64| -> bool {
         match impulse_now(inputs, t, eps) {
             Some(f) => {
+                let dv = mass.apply(&f);
                 for i in 0..n {
-                    v[i] += (0..n).map(|j| minv[(i, j)] * f[j]).sum::<f64>();
+                    v[i] += dv[i];
                 }
                 true
             }
@@ -1410,19 +1475,8 @@ fn newmark(
         }
     };
     kick(&mut v, grid[0]);
-    let mut a = accel(&minv, c, k, &inputs.force(grid[0]), &x, &v);
+    let mut a = accel_now(&inputs.force(grid[0]), &x, &v);
     rec.record(grid[0], &x, &v, &a);
-    // A narrow band (chains, beams) is solved banded: O(n b^2) once, O(n b) per step.
-    let bw = super::banded::bandwidth(&[m, c, k]);
-    let banded = n > 16 && 4 * bw < n;
-    let (mb, cb) = if banded {
-        (
-            Some(super::banded::Band::from_dense(m, bw)),
-            Some(super::banded::Band::from_dense(c, bw)),
-        )
-    } else {
-        (None, None)
-    };
     // Small dense models keep K^-1 flat: a matrix-vector product per step is cheaper than
     // a triangular solve through a general factorization.
     const SMALL: usize = 64;
@@ -1460,7 +1514,7 @@ fn newmark(
             inputs.force_into(t0 + 1e-9 * h, &mut u, &mut fa);
             inputs.force_into(t0 - 1e-9 * h, &mut u, &mut f1);
             if fa != f1 {
-                a = accel(&minv, c, k, &fa, &x, &v);
+                a = accel_now(&fa, &x, &v);
             }
         }
         let idx = match cache.iter().position(|(hh, _)| (hh - h).abs() <= 1e-12 * h) {
@@ -1541,7 +1595,7 @@ fn newmark(
             a[i] = an;
         }
         if kick(&mut v, t1) {
-            a = accel(&minv, c, k, &f1, &x, &v);
+            a = accel_now(&f1, &x, &v);
         }
         carried = !at_break && inputs.impulses.is_empty();
         rec.record(t1, &x, &v, &a);
