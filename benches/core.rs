@@ -26,7 +26,7 @@
 //! Every figure is the median of several repetitions (wall clock, std::time::Instant).
 //! `VIB_BENCH_REPS=N` overrides the repetition counts (useful for a quick look);
 //! `VIB_BENCH_ONLY=a` runs part a only (for profiling it, e.g. under `perf record`);
-//! `VIB_BENCH_ONLY=d` runs part d only. The direct FRF is slow: by default it is timed
+//! `VIB_BENCH_ONLY=bc` runs parts a, b and c; `VIB_BENCH_ONLY=d` runs part d only. The direct FRF is slow: by default it is timed
 //! (one run) when its estimate from two short probe runs is under 60 s at points = 2000,
 //! else at points = 200 (scaled by the evaluation count) when that is under 60 s, else
 //! only the estimate is printed; `VIB_BENCH_DIRECT=full|200|skip` forces one of the three.
@@ -334,7 +334,7 @@ fn main() {
         .ok()
         .and_then(|s| serde_json::from_str(&s).ok());
     let only = std::env::var("VIB_BENCH_ONLY").unwrap_or_default();
-    if only.is_empty() {
+    if only.is_empty() || only == "bc" {
         part_bc(&results, &scipy_path, &scipy);
     }
     if only.is_empty() || only == "d" {
