@@ -47,6 +47,26 @@ impl Band {
         }
     }
 
+    /// sum of w * A over same-shaped bands (K + c1 C + c2 M without dense temporaries).
+    pub fn combine(parts: &[(&Band, f64)]) -> Option<Band> {
+        let (first, _) = parts.first()?;
+        let mut data = vec![0.0; first.data.len()];
+        for (b, w) in parts {
+            if b.n != first.n || b.b != first.b {
+                return None;
+            }
+            for (d, x) in data.iter_mut().zip(&b.data) {
+                *d += w * x;
+            }
+        }
+        Some(Band {
+            n: first.n,
+            b: first.b,
+            data,
+            inv_diag: Vec::new(),
+        })
+    }
+
     /// Entry (i, j) with i >= j; zero outside the band.
     fn get(&self, i: usize, j: usize) -> f64 {
         if i - j > self.b {
@@ -185,6 +205,14 @@ mod tests {
         for i in 0..n {
             assert!((y[i] - x[i]).abs() < 1e-12);
         }
+        // K + 2 A as bands equals the dense sum.
+        let sum = Band::combine(&[(&band, 1.0), (&band, 2.0)]).unwrap();
+        for i in 0..n {
+            for j in 0..=i {
+                assert!((sum.get(i, j) - 3.0 * a[(i, j)]).abs() < 1e-12);
+            }
+        }
+        assert!(Band::combine(&[(&band, 1.0), (&Band::from_dense(&a, 1), 1.0)]).is_none());
         let not_spd = Mat::<f64>::from_fn(3, 3, |i, j| if i == j { -1.0 } else { 0.0 });
         assert!(Band::from_dense(&not_spd, 0).cholesky().is_none());
     }

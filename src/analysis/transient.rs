@@ -1520,18 +1520,27 @@ fn newmark(
         let idx = match cache.iter().position(|(hh, _)| (hh - h).abs() <= 1e-12 * h) {
             Some(i) => i,
             None => {
-                let khat =
-                    k + c * faer::Scale(gamma / (beta * h)) + m * faer::Scale(1.0 / (beta * h * h));
-                let f = if banded {
-                    match super::banded::Band::from_dense(&khat, bw).cholesky() {
+                let (wc, wm) = (gamma / (beta * h), 1.0 / (beta * h * h));
+                let dense_khat = || k + c * faer::Scale(wc) + m * faer::Scale(wm);
+                let banded_khat = match (&mb, &cb, &kb) {
+                    (Some(mb), Some(cb), Some(kb)) => {
+                        super::banded::Band::combine(&[(kb, 1.0), (cb, wc), (mb, wm)])
+                    }
+                    _ => None,
+                };
+                let f = if let Some(khat) = banded_khat {
+                    // A banded K^ that is not positive definite cannot come from SPD M, C,
+                    // K; a general LU still gets the answer if it does.
+                    match khat.cholesky() {
                         Some(l) => Factor::Band(l),
-                        None => Factor::Dense(khat.partial_piv_lu()),
+                        None => Factor::Dense(dense_khat().partial_piv_lu()),
                     }
                 } else if n <= SMALL {
+                    let khat = dense_khat();
                     let inv = khat.partial_piv_lu().solve(Mat::<f64>::identity(n, n));
                     Factor::Inverse((0..n * n).map(|p| inv[(p / n, p % n)]).collect())
                 } else {
-                    Factor::Dense(khat.partial_piv_lu())
+                    Factor::Dense(dense_khat().partial_piv_lu())
                 };
                 cache.push((h, f));
                 cache.len() - 1
