@@ -516,8 +516,8 @@ pub fn run(
         });
     }
     rec.force_peak = vec![(0.0, 0.0); rec.probes.len()];
-    let m = dynamic.m.clone();
-    let k = dynamic.k.clone();
+    let m = &dynamic.m;
+    let k = &dynamic.k;
     let mut untrusted = Vec::new();
     let mut notes = Vec::new();
     match method {
@@ -531,7 +531,7 @@ pub fn run(
                         .map(|&(i, coef)| (i, coef, f.kinetic, f.static_force))
                 })
                 .collect();
-            let stops = friction_rk4(&m, &c, &k, &inputs, &grid, &x0, &v0, &fdirs, &mut rec);
+            let stops = friction_rk4(m, &c, k, &inputs, &grid, &x0, &v0, &fdirs, &mut rec);
             notes.push(format!(
                 "Coulomb friction: RK4 with event location at every velocity reversal ({stops} reversal{}); at each, the block sticks if the other forces are within static friction",
                 if stops == 1 { "" } else { "s" }
@@ -561,18 +561,16 @@ pub fn run(
                     .zip(&zetas)
                     .map(|(l, z)| alpha + beta * l + 2.0 * z * l.max(0.0).sqrt())
                     .collect();
-                exact_modal(eig, &d, &m, &inputs, &grid, hold, &x0, &v0, &mut rec);
+                exact_modal(eig, &d, m, &inputs, &grid, hold, &x0, &v0, &mut rec);
             }
         }
-        Method::Exact => exact(
-            dynamic, &m, &c, &k, &inputs, &grid, hold, &x0, &v0, &mut rec,
-        )
-        .map_err(|message| AnalysisError::Failed {
-            span: def.span,
-            message,
-        })?,
+        Method::Exact => exact(dynamic, m, &c, k, &inputs, &grid, hold, &x0, &v0, &mut rec)
+            .map_err(|message| AnalysisError::Failed {
+                span: def.span,
+                message,
+            })?,
         Method::Newmark => {
-            newmark(&m, &c, &k, &inputs, &grid, &x0, &v0, &mut rec).map_err(|message| {
+            newmark(m, &c, k, &inputs, &grid, &x0, &v0, &mut rec).map_err(|message| {
                 AnalysisError::Failed {
                     span: def.span,
                     message,
@@ -580,9 +578,9 @@ pub fn run(
             })?
         }
         Method::Rk4 | Method::Euler => explicit(
-            &m,
+            m,
             &c,
-            &k,
+            k,
             &inputs,
             &grid,
             &x0,
@@ -594,7 +592,7 @@ pub fn run(
             span: def.span,
             message,
         })?,
-        Method::Trapezoid => trapezoid(&m, &c, &k, &inputs, &grid, &x0, &v0, &mut rec),
+        Method::Trapezoid => trapezoid(m, &c, k, &inputs, &grid, &x0, &v0, &mut rec),
     }
     if rec.peak.iter().any(|p| !p.is_finite()) {
         untrusted.push(format!(
