@@ -88,6 +88,9 @@ enum Evaluator {
         o1: Vec<c64>,
         f0: Vec<f64>,
         f1: Vec<f64>,
+        /// (o0 . phi_r)(phi_r . f0) when the input and output have no i w parts (a force in,
+        /// a displacement out: the common case), so each evaluation is one real loop.
+        real_residues: Option<Vec<f64>>,
     },
 }
 
@@ -119,17 +122,14 @@ impl Evaluator {
             Evaluator::Modal {
                 w2,
                 d,
-                o0,
-                o1,
-                f0,
-                f1,
-            } if io.o1.iter().all(|x| *x == 0.0) && io.f1.iter().all(|x| *x == 0.0) => {
-                // Residues r = (o . phi)(phi . f) are real here: sum r / (w_r^2 - w^2 + i w d_r).
-                let _ = (o1, f1);
+                real_residues: Some(res),
+                ..
+            } => {
+                // sum r / (w_r^2 - w^2 + i w d_r) with real residues r.
                 let mut re = 0.0;
                 let mut im = 0.0;
                 for r in 0..w2.len() {
-                    let res = o0[r].re * f0[r];
+                    let res = res[r];
                     let (a, b) = (w2[r] - w * w, w * d[r]);
                     let den = a * a + b * b;
                     re += res * a / den;
@@ -144,6 +144,7 @@ impl Evaluator {
                 o1,
                 f0,
                 f1,
+                ..
             } => {
                 let mut acc = c64::new(0.0, 0.0);
                 for r in 0..w2.len() {
@@ -477,6 +478,8 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
         } else {
             format!("modal superposition, all {nm} modes (exact)")
         };
+        let real_residues = (po1.iter().all(|x| *x == 0.0) && pf1.iter().all(|x| *x == 0.0))
+            .then(|| mo0.iter().zip(&mf0).map(|(o, f)| o.re * f).collect());
         (
             Evaluator::Modal {
                 w2,
@@ -485,6 +488,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
                 o1: mo1,
                 f0: mf0,
                 f1: mf1,
+                real_residues,
             },
             label,
             Some(count),
