@@ -268,6 +268,28 @@ fn closed_form_peaks_are_reported_beside_the_numerical_ones() {
 }
 
 #[test]
+fn half_sine_closed_form_agrees_with_the_exact_run() {
+    // Undamped m = 2 kg, k = 800 N/m (Tn = 0.314 s); pulses shorter and longer than Tn/2,
+    // and the classical worst case t0/Tn = 0.8 (peak about 1.77 F0/k).
+    let tn = 2.0 * std::f64::consts::PI / 20.0;
+    for ratio in [0.2, 0.8, 2.0] {
+        let out = run(&format!(
+            "mass m = 2 kg\nspring k = 800 N/m between ground and m\nforce F = half_sine(amplitude = 100 N, duration = {} s) on m\nanalysis transient {{ until = 1.5 s, step = 1e-5 s }}\n",
+            ratio * tn
+        ));
+        let closed = get(&out, 0, "closed_form_peak", &[]);
+        let numerical = get(&out, 0, "peak", &["m"]);
+        assert!(
+            (closed - numerical).abs() < 1e-5 * closed,
+            "t0/Tn = {ratio}: {closed} vs {numerical}"
+        );
+        if ratio == 0.8 {
+            assert!((closed / (100.0 / 800.0) - 1.768).abs() < 5e-3);
+        }
+    }
+}
+
+#[test]
 fn banded_newmark_handles_jumps_and_impulses_like_the_exact_route() {
     // A 30-mass chain (Newmark's banded path) hit by a rectangular pulse and an impulse:
     // the load jumps restart the acceleration through the banded mass solve.

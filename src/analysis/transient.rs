@@ -430,10 +430,14 @@ pub fn run(
             };
             for (sig, _) in &inputs.signals {
                 let bps = sig.breakpoints();
+                // A linear hold interpolates a curved pulse with error (pi h/t0)^2/8 of its
+                // amplitude: 100 steps a half-sine keep that near 1e-4; straight pieces
+                // are exact under the hold, so 10 a piece is plenty.
+                let per_piece = if curved_pulse(sig) { 100.0 } else { 10.0 };
                 for w in bps.windows(2) {
                     let dt = (w[1] - w[0]).abs();
                     if dt > 0.0 {
-                        h = h.min(dt / 10.0);
+                        h = h.min(dt / per_piece);
                     }
                 }
                 if let Some(wf) = max_frequency(sig) {
@@ -688,6 +692,17 @@ pub fn run(
     };
     let q = quantities(&r);
     Ok((r, q))
+}
+
+/// A pulse whose shape is not straight between its breakpoints.
+fn curved_pulse(s: &Signal) -> bool {
+    use super::super::eval::signal::PulseShape;
+    match s {
+        Signal::Pulse { shape, .. } => *shape == PulseShape::HalfSine,
+        Signal::Scaled { signal, .. } => curved_pulse(signal),
+        Signal::Sum { parts } => parts.iter().any(curved_pulse),
+        _ => false,
+    }
 }
 
 fn max_frequency(s: &Signal) -> Option<f64> {
@@ -1934,12 +1949,52 @@ fn duhamel_peak(m: f64, c: f64, k: f64, sig: &Signal, scale: f64) -> Option<(f64
                 ))
             }
         }
+        Signal::Pulse {
+            shape: super::super::eval::signal::PulseShape::HalfSine,
+            amplitude,
+            duration,
+            ..
+        } if zeta == 0.0 && *duration > 0.0 => {
+            let f0 = (amplitude * scale).abs();
+            Some((
+                f0 / k * half_sine_peak(wn, *duration),
+                "half-sine pulse: the larger of the in-pulse maximum and the residual \
+                 2 r |cos(pi/2r)| / |1 - r^2| (F0/k), r = Tn/(2 t0)"
+                    .into(),
+            ))
+        }
         Signal::Impulse { magnitude, .. } if zeta == 0.0 => Some((
             (magnitude * scale).abs() / (m * wn),
             "impulse: I/(m w_n)".into(),
         )),
         _ => None,
     }
+}
+
+/// Peak |x| / (F0/k) of an undamped one-DOF system from rest under a half-sine pulse
+/// F0 sin(pi t / t0), 0 <= t <= t0 (Duhamel's integral; e.g. Rao, Mechanical Vibrations,
+/// the half-sine shock spectrum). With W = pi/t0 and r = W/w_n = Tn/(2 t0), in the pulse
+/// x = (sin W t - r sin w_n t)/(1 - r^2), whose rate vanishes where cos W t = cos w_n t,
+/// i.e. t = 2 pi n/(w_n + W) or 2 pi n/|w_n - W|; after it the residual amplitude is
+/// 2 r |cos(pi/(2r))| / |1 - r^2|. At r = 1, x = (sin w t - w t cos w t)/2 rises to pi/2.
+fn half_sine_peak(wn: f64, t0: f64) -> f64 {
+    let w = PI / t0;
+    let r = w / wn;
+    if (r - 1.0).abs() < 1e-9 {
+        return PI / 2.0;
+    }
+    let x = |t: f64| ((w * t).sin() - r * (wn * t).sin()) / (1.0 - r * r);
+    let mut best = x(t0).abs();
+    for rate in [wn + w, (wn - w).abs()] {
+        let period = 2.0 * PI / rate;
+        let mut n = 1.0;
+        while n * period <= t0 {
+            best = best.max(x(n * period).abs());
+            n += 1.0;
+        }
+    }
+    let residual = 2.0 * r * (PI / (2.0 * r)).cos().abs() / (1.0 - r * r).abs();
+    best.max(residual)
 }
 
 pub fn free_response(m: f64, c: f64, k: f64, x0: f64, v0: f64, unit: Dim) -> FreeResponse {
@@ -2388,6 +2443,39 @@ mod tests {
             .map(|t| b.is_break(*t, 1e-12))
             .collect();
         assert_eq!(hits, [false, true, false, true, false]);
+    }
+
+    #[test]
+    fn half_sine_peak_matches_the_shock_spectrum() {
+        // Against a brute-force sampling of the same piecewise closed form: in the pulse,
+        // then free vibration from x(t0), v(t0) (w_n = 1 rad/s, Tn = 2 pi).
+        let tn = 2.0 * PI;
+        for ratio in [0.1, 0.3, 0.5, 0.8, 1.0, 2.0, 5.0] {
+            let t0 = ratio * tn;
+            let (w, r) = (PI / t0, PI / t0);
+            let in_pulse = |t: f64| {
+                if (r - 1.0).abs() < 1e-12 {
+                    0.5 * (t.sin() - t * t.cos())
+                } else {
+                    ((w * t).sin() - r * t.sin()) / (1.0 - r * r)
+                }
+            };
+            let mut peak: f64 = 0.0;
+            let nsamp = 200_000;
+            for i in 0..=nsamp {
+                peak = peak.max(in_pulse(t0 * i as f64 / nsamp as f64).abs());
+            }
+            let h = 1e-6;
+            let (x0, v0) = (in_pulse(t0), (in_pulse(t0) - in_pulse(t0 - h)) / h);
+            peak = peak.max((x0 * x0 + v0 * v0).sqrt());
+            let got = half_sine_peak(1.0, t0);
+            assert!(
+                (got - peak).abs() < 1e-5 * peak,
+                "t0/Tn = {ratio}: {got} vs {peak}"
+            );
+        }
+        // The classical maximum of the half-sine spectrum: about 1.77 near t0/Tn = 0.8.
+        assert!((half_sine_peak(1.0, 0.8 * tn) - 1.768).abs() < 5e-3);
     }
 
     #[test]
