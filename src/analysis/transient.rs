@@ -440,8 +440,10 @@ pub fn run(
                         h = h.min(dt / per_piece);
                     }
                 }
+                // The linear hold under-reads a sinusoid by about (w h)^2/12 of its
+                // amplitude: 100 steps a forcing period keep that near 3e-4 (20 left ~1 %).
                 if let Some(wf) = max_frequency(sig) {
-                    h = h.min(2.0 * PI / wf / 20.0);
+                    h = h.min(2.0 * PI / wf / 100.0);
                 }
             }
             h.min(until / 10.0)
