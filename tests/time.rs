@@ -245,7 +245,7 @@ fn modal_exact_on_a_large_chain_agrees_with_newmark_and_the_dense_route() {
 
 #[test]
 fn friction_integration_with_events_agrees_with_the_closed_form_decay() {
-    // The D 2.5 block with a negligible damper goes through the RK4-with-events integrator;
+    // The D 2.5 block with a negligible damper goes through the adaptive integrator with events;
     // it must stop where the closed form says: -1.9 mm, at 5 half periods.
     let out = run("mass m = 10 kg\nspring k = 1000 N/m between ground and m\ndamper c = 1e-9 N*s/m between ground and m\n\
         friction f { mu = 0.1 } between ground and m\ninitial m { displacement = 100 mm }\n\
@@ -253,6 +253,34 @@ fn friction_integration_with_events_agrees_with_the_closed_form_decay() {
     assert!((get(&out, 0, "displacement", &["1", "m"]) + 0.0019).abs() < 1e-8);
     assert!((get(&out, 0, "displacement", &["2", "m"]) + 0.0019).abs() < 1e-8);
     assert_eq!(get(&out, 0, "velocity", &["2", "m"]), 0.0);
+    // The integrator is adaptive: a coarse output step (a sixth of the period) changes
+    // nothing but the sampling.
+    let out = run("mass m = 10 kg\nspring k = 1000 N/m between ground and m\ndamper c = 1e-9 N*s/m between ground and m\n\
+        friction f { mu = 0.1 } between ground and m\ninitial m { displacement = 100 mm }\n\
+        analysis transient { until = 3 s, step = 0.1 s, times = [1.6 s, 3 s] }\n");
+    assert!((get(&out, 0, "displacement", &["1", "m"]) + 0.0019).abs() < 1e-8);
+    assert!((get(&out, 0, "displacement", &["2", "m"]) + 0.0019).abs() < 1e-8);
+    assert!((get(&out, 0, "peak", &["m"]) - 0.1).abs() < 1e-9);
+}
+
+#[test]
+fn forced_stick_slip_does_not_depend_on_the_output_step() {
+    // A harmonically forced block that sticks and breaks away 16 times in 10 s: reversals
+    // and breakaways are located as events, so the state at 10 s is the same at a coarse
+    // and a fine output step.
+    let model = |step: &str| {
+        format!("mass m = 10 kg\nspring k = 1000 N/m between ground and m\nfriction f {{ mu = 0.1 }} between ground and m\n\
+            force F = harmonic(amplitude = 30 N, frequency = 5 rad/s) on m\n\
+            analysis transient {{ until = 10 s, times = [10 s], step = {step} }}\n")
+    };
+    let coarse = run(&model("0.05 s"));
+    let fine = run(&model("1e-3 s"));
+    let (a, b) = (
+        get(&coarse, 0, "displacement", &["1", "m"]),
+        get(&fine, 0, "displacement", &["1", "m"]),
+    );
+    assert!(a.abs() > 1e-3, "{a}");
+    assert!((a - b).abs() < 1e-6 * a.abs(), "{a} vs {b}");
 }
 
 #[test]

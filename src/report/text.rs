@@ -932,6 +932,10 @@ fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
         Method::Rk4 => "classical Runge-Kutta (rk4)".into(),
         Method::Euler => "explicit (forward) Euler".into(),
         Method::Trapezoid => "trapezoidal rule on the convolution integral".into(),
+        Method::Adaptive => {
+            "adaptive Runge-Kutta (Dormand-Prince 5(4)) with event location, reported at every step"
+                .into()
+        }
     };
     let _ = writeln!(
         s,
