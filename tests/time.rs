@@ -318,6 +318,26 @@ fn half_sine_closed_form_agrees_with_the_exact_run() {
 }
 
 #[test]
+fn triangular_closed_form_agrees_with_the_exact_run() {
+    // The linear hold is exact for a triangle (its apex is a breakpoint), so the exact
+    // route at its default step and Duhamel's closed form agree to the Hermite peak
+    // location between steps (~1e-6).
+    let tn = 2.0 * std::f64::consts::PI / 20.0;
+    for ratio in [0.3, 1.0, 2.5] {
+        let out = run(&format!(
+            "mass m = 2 kg\nspring k = 800 N/m between ground and m\nforce F = triangular(amplitude = 100 N, duration = {} s) on m\nanalysis transient {{ until = 1.5 s }}\n",
+            ratio * tn
+        ));
+        let closed = get(&out, 0, "closed_form_peak", &[]);
+        let numerical = get(&out, 0, "peak", &["m"]);
+        assert!(
+            (closed - numerical).abs() < 1e-5 * closed,
+            "t0/Tn = {ratio}: {closed} vs {numerical}"
+        );
+    }
+}
+
+#[test]
 fn banded_newmark_handles_jumps_and_impulses_like_the_exact_route() {
     // A 30-mass chain (Newmark's banded path) hit by a rectangular pulse and an impulse:
     // the load jumps restart the acceleration through the banded mass solve.

@@ -2120,6 +2120,20 @@ fn duhamel_peak(m: f64, c: f64, k: f64, sig: &Signal, scale: f64) -> Option<(f64
                     .into(),
             ))
         }
+        Signal::Pulse {
+            shape: super::super::eval::signal::PulseShape::Triangular,
+            amplitude,
+            duration,
+            ..
+        } if zeta == 0.0 && *duration > 0.0 => {
+            let f0 = (amplitude * scale).abs();
+            Some((
+                f0 / k * triangle_peak(wn, *duration),
+                "symmetric triangular pulse: three ramps superposed (Duhamel), the larger of \
+                 the in-pulse maximum and the residual amplitude"
+                    .into(),
+            ))
+        }
         Signal::Impulse { magnitude, .. } if zeta == 0.0 => Some((
             (magnitude * scale).abs() / (m * wn),
             "impulse: I/(m w_n)".into(),
@@ -2151,6 +2165,52 @@ fn half_sine_peak(wn: f64, t0: f64) -> f64 {
         }
     }
     let residual = 2.0 * r * (PI / (2.0 * r)).cos().abs() / (1.0 - r * r).abs();
+    best.max(residual)
+}
+
+/// Peak |x| / (F0/k) of an undamped one-DOF system from rest under a symmetric triangular
+/// pulse of duration t0 (apex F0 at t0/2). The load is three ramps, (2 F0/t0)(t - 2 (t -
+/// t0/2)+ + (t - t0)+), and a ramp of slope s gives x = (s/k)(t - sin(w t)/w), so
+/// x k/F0 = (2/t0)(r(t) - 2 r(t - t0/2) + r(t - t0)), r(u) = u - sin(w u)/w for u > 0.
+/// On the rise x grows monotonically; on the fall its rate vanishes where
+/// (2 cos b - 1) cos wt + 2 sin b sin wt = 1, b = w t0/2; after the pulse the residual
+/// amplitude is sqrt(x(t0)^2 + (x'(t0)/w)^2).
+fn triangle_peak(wn: f64, t0: f64) -> f64 {
+    let ramp = |u: f64| {
+        if u > 0.0 {
+            u - (wn * u).sin() / wn
+        } else {
+            0.0
+        }
+    };
+    let rate = |u: f64| if u > 0.0 { 1.0 - (wn * u).cos() } else { 0.0 };
+    let half = 0.5 * t0;
+    let x = |t: f64| 2.0 / t0 * (ramp(t) - 2.0 * ramp(t - half) + ramp(t - t0));
+    let v = |t: f64| 2.0 / t0 * (rate(t) - 2.0 * rate(t - half) + rate(t - t0));
+    let mut best = x(half).abs().max(x(t0).abs());
+    let b = wn * half;
+    let (p, q) = (2.0 * b.cos() - 1.0, 2.0 * b.sin());
+    let r = p.hypot(q);
+    if r >= 1.0 {
+        let phi = q.atan2(p);
+        let spread = (1.0 / r).acos();
+        for base in [phi + spread, phi - spread] {
+            // wt = base + 2 pi n inside the fall (half, t0).
+            let first = ((wn * half - base) / (2.0 * PI)).ceil();
+            let mut n = first;
+            loop {
+                let t = (base + 2.0 * PI * n) / wn;
+                if t >= t0 {
+                    break;
+                }
+                if t > half {
+                    best = best.max(x(t).abs());
+                }
+                n += 1.0;
+            }
+        }
+    }
+    let residual = (x(t0).powi(2) + (v(t0) / wn).powi(2)).sqrt();
     best.max(residual)
 }
 
@@ -2633,6 +2693,32 @@ mod tests {
         }
         // The classical maximum of the half-sine spectrum: about 1.77 near t0/Tn = 0.8.
         assert!((half_sine_peak(1.0, 0.8 * tn) - 1.768).abs() < 5e-3);
+    }
+
+    #[test]
+    fn triangle_peak_matches_brute_force_sampling() {
+        // The same superposition sampled densely in the pulse, plus the residual amplitude.
+        let tn = 2.0 * PI;
+        for ratio in [0.1, 0.4, 0.75, 1.0, 1.6, 3.3, 10.0] {
+            let t0 = ratio * tn;
+            let ramp = |u: f64| if u > 0.0 { u - u.sin() } else { 0.0 };
+            let x = |t: f64| 2.0 / t0 * (ramp(t) - 2.0 * ramp(t - t0 / 2.0) + ramp(t - t0));
+            let mut peak: f64 = 0.0;
+            let nsamp = 400_000;
+            for i in 0..=nsamp {
+                peak = peak.max(x(t0 * i as f64 / nsamp as f64).abs());
+            }
+            let h = 1e-6;
+            let (x0, v0) = (x(t0), (x(t0 + h) - x(t0 - h)) / (2.0 * h));
+            peak = peak.max((x0 * x0 + v0 * v0).sqrt());
+            let got = triangle_peak(1.0, t0);
+            assert!(
+                (got - peak).abs() < 1e-6 * peak,
+                "t0/Tn = {ratio}: {got} vs {peak}"
+            );
+        }
+        // A long pulse follows the load quasi-statically: the peak tends to F0/k.
+        assert!((triangle_peak(1.0, 200.0 * tn) - 1.0).abs() < 0.01);
     }
 
     #[test]
