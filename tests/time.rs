@@ -295,18 +295,26 @@ fn closed_form_peaks_are_reported_beside_the_numerical_ones() {
     assert!((get(&out, 0, "peak", &["m"]) - want).abs() < 1e-5 * want);
 }
 
+/// The Duhamel closed-form peak of an undamped SDOF (m = 2 kg, k = 800 N/m, Tn = 0.314 s)
+/// under a 100 N pulse of the given shape, against the exact run's numerical peak.
+fn pulse_peaks(shape: &str, ratio: f64, options: &str) -> (f64, f64) {
+    let tn = 2.0 * std::f64::consts::PI / 20.0;
+    let out = run(&format!(
+        "mass m = 2 kg\nspring k = 800 N/m between ground and m\nforce F = {shape}(amplitude = 100 N, duration = {} s) on m\nanalysis transient {{ until = 1.5 s{options} }}\n",
+        ratio * tn
+    ));
+    (
+        get(&out, 0, "closed_form_peak", &[]),
+        get(&out, 0, "peak", &["m"]),
+    )
+}
+
 #[test]
 fn half_sine_closed_form_agrees_with_the_exact_run() {
-    // Undamped m = 2 kg, k = 800 N/m (Tn = 0.314 s); pulses shorter and longer than Tn/2,
-    // and the classical worst case t0/Tn = 0.8 (peak about 1.77 F0/k).
-    let tn = 2.0 * std::f64::consts::PI / 20.0;
+    // Pulses shorter and longer than Tn/2, and the classical worst case t0/Tn = 0.8 (peak
+    // about 1.77 F0/k); a fine step, since the linear hold only approximates the curve.
     for ratio in [0.2, 0.8, 2.0] {
-        let out = run(&format!(
-            "mass m = 2 kg\nspring k = 800 N/m between ground and m\nforce F = half_sine(amplitude = 100 N, duration = {} s) on m\nanalysis transient {{ until = 1.5 s, step = 1e-5 s }}\n",
-            ratio * tn
-        ));
-        let closed = get(&out, 0, "closed_form_peak", &[]);
-        let numerical = get(&out, 0, "peak", &["m"]);
+        let (closed, numerical) = pulse_peaks("half_sine", ratio, ", step = 1e-5 s");
         assert!(
             (closed - numerical).abs() < 1e-5 * closed,
             "t0/Tn = {ratio}: {closed} vs {numerical}"
@@ -319,17 +327,10 @@ fn half_sine_closed_form_agrees_with_the_exact_run() {
 
 #[test]
 fn triangular_closed_form_agrees_with_the_exact_run() {
-    // The linear hold is exact for a triangle (its apex is a breakpoint), so the exact
-    // route at its default step and Duhamel's closed form agree to the Hermite peak
-    // location between steps (~1e-6).
-    let tn = 2.0 * std::f64::consts::PI / 20.0;
+    // The linear hold is exact for a triangle (its apex is a breakpoint), so at the default
+    // step the two agree to the Hermite peak location between steps (~1e-6).
     for ratio in [0.3, 1.0, 2.5] {
-        let out = run(&format!(
-            "mass m = 2 kg\nspring k = 800 N/m between ground and m\nforce F = triangular(amplitude = 100 N, duration = {} s) on m\nanalysis transient {{ until = 1.5 s }}\n",
-            ratio * tn
-        ));
-        let closed = get(&out, 0, "closed_form_peak", &[]);
-        let numerical = get(&out, 0, "peak", &["m"]);
+        let (closed, numerical) = pulse_peaks("triangular", ratio, "");
         assert!(
             (closed - numerical).abs() < 1e-5 * closed,
             "t0/Tn = {ratio}: {closed} vs {numerical}"

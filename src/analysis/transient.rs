@@ -2070,6 +2070,7 @@ fn trapezoid(
 /// (F0/k)(1 + e^(-zeta pi / sqrt(1 - zeta^2))); an undamped rectangular pulse 2 F0/k for
 /// t0 >= Tn/2, else 2 (F0/k) sin(pi t0/Tn); an impulse I, undamped, I/(m w_n).
 fn duhamel_peak(m: f64, c: f64, k: f64, sig: &Signal, scale: f64) -> Option<(f64, String)> {
+    use super::super::eval::signal::PulseShape;
     let (sig, scale) = match sig {
         Signal::Scaled { factor, signal } => (signal.as_ref(), scale * factor),
         other => (other, scale),
@@ -2090,7 +2091,7 @@ fn duhamel_peak(m: f64, c: f64, k: f64, sig: &Signal, scale: f64) -> Option<(f64
             ))
         }
         Signal::Pulse {
-            shape: super::super::eval::signal::PulseShape::Rectangular,
+            shape: PulseShape::Rectangular,
             amplitude,
             duration,
             ..
@@ -2107,32 +2108,26 @@ fn duhamel_peak(m: f64, c: f64, k: f64, sig: &Signal, scale: f64) -> Option<(f64
             }
         }
         Signal::Pulse {
-            shape: super::super::eval::signal::PulseShape::HalfSine,
+            shape: shape @ (PulseShape::HalfSine | PulseShape::Triangular),
             amplitude,
             duration,
             ..
         } if zeta == 0.0 && *duration > 0.0 => {
             let f0 = (amplitude * scale).abs();
-            Some((
-                f0 / k * half_sine_peak(wn, *duration),
-                "half-sine pulse: the larger of the in-pulse maximum and the residual \
-                 2 r |cos(pi/2r)| / |1 - r^2| (F0/k), r = Tn/(2 t0)"
-                    .into(),
-            ))
-        }
-        Signal::Pulse {
-            shape: super::super::eval::signal::PulseShape::Triangular,
-            amplitude,
-            duration,
-            ..
-        } if zeta == 0.0 && *duration > 0.0 => {
-            let f0 = (amplitude * scale).abs();
-            Some((
-                f0 / k * triangle_peak(wn, *duration),
-                "symmetric triangular pulse: three ramps superposed (Duhamel), the larger of \
-                 the in-pulse maximum and the residual amplitude"
-                    .into(),
-            ))
+            let (peak, how) = if *shape == PulseShape::HalfSine {
+                (
+                    half_sine_peak(wn, *duration),
+                    "half-sine pulse: the larger of the in-pulse maximum and the residual \
+                     2 r |cos(pi/2r)| / |1 - r^2| (F0/k), r = Tn/(2 t0)",
+                )
+            } else {
+                (
+                    triangle_peak(wn, *duration),
+                    "symmetric triangular pulse: three ramps superposed (Duhamel), the larger \
+                     of the in-pulse maximum and the residual amplitude",
+                )
+            };
+            Some((f0 / k * peak, how.into()))
         }
         Signal::Impulse { magnitude, .. } if zeta == 0.0 => Some((
             (magnitude * scale).abs() / (m * wn),
