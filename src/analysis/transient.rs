@@ -1789,6 +1789,8 @@ fn friction_adaptive(
                 11.0 / 84.0,
             ],
         ];
+        // The 5th-order weights repeat the last stage's row: the method is "first same as
+        // last", its seventh stage being the derivative at the step's end.
         const B5: [f64; 7] = [
             35.0 / 384.0,
             0.0,
