@@ -1,20 +1,11 @@
 //! The element library through the real pipeline: springs from geometry, inertias,
 //! pendulums with gravity stiffness, each checked against a closed form or a second route.
 
-use vib::analysis::Node;
-use vib::driver::{run_source, Options, Outcome};
+mod common;
 
-fn run(src: &str) -> Outcome {
-    let out = run_source("t.vib", src, None, &Options::default());
-    let errors: Vec<String> = out
-        .items
-        .iter()
-        .filter(|i| !i.warning)
-        .map(|i| format!("{:?}", i.report))
-        .collect();
-    assert!(errors.is_empty(), "{errors:#?}");
-    out
-}
+use common::run;
+use vib::analysis::Node;
+use vib::driver::Outcome;
 
 fn freq(out: &Outcome, run: usize, i: usize) -> f64 {
     match out.runs[run].quantities.get("frequency") {

@@ -1,46 +1,11 @@
 //! Frequency-domain results against closed forms (capabilities §0, §2.3-2.7) and against
 //! each other (direct vs modal FRF; the superposition's peak against brute-force sampling).
 
+mod common;
+
+use common::{get, run};
 use vib::analysis::Node;
-use vib::driver::{run_source, Options, Outcome};
-
-fn run(src: &str) -> Outcome {
-    let out = run_source("t.vib", src, None, &Options::default());
-    let errors: Vec<String> = out
-        .items
-        .iter()
-        .filter(|i| !i.warning)
-        .map(|i| format!("{:?}", i.report))
-        .collect();
-    assert!(errors.is_empty(), "{errors:#?}");
-    out
-}
-
-/// The value at a path of the n-th run: `get(&out, 0, "amplitude", &["m"])`.
-fn get(out: &Outcome, run: usize, name: &str, idx: &[&str]) -> f64 {
-    let mut node = out.runs[run]
-        .quantities
-        .get(name)
-        .unwrap_or_else(|| panic!("no {name}"));
-    for i in idx {
-        node = match node {
-            Node::List { items, labels } => match labels {
-                Some(l) => {
-                    &items[l
-                        .iter()
-                        .position(|x| x == i)
-                        .unwrap_or_else(|| panic!("no {i}"))]
-                }
-                None => &items[i.parse::<usize>().expect("index") - 1],
-            },
-            _ => panic!("not a list"),
-        };
-    }
-    match node {
-        Node::Value { value, .. } => *value,
-        other => panic!("{other:?}"),
-    }
-}
+use vib::driver::Outcome;
 
 fn list(out: &Outcome, run: usize, name: &str) -> Vec<f64> {
     match out.runs[run].quantities.get(name) {

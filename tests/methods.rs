@@ -1,45 +1,9 @@
 //! The classical methods through the real pipeline, against Kelly's tables (SP 5.26, 5.52,
 //! 5.44) and the flexibility analysis (SP 5.21, 5.23).
 
-use vib::analysis::Node;
-use vib::driver::{run_source, Options, Outcome};
+mod common;
 
-fn run(src: &str) -> Outcome {
-    let out = run_source("t.vib", src, None, &Options::default());
-    let errors: Vec<String> = out
-        .items
-        .iter()
-        .filter(|i| !i.warning)
-        .map(|i| format!("{:?}", i.report))
-        .collect();
-    assert!(errors.is_empty(), "{errors:#?}");
-    out
-}
-
-fn get(out: &Outcome, run: usize, name: &str, idx: &[&str]) -> f64 {
-    let mut node = out.runs[run]
-        .quantities
-        .get(name)
-        .unwrap_or_else(|| panic!("no {name}"));
-    for i in idx {
-        node = match node {
-            Node::List { items, labels } => match labels {
-                Some(l) => {
-                    &items[l
-                        .iter()
-                        .position(|x| x == i)
-                        .unwrap_or_else(|| panic!("no {i}"))]
-                }
-                None => &items[i.parse::<usize>().expect("index") - 1],
-            },
-            _ => panic!("not a list"),
-        };
-    }
-    match node {
-        Node::Value { value, .. } => *value,
-        other => panic!("{other:?}"),
-    }
-}
+use common::{get, run};
 
 const SP526: &str =
     "mass m1 = 2 kg\nmass m2 = 2 kg\nmass m3 = 1 kg\nspring k1 = 2 N/m between ground and m1\n\

@@ -1,45 +1,9 @@
 //! Time-domain results against closed forms (capabilities §2.2, §2.9) and against each other:
 //! every method converges to the exact solution at its own order.
 
-use vib::analysis::Node;
-use vib::driver::{run_source, Options, Outcome};
+mod common;
 
-fn run(src: &str) -> Outcome {
-    let out = run_source("t.vib", src, None, &Options::default());
-    let errors: Vec<String> = out
-        .items
-        .iter()
-        .filter(|i| !i.warning)
-        .map(|i| format!("{:?}", i.report))
-        .collect();
-    assert!(errors.is_empty(), "{errors:#?}");
-    out
-}
-
-fn get(out: &Outcome, run: usize, name: &str, idx: &[&str]) -> f64 {
-    let mut node = out.runs[run]
-        .quantities
-        .get(name)
-        .unwrap_or_else(|| panic!("no {name}"));
-    for i in idx {
-        node = match node {
-            Node::List { items, labels } => match labels {
-                Some(l) => {
-                    &items[l
-                        .iter()
-                        .position(|x| x == i)
-                        .unwrap_or_else(|| panic!("no {i}"))]
-                }
-                None => &items[i.parse::<usize>().expect("index") - 1],
-            },
-            _ => panic!("not a list"),
-        };
-    }
-    match node {
-        Node::Value { value, .. } => *value,
-        other => panic!("{other:?}"),
-    }
-}
+use common::{get, run};
 
 // m = 2 kg, k = 800 N/m (w_n = 20 rad/s), c = 4 N*s/m (zeta = 0.05).
 const SDOF: &str = "mass m = 2 kg\nspring k = 800 N/m between ground and m\ndamper c = 4 N*s/m between ground and m\n";

@@ -1,0 +1,47 @@
+//! Helpers shared by the integration tests: run a model through the real pipeline and
+//! read a number out of a run's quantity tree.
+
+#![allow(dead_code)] // each test crate uses its own subset
+
+use vib::analysis::Node;
+use vib::driver::{run_source, Options, Outcome};
+
+/// Run `src` through the whole pipeline; any error (not a warning) fails the test.
+pub fn run(src: &str) -> Outcome {
+    let out = run_source("t.vib", src, None, &Options::default());
+    let errors: Vec<String> = out
+        .items
+        .iter()
+        .filter(|i| !i.warning)
+        .map(|i| format!("{:?}", i.report))
+        .collect();
+    assert!(errors.is_empty(), "{errors:#?}");
+    out
+}
+
+/// The value at a path of the n-th run: `get(&out, 0, "amplitude", &["m"])`. A path step
+/// is a label, or a 1-based index into an unlabelled list.
+pub fn get(out: &Outcome, run: usize, name: &str, idx: &[&str]) -> f64 {
+    let mut node = out.runs[run]
+        .quantities
+        .get(name)
+        .unwrap_or_else(|| panic!("no {name}"));
+    for i in idx {
+        node = match node {
+            Node::List { items, labels } => match labels {
+                Some(l) => {
+                    &items[l
+                        .iter()
+                        .position(|x| x == i)
+                        .unwrap_or_else(|| panic!("no {i}"))]
+                }
+                None => &items[i.parse::<usize>().expect("index") - 1],
+            },
+            _ => panic!("not a list"),
+        };
+    }
+    match node {
+        Node::Value { value, .. } => *value,
+        other => panic!("{other:?}"),
+    }
+}
