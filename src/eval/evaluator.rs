@@ -2223,8 +2223,11 @@ fn read_table(text: &str) -> Result<(Vec<f64>, Vec<f64>, Dim), String> {
         let open = c
             .find('[')
             .ok_or(format!("column `{}` has no unit in [ ]", c.trim()))?;
-        let close = c
+        // The closing bracket after the opening one (a stray `]` before `[` must not
+        // make an inverted slice).
+        let close = c[open + 1..]
             .find(']')
+            .map(|i| open + 1 + i)
             .ok_or(format!("column `{}` has no closing ]", c.trim()))?;
         parse_unit(c[open + 1..close].trim()).map_err(|e| e.to_string())
     };
@@ -2259,4 +2262,19 @@ fn read_table(text: &str) -> Result<(Vec<f64>, Vec<f64>, Dim), String> {
         return Err("the file has no rows".into());
     }
     Ok((times, values, vu.dim))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::read_table;
+
+    #[test]
+    fn table_headers_are_read_or_refused_without_panicking() {
+        let (t, v, _) = read_table("t [s], F [N]\n0, 1\n0.5, 2\n").unwrap();
+        assert_eq!((t, v), (vec![0.0, 0.5], vec![1.0, 2.0]));
+        // A `]` before the `[` once made an inverted slice.
+        let e = read_table("t [s], F] [N\n0, 1\n").unwrap_err();
+        assert!(e.contains("no closing ]"), "{e}");
+        assert!(read_table("t [s], F\n0, 1\n").is_err());
+    }
 }
