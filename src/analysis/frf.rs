@@ -10,7 +10,7 @@
 
 use super::error::{AnalysisError, AnalysisWarning};
 use super::linalg::solve_complex;
-use super::modes::{modal_damping_matrix, modal_zetas, undamped};
+use super::modes::{modal_damping_matrix, modal_zetas};
 use super::results::{Node, Quantities};
 use super::Context;
 use crate::assembly::TargetR;
@@ -408,10 +408,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     let po1 = dynamic.project(&o1);
 
     // Damping and the route.
-    let eig = undamped(dynamic).map_err(|what| AnalysisError::SingularMass {
-        span: def.span,
-        what,
-    })?;
+    let eig = ctx.eigen(def.span)?;
     let mut c = dynamic.c.clone();
     if let Some(md) = &a.modal_damping {
         let zetas =
@@ -421,7 +418,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
                 label: "one value per mode".into(),
                 help: None,
             })?;
-        c = &c + modal_damping_matrix(dynamic, &eig, &zetas);
+        c = &c + modal_damping_matrix(dynamic, eig, &zetas);
     }
     let phi = &eig.phi_full;
     let nm = eig.lambdas.len();

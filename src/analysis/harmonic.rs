@@ -6,7 +6,7 @@
 
 use super::error::{AnalysisError, AnalysisWarning};
 use super::linalg::solve_complex;
-use super::modes::{modal_damping_matrix, modal_zetas, undamped};
+use super::modes::{modal_damping_matrix, modal_zetas};
 use super::results::{Node, Quantities};
 use super::Context;
 use crate::assembly::Dynamic;
@@ -203,10 +203,7 @@ pub fn total_damping(
 ) -> Result<Mat<f64>, AnalysisError> {
     let mut c = dynamic.c.clone();
     if let Some(md) = &ctx.assembled.modal_damping {
-        let eig = undamped(dynamic).map_err(|what| AnalysisError::SingularMass {
-            span: def.span,
-            what,
-        })?;
+        let eig = ctx.eigen(def.span)?;
         let zetas =
             modal_zetas(&md.zeta, eig.lambdas.len()).map_err(|given| AnalysisError::Option {
                 span: md.span,
@@ -214,7 +211,7 @@ pub fn total_damping(
                 label: "one value per mode".into(),
                 help: None,
             })?;
-        c = &c + modal_damping_matrix(dynamic, &eig, &zetas);
+        c = &c + modal_damping_matrix(dynamic, eig, &zetas);
     }
     Ok(c)
 }

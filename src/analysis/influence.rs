@@ -6,7 +6,6 @@
 use super::classical;
 use super::error::{AnalysisError, AnalysisWarning};
 use super::matrices::entry_dim;
-use super::modes::undamped;
 use super::results::{Node, Quantities};
 use super::Context;
 use crate::eval::AnalysisDef;
@@ -69,10 +68,7 @@ pub fn run(
     } else {
         None
     };
-    let eig = undamped(dynamic).map_err(|what| AnalysisError::SingularMass {
-        span: def.span,
-        what,
-    })?;
+    let eig = ctx.eigen(def.span)?;
     let shapes: Vec<Vec<f64>> = (0..eig.phi_full.ncols())
         .map(|j| (0..n).map(|i| eig.phi_full[(i, j)]).collect())
         .collect();

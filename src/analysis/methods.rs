@@ -136,7 +136,7 @@ pub fn run(
                 Target::Mode(k) => k,
             };
             if let (Target::Mode(2), Some(d)) = (target, &report.iterated) {
-                let eig = super::modes::undamped(dynamic).map_err(fail)?;
+                let eig = ctx.eigen(def.span)?;
                 let phi1: Vec<f64> = (0..n).map(|i| eig.phi_full[(i, 0)]).collect();
                 let s = classical::book_sweeping_matrix(m, &phi1);
                 let q = d * &s;

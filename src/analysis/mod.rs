@@ -26,7 +26,7 @@ pub use results::{Node, Quantities};
 use crate::assembly::{Assembled, AssemblyError, Dynamic};
 use crate::eval::{AnalysisDef, AnalysisKind, Program};
 use crate::model::Model;
-use std::cell::RefCell;
+use std::cell::{OnceCell, RefCell};
 
 pub struct Context<'a> {
     pub program: &'a Program,
@@ -35,6 +35,9 @@ pub struct Context<'a> {
     pub dynamic: &'a Result<Dynamic, AssemblyError>,
     warnings: RefCell<Vec<AnalysisWarning>>,
     rigid_warned: RefCell<bool>,
+    /// The undamped eigen-solution, solved once per run on first use: modes, harmonic,
+    /// frf, transient, flexibility and the classical methods all need the same one.
+    eigen: OnceCell<Result<modes::Eigen, String>>,
 }
 
 /// One analysis's result. A run holds one per analysis statement, so the size spread of
@@ -84,7 +87,21 @@ impl<'a> Context<'a> {
             dynamic,
             warnings: RefCell::new(Vec::new()),
             rigid_warned: RefCell::new(false),
+            eigen: OnceCell::new(),
         }
+    }
+
+    /// The undamped modes of the dynamic system (see `modes::undamped`), computed once;
+    /// a failure is reported against `span`, the analysis asking.
+    pub fn eigen(&self, span: crate::syntax::Span) -> Result<&modes::Eigen, AnalysisError> {
+        let dynamic = self.dynamic()?;
+        self.eigen
+            .get_or_init(|| modes::undamped(dynamic))
+            .as_ref()
+            .map_err(|what| AnalysisError::SingularMass {
+                span,
+                what: what.clone(),
+            })
     }
 
     pub fn dynamic(&self) -> Result<&Dynamic, AnalysisError> {

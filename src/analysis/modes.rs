@@ -203,10 +203,7 @@ fn sign_rule(v: &mut [f64]) {
 
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities), AnalysisError> {
     let dynamic = ctx.dynamic()?;
-    let eig = undamped(dynamic).map_err(|what| AnalysisError::SingularMass {
-        span: def.span,
-        what,
-    })?;
+    let eig = ctx.eigen(def.span)?;
     let labels: Vec<String> = dynamic
         .keep
         .iter()
@@ -429,7 +426,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
             label: "one value per mode".into(),
             help: Some("give one zeta for every mode, or a single value for all".into()),
         })?;
-        c_total = &c_total + modal_damping_matrix(dynamic, &eig, &zetas);
+        c_total = &c_total + modal_damping_matrix(dynamic, eig, &zetas);
         sources.push("modal damping".to_string());
     }
     let damped_any = c_total.norm_max() > 0.0;

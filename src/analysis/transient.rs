@@ -16,7 +16,6 @@ use super::error::{AnalysisError, AnalysisWarning};
 use super::expm::expm;
 use super::harmonic::total_damping;
 use super::linalg::state_space;
-use super::modes::undamped;
 use super::results::{Node, Quantities};
 use super::Context;
 use crate::eval::{AnalysisDef, OptionValue, Signal, Value};
@@ -309,12 +308,7 @@ pub fn run(
         && !nonlinear;
     let needs_eig = def.option("step").is_none() || dynamic.k_loss.norm_max() > 0.0 || modal_route;
     let eig = if needs_eig {
-        Some(
-            undamped(dynamic).map_err(|what| AnalysisError::SingularMass {
-                span: def.span,
-                what,
-            })?,
-        )
+        Some(ctx.eigen(def.span)?)
     } else {
         None
     };
