@@ -91,43 +91,13 @@ fn sdof_peaks(shape: &Signal, f0: f64, duration: f64, ratio: f64, zeta: f64) -> 
         if let Some((t0, x0, v0)) = prev {
             // A displacement peak between steps, by cubic interpolation of (x, x'); the
             // force is sampled at the fine step (Tn/80).
-            if let Some(p) = hermite(t0, x0, v0, t, x, v) {
+            if let Some((_, p)) = super::transient::hermite_peak(t0, x0, v0, t, x, v) {
                 px = px.max(p);
             }
         }
         prev = Some((t, x, v));
     }
     (px, pf)
-}
-
-fn hermite(t0: f64, f0: f64, d0: f64, t1: f64, f1: f64, d1: f64) -> Option<f64> {
-    let h = t1 - t0;
-    if d0 * d1 >= 0.0 || h <= 0.0 {
-        return None;
-    }
-    let (p0, m0, p1, m1) = (f0, h * d0, f1, h * d1);
-    let a = 6.0 * p0 + 3.0 * m0 - 6.0 * p1 + 3.0 * m1;
-    let b = -6.0 * p0 - 4.0 * m0 + 6.0 * p1 - 2.0 * m1;
-    let c = m0;
-    let disc = b * b - 4.0 * a * c;
-    if a.abs() < 1e-300 || disc < 0.0 {
-        return None;
-    }
-    [
-        (-b + disc.sqrt()) / (2.0 * a),
-        (-b - disc.sqrt()) / (2.0 * a),
-    ]
-    .into_iter()
-    .filter(|r| *r > 0.0 && *r < 1.0)
-    .map(|r| {
-        let (s2, s3) = (r * r, r * r * r);
-        ((2.0 * s3 - 3.0 * s2 + 1.0) * p0
-            + (s3 - 2.0 * s2 + r) * m0
-            + (-2.0 * s3 + 3.0 * s2) * p1
-            + (s3 - s2) * m1)
-            .abs()
-    })
-    .reduce(f64::max)
 }
 
 /// The pulse's duration (first to last breakpoint) and peak |F|.

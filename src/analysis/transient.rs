@@ -385,6 +385,12 @@ pub fn run(
 
     // Coulomb friction: the one-DOF free decay has a closed form; the rest is nonlinear
     // time integration, which this version does not have.
+    // Each friction element's deflection on the dynamic coordinates.
+    let deltas: Vec<Vec<(usize, f64)>> = a
+        .frictions
+        .iter()
+        .map(|f| sparse(&dynamic.project(&f.delta.dense(nred))))
+        .collect();
     if nonlinear {
         let free_of_inputs = inputs.signals.is_empty();
         if n == 1 && free_of_inputs && c.norm_max() == 0.0 && v0[0] == 0.0 {
@@ -392,14 +398,9 @@ pub fn run(
             let q = quantities(&r);
             return Ok((r, q));
         }
-        // Otherwise: RK4 with event location at each velocity reversal and a stick test,
-        // for friction elements that act on one coordinate each.
-        let fdirs: Vec<Vec<(usize, f64)>> = a
-            .frictions
-            .iter()
-            .map(|f| sparse(&dynamic.project(&f.delta.dense(nred))))
-            .collect();
-        if fdirs.iter().any(|d| d.len() != 1) || !dynamic.first_order.is_empty() {
+        // Otherwise: adaptive integration with events, for friction elements that act on
+        // one coordinate each.
+        if deltas.iter().any(|d| d.len() != 1) || !dynamic.first_order.is_empty() {
             return Err(AnalysisError::NotAvailable {
                 span: def.kind_span,
                 kind: "transient with this friction".into(),
@@ -477,7 +478,17 @@ pub fn run(
         });
     }
 
-    let mut rec = Recorder::new(n, &grid, &times, trace, until);
+    // Each friction element's (coordinate, coefficient, kinetic, static force).
+    let fdirs: Vec<(usize, f64, f64, f64)> = a
+        .frictions
+        .iter()
+        .zip(&deltas)
+        .filter_map(|(f, d)| {
+            d.first()
+                .map(|&(i, coef)| (i, coef, f.kinetic, f.static_force))
+        })
+        .collect();
+    let mut rec = Recorder::new(n, &grid, &times, trace);
     let support_names: Vec<&str> = a.supports.iter().map(|s| s.name.as_str()).collect();
     let grounded = |port: &str| port == "ground" || support_names.contains(&port);
     for (links, spring) in [(&a.springs, true), (&a.dampers, false)] {
@@ -525,15 +536,6 @@ pub fn run(
     let mut notes = Vec::new();
     match method {
         _ if nonlinear => {
-            let fdirs: Vec<(usize, f64, f64, f64)> = a
-                .frictions
-                .iter()
-                .filter_map(|f| {
-                    let d = sparse(&dynamic.project(&f.delta.dense(nred)));
-                    d.first()
-                        .map(|&(i, coef)| (i, coef, f.kinetic, f.static_force))
-                })
-                .collect();
             let stops = friction_adaptive(m, &c, k, &inputs, &grid, &x0, &v0, &fdirs, &mut rec);
             notes.push(format!(
                 "Coulomb friction: adaptive Runge-Kutta (Dormand-Prince 5(4), relative tolerance {FRICTION_RTOL:e}) with event location at every velocity reversal ({stops} reversal{}); at each, the block sticks if the other forces are within static friction",
@@ -751,7 +753,14 @@ fn sparse(v: &[f64]) -> Vec<(usize, f64)> {
 
 /// The extremum of the cubic Hermite interpolant of (f, f') between two samples, when f'
 /// changes sign there: (time, |value|).
-fn hermite_peak(t0: f64, f0: f64, d0: f64, t1: f64, f1: f64, d1: f64) -> Option<(f64, f64)> {
+pub(super) fn hermite_peak(
+    t0: f64,
+    f0: f64,
+    d0: f64,
+    t1: f64,
+    f1: f64,
+    d1: f64,
+) -> Option<(f64, f64)> {
     let h = t1 - t0;
     if d0 * d1 >= 0.0 || h <= 0.0 {
         return None;
@@ -874,7 +883,7 @@ struct Recorder {
 }
 
 impl Recorder {
-    fn new(n: usize, grid: &[f64], wanted: &[f64], trace: bool, _until: f64) -> Recorder {
+    fn new(n: usize, grid: &[f64], wanted: &[f64], trace: bool) -> Recorder {
         Recorder {
             peak: vec![0.0; n],
             peak_time: vec![0.0; n],
@@ -1031,21 +1040,30 @@ impl Recorder {
     }
 }
 
-/// M^-1 applied to a vector: a dense inverse, or a banded Cholesky factor of M.
-enum MassSolve {
-    Dense(Mat<f64>),
-    Band(super::banded::Band),
+/// Newmark's view of M, C, K: banded (with M's Cholesky factor) when the band is narrow,
+/// otherwise dense with M^-1.
+enum System {
+    Band {
+        m: super::banded::Band,
+        c: super::banded::Band,
+        k: super::banded::Band,
+        m_factor: super::banded::Band,
+    },
+    Dense {
+        minv: Mat<f64>,
+    },
 }
 
-impl MassSolve {
-    fn apply(&self, f: &[f64]) -> Vec<f64> {
+impl System {
+    /// M^-1 f.
+    fn mass_solve(&self, f: &[f64]) -> Vec<f64> {
         match self {
-            MassSolve::Dense(minv) => (0..f.len())
+            System::Dense { minv } => (0..f.len())
                 .map(|i| (0..f.len()).map(|j| minv[(i, j)] * f[j]).sum())
                 .collect(),
-            MassSolve::Band(l) => {
+            System::Band { m_factor, .. } => {
                 let mut r = f.to_vec();
-                l.solve(&mut r);
+                m_factor.solve(&mut r);
                 r
             }
         }
@@ -1431,45 +1449,37 @@ fn newmark(
     // A narrow band (chains, beams) is solved banded: O(n b^2) once, O(n b) per step.
     let bw = super::banded::bandwidth(&[m, c, k]);
     let banded = n > 16 && 4 * bw < n;
-    let (mb, cb, kb) = if banded {
-        (
-            Some(super::banded::Band::from_dense(m, bw)),
-            Some(super::banded::Band::from_dense(c, bw)),
-            Some(super::banded::Band::from_dense(k, bw)),
-        )
+    let sys = if banded {
+        let mb = super::banded::Band::from_dense(m, bw);
+        let factor = mb
+            .cholesky()
+            .ok_or_else(|| "the mass matrix is singular".to_string())?;
+        System::Band {
+            m: mb,
+            c: super::banded::Band::from_dense(c, bw),
+            k: super::banded::Band::from_dense(k, bw),
+            m_factor: factor,
+        }
     } else {
-        (None, None, None)
+        System::Dense { minv: minv_of(m)? }
     };
-    // M^-1 applied banded when the model is (a dense inverse would cost n^3 up front).
-    let mass = match &mb {
-        Some(mb) => MassSolve::Band(
-            mb.cholesky()
-                .ok_or_else(|| "the mass matrix is singular".to_string())?,
-        ),
-        None => MassSolve::Dense(minv_of(m)?),
-    };
+    // a = M^-1 (f - C v - K x), banded when the model is (a dense inverse would cost n^3).
     let accel_now = |f: &[f64], x: &[f64], v: &[f64]| -> Vec<f64> {
-        match (&mass, &cb, &kb) {
-            (MassSolve::Band(l), Some(cb), Some(kb)) => {
+        match &sys {
+            System::Band {
+                c: cb,
+                k: kb,
+                m_factor,
+                ..
+            } => {
                 let (mut cv, mut kx) = (vec![0.0; n], vec![0.0; n]);
                 cb.matvec(v, &mut cv);
                 kb.matvec(x, &mut kx);
                 let mut r: Vec<f64> = (0..n).map(|i| f[i] - cv[i] - kx[i]).collect();
-                l.solve(&mut r);
+                m_factor.solve(&mut r);
                 r
             }
-            (MassSolve::Dense(minv), ..) => accel(minv, c, k, f, x, v),
-            (MassSolve::Band(l), ..) => {
-                let mut r: Vec<f64> = (0..n)
-                    .map(|i| {
-                        f[i] - (0..n)
-                            .map(|j| c[(i, j)] * v[j] + k[(i, j)] * x[j])
-                            .sum::<f64>()
-                    })
-                    .collect();
-                l.solve(&mut r);
-                r
-            }
+            System::Dense { minv } => accel(minv, c, k, f, x, v),
         }
     };
     let mut x = x0.to_vec();
@@ -1478,7 +1488,7 @@ fn newmark(
     let kick = |v: &mut Vec<f64>, t: f64| -> bool {
         match impulse_now(inputs, t, eps) {
             Some(f) => {
-                let dv = mass.apply(&f);
+                let dv = sys.mass_solve(&f);
                 for i in 0..n {
                     v[i] += dv[i];
                 }
@@ -1535,11 +1545,14 @@ fn newmark(
             None => {
                 let (wc, wm) = (gamma / (beta * h), 1.0 / (beta * h * h));
                 let dense_khat = || k + c * faer::Scale(wc) + m * faer::Scale(wm);
-                let banded_khat = match (&mb, &cb, &kb) {
-                    (Some(mb), Some(cb), Some(kb)) => {
-                        super::banded::Band::combine(&[(kb, 1.0), (cb, wc), (mb, wm)])
-                    }
-                    _ => None,
+                let banded_khat = match &sys {
+                    System::Band {
+                        m: mb,
+                        c: cb,
+                        k: kb,
+                        ..
+                    } => super::banded::Band::combine(&[(kb, 1.0), (cb, wc), (mb, wm)]),
+                    System::Dense { .. } => None,
                 };
                 let f = if let Some(khat) = banded_khat {
                     // A banded K^ that is not positive definite cannot come from SPD M, C,
@@ -1568,8 +1581,8 @@ fn newmark(
                 + (gamma / beta - 1.0) * v[i]
                 + h * (gamma / (2.0 * beta) - 1.0) * a[i];
         }
-        match (&mb, &cb) {
-            (Some(mb), Some(cb)) => {
+        match &sys {
+            System::Band { m: mb, c: cb, .. } => {
                 mb.matvec(&t1v, &mut mv);
                 cb.matvec(&t2v, &mut cv);
             }
