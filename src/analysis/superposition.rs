@@ -420,6 +420,22 @@ pub fn run(
     } else {
         (0.0, 0.0)
     };
+    // Each support's harmonic components, decomposed once (a periodic support is a full
+    // Fourier integration) rather than per spectral line and per element.
+    // Only the one-DOF transmitted-force path below reads them.
+    let support_components: Vec<Vec<(f64, f64, f64)>> = a
+        .supports
+        .iter()
+        .filter(|_| one_dof)
+        .map(|sup| {
+            let (mut comps, mut s0, mut fs) = (Vec::new(), 0.0, Vec::new());
+            if decompose(&sup.signal.signal, 1.0, &mut comps, &mut s0, &mut fs) {
+                comps
+            } else {
+                Vec::new()
+            }
+        })
+        .collect();
     let mut components = Vec::new();
     for line in &spec.lines {
         let fr = dynamic.project(&line.fr);
@@ -433,10 +449,7 @@ pub fn run(
             let w = line.omega;
             let mut ft = (0.0, 0.0);
             let dof = dynamic.keep[0].index();
-            let mut tie = |kr: f64,
-                           ki: f64,
-                           lin: &crate::assembly::RLin,
-                           supports: &[crate::assembly::SupportR]| {
+            let mut tie = |kr: f64, ki: f64, lin: &crate::assembly::RLin| {
                 if !(lin.support.is_some() || lin.terms.len() == 1) {
                     return;
                 }
@@ -450,21 +463,10 @@ pub fn run(
                 let mut di = coef * x[dof].1;
                 if let Some((si, s)) = lin.support {
                     // The support's own component at this frequency.
-                    let mut comps = Vec::new();
-                    let mut s0 = 0.0;
-                    let mut fs = Vec::new();
-                    if decompose(
-                        &supports[si].signal.signal,
-                        1.0,
-                        &mut comps,
-                        &mut s0,
-                        &mut fs,
-                    ) {
-                        for (amp, cw, ph) in comps {
-                            if (cw - w).abs() <= 1e-12 * w.max(1e-300) {
-                                dr += s * amp * ph.cos();
-                                di += s * amp * ph.sin();
-                            }
+                    for &(amp, cw, ph) in &support_components[si] {
+                        if (cw - w).abs() <= 1e-12 * w.max(1e-300) {
+                            dr += s * amp * ph.cos();
+                            di += s * amp * ph.sin();
                         }
                     }
                 }
@@ -472,10 +474,10 @@ pub fn run(
                 ft.1 += kr * di + ki * dr;
             };
             for s in &a.springs {
-                tie(s.value, s.value * s.loss, &s.delta, &a.supports);
+                tie(s.value, s.value * s.loss, &s.delta);
             }
             for d in &a.dampers {
-                tie(0.0, d.value * w, &d.delta, &a.supports);
+                tie(0.0, d.value * w, &d.delta);
             }
             if let Some(md) = &a.modal_damping {
                 let z = match &md.zeta {
