@@ -105,3 +105,29 @@ fn pendulum_hanging_from_a_moving_block() {
     assert!((freq(&out, 0, 1) - w1).abs() < 1e-9);
     assert!((freq(&out, 0, 2) - w2).abs() < 1e-9);
 }
+
+#[test]
+fn rotational_nodes_take_their_kind_from_a_disk_angle_port_through_a_long_chain() {
+    // Ten massless nodes between J.angle and ground, listed from the ground end so the
+    // kind reaches one more node per inference pass; eleven 100 N*m/rad springs in series.
+    let mut src = String::from("disk J = 0.1 kg*m^2\n");
+    for i in 1..=10 {
+        src += &format!("node n{i}\n");
+    }
+    src += "spring k11 = 100 N*m/rad between n10 and ground\n";
+    for i in (1..10).rev() {
+        src += &format!(
+            "spring k{} = 100 N*m/rad between n{i} and n{}\n",
+            i + 1,
+            i + 1
+        );
+    }
+    src += "spring k1 = 100 N*m/rad between J.angle and n1\nanalysis modes\n";
+    let out = run(&src);
+    let want = (100.0f64 / 11.0 / 0.1).sqrt();
+    assert!(
+        (freq(&out, 0, 1) - want).abs() < 1e-9 * want,
+        "{}",
+        freq(&out, 0, 1)
+    );
+}

@@ -789,7 +789,9 @@ impl Builder<'_> {
     /// A node's kind comes from what connects to it.
     fn infer_node_kinds(&mut self) {
         let program = self.program;
-        for _ in 0..8 {
+        // Each pass that changes anything fixes one more node, so this ends; a chain of
+        // nodes declared in an unhelpful order may need as many passes as it has nodes.
+        loop {
             let mut changed = false;
             for e in &program.elements {
                 if let Some(ConnectionRef::Between(a, b)) = &e.connection {
@@ -830,7 +832,11 @@ impl Builder<'_> {
         match (owner, &p.access) {
             (Owner::Node(c), PortAccessRef::Whole) => self.node_kinds.get(c).copied(),
             (Owner::Mass(_), _) => Some(CoordKind::Translation),
+            // As `port` resolves them: the disk and its `.angle` turn, `.rim` and `@r` move.
             (Owner::Disk(..), PortAccessRef::Whole) => Some(CoordKind::Rotation),
+            (Owner::Disk(..), PortAccessRef::Field(f)) if f.text == "angle" => {
+                Some(CoordKind::Rotation)
+            }
             (Owner::Disk(..), _) => Some(CoordKind::Translation),
             (Owner::PivotBar { .. } | Owner::FreeBar { .. }, PortAccessRef::At(_)) => {
                 Some(CoordKind::Translation)
