@@ -458,28 +458,22 @@ impl<'a> Evaluator<'a> {
                 .and_then(|(_, w)| *w);
             if let Some(word) = e.as_word() {
                 let is_param = self.let_index.contains_key(word.text.as_str());
-                match words {
+                let accepted = match words {
                     // Any word goes through (a coordinate or element name, checked later).
-                    None if !is_param || word.text == "mass" || word.text == "max" => {
-                        if is_param {
-                            self.warnings.push(EvalWarning::WordShadowsParameter {
-                                span: word.span,
-                                word: word.text.clone(),
-                            });
-                        }
-                        out.push((key.clone(), OptionValue::Word(word.clone())));
-                        continue;
+                    None => !is_param || word.text == "mass" || word.text == "max",
+                    Some(ws) => ws.contains(&word.text.as_str()),
+                };
+                if accepted {
+                    if is_param {
+                        self.warnings.push(EvalWarning::WordShadowsParameter {
+                            span: word.span,
+                            word: word.text.clone(),
+                        });
                     }
-                    Some(ws) if ws.contains(&word.text.as_str()) => {
-                        if is_param {
-                            self.warnings.push(EvalWarning::WordShadowsParameter {
-                                span: word.span,
-                                word: word.text.clone(),
-                            });
-                        }
-                        out.push((key.clone(), OptionValue::Word(word.clone())));
-                        continue;
-                    }
+                    out.push((key.clone(), OptionValue::Word(word.clone())));
+                    continue;
+                }
+                match words {
                     Some(ws) if !ws.is_empty() && !is_param => {
                         let help = closest(&word.text, ws)
                             .map(|s| format!("did you mean `{s}`?"))

@@ -186,11 +186,16 @@ fn modes(s: &mut String, r: &ModesResult) {
     let mut header = vec!["coordinate".to_string()];
     header.extend((1..=r.modes.len()).map(|i| format!("{i}")));
     let mut t = Table::new(vec![header]);
+    // Each shape's largest entry, once (not per cell): entries below 1e-9 of it print as 0.
+    let largest: Vec<f64> = r
+        .modes
+        .iter()
+        .map(|m| m.shape.iter().fold(0.0f64, |a, x| a.max(x.abs())))
+        .collect();
     for (ci, c) in r.coordinates.iter().enumerate() {
         let mut row = vec![c.clone()];
-        for m in &r.modes {
+        for (m, largest) in r.modes.iter().zip(&largest) {
             let v = m.shape[ci];
-            let largest = m.shape.iter().fold(0.0f64, |a, x| a.max(x.abs()));
             row.push(if v.abs() <= 1e-9 * largest {
                 "0".into()
             } else {
