@@ -131,3 +131,27 @@ fn rotational_nodes_take_their_kind_from_a_disk_angle_port_through_a_long_chain(
         freq(&out, 0, 1)
     );
 }
+
+#[test]
+fn a_double_pendulum_does_not_depend_on_the_order_it_is_written_in() {
+    // Equal bobs and lengths: w^2 = (2 -+ sqrt 2) g / L. Written lower-first, the lower
+    // pendulum once hung from a ground pivot because the upper's pivot was not yet known.
+    let upper = "pendulum p1 { mass = 1 kg, length = 1 m }\n";
+    let lower = "pendulum p2 { mass = 1 kg, length = 1 m } at p1@1 m\n";
+    let g = 9.81f64;
+    for src in [format!("{upper}{lower}"), format!("{lower}{upper}")] {
+        let out = run(&format!("{src}analysis modes\n"));
+        let w1 = ((2.0 - 2f64.sqrt()) * g).sqrt();
+        let w2 = ((2.0 + 2f64.sqrt()) * g).sqrt();
+        assert!(
+            (freq(&out, 0, 1) - w1).abs() < 1e-9 * w1,
+            "{}",
+            freq(&out, 0, 1)
+        );
+        assert!(
+            (freq(&out, 0, 2) - w2).abs() < 1e-9 * w2,
+            "{}",
+            freq(&out, 0, 2)
+        );
+    }
+}

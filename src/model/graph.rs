@@ -321,6 +321,10 @@ struct Builder<'p> {
     pending_normal: Vec<usize>,
     /// Each pendulum's pivot displacement (ground, or the point it hangs from).
     pivots: HashMap<String, Lin>,
+    /// A pendulum hung `at` another pendulum: (that pendulum's name, its angle, the
+    /// distance below its pivot), so a weight's gravity stiffness reaches every pendulum up
+    /// the chain.
+    hung_from: HashMap<String, (String, CoordId, f64)>,
 }
 
 type R<T> = Result<T, ()>;
@@ -352,6 +356,7 @@ pub fn build(program: &Program) -> Built {
         node_kinds: HashMap::new(),
         pending_normal: Vec::new(),
         pivots: HashMap::new(),
+        hung_from: HashMap::new(),
     };
     b.bodies();
     b.infer_node_kinds();
@@ -859,10 +864,42 @@ impl Builder<'_> {
     /// equilibrium: a torsional stiffness m g cg on the angle.
     fn pendulums(&mut self) {
         let program = self.program;
-        for e in &program.elements {
-            if e.kind != ElementKind::Pendulum {
-                continue;
+        // A pendulum hung `at` another pendulum needs that one's pivot first, whatever
+        // the order they are written in: place each after the pendulum it hangs from
+        // (a cycle, which the graph checks report, keeps the written order).
+        let all: Vec<_> = program
+            .elements
+            .iter()
+            .filter(|e| e.kind == ElementKind::Pendulum)
+            .collect();
+        let hangs_from = |e: &crate::eval::ElementDef| -> Option<String> {
+            match &e.connection {
+                Some(ConnectionRef::At(p)) => p
+                    .base
+                    .as_ref()
+                    .map(|b| b.text.clone())
+                    .filter(|t| *t != e.name.text && all.iter().any(|o| o.name.text == *t)),
+                _ => None,
             }
+        };
+        let mut order = Vec::with_capacity(all.len());
+        let mut placed = std::collections::HashSet::new();
+        loop {
+            let before = order.len();
+            for e in &all {
+                if !placed.contains(&e.name.text)
+                    && hangs_from(e).is_none_or(|d| placed.contains(&d))
+                {
+                    placed.insert(e.name.text.clone());
+                    order.push(*e);
+                }
+            }
+            if order.len() == before {
+                break;
+            }
+        }
+        order.extend(all.iter().filter(|e| !placed.contains(&e.name.text)));
+        for e in order {
             let name = e.name.text.clone();
             let Some(&(Owner::Pendulum { angle, length }, _)) = self.owners.get(&name) else {
                 continue;
@@ -925,6 +962,15 @@ impl Builder<'_> {
                 },
                 None => 0.0,
             };
+            if let Some(ConnectionRef::At(p)) = &e.connection {
+                if let (Some(b), PortAccessRef::At(q)) = (&p.base, &p.access) {
+                    if let (Some(&(Owner::Pendulum { angle: up, .. }, _)), Ok(d)) =
+                        (self.owners.get(&b.text), q.value.bind(Dim::LENGTH))
+                    {
+                        self.hung_from.insert(name.clone(), (b.text.clone(), up, d));
+                    }
+                }
+            }
             let cg_lin = pivot.add_scaled(&Lin::coord(angle), cg);
             if mass > 0.0 {
                 self.model.inertias.push(InertiaStamp {
@@ -935,7 +981,7 @@ impl Builder<'_> {
                     lin: cg_lin,
                     derivation: None,
                 });
-                self.gravity_link(&name, e.name.span, mass, cg, angle);
+                self.gravity_link(&name, e.name.span, mass, &name, cg, angle);
             }
             if inertia > 0.0 {
                 self.model.inertias.push(InertiaStamp {
@@ -952,18 +998,40 @@ impl Builder<'_> {
     }
 
     /// The gravity stiffness m g d of a mass hanging d below a pendulum's pivot.
-    fn gravity_link(&mut self, name: &str, span: Span, mass: f64, d: f64, angle: CoordId) {
+    /// The gravity stiffness of a weight hanging under pendulum `pendulum`, d below its
+    /// pivot: m g d on that pendulum's angle, and, when the pendulum itself hangs from
+    /// another one, m g d' on each pendulum up the chain (V = m g sum_j d_j (1 - cos
+    /// theta_j) for the weight's height under a chain of absolute angles theta_j).
+    fn gravity_link(
+        &mut self,
+        name: &str,
+        span: Span,
+        mass: f64,
+        pendulum: &str,
+        d: f64,
+        angle: CoordId,
+    ) {
         let g = self.model.g;
-        self.model.springs.push(Link {
-            element: format!("{name} (gravity)"),
-            span,
-            value: mass * g * d,
-            kind: CoordKind::Rotation,
-            delta: Lin::coord(angle),
-            loss: 0.0,
-            from: "ground".into(),
-            to: name.to_string(),
-        });
+        let (mut at, mut d, mut angle) = (pendulum.to_string(), d, angle);
+        // Bounded by the number of pendulums: a cycle of pendulums is refused elsewhere.
+        for _ in 0..=self.hung_from.len() {
+            self.model.springs.push(Link {
+                element: format!("{name} (gravity)"),
+                span,
+                value: mass * g * d,
+                kind: CoordKind::Rotation,
+                delta: Lin::coord(angle),
+                loss: 0.0,
+                from: "ground".into(),
+                to: name.to_string(),
+            });
+            match self.hung_from.get(&at) {
+                Some((up, up_angle, up_d)) => {
+                    (at, d, angle) = (up.clone(), *up_d, *up_angle);
+                }
+                None => break,
+            }
+        }
     }
 
     fn position(&mut self, q: &Spanned<Quantity>) -> R<f64> {
@@ -1576,7 +1644,7 @@ impl Builder<'_> {
                                     self.owners.get(&b.text)
                                 {
                                     if let Ok(d) = q.value.bind(Dim::LENGTH) {
-                                        self.gravity_link(&name, e.name.span, m, d, angle);
+                                        self.gravity_link(&name, e.name.span, m, &b.text, d, angle);
                                     }
                                 }
                             }
