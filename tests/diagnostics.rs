@@ -1315,3 +1315,131 @@ expect modes.1.frequency[1] > 0 rad/s
     assert_eq!(exit_test(&out), 0);
     assert_eq!(cli::code(&out, true, true), 0);
 }
+
+// ------------------------------------------------------------------ mechanisms
+
+const GEARS: &str =
+    "disk A = 1 kg*m^2\ndisk B = 2 kg*m^2\nspring s = 100 N*m/rad between ground and A\n";
+
+#[test]
+fn gear_without_a_ratio_says_how_to_give_one() {
+    let out = run(&format!(
+        "{GEARS}gear mesh between A and B\nanalysis modes\n"
+    ));
+    assert_eq!(codes(&out), ["vib::model::missing"]);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("teeth = [20, 60]"), "{r}");
+    insta::assert_snapshot!("gear_without_ratio", r);
+}
+
+#[test]
+fn gear_between_translations_is_refused() {
+    let out = run(
+        "mass a = 1 kg\nmass b = 1 kg\nspring k = 1 N/m between ground and a\n\
+        gear mesh between a and b { ratio = 2 }\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::model::bad_port"]);
+    insta::assert_snapshot!("gear_between_translations", rendered(&out));
+}
+
+#[test]
+fn gear_with_a_wrong_sense_word_offers_the_words() {
+    let out = run(&format!(
+        "{GEARS}gear mesh between A and B {{ ratio = 2, sense = opposit }}\nanalysis modes\n"
+    ));
+    assert_eq!(codes(&out), ["vib::eval::argument"]);
+    let r = rendered(&out);
+    assert!(r.contains("did you mean `opposite`?"), "{r}");
+}
+
+#[test]
+fn pin_with_a_value_is_refused() {
+    let out = run(
+        "mass a = 1 kg\nmass b = 1 kg\nspring k = 1 N/m between ground and a\n\
+        pin p = 5 N/m between a and b\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::model::bad_port"]);
+    let r = rendered(&out);
+    assert!(r.contains("an elastic one is a `spring`"), "{r}");
+}
+
+#[test]
+fn cable_to_a_moving_support_is_not_available() {
+    let out = run("mass a = 1 kg\nspring k = 1 N/m between ground and a\n\
+        support base = harmonic(amplitude = 1 mm, frequency = 2 Hz)\n\
+        cable c between base and a\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::not_available"]);
+    insta::assert_snapshot!("cable_to_support", rendered(&out));
+}
+
+#[test]
+fn a_tie_that_repeats_another_is_a_warning() {
+    let out = run(
+        "mass a = 1 kg\nmass b = 1 kg\nspring k = 1 N/m between ground and a\n\
+        pin p between a and b\npin q between b and a\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::model::redundant_tie"]);
+    assert_eq!(warnings(&out), ["vib::model::redundant_tie"]);
+    assert_eq!(exit(&out), 0);
+    insta::assert_snapshot!("redundant_tie", rendered(&out));
+}
+
+#[test]
+fn rolling_disk_needs_its_radius() {
+    let out = run("disk W { mass = 2 kg, motion = rolling }\nspring k = 1 N/m between ground and W\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::missing"]);
+    insta::assert_snapshot!("rolling_disk_radius", rendered(&out));
+}
+
+#[test]
+fn mass_on_a_turning_disk_asks_for_a_motion() {
+    let out = run("disk W = 1 kg*m^2 { mass = 2 kg }\nspring k = 1 N*m/rad between ground and W\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::missing"]);
+    let r = rendered(&out);
+    assert!(r.contains("motion = free"), "{r}");
+}
+
+#[test]
+fn free_disk_bare_name_is_ambiguous() {
+    let out = run(
+        "disk P = 0.01 kg*m^2 { mass = 1 kg, radius = 0.1 m, motion = free }\n\
+        spring k = 1 N/m between ground and P\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::model::bad_port"]);
+    let r = rendered(&out);
+    assert!(r.contains("`P.x`"), "{r}");
+}
+
+#[test]
+fn beam_spring_point_on_a_support_cannot_move() {
+    let out = run("mass a = 1 kg\nbeam_spring B { EI = 1 N*m^2, length = 1 m, ends = simply_supported, points = [a], at = [0 m] }\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::bad_port"]);
+    insta::assert_snapshot!("beam_spring_on_support", rendered(&out));
+}
+
+#[test]
+fn beam_spring_needs_one_position_per_point() {
+    let out = run("mass a = 1 kg\nmass b = 1 kg\nbeam_spring B { EI = 1 N*m^2, length = 1 m, ends = fixed_fixed, points = [a, b], at = [0.5 m] }\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::missing"]);
+    insta::assert_snapshot!("beam_spring_positions", rendered(&out));
+}
+
+#[test]
+fn beam_spring_wrong_ends_word_and_non_port_point() {
+    let out = run("let z = 3 kg\nmass a = 1 kg\nbeam_spring B { EI = 1 N*m^2, length = 1 m, ends = clamped, points = [a], at = [0.5 m] }\n\
+        beam_spring C { EI = 1 N*m^2, length = 1 m, ends = cantilever, points = [z], at = [0.5 m] }\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::argument", "vib::eval::argument"]);
+    let r = rendered(&out);
+    assert!(
+        r.contains("cantilever, simply_supported, fixed_fixed, fixed_pinned"),
+        "{r}"
+    );
+    assert!(r.contains("a port is expected here"), "{r}");
+}
+
+#[test]
+fn beam_spring_outside_the_beam() {
+    let out = run("mass a = 1 kg\nbeam_spring B { EI = 1 N*m^2, length = 1 m, ends = cantilever, points = [a], at = [1.5 m] }\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::outside_bar"]);
+}

@@ -301,3 +301,20 @@ fn superposed_steady_state_matches_a_long_transient_run() {
         );
     }
 }
+
+/// A moment on a pulley that moves the one coordinate (a block on its cable) against its
+/// positive direction: the one-DOF lag is measured from the generalized force, so it is the
+/// closed form atan2(c w, k - m w^2) in 0..180 deg, not that plus 180.
+#[test]
+fn one_dof_lag_is_measured_from_a_reversed_generalized_force() {
+    let out = common::run(
+        "disk P = 0.1 kg*m^2 { radius = 0.1 m }\nmass block = 10 kg\n\
+         cable c between block and P@-0.1 m\nspring k = 1.6e5 N/m between ground and P.rim\n\
+         damper d = 400 N*s/m between ground and block\n\
+         moment M = harmonic(amplitude = 100 N*m, frequency = 70 rad/s) on P\nanalysis harmonic\n",
+    );
+    let lag = get(&out, 0, "phase", &["block"]);
+    let w = 70.0f64;
+    let want = (400.0 * w).atan2(1.6e5 - 20.0 * w * w);
+    assert!((lag - want).abs() < 1e-12, "{lag} vs {want}");
+}

@@ -145,6 +145,9 @@ pub fn run(
                 &s.element, s.value, s.kind, &s.delta, kd, None,
             ));
         }
+        for b in &a.beam_springs {
+            stiffness_terms.push(beam_contribution(b, dof, kd));
+        }
         for d in &a.dampers {
             damping_terms.push(contribution(
                 &d.element, d.value, d.kind, &d.delta, cd, None,
@@ -263,4 +266,46 @@ pub fn quantities(r: &EquivalentResult) -> Quantities {
         q.push("static_deflection", Node::value(d, r.kind.dim()));
     }
     q
+}
+
+/// A beam_spring on the one coordinate: k = f^T K_e f, f_i the coordinate's factor in
+/// point i's displacement (for one point on the coordinate itself, k = 1 / a_11).
+fn beam_contribution(b: &crate::assembly::BeamSpringR, dof: usize, kd: Dim) -> Contribution {
+    let n = b.points.len();
+    let f: Vec<f64> = b.points.iter().map(|(_, l)| factor_of(l, dof)).collect();
+    let total: f64 = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| f[i] * b.stiffness[i * n + j] * f[j])
+                .sum::<f64>()
+        })
+        .sum();
+    let at = |i: usize| {
+        crate::units::format_quantity(crate::units::Quantity::new(b.positions[i], Dim::LENGTH))
+    };
+    let derivation = if n == 1 {
+        format!(
+            "1 / a, a = {}: the deflection at {} per unit load there; {}",
+            crate::units::format_quantity(crate::units::Quantity::new(
+                b.flexibility[0],
+                Dim::new(-1, 0, 2, 0)
+            )),
+            at(0),
+            b.description
+        )
+    } else {
+        let pts: Vec<String> = (0..n)
+            .map(|i| format!("{} at {}", b.points[i].0, at(i)))
+            .collect();
+        format!("f^T A^-1 f over {}; {}", pts.join(", "), b.description)
+    };
+    Contribution {
+        element: b.element.clone(),
+        value: total,
+        value_dim: kd,
+        factor: 1.0,
+        factor_dim: Dim::NONE,
+        total,
+        derivation: Some(derivation),
+    }
 }

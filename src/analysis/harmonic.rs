@@ -82,6 +82,10 @@ pub struct HarmonicResult {
     pub untrusted: Vec<String>,
     /// Phase reference (rad) for lags: the single input's phase on one DOF, else 0.
     pub reference_phase: f64,
+    /// On one DOF, a single load whose generalized force acts against the coordinate (it
+    /// drives a point that moves opposite to it): its name. The lag is measured from that
+    /// generalized force.
+    pub reversed_input: Option<String>,
 }
 
 impl HarmonicResult {
@@ -371,6 +375,7 @@ pub fn single(
     let mut skipped = Vec::new();
     let mut forms = Vec::new();
     let mut phases = Vec::new();
+    let mut reversed = Vec::new();
     for l in &a.loads {
         match l.signal.signal.phasor_at(w) {
             Some((re, im)) => {
@@ -386,7 +391,16 @@ pub fn single(
                         InputForm::Force
                     },
                 );
-                phases.push(im.atan2(re));
+                // On one DOF the lag is measured from the generalized force, which a load on
+                // a point moving against the coordinate (a negative coefficient) reverses.
+                let sign = match l.on.terms.as_slice() {
+                    [(_, c)] if *c < 0.0 => -1.0,
+                    _ => 1.0,
+                };
+                if sign < 0.0 {
+                    reversed.push(l.element.clone());
+                }
+                phases.push((sign * im).atan2(sign * re));
             }
             None => skipped.push(format!("{} ({})", l.element, l.signal.signal.form())),
         }
@@ -488,6 +502,31 @@ pub fn single(
             });
         }
     }
+    // A beam_spring's load at each of its points: (K_e u)_i, u_i the point's deflection.
+    for b in &a.beam_springs {
+        let ur: Vec<f64> = b
+            .points
+            .iter()
+            .map(|(_, l)| l.terms.iter().map(|(d, k)| k * x[d.index()].0).sum())
+            .collect();
+        let ui: Vec<f64> = b
+            .points
+            .iter()
+            .map(|(_, l)| l.terms.iter().map(|(d, k)| k * x[d.index()].1).sum())
+            .collect();
+        let np = b.points.len();
+        for (i, (text, _)) in b.points.iter().enumerate() {
+            let row = &b.stiffness[i * np..(i + 1) * np];
+            let fr: f64 = row.iter().zip(&ur).map(|(k, u)| k * u).sum();
+            let fi: f64 = row.iter().zip(&ui).map(|(k, u)| k * u).sum();
+            elements.push(ElementResponse {
+                element: format!("{}.{text}", b.element),
+                kind: CoordKind::Translation,
+                deflection: (ur[i], ui[i]),
+                force: (fr, fi),
+            });
+        }
+    }
     let one_dof = if n == 1 && dynamic.first_order.is_empty() {
         let m = dynamic.m[(0, 0)];
         let k = dynamic.k[(0, 0)];
@@ -535,6 +574,12 @@ pub fn single(
         // Force through every element tied to ground or a support: (k + i w c)(x - y).
         let mut ft = (0.0, 0.0);
         let dof = dynamic.keep[0].index();
+        // A beam's supports carry the sum of the loads at its points.
+        for b in &a.beam_springs {
+            let s = b.reaction_per_unit(dof);
+            ft.0 += s * x[dof].0;
+            ft.1 += s * x[dof].1;
+        }
         // (kr + i ki): a spring's k (1 + i loss), a damper's i w c.
         let mut tie = |kr: f64, ki: f64, lin: &crate::assembly::RLin| {
             let grounded = lin.support.is_some() || lin.terms.len() == 1;
@@ -611,6 +656,11 @@ pub fn single(
     } else {
         0.0
     };
+    let reversed_input = if one_dof.is_some() && phases.len() == 1 {
+        reversed.pop()
+    } else {
+        None
+    };
     let r = HarmonicResult {
         omega: w,
         own_frequency: false,
@@ -626,6 +676,7 @@ pub fn single(
         times,
         untrusted,
         reference_phase,
+        reversed_input,
     };
     Ok(r)
 }

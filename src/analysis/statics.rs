@@ -103,6 +103,14 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
             }
             (s.element.clone(), s.value * d, s.kind)
         })
+        .chain(a.beam_springs.iter().flat_map(|b| {
+            // The load each point puts on the beam (K_e u), positive along the point.
+            b.point_forces(&x)
+                .into_iter()
+                .zip(&b.points)
+                .map(|(f, (text, _))| (format!("{}.{text}", b.element), -f, CoordKind::Translation))
+                .collect::<Vec<_>>()
+        }))
         .collect();
     let r = StaticResult {
         coordinates: a.dofs.iter().map(|d| d.name.clone()).collect(),

@@ -479,6 +479,15 @@ pub fn run(
             for d in &a.dampers {
                 tie(0.0, d.value * w, &d.delta);
             }
+            // A beam on the one coordinate acts as a spring to ground of its reaction per
+            // unit displacement.
+            let on_dof = crate::assembly::RLin {
+                terms: vec![(crate::assembly::Dof(dof as u32), 1.0)],
+                support: None,
+            };
+            for b in &a.beam_springs {
+                tie(b.reaction_per_unit(dof), 0.0, &on_dof);
+            }
             if let Some(md) = &a.modal_damping {
                 let z = match &md.zeta {
                     crate::eval::ZetaSpec::All(z) => *z,
@@ -606,6 +615,11 @@ pub fn run(
                 .filter(|s| grounded(&s.delta))
                 .map(|s| s.value * s.delta.dot(sx))
                 .sum::<f64>()
+                + a.beam_springs
+                    .iter()
+                    .flat_map(|b| b.load_rows(sx.len()))
+                    .map(|row| row.iter().zip(sx.iter()).map(|(k, x)| k * x).sum::<f64>())
+                    .sum::<f64>()
         }
         _ => 0.0,
     };

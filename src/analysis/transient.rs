@@ -513,6 +513,21 @@ pub fn run(
             });
         }
     }
+    // A beam_spring's load at each point, (K_e u)_i: a probe of unit stiffness along
+    // sum_j K_ij a_j, carried by the beam's supports into the ground.
+    for b in &a.beam_springs {
+        for ((text, _), row) in b.points.iter().zip(b.load_rows(nred)) {
+            rec.probes.push(Probe {
+                name: format!("{}.{text}", b.element),
+                kind: CoordKind::Translation,
+                k: 1.0,
+                c: 0.0,
+                d: sparse(&dynamic.project(&row)),
+                support: None,
+                ground_sign: 1.0,
+            });
+        }
+    }
     // On one DOF modal damping is a dashpot to ground: its force goes into the ground too.
     if let (Some(md), 1) = (&a.modal_damping, n) {
         let z = match &md.zeta {

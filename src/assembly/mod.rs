@@ -12,8 +12,9 @@ pub mod error;
 pub use error::AssemblyError;
 
 use crate::eval::{ModalDampingDef, RayleighDef, TypedSignal};
-use crate::model::{CoordKind, Lin, Model};
+use crate::model::{CoordId, CoordKind, Lin, Model};
 use crate::syntax::Span;
+use crate::units::{Dim, Quantity};
 use faer::Mat;
 use serde::Serialize;
 
@@ -55,6 +56,15 @@ impl Triplets {
         for &(i, ai) in a {
             for &(j, aj) in a {
                 self.entries.push((i.0, j.0, value * ai * aj));
+            }
+        }
+    }
+
+    /// self += value * a b^T
+    pub fn add_cross(&mut self, a: &[(Dof, f64)], b: &[(Dof, f64)], value: f64) {
+        for &(i, ai) in a {
+            for &(j, bj) in b {
+                self.entries.push((i.0, j.0, value * ai * bj));
             }
         }
     }
@@ -145,6 +155,72 @@ pub struct FrictionR {
     pub normal_note: Option<String>,
 }
 
+/// A `beam_spring` on the reduced coordinates: K += sum_ij K_e[i][j] a_i a_j^T.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BeamSpringR {
+    pub element: String,
+    pub span: Span,
+    /// Each point's text and displacement.
+    pub points: Vec<(String, RLin)>,
+    /// K_e, row-major (N/m).
+    pub stiffness: Vec<f64>,
+    /// A = K_e^-1, row-major (m/N), and the positions along the beam (m).
+    pub flexibility: Vec<f64>,
+    pub positions: Vec<f64>,
+    pub description: String,
+}
+
+impl BeamSpringR {
+    /// The beam's total support reaction per unit displacement of one coordinate: the sum
+    /// of its point loads, sum_i (K_e f)_i, f_j the coordinate's factor in point j.
+    pub fn reaction_per_unit(&self, dof: usize) -> f64 {
+        let n = self.points.len();
+        let f: Vec<f64> = self
+            .points
+            .iter()
+            .map(|(_, l)| {
+                l.terms
+                    .iter()
+                    .filter(|(d, _)| d.index() == dof)
+                    .map(|(_, k)| *k)
+                    .sum()
+            })
+            .collect();
+        (0..n * n).map(|ij| self.stiffness[ij] * f[ij % n]).sum()
+    }
+
+    /// Each point's load on the beam, (K_e u)_i, as a row over the reduced coordinates:
+    /// sum_j K_ij a_j.
+    pub fn load_rows(&self, nred: usize) -> Vec<Vec<f64>> {
+        let n = self.points.len();
+        (0..n)
+            .map(|i| {
+                let mut row = vec![0.0; nred];
+                for j in 0..n {
+                    for (d, a) in &self.points[j].1.terms {
+                        row[d.index()] += self.stiffness[i * n + j] * a;
+                    }
+                }
+                row
+            })
+            .collect()
+    }
+
+    /// The forces the beam exerts on its points (N, along each point's direction) for the
+    /// reduced displacement x: f = -K_e u with u_i = a_i . x.
+    pub fn point_forces(&self, x: &[f64]) -> Vec<f64> {
+        let n = self.points.len();
+        let u: Vec<f64> = self.points.iter().map(|(_, a)| a.dot(x)).collect();
+        (0..n)
+            .map(|i| {
+                -(0..n)
+                    .map(|j| self.stiffness[i * n + j] * u[j])
+                    .sum::<f64>()
+            })
+            .collect()
+    }
+}
+
 /// Support motion y(t) enters as F = k_col y + c_col y'.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SupportR {
@@ -164,6 +240,10 @@ pub struct Transformation {
     /// One sparse row per full coordinate.
     pub rows: Vec<Vec<(Dof, f64)>>,
     pub eliminated: Vec<String>,
+    /// What eliminated each (parallel to `eliminated`): `constrain`, or a tie element.
+    pub by: Vec<String>,
+    /// Each tie's relation as imposed, for the report (`G2 = -0.3333 * G1`).
+    pub relations: Vec<String>,
     /// Indices of the eliminated full coordinates, sorted.
     #[serde(skip)]
     pub eliminated_ids: std::collections::BTreeSet<usize>,
@@ -197,6 +277,7 @@ pub struct Assembled {
     pub k_loss: Triplets,
     pub inertias: Vec<InertiaR>,
     pub springs: Vec<LinkR>,
+    pub beam_springs: Vec<BeamSpringR>,
     pub dampers: Vec<LinkR>,
     pub loads: Vec<LoadR>,
     pub supports: Vec<SupportR>,
@@ -301,6 +382,36 @@ pub fn assemble(
         .springs
         .iter()
         .map(|l| link(l, &mut k, Some(&mut k_loss), &mut k_cols))
+        .collect();
+    let beam_springs: Vec<BeamSpringR> = model
+        .beam_springs
+        .iter()
+        .map(|b| {
+            let points: Vec<(String, RLin)> = b
+                .points
+                .iter()
+                .map(|(t, l)| (t.clone(), reduce(l)))
+                .collect();
+            let np = points.len();
+            for i in 0..np {
+                for j in 0..np {
+                    k.add_cross(
+                        &points[i].1.terms,
+                        &points[j].1.terms,
+                        b.stiffness[i * np + j],
+                    );
+                }
+            }
+            BeamSpringR {
+                element: b.element.clone(),
+                span: b.span,
+                points,
+                stiffness: b.stiffness.clone(),
+                flexibility: b.flexibility.clone(),
+                positions: b.positions.clone(),
+                description: b.description.clone(),
+            }
+        })
         .collect();
     let mut c = Triplets::new(n);
     let dampers: Vec<LinkR> = model
@@ -418,6 +529,7 @@ pub fn assemble(
         k_loss,
         inertias,
         springs,
+        beam_springs,
         dampers,
         loads,
         supports,
@@ -487,6 +599,34 @@ fn transformation(model: &Model) -> Transformation {
         full: model.coordinates.iter().map(|c| c.name.clone()).collect(),
         reduced,
         rows: rows.into_iter().map(|r| r.unwrap_or_default()).collect(),
+        by: model.constraints.iter().map(|c| c.by.clone()).collect(),
+        relations: model
+            .constraints
+            .iter()
+            .map(|c| {
+                let name = |id: CoordId| model.coordinates[id.index()].name.as_str();
+                let rhs: Vec<String> = c
+                    .terms
+                    .iter()
+                    .map(|&(d, k)| {
+                        format!(
+                            "{} * {}",
+                            crate::units::format_quantity(Quantity::new(k, Dim::NONE)),
+                            name(d)
+                        )
+                    })
+                    .collect();
+                format!(
+                    "{} = {}",
+                    name(c.coordinate),
+                    if rhs.is_empty() {
+                        "0".to_string()
+                    } else {
+                        rhs.join(" + ").replace("+ -", "- ")
+                    }
+                )
+            })
+            .collect(),
         eliminated: model
             .constraints
             .iter()

@@ -641,7 +641,31 @@ impl<'a> Evaluator<'a> {
             None => None,
         };
         let mut params = Vec::new();
+        let mut words = Vec::new();
+        let mut ports = Vec::new();
         for (k, expr) in keys {
+            if let Some((_, allowed)) = kind.word_keys().iter().find(|(w, _)| *w == k.text) {
+                words.push((k.clone(), self.element_word(k, expr, allowed)?));
+                continue;
+            }
+            if kind.port_keys().contains(&k.text.as_str()) {
+                let list = match &expr.kind {
+                    ExprKind::List(items) => items
+                        .iter()
+                        .map(|x| self.port_of_expr(x))
+                        .collect::<Vec<_>>(),
+                    _ => vec![self.port_of_expr(expr)],
+                };
+                let list: Vec<PortRef> = list.into_iter().collect::<R<_>>()?;
+                ports.push((
+                    k.clone(),
+                    Spanned {
+                        value: list,
+                        span: expr.span,
+                    },
+                ));
+                continue;
+            }
             let idx = kind.keys().iter().position(|x| *x == k.text).unwrap_or(0);
             let v = self.memo_eval(Key::ElementParam(i, idx), &k.text, expr)?;
             params.push((
@@ -671,9 +695,71 @@ impl<'a> Evaluator<'a> {
             name: e.name.clone(),
             value,
             params,
+            words,
+            ports,
             connection,
             connection_span,
             span: e.name.span.join(e.kind.span),
+        })
+    }
+
+    /// A word-valued element key (`ends = fixed_fixed`): one of `allowed`.
+    fn element_word(&mut self, key: &Ident, expr: &Expr, allowed: &[&str]) -> R<Ident> {
+        let help = |word: Option<&str>| {
+            word.and_then(|w| closest(w, allowed))
+                .map(|s| format!("did you mean `{s}`?"))
+                .unwrap_or_else(|| format!("`{}` is one of {}", key.text, allowed.join(", ")))
+        };
+        match expr.as_word() {
+            Some(w) if allowed.contains(&w.text.as_str()) => Ok(w.clone()),
+            Some(w) => self.err(EvalError::Argument {
+                span: w.span,
+                message: format!("`{}` is not a value of `{}`", w.text, key.text),
+                label: "unknown word".into(),
+                help: Some(help(Some(&w.text))),
+            }),
+            None => self.err(EvalError::Argument {
+                span: expr.span,
+                message: format!("`{}` takes a word", key.text),
+                label: "not a word".into(),
+                help: Some(help(None)),
+            }),
+        }
+    }
+
+    /// A port written as a value (`points = [m1, AB@0.3 m, P.rim]`).
+    fn port_of_expr(&mut self, e: &Expr) -> R<PortRef> {
+        match &e.kind {
+            ExprKind::Port(p) => self.port(p),
+            ExprKind::Name(id) if self.element_index.contains_key(id.text.as_str()) => {
+                Ok(PortRef {
+                    base: Some(id.clone()),
+                    access: PortAccessRef::Whole,
+                    span: e.span,
+                })
+            }
+            ExprKind::Field { base, field } => match &base.kind {
+                ExprKind::Name(id) if self.element_index.contains_key(id.text.as_str()) => {
+                    Ok(PortRef {
+                        base: Some(id.clone()),
+                        access: PortAccessRef::Field(field.clone()),
+                        span: e.span,
+                    })
+                }
+                _ => self.not_a_port(e),
+            },
+            _ => self.not_a_port(e),
+        }
+    }
+
+    fn not_a_port(&mut self, e: &Expr) -> R<PortRef> {
+        self.err(EvalError::Argument {
+            span: e.span,
+            message: "a port is expected here".into(),
+            label: "not a port".into(),
+            help: Some(
+                "name a body, a node or a point of a body: `m1`, `AB@0.5 m`, `P.rim`".into(),
+            ),
         })
     }
 
@@ -713,6 +799,19 @@ impl<'a> Evaluator<'a> {
                 name: format!("{}.value", e.name.text),
                 what: "not given".into(),
                 help: Some(format!("`{}` has no `= value`", e.name.text)),
+            });
+        }
+        let word_or_port = kind.word_keys().iter().any(|(k, _)| *k == field.text)
+            || kind.port_keys().contains(&field.text.as_str());
+        if word_or_port {
+            return self.err(EvalError::NotAValue {
+                span: field.span,
+                name: format!("{}.{}", e.name.text, field.text),
+                what: "a word or a port".into(),
+                help: Some(format!(
+                    "`{}` names a choice or a port of `{}`; it has no number",
+                    field.text, e.name.text
+                )),
             });
         }
         if let Some(v) = param(self, &field.text) {

@@ -62,6 +62,10 @@ pub enum ElementKind {
     Force,
     Moment,
     Support,
+    Pin,
+    Cable,
+    Gear,
+    BeamSpring,
 }
 
 impl ElementKind {
@@ -78,6 +82,10 @@ impl ElementKind {
             "force" => ElementKind::Force,
             "moment" => ElementKind::Moment,
             "support" => ElementKind::Support,
+            "pin" => ElementKind::Pin,
+            "cable" => ElementKind::Cable,
+            "gear" => ElementKind::Gear,
+            "beam_spring" => ElementKind::BeamSpring,
             _ => return None,
         })
     }
@@ -95,6 +103,10 @@ impl ElementKind {
             ElementKind::Force => "force",
             ElementKind::Moment => "moment",
             ElementKind::Support => "support",
+            ElementKind::Pin => "pin",
+            ElementKind::Cable => "cable",
+            ElementKind::Gear => "gear",
+            ElementKind::BeamSpring => "beam_spring",
         }
     }
 
@@ -102,11 +114,40 @@ impl ElementKind {
     pub fn keys(self) -> &'static [&'static str] {
         match self {
             ElementKind::Mass => &["weight"],
-            ElementKind::Disk => &["radius"],
+            ElementKind::Disk => &["radius", "mass", "motion", "surface"],
             ElementKind::Bar => &["mass", "length", "pivot", "inertia", "cg"],
             ElementKind::Pendulum => &["mass", "length", "cg", "inertia"],
             ElementKind::Spring => &["loss"],
             ElementKind::Friction => &["force", "mu", "static", "normal"],
+            ElementKind::Gear => &["ratio", "teeth", "sense"],
+            ElementKind::BeamSpring => &["E", "I", "EI", "length", "ends", "points", "at"],
+            _ => &[],
+        }
+    }
+
+    /// Keys whose value is a word from a fixed list, not an expression.
+    pub fn word_keys(self) -> &'static [(&'static str, &'static [&'static str])] {
+        match self {
+            ElementKind::Disk => &[("motion", &["turning", "free", "rolling"])],
+            ElementKind::Gear => &[("sense", &["opposite", "same"])],
+            ElementKind::BeamSpring => &[(
+                "ends",
+                &[
+                    "cantilever",
+                    "simply_supported",
+                    "fixed_fixed",
+                    "fixed_pinned",
+                ],
+            )],
+            _ => &[],
+        }
+    }
+
+    /// Keys whose value is a port, or a list of ports, not an expression.
+    pub fn port_keys(self) -> &'static [&'static str] {
+        match self {
+            ElementKind::Disk => &["surface"],
+            ElementKind::BeamSpring => &["points"],
             _ => &[],
         }
     }
@@ -153,6 +194,11 @@ pub struct ElementDef {
     pub name: Ident,
     pub value: Option<Spanned<Value>>,
     pub params: Vec<(Ident, Spanned<Value>)>,
+    /// Keys of `ElementKind::word_keys`, with the word given.
+    pub words: Vec<(Ident, Ident)>,
+    /// Keys of `ElementKind::port_keys`: the ports named (one, or a list), and the span of
+    /// the whole value.
+    pub ports: Vec<(Ident, Spanned<Vec<PortRef>>)>,
     pub connection: Option<ConnectionRef>,
     pub connection_span: Option<Span>,
     pub span: Span,
@@ -164,6 +210,20 @@ impl ElementDef {
             .iter()
             .find(|(k, _)| k.text == key)
             .map(|(_, v)| v)
+    }
+
+    pub fn word(&self, key: &str) -> Option<&Ident> {
+        self.words
+            .iter()
+            .find(|(k, _)| k.text == key)
+            .map(|(_, w)| w)
+    }
+
+    pub fn port_list(&self, key: &str) -> Option<&Spanned<Vec<PortRef>>> {
+        self.ports
+            .iter()
+            .find(|(k, _)| k.text == key)
+            .map(|(_, p)| p)
     }
 }
 

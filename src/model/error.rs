@@ -119,6 +119,17 @@ pub enum ModelError {
     },
 
     #[error("{message}")]
+    #[diagnostic(code(vib::model::not_available))]
+    NotAvailable {
+        #[label("{label}")]
+        span: Span,
+        message: String,
+        label: String,
+        #[help]
+        help: Option<String>,
+    },
+
+    #[error("{message}")]
     #[diagnostic(code(vib::model::missing))]
     Missing {
         #[label("{label}")]
@@ -200,5 +211,18 @@ pub enum ModelWarning {
         span: Span,
         name: String,
         value: String,
+    },
+
+    #[error("`{name}` ties nothing new: the coordinates already satisfy {relation}")]
+    #[diagnostic(
+        code(vib::model::redundant_tie),
+        severity(Warning),
+        help("other ties or constraints already make these two points move together; this one is left out")
+    )]
+    RedundantTie {
+        #[label("redundant")]
+        span: Span,
+        name: String,
+        relation: String,
     },
 }

@@ -15,6 +15,10 @@ use crate::units::{format_quantity, unit_string, Dim, Quantity};
 use serde::Serialize;
 use std::collections::HashMap;
 
+mod beam_spring;
+mod disks;
+mod ties;
+
 /// Index of a coordinate of the full (unconstrained) model. Not a bare usize across stages.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 pub struct CoordId(pub u32);
@@ -200,6 +204,26 @@ pub struct Constraint {
     pub coordinate: CoordId,
     pub terms: Vec<(CoordId, f64)>,
     pub span: Span,
+    /// What imposed it, for reports: `constrain`, or the element (`gear mesh`).
+    pub by: String,
+}
+
+/// A massless beam used as a spring at several points (`beam_spring`): it adds
+/// K_e = A^-1 on the points' displacements, A its flexibility matrix from beam theory.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BeamSpring {
+    pub element: String,
+    pub span: Span,
+    /// The ports the beam carries (their text) and their displacements.
+    pub points: Vec<(String, Lin)>,
+    /// Each point's position along the beam (m, from end A).
+    pub positions: Vec<f64>,
+    /// Influence coefficients, row-major n x n (m/N).
+    pub flexibility: Vec<f64>,
+    /// K_e = A^-1, row-major n x n (N/m).
+    pub stiffness: Vec<f64>,
+    /// The beam in words, for reports: `fixed-pinned, EI = 3.150e6 N*m^2, length 3 m`.
+    pub description: String,
 }
 
 /// The weight of a body, acting at its centre of mass.
@@ -223,6 +247,7 @@ pub struct Model {
     pub coordinates: Vec<Coordinate>,
     pub inertias: Vec<InertiaStamp>,
     pub springs: Vec<Link>,
+    pub beam_springs: Vec<BeamSpring>,
     pub dampers: Vec<Link>,
     pub frictions: Vec<Friction>,
     pub loads: Vec<Load>,
@@ -286,6 +311,18 @@ enum Owner {
     Mass(CoordId),
     CarriedMass,
     Disk(CoordId, Option<f64>),
+    /// A disk whose centre moves along one line (`motion = free`): a pulley on a cable.
+    FreeDisk {
+        x: CoordId,
+        angle: CoordId,
+        radius: Option<f64>,
+    },
+    /// A disk rolling without slip on a surface (`motion = rolling`): its centre's
+    /// translation is the coordinate, the angle follows as (x - u_surface) / r.
+    RollingDisk {
+        x: CoordId,
+        radius: f64,
+    },
     PivotBar {
         angle: CoordId,
         pivot: f64,
@@ -325,6 +362,11 @@ struct Builder<'p> {
     /// distance below its pivot), so a weight's gravity stiffness reaches every pendulum up
     /// the chain.
     hung_from: HashMap<String, (String, CoordId, f64)>,
+    /// Each rolling disk's surface displacement (ground, or the body it rolls on).
+    surfaces: HashMap<String, Lin>,
+    /// A rolling disk's inertia about its centre (and how it was found), waiting for its
+    /// surface.
+    rolling_inertia: HashMap<String, (f64, Option<String>)>,
 }
 
 type R<T> = Result<T, ()>;
@@ -336,6 +378,7 @@ pub fn build(program: &Program) -> Built {
             coordinates: Vec::new(),
             inertias: Vec::new(),
             springs: Vec::new(),
+            beam_springs: Vec::new(),
             dampers: Vec::new(),
             frictions: Vec::new(),
             loads: Vec::new(),
@@ -357,9 +400,12 @@ pub fn build(program: &Program) -> Built {
         pending_normal: Vec::new(),
         pivots: HashMap::new(),
         hung_from: HashMap::new(),
+        surfaces: HashMap::new(),
+        rolling_inertia: HashMap::new(),
     };
     b.bodies();
     b.infer_node_kinds();
+    b.rolling_surfaces();
     b.pendulums();
     b.connections();
     b.friction_normals();
@@ -483,43 +529,13 @@ impl Builder<'_> {
                         Owner::Mass(c)
                     }
                 }
-                ElementKind::Disk => {
-                    let c = self.new_coord(
-                        name.clone(),
-                        CoordKind::Rotation,
-                        &name,
-                        e.name.span,
-                        false,
-                    );
-                    let radius = e
-                        .param("radius")
-                        .and_then(|r| self.bind(r, Dim::LENGTH, "a disk radius").ok());
-                    if let Some(v) = &e.value {
-                        if let Ok(j) = self.bind(v, KG_M2, "a disk's moment of inertia") {
-                            if self
-                                .positive(j, v.span, "a disk's moment of inertia", KG_M2)
-                                .is_ok()
-                            {
-                                self.model.inertias.push(InertiaStamp {
-                                    element: name.clone(),
-                                    span: v.span,
-                                    value: j,
-                                    kind: CoordKind::Rotation,
-                                    lin: Lin::coord(c),
-                                    derivation: None,
-                                });
-                            }
-                        }
-                    } else {
-                        self.errors.push(ModelError::Missing {
-                            span: e.name.span,
-                            message: format!("disk `{name}` needs its moment of inertia"),
-                            label: "no value".into(),
-                            help: Some(format!("e.g. `disk {name} = 0.5 kg*m^2`")),
-                        });
-                    }
-                    Owner::Disk(c, radius)
-                }
+                ElementKind::Disk => match e.word("motion").map(|w| w.text.as_str()) {
+                    Some("free") | Some("rolling") => match self.moving_disk(e) {
+                        Ok(o) => o,
+                        Err(()) => Owner::Broken,
+                    },
+                    _ => self.turning_disk(e),
+                },
                 ElementKind::Bar => match self.bar(e) {
                     Ok(o) => o,
                     Err(()) => Owner::Broken,
@@ -851,6 +867,13 @@ impl Builder<'_> {
                 Some(CoordKind::Translation)
             }
             (Owner::FreeBar { .. }, _) => Some(CoordKind::Rotation),
+            (Owner::FreeDisk { .. } | Owner::RollingDisk { .. }, PortAccessRef::Field(f))
+                if f.text == "angle" =>
+            {
+                Some(CoordKind::Rotation)
+            }
+            (Owner::FreeDisk { .. }, PortAccessRef::Whole) => None,
+            (Owner::FreeDisk { .. } | Owner::RollingDisk { .. }, _) => Some(CoordKind::Translation),
             (Owner::Support(i), _) => self.model.supports.get(*i).map(|s| s.kind),
             (Owner::Pendulum { .. }, PortAccessRef::At(_)) => Some(CoordKind::Translation),
             (Owner::Pendulum { .. }, _) => Some(CoordKind::Rotation),
@@ -1274,6 +1297,9 @@ impl Builder<'_> {
                     Err(())
                 }
             },
+            Owner::FreeDisk { .. } | Owner::RollingDisk { .. } => {
+                self.moving_disk_port(p, owner, port)
+            }
             Owner::Broken => Err(()),
             Owner::CarriedMass | Owner::Other => {
                 self.errors.push(ModelError::NotAPort {
@@ -1289,6 +1315,46 @@ impl Builder<'_> {
                 Err(())
             }
         }
+    }
+
+    /// The kind of a two-ended element's ports: one kind, or either with ground. Joining
+    /// ground to ground, or a translation to a rotation, is an error.
+    fn joined_kind(&mut self, e: &ElementDef, pa: &Port, pb: &Port) -> R<PortKind> {
+        let name = e.name.text.clone();
+        let kind = match (pa.kind, pb.kind) {
+            (PortKind::Ground, PortKind::Ground) => {
+                self.errors.push(ModelError::BadPort {
+                    span: e.connection_span.unwrap_or(e.name.span),
+                    message: format!("`{name}` joins ground to ground"),
+                    label: "both ends fixed".into(),
+                    help: None,
+                });
+                return Err(());
+            }
+            (PortKind::Ground, k) | (k, PortKind::Ground) => k,
+            (x, y) if x == y => x,
+            (x, y) => {
+                let (rot, trans) = if x == PortKind::Rotation {
+                    (pa, pb)
+                } else {
+                    (pb, pa)
+                };
+                self.errors.push(ModelError::MixedKinds {
+                    span: e.connection_span.unwrap_or(e.name.span),
+                    name: name.clone(),
+                    from: pa.text.clone(),
+                    to: pb.text.clone(),
+                    from_kind: x.word().into(),
+                    to_kind: y.word().into(),
+                    help: format!(
+                        "attach `{}` to a point of the rotating body at its lever arm, e.g. `{}@0.1 m`, so its rotation moves the point",
+                        trans.text, rot.text.split(['.', '@']).next().unwrap_or("J")
+                    ),
+                });
+                return Err(());
+            }
+        };
+        Ok(kind)
     }
 
     fn coords_of(lin: &Lin) -> Vec<CoordId> {
@@ -1328,38 +1394,8 @@ impl Builder<'_> {
                             continue;
                         }
                     }
-                    let kind = match (pa.kind, pb.kind) {
-                        (PortKind::Ground, PortKind::Ground) => {
-                            self.errors.push(ModelError::BadPort {
-                                span: e.connection_span.unwrap_or(e.name.span),
-                                message: format!("`{name}` joins ground to ground"),
-                                label: "both ends fixed".into(),
-                                help: None,
-                            });
-                            continue;
-                        }
-                        (PortKind::Ground, k) | (k, PortKind::Ground) => k,
-                        (x, y) if x == y => x,
-                        (x, y) => {
-                            let (rot, trans) = if x == PortKind::Rotation {
-                                (&pa, &pb)
-                            } else {
-                                (&pb, &pa)
-                            };
-                            self.errors.push(ModelError::MixedKinds {
-                                span: e.connection_span.unwrap_or(e.name.span),
-                                name: name.clone(),
-                                from: pa.text.clone(),
-                                to: pb.text.clone(),
-                                from_kind: x.word().into(),
-                                to_kind: y.word().into(),
-                                help: format!(
-                                    "attach `{}` to a point of the rotating body at its lever arm, e.g. `{}@0.1 m`, so its rotation moves the point",
-                                    trans.text, rot.text.split(['.', '@']).next().unwrap_or("J")
-                                ),
-                            });
-                            continue;
-                        }
+                    let Ok(kind) = self.joined_kind(e, &pa, &pb) else {
+                        continue;
                     };
                     let ck = if kind == PortKind::Rotation {
                         CoordKind::Rotation
@@ -1692,7 +1728,13 @@ impl Builder<'_> {
                         derivation: None,
                     });
                 }
-                ElementKind::Pendulum => {}
+                ElementKind::Pendulum
+                | ElementKind::Pin
+                | ElementKind::Cable
+                | ElementKind::Gear => {}
+                ElementKind::BeamSpring => {
+                    let _ = self.beam_spring(e);
+                }
                 _ => {
                     if let Some(c) = &e.connection {
                         if !matches!(e.kind, ElementKind::Mass) {
@@ -1894,9 +1936,11 @@ impl Builder<'_> {
                 coordinate: left,
                 terms: lin.terms,
                 span: c.span,
+                by: "constrain".into(),
             });
         }
         self.constraint_cycles();
+        self.ties();
     }
 
     fn constraint_cycles(&mut self) {

@@ -33,6 +33,19 @@ pub fn render(model: &Model, title: Option<&str>) -> String {
                     .collect()
             }
         };
+        if e.kind == "beam_spring" {
+            // The beam is drawn as its own node, held by its supports, carrying its points.
+            let _ = writeln!(s, "  {} [shape=note];", quote(&e.label));
+            let _ = writeln!(
+                s,
+                "  \"ground\" -- {} [label=\"supports\"];",
+                quote(&e.label)
+            );
+            for b in name(&e.to) {
+                let _ = writeln!(s, "  {} -- {};", quote(&e.label), quote(&b));
+            }
+            continue;
+        }
         let from = name(&e.from);
         let to = name(&e.to);
         let label = if e.label.is_empty() {
@@ -42,7 +55,7 @@ pub fn render(model: &Model, title: Option<&str>) -> String {
         };
         let style = match e.kind.as_str() {
             "damper" => " style=dashed",
-            "constraint" => " style=dotted",
+            "constraint" | "pin" | "cable" | "gear" => " style=dotted",
             "force" | "moment" => " style=bold",
             _ => "",
         };

@@ -56,7 +56,21 @@ pub fn render(out: &Outcome) -> String {
             coords.join(", ")
         );
         if let Some(t) = &a.transformation {
-            let _ = writeln!(s, "eliminated by constrain: {}", t.eliminated.join(", "));
+            let by_constrain: Vec<&str> = t
+                .eliminated
+                .iter()
+                .zip(&t.by)
+                .filter(|(_, b)| b.as_str() == "constrain")
+                .map(|(n, _)| n.as_str())
+                .collect();
+            if !by_constrain.is_empty() {
+                let _ = writeln!(s, "eliminated by constrain: {}", by_constrain.join(", "));
+            }
+            for (b, r) in t.by.iter().zip(&t.relations) {
+                if b != "constrain" {
+                    let _ = writeln!(s, "eliminated by {b}: {r}");
+                }
+            }
         }
         if let Some(m) = &out.model {
             if !m.from_weight.is_empty() {
@@ -634,6 +648,12 @@ fn harmonic(s: &mut String, r: &HarmonicResult) {
     }
     s.push_str(&t.render("  "));
     let _ = writeln!(s, "  x(t) = amplitude sin(w t - lag); in phase and quadrature are the sin(w t) and cos(w t) parts");
+    if let Some(name) = &r.reversed_input {
+        let _ = writeln!(
+            s,
+            "  `{name}` drives the coordinate in its negative direction: the lag is measured from that generalized force, -{name}(t)"
+        );
+    }
     for f in &r.friction {
         let _ = writeln!(
             s,

@@ -18,8 +18,21 @@ pub const MAX_EXPR_DEPTH: usize = 200;
 
 /// Element kinds of the core language. A kind is a keyword only at a statement's start.
 pub const ELEMENT_KINDS: &[&str] = &[
-    "mass", "disk", "bar", "pendulum", "node", "spring", "damper", "friction", "force", "moment",
+    "mass",
+    "disk",
+    "bar",
+    "pendulum",
+    "node",
+    "spring",
+    "damper",
+    "friction",
+    "force",
+    "moment",
     "support",
+    "pin",
+    "cable",
+    "gear",
+    "beam_spring",
 ];
 
 /// Words kept for the continuous members of a later version.

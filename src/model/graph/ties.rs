@@ -1,0 +1,264 @@
+//! Rigid ties between two ports: `pin` (two points of bodies move together), `cable` (an
+//! inextensible cable, assumed taut) and `gear` (a mesh: the pitch points move together,
+//! so theta_Q = -theta_P / n). Each is one linear relation among the coordinates, which
+//! eliminates one coordinate through the constraint transformation q_full = T q, exactly
+//! like `constrain`: no inertia is lost, and the driven side's inertia and stiffness reach
+//! the kept coordinates multiplied by the square of the ratio (reflection through a gear
+//! train, Rao ch. 1).
+
+use super::*;
+
+impl Builder<'_> {
+    /// After the `constrain` statements: each tie's relation is written in the coordinates
+    /// still free, and eliminates one of them (the second port's, where it can).
+    pub(super) fn ties(&mut self) {
+        let program = self.program;
+        for e in &program.elements {
+            if !matches!(
+                e.kind,
+                ElementKind::Pin | ElementKind::Cable | ElementKind::Gear
+            ) {
+                continue;
+            }
+            let _ = self.tie(e);
+        }
+    }
+
+    fn tie(&mut self, e: &ElementDef) -> R<()> {
+        let name = e.name.text.clone();
+        let kind = e.kind.word();
+        let Some(ConnectionRef::Between(a, b)) = &e.connection else {
+            self.errors.push(ModelError::Missing {
+                span: e.name.span,
+                message: format!("{kind} `{name}` needs the two ports it ties"),
+                label: "no `between P and Q`".into(),
+                help: Some(match e.kind {
+                    ElementKind::Gear => {
+                        format!("e.g. `gear {name} between G1 and G2 {{ ratio = 3 }}`")
+                    }
+                    ElementKind::Cable => format!("e.g. `cable {name} between block and drum.rim`"),
+                    _ => format!("e.g. `pin {name} between AB@2 m and CD@0 m`"),
+                }),
+            });
+            return Err(());
+        };
+        if let Some(v) = &e.value {
+            self.errors.push(ModelError::BadPort {
+                span: v.span,
+                message: format!("a {kind} takes no value"),
+                label: "not allowed here".into(),
+                help: Some(match e.kind {
+                    ElementKind::Gear => {
+                        "give the ratio as a key: `{ ratio = 3 }` or `{ teeth = [20, 60] }`".into()
+                    }
+                    _ => format!("a {kind} is rigid; an elastic one is a `spring`"),
+                }),
+            });
+            return Err(());
+        }
+        let pa = self.port(a)?;
+        let pb = self.port(b)?;
+        for p in [&pa, &pb] {
+            if p.lin.support.is_some() {
+                self.errors.push(ModelError::NotAvailable {
+                    span: p.span,
+                    message: format!("a {kind} to a moving support is not available"),
+                    label: "a support".into(),
+                    help: Some(format!(
+                        "drive the body through a stiff spring from `{}`, or make the body's motion the support itself",
+                        p.text
+                    )),
+                });
+                return Err(());
+            }
+        }
+        let port_kind = self.joined_kind(e, &pa, &pb)?;
+        // relation: u(Q) - s u(P) = 0
+        let (s, note) = match e.kind {
+            ElementKind::Gear => {
+                if port_kind != PortKind::Rotation {
+                    let p = if pa.kind != PortKind::Rotation {
+                        &pa
+                    } else {
+                        &pb
+                    };
+                    self.errors.push(ModelError::BadPort {
+                        span: p.span,
+                        message: "a gear meshes two rotations".into(),
+                        label: format!("this is a {}", p.kind.word()),
+                        help: Some("name the two gears (disks); a rack on a pinion is `pin rack between P.rim and block`".into()),
+                    });
+                    return Err(());
+                }
+                let n = self.gear_ratio(e, a, b)?;
+                let same = e.word("sense").is_some_and(|w| w.text == "same");
+                let s = if same { 1.0 / n } else { -1.0 / n };
+                (
+                    s,
+                    format!(
+                        "ratio {}, {} sense",
+                        crate::units::format_quantity(Quantity::new(n, Dim::NONE)),
+                        if same { "same" } else { "opposite" }
+                    ),
+                )
+            }
+            _ => (1.0, String::new()),
+        };
+        let relation = pb.lin.add_scaled(&pa.lin, -s);
+        let resolved = self.resolve_constraints(&relation);
+        let q_side = self.resolve_constraints(&pb.lin);
+        let scale = relation
+            .terms
+            .iter()
+            .map(|(_, k)| k.abs())
+            .fold(0.0, f64::max);
+        let live: Vec<(CoordId, f64)> = resolved
+            .terms
+            .iter()
+            .copied()
+            .filter(|(_, k)| k.abs() > 1e-12 * scale)
+            .collect();
+        let pick = |among: &dyn Fn(CoordId) -> bool| {
+            live.iter()
+                .filter(|(c, _)| among(*c))
+                .max_by(|x, y| x.1.abs().total_cmp(&y.1.abs()))
+                .copied()
+        };
+        let in_q = |c: CoordId| q_side.terms.iter().any(|(d, _)| *d == c);
+        let Some((left, coef)) = pick(&in_q).or_else(|| pick(&|_| true)) else {
+            self.warnings.push(ModelWarning::RedundantTie {
+                span: e.name.span,
+                name: name.clone(),
+                relation: if s == 1.0 {
+                    format!("{} = {}", pb.text, pa.text)
+                } else {
+                    format!(
+                        "{} = {} * {}",
+                        pb.text,
+                        crate::units::format_quantity(Quantity::new(s, Dim::NONE)),
+                        pa.text
+                    )
+                },
+            });
+            return Ok(());
+        };
+        let terms: Vec<(CoordId, f64)> = live
+            .iter()
+            .filter(|(c, _)| *c != left)
+            .map(|&(c, k)| (c, -k / coef))
+            .collect();
+        self.model.edges.push(Edge {
+            element: name.clone(),
+            kind: kind.into(),
+            from: Self::coords_of(&pa.lin),
+            to: Self::coords_of(&pb.lin),
+            label: format!("{kind} {name}"),
+            value: None,
+        });
+        self.model.constraints.push(Constraint {
+            coordinate: left,
+            terms,
+            span: e.name.span,
+            by: if note.is_empty() {
+                format!("{kind} {name}")
+            } else {
+                format!("{kind} {name}, {note}")
+            },
+        });
+        Ok(())
+    }
+
+    /// n = speed of P / speed of Q: `ratio`, or `teeth = [N_P, N_Q]` (n = N_Q / N_P), or
+    /// the two disks' radii (n = r_Q / r_P).
+    fn gear_ratio(&mut self, e: &ElementDef, a: &PortRef, b: &PortRef) -> R<f64> {
+        let given = e.param("ratio").is_some() as u8 + e.param("teeth").is_some() as u8;
+        if given > 1 {
+            let span = e.param("teeth").map_or(e.name.span, |v| v.span);
+            self.errors.push(ModelError::Missing {
+                span,
+                message: format!("`gear {}` takes `ratio` or `teeth`, not both", e.name.text),
+                label: "second way to give the ratio".into(),
+                help: Some("keep one".into()),
+            });
+            return Err(());
+        }
+        if let Some(v) = e.param("ratio") {
+            let n = self.bind(v, Dim::NONE, "a gear ratio")?;
+            return self.positive(n, v.span, "a gear ratio", Dim::NONE);
+        }
+        if let Some(v) = e.param("teeth") {
+            let counts: Vec<f64> = match &v.value {
+                Value::List(items)
+                    if items.len() == 2 && items.iter().all(|q| q.dim == Dim::NONE) =>
+                {
+                    items.iter().map(|q| q.value).collect()
+                }
+                _ => {
+                    self.errors.push(ModelError::Mismatch {
+                        span: v.span,
+                        context: "a gear's teeth".into(),
+                        expected: "two tooth counts `[N1, N2]`".into(),
+                        found: v.value.describe(),
+                        help: Some(
+                            "e.g. `teeth = [20, 60]` (the first port's gear, then the second's)"
+                                .into(),
+                        ),
+                    });
+                    return Err(());
+                }
+            };
+            for &c in &counts {
+                self.positive(c, v.span, "a tooth count", Dim::NONE)?;
+            }
+            return Ok(counts[1] / counts[0]);
+        }
+        let radius = |s: &Self, p: &PortRef| -> Option<f64> {
+            let base = p.base.as_ref()?;
+            match s.owners.get(&base.text) {
+                Some((Owner::Disk(_, r), _)) => *r,
+                Some((Owner::FreeDisk { radius, .. }, _)) => *radius,
+                Some((Owner::RollingDisk { radius, .. }, _)) => Some(*radius),
+                _ => None,
+            }
+        };
+        match (radius(self, a), radius(self, b)) {
+            (Some(ra), Some(rb)) => Ok(rb / ra),
+            _ => {
+                self.errors.push(ModelError::Missing {
+                    span: e.name.span,
+                    message: format!("`gear {}` needs its ratio", e.name.text),
+                    label: "no `ratio`".into(),
+                    help: Some("give `ratio = 3` (the first gear turns 3 times as fast as the second), `teeth = [20, 60]`, or a `radius` on both disks".into()),
+                });
+                Err(())
+            }
+        }
+    }
+
+    /// A displacement written in coordinates no constraint eliminates.
+    pub(super) fn resolve_constraints(&self, lin: &Lin) -> Lin {
+        let by_left: HashMap<CoordId, &Constraint> = self
+            .model
+            .constraints
+            .iter()
+            .map(|c| (c.coordinate, c))
+            .collect();
+        let mut out = lin.clone();
+        // Each step replaces one eliminated coordinate by its constraint's terms; chains are
+        // acyclic here (cycles were removed), so this ends. The guard only bounds a bug.
+        let mut guard = 64 * (self.model.constraints.len() + 1) * (lin.terms.len() + 1);
+        while let Some(&(c, k)) = out.terms.iter().find(|(c, _)| by_left.contains_key(c)) {
+            if guard == 0 {
+                break;
+            }
+            guard -= 1;
+            out.terms.retain(|(d, _)| *d != c);
+            let sub = Lin {
+                terms: by_left[&c].terms.clone(),
+                support: None,
+            };
+            out = out.add_scaled(&sub, k);
+        }
+        out
+    }
+}
