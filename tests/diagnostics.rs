@@ -1443,3 +1443,16 @@ fn beam_spring_outside_the_beam() {
     let out = run("mass a = 1 kg\nbeam_spring B { EI = 1 N*m^2, length = 1 m, ends = cantilever, points = [a], at = [1.5 m] }\nanalysis modes\n");
     assert_eq!(codes(&out), ["vib::model::outside_bar"]);
 }
+
+#[test]
+fn initial_on_a_coordinate_a_cable_eliminates_names_the_cable() {
+    let out = run(
+        "disk P = 0.1 kg*m^2 { radius = 0.1 m }\nmass block = 10 kg\n\
+        cable c between P@-0.1 m and block\nspring k = 1 kN/m between ground and P.rim\n\
+        initial block { displacement = 1 mm }\nanalysis transient { until = 1 s }\n",
+    );
+    assert_eq!(codes(&out), ["vib::model::initial_on_eliminated"]);
+    let r = rendered(&out);
+    assert!(r.contains("which `cable c` eliminates"), "{r}");
+    insta::assert_snapshot!("initial_on_tie_eliminated", r);
+}

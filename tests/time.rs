@@ -333,3 +333,25 @@ fn banded_newmark_handles_jumps_and_impulses_like_the_exact_route() {
         assert!((a - b).abs() < 1e-3 * scale, "sample {t} {m}: {a} vs {b}");
     }
 }
+
+/// Under the default linear hold, `exact` carries a harmonic load as oscillator states, so
+/// it is exact at any step: undamped, from rest, x(t) = (F0/k)/(1 - r^2) (sin w t -
+/// r sin w_n t) (Rao eq. 3.x, the total response), here with steps of a third of the
+/// forcing period.
+#[test]
+fn exact_method_is_exact_for_a_harmonic_load_at_a_coarse_step() {
+    let (m, k, f0, w): (f64, f64, f64, f64) = (2.0, 800.0, 10.0, 13.0);
+    let wn = (k / m).sqrt();
+    let r = w / wn;
+    let want = |t: f64| f0 / k / (1.0 - r * r) * ((w * t).sin() - r * (wn * t).sin());
+    let h = 2.0 * std::f64::consts::PI / w / 3.0;
+    let out = run(&format!(
+        "mass m = 2 kg\nspring k = 800 N/m between ground and m\n\
+         force F = harmonic(amplitude = 10 N, frequency = 13 rad/s) on m\n\
+         analysis transient {{ until = 3 s, step = {h} s, times = [1 s, 3 s] }}\n"
+    ));
+    for (i, t) in [(1, 1.0), (2, 3.0)] {
+        let x = get(&out, 0, "displacement", &[&i.to_string(), "m"]);
+        assert!((x - want(t)).abs() < 1e-12, "x({t}) = {x}, want {}", want(t));
+    }
+}

@@ -246,6 +246,99 @@ impl Inputs {
     }
 }
 
+/// Sinusoidal inputs sampled along a uniform grid without a sine per sample: from the
+/// last sample at t, the next at t + h is the rotation (p, q) -> (p cos wh + q sin wh,
+/// q cos wh - p sin wh) of p = sin(w t + phase), q = cos(w t + phase). Any other time
+/// (a breakpoint, a cut step) is evaluated exactly and becomes the new anchor; so is every
+/// 256th sample, which keeps the rotation's round-off from accumulating.
+struct SineCursor {
+    /// Per input: (amplitude, w, phase, p, q) for a sinusoid, None otherwise.
+    sines: Vec<Option<[f64; 5]>>,
+    last_t: f64,
+    h: f64,
+    rotation: Vec<(f64, f64)>,
+    /// Samples rotated since the last exact one, taken at `anchor_t`.
+    since_anchor: usize,
+    anchor_t: f64,
+}
+
+impl SineCursor {
+    fn new(inputs: &Inputs) -> SineCursor {
+        SineCursor {
+            sines: inputs
+                .signals
+                .iter()
+                .map(|(sig, deriv)| sinusoid(sig, *deriv).map(|(a, w, ph)| [a, w, ph, 0.0, 1.0]))
+                .collect(),
+            last_t: f64::NAN,
+            h: f64::NAN,
+            rotation: Vec::new(),
+            since_anchor: 0,
+            anchor_t: f64::NAN,
+        }
+    }
+
+    /// F(t) into `out` (`u` scratch for the signal values), like `Inputs::force_into`.
+    fn force_into(&mut self, inputs: &Inputs, t: f64, u: &mut [f64], out: &mut [f64]) {
+        let dt = t - self.last_t;
+        // Grid times carry round-off of order 1e-16 t, far above 1e-12 h late in a long run:
+        // a step within 1e-9 of the last length is the same step.
+        let regular = (dt - self.h).abs() <= 1e-9 * self.h.abs();
+        let next = regular && self.since_anchor < 256;
+        if !next {
+            // An anchor: the step length from the whole run since the last anchor when the
+            // steps were regular (its round-off shrinks with the baseline), else this step's.
+            self.h = if regular && self.since_anchor > 0 {
+                (t - self.anchor_t) / (self.since_anchor + 1) as f64
+            } else {
+                dt
+            };
+            let h = self.h;
+            self.rotation = self
+                .sines
+                .iter()
+                .map(|s| s.map_or((1.0, 0.0), |s| (s[1] * h).sin_cos()).swap_pair())
+                .collect();
+            self.anchor_t = t;
+        }
+        for (j, (o, (sig, deriv))) in u.iter_mut().zip(&inputs.signals).enumerate() {
+            *o = match &mut self.sines[j] {
+                Some(s) if next => {
+                    let (cs, sn) = self.rotation[j];
+                    let (p, q) = (s[3], s[4]);
+                    (s[3], s[4]) = (p * cs + q * sn, q * cs - p * sn);
+                    s[0] * s[3]
+                }
+                Some(s) => {
+                    (s[3], s[4]) = (s[1] * t + s[2]).sin_cos();
+                    s[0] * s[3]
+                }
+                None if *deriv => sig.derivative_at(t),
+                None => sig.at(t),
+            };
+        }
+        self.since_anchor = if next { self.since_anchor + 1 } else { 0 };
+        self.last_t = t;
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for (col, uj) in inputs.d_cols.iter().zip(u.iter()) {
+            for (i, dij) in col {
+                out[*i] += dij * uj;
+            }
+        }
+    }
+}
+
+/// (sin, cos) -> (cos, sin).
+trait SwapPair {
+    fn swap_pair(self) -> Self;
+}
+
+impl SwapPair for (f64, f64) {
+    fn swap_pair(self) -> Self {
+        (self.1, self.0)
+    }
+}
+
 pub fn run(
     ctx: &Context,
     def: &AnalysisDef,
@@ -827,27 +920,6 @@ struct Probe {
     ground_sign: f64,
 }
 
-impl Probe {
-    /// (F, dF/dt) in one pass over the deflection's coefficients: the per-step form.
-    #[inline]
-    fn eval(&self, t: f64, x: &[f64], v: &[f64], a: &[f64]) -> (f64, f64) {
-        let (mut dx, mut dv, mut da) = (0.0, 0.0, 0.0);
-        for &(i, p) in &self.d {
-            dx += p * x[i];
-            dv += p * v[i];
-            da += p * a[i];
-        }
-        if let Some((sig, s)) = &self.support {
-            dx += s * sig.at(t);
-            let y1 = sig.derivative_at(t);
-            dv += s * y1;
-            let h = 1e-6 * t.abs().max(1e-3);
-            da += s * (sig.derivative_at(t + h) - sig.derivative_at(t - h)) / (2.0 * h);
-        }
-        (self.k * dx + self.c * dv, self.k * dv + self.c * da)
-    }
-}
-
 /// Walks the inputs' sorted breakpoints along the (increasing) step ends: only there can a
 /// load jump, so elsewhere a step's end value is the next step's start value.
 struct Breaks {
@@ -890,11 +962,55 @@ struct Recorder {
     prev_x: Vec<f64>,
     prev_v: Vec<f64>,
     probes: Vec<Probe>,
+    /// The probes laid out flat for the per-step loop, built at the first record.
+    flat: Option<FlatProbes>,
     force_peak: Vec<(f64, f64)>,
     transmitted_peak: (f64, f64),
-    prev_forces: Option<(f64, Vec<(f64, f64)>)>,
-    scratch: Vec<(f64, f64)>,
+    /// Last step's (F, dF/dt) per probe, valid once `prev_t` is set.
+    prev_forces: Vec<(f64, f64)>,
     prev_transmitted: (f64, f64),
+}
+
+/// The probes' deflections as one compressed row set (coefficients of probe j at
+/// `start[j]..start[j + 1]`) beside their k, c and ground signs: the per-step loop reads
+/// contiguous arrays only.
+struct FlatProbes {
+    start: Vec<usize>,
+    idx: Vec<usize>,
+    val: Vec<f64>,
+    k: Vec<f64>,
+    c: Vec<f64>,
+    ground: Vec<f64>,
+    /// Probes whose deflection includes a support's motion (evaluated apart).
+    with_support: Vec<usize>,
+}
+
+impl FlatProbes {
+    fn of(probes: &[Probe]) -> FlatProbes {
+        let mut f = FlatProbes {
+            start: vec![0],
+            idx: Vec::new(),
+            val: Vec::new(),
+            k: Vec::new(),
+            c: Vec::new(),
+            ground: Vec::new(),
+            with_support: Vec::new(),
+        };
+        for (j, p) in probes.iter().enumerate() {
+            for &(i, v) in &p.d {
+                f.idx.push(i);
+                f.val.push(v);
+            }
+            f.start.push(f.idx.len());
+            f.k.push(p.k);
+            f.c.push(p.c);
+            f.ground.push(p.ground_sign);
+            if p.support.is_some() {
+                f.with_support.push(j);
+            }
+        }
+        f
+    }
 }
 
 impl Recorder {
@@ -919,10 +1035,10 @@ impl Recorder {
             prev_x: Vec::new(),
             prev_v: Vec::new(),
             probes: Vec::new(),
+            flat: None,
             force_peak: Vec::new(),
             transmitted_peak: (0.0, 0.0),
-            prev_forces: None,
-            scratch: Vec::new(),
+            prev_forces: Vec::new(),
             prev_transmitted: (0.0, 0.0),
         }
     }
@@ -944,26 +1060,46 @@ impl Recorder {
                 }
             }
         }
+        let first = self.prev_t.is_none();
         // Buffers reused step to step: no allocation on the hot path.
-        self.prev_t = Some(t);
+        let t_prev = self.prev_t.replace(t);
         self.prev_x.clear();
         self.prev_x.extend_from_slice(x);
         self.prev_v.clear();
         self.prev_v.extend_from_slice(v);
-        if !self.probes.is_empty() {
+        if !self.probes.is_empty() && self.flat.is_none() {
+            self.flat = Some(FlatProbes::of(&self.probes));
+            self.prev_forces = vec![(0.0, 0.0); self.probes.len()];
+        }
+        if let Some(fp) = &self.flat {
             let a = acc;
             let mut transmitted = (0.0, 0.0);
-            let mut now = std::mem::take(&mut self.scratch);
-            now.clear();
-            for (j, p) in self.probes.iter().enumerate() {
-                let (f, df) = p.eval(t, x, v, a);
-                now.push((f, df));
+            let mut s = 0; // index into the support probes
+            for j in 0..fp.k.len() {
+                let (mut dx, mut dv, mut da) = (0.0, 0.0, 0.0);
+                for q in fp.start[j]..fp.start[j + 1] {
+                    let (i, p) = (fp.idx[q], fp.val[q]);
+                    dx += p * x[i];
+                    dv += p * v[i];
+                    da += p * a[i];
+                }
+                if fp.with_support.get(s) == Some(&j) {
+                    s += 1;
+                    if let Some((sig, sc)) = &self.probes[j].support {
+                        dx += sc * sig.at(t);
+                        dv += sc * sig.derivative_at(t);
+                        let h = 1e-6 * t.abs().max(1e-3);
+                        da +=
+                            sc * (sig.derivative_at(t + h) - sig.derivative_at(t - h)) / (2.0 * h);
+                    }
+                }
+                let (k, c) = (fp.k[j], fp.c[j]);
+                let (f, df) = (k * dx + c * dv, k * dv + c * da);
                 let mut best = f.abs();
                 let mut best_t = t;
-                if let Some((t0, prev)) =
-                    self.prev_forces.as_ref().filter(|(_, p)| p[j].1 * df < 0.0)
-                {
-                    if let Some((tp, val)) = hermite_peak(*t0, prev[j].0, prev[j].1, t, f, df) {
+                let (f0, df0) = self.prev_forces[j];
+                if let Some(t0) = t_prev.filter(|_| df0 * df < 0.0) {
+                    if let Some((tp, val)) = hermite_peak(t0, f0, df0, t, f, df) {
                         if val > best {
                             best = val;
                             best_t = tp;
@@ -973,19 +1109,15 @@ impl Recorder {
                 if best > self.force_peak[j].0 {
                     self.force_peak[j] = (best, best_t);
                 }
-                transmitted.0 += p.ground_sign * f;
-                transmitted.1 += p.ground_sign * df;
+                self.prev_forces[j] = (f, df);
+                transmitted.0 += fp.ground[j] * f;
+                transmitted.1 += fp.ground[j] * df;
             }
             let mut best = (transmitted.0.abs(), t);
-            if let Some((t0, _)) = &self.prev_forces {
-                if let Some((tp, val)) = hermite_peak(
-                    *t0,
-                    self.prev_transmitted.0,
-                    self.prev_transmitted.1,
-                    t,
-                    transmitted.0,
-                    transmitted.1,
-                ) {
+            if let Some(t0) = t_prev.filter(|_| !first) {
+                let (f0, df0) = self.prev_transmitted;
+                if let Some((tp, val)) = hermite_peak(t0, f0, df0, t, transmitted.0, transmitted.1)
+                {
                     if val > best.0 {
                         best = (val, tp);
                     }
@@ -995,13 +1127,6 @@ impl Recorder {
                 self.transmitted_peak = best;
             }
             self.prev_transmitted = transmitted;
-            // Swap the buffers: last step's forces become the scratch for the next.
-            let old = match self.prev_forces.take() {
-                Some((_, v)) => v,
-                None => Vec::new(),
-            };
-            self.prev_forces = Some((t, now));
-            self.scratch = old;
         }
         for (i, xi) in x.iter().enumerate() {
             if xi.abs() > self.peak[i] || !xi.is_finite() {
@@ -1303,7 +1428,68 @@ fn exact(
         ss.first_order.clone(),
     );
     let bu = &ss.b * &inputs.d;
-    let mut z = vec![0.0; s];
+    // A sinusoidal input (a harmonic, an unbalance at its own speed, a harmonic support's
+    // velocity) becomes two oscillator states, p = sin(w t + phase) and q = cos(w t + phase)
+    // with p' = w q, q' = -w p, appended to the state: the exponential then carries it
+    // exactly over any step, and no sine is evaluated per step. Only under the default
+    // linear hold: `hold = constant` and `midpoint` keep the textbook's sampled input.
+    let oscillators: Vec<(usize, f64, f64, f64)> = if hold == Hold::Linear {
+        inputs
+            .signals
+            .iter()
+            .enumerate()
+            .filter_map(|(j, (sig, deriv))| sinusoid(sig, *deriv).map(|(a, w, ph)| (j, a, w, ph)))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    // The inputs still sampled at the step ends.
+    let held: Vec<usize> = (0..nu)
+        .filter(|j| !oscillators.iter().any(|o| o.0 == *j))
+        .collect();
+    let (no, nh) = (oscillators.len(), held.len());
+    let sa = s + 2 * no;
+    let a_aug = Mat::<f64>::from_fn(sa, sa, |i, j| {
+        if i < s && j < s {
+            ss.a[(i, j)]
+        } else if i < s {
+            // the p column of oscillator (j - s) / 2 drives like its input
+            let o = (j - s) / 2;
+            if (j - s) % 2 == 0 {
+                bu[(i, oscillators[o].0)] * oscillators[o].1
+            } else {
+                0.0
+            }
+        } else if j >= s && (i - s) / 2 == (j - s) / 2 {
+            let w = oscillators[(i - s) / 2].2;
+            match ((i - s) % 2, (j - s) % 2) {
+                (0, 1) => w,
+                (1, 0) => -w,
+                _ => 0.0,
+            }
+        } else {
+            0.0
+        }
+    });
+    let b_held = Mat::<f64>::from_fn(sa, nh, |i, j| if i < s { bu[(i, held[j])] } else { 0.0 });
+    let set_oscillators = |z: &mut [f64], t: f64| {
+        for (o, &(_, _, w, ph)) in oscillators.iter().enumerate() {
+            let (sn, cs) = (w * t + ph).sin_cos();
+            z[s + 2 * o] = sn;
+            z[s + 2 * o + 1] = cs;
+        }
+    };
+    let held_into = |t: f64, out: &mut [f64]| {
+        for (o, &j) in out.iter_mut().zip(&held) {
+            let (sig, deriv) = &inputs.signals[j];
+            *o = if *deriv {
+                sig.derivative_at(t)
+            } else {
+                sig.at(t)
+            };
+        }
+    };
+    let mut z = vec![0.0; sa];
     for (p, &i) in ia.iter().enumerate() {
         z[p] = x0[i];
         z[na + p] = v0[i];
@@ -1311,6 +1497,7 @@ fn exact(
     for (p, &i) in ib.iter().enumerate() {
         z[2 * na + p] = x0[i];
     }
+    set_oscillators(&mut z, grid[0]);
     // M_aa^-1 for impulses.
     let maa = Mat::<f64>::from_fn(na, na, |i, j| m[(ia[i], ia[j])]);
     let minv = minv_of(&maa)?;
@@ -1325,119 +1512,226 @@ fn exact(
         }
     };
     let a_rows: Vec<f64> = (0..na)
-        .flat_map(|p| (0..s).map(move |j| (p, j)))
-        .map(|(p, j)| ss.a[(na + p, j)])
+        .flat_map(|p| (0..sa).map(move |j| (p, j)))
+        .map(|(p, j)| a_aug[(na + p, j)])
         .collect();
     let b_rows: Vec<f64> = (0..na)
-        .flat_map(|p| (0..nu).map(move |j| (p, j)))
-        .map(|(p, j)| bu[(na + p, j)])
+        .flat_map(|p| (0..nh).map(move |j| (p, j)))
+        .map(|(p, j)| b_held[(na + p, j)])
         .collect();
     let accel_of = |z: &[f64], u: &[f64], out: &mut [f64]| {
-        // z' = A z + Bu u; the acceleration is the v_a part.
+        // z' = A z + B u; the acceleration is the v_a part.
         for (p, &i) in ia.iter().enumerate() {
-            let zr = &a_rows[p * s..(p + 1) * s];
-            let ur = &b_rows[p * nu..(p + 1) * nu];
+            let zr = &a_rows[p * sa..(p + 1) * sa];
+            let ur = &b_rows[p * nh..(p + 1) * nh];
             out[i] = zr.iter().zip(z).map(|(a, b)| a * b).sum::<f64>()
                 + ur.iter().zip(u).map(|(a, b)| a * b).sum::<f64>();
         }
     };
     // Discretizations by step length (a few distinct ones: the uniform step and the cuts),
-    // flattened row-major: Phi (s x s), and the input gains at the step's start and end.
+    // flattened row-major: Phi (sa x sa), and the held inputs' gains at the step's start
+    // and end.
     let mut cache: Vec<Discrete> = Vec::new();
-    let discretize = |cache: &mut Vec<Discrete>, h: f64| -> usize {
+    let discretize = |cache: &mut Vec<Discrete>, last: usize, h: f64| -> usize {
+        // Most steps have the last step's length: test that one first.
+        if cache
+            .get(last)
+            .is_some_and(|d| (d.h - h).abs() <= 1e-12 * h)
+        {
+            return last;
+        }
         if let Some(i) = cache.iter().position(|d| (d.h - h).abs() <= 1e-12 * h) {
             return i;
         }
-        let size = s + 2 * nu;
+        let size = sa + 2 * nh;
         let mut big = Mat::<f64>::zeros(size, size);
-        for i in 0..s {
-            for j in 0..s {
-                big[(i, j)] = ss.a[(i, j)] * h;
+        for i in 0..sa {
+            for j in 0..sa {
+                big[(i, j)] = a_aug[(i, j)] * h;
             }
-            for j in 0..nu {
-                big[(i, s + j)] = bu[(i, j)] * h;
+            for j in 0..nh {
+                big[(i, sa + j)] = b_held[(i, j)] * h;
             }
         }
-        for j in 0..nu {
-            big[(s + j, s + nu + j)] = 1.0;
+        for j in 0..nh {
+            big[(sa + j, sa + nh + j)] = 1.0;
         }
         let e = expm(&big);
-        let phi: Vec<f64> = (0..s)
-            .flat_map(|i| (0..s).map(move |j| (i, j)))
-            .map(|(i, j)| e[(i, j)])
-            .collect();
         // Linear hold: z1 = Phi z0 + (G1 - G2) u0 + G2 u1; a held input: Phi z0 + G1 u0.
-        let (ga, gb): (Vec<f64>, Vec<f64>) = (0..s)
-            .flat_map(|i| (0..nu).map(move |j| (i, j)))
-            .map(|(i, j)| {
-                let (g1, g2) = (e[(i, s + j)], e[(i, s + nu + j)]);
-                match hold {
-                    Hold::Linear => (g1 - g2, g2),
-                    _ => (g1, 0.0),
+        let gains = |i: usize, j: usize| {
+            let (g1, g2) = (e[(i, sa + j)], e[(i, sa + nh + j)]);
+            match hold {
+                Hold::Linear => (g1 - g2, g2),
+                _ => (g1, 0.0),
+            }
+        };
+        // Rows sa.. give the step end's acceleration in the same pass: a1 = A_v z1 + B_v u1
+        // = (A_v Phi) z0 + (A_v Ga) u0 + (A_v Gb + B_v) u1, A_v and B_v the velocity rows.
+        let rows = sa + na;
+        let mut phi = vec![0.0; rows * sa];
+        let mut ga = vec![0.0; rows * nh];
+        let mut gb = vec![0.0; rows * nh];
+        for i in 0..sa {
+            for j in 0..sa {
+                phi[i * sa + j] = e[(i, j)];
+            }
+            for j in 0..nh {
+                (ga[i * nh + j], gb[i * nh + j]) = gains(i, j);
+            }
+        }
+        for p in 0..na {
+            let av = &a_rows[p * sa..(p + 1) * sa];
+            let r = sa + p;
+            for j in 0..sa {
+                phi[r * sa + j] = (0..sa).map(|l| av[l] * phi[l * sa + j]).sum();
+            }
+            for j in 0..nh {
+                ga[r * nh + j] = (0..sa).map(|l| av[l] * ga[l * nh + j]).sum();
+                gb[r * nh + j] =
+                    (0..sa).map(|l| av[l] * gb[l * nh + j]).sum::<f64>() + b_rows[p * nh + j];
+            }
+        }
+        // Stored column-major (transposed): the step is then a sum of columns scaled by the
+        // state, whose rows accumulate independently (vectorizable), instead of one serial
+        // dot product per row.
+        let transpose = |m: &[f64], cols: usize| -> Vec<f64> {
+            let mut t = vec![0.0; m.len()];
+            for i in 0..rows {
+                for j in 0..cols {
+                    t[j * rows + i] = m[i * cols + j];
                 }
-            })
-            .unzip();
-        cache.push(Discrete { h, phi, ga, gb });
+            }
+            t
+        };
+        cache.push(Discrete {
+            h,
+            phi: transpose(&phi, sa),
+            ga: transpose(&ga, nh),
+            gb: transpose(&gb, nh),
+        });
         cache.len() - 1
     };
     let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
-    let kick = |z: &mut Vec<f64>, t: f64| {
-        if let Some(f) = impulse_now(inputs, t, eps) {
-            let fa: Vec<f64> = ia.iter().map(|&i| f[i]).collect();
-            for p in 0..na {
-                z[na + p] += (0..na).map(|q| minv[(p, q)] * fa[q]).sum::<f64>();
+    let kick = |z: &mut Vec<f64>, t: f64| -> bool {
+        match impulse_now(inputs, t, eps) {
+            Some(f) => {
+                let fa: Vec<f64> = ia.iter().map(|&i| f[i]).collect();
+                for p in 0..na {
+                    z[na + p] += (0..na).map(|q| minv[(p, q)] * fa[q]).sum::<f64>();
+                }
+                true
             }
+            None => false,
         }
     };
     let (mut x, mut v, mut acc) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let (mut ua, mut ub) = (vec![0.0; nu], vec![0.0; nu]);
+    let (mut ua, mut ub) = (vec![0.0; nh], vec![0.0; nh]);
     kick(&mut z, grid[0]);
-    inputs.u_into(grid[0], &mut ua);
+    held_into(grid[0], &mut ua);
     unpack(&z, &mut x, &mut v);
     accel_of(&z, &ua, &mut acc);
     rec.record(grid[0], &x, &v, &acc);
-    let mut znew = vec![0.0; s];
+    let mut znew = vec![0.0; sa + na];
     let has_impulses = !inputs.impulses.is_empty();
+    // Without first-order states the state is [x; v] in coordinate order: record reads it
+    // in place.
+    let in_place = ib.is_empty() && ia.iter().enumerate().all(|(p, &i)| p == i);
     // Between breakpoints the inputs are continuous, so a step's start value is the last
     // step's end value: one evaluation per step instead of two.
     let mut breaks = Breaks::new(inputs);
     let mut carried = false;
-    for w in grid.windows(2) {
+    let mut idx = 0;
+    // The state buffers carry the acceleration rows too, so the two swap every step.
+    z.resize(sa + na, 0.0);
+    for (step, w) in grid.windows(2).enumerate() {
         let (t0, t1) = (w[0], w[1]);
         let h = t1 - t0;
-        let idx = discretize(&mut cache, h);
+        idx = discretize(&mut cache, idx, h);
         let Discrete { phi, ga, gb, .. } = &cache[idx];
-        match hold {
-            Hold::Midpoint => inputs.u_into(0.5 * (t0 + t1), &mut ua),
-            _ if carried => std::mem::swap(&mut ua, &mut ub),
-            _ => inputs.u_into(t0 + 1e-9 * h, &mut ua),
+        if nh > 0 {
+            match hold {
+                Hold::Midpoint => held_into(0.5 * (t0 + t1), &mut ua),
+                _ if carried => std::mem::swap(&mut ua, &mut ub),
+                _ => held_into(t0 + 1e-9 * h, &mut ua),
+            }
         }
         let at_break = breaks.is_break(t1, 1e-9 * h);
         // At a breakpoint the step ends on the left limit; elsewhere the value is exact.
-        inputs.u_into(if at_break { t1 - 1e-9 * h } else { t1 }, &mut ub);
+        if nh > 0 {
+            held_into(if at_break { t1 - 1e-9 * h } else { t1 }, &mut ub);
+        }
         carried = !at_break && !has_impulses;
-        for i in 0..s {
-            let row = &phi[i * s..(i + 1) * s];
-            let mut acc_i: f64 = row.iter().zip(&z).map(|(a, b)| a * b).sum();
-            let (ra, rb) = (&ga[i * nu..(i + 1) * nu], &gb[i * nu..(i + 1) * nu]);
-            for j in 0..nu {
-                acc_i += ra[j] * ua[j] + rb[j] * ub[j];
+        // One pass: the new state, then the acceleration at the step end (rows sa..).
+        let rows = znew.len();
+        for (o, p) in znew.iter_mut().zip(&phi[..rows]) {
+            *o = p * z[0];
+        }
+        for (j, zj) in z[..sa].iter().enumerate().skip(1) {
+            let col = &phi[j * rows..(j + 1) * rows];
+            for (o, p) in znew.iter_mut().zip(col) {
+                *o += p * zj;
             }
-            znew[i] = acc_i;
+        }
+        for j in 0..nh {
+            let (ca, cb) = (&ga[j * rows..(j + 1) * rows], &gb[j * rows..(j + 1) * rows]);
+            let (a, b) = (ua[j], ub[j]);
+            for ((o, p), q) in znew.iter_mut().zip(ca).zip(cb) {
+                *o += p * a + q * b;
+            }
         }
         std::mem::swap(&mut z, &mut znew);
-        if has_impulses {
-            kick(&mut z, t1);
+        for (p, &i) in ia.iter().enumerate() {
+            acc[i] = z[sa + p];
         }
-        unpack(&z, &mut x, &mut v);
-        accel_of(&z, &ub, &mut acc);
-        rec.record(t1, &x, &v, &acc);
+        // The oscillators are exact rotations up to round-off; re-anchoring them now and
+        // then keeps that round-off from accumulating over millions of steps.
+        if no > 0 && step % 256 == 255 {
+            set_oscillators(&mut z, t1);
+        }
+        if has_impulses && kick(&mut z, t1) {
+            // A velocity jump changes the damping force, so the acceleration too.
+            accel_of(&z, &ub, &mut acc);
+        }
+        if in_place {
+            rec.record(t1, &z[..n], &z[n..2 * n], &acc);
+        } else {
+            unpack(&z, &mut x, &mut v);
+            rec.record(t1, &x, &v, &acc);
+        }
     }
     Ok(())
 }
 
-/// One step length's exact discretization, flattened row-major: Phi (s x s) and the input
-/// gains applied to the step's start and end values.
+/// A sinusoidal input as (amplitude, w, phase): amplitude sin(w t + phase). A derivative
+/// input (a support's velocity) is A w sin(w t + phase + pi/2).
+fn sinusoid(sig: &Signal, deriv: bool) -> Option<(f64, f64, f64)> {
+    fn base(sig: &Signal) -> Option<(f64, f64, f64)> {
+        match sig {
+            Signal::Harmonic {
+                amplitude,
+                omega,
+                phase,
+            } => Some((*amplitude, *omega, *phase)),
+            Signal::Unbalance {
+                moment,
+                omega,
+                phase,
+            } => Some((moment * omega * omega, *omega, *phase)),
+            Signal::Scaled { factor, signal } => base(signal).map(|(a, w, p)| (factor * a, w, p)),
+            _ => None,
+        }
+    }
+    let (a, w, p) = base(sig)?;
+    Some(if deriv {
+        (a * w, w, p + PI / 2.0)
+    } else {
+        (a, w, p)
+    })
+}
+
+/// One step length's exact discretization, flattened column-major: Phi (with the
+/// acceleration rows below the state's) and the input gains applied to the step's start and
+/// end values.
 struct Discrete {
     h: f64,
     phi: Vec<f64>,
@@ -1542,6 +1836,7 @@ fn newmark(
     let mut fa = vec![0.0; n];
     let mut f1 = vec![0.0; n];
     let mut breaks = Breaks::new(inputs);
+    let mut sines = SineCursor::new(inputs);
     // f1 of the last step is the load at this step's start unless a breakpoint is there.
     let mut carried = false;
     for w in grid.windows(2) {
@@ -1589,7 +1884,12 @@ fn newmark(
         };
         let at_break = breaks.is_break(t1, 1e-9 * h);
         // At a breakpoint the step ends on the left limit; elsewhere the value is exact.
-        inputs.force_into(if at_break { t1 - 1e-9 * h } else { t1 }, &mut u, &mut f1);
+        sines.force_into(
+            inputs,
+            if at_break { t1 - 1e-9 * h } else { t1 },
+            &mut u,
+            &mut f1,
+        );
         for i in 0..n {
             t1v[i] = x[i] / (beta * h * h) + v[i] / (beta * h) + (0.5 / beta - 1.0) * a[i];
             t2v[i] = gamma / (beta * h) * x[i]
@@ -2651,6 +2951,40 @@ pub fn quantities(r: &TransientResult) -> Quantities {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The rotation recurrence against sin itself: along a uniform grid of 10^5 steps, and
+    /// at an off-grid time (evaluated directly and anchoring the recurrence again).
+    #[test]
+    fn sine_cursor_follows_the_sine_along_a_grid() {
+        let inputs = Inputs {
+            d: Mat::<f64>::from_fn(1, 1, |_, _| 1.0),
+            d_cols: vec![vec![(0, 1.0)]],
+            signals: vec![(
+                Signal::Harmonic {
+                    amplitude: 3.0,
+                    omega: 7.0,
+                    phase: 0.4,
+                },
+                false,
+            )],
+            impulses: Vec::new(),
+            breakpoints: Vec::new(),
+            names: vec!["F".into()],
+        };
+        let mut cursor = SineCursor::new(&inputs);
+        let (mut u, mut f) = (vec![0.0], vec![0.0]);
+        let h = 1e-3;
+        let mut worst = 0.0f64;
+        for i in 0..100_000 {
+            let t = i as f64 * h;
+            cursor.force_into(&inputs, t, &mut u, &mut f);
+            worst = worst.max((f[0] - 3.0 * (7.0 * t + 0.4).sin()).abs());
+        }
+        // The reference itself rounds w t + phase (about 700 here) to ~1e-13.
+        assert!(worst < 2e-12, "{worst}");
+        cursor.force_into(&inputs, 123.4567, &mut u, &mut f);
+        assert!((f[0] - 3.0 * (7.0f64 * 123.4567 + 0.4).sin()).abs() < 1e-13);
+    }
 
     #[test]
     fn the_grid_cuts_off_grid_breakpoints_and_keeps_on_grid_ones() {

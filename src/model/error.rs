@@ -108,12 +108,13 @@ pub enum ModelError {
         first: Span,
     },
 
-    #[error("`initial` on `{name}`, which a `constrain` eliminates")]
+    #[error("`initial` on `{name}`, which {by} eliminates")]
     #[diagnostic(code(vib::model::initial_on_eliminated))]
     InitialOnEliminated {
         #[label("eliminated coordinate")]
         span: Span,
         name: String,
+        by: String,
         #[help]
         help: String,
     },

@@ -2034,10 +2034,24 @@ impl Builder<'_> {
                     .iter()
                     .map(|(d, _)| format!("`{}`", self.model.coordinates[d.index()].name))
                     .collect();
+                let tie = con.by.split(',').next().unwrap_or("constrain");
                 self.errors.push(ModelError::InitialOnEliminated {
                     span: i.coordinate.span,
                     name: coord.name.clone(),
-                    help: format!("give the initial condition on {} instead", by.join(" or ")),
+                    by: if tie == "constrain" {
+                        "a `constrain`".into()
+                    } else {
+                        format!("`{tie}`")
+                    },
+                    help: if tie == "constrain" {
+                        format!("give the initial condition on {} instead", by.join(" or "))
+                    } else {
+                        format!(
+                            "give the initial condition on {} instead, or write the tie's ports the other way round to keep `{}`",
+                            by.join(" or "),
+                            coord.name
+                        )
+                    },
                 });
                 continue;
             }
