@@ -352,6 +352,10 @@ fn exact_method_is_exact_for_a_harmonic_load_at_a_coarse_step() {
     ));
     for (i, t) in [(1, 1.0), (2, 3.0)] {
         let x = get(&out, 0, "displacement", &[&i.to_string(), "m"]);
-        assert!((x - want(t)).abs() < 1e-12, "x({t}) = {x}, want {}", want(t));
+        assert!(
+            (x - want(t)).abs() < 1e-12,
+            "x({t}) = {x}, want {}",
+            want(t)
+        );
     }
 }

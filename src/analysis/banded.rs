@@ -27,6 +27,12 @@ pub struct Band {
     data: Vec<f64>,
     /// 1 / L_ii once factored (a multiply per row instead of a divide in each solve).
     inv_diag: Vec<f64>,
+    /// Once factored, L scaled for the two substitutions, in the row layout of `data`:
+    /// forward L_ik / L_ii, backward L_ji / L_ii (stored at (j, i)). Each substitution step
+    /// is then y_i = r_i / L_ii - sum of scaled terms, so the chain from one unknown to the
+    /// next is a single multiply-add.
+    fwd: Vec<f64>,
+    bwd: Vec<f64>,
 }
 
 impl Band {
@@ -44,6 +50,8 @@ impl Band {
             b,
             data,
             inv_diag: Vec::new(),
+            fwd: Vec::new(),
+            bwd: Vec::new(),
         }
     }
 
@@ -64,6 +72,8 @@ impl Band {
             b: first.b,
             data,
             inv_diag: Vec::new(),
+            fwd: Vec::new(),
+            bwd: Vec::new(),
         })
     }
 
@@ -83,9 +93,23 @@ impl Band {
 
     /// y = A x for the symmetric A.
     pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
-        let (b, w) = (self.b, self.b + 1);
+        let (n, b, w) = (self.n, self.b, self.b + 1);
+        if b == 1 {
+            // Tridiagonal (chains): each row reads its neighbours; no scatter.
+            for i in 0..n {
+                let mut acc = self.data[i * w + 1] * x[i];
+                if i > 0 {
+                    acc += self.data[i * w] * x[i - 1];
+                }
+                if i + 1 < n {
+                    acc += self.data[(i + 1) * w] * x[i + 1];
+                }
+                y[i] = acc;
+            }
+            return;
+        }
         y.iter_mut().for_each(|yi| *yi = 0.0);
-        for i in 0..self.n {
+        for i in 0..n {
             let row = &self.data[i * w..(i + 1) * w];
             let lo = i.saturating_sub(b);
             let off = lo + b - i;
@@ -107,6 +131,8 @@ impl Band {
             b,
             data: vec![0.0; self.data.len()],
             inv_diag: vec![0.0; n],
+            fwd: Vec::new(),
+            bwd: Vec::new(),
         };
         for j in 0..n {
             let lo = j.saturating_sub(b);
@@ -130,31 +156,62 @@ impl Band {
                 l.set(i, j, s / d);
             }
         }
+        let w = b + 1;
+        l.fwd = l.data.clone();
+        l.bwd = l.data.clone();
+        for i in 0..n {
+            for j in i.saturating_sub(b)..i {
+                let p = i * w + (j + b - i);
+                l.fwd[p] = l.data[p] * l.inv_diag[i];
+                l.bwd[p] = l.data[p] * l.inv_diag[j];
+            }
+        }
         Some(l)
     }
 
     /// Solve L L^T x = r in place, self being the factor L.
     pub fn solve(&self, r: &mut [f64]) {
         let (n, b, w) = (self.n, self.b, self.b + 1);
-        for i in 0..n {
-            let row = &self.data[i * w..i * w + b];
-            let lo = i.saturating_sub(b);
-            let off = lo + b - i;
-            let mut s = r[i];
-            for (v, rk) in row[off..].iter().zip(&r[lo..i]) {
-                s -= v * rk;
+        if b == 1 {
+            // Tridiagonal: the unknown just found stays in a register, so the chain from
+            // one row to the next is one multiply-add (no store and reload).
+            let mut prev = 0.0;
+            for (i, ri) in r.iter_mut().enumerate().take(n) {
+                prev = *ri * self.inv_diag[i] - self.fwd[i * w] * prev;
+                *ri = prev;
             }
-            r[i] = s * self.inv_diag[i];
+            prev = 0.0;
+            for i in (0..n).rev() {
+                let l = if i + 1 < n {
+                    self.bwd[(i + 1) * w]
+                } else {
+                    0.0
+                };
+                prev = r[i] * self.inv_diag[i] - l * prev;
+                r[i] = prev;
+            }
+            return;
         }
-        for i in (0..n).rev() {
-            r[i] *= self.inv_diag[i];
-            let xi = r[i];
-            let row = &self.data[i * w..i * w + b];
+        // Forward, L y = r: y_i = r_i / L_ii - sum_k (L_ik / L_ii) y_k.
+        for i in 0..n {
             let lo = i.saturating_sub(b);
-            let off = lo + b - i;
-            for (v, rk) in row[off..].iter().zip(&mut r[lo..i]) {
-                *rk -= v * xi;
+            let row = &self.fwd[i * w + (lo + b - i)..i * w + b];
+            let mut s = r[i] * self.inv_diag[i];
+            for (v, yk) in row.iter().zip(&r[lo..i]) {
+                s -= v * yk;
             }
+            r[i] = s;
+        }
+        // Backward, L^T x = y: x_i = y_i / L_ii - sum_{j > i} (L_ji / L_ii) x_j, the L_ji
+        // down column i (one per later row).
+        for i in (0..n).rev() {
+            let hi = (i + b).min(n - 1);
+            let mut s = r[i] * self.inv_diag[i];
+            // Farthest first, so x_{i+1}, the one just found, enters last.
+            for j in (i + 1..=hi).rev() {
+                s -= self.bwd[j * w + (i + b - j)] * r[j];
+            }
+            r[i] = s;
         }
     }
 }

@@ -433,8 +433,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
         }
     }
     let proportional = off <= 1e-9 * diag_max.max(f64::MIN_POSITIVE);
-    let modal_ok =
-        proportional && dynamic.first_order.is_empty() && dynamic.k_loss.norm_max() == 0.0;
+    let modal_ok = proportional && dynamic.first_order.is_empty() && dynamic.k_loss.is_none();
     let want = word(def, "method");
     if want == Some("modal") && !modal_ok {
         return Err(AnalysisError::Option {
@@ -496,7 +495,10 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
                 k: dynamic.k.clone(),
                 m: dynamic.m.clone(),
                 c: c.clone(),
-                kl: dynamic.k_loss.clone(),
+                kl: dynamic
+                    .k_loss
+                    .clone()
+                    .unwrap_or_else(|| Mat::zeros(dynamic.n(), dynamic.n())),
             },
             "direct solve of Z(w) X = F".to_string(),
             None,
@@ -644,7 +646,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
                 .is_some_and(|(r, _)| dmat[(r, r)].abs() <= 1e-12 * diag_max.max(1.0))
                 && (!hp.is_finite()
                     || hp > 1e6 * a1.max(1e-300)
-                    || c.norm_max() == 0.0 && dynamic.k_loss.norm_max() == 0.0);
+                    || c.norm_max() == 0.0 && dynamic.k_loss.is_none());
             let half = if unbounded {
                 None
             } else {

@@ -200,12 +200,13 @@ pub fn times_option(def: &AnalysisDef) -> Result<Vec<f64>, AnalysisError> {
 }
 
 /// C of the dynamic system with modal damping added: C + M Phi diag(2 zeta w) Phi^T M.
-pub fn total_damping(
+pub fn total_damping<'d>(
     ctx: &Context,
     def: &AnalysisDef,
-    dynamic: &Dynamic,
-) -> Result<Mat<f64>, AnalysisError> {
-    let mut c = dynamic.c.clone();
+    dynamic: &'d Dynamic,
+) -> Result<std::borrow::Cow<'d, Mat<f64>>, AnalysisError> {
+    // Borrowed unless modal damping adds to it: a large model's C is not copied.
+    let c = std::borrow::Cow::Borrowed(&dynamic.c);
     if let Some(md) = &ctx.assembled.modal_damping {
         let eig = ctx.eigen(def.span)?;
         let zetas =
@@ -215,7 +216,9 @@ pub fn total_damping(
                 label: "one value per mode".into(),
                 help: None,
             })?;
-        c = &c + modal_damping_matrix(dynamic, eig, &zetas);
+        return Ok(std::borrow::Cow::Owned(
+            &*c + modal_damping_matrix(dynamic, eig, &zetas),
+        ));
     }
     Ok(c)
 }
@@ -229,7 +232,10 @@ pub fn solve_at(
     fi: &[f64],
 ) -> (Vec<c64>, f64) {
     let re = &dynamic.k - &dynamic.m * faer::Scale(w * w);
-    let im = c * faer::Scale(w) + &dynamic.k_loss;
+    let mut im = c * faer::Scale(w);
+    if let Some(kl) = &dynamic.k_loss {
+        im += kl;
+    }
     solve_complex(&re, &im, fr, fi)
 }
 
@@ -243,6 +249,10 @@ pub fn singular_note(w: f64, resid: f64) -> String {
 
 /// Complex amplitudes on every reduced coordinate (condensed ones recovered).
 pub fn recover(dynamic: &Dynamic, xk: &[c64]) -> Vec<(f64, f64)> {
+    // Nothing condensed: the kept coordinates are all of them, in order.
+    if dynamic.condensed.is_empty() {
+        return xk.iter().map(|z| (z.re, z.im)).collect();
+    }
     let n = dynamic.recover.nrows();
     let mut x = vec![(0.0, 0.0); n];
     for (i, xi) in x.iter_mut().enumerate() {
@@ -446,7 +456,7 @@ pub fn single(
             .map(|(r, i)| r.hypot(*i))
             .fold(0.0f64, f64::max);
         let (f, c_eq, notes) = coulomb(ctx, dynamic, &c, w, &fkr, &fki, input_amp);
-        c = c_eq;
+        c = std::borrow::Cow::Owned(c_eq);
         untrusted.extend(notes);
         f
     };

@@ -491,27 +491,22 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
             real_roots.retain(|r| r.abs() > 1e-9 * scale.max(1.0));
         }
     }
-    let loss_factors = if dynamic.k_loss.norm_max() > 0.0 {
-        let kl = dynamic.k_loss.clone();
-        Some(
-            modes
-                .iter()
-                .enumerate()
-                .map(|(j, m)| {
-                    let p = eig.phi_full.col(j);
-                    let q = &kl * p;
-                    let e: f64 = (0..p.nrows()).map(|i| p[i] * q[i]).sum();
-                    if m.omega2 > 0.0 {
-                        e / m.omega2
-                    } else {
-                        0.0
-                    }
-                })
-                .collect(),
-        )
-    } else {
-        None
-    };
+    let loss_factors = dynamic.k_loss.as_ref().map(|kl| {
+        modes
+            .iter()
+            .enumerate()
+            .map(|(j, m)| {
+                let p = eig.phi_full.col(j);
+                let q = kl * p;
+                let e: f64 = (0..p.nrows()).map(|i| p[i] * q[i]).sum();
+                if m.omega2 > 0.0 {
+                    e / m.omega2
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    });
 
     let max_residual = eig.residuals.iter().fold(0.0f64, |a, b| a.max(*b));
     modes.truncate(count);

@@ -397,9 +397,9 @@ pub fn run(
         && n > 40
         && dynamic.first_order.is_empty()
         && a.dampers.is_empty()
-        && dynamic.k_loss.norm_max() == 0.0
+        && dynamic.k_loss.is_none()
         && !nonlinear;
-    let needs_eig = def.option("step").is_none() || dynamic.k_loss.norm_max() > 0.0 || modal_route;
+    let needs_eig = def.option("step").is_none() || dynamic.k_loss.is_some() || modal_route;
     let eig = if needs_eig {
         Some(ctx.eigen(def.span)?)
     } else {
@@ -408,14 +408,14 @@ pub fn run(
     let wmax = eig.as_ref().map_or(0.0, |e| {
         e.lambdas.iter().fold(0.0f64, |m, l| m.max(*l)).sqrt()
     });
-    if let (true, Some(eig)) = (dynamic.k_loss.norm_max() > 0.0, &eig) {
+    if let (Some(kl), Some(eig)) = (&dynamic.k_loss, &eig) {
         let w1 = eig
             .lambdas
             .iter()
             .map(|l| l.max(0.0).sqrt())
             .find(|w| *w > 1e-6 * wmax)
             .unwrap_or(1.0);
-        c = &c + &dynamic.k_loss * faer::Scale(1.0 / w1);
+        c = std::borrow::Cow::Owned(&*c + kl * faer::Scale(1.0 / w1));
         ctx.warn(AnalysisWarning::Note {
             span: def.span,
             message: format!(
@@ -983,6 +983,12 @@ struct FlatProbes {
     ground: Vec<f64>,
     /// Probes whose deflection includes a support's motion (evaluated apart).
     with_support: Vec<usize>,
+    /// When every deflection has at most two terms (springs and dampers between two
+    /// coordinates or to ground, the usual case), the terms in fixed pairs (a missing one
+    /// has coefficient 0): the force loop then has no inner loop and no branch.
+    pairs: Option<Vec<([usize; 2], [f64; 2])>>,
+    /// This step's (F, dF/dt) per probe.
+    now: Vec<(f64, f64)>,
 }
 
 impl FlatProbes {
@@ -995,7 +1001,21 @@ impl FlatProbes {
             c: Vec::new(),
             ground: Vec::new(),
             with_support: Vec::new(),
+            pairs: None,
+            now: vec![(0.0, 0.0); probes.len()],
         };
+        if probes.iter().all(|p| p.d.len() <= 2 && p.support.is_none()) {
+            f.pairs = Some(
+                probes
+                    .iter()
+                    .map(|p| match p.d.as_slice() {
+                        [(i, a), (j, b)] => ([*i, *j], [*a, *b]),
+                        [(i, a)] => ([*i, *i], [*a, 0.0]),
+                        _ => ([0, 0], [0.0, 0.0]),
+                    })
+                    .collect(),
+            );
+        }
         for (j, p) in probes.iter().enumerate() {
             for &(i, v) in &p.d {
                 f.idx.push(i);
@@ -1071,11 +1091,40 @@ impl Recorder {
             self.flat = Some(FlatProbes::of(&self.probes));
             self.prev_forces = vec![(0.0, 0.0); self.probes.len()];
         }
-        if let Some(fp) = &self.flat {
+        if let Some(fp) = &mut self.flat {
             let a = acc;
             let mut transmitted = (0.0, 0.0);
+            if let Some(pairs) = &fp.pairs {
+                // Pass 1, every probe's (F, dF/dt); pass 2, their peaks.
+                for (((o, (i, p)), k), c) in fp.now.iter_mut().zip(pairs).zip(&fp.k).zip(&fp.c) {
+                    let dx = p[0] * x[i[0]] + p[1] * x[i[1]];
+                    let dv = p[0] * v[i[0]] + p[1] * v[i[1]];
+                    let da = p[0] * a[i[0]] + p[1] * a[i[1]];
+                    *o = (k * dx + c * dv, k * dv + c * da);
+                }
+                for (j, &(f, df)) in fp.now.iter().enumerate() {
+                    let (f0, df0) = self.prev_forces[j];
+                    let mut best = (f.abs(), t);
+                    if df0 * df < 0.0 {
+                        if let Some((tp, val)) =
+                            t_prev.and_then(|t0| hermite_peak(t0, f0, df0, t, f, df))
+                        {
+                            if val > best.0 {
+                                best = (val, tp);
+                            }
+                        }
+                    }
+                    if best.0 > self.force_peak[j].0 {
+                        self.force_peak[j] = best;
+                    }
+                    transmitted.0 += fp.ground[j] * f;
+                    transmitted.1 += fp.ground[j] * df;
+                }
+                self.prev_forces.copy_from_slice(&fp.now);
+            }
+            // The general form: any number of terms, supports' motion included.
             let mut s = 0; // index into the support probes
-            for j in 0..fp.k.len() {
+            for j in (0..fp.k.len()).filter(|_| fp.pairs.is_none()) {
                 let (mut dx, mut dv, mut da) = (0.0, 0.0, 0.0);
                 for q in fp.start[j]..fp.start[j + 1] {
                     let (i, p) = (fp.idx[q], fp.val[q]);
@@ -1181,7 +1230,8 @@ impl Recorder {
 }
 
 /// Newmark's view of M, C, K: banded (with M's Cholesky factor) when the band is narrow,
-/// otherwise dense with M^-1.
+/// otherwise dense with M^-1. One value per run, so the variants' sizes do not matter.
+#[allow(clippy::large_enum_variant)]
 enum System {
     Band {
         m: super::banded::Band,

@@ -655,8 +655,10 @@ pub struct Dynamic {
     pub m: Mat<f64>,
     pub c: Mat<f64>,
     pub k: Mat<f64>,
-    pub k_loss: Mat<f64>,
-    /// x_reduced = G x_kept (identity rows for kept coordinates).
+    /// The hysteretic stiffness, when any element has a `loss`.
+    pub k_loss: Option<Mat<f64>>,
+    /// x_reduced = G x_kept (identity rows for kept coordinates); empty (0 x 0) when
+    /// nothing is condensed, G being the identity then.
     pub recover: Mat<f64>,
 }
 
@@ -730,13 +732,15 @@ pub fn dynamic(a: &Assembled) -> Result<Dynamic, AssemblyError> {
         }
     }
     let kf = a.k.to_dense();
-    let klf = a.k_loss.to_dense();
+    let klf = (!a.k_loss.is_zero()).then(|| a.k_loss.to_dense());
     let nk = keep.len();
-    let mut recover = Mat::<f64>::zeros(n, nk);
-    for (j, d) in keep.iter().enumerate() {
-        recover[(d.index(), j)] = 1.0;
-    }
+    // G = I without condensation: left empty (n x n of zeros would be written for nothing).
+    let mut recover = Mat::<f64>::zeros(0, 0);
     if !cond.is_empty() {
+        recover = Mat::<f64>::zeros(n, nk);
+        for (j, d) in keep.iter().enumerate() {
+            recover[(d.index(), j)] = 1.0;
+        }
         // x_b = -Kbb^-1 Kba x_a
         let nb = cond.len();
         let mut kbb = Mat::<f64>::zeros(nb, nb);
@@ -781,7 +785,7 @@ pub fn dynamic(a: &Assembled) -> Result<Dynamic, AssemblyError> {
         m: project(mf),
         c: project(cf),
         k: project(kf),
-        k_loss: project(klf),
+        k_loss: klf.map(project),
         recover,
     })
 }
