@@ -728,7 +728,7 @@ pub fn run(
         let e0 = energy(&x0, &v0);
         rec.last().map(|(x, v)| {
             if e0 > 0.0 {
-                (energy(x, v) - e0) / e0
+                (energy(&x, &v) - e0) / e0
             } else {
                 0.0
             }
@@ -959,8 +959,9 @@ struct Recorder {
     next_wanted: usize,
     /// The last recorded step: its time and state (the run's final state once done).
     prev_t: Option<f64>,
-    prev_x: Vec<f64>,
-    prev_v: Vec<f64>,
+    /// The last recorded (x, v) per coordinate, interleaved: copied element by element, which
+    /// for a small model beats a library copy call per array and step.
+    prev_xv: Vec<(f64, f64)>,
     probes: Vec<Probe>,
     /// The probes laid out flat for the per-step loop, built at the first record.
     flat: Option<FlatProbes>,
@@ -1052,8 +1053,7 @@ impl Recorder {
             trace: if trace { Some(Vec::new()) } else { None },
             next_wanted: 0,
             prev_t: None,
-            prev_x: Vec::new(),
-            prev_v: Vec::new(),
+            prev_xv: Vec::new(),
             probes: Vec::new(),
             flat: None,
             force_peak: Vec::new(),
@@ -1066,13 +1066,13 @@ impl Recorder {
     fn record(&mut self, t: f64, x: &[f64], v: &[f64], acc: &[f64]) {
         // A peak between two steps: where the velocity changes sign, the cubic Hermite
         // interpolant of (x, v) at both ends locates it to O(h^4).
-        if let (Some(t0), x0, v0) = (self.prev_t, &self.prev_x, &self.prev_v) {
-            for i in 0..x.len() {
+        if let Some(t0) = self.prev_t {
+            for (i, &(x0, v0)) in self.prev_xv.iter().enumerate() {
                 // The sign test first: most steps have no turning point to locate.
-                if v0[i] * v[i] >= 0.0 {
+                if v0 * v[i] >= 0.0 {
                     continue;
                 }
-                if let Some((tp, val)) = hermite_peak(t0, x0[i], v0[i], t, x[i], v[i]) {
+                if let Some((tp, val)) = hermite_peak(t0, x0, v0, t, x[i], v[i]) {
                     if val > self.peak[i] {
                         self.peak[i] = val;
                         self.peak_time[i] = tp;
@@ -1083,10 +1083,10 @@ impl Recorder {
         let first = self.prev_t.is_none();
         // Buffers reused step to step: no allocation on the hot path.
         let t_prev = self.prev_t.replace(t);
-        self.prev_x.clear();
-        self.prev_x.extend_from_slice(x);
-        self.prev_v.clear();
-        self.prev_v.extend_from_slice(v);
+        self.prev_xv.resize(x.len(), (0.0, 0.0));
+        for (p, (xi, vi)) in self.prev_xv.iter_mut().zip(x.iter().zip(v)) {
+            *p = (*xi, *vi);
+        }
         if !self.probes.is_empty() && self.flat.is_none() {
             self.flat = Some(FlatProbes::of(&self.probes));
             self.prev_forces = vec![(0.0, 0.0); self.probes.len()];
@@ -1120,7 +1120,7 @@ impl Recorder {
                     transmitted.0 += fp.ground[j] * f;
                     transmitted.1 += fp.ground[j] * df;
                 }
-                self.prev_forces.copy_from_slice(&fp.now);
+                std::mem::swap(&mut self.prev_forces, &mut fp.now);
             }
             // The general form: any number of terms, supports' motion included.
             let mut s = 0; // index into the support probes
@@ -1223,9 +1223,8 @@ impl Recorder {
     }
 
     /// The state at the last recorded step.
-    fn last(&self) -> Option<(&[f64], &[f64])> {
-        self.prev_t
-            .map(|_| (self.prev_x.as_slice(), self.prev_v.as_slice()))
+    fn last(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+        self.prev_t.map(|_| self.prev_xv.iter().copied().unzip())
     }
 }
 
@@ -1582,6 +1581,8 @@ fn exact(
     // flattened row-major: Phi (sa x sa), and the held inputs' gains at the step's start
     // and end.
     let mut cache: Vec<Discrete> = Vec::new();
+    // The state's rows and the acceleration's, padded to whole SIMD lanes.
+    let padded = (sa + na).div_ceil(4) * 4;
     let discretize = |cache: &mut Vec<Discrete>, last: usize, h: f64| -> usize {
         // Most steps have the last step's length: test that one first.
         if cache
@@ -1644,11 +1645,12 @@ fn exact(
         // Stored column-major (transposed): the step is then a sum of columns scaled by the
         // state, whose rows accumulate independently (vectorizable), instead of one serial
         // dot product per row.
+        // Columns padded with zero rows to a multiple of 4, so each is whole SIMD lanes.
         let transpose = |m: &[f64], cols: usize| -> Vec<f64> {
-            let mut t = vec![0.0; m.len()];
+            let mut t = vec![0.0; cols * padded];
             for i in 0..rows {
                 for j in 0..cols {
-                    t[j * rows + i] = m[i * cols + j];
+                    t[j * padded + i] = m[i * cols + j];
                 }
             }
             t
@@ -1681,7 +1683,7 @@ fn exact(
     unpack(&z, &mut x, &mut v);
     accel_of(&z, &ua, &mut acc);
     rec.record(grid[0], &x, &v, &acc);
-    let mut znew = vec![0.0; sa + na];
+    let mut znew = vec![0.0; padded];
     let has_impulses = !inputs.impulses.is_empty();
     // Without first-order states the state is [x; v] in coordinate order: record reads it
     // in place.
@@ -1692,7 +1694,7 @@ fn exact(
     let mut carried = false;
     let mut idx = 0;
     // The state buffers carry the acceleration rows too, so the two swap every step.
-    z.resize(sa + na, 0.0);
+    z.resize(padded, 0.0);
     for (step, w) in grid.windows(2).enumerate() {
         let (t0, t1) = (w[0], w[1]);
         let h = t1 - t0;
