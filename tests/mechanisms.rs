@@ -214,3 +214,23 @@ fn cantilever_flexibility_matrix() {
         }
     }
 }
+
+/// Mode shapes reach the coordinates a tie eliminated: the wheel turns -1/3 of the pinion
+/// in every mode (and `modes.shape[i][wheel]` is an expect path).
+#[test]
+fn mode_shapes_include_tied_coordinates() {
+    let out = run(
+        "disk motor = 0.5 kg*m^2\ndisk pinion = 0.01 kg*m^2\ndisk wheel = 0.05 kg*m^2\n\
+        disk load = 2 kg*m^2\nspring s1 = 1000 N*m/rad between motor and pinion\n\
+        spring s2 = 4000 N*m/rad between wheel and load\n\
+        gear mesh between pinion and wheel { ratio = 3 }\nanalysis modes\n",
+    );
+    for i in ["1", "2", "3"] {
+        let p = get(&out, 0, "shape", &[i, "pinion"]);
+        let w = get(&out, 0, "shape", &[i, "wheel"]);
+        assert!(
+            (w + p / 3.0).abs() < 1e-12 * p.abs().max(1.0),
+            "mode {i}: {w} vs {p}"
+        );
+    }
+}

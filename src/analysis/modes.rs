@@ -48,6 +48,9 @@ pub struct Mode {
     pub shape: Vec<f64>,
     /// Mass-normalized shape (sign rule applied).
     pub mass_shape: Vec<f64>,
+    /// The shape on the coordinates a tie or `constrain` eliminated (`ModesResult::tied`),
+    /// from the kept ones through q_full = T q, in the same normalization.
+    pub tied_shape: Vec<f64>,
     pub residual: f64,
     pub zeta: Option<f64>,
     pub damped: Option<f64>,
@@ -73,6 +76,8 @@ pub enum DampingForm {
 #[derive(Clone, Debug)]
 pub struct ModesResult {
     pub coordinates: Vec<String>,
+    /// Coordinates eliminated by a tie or `constrain`, shown after the others.
+    pub tied: Vec<String>,
     pub kinds: Vec<CoordKind>,
     pub normalization: Normalization,
     pub modes: Vec<Mode>,
@@ -199,6 +204,32 @@ fn sign_rule(v: &mut [f64]) {
             }
         }
     }
+}
+
+/// A shape on the dynamic coordinates carried to the coordinates the constraints
+/// eliminated: x_reduced = G x_kept, then each eliminated row of T (in `eliminated_ids`
+/// order).
+fn tied_rows(ctx: &Context, dynamic: &crate::assembly::Dynamic, shape: &[f64]) -> Vec<f64> {
+    let Some(t) = &ctx.assembled.transformation else {
+        return Vec::new();
+    };
+    let nred = ctx.assembled.dofs.len();
+    let mut xr = vec![0.0; nred];
+    if dynamic.condensed.is_empty() {
+        for (d, v) in dynamic.keep.iter().zip(shape) {
+            xr[d.index()] = *v;
+        }
+    } else {
+        for (i, x) in xr.iter_mut().enumerate() {
+            *x = (0..shape.len())
+                .map(|j| dynamic.recover[(i, j)] * shape[j])
+                .sum();
+        }
+    }
+    t.eliminated_ids
+        .iter()
+        .map(|&i| t.rows[i].iter().map(|(d, k)| k * xr[d.index()]).sum())
+        .collect()
 }
 
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities), AnalysisError> {
@@ -389,7 +420,9 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
                 }
             }
         };
+        let tied_shape = tied_rows(ctx, dynamic, &shape);
         modes.push(Mode {
+            tied_shape,
             omega2: if rigid { 0.0 } else { lambda },
             omega: if rigid || growth.is_some() {
                 0.0
@@ -510,8 +543,20 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
 
     let max_residual = eig.residuals.iter().fold(0.0f64, |a, b| a.max(*b));
     modes.truncate(count);
+    let tied = ctx
+        .assembled
+        .transformation
+        .as_ref()
+        .map(|t| {
+            t.eliminated_ids
+                .iter()
+                .map(|&i| t.full[i].clone())
+                .collect()
+        })
+        .unwrap_or_default();
     let result = ModesResult {
         coordinates: labels,
+        tied,
         kinds,
         normalization,
         modes,
@@ -584,13 +629,18 @@ pub fn quantities(r: &ModesResult) -> Quantities {
             Dim::new(0, 0, -2, 2),
         ),
     );
-    let dims = vec![Dim::NONE; r.coordinates.len()];
+    // Kept coordinates, then the tied ones, so `modes.shape[i][wheel]` reaches either.
+    let names: Vec<String> = r.coordinates.iter().chain(&r.tied).cloned().collect();
+    let dims = vec![Dim::NONE; names.len()];
     q.push(
         "shape",
         Node::list(
             r.modes
                 .iter()
-                .map(|m| Node::labelled_values(&r.coordinates, &m.shape, &dims))
+                .map(|m| {
+                    let v: Vec<f64> = m.shape.iter().chain(&m.tied_shape).copied().collect();
+                    Node::labelled_values(&names, &v, &dims)
+                })
                 .collect(),
         ),
     );

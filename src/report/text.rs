@@ -218,6 +218,19 @@ fn modes(s: &mut String, r: &ModesResult) {
         }
         t.row(row);
     }
+    // The coordinates ties and constraints eliminated, from the kept ones.
+    for (ci, c) in r.tied.iter().enumerate() {
+        let mut row = vec![format!("{c} (tied)")];
+        for (m, largest) in r.modes.iter().zip(&largest) {
+            let v = m.tied_shape.get(ci).copied().unwrap_or(0.0);
+            row.push(if v.abs() <= 1e-9 * largest {
+                "0".into()
+            } else {
+                num(v)
+            });
+        }
+        t.row(row);
+    }
     s.push_str(&t.render("  "));
     match &r.damping {
         DampingForm::None => {}
