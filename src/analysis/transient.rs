@@ -482,7 +482,7 @@ pub fn run(
     let deltas: Vec<Vec<(usize, f64)>> = a
         .frictions
         .iter()
-        .map(|f| sparse(&dynamic.project(&f.delta.dense(nred))))
+        .map(|f| dynamic.project_lin(&f.delta))
         .collect();
     if nonlinear {
         let free_of_inputs = inputs.signals.is_empty();
@@ -591,7 +591,7 @@ pub fn run(
                 kind: l.kind,
                 k: if spring { l.value } else { 0.0 },
                 c: if spring { 0.0 } else { l.value },
-                d: sparse(&dynamic.project(&l.delta.dense(nred))),
+                d: dynamic.project_lin(&l.delta),
                 support: l
                     .delta
                     .support
@@ -990,6 +990,8 @@ struct FlatProbes {
     pairs: Option<Vec<([usize; 2], [f64; 2])>>,
     /// This step's (F, dF/dt) per probe.
     now: Vec<(f64, f64)>,
+    /// No probe has a damping coefficient: the accelerations are not needed.
+    springs_only: bool,
 }
 
 impl FlatProbes {
@@ -1004,6 +1006,7 @@ impl FlatProbes {
             with_support: Vec::new(),
             pairs: None,
             now: vec![(0.0, 0.0); probes.len()],
+            springs_only: probes.iter().all(|p| p.c == 0.0),
         };
         if probes.iter().all(|p| p.d.len() <= 2 && p.support.is_none()) {
             f.pairs = Some(
@@ -1095,12 +1098,22 @@ impl Recorder {
             let a = acc;
             let mut transmitted = (0.0, 0.0);
             if let Some(pairs) = &fp.pairs {
-                // Pass 1, every probe's (F, dF/dt); pass 2, their peaks.
-                for (((o, (i, p)), k), c) in fp.now.iter_mut().zip(pairs).zip(&fp.k).zip(&fp.c) {
-                    let dx = p[0] * x[i[0]] + p[1] * x[i[1]];
-                    let dv = p[0] * v[i[0]] + p[1] * v[i[1]];
-                    let da = p[0] * a[i[0]] + p[1] * a[i[1]];
-                    *o = (k * dx + c * dv, k * dv + c * da);
+                // Pass 1, every probe's (F, dF/dt); pass 2, their peaks. Springs alone (no
+                // damper probe) need no accelerations.
+                if fp.springs_only {
+                    for ((o, (i, p)), k) in fp.now.iter_mut().zip(pairs).zip(&fp.k) {
+                        let dx = p[0] * x[i[0]] + p[1] * x[i[1]];
+                        let dv = p[0] * v[i[0]] + p[1] * v[i[1]];
+                        *o = (k * dx, k * dv);
+                    }
+                } else {
+                    for (((o, (i, p)), k), c) in fp.now.iter_mut().zip(pairs).zip(&fp.k).zip(&fp.c)
+                    {
+                        let dx = p[0] * x[i[0]] + p[1] * x[i[1]];
+                        let dv = p[0] * v[i[0]] + p[1] * v[i[1]];
+                        let da = p[0] * a[i[0]] + p[1] * a[i[1]];
+                        *o = (k * dx + c * dv, k * dv + c * da);
+                    }
                 }
                 for (j, &(f, df)) in fp.now.iter().enumerate() {
                     let (f0, df0) = self.prev_forces[j];
@@ -1942,11 +1955,17 @@ fn newmark(
             &mut u,
             &mut f1,
         );
+        // The step's coefficients once (a division per element would cost more than the
+        // rest of the loop).
+        let (c1, c2, c3) = (1.0 / (beta * h * h), 1.0 / (beta * h), 0.5 / beta - 1.0);
+        let (d1, d2, d3) = (
+            gamma / (beta * h),
+            gamma / beta - 1.0,
+            h * (gamma / (2.0 * beta) - 1.0),
+        );
         for i in 0..n {
-            t1v[i] = x[i] / (beta * h * h) + v[i] / (beta * h) + (0.5 / beta - 1.0) * a[i];
-            t2v[i] = gamma / (beta * h) * x[i]
-                + (gamma / beta - 1.0) * v[i]
-                + h * (gamma / (2.0 * beta) - 1.0) * a[i];
+            t1v[i] = c1 * x[i] + c2 * v[i] + c3 * a[i];
+            t2v[i] = d1 * x[i] + d2 * v[i] + d3 * a[i];
         }
         match &sys {
             System::Band { m: mb, c: cb, .. } => {
@@ -1990,9 +2009,10 @@ fn newmark(
                 }
             }
         }
+        let (e1, e2) = (h * (1.0 - gamma), h * gamma);
         for i in 0..n {
-            let an = (r[i] - x[i]) / (beta * h * h) - v[i] / (beta * h) - (0.5 / beta - 1.0) * a[i];
-            v[i] += h * ((1.0 - gamma) * a[i] + gamma * an);
+            let an = c1 * (r[i] - x[i]) - c2 * v[i] - c3 * a[i];
+            v[i] += e1 * a[i] + e2 * an;
             x[i] = r[i];
             a[i] = an;
         }

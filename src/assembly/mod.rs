@@ -667,6 +667,28 @@ impl Dynamic {
         self.keep.len()
     }
 
+    /// A reduced linear combination on the kept coordinates, nonzeros only: G^T a. Without
+    /// condensation this is a selection, done without an n-vector.
+    pub fn project_lin(&self, a: &RLin) -> Vec<(usize, f64)> {
+        if self.condensed.is_empty() {
+            // `keep` is every reduced coordinate in order, so position = index.
+            let mut out: Vec<(usize, f64)> = a
+                .terms
+                .iter()
+                .filter(|(_, k)| *k != 0.0)
+                .map(|(d, k)| (d.index(), *k))
+                .collect();
+            out.sort_by_key(|(i, _)| *i);
+            return out;
+        }
+        let nred = self.recover.nrows();
+        self.project(&a.dense(nred))
+            .into_iter()
+            .enumerate()
+            .filter(|(_, x)| *x != 0.0)
+            .collect()
+    }
+
     /// A reduced-coordinate load vector expressed on the kept coordinates: G^T f.
     pub fn project(&self, f: &[f64]) -> Vec<f64> {
         let n = self.n();
