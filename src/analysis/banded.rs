@@ -33,6 +33,112 @@ pub struct Band {
     /// next is a single multiply-add.
     fwd: Vec<f64>,
     bwd: Vec<f64>,
+    /// A tridiagonal factor's twisted form (solved from both ends at once).
+    twisted: Option<Twisted>,
+    /// No entry off the diagonal (a lumped mass matrix): products are one multiply a row.
+    diagonal: bool,
+}
+
+/// The twisted (two-sided) factorization of an SPD tridiagonal matrix, diagonal a_i and
+/// off-diagonal b_i = A(i, i-1): top-down pivots p_i = a_i - b_i^2 / p_(i-1) for i <= k,
+/// bottom-up q_i = a_i - b_(i+1)^2 / q_(i+1) for i >= k, and the twist pivot
+/// g = p_k + q_k - a_k (Parlett & Dhillon, twisted factorizations). A solve runs two
+/// independent elimination chains, from the top and from the bottom to row k, then two
+/// back-substitutions outwards: half the serial latency of one chain through all rows.
+#[derive(Clone, Debug)]
+struct Twisted {
+    k: usize,
+    /// b_i (index i, A(i, i-1)); b_0 unused.
+    b: Vec<f64>,
+    /// l_i = b_i / p_(i-1) (i in 1..=k) and u_i = b_(i+1) / q_(i+1) (i in k..n-1).
+    l: Vec<f64>,
+    u: Vec<f64>,
+    /// 1 / p_i (i < k), 1 / q_i (i > k), 1 / g at k.
+    inv: Vec<f64>,
+}
+
+impl Twisted {
+    fn of(a: &Band) -> Option<Twisted> {
+        let n = a.n;
+        if a.b != 1 || n < 4 {
+            return None;
+        }
+        let diag: Vec<f64> = (0..n).map(|i| a.data[i * 2 + 1]).collect();
+        let b: Vec<f64> = (0..n)
+            .map(|i| if i > 0 { a.data[i * 2] } else { 0.0 })
+            .collect();
+        let k = n / 2;
+        let mut p = vec![0.0; n];
+        let mut q = vec![0.0; n];
+        let (mut l, mut u) = (vec![0.0; n], vec![0.0; n]);
+        p[0] = diag[0];
+        for i in 1..=k {
+            l[i] = b[i] / p[i - 1];
+            p[i] = diag[i] - b[i] * l[i];
+        }
+        q[n - 1] = diag[n - 1];
+        for i in (k..n - 1).rev() {
+            u[i] = b[i + 1] / q[i + 1];
+            q[i] = diag[i] - b[i + 1] * u[i];
+        }
+        let g = p[k] + q[k] - diag[k];
+        let ok = p[..k]
+            .iter()
+            .chain(&q[k + 1..])
+            .all(|x| *x > 0.0 && x.is_finite())
+            && g > 0.0
+            && g.is_finite();
+        if !ok {
+            return None;
+        }
+        let inv: Vec<f64> = (0..n)
+            .map(|i| match i.cmp(&k) {
+                std::cmp::Ordering::Less => 1.0 / p[i],
+                std::cmp::Ordering::Greater => 1.0 / q[i],
+                std::cmp::Ordering::Equal => 1.0 / g,
+            })
+            .collect();
+        Some(Twisted { k, b, l, u, inv })
+    }
+
+    fn solve(&self, r: &mut [f64]) {
+        let n = r.len();
+        let k = self.k;
+        // Eliminate towards row k from both ends at once: r_i -= l_i r_(i-1) (top, i < k)
+        // and r_i -= u_i r_(i+1) (bottom, i > k), two independent chains.
+        let (mut top, mut bot) = (r[0], r[n - 1]);
+        let steps = (k - 1).max(n - 2 - k);
+        for s in 1..=steps {
+            let i = s;
+            if i < k {
+                top = r[i] - self.l[i] * top;
+                r[i] = top;
+            }
+            let j = n - 1 - s;
+            if j > k {
+                bot = r[j] - self.u[j] * bot;
+                r[j] = bot;
+            }
+        }
+        let xk = (r[k] - self.l[k] * r[k - 1] - self.u[k] * r[k + 1]) * self.inv[k];
+        r[k] = xk;
+        // Back out from row k in both directions: x_i = (r_i - b_(i+1) x_(i+1)) / p_i above,
+        // x_i = (r_i - b_i x_(i-1)) / q_i below.
+        let (mut up, mut down) = (xk, xk);
+        let steps = k.max(n - 1 - k);
+        for s in 1..=steps {
+            if s <= k {
+                let i = k - s;
+                up = (r[i] - self.b[i + 1] * up) * self.inv[i];
+                r[i] = up;
+            }
+            let j = k + s;
+            if j < n {
+                down = (r[j] - self.b[j] * down) * self.inv[j];
+                r[j] = down;
+            }
+        }
+    }
 }
 
 impl Band {
@@ -45,6 +151,7 @@ impl Band {
                 data[i * w + (j + b - i)] = m[(i, j)];
             }
         }
+        let diagonal = (0..n).all(|i| (0..b).all(|p| data[i * w + p] == 0.0));
         Band {
             n,
             b,
@@ -52,6 +159,8 @@ impl Band {
             inv_diag: Vec::new(),
             fwd: Vec::new(),
             bwd: Vec::new(),
+            twisted: None,
+            diagonal,
         }
     }
 
@@ -67,6 +176,8 @@ impl Band {
                 *d += w * x;
             }
         }
+        let w = first.b + 1;
+        let diagonal = (0..first.n).all(|i| (0..first.b).all(|p| data[i * w + p] == 0.0));
         Some(Band {
             n: first.n,
             b: first.b,
@@ -74,6 +185,8 @@ impl Band {
             inv_diag: Vec::new(),
             fwd: Vec::new(),
             bwd: Vec::new(),
+            twisted: None,
+            diagonal,
         })
     }
 
@@ -94,6 +207,12 @@ impl Band {
     /// y = A x for the symmetric A.
     pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
         let (n, b, w) = (self.n, self.b, self.b + 1);
+        if self.diagonal {
+            for (i, (yi, xi)) in y.iter_mut().zip(x).enumerate().take(n) {
+                *yi = self.data[i * w + b] * xi;
+            }
+            return;
+        }
         if b == 1 {
             // Tridiagonal (chains): each row reads its neighbours; no scatter.
             for i in 0..n {
@@ -133,6 +252,8 @@ impl Band {
             inv_diag: vec![0.0; n],
             fwd: Vec::new(),
             bwd: Vec::new(),
+            twisted: Twisted::of(self),
+            diagonal: false,
         };
         for j in 0..n {
             let lo = j.saturating_sub(b);
@@ -172,6 +293,10 @@ impl Band {
     /// Solve L L^T x = r in place, self being the factor L.
     pub fn solve(&self, r: &mut [f64]) {
         let (n, b, w) = (self.n, self.b, self.b + 1);
+        if let Some(t) = &self.twisted {
+            t.solve(r);
+            return;
+        }
         if b == 1 {
             // Tridiagonal: the unknown just found stays in a register, so the chain from
             // one row to the next is one multiply-add (no store and reload).
@@ -236,6 +361,37 @@ mod tests {
         l.solve(&mut r);
         for i in 0..n {
             assert!((r[i] - x[i]).abs() < 1e-12);
+        }
+    }
+
+    /// The twisted tridiagonal solve, for odd and even sizes and a chain-like matrix
+    /// (varied springs, a weak ground spring): against the matrix product of the answer.
+    #[test]
+    fn twisted_tridiagonal_solve_recovers_x() {
+        for n in [4usize, 5, 7, 10, 101, 2000] {
+            let k = |i: usize| 900.0 + 200.0 * ((i * 7919) % 1000) as f64 / 1000.0;
+            let a = Mat::<f64>::from_fn(n, n, |i, j| {
+                if i == j {
+                    k(i) + if i + 1 < n { k(i + 1) } else { 0.0 } + 5.0
+                } else if i.abs_diff(j) == 1 {
+                    -k(i.max(j))
+                } else {
+                    0.0
+                }
+            });
+            let band = Band::from_dense(&a, 1);
+            let l = band.cholesky().unwrap();
+            assert!(l.twisted.is_some());
+            let x: Vec<f64> = (0..n).map(|i| (0.3 * i as f64).sin() + 1.5).collect();
+            let mut r = vec![0.0; n];
+            band.matvec(&x, &mut r);
+            l.solve(&mut r);
+            let err = r
+                .iter()
+                .zip(&x)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-9, "n = {n}: {err}");
         }
     }
 
