@@ -760,29 +760,10 @@ impl Builder<'_> {
                     i_cg == 0.0,
                 );
                 if m > 0.0 {
-                    self.model.inertias.push(InertiaStamp {
-                        element: name.clone(),
-                        span: e.name.span,
-                        value: m,
-                        kind: CoordKind::Translation,
-                        lin: Lin::coord(x),
-                        derivation: None,
-                    });
-                    self.model.weights.push(Weight {
-                        element: name.clone(),
-                        mass: m,
-                        lin: Lin::coord(x),
-                    });
+                    self.centre_mass(&name, e.name.span, m, x);
                 }
                 if i_cg > 0.0 {
-                    self.model.inertias.push(InertiaStamp {
-                        element: name.clone(),
-                        span: e.name.span,
-                        value: i_cg,
-                        kind: CoordKind::Rotation,
-                        lin: Lin::coord(angle),
-                        derivation: Some(i_text),
-                    });
+                    self.rotary_inertia(&name, e.name.span, i_cg, Lin::coord(angle), Some(i_text));
                 }
                 Ok(Owner::FreeBar {
                     x,
@@ -792,6 +773,42 @@ impl Builder<'_> {
                 })
             }
         }
+    }
+
+    /// A body's mass at its centre, which translates as x: m on x, and its weight there.
+    fn centre_mass(&mut self, name: &str, span: Span, m: f64, x: CoordId) {
+        self.model.inertias.push(InertiaStamp {
+            element: name.to_string(),
+            span,
+            value: m,
+            kind: CoordKind::Translation,
+            lin: Lin::coord(x),
+            derivation: None,
+        });
+        self.model.weights.push(Weight {
+            element: name.to_string(),
+            mass: m,
+            lin: Lin::coord(x),
+        });
+    }
+
+    /// A moment of inertia J on the rotation `lin`.
+    fn rotary_inertia(
+        &mut self,
+        name: &str,
+        span: Span,
+        j: f64,
+        lin: Lin,
+        derivation: Option<String>,
+    ) {
+        self.model.inertias.push(InertiaStamp {
+            element: name.to_string(),
+            span,
+            value: j,
+            kind: CoordKind::Rotation,
+            lin,
+            derivation,
+        });
     }
 
     fn within_bar(&mut self, x: f64, span: Span, name: &str, l: f64) -> R<()> {

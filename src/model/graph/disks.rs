@@ -38,14 +38,7 @@ impl Builder<'_> {
                     .positive(j, v.span, "a disk's moment of inertia", KG_M2)
                     .is_ok()
                 {
-                    self.model.inertias.push(InertiaStamp {
-                        element: name.clone(),
-                        span: v.span,
-                        value: j,
-                        kind: CoordKind::Rotation,
-                        lin: Lin::coord(c),
-                        derivation: None,
-                    });
+                    self.rotary_inertia(&name, v.span, j, Lin::coord(c), None);
                 }
             }
         } else {
@@ -132,19 +125,7 @@ impl Builder<'_> {
         };
         let x = self.new_coord(x_name, CoordKind::Translation, &name, e.name.span, m == 0.0);
         if m > 0.0 {
-            self.model.inertias.push(InertiaStamp {
-                element: name.clone(),
-                span: e.name.span,
-                value: m,
-                kind: CoordKind::Translation,
-                lin: Lin::coord(x),
-                derivation: None,
-            });
-            self.model.weights.push(Weight {
-                element: name.clone(),
-                mass: m,
-                lin: Lin::coord(x),
-            });
+            self.centre_mass(&name, e.name.span, m, x);
         }
         if rolling {
             let r = radius.unwrap_or(1.0);
@@ -161,14 +142,7 @@ impl Builder<'_> {
             j == 0.0,
         );
         if j > 0.0 {
-            self.model.inertias.push(InertiaStamp {
-                element: name.clone(),
-                span: e.name.span,
-                value: j,
-                kind: CoordKind::Rotation,
-                lin: Lin::coord(angle),
-                derivation,
-            });
+            self.rotary_inertia(&name, e.name.span, j, Lin::coord(angle), derivation);
         }
         Ok(Owner::FreeDisk { x, angle, radius })
     }
@@ -235,14 +209,7 @@ impl Builder<'_> {
                 .scaled(1.0 / radius);
             if let Some((j, derivation)) = self.rolling_inertia.remove(&e.name.text) {
                 if j > 0.0 {
-                    self.model.inertias.push(InertiaStamp {
-                        element: e.name.text.clone(),
-                        span: e.name.span,
-                        value: j,
-                        kind: CoordKind::Rotation,
-                        lin: angle.clone(),
-                        derivation,
-                    });
+                    self.rotary_inertia(&e.name.text, e.name.span, j, angle.clone(), derivation);
                 }
             }
             self.surfaces.insert(e.name.text.clone(), surface);
