@@ -1456,3 +1456,14 @@ fn initial_on_a_coordinate_a_cable_eliminates_names_the_cable() {
     assert!(r.contains("which `cable c` eliminates"), "{r}");
     insta::assert_snapshot!("initial_on_tie_eliminated", r);
 }
+
+#[test]
+fn an_element_named_g_says_g_is_gravity() {
+    let out = run("mass g = 1 kg\nspring k = 1 N/m between ground and g\nanalysis modes\n");
+    assert_eq!(codes(&out)[0], "vib::eval::builtin");
+    let r = rendered(&out);
+    assert!(
+        r.contains("an element cannot be named `g`: in expressions it is gravity"),
+        "{r}"
+    );
+}

@@ -30,14 +30,13 @@ pub enum EvalError {
     },
 
     #[error("`{name}` is built in and cannot be redefined")]
-    #[diagnostic(
-        code(vib::eval::builtin),
-        help("`g` is the only built-in a `let` may shadow; choose another name")
-    )]
+    #[diagnostic(code(vib::eval::builtin))]
     Builtin {
         #[label("here")]
         span: Span,
         name: String,
+        #[help]
+        help: String,
     },
 
     #[error("circular definition: {chain}")]

@@ -132,6 +132,9 @@ impl<'a> Evaluator<'a> {
                         self.errors.push(EvalError::Builtin {
                             span: name.span,
                             name: name.text.clone(),
+                            help:
+                                "`g` is the only built-in a `let` may shadow; choose another name"
+                                    .into(),
                         });
                         continue;
                     }
@@ -153,6 +156,11 @@ impl<'a> Evaluator<'a> {
                         self.errors.push(EvalError::Builtin {
                             span: e.name.span,
                             name: e.name.text.clone(),
+                            help: format!(
+                                "an element cannot be named `{}`: in expressions it is {}; choose another name",
+                                e.name.text,
+                                if e.name.text == "g" { "gravity" } else { "a built-in constant" }
+                            ),
                         });
                         continue;
                     }
