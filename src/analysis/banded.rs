@@ -213,18 +213,19 @@ impl Band {
             }
             return;
         }
-        if b == 1 {
-            // Tridiagonal (chains): each row reads its neighbours; no scatter.
-            for i in 0..n {
-                let mut acc = self.data[i * w + 1] * x[i];
-                if i > 0 {
-                    acc += self.data[i * w] * x[i - 1];
-                }
-                if i + 1 < n {
-                    acc += self.data[(i + 1) * w] * x[i + 1];
-                }
-                y[i] = acc;
+        if b == 1 && n >= 3 {
+            // Tridiagonal (chains): each row reads its neighbours; no scatter. Row i is
+            // (l_i, d_i) at data[2i..2i+2] and its upper neighbour's coefficient is l_(i+1),
+            // so data[2i..2i+3] meets x[i-1..i+2]: windows, without bounds checks.
+            let d = &self.data;
+            y[0] = d[1] * x[0] + d[2] * x[1];
+            for (yi, (xw, dw)) in y[1..n - 1]
+                .iter_mut()
+                .zip(x.windows(3).zip(d[2..].windows(3).step_by(2)))
+            {
+                *yi = dw[0] * xw[0] + dw[1] * xw[1] + dw[2] * xw[2];
             }
+            y[n - 1] = d[2 * (n - 1)] * x[n - 2] + d[2 * (n - 1) + 1] * x[n - 1];
             return;
         }
         y.iter_mut().for_each(|yi| *yi = 0.0);

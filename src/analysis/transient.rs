@@ -1069,26 +1069,36 @@ impl Recorder {
     fn record(&mut self, t: f64, x: &[f64], v: &[f64], acc: &[f64]) {
         // A peak between two steps: where the velocity changes sign, the cubic Hermite
         // interpolant of (x, v) at both ends locates it to O(h^4).
-        if let Some(t0) = self.prev_t {
-            for (i, &(x0, v0)) in self.prev_xv.iter().enumerate() {
-                // The sign test first: most steps have no turning point to locate.
-                if v0 * v[i] >= 0.0 {
-                    continue;
-                }
-                if let Some((tp, val)) = hermite_peak(t0, x0, v0, t, x[i], v[i]) {
-                    if val > self.peak[i] {
-                        self.peak[i] = val;
-                        self.peak_time[i] = tp;
+        // One pass over the coordinates: the turning point between the steps, this step's
+        // |x|, and the state kept for the next step.
+        let first = self.prev_t.is_none();
+        let t_prev = self.prev_t.replace(t);
+        self.prev_xv.resize(x.len(), (0.0, 0.0));
+        let t0 = t_prev.unwrap_or(t);
+        for ((p, (&xi, &vi)), (peak, peak_t)) in self
+            .prev_xv
+            .iter_mut()
+            .zip(x.iter().zip(v))
+            .zip(self.peak.iter_mut().zip(self.peak_time.iter_mut()))
+        {
+            let (x0, v0) = *p;
+            // The sign test first: most steps have no turning point to locate.
+            if !first && v0 * vi < 0.0 {
+                if let Some((tp, val)) = hermite_peak(t0, x0, v0, t, xi, vi) {
+                    if val > *peak {
+                        (*peak, *peak_t) = (val, tp);
                     }
                 }
             }
-        }
-        let first = self.prev_t.is_none();
-        // Buffers reused step to step: no allocation on the hot path.
-        let t_prev = self.prev_t.replace(t);
-        self.prev_xv.resize(x.len(), (0.0, 0.0));
-        for (p, (xi, vi)) in self.prev_xv.iter_mut().zip(x.iter().zip(v)) {
-            *p = (*xi, *vi);
+            if xi.abs() > *peak || !xi.is_finite() {
+                *peak = if xi.is_finite() {
+                    xi.abs()
+                } else {
+                    f64::INFINITY
+                };
+                *peak_t = t;
+            }
+            *p = (xi, vi);
         }
         if !self.probes.is_empty() && self.flat.is_none() {
             self.flat = Some(FlatProbes::of(&self.probes));
@@ -1115,8 +1125,12 @@ impl Recorder {
                         *o = (k * dx + c * dv, k * dv + c * da);
                     }
                 }
-                for (j, &(f, df)) in fp.now.iter().enumerate() {
-                    let (f0, df0) = self.prev_forces[j];
+                for ((&(f, df), &(f0, df0)), (fpeak, g)) in fp
+                    .now
+                    .iter()
+                    .zip(&self.prev_forces)
+                    .zip(self.force_peak.iter_mut().zip(&fp.ground))
+                {
                     let mut best = (f.abs(), t);
                     if df0 * df < 0.0 {
                         if let Some((tp, val)) =
@@ -1127,11 +1141,11 @@ impl Recorder {
                             }
                         }
                     }
-                    if best.0 > self.force_peak[j].0 {
-                        self.force_peak[j] = best;
+                    if best.0 > fpeak.0 {
+                        *fpeak = best;
                     }
-                    transmitted.0 += fp.ground[j] * f;
-                    transmitted.1 += fp.ground[j] * df;
+                    transmitted.0 += g * f;
+                    transmitted.1 += g * df;
                 }
                 std::mem::swap(&mut self.prev_forces, &mut fp.now);
             }
@@ -1189,16 +1203,6 @@ impl Recorder {
                 self.transmitted_peak = best;
             }
             self.prev_transmitted = transmitted;
-        }
-        for (i, xi) in x.iter().enumerate() {
-            if xi.abs() > self.peak[i] || !xi.is_finite() {
-                self.peak[i] = if xi.is_finite() {
-                    xi.abs()
-                } else {
-                    f64::INFINITY
-                };
-                self.peak_time[i] = t;
-            }
         }
         // Steps come in increasing time, so one cursor walks the sorted requests.
         let tol = 1e-9 * t.abs().max(1e-12);
@@ -1963,9 +1967,14 @@ fn newmark(
             gamma / beta - 1.0,
             h * (gamma / (2.0 * beta) - 1.0),
         );
-        for i in 0..n {
-            t1v[i] = c1 * x[i] + c2 * v[i] + c3 * a[i];
-            t2v[i] = d1 * x[i] + d2 * v[i] + d3 * a[i];
+        // Zipped slices, not indices: no bounds checks, so the loops vectorize.
+        for ((t1, t2), ((xi, vi), ai)) in t1v
+            .iter_mut()
+            .zip(t2v.iter_mut())
+            .zip(x.iter().zip(v.iter()).zip(a.iter()))
+        {
+            *t1 = c1 * xi + c2 * vi + c3 * ai;
+            *t2 = d1 * xi + d2 * vi + d3 * ai;
         }
         match &sys {
             System::Band { m: mb, c: cb, .. } => {
@@ -1986,8 +1995,8 @@ fn newmark(
                 }
             }
         }
-        for i in 0..n {
-            r[i] = f1[i] + mv[i] + cv[i];
+        for ((ri, fi), (mi, ci)) in r.iter_mut().zip(&f1).zip(mv.iter().zip(&cv)) {
+            *ri = fi + mi + ci;
         }
         match &cache[idx].1 {
             Factor::Band(l) => l.solve(&mut r),
@@ -2010,11 +2019,11 @@ fn newmark(
             }
         }
         let (e1, e2) = (h * (1.0 - gamma), h * gamma);
-        for i in 0..n {
-            let an = c1 * (r[i] - x[i]) - c2 * v[i] - c3 * a[i];
-            v[i] += e1 * a[i] + e2 * an;
-            x[i] = r[i];
-            a[i] = an;
+        for (((xi, vi), ai), ri) in x.iter_mut().zip(v.iter_mut()).zip(a.iter_mut()).zip(&r) {
+            let an = c1 * (ri - *xi) - c2 * *vi - c3 * *ai;
+            *vi += e1 * *ai + e2 * an;
+            *xi = *ri;
+            *ai = an;
         }
         if kick(&mut v, t1) {
             a = accel_now(&f1, &x, &v);
