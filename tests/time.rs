@@ -359,3 +359,49 @@ fn exact_method_is_exact_for_a_harmonic_load_at_a_coarse_step() {
         );
     }
 }
+
+/// Damped closed forms (rectangular pulse and impulse) against exact runs of the same
+/// model with a damper: the exact route is exact for a rectangle (held constant between
+/// breakpoints) and for an impulse (a velocity jump), so the two agree to the Hermite
+/// location of the peak between steps.
+#[test]
+fn damped_rectangle_and_impulse_closed_forms_agree_with_the_exact_run() {
+    let tn = 2.0 * std::f64::consts::PI / 20.0;
+    for (c, ratio) in [
+        (4.0, 0.2),
+        (4.0, 0.45),
+        (16.0, 0.3),
+        (16.0, 1.5),
+        (40.0, 0.7),
+    ] {
+        let out = run(&format!(
+            "mass m = 2 kg\nspring k = 800 N/m between ground and m\ndamper d = {c} N*s/m between ground and m\n\
+             force F = rectangular(amplitude = 100 N, duration = {} s) on m\n\
+             analysis transient {{ until = 1.5 s, step = 1e-4 s }}\n",
+            ratio * tn
+        ));
+        let (closed, numerical) = (
+            get(&out, 0, "closed_form_peak", &[]),
+            get(&out, 0, "peak", &["m"]),
+        );
+        assert!(
+            (closed - numerical).abs() < 1e-7 * closed,
+            "c = {c}, t0/Tn = {ratio}: {closed} vs {numerical}"
+        );
+    }
+    for c in [4.0, 16.0, 40.0] {
+        let out = run(&format!(
+            "mass m = 2 kg\nspring k = 800 N/m between ground and m\ndamper d = {c} N*s/m between ground and m\n\
+             force F = impulse(magnitude = 3 N*s, at = 0.01 s) on m\n\
+             analysis transient {{ until = 1 s, step = 1e-4 s }}\n"
+        ));
+        let (closed, numerical) = (
+            get(&out, 0, "closed_form_peak", &[]),
+            get(&out, 0, "peak", &["m"]),
+        );
+        assert!(
+            (closed - numerical).abs() < 1e-7 * closed,
+            "impulse, c = {c}: {closed} vs {numerical}"
+        );
+    }
+}

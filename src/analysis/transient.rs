@@ -2534,12 +2534,66 @@ fn duhamel_peak(m: f64, c: f64, k: f64, sig: &Signal, scale: f64) -> Option<(f64
             };
             Some((f0 / k * peak, how.into()))
         }
+        Signal::Pulse {
+            shape: PulseShape::Rectangular,
+            amplitude,
+            duration,
+            ..
+        } if zeta > 0.0 && zeta < 1.0 && *duration > 0.0 => {
+            let f0 = (amplitude * scale).abs();
+            Some((
+                f0 / k * rectangle_damped_peak(wn, zeta, *duration),
+                "rectangular pulse, damped: the step response g(t) less g(t - t0), at its \
+                 first overshoot inside the pulse and its first extremum after it"
+                    .into(),
+            ))
+        }
         Signal::Impulse { magnitude, .. } if zeta == 0.0 => Some((
             (magnitude * scale).abs() / (m * wn),
             "impulse: I/(m w_n)".into(),
         )),
+        Signal::Impulse { magnitude, .. } if zeta < 1.0 => {
+            // x = I/(m w_d) e^(-zeta w_n t) sin(w_d t), largest where tan(w_d t) = w_d/(zeta w_n).
+            let s = (1.0 - zeta * zeta).sqrt();
+            let peak = (-zeta / s * s.atan2(zeta)).exp();
+            Some((
+                (magnitude * scale).abs() / (m * wn) * peak,
+                "impulse, damped: (I/(m w_n)) e^(-zeta/sqrt(1 - zeta^2) atan(sqrt(1 - zeta^2)/zeta))"
+                    .into(),
+            ))
+        }
         _ => None,
     }
+}
+
+/// Peak |x| / (F0/k) of an underdamped one-DOF system from rest under a rectangular pulse
+/// F0 for 0 <= t <= t0 (Duhamel's integral as superposed steps): x = g(t) - g(t - t0),
+/// g(t) = 1 - e^(-zeta w_n t) (cos w_d t + zeta/sqrt(1 - zeta^2) sin w_d t) the unit step
+/// response. In the pulse g rises to its first overshoot at pi/w_d (or to t0, before it).
+/// After it x' = 0 where e^(-zeta w_n t) sin w_d t = e^(-zeta w_n (t - t0)) sin w_d (t - t0),
+/// i.e. tan(w_d t) = -E sin(w_d t0) / (1 - E cos(w_d t0)), E = e^(zeta w_n t0); the first
+/// such t after t0 is the largest residual extremum, the motion decaying after it.
+fn rectangle_damped_peak(wn: f64, zeta: f64, t0: f64) -> f64 {
+    let s = (1.0 - zeta * zeta).sqrt();
+    let wd = wn * s;
+    let g = |t: f64| {
+        if t <= 0.0 {
+            0.0
+        } else {
+            1.0 - (-zeta * wn * t).exp() * ((wd * t).cos() + zeta / s * (wd * t).sin())
+        }
+    };
+    let x = |t: f64| g(t) - g(t - t0);
+    let inside = g((PI / wd).min(t0));
+    let e = (zeta * wn * t0).exp();
+    let theta = wd * t0;
+    // w_d t = phi + n pi; the first root past t0.
+    let phi = (-e * theta.sin()).atan2(1.0 - e * theta.cos());
+    let mut t = phi / wd;
+    while t <= t0 * (1.0 + 1e-12) {
+        t += PI / wd;
+    }
+    inside.max(x(t).abs())
 }
 
 /// Peak |x| / (F0/k) of an undamped one-DOF system from rest under a half-sine pulse
