@@ -1467,3 +1467,30 @@ fn an_element_named_g_says_g_is_gravity() {
         "{r}"
     );
 }
+
+#[test]
+fn a_classical_method_count_is_capped() {
+    let out = run("disk J1 = 1 kg*m^2\ndisk J2 = 2 kg*m^2\nspring s = 100 N*m/rad between J1 and J2\n\
+        spring g1 = 50 N*m/rad between ground and J1\nanalysis modes { method = holzer, points = 1e12 }\n");
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert!(rendered(&out).contains("at most 1,000,000"));
+}
+
+#[test]
+fn min_with_no_argument_says_one_or_more() {
+    let out = run("let a = min()\nshow a\n");
+    assert_eq!(codes(&out), ["vib::eval::argument"]);
+    assert!(rendered(&out).contains("`min` takes 1 or more arguments"));
+}
+
+#[test]
+fn friction_ignored_names_each_analysis_kind_once() {
+    let out = run("mass m = 10 kg\nspring k = 1000 N/m between ground and m\n\
+        friction f { force = 1 N } between ground and m\nanalysis modes\nanalysis static\nanalysis modes \"two\"\n");
+    assert_eq!(warnings(&out), ["vib::analysis::friction_ignored"]);
+    assert!(
+        rendered(&out).contains("`analysis modes, static` leave `f` out"),
+        "{}",
+        rendered(&out)
+    );
+}

@@ -31,9 +31,21 @@ pub struct MethodReport {
 fn count(def: &AnalysisDef, key: &str) -> Result<Option<usize>, AnalysisError> {
     match def.option(key) {
         Some(OptionValue::Value(v)) => match &v.value {
-            Value::Quantity(q) if q.dim.is_none() && q.value >= 1.0 && q.value.fract() == 0.0 => {
+            Value::Quantity(q)
+                if q.dim.is_none()
+                    && q.value >= 1.0
+                    && q.value.fract() == 0.0
+                    && q.value <= 1e6 =>
+            {
                 Ok(Some(q.value as usize))
             }
+            // The same cap as the other analyses' counts: a scan of 1e12 points would not end.
+            Value::Quantity(q) if q.dim.is_none() && q.value > 1e6 => Err(AnalysisError::Option {
+                span: v.span,
+                message: format!("`{key}` is at most 1,000,000"),
+                label: "too many".into(),
+                help: None,
+            }),
             _ => Err(AnalysisError::Option {
                 span: v.span,
                 message: format!("`{key}` is a whole number"),

@@ -177,7 +177,9 @@ pub fn run_all(ctx: &Context) -> Outcome {
         .filter(|a| !matches!(a.kind, AnalysisKind::Harmonic | AnalysisKind::Transient))
         .map(|a| a.kind.word())
         .collect();
-    ignoring.dedup();
+    // Each kind once, in file order (`modes, static, modes` names modes once).
+    let mut seen = std::collections::HashSet::new();
+    ignoring.retain(|k| seen.insert(*k));
     if ctx.assembled.has_friction && !ignoring.is_empty() {
         for (name, span) in &ctx.assembled.friction_names {
             ctx.warn(AnalysisWarning::FrictionIgnored {

@@ -2034,10 +2034,13 @@ impl<'a> Evaluator<'a> {
             return self.err(EvalError::Argument {
                 span: e.span,
                 message: format!(
-                    "`{}` takes {} argument{}",
+                    "`{}` takes {}",
                     function.text,
-                    if f == Func::Atan2 { "2" } else { "1" },
-                    if f == Func::Atan2 { "s" } else { "" }
+                    match f {
+                        Func::Atan2 => "2 arguments",
+                        Func::Min | Func::Max => "1 or more arguments",
+                        _ => "1 argument",
+                    }
                 ),
                 label: format!("{} given", args.len()),
                 help: None,
