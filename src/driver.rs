@@ -93,10 +93,12 @@ pub fn run_source(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opti
     // text the diagnostics can show.
     let mut text = source.to_string();
     let mut overrides_from = None;
+    let mut extra_from = None;
     if let Some(extra) = &opts.extra_analysis {
         if !text.ends_with('\n') {
             text.push('\n');
         }
+        extra_from = Some(text.len());
         text.push_str(extra);
         text.push('\n');
     }
@@ -142,7 +144,13 @@ pub fn run_source(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opti
         out.program = Some(ev.program);
         return out;
     }
-    let program = ev.program;
+    let mut program = ev.program;
+    // `vib matrices`: the appended analysis runs in place of the file's, whose expects
+    // (about those analyses) are not checked.
+    if let Some(from) = extra_from {
+        program.analyses.retain(|a| a.span.start >= from);
+        program.expects.clear();
+    }
     let built = model::build(&program);
     let model_failed = !built.errors.is_empty();
     out.items.extend(built.errors.into_iter().map(Item::new));

@@ -280,3 +280,38 @@ fn expr(e: &Expr) -> String {
         ExprKind::Port(p) => port(p),
     }
 }
+
+/// `vib matrices` runs its own analysis in place of the file's: a file whose expect fails
+/// and whose transient would take long still prints its matrices and exits 0.
+#[test]
+fn vib_matrices_runs_only_the_matrices() {
+    let dir = std::env::temp_dir().join(format!("vib-matrices-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let file = dir.join("m.vib");
+    std::fs::write(
+        &file,
+        "mass m = 2 kg\nspring k = 800 N/m between ground and m\n\
+         force F = harmonic(amplitude = 1 N, frequency = 3 rad/s) on m\n\
+         analysis transient { until = 1000 s, step = 1e-5 s }\n\
+         expect transient.peak[m] = 1 km within 1 %\n",
+    )
+    .expect("write model");
+    let out = Command::new(env!("CARGO_BIN_EXE_vib"))
+        .arg("matrices")
+        .arg(&file)
+        .output()
+        .expect("run vib");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("== matrices \"vib matrices\" =="),
+        "{stdout}"
+    );
+    assert!(stdout.contains("800"), "{stdout}");
+    assert!(!stdout.contains("transient"), "{stdout}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
