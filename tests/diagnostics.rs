@@ -1494,3 +1494,24 @@ fn friction_ignored_names_each_analysis_kind_once() {
         rendered(&out)
     );
 }
+
+#[test]
+fn spectrum_and_holzer_options_are_checked_not_ignored() {
+    // A wrong unit or a huge count was read as the default (or allocated without end).
+    let out = run(&format!(
+        "{SDOF}force F = half_sine(amplitude = 1 N, duration = 0.1 s) on m\n\
+         analysis spectrum {{ pulse = F, points = 1e12 }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert!(rendered(&out).contains("`points` is at most 1,000,000"));
+    let out = run(&format!(
+        "{SDOF}force F = half_sine(amplitude = 1 N, duration = 0.1 s) on m\n\
+         analysis spectrum {{ pulse = F, from = 0.1 s }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert!(rendered(&out).contains("`from` is a ratio t0/Tn"));
+    let out = run("disk J1 = 1 kg*m^2\ndisk J2 = 2 kg*m^2\nspring s = 100 N*m/rad between J1 and J2\n\
+        spring g1 = 50 N*m/rad between ground and J1\nanalysis modes { method = holzer, to = 5 kg }\n");
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert!(rendered(&out).contains("`to` is a frequency"));
+}

@@ -11,10 +11,11 @@
 use super::error::{AnalysisError, AnalysisWarning};
 use super::linalg::solve_complex;
 use super::modes::{modal_damping_matrix, modal_zetas};
+use super::options;
 use super::results::{Node, Quantities};
 use super::Context;
 use crate::assembly::TargetR;
-use crate::eval::{AnalysisDef, OptionValue, Value};
+use crate::eval::AnalysisDef;
 use crate::model::{CoordKind, PortKind};
 use crate::units::{format_sig, Dim};
 use faer::{c64, Mat};
@@ -169,87 +170,6 @@ type InputParts = (
     Option<usize>,
 );
 
-fn opt_freq(
-    def: &AnalysisDef,
-    key: &str,
-) -> Result<Option<(f64, crate::syntax::Span)>, AnalysisError> {
-    match def.option(key) {
-        None => Ok(None),
-        Some(OptionValue::Value(v)) => match &v.value {
-            Value::Quantity(q) => q
-                .bind(Dim::new(0, 0, -1, 1))
-                .map(|w| Some((w, v.span)))
-                .map_err(|_| AnalysisError::Option {
-                    span: v.span,
-                    message: format!(
-                        "`{key}` is a frequency, found {}",
-                        crate::eval::unit_label(q.dim)
-                    ),
-                    label: "not a frequency".into(),
-                    help: Some("e.g. `1 Hz`, `10 rad/s`, `600 rpm`".into()),
-                }),
-            other => Err(AnalysisError::Option {
-                span: v.span,
-                message: format!("`{key}` is a frequency, found {}", other.describe()),
-                label: "not a frequency".into(),
-                help: None,
-            }),
-        },
-        Some(_) => Err(AnalysisError::Option {
-            span: def.span,
-            message: format!("`{key}` is a frequency"),
-            label: "here".into(),
-            help: None,
-        }),
-    }
-}
-
-fn opt_count(
-    def: &AnalysisDef,
-    key: &str,
-) -> Result<Option<(usize, crate::syntax::Span)>, AnalysisError> {
-    match def.option(key) {
-        None => Ok(None),
-        Some(OptionValue::Value(v)) => match &v.value {
-            Value::Quantity(q)
-                if q.dim.is_none()
-                    && q.value >= 1.0
-                    && q.value.fract() == 0.0
-                    && q.value <= 1e6 =>
-            {
-                Ok(Some((q.value as usize, v.span)))
-            }
-            _ => Err(AnalysisError::Option {
-                span: v.span,
-                message: format!("`{key}` is a whole number"),
-                label: "not a count".into(),
-                help: None,
-            }),
-        },
-        Some(_) => Err(AnalysisError::Option {
-            span: def.span,
-            message: format!("`{key}` is a whole number"),
-            label: "here".into(),
-            help: None,
-        }),
-    }
-}
-
-fn word<'a>(def: &'a AnalysisDef, key: &str) -> Option<&'a str> {
-    match def.option(key) {
-        Some(OptionValue::Word(w)) => Some(w.text.as_str()),
-        _ => None,
-    }
-}
-
-fn option_span(def: &AnalysisDef, key: &str) -> Option<crate::syntax::Span> {
-    match def.option(key)? {
-        OptionValue::Word(w) => Some(w.span),
-        OptionValue::Port(p) => Some(p.span),
-        OptionValue::Value(v) => Some(v.span),
-    }
-}
-
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), AnalysisError> {
     let a = ctx.assembled;
     let dynamic = ctx.dynamic()?;
@@ -260,7 +180,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
         help: Some(example.into()),
     };
     let target = |key: &str| -> Result<&crate::assembly::Target, AnalysisError> {
-        let span = option_span(def, key).ok_or_else(|| missing(key, "e.g. `analysis frf { input = F, output = m2, from = 1 rad/s, to = 100 rad/s, points = 400 }`"))?;
+        let span = options::span(def, key).ok_or_else(|| missing(key, "e.g. `analysis frf { input = F, output = m2, from = 1 rad/s, to = 100 rad/s, points = 400 }`"))?;
         a.targets
             .iter()
             .find(|t| t.span == span)
@@ -271,7 +191,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     };
     let input = target("input")?;
     let output = target("output")?;
-    let quantity = match word(def, "quantity") {
+    let quantity = match options::word(def, "quantity") {
         Some("velocity") => FrfQuantity::Velocity,
         Some("acceleration") => FrfQuantity::Acceleration,
         Some("force") => FrfQuantity::Force,
@@ -434,16 +354,16 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     }
     let proportional = off <= 1e-9 * diag_max.max(f64::MIN_POSITIVE);
     let modal_ok = proportional && dynamic.first_order.is_empty() && dynamic.k_loss.is_none();
-    let want = word(def, "method");
+    let want = options::word(def, "method");
     if want == Some("modal") && !modal_ok {
         return Err(AnalysisError::Option {
-            span: option_span(def, "method").unwrap_or(def.span),
+            span: options::span(def, "method").unwrap_or(def.span),
             message: "modal superposition of the undamped modes is not exact here".into(),
             label: "damping is not proportional (or hysteretic, or a node is damper-held)".into(),
             help: Some("use `method = direct`".into()),
         });
     }
-    let modes_req = opt_count(def, "modes")?;
+    let modes_req = options::count(def, "modes")?;
     if let Some((k, span)) = modes_req {
         if k > nm {
             return Err(AnalysisError::CountTooLarge {
@@ -525,7 +445,10 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     // range so no resonance is missed at a coarse grid.
     let natural_all: Vec<f64> = eig.lambdas.iter().map(|l| l.max(0.0).sqrt()).collect();
     let wmax = natural_all.iter().fold(0.0f64, |m, w| m.max(*w));
-    let (from, to) = match (opt_freq(def, "from")?, opt_freq(def, "to")?) {
+    let (from, to) = match (
+        options::frequency(def, "from")?,
+        options::frequency(def, "to")?,
+    ) {
         (Some(f), Some(t)) => (f, t),
         (f, t) => {
             let lo = natural_all
@@ -548,7 +471,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             help: None,
         });
     }
-    let spacing_log = word(def, "spacing") == Some("log");
+    let spacing_log = options::word(def, "spacing") == Some("log");
     if spacing_log && from.0 <= 0.0 {
         return Err(AnalysisError::Option {
             span: from.1,
@@ -557,7 +480,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             help: None,
         });
     }
-    let points = opt_count(def, "points")?.map_or(400, |x| x.0).max(2);
+    let points = options::count(def, "points")?.map_or(400, |x| x.0).max(2);
     let mut omegas: Vec<f64> = (0..points)
         .map(|i| {
             let u = i as f64 / (points - 1) as f64;

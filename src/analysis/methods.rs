@@ -4,6 +4,7 @@
 
 use super::classical::{self, HolzerEnd, IterationOptions, IterationResult, Target};
 use super::error::AnalysisError;
+use super::options;
 use super::results::{Node, Quantities};
 use super::Context;
 use crate::eval::{AnalysisDef, OptionValue, Value};
@@ -26,45 +27,6 @@ pub struct MethodReport {
     /// For the second mode: the book's sweeping matrix (the constraint X1^T M u = 0 solved
     /// for u_1, Kelly SP 5.50) and the swept matrix D S it gives.
     pub book_sweep: Option<(Mat<f64>, Mat<f64>)>,
-}
-
-fn count(def: &AnalysisDef, key: &str) -> Result<Option<usize>, AnalysisError> {
-    match def.option(key) {
-        Some(OptionValue::Value(v)) => match &v.value {
-            Value::Quantity(q)
-                if q.dim.is_none()
-                    && q.value >= 1.0
-                    && q.value.fract() == 0.0
-                    && q.value <= 1e6 =>
-            {
-                Ok(Some(q.value as usize))
-            }
-            // The same cap as the other analyses' counts: a scan of 1e12 points would not end.
-            Value::Quantity(q) if q.dim.is_none() && q.value > 1e6 => Err(AnalysisError::Option {
-                span: v.span,
-                message: format!("`{key}` is at most 1,000,000"),
-                label: "too many".into(),
-                help: None,
-            }),
-            _ => Err(AnalysisError::Option {
-                span: v.span,
-                message: format!("`{key}` is a whole number"),
-                label: "not a count".into(),
-                help: None,
-            }),
-        },
-        _ => Ok(None),
-    }
-}
-
-fn freq(def: &AnalysisDef, key: &str) -> Option<f64> {
-    match def.option(key) {
-        Some(OptionValue::Value(v)) => match &v.value {
-            Value::Quantity(q) => q.bind(Dim::new(0, 0, -1, 1)).ok(),
-            _ => None,
-        },
-        _ => None,
-    }
 }
 
 pub fn run(
@@ -108,8 +70,8 @@ pub fn run(
             opts.normalize = i;
         }
     }
-    let target_mode = count(def, "mode")?;
-    let trace = matches!(def.option("trace"), Some(OptionValue::Word(w)) if w.text == "true");
+    let target_mode = options::count(def, "mode")?.map(|c| c.0);
+    let trace = options::word(def, "trace") == Some("true");
     let mut report = MethodReport {
         method: method.to_string(),
         coordinates: labels.to_vec(),
@@ -198,9 +160,9 @@ pub fn run(
                 });
             };
             let wmax = exact.iter().fold(0.0f64, |a, b| a.max(*b));
-            let from = freq(def, "from").unwrap_or(0.0);
-            let to = freq(def, "to").unwrap_or(1.2 * wmax.max(1.0));
-            let points = count(def, "points")?.unwrap_or(400);
+            let from = options::frequency(def, "from")?.map_or(0.0, |f| f.0);
+            let to = options::frequency(def, "to")?.map_or(1.2 * wmax.max(1.0), |f| f.0);
+            let points = options::count(def, "points")?.map_or(400, |c| c.0);
             let h = classical::holzer(&inertias, &ks, right, from, to, points).map_err(fail)?;
             report.estimate = h
                 .roots

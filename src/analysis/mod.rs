@@ -14,6 +14,7 @@ pub mod linalg;
 pub mod matrices;
 pub mod methods;
 pub mod modes;
+pub mod options;
 pub mod results;
 pub mod spectrum;
 pub mod statics;

@@ -170,17 +170,16 @@ pub fn run(
         },
         _ => vec![0.0, 0.1, 0.2, 0.3, 0.5],
     };
-    let number = |key: &str, default: f64| -> f64 {
-        match def.option(key) {
-            Some(OptionValue::Value(v)) => match &v.value {
-                Value::Quantity(q) if q.dim.is_none() => q.value,
-                _ => default,
-            },
-            _ => default,
-        }
+    let ratio = |key: &str, default: f64| -> Result<f64, AnalysisError> {
+        Ok(
+            super::options::quantity(def, key, Dim::NONE, "a ratio t0/Tn", None)?
+                .map_or(default, |r| r.0),
+        )
     };
-    let (from, to) = (number("from", 0.1), number("to", 3.0));
-    let points = number("points", 60.0).max(2.0) as usize;
+    let (from, to) = (ratio("from", 0.1)?, ratio("to", 3.0)?);
+    let points = super::options::count(def, "points")?
+        .map_or(60, |p| p.0)
+        .max(2);
     if !(from > 0.0 && to > from) {
         return Err(AnalysisError::Option {
             span: def.span,

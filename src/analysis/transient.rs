@@ -16,9 +16,10 @@ use super::error::{AnalysisError, AnalysisWarning};
 use super::expm::expm;
 use super::harmonic::total_damping;
 use super::linalg::state_space;
+use super::options;
 use super::results::{Node, Quantities};
 use super::Context;
-use crate::eval::{AnalysisDef, OptionValue, Signal, Value};
+use crate::eval::{AnalysisDef, Signal};
 use crate::model::CoordKind;
 use crate::units::{format_sig, Dim};
 use faer::linalg::solvers::Solve;
@@ -139,51 +140,6 @@ pub struct TransientResult {
     pub notes: Vec<String>,
     pub energy_drift: Option<f64>,
     pub untrusted: Vec<String>,
-}
-
-fn quantity_opt(
-    def: &AnalysisDef,
-    key: &str,
-    slot: Dim,
-    what: &str,
-) -> Result<Option<(f64, crate::syntax::Span)>, AnalysisError> {
-    match def.option(key) {
-        None => Ok(None),
-        Some(OptionValue::Value(v)) => match &v.value {
-            Value::Quantity(q) => {
-                q.bind(slot)
-                    .map(|x| Some((x, v.span)))
-                    .map_err(|_| AnalysisError::Option {
-                        span: v.span,
-                        message: format!(
-                            "`{key}` is {what}, found {}",
-                            crate::eval::unit_label(q.dim)
-                        ),
-                        label: format!("not {what}"),
-                        help: None,
-                    })
-            }
-            other => Err(AnalysisError::Option {
-                span: v.span,
-                message: format!("`{key}` is {what}, found {}", other.describe()),
-                label: format!("not {what}"),
-                help: None,
-            }),
-        },
-        Some(_) => Err(AnalysisError::Option {
-            span: def.span,
-            message: format!("`{key}` is {what}"),
-            label: "here".into(),
-            help: None,
-        }),
-    }
-}
-
-fn word<'a>(def: &'a AnalysisDef, key: &str) -> Option<&'a str> {
-    match def.option(key) {
-        Some(OptionValue::Word(w)) => Some(w.text.as_str()),
-        _ => None,
-    }
 }
 
 /// The forcing: F(t) = D u(t), one column per load signal, per support y and per support y'.
@@ -346,7 +302,8 @@ pub fn run(
     let dynamic = ctx.dynamic()?;
     let a = ctx.assembled;
     let n = dynamic.n();
-    let Some((until, until_span)) = quantity_opt(def, "until", Dim::TIME, "a time")? else {
+    let Some((until, until_span)) = options::quantity(def, "until", Dim::TIME, "a time", None)?
+    else {
         return Err(AnalysisError::Option {
             span: def.span,
             message: "`analysis transient` needs `until`".into(),
@@ -363,19 +320,19 @@ pub fn run(
         });
     }
     let nonlinear = !a.frictions.is_empty();
-    let method = match word(def, "method") {
+    let method = match options::word(def, "method") {
         Some("newmark") => Method::Newmark,
         Some("rk4") => Method::Rk4,
         Some("euler") => Method::Euler,
         Some("trapezoid") => Method::Trapezoid,
         _ => Method::Exact,
     };
-    let hold = match word(def, "hold") {
+    let hold = match options::word(def, "hold") {
         Some("constant") => Hold::Constant,
         Some("midpoint") => Hold::Midpoint,
         _ => Hold::Linear,
     };
-    let trace = word(def, "trace") == Some("true");
+    let trace = options::word(def, "trace") == Some("true");
     let times = super::harmonic::times_option(def)?;
     let coordinates: Vec<String> = dynamic
         .keep
@@ -503,7 +460,7 @@ pub fn run(
     }
 
     // The step: a twentieth of the shortest period, and short enough for the shortest pulse.
-    let step = match quantity_opt(def, "step", Dim::TIME, "a time")? {
+    let step = match options::quantity(def, "step", Dim::TIME, "a time", None)? {
         Some((h, _)) if h > 0.0 => h.min(until),
         Some((_, span)) => {
             return Err(AnalysisError::Option {

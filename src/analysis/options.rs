@@ -1,0 +1,117 @@
+//! Reading analysis options: a quantity bound to its slot, a count, a word, an option's
+//! span. One set of parsers for every analysis, so each option kind says the same thing
+//! when it is wrong.
+
+use super::error::AnalysisError;
+use crate::eval::{AnalysisDef, OptionValue, Value};
+use crate::syntax::Span;
+use crate::units::Dim;
+
+/// Counts above this are refused: a scan or an iteration of 10^12 would not end.
+pub const MAX_COUNT: f64 = 1e6;
+
+/// A quantity bound to `slot` (`what` names it in messages: "a time", "a frequency"),
+/// with its span; `unit_help` is the help line for a value of the wrong unit.
+pub fn quantity(
+    def: &AnalysisDef,
+    key: &str,
+    slot: Dim,
+    what: &str,
+    unit_help: Option<&str>,
+) -> Result<Option<(f64, Span)>, AnalysisError> {
+    match def.option(key) {
+        None => Ok(None),
+        Some(OptionValue::Value(v)) => match &v.value {
+            Value::Quantity(q) => {
+                q.bind(slot)
+                    .map(|x| Some((x, v.span)))
+                    .map_err(|_| AnalysisError::Option {
+                        span: v.span,
+                        message: format!(
+                            "`{key}` is {what}, found {}",
+                            crate::eval::unit_label(q.dim)
+                        ),
+                        label: format!("not {what}"),
+                        help: unit_help.map(str::to_string),
+                    })
+            }
+            other => Err(AnalysisError::Option {
+                span: v.span,
+                message: format!("`{key}` is {what}, found {}", other.describe()),
+                label: format!("not {what}"),
+                help: None,
+            }),
+        },
+        Some(_) => Err(AnalysisError::Option {
+            span: def.span,
+            message: format!("`{key}` is {what}"),
+            label: "here".into(),
+            help: None,
+        }),
+    }
+}
+
+/// A frequency option (rad/s; Hz and rpm convert).
+pub fn frequency(def: &AnalysisDef, key: &str) -> Result<Option<(f64, Span)>, AnalysisError> {
+    quantity(
+        def,
+        key,
+        Dim::new(0, 0, -1, 1),
+        "a frequency",
+        Some("e.g. `1 Hz`, `10 rad/s`, `600 rpm`"),
+    )
+}
+
+/// A whole number from 1 to `MAX_COUNT`, with its span.
+pub fn count(def: &AnalysisDef, key: &str) -> Result<Option<(usize, Span)>, AnalysisError> {
+    match def.option(key) {
+        None => Ok(None),
+        Some(OptionValue::Value(v)) => match &v.value {
+            Value::Quantity(q)
+                if q.dim.is_none()
+                    && q.value >= 1.0
+                    && q.value.fract() == 0.0
+                    && q.value <= MAX_COUNT =>
+            {
+                Ok(Some((q.value as usize, v.span)))
+            }
+            Value::Quantity(q) if q.dim.is_none() && q.value > MAX_COUNT => {
+                Err(AnalysisError::Option {
+                    span: v.span,
+                    message: format!("`{key}` is at most 1,000,000"),
+                    label: "too many".into(),
+                    help: None,
+                })
+            }
+            _ => Err(AnalysisError::Option {
+                span: v.span,
+                message: format!("`{key}` is a whole number"),
+                label: "not a count".into(),
+                help: None,
+            }),
+        },
+        Some(_) => Err(AnalysisError::Option {
+            span: def.span,
+            message: format!("`{key}` is a whole number"),
+            label: "here".into(),
+            help: None,
+        }),
+    }
+}
+
+/// The word given for `key`, if a word was given.
+pub fn word<'a>(def: &'a AnalysisDef, key: &str) -> Option<&'a str> {
+    match def.option(key) {
+        Some(OptionValue::Word(w)) => Some(w.text.as_str()),
+        _ => None,
+    }
+}
+
+/// Where `key`'s value is written.
+pub fn span(def: &AnalysisDef, key: &str) -> Option<Span> {
+    match def.option(key)? {
+        OptionValue::Word(w) => Some(w.span),
+        OptionValue::Port(p) => Some(p.span),
+        OptionValue::Value(v) => Some(v.span),
+    }
+}
