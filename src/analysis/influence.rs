@@ -31,17 +31,7 @@ pub fn run(
     def: &AnalysisDef,
 ) -> Result<(FlexibilityResult, Quantities), AnalysisError> {
     let dynamic = ctx.dynamic()?;
-    let a = ctx.assembled;
-    let coordinates: Vec<String> = dynamic
-        .keep
-        .iter()
-        .map(|d| a.dofs[d.index()].name.clone())
-        .collect();
-    let kinds: Vec<CoordKind> = dynamic
-        .keep
-        .iter()
-        .map(|d| a.dofs[d.index()].kind)
-        .collect();
+    let (coordinates, kinds) = ctx.kept_coordinates(dynamic);
     let n = dynamic.n();
     let det_k = dynamic.k.determinant();
     let (flex, rigid) = match classical::flexibility(&dynamic.k) {
@@ -99,50 +89,21 @@ pub fn quantities(r: &FlexibilityResult) -> Quantities {
     if let Some(a) = &r.a {
         q.push(
             "A",
-            Node::labelled(
-                lab.clone(),
-                (0..n)
-                    .map(|i| {
-                        Node::labelled(
-                            lab.clone(),
-                            (0..n)
-                                .map(|j| {
-                                    Node::value(
-                                        a[(i, j)],
-                                        entry_dim('K', r.kinds[i], r.kinds[j]).recip(),
-                                    )
-                                })
-                                .collect(),
-                        )
-                    })
-                    .collect(),
-            ),
+            Node::matrix(lab, lab, |i, j| {
+                (a[(i, j)], entry_dim('K', r.kinds[i], r.kinds[j]).recip())
+            }),
         );
     }
     if let Some(d) = &r.dynamic_matrix {
         // (A M)_ij = A_ik M_kj: s^2 times the coordinate ratio.
         q.push(
             "dynamic_matrix",
-            Node::labelled(
-                lab.clone(),
-                (0..n)
-                    .map(|i| {
-                        Node::labelled(
-                            lab.clone(),
-                            (0..n)
-                                .map(|j| {
-                                    Node::value(
-                                        d[(i, j)],
-                                        Dim::new(0, 0, 2, 0)
-                                            .mul(r.kinds[i].dim().without_angles())
-                                            .div(r.kinds[j].dim().without_angles()),
-                                    )
-                                })
-                                .collect(),
-                        )
-                    })
-                    .collect(),
-            ),
+            Node::matrix(lab, lab, |i, j| {
+                let dim = Dim::new(0, 0, 2, 0)
+                    .mul(r.kinds[i].dim().without_angles())
+                    .div(r.kinds[j].dim().without_angles());
+                (d[(i, j)], dim)
+            }),
         );
     }
     if let Some(m) = &r.rigid_mode {

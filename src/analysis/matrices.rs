@@ -125,19 +125,9 @@ pub fn run(
 }
 
 fn matrix_node(which: char, labels: &[String], kinds: &[CoordKind], m: &Mat<f64>) -> Node {
-    Node::labelled(
-        labels.to_vec(),
-        (0..labels.len())
-            .map(|i| {
-                Node::labelled(
-                    labels.to_vec(),
-                    (0..labels.len())
-                        .map(|j| Node::value(m[(i, j)], entry_dim(which, kinds[i], kinds[j])))
-                        .collect(),
-                )
-            })
-            .collect(),
-    )
+    Node::matrix(labels, labels, |i, j| {
+        (m[(i, j)], entry_dim(which, kinds[i], kinds[j]))
+    })
 }
 
 pub fn quantities(r: &MatricesResult) -> Quantities {
@@ -160,29 +150,17 @@ pub fn quantities(r: &MatricesResult) -> Quantities {
             .collect();
         q.push(
             "T",
-            Node::labelled(
-                full.clone(),
-                (0..full.len())
-                    .map(|i| {
-                        Node::labelled(
-                            reduced.clone(),
-                            (0..reduced.len())
-                                .map(|j| {
-                                    let d = r
-                                        .full_kinds
-                                        .get(i)
-                                        .copied()
-                                        .unwrap_or(CoordKind::Translation)
-                                        .dim()
-                                        .without_angles()
-                                        .div(kinds_red[j].dim().without_angles());
-                                    Node::value(t[(i, j)], d)
-                                })
-                                .collect(),
-                        )
-                    })
-                    .collect(),
-            ),
+            Node::matrix(full, reduced, |i, j| {
+                let d = r
+                    .full_kinds
+                    .get(i)
+                    .copied()
+                    .unwrap_or(CoordKind::Translation)
+                    .dim()
+                    .without_angles()
+                    .div(kinds_red[j].dim().without_angles());
+                (t[(i, j)], d)
+            }),
         );
     }
     q

@@ -201,6 +201,8 @@ pub fn quantities(r: &MethodReport) -> Quantities {
         Node::value((r.estimate - r.exact) / r.exact, Dim::NONE),
     );
     let dims = vec![Dim::NONE; r.coordinates.len()];
+    let mat =
+        |m: &Mat<f64>| Node::matrix(&r.coordinates, &r.coordinates, |i, j| (m[(i, j)], dims[j]));
     if let Some(it) = &r.iteration {
         q.push(
             "iterate",
@@ -223,20 +225,6 @@ pub fn quantities(r: &MethodReport) -> Quantities {
             Node::labelled_values(&r.coordinates, &it.shape, &dims),
         );
         q.push("eigenvalue", Node::value(it.eigenvalue, Dim::NONE));
-        let mat = |m: &Mat<f64>| {
-            Node::labelled(
-                r.coordinates.clone(),
-                (0..m.nrows())
-                    .map(|i| {
-                        Node::labelled_values(
-                            &r.coordinates,
-                            &(0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>(),
-                            &dims,
-                        )
-                    })
-                    .collect(),
-            )
-        };
         if let Some(d) = &r.iterated {
             q.push("iterated_matrix", mat(d));
         }
@@ -248,20 +236,6 @@ pub fn quantities(r: &MethodReport) -> Quantities {
         }
     }
     if let Some((s, sw)) = &r.book_sweep {
-        let mat = |m: &Mat<f64>| {
-            Node::labelled(
-                r.coordinates.clone(),
-                (0..m.nrows())
-                    .map(|i| {
-                        Node::labelled_values(
-                            &r.coordinates,
-                            &(0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>(),
-                            &dims,
-                        )
-                    })
-                    .collect(),
-            )
-        };
         q.push("book_sweeping_matrix", mat(s));
         q.push("book_swept_matrix", mat(sw));
     }

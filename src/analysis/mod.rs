@@ -112,6 +112,21 @@ impl<'a> Context<'a> {
         }
     }
 
+    /// The names and kinds of the dynamic system's coordinates, in its order.
+    pub fn kept_coordinates(
+        &self,
+        dynamic: &Dynamic,
+    ) -> (Vec<String>, Vec<crate::model::CoordKind>) {
+        dynamic
+            .keep
+            .iter()
+            .map(|d| {
+                let dof = &self.assembled.dofs[d.index()];
+                (dof.name.clone(), dof.kind)
+            })
+            .unzip()
+    }
+
     pub fn warn(&self, w: AnalysisWarning) {
         self.warnings.borrow_mut().push(w);
     }

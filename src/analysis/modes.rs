@@ -235,16 +235,7 @@ fn tied_rows(ctx: &Context, dynamic: &crate::assembly::Dynamic, shape: &[f64]) -
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities), AnalysisError> {
     let dynamic = ctx.dynamic()?;
     let eig = ctx.eigen(def.span)?;
-    let labels: Vec<String> = dynamic
-        .keep
-        .iter()
-        .map(|d| ctx.assembled.dofs[d.index()].name.clone())
-        .collect();
-    let kinds: Vec<CoordKind> = dynamic
-        .keep
-        .iter()
-        .map(|d| ctx.assembled.dofs[d.index()].kind)
-        .collect();
+    let (labels, kinds) = ctx.kept_coordinates(dynamic);
     let n_modes = eig.lambdas.len();
 
     // Options.

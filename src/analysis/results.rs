@@ -38,6 +38,30 @@ impl Node {
     pub fn values(xs: &[f64], dim: Dim) -> Node {
         Node::list(xs.iter().map(|&x| Node::value(x, dim)).collect())
     }
+    /// A matrix as rows labelled by `rows`, each labelled by `cols`; `entry(i, j)` gives a
+    /// value and its unit (so `K[m1][m2]` is an expect path).
+    pub fn matrix(
+        rows: &[String],
+        cols: &[String],
+        entry: impl Fn(usize, usize) -> (f64, Dim),
+    ) -> Node {
+        Node::labelled(
+            rows.to_vec(),
+            (0..rows.len())
+                .map(|i| {
+                    Node::labelled(
+                        cols.to_vec(),
+                        (0..cols.len())
+                            .map(|j| {
+                                let (v, d) = entry(i, j);
+                                Node::value(v, d)
+                            })
+                            .collect(),
+                    )
+                })
+                .collect(),
+        )
+    }
     pub fn labelled_values(labels: &[String], xs: &[f64], dims: &[Dim]) -> Node {
         Node::labelled(
             labels.to_vec(),

@@ -334,16 +334,7 @@ pub fn run(
     };
     let trace = options::word(def, "trace") == Some("true");
     let times = super::harmonic::times_option(def)?;
-    let coordinates: Vec<String> = dynamic
-        .keep
-        .iter()
-        .map(|d| a.dofs[d.index()].name.clone())
-        .collect();
-    let kinds: Vec<CoordKind> = dynamic
-        .keep
-        .iter()
-        .map(|d| a.dofs[d.index()].kind)
-        .collect();
+    let (coordinates, kinds) = ctx.kept_coordinates(dynamic);
 
     // Damping: elements, Rayleigh, modal; a hysteretic `loss` becomes its equivalent viscous
     // damper at the first natural frequency (loss k / w1), with a warning.
