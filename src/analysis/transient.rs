@@ -1054,17 +1054,17 @@ impl Recorder {
         }
         if let Some(fp) = &mut self.flat {
             let a = acc;
-            let mut transmitted = (0.0, 0.0);
-            if let Some(pairs) = &fp.pairs {
-                // Pass 1, every probe's (F, dF/dt); pass 2, their peaks. Springs alone (no
-                // damper probe) need no accelerations.
-                if fp.springs_only {
+            // Pass 1, every probe's (F, dF/dt) into `now`; pass 2, their peaks.
+            match &fp.pairs {
+                // Springs alone (no damper probe) need no accelerations.
+                Some(pairs) if fp.springs_only => {
                     for ((o, (i, p)), k) in fp.now.iter_mut().zip(pairs).zip(&fp.k) {
                         let dx = p[0] * x[i[0]] + p[1] * x[i[1]];
                         let dv = p[0] * v[i[0]] + p[1] * v[i[1]];
                         *o = (k * dx, k * dv);
                     }
-                } else {
+                }
+                Some(pairs) => {
                     for (((o, (i, p)), k), c) in fp.now.iter_mut().zip(pairs).zip(&fp.k).zip(&fp.c)
                     {
                         let dx = p[0] * x[i[0]] + p[1] * x[i[1]];
@@ -1073,70 +1073,56 @@ impl Recorder {
                         *o = (k * dx + c * dv, k * dv + c * da);
                     }
                 }
-                for ((&(f, df), &(f0, df0)), (fpeak, g)) in fp
-                    .now
-                    .iter()
-                    .zip(&self.prev_forces)
-                    .zip(self.force_peak.iter_mut().zip(&fp.ground))
-                {
-                    let mut best = (f.abs(), t);
-                    if df0 * df < 0.0 {
-                        if let Some((tp, val)) =
-                            t_prev.and_then(|t0| hermite_peak(t0, f0, df0, t, f, df))
-                        {
-                            if val > best.0 {
-                                best = (val, tp);
+                // The general form: any number of terms, supports' motion included.
+                None => {
+                    let mut s = 0; // index into the support probes
+                    for j in 0..fp.k.len() {
+                        let (mut dx, mut dv, mut da) = (0.0, 0.0, 0.0);
+                        for q in fp.start[j]..fp.start[j + 1] {
+                            let (i, p) = (fp.idx[q], fp.val[q]);
+                            dx += p * x[i];
+                            dv += p * v[i];
+                            da += p * a[i];
+                        }
+                        if fp.with_support.get(s) == Some(&j) {
+                            s += 1;
+                            if let Some((sig, sc)) = &self.probes[j].support {
+                                dx += sc * sig.at(t);
+                                dv += sc * sig.derivative_at(t);
+                                let h = 1e-6 * t.abs().max(1e-3);
+                                da += sc * (sig.derivative_at(t + h) - sig.derivative_at(t - h))
+                                    / (2.0 * h);
                             }
                         }
+                        let (k, c) = (fp.k[j], fp.c[j]);
+                        fp.now[j] = (k * dx + c * dv, k * dv + c * da);
                     }
-                    if best.0 > fpeak.0 {
-                        *fpeak = best;
-                    }
-                    transmitted.0 += g * f;
-                    transmitted.1 += g * df;
                 }
-                std::mem::swap(&mut self.prev_forces, &mut fp.now);
             }
-            // The general form: any number of terms, supports' motion included.
-            let mut s = 0; // index into the support probes
-            for j in (0..fp.k.len()).filter(|_| fp.pairs.is_none()) {
-                let (mut dx, mut dv, mut da) = (0.0, 0.0, 0.0);
-                for q in fp.start[j]..fp.start[j + 1] {
-                    let (i, p) = (fp.idx[q], fp.val[q]);
-                    dx += p * x[i];
-                    dv += p * v[i];
-                    da += p * a[i];
-                }
-                if fp.with_support.get(s) == Some(&j) {
-                    s += 1;
-                    if let Some((sig, sc)) = &self.probes[j].support {
-                        dx += sc * sig.at(t);
-                        dv += sc * sig.derivative_at(t);
-                        let h = 1e-6 * t.abs().max(1e-3);
-                        da +=
-                            sc * (sig.derivative_at(t + h) - sig.derivative_at(t - h)) / (2.0 * h);
-                    }
-                }
-                let (k, c) = (fp.k[j], fp.c[j]);
-                let (f, df) = (k * dx + c * dv, k * dv + c * da);
-                let mut best = f.abs();
-                let mut best_t = t;
-                let (f0, df0) = self.prev_forces[j];
-                if let Some(t0) = t_prev.filter(|_| df0 * df < 0.0) {
-                    if let Some((tp, val)) = hermite_peak(t0, f0, df0, t, f, df) {
-                        if val > best {
-                            best = val;
-                            best_t = tp;
+            let mut transmitted = (0.0, 0.0);
+            for ((&(f, df), &(f0, df0)), (fpeak, g)) in fp
+                .now
+                .iter()
+                .zip(&self.prev_forces)
+                .zip(self.force_peak.iter_mut().zip(&fp.ground))
+            {
+                let mut best = (f.abs(), t);
+                if df0 * df < 0.0 {
+                    if let Some((tp, val)) =
+                        t_prev.and_then(|t0| hermite_peak(t0, f0, df0, t, f, df))
+                    {
+                        if val > best.0 {
+                            best = (val, tp);
                         }
                     }
                 }
-                if best > self.force_peak[j].0 {
-                    self.force_peak[j] = (best, best_t);
+                if best.0 > fpeak.0 {
+                    *fpeak = best;
                 }
-                self.prev_forces[j] = (f, df);
-                transmitted.0 += fp.ground[j] * f;
-                transmitted.1 += fp.ground[j] * df;
+                transmitted.0 += g * f;
+                transmitted.1 += g * df;
             }
+            std::mem::swap(&mut self.prev_forces, &mut fp.now);
             let mut best = (transmitted.0.abs(), t);
             if let Some(t0) = t_prev.filter(|_| !first) {
                 let (f0, df0) = self.prev_transmitted;
