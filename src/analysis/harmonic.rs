@@ -512,29 +512,20 @@ pub fn single(
             });
         }
     }
-    // A beam_spring's load at each of its points: (K_e u)_i, u_i the point's deflection.
-    for b in &a.beam_springs {
-        let ur: Vec<f64> = b
-            .points
-            .iter()
-            .map(|(_, l)| l.terms.iter().map(|(d, k)| k * x[d.index()].0).sum())
-            .collect();
-        let ui: Vec<f64> = b
-            .points
-            .iter()
-            .map(|(_, l)| l.terms.iter().map(|(d, k)| k * x[d.index()].1).sum())
-            .collect();
-        let np = b.points.len();
-        for (i, (text, _)) in b.points.iter().enumerate() {
-            let row = &b.stiffness[i * np..(i + 1) * np];
-            let fr: f64 = row.iter().zip(&ur).map(|(k, u)| k * u).sum();
-            let fi: f64 = row.iter().zip(&ui).map(|(k, u)| k * u).sum();
-            elements.push(ElementResponse {
-                element: format!("{}.{text}", b.element),
-                kind: CoordKind::Translation,
-                deflection: (ur[i], ui[i]),
-                force: (fr, fi),
-            });
+    // A beam_spring's load at each of its points: (K_e u)_i, u_i the point's deflection,
+    // for the in-phase and the quadrature parts.
+    if !a.beam_springs.is_empty() {
+        let (xr, xi): (Vec<f64>, Vec<f64>) = x.iter().copied().unzip();
+        for b in &a.beam_springs {
+            let ((ur, fr), (ui, fi)) = (b.point_loads(&xr), b.point_loads(&xi));
+            for (i, (text, _)) in b.points.iter().enumerate() {
+                elements.push(ElementResponse {
+                    element: format!("{}.{text}", b.element),
+                    kind: CoordKind::Translation,
+                    deflection: (ur[i], ui[i]),
+                    force: (fr[i], fi[i]),
+                });
+            }
         }
     }
     let one_dof = if n == 1 && dynamic.first_order.is_empty() {

@@ -105,10 +105,11 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
         })
         .chain(a.beam_springs.iter().flat_map(|b| {
             // The load each point puts on the beam (K_e u), positive along the point.
-            b.point_forces(&x)
+            b.point_loads(&x)
+                .1
                 .into_iter()
                 .zip(&b.points)
-                .map(|(f, (text, _))| (format!("{}.{text}", b.element), -f, CoordKind::Translation))
+                .map(|(f, (text, _))| (format!("{}.{text}", b.element), f, CoordKind::Translation))
                 .collect::<Vec<_>>()
         }))
         .collect();

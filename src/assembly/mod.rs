@@ -206,18 +206,19 @@ impl BeamSpringR {
             .collect()
     }
 
-    /// The forces the beam exerts on its points (N, along each point's direction) for the
-    /// reduced displacement x: f = -K_e u with u_i = a_i . x.
-    pub fn point_forces(&self, x: &[f64]) -> Vec<f64> {
+    /// For the reduced displacement x, each point's deflection u_i = a_i . x and the load it
+    /// puts on the beam, (K_e u)_i (N, positive along the point's direction).
+    pub fn point_loads(&self, x: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let n = self.points.len();
         let u: Vec<f64> = self.points.iter().map(|(_, a)| a.dot(x)).collect();
-        (0..n)
+        let loads = (0..n)
             .map(|i| {
-                -(0..n)
+                (0..n)
                     .map(|j| self.stiffness[i * n + j] * u[j])
                     .sum::<f64>()
             })
-            .collect()
+            .collect();
+        (u, loads)
     }
 }
 
