@@ -405,3 +405,57 @@ fn damped_rectangle_and_impulse_closed_forms_agree_with_the_exact_run() {
         );
     }
 }
+
+/// A uniform fixed-free chain of 50 masses (m = 1 kg, k = 1000 N/m), Rayleigh damping and a
+/// 1 N step on the free end: large and lumped, so `exact` runs the banded exponential. The
+/// reference is the closed modal solution: phi_j(i) = sin(i theta_j), theta_j =
+/// (2j - 1) pi / (2n + 1), w_j^2 = 4 k/m sin^2(theta_j / 2), each mode's damped step response.
+#[test]
+fn banded_exact_matches_the_closed_modal_solution_of_a_uniform_chain() {
+    let n = 50usize;
+    let (m, k, alpha, beta) = (1.0f64, 1000.0f64, 0.1f64, 1e-4f64);
+    let mut src = String::new();
+    for i in 1..=n {
+        let from = if i == 1 {
+            "ground".to_string()
+        } else {
+            format!("m{}", i - 1)
+        };
+        src += &format!("mass m{i} = {m} kg\nspring k{i} = {k} N/m between {from} and m{i}\n");
+    }
+    src += &format!("damping {{ alpha = {alpha} 1/s, beta = {beta} s }}\nforce F = step(amplitude = 1 N) on m{n}\n");
+    src += "analysis transient { until = 2 s, step = 1 ms, times = [0.5 s, 2 s] }\n";
+    let out = run(&src);
+    let vib::analysis::Output::Transient(r) = &out.runs[0].output else {
+        panic!("not a transient run")
+    };
+    assert!(
+        r.notes.iter().any(|s| s.starts_with("exact, banded")),
+        "{:?}",
+        r.notes
+    );
+    let reference = |i: usize, t: f64| -> f64 {
+        (1..=n)
+            .map(|j| {
+                let th = (2 * j - 1) as f64 * std::f64::consts::PI / (2 * n + 1) as f64;
+                let phi = |p: usize| (p as f64 * th).sin();
+                let mu: f64 = (1..=n).map(|p| m * phi(p) * phi(p)).sum();
+                let lam = 4.0 * k / m * (th / 2.0).sin().powi(2);
+                let s = (alpha + beta * lam) / 2.0;
+                let wd = (lam - s * s).sqrt();
+                let q = phi(n) / mu / lam
+                    * (1.0 - (-s * t).exp() * ((wd * t).cos() + s / wd * (wd * t).sin()));
+                phi(i) * q
+            })
+            .sum()
+    };
+    for (sample, t) in [("1", 0.5), ("2", 2.0)] {
+        for i in [1, 25, n] {
+            let name = format!("m{i}");
+            let x = get(&out, 0, "displacement", &[sample, &name]);
+            let xr = reference(i, t);
+            // 1e-10 of the end's static deflection n/k = 0.05 m: round-off, not truncation.
+            assert!((x - xr).abs() < 5e-12, "{name} at {t} s: {x} vs {xr}");
+        }
+    }
+}

@@ -7,11 +7,14 @@ use faer::Mat;
 pub fn bandwidth(ms: &[&Mat<f64>]) -> usize {
     let mut b = 0;
     for m in ms {
+        // Per column, the first and the last nonzero: a contiguous scan from each end.
         for j in 0..m.ncols() {
-            for i in 0..m.nrows() {
-                if m[(i, j)] != 0.0 {
-                    b = b.max(i.abs_diff(j));
-                }
+            let col = m.col_as_slice(j);
+            if let Some(first) = col.iter().position(|x| *x != 0.0) {
+                b = b.max(j.saturating_sub(first));
+            }
+            if let Some(last) = col.iter().rposition(|x| *x != 0.0) {
+                b = b.max(last.saturating_sub(j));
             }
         }
     }

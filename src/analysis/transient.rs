@@ -26,6 +26,9 @@ use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 use std::f64::consts::PI;
 
+mod banded_exact;
+use banded_exact::BandedExact;
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
     Exact,
@@ -341,13 +344,28 @@ pub fn run(
     let mut c = total_damping(ctx, def, dynamic)?;
     // The undamped modes cost O(n^3): computed only when the default step, a `loss` or the
     // modal route needs them.
+    // A large lumped model with narrow K and C runs `exact` banded (no eigen decomposition):
+    // with `step` given that is known now; otherwise once the default step is.
+    let banded_fits =
+        matches!(method, Method::Exact) && n > 40 && dynamic.first_order.is_empty() && !nonlinear;
+    let step_given = match options::quantity(def, "step", Dim::TIME, "a time", None)? {
+        Some((h, _)) if h > 0.0 => Some(h.min(until)),
+        _ => None,
+    };
+    let mut banded = match step_given {
+        Some(h) if banded_fits && dynamic.k_loss.is_none() => {
+            BandedExact::prepare(&dynamic.m, &c, &dynamic.k, h)
+        }
+        _ => None,
+    };
     let modal_route = matches!(method, Method::Exact)
         && n > 40
         && dynamic.first_order.is_empty()
         && a.dampers.is_empty()
         && dynamic.k_loss.is_none()
-        && !nonlinear;
-    let needs_eig = def.option("step").is_none() || dynamic.k_loss.is_some() || modal_route;
+        && !nonlinear
+        && banded.is_none();
+    let needs_eig = step_given.is_none() || dynamic.k_loss.is_some() || modal_route;
     let eig = if needs_eig {
         Some(ctx.eigen(def.span)?)
     } else {
@@ -501,6 +519,13 @@ pub fn run(
         });
     }
     let grid = time_grid(step, until, &inputs.breakpoints, &times);
+    if banded_fits && banded.is_none() {
+        banded = BandedExact::prepare(&dynamic.m, &c, &dynamic.k, step);
+    }
+    let banded = banded.and_then(|b| {
+        let h_max = grid.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        b.with_inputs(&inputs, hold, h_max)
+    });
     let first_order = !dynamic.first_order.is_empty();
     if first_order && method != Method::Exact {
         return Err(AnalysisError::Option {
@@ -603,8 +628,18 @@ pub fn run(
                 }
             }
         }
-        // Large models with damping proportional by construction (Rayleigh, modal, none):
-        // exact per mode, reconstructed in blocks; otherwise the dense state space.
+        // Large lumped models with a narrow band: the banded exponential. Large models with
+        // damping proportional by construction (Rayleigh, modal, none): exact per mode,
+        // reconstructed in blocks; otherwise the dense state space.
+        Method::Exact if banded.is_some() => {
+            if let Some(mut b) = banded {
+                b.run(&inputs, &grid, &x0, &v0, &mut rec);
+                notes.push(format!(
+                    "exact, banded: the step's matrix exponential kept to {} diagonals either side (entries under 2^-56 of their block dropped, below round-off)",
+                    b.band()
+                ));
+            }
+        }
         Method::Exact if modal_route && eig.is_some() => {
             let (alpha, beta) = a
                 .rayleigh
@@ -625,11 +660,22 @@ pub fn run(
                 exact_modal(eig, &d, m, &inputs, &grid, hold, &x0, &v0, &mut rec);
             }
         }
-        Method::Exact => exact(dynamic, m, &c, k, &inputs, &grid, hold, &x0, &v0, &mut rec)
-            .map_err(|message| AnalysisError::Failed {
-                span: def.span,
-                message,
-            })?,
+        Method::Exact => exact(
+            &dynamic.first_order,
+            m,
+            &c,
+            k,
+            &inputs,
+            &grid,
+            hold,
+            &x0,
+            &v0,
+            &mut rec,
+        )
+        .map_err(|message| AnalysisError::Failed {
+            span: def.span,
+            message,
+        })?,
         Method::Newmark => {
             newmark(m, &c, k, &inputs, &grid, &x0, &v0, &mut rec).map_err(|message| {
                 AnalysisError::Failed {
@@ -1173,6 +1219,16 @@ impl Recorder {
         self.count += 1;
     }
 
+    /// Whether `record` at t keeps a sample (a requested time): without a damper probe or a
+    /// trace, the only step that reads the accelerations.
+    fn wants_sample(&self, t: f64) -> bool {
+        let tol = 1e-9 * t.abs().max(1e-12);
+        self.wanted[self.next_wanted.min(self.wanted.len())..]
+            .iter()
+            .find(|w| **w >= t - tol)
+            .is_some_and(|w| (w - t).abs() <= tol)
+    }
+
     /// The state at the last recorded step.
     fn last(&self) -> Option<(Vec<f64>, Vec<f64>)> {
         self.prev_t.map(|_| self.prev_xv.iter().copied().unzip())
@@ -1406,7 +1462,7 @@ fn exact_modal(
 
 #[allow(clippy::too_many_arguments)]
 fn exact(
-    dynamic: &crate::assembly::Dynamic,
+    first_order: &[usize],
     m: &Mat<f64>,
     c: &Mat<f64>,
     k: &Mat<f64>,
@@ -1418,8 +1474,8 @@ fn exact(
     rec: &mut Recorder,
 ) -> Result<(), String> {
     let n = x0.len();
-    let ss = state_space(m, c, k, &dynamic.first_order)
-        .map_err(|_| "the mass matrix is singular".to_string())?;
+    let ss =
+        state_space(m, c, k, first_order).map_err(|_| "the mass matrix is singular".to_string())?;
     let s = ss.size();
     let nu = inputs.d.ncols();
     let (na, ia, ib) = (
