@@ -459,3 +459,57 @@ fn banded_exact_matches_the_closed_modal_solution_of_a_uniform_chain() {
         }
     }
 }
+
+/// A block on a belt (a support moving at 0.1 m/s), held by a spring: kinetic friction 2 N,
+/// static 3 N. From rest it slips, m x'' = -k x + F_k, x = (F_k/k)(1 - cos wt), until its
+/// speed meets the belt's (sin wt = 1/2); then sticks and rides the belt until k x = F_s;
+/// then slips again about F_k/k from x = F_s/k at the belt's speed: the amplitude is
+/// sqrt((F_s - F_k)^2/k^2 + (v/w)^2), the peak F_k/k + that, a quarter of the phase later.
+#[test]
+fn a_block_on_a_moving_belt_sticks_and_slips_as_the_closed_form_says() {
+    let out = run("mass m = 1 kg\nspring k = 100 N/m between ground and m\n\
+        support belt = ramp(slope = 0.1 m/s)\n\
+        friction f { force = 2 N, static = 3 N } between belt and m\n\
+        analysis transient { until = 1.5 s, step = 1 ms }\n");
+    let (k, fk, fs, vb, w) = (100.0f64, 2.0f64, 3.0f64, 0.1f64, 10.0f64);
+    let t_stick = (0.5f64).asin() / w;
+    let x_stick = fk / k * (1.0 - (w * t_stick).cos());
+    let t_break = t_stick + (fs / k - x_stick) / vb;
+    let (a, b) = (fs / k - fk / k, vb / w);
+    let amplitude = (a * a + b * b).sqrt();
+    let t_peak = t_break + (b / a).atan() / w;
+    let peak = get(&out, 0, "peak", &["m"]);
+    let at = get(&out, 0, "peak_time", &["m"]);
+    assert!((peak - (fk / k + amplitude)).abs() < 1e-8, "{peak}");
+    assert!((at - t_peak).abs() < 1e-6, "{at} vs {t_peak}");
+}
+
+/// A block (m2 = 1 kg) on a block (m1 = 2 kg, k = 200 N/m to ground), 1 N of friction
+/// between them. From 10 mm the force the contact must hold, m2 k x0 / (m1 + m2) = 0.67 N,
+/// is within it: they move as one, x1 = x0 cos(sqrt(k / (m1 + m2)) t). From 50 mm it is not:
+/// m1 slips about F/k, x1 = F/k + (x0 - F/k) cos(sqrt(k/m1) t), while friction alone
+/// decelerates m2, x2 = -F t^2 / (2 m2), until their speeds meet (after 0.2 s).
+#[test]
+fn friction_between_two_blocks_holds_or_slips_as_the_closed_forms_say() {
+    let model = |x0: &str| {
+        run(&format!(
+            "mass m1 = 2 kg\nmass m2 = 1 kg\nspring k = 200 N/m between ground and m1\n\
+             friction f {{ force = 1 N }} between m1 and m2\ninitial m1 {{ displacement = {x0} }}\n\
+             analysis transient {{ until = 1 s, step = 1 ms, times = [0.2 s, 1 s] }}\n"
+        ))
+    };
+    let out = model("10 mm");
+    let w = (200.0f64 / 3.0).sqrt();
+    for (sample, t) in [("1", 0.2), ("2", 1.0)] {
+        let x1 = get(&out, 0, "displacement", &[sample, "m1"]);
+        let v2 = get(&out, 0, "velocity", &[sample, "m2"]);
+        let (xr, vr) = (0.01 * (w * t).cos(), -0.01 * w * (w * t).sin());
+        assert!((x1 - xr).abs() < 1e-10, "{x1} vs {xr}");
+        assert!((v2 - vr).abs() < 1e-9, "{v2} vs {vr}");
+    }
+    let out = model("50 mm");
+    let x1 = get(&out, 0, "displacement", &["1", "m1"]);
+    let x2 = get(&out, 0, "displacement", &["1", "m2"]);
+    assert!((x1 - (0.005 + 0.045 * 2.0f64.cos())).abs() < 1e-10, "{x1}");
+    assert!((x2 + 0.02).abs() < 1e-10, "{x2}");
+}

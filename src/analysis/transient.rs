@@ -27,7 +27,9 @@ use faer::{Mat, Side};
 use std::f64::consts::PI;
 
 mod banded_exact;
+mod friction;
 use banded_exact::BandedExact;
+use friction::{friction_adaptive, Contact, FRICTION_RTOL};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
@@ -457,13 +459,13 @@ pub fn run(
             let q = quantities(&r);
             return Ok((r, q));
         }
-        // Otherwise: adaptive integration with events, for friction elements that act on
-        // one coordinate each.
-        if deltas.iter().any(|d| d.len() != 1) || !dynamic.first_order.is_empty() {
+        // Otherwise: adaptive integration with events; a friction model needs inertia on
+        // every coordinate (the contact constraints are solved through M^-1).
+        if !dynamic.first_order.is_empty() {
             return Err(AnalysisError::NotAvailable {
                 span: def.kind_span,
-                kind: "transient with this friction".into(),
-                help: "Coulomb friction is integrated for elements that act on one coordinate each (a block on ground or on a support); this one couples several".into(),
+                kind: "transient with friction and a damper-held node".into(),
+                help: "Coulomb friction is integrated on models with inertia on every coordinate; give the damper-held node a mass".into(),
             });
         }
     }
@@ -544,15 +546,22 @@ pub fn run(
         });
     }
 
-    // Each friction element's (coordinate, coefficient, kinetic, static force).
-    let fdirs: Vec<(usize, f64, f64, f64)> = a
+    // Each friction element on the run's coordinates (and a moving support's share); one
+    // with neither acts on nothing.
+    let contacts: Vec<Contact> = a
         .frictions
         .iter()
-        .zip(&deltas)
-        .filter_map(|(f, d)| {
-            d.first()
-                .map(|&(i, coef)| (i, coef, f.kinetic, f.static_force))
+        .zip(deltas)
+        .map(|(f, d)| Contact {
+            d,
+            support: f
+                .delta
+                .support
+                .map(|(i, s)| (a.supports[i].signal.signal.clone(), s)),
+            kinetic: f.kinetic,
+            static_force: f.static_force,
         })
+        .filter(|ct| !ct.d.is_empty())
         .collect();
     let mut rec = Recorder::new(n, &grid, &times, trace);
     let support_names: Vec<&str> = a.supports.iter().map(|s| s.name.as_str()).collect();
@@ -617,9 +626,9 @@ pub fn run(
     let mut notes = Vec::new();
     match method {
         _ if nonlinear => {
-            let stops = friction_adaptive(m, &c, k, &inputs, &grid, &x0, &v0, &fdirs, &mut rec);
+            let stops = friction_adaptive(m, &c, k, &inputs, &grid, &x0, &v0, &contacts, &mut rec);
             notes.push(format!(
-                "Coulomb friction: adaptive Runge-Kutta (Dormand-Prince 5(4), relative tolerance {FRICTION_RTOL:e}) with event location at every velocity reversal ({stops} reversal{}); at each, the block sticks if the other forces are within static friction",
+                "Coulomb friction: adaptive Runge-Kutta (Dormand-Prince 5(4), relative tolerance {FRICTION_RTOL:e}) with event location at every velocity reversal and breakaway ({stops} event{}); a contact at rest sticks while the force it must hold is within static friction",
                 if stops == 1 { "" } else { "s" }
             ));
             for f in &a.frictions {
@@ -718,18 +727,20 @@ pub fn run(
         }
         e
     };
-    let energy_drift = if c.norm_max() == 0.0 && inputs.signals.is_empty() && rec.last().is_some() {
-        let e0 = energy(&x0, &v0);
-        rec.last().map(|(x, v)| {
-            if e0 > 0.0 {
-                (energy(&x, &v) - e0) / e0
-            } else {
-                0.0
-            }
-        })
-    } else {
-        None
-    };
+    // Friction dissipates energy by design: no drift to report then.
+    let energy_drift =
+        if c.norm_max() == 0.0 && inputs.signals.is_empty() && !nonlinear && rec.last().is_some() {
+            let e0 = energy(&x0, &v0);
+            rec.last().map(|(x, v)| {
+                if e0 > 0.0 {
+                    (energy(&x, &v) - e0) / e0
+                } else {
+                    0.0
+                }
+            })
+        } else {
+            None
+        };
     let free = if n == 1 && inputs.signals.is_empty() && !first_order && !nonlinear {
         Some(free_response(
             m[(0, 0)],
@@ -2093,307 +2104,6 @@ fn explicit(
         rec.record(t1, &x, &v, &an);
     }
     Ok(())
-}
-
-/// Coulomb friction by RK4 with event location. Each friction element acts on one coordinate
-/// c with coefficient a (its deflection a q_c): while slipping it adds -F_k sgn(a v_c) a to
-/// the generalized force, the sign frozen over a step; a step in which a v_c changes sign is
-/// cut at the reversal (bisection on the sub-step); there the coordinate sticks if the rest
-/// of the force on it is within static friction, and stays stuck until it is not.
-/// Returns the number of reversals.
-/// Relative tolerance of the adaptive friction integration.
-const FRICTION_RTOL: f64 = 1e-9;
-
-#[allow(clippy::too_many_arguments)]
-fn friction_adaptive(
-    m: &Mat<f64>,
-    c: &Mat<f64>,
-    k: &Mat<f64>,
-    inputs: &Inputs,
-    grid: &[f64],
-    x0: &[f64],
-    v0: &[f64],
-    frictions: &[(usize, f64, f64, f64)],
-    rec: &mut Recorder,
-) -> usize {
-    let n = x0.len();
-    let minv = match minv_of(m) {
-        Ok(mi) => mi,
-        Err(_) => return 0,
-    };
-    let mut x = x0.to_vec();
-    let mut v = v0.to_vec();
-    // Sliding direction of each element (+1, -1), or 0 when stuck.
-    let mut dir: Vec<f64> = frictions
-        .iter()
-        .map(|&(i, a, _, _)| (a * v[i]).signum())
-        .collect();
-    let stuck_coords = |dir: &[f64]| -> Vec<usize> {
-        frictions
-            .iter()
-            .zip(dir)
-            .filter(|(_, d)| **d == 0.0)
-            .map(|(f, _)| f.0)
-            .collect()
-    };
-    let rhs = |t: f64, x: &[f64], v: &[f64], dir: &[f64]| -> Vec<f64> {
-        let mut f = inputs.force(t);
-        for (j, &(i, a, fk, _)) in frictions.iter().enumerate() {
-            f[i] -= fk * dir[j] * a;
-        }
-        let mut acc = accel(&minv, c, k, &f, x, v);
-        for i in stuck_coords(dir) {
-            acc[i] = 0.0;
-        }
-        acc
-    };
-    // One Dormand-Prince 5(4) step (Dormand & Prince 1980; the tableau of Hairer, Norsett
-    // & Wanner, Solving ODEs I, table 5.2): the 5th-order state and the embedded error
-    // estimate (5th minus 4th order) of x and v.
-    let dp45 = |t: f64, h: f64, x: &[f64], v: &[f64], dir: &[f64]| {
-        const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
-        const A: [[f64; 6]; 7] = [
-            [0.0; 6],
-            [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
-            [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
-            [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-            [
-                19372.0 / 6561.0,
-                -25360.0 / 2187.0,
-                64448.0 / 6561.0,
-                -212.0 / 729.0,
-                0.0,
-                0.0,
-            ],
-            [
-                9017.0 / 3168.0,
-                -355.0 / 33.0,
-                46732.0 / 5247.0,
-                49.0 / 176.0,
-                -5103.0 / 18656.0,
-                0.0,
-            ],
-            [
-                35.0 / 384.0,
-                0.0,
-                500.0 / 1113.0,
-                125.0 / 192.0,
-                -2187.0 / 6784.0,
-                11.0 / 84.0,
-            ],
-        ];
-        // The 5th-order weights repeat the last stage's row: the method is "first same as
-        // last", its seventh stage being the derivative at the step's end.
-        const B5: [f64; 7] = [
-            35.0 / 384.0,
-            0.0,
-            500.0 / 1113.0,
-            125.0 / 192.0,
-            -2187.0 / 6784.0,
-            11.0 / 84.0,
-            0.0,
-        ];
-        const B4: [f64; 7] = [
-            5179.0 / 57600.0,
-            0.0,
-            7571.0 / 16695.0,
-            393.0 / 640.0,
-            -92097.0 / 339200.0,
-            187.0 / 2100.0,
-            1.0 / 40.0,
-        ];
-        let mut kx: Vec<Vec<f64>> = Vec::with_capacity(7);
-        let mut kv: Vec<Vec<f64>> = Vec::with_capacity(7);
-        for s in 0..7 {
-            let xs: Vec<f64> = (0..n)
-                .map(|i| x[i] + h * (0..s).map(|q| A[s][q] * kx[q][i]).sum::<f64>())
-                .collect();
-            let vs: Vec<f64> = (0..n)
-                .map(|i| v[i] + h * (0..s).map(|q| A[s][q] * kv[q][i]).sum::<f64>())
-                .collect();
-            kv.push(rhs(t + C[s] * h, &xs, &vs, dir));
-            kx.push(vs);
-        }
-        let combine = |y: &[f64], k: &[Vec<f64>], b: &[f64; 7]| -> Vec<f64> {
-            (0..n)
-                .map(|i| y[i] + h * (0..7).map(|s| b[s] * k[s][i]).sum::<f64>())
-                .collect()
-        };
-        let (nx, mut nv) = (combine(x, &kx, &B5), combine(v, &kv, &B5));
-        let err = |k: &[Vec<f64>]| -> Vec<f64> {
-            (0..n)
-                .map(|i| h * (0..7).map(|s| (B5[s] - B4[s]) * k[s][i]).sum::<f64>())
-                .collect()
-        };
-        let (ex, ev) = (err(&kx), err(&kv));
-        for i in stuck_coords(dir) {
-            nv[i] = 0.0;
-        }
-        (nx, nv, ex, ev)
-    };
-    // Error norm of a step: each component against atol + rtol |y|, the absolute part
-    // scaled by the largest displacement and velocity met so far.
-    let norm = |x: &[f64], v: &[f64], ex: &[f64], ev: &[f64], xs: f64, vs: f64| -> f64 {
-        let (ax, av) = (FRICTION_RTOL * xs, FRICTION_RTOL * vs);
-        let mut e: f64 = 0.0;
-        for i in 0..n {
-            e = e.max(ex[i].abs() / (ax + FRICTION_RTOL * x[i].abs()));
-            e = e.max(ev[i].abs() / (av + FRICTION_RTOL * v[i].abs()));
-        }
-        e
-    };
-    // Stick or slip at a coordinate at rest: the force the friction must hold.
-    let decide = |t: f64, x: &[f64], v: &[f64], dir: &mut Vec<f64>| {
-        for (j, &(i, a, _, fs)) in frictions.iter().enumerate() {
-            if v[i] != 0.0 && dir[j] != 0.0 {
-                continue;
-            }
-            let f = inputs.force(t);
-            let held: f64 = f[i]
-                - (0..n)
-                    .map(|q| k[(i, q)] * x[q] + c[(i, q)] * v[q])
-                    .sum::<f64>();
-            // The element's own force along its deflection: |held / a| against F_s.
-            dir[j] = if held.abs() <= fs * a.abs() * (1.0 + 1e-12) {
-                0.0
-            } else {
-                (held * a).signum()
-            };
-        }
-    };
-    // How far the force a stuck element must hold exceeds static friction (> 0: it slips).
-    let excess = |t: f64, x: &[f64], v: &[f64], j: usize| -> f64 {
-        let (i, a, _, fs) = frictions[j];
-        let f = inputs.force(t);
-        let held: f64 = f[i]
-            - (0..n)
-                .map(|q| k[(i, q)] * x[q] + c[(i, q)] * v[q])
-                .sum::<f64>();
-        held.abs() - fs * a.abs() * (1.0 + 1e-12)
-    };
-    let mut reversals = 0;
-    decide(grid[0], &x, &v, &mut dir);
-    {
-        let a0 = rhs(grid[0], &x, &v, &dir);
-        rec.record(grid[0], &x, &v, &a0);
-    }
-    let scale = |x: &[f64], v: &[f64], xs: &mut f64, vs: &mut f64| {
-        for i in 0..n {
-            *xs = xs.max(x[i].abs());
-            *vs = vs.max(v[i].abs());
-        }
-    };
-    // The static deflection under the largest friction force sets a floor for the
-    // displacement scale, so a run from rest does not demand a zero absolute error.
-    let kmax = (0..n)
-        .map(|i| k[(i, i)].abs())
-        .fold(0.0, f64::max)
-        .max(1e-300);
-    let fmax = frictions
-        .iter()
-        .map(|f| f.2.abs().max(f.3.abs()))
-        .fold(0.0, f64::max);
-    let (mut xs, mut vs) = ((fmax / kmax).max(1e-300), 1e-300);
-    scale(&x, &v, &mut xs, &mut vs);
-    let wmax = (0..n)
-        .map(|i| (k[(i, i)].abs() / m[(i, i)].abs().max(1e-300)).sqrt())
-        .fold(0.0, f64::max);
-    vs = vs.max(xs * wmax);
-    let mut h_try = f64::INFINITY;
-    for w in grid.windows(2) {
-        let (mut t, t1) = (w[0], w[1]);
-        let mut guard = 0;
-        while t < t1 - 1e-15 * t1.abs().max(1.0) && guard < 100_000 {
-            guard += 1;
-            let h = h_try.min(t1 - t);
-            let (nx, nv, ex, ev) = dp45(t, h, &x, &v, &dir);
-            let e = norm(&nx, &nv, &ex, &ev, xs, vs);
-            // Step control (Hairer, Norsett & Wanner II.4): factor 0.9 e^(-1/5) within [0.2, 5].
-            let grow = if e > 0.0 {
-                (0.9 * e.powf(-0.2)).clamp(0.2, 5.0)
-            } else {
-                5.0
-            };
-            if !e.is_finite() || e > 1.0 {
-                h_try = h * grow.min(0.9);
-                if h_try <= 1e-14 * t1.abs().max(1e-300) {
-                    // No step length meets the tolerance: take it and let the recorder see it.
-                    h_try = h;
-                } else {
-                    continue;
-                }
-            } else {
-                h_try = h * grow;
-            }
-            // A reversal inside the step: the first element whose velocity changes sign.
-            let crossing = frictions
-                .iter()
-                .zip(&dir)
-                .position(|(&(i, a, _, _), d)| *d != 0.0 && (a * nv[i]).signum() != *d);
-            // A stuck element that breaks away inside the step: located like a reversal, so
-            // the slip starts on time whatever the step.
-            let breakaway = if crossing.is_none() {
-                (0..frictions.len()).find(|&j| dir[j] == 0.0 && excess(t + h, &nx, &nv, j) > 0.0)
-            } else {
-                None
-            };
-            if let Some(j) = breakaway {
-                let (mut lo, mut hi) = (0.0f64, h);
-                for _ in 0..60 {
-                    let mid = 0.5 * (lo + hi);
-                    let (mx, mv, _, _) = dp45(t, mid, &x, &v, &dir);
-                    if excess(t + mid, &mx, &mv, j) > 0.0 {
-                        hi = mid;
-                    } else {
-                        lo = mid;
-                    }
-                }
-                let (bx, bv, _, _) = dp45(t, hi, &x, &v, &dir);
-                x = bx;
-                v = bv;
-                t += hi;
-                decide(t, &x, &v, &mut dir);
-                scale(&x, &v, &mut xs, &mut vs);
-                continue;
-            }
-            match crossing {
-                None => {
-                    x = nx;
-                    v = nv;
-                    t += h;
-                }
-                Some(j) => {
-                    let (i, a) = (frictions[j].0, frictions[j].1);
-                    let (mut lo, mut hi) = (0.0f64, h);
-                    for _ in 0..60 {
-                        let mid = 0.5 * (lo + hi);
-                        let (_, mv, _, _) = dp45(t, mid, &x, &v, &dir);
-                        if (a * mv[i]).signum() == dir[j] {
-                            lo = mid;
-                        } else {
-                            hi = mid;
-                        }
-                    }
-                    let (ex, mut ev, _, _) = dp45(t, hi, &x, &v, &dir);
-                    ev[i] = 0.0;
-                    x = ex;
-                    v = ev;
-                    t += hi;
-                    reversals += 1;
-                    dir[j] = 0.0;
-                    decide(t, &x, &v, &mut dir);
-                }
-            }
-            scale(&x, &v, &mut xs, &mut vs);
-            // A stuck element breaks away when the force it must hold exceeds static friction.
-            if dir.contains(&0.0) {
-                decide(t, &x, &v, &mut dir);
-            }
-        }
-        let acc = rhs(t1, &x, &v, &dir);
-        rec.record(t1, &x, &v, &acc);
-    }
-    reversals
 }
 
 /// The trapezoidal rule on the convolution integral of one DOF:

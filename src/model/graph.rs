@@ -1790,7 +1790,12 @@ impl Builder<'_> {
         match (e.param("force"), e.param("mu")) {
             (Some(f), None) => {
                 let f = self.bind(f, Dim::FORCE, "a friction force")?;
-                Ok((f.abs(), f.abs(), Some(f.abs())))
+                // With a given force, `static` is the static friction force.
+                let fs = match e.param("static") {
+                    Some(s) => self.bind(s, Dim::FORCE, "a static friction force")?,
+                    None => f,
+                };
+                Ok((f.abs(), fs.abs(), Some(f.abs())))
             }
             (None, Some(mu)) => {
                 let mu = self.bind(mu, Dim::NONE, "a friction coefficient")?;
