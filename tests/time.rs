@@ -513,3 +513,35 @@ fn friction_between_two_blocks_holds_or_slips_as_the_closed_forms_say() {
     assert!((x1 - (0.005 + 0.045 * 2.0f64.cos())).abs() < 1e-10, "{x1}");
     assert!((x2 + 0.02).abs() < 1e-10, "{x2}");
 }
+
+/// The damped half-sine, symmetric triangular and decaying triangular closed forms against
+/// the exact run (a step of 1e-5 s, so the linear hold's error on the half-sine's curve is
+/// ~1e-9; the triangles are exact under it), over light to heavy damping and short to long
+/// pulses; and the undamped decaying triangle too.
+#[test]
+fn damped_half_sine_and_triangle_closed_forms_agree_with_the_exact_run() {
+    let tn = 2.0 * std::f64::consts::PI / 20.0;
+    for shape in ["half_sine", "triangular", "decaying_triangle"] {
+        for c in [0.0, 4.0, 16.0, 40.0] {
+            if c == 0.0 && shape != "decaying_triangle" {
+                continue;
+            }
+            for ratio in [0.2, 0.8, 2.0] {
+                let out = run(&format!(
+                    "mass m = 2 kg\nspring k = 800 N/m between ground and m\ndamper d = {c} N*s/m between ground and m\n\
+                     force F = {shape}(amplitude = 100 N, duration = {} s) on m\n\
+                     analysis transient {{ until = 1.5 s, step = 1e-5 s }}\n",
+                    ratio * tn
+                ));
+                let (closed, numerical) = (
+                    get(&out, 0, "closed_form_peak", &[]),
+                    get(&out, 0, "peak", &["m"]),
+                );
+                assert!(
+                    (closed - numerical).abs() < 1e-7 * closed,
+                    "{shape}, c = {c}, t0/Tn = {ratio}: {closed} vs {numerical}"
+                );
+            }
+        }
+    }
+}

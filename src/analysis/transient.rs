@@ -2248,6 +2248,62 @@ fn duhamel_peak(m: f64, c: f64, k: f64, sig: &Signal, scale: f64) -> Option<(f64
                     .into(),
             ))
         }
+        Signal::Pulse {
+            shape: shape @ (PulseShape::HalfSine | PulseShape::Triangular),
+            amplitude,
+            duration,
+            ..
+        } if zeta > 0.0 && zeta < 1.0 && *duration > 0.0 => {
+            let f0 = (amplitude * scale).abs();
+            let (peak, how) = if *shape == PulseShape::HalfSine {
+                (
+                    half_sine_damped_peak(wn, zeta, *duration),
+                    "half-sine pulse, damped: the steady harmonic X sin(W t - phi) plus the free \
+                     motion that starts it from rest, then the free decay; extrema where x' = 0",
+                )
+            } else {
+                (
+                    ramps_damped_peak(
+                        wn,
+                        zeta,
+                        *duration,
+                        &[
+                            (Unit::Ramp, 2.0 / duration, 0.0),
+                            (Unit::Ramp, -4.0 / duration, 0.5 * duration),
+                            (Unit::Ramp, 2.0 / duration, *duration),
+                        ],
+                    ),
+                    "symmetric triangular pulse, damped: three ramps superposed (Duhamel), \
+                     then the free decay; extrema where x' = 0",
+                )
+            };
+            Some((f0 / k * peak, how.into()))
+        }
+        Signal::Pulse {
+            shape: PulseShape::DecayingTriangle,
+            amplitude,
+            duration,
+            ..
+        } if zeta < 1.0 && *duration > 0.0 => {
+            let f0 = (amplitude * scale).abs();
+            // F0 (1 - t/t0) = a step less a ramp, and a ramp at t0 that ends the load.
+            let peak = ramps_damped_peak(
+                wn,
+                zeta,
+                *duration,
+                &[
+                    (Unit::Step, 1.0, 0.0),
+                    (Unit::Ramp, -1.0 / duration, 0.0),
+                    (Unit::Ramp, 1.0 / duration, *duration),
+                ],
+            );
+            Some((
+                f0 / k * peak,
+                "decaying triangular pulse: a step less a ramp, a ramp at t0 ending it \
+                 (Duhamel), then the free decay; extrema where x' = 0"
+                    .into(),
+            ))
+        }
         Signal::Impulse { magnitude, .. } if zeta == 0.0 => Some((
             (magnitude * scale).abs() / (m * wn),
             "impulse: I/(m w_n)".into(),
@@ -2294,6 +2350,122 @@ fn rectangle_damped_peak(wn: f64, zeta: f64, t0: f64) -> f64 {
         t += PI / wd;
     }
     inside.max(x(t).abs())
+}
+
+/// A unit load's response from rest in units of F0/k (k = 1, m = 1/w_n^2): a unit step or
+/// a ramp of unit slope.
+#[derive(Clone, Copy)]
+enum Unit {
+    Step,
+    Ramp,
+}
+
+/// (x, x') of `unit` at u (zero for u <= 0), underdamped: with s = zeta w_n and w_d =
+/// w_n sqrt(1 - zeta^2), the step gives 1 - e^(-s u)(cos w_d u + (s/w_d) sin w_d u) and the
+/// ramp u - 2 zeta/w_n + e^(-s u)((2 zeta/w_n) cos w_d u + ((2 zeta^2 - 1)/w_d) sin w_d u)
+/// (the particular (u - c/k) plus the free motion that starts it from rest).
+fn unit_response(unit: Unit, wn: f64, zeta: f64, u: f64) -> (f64, f64) {
+    if u <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let (s, wd) = (zeta * wn, wn * (1.0 - zeta * zeta).sqrt());
+    let (e, (sn, cs)) = ((-s * u).exp(), (wd * u).sin_cos());
+    // e^(-s u)(a cos + b sin) and its rate e^(-s u)((w_d b - s a) cos - (s b + w_d a) sin).
+    let free = |a: f64, b: f64| {
+        (
+            e * (a * cs + b * sn),
+            e * ((wd * b - s * a) * cs - (s * b + wd * a) * sn),
+        )
+    };
+    match unit {
+        Unit::Step => {
+            let (x, v) = free(-1.0, -s / wd);
+            (1.0 + x, v)
+        }
+        Unit::Ramp => {
+            let (x, v) = free(2.0 * zeta / wn, (2.0 * zeta * zeta - 1.0) / wd);
+            (u - 2.0 * zeta / wn + x, 1.0 + v)
+        }
+    }
+}
+
+/// The largest |x| of a one-DOF response from rest given in closed form, (x, x') on the
+/// load's span [0, t0], then the free decay: inside, at every zero of x' (bracketed on a
+/// grid of 64 points a damped period and a load scale, refined by bisection) and at t0;
+/// after, the free motion e^(-s tau)(a cos w_d tau + b sin w_d tau) from x(t0), x'(t0) has
+/// its first extremum where tan(w_d tau) = (w_d b - s a)/(s b + w_d a), and decays after it.
+fn closed_form_peak(
+    wn: f64,
+    zeta: f64,
+    t0: f64,
+    scale: f64,
+    xv: impl Fn(f64) -> (f64, f64),
+) -> f64 {
+    let (s, wd) = (zeta * wn, wn * (1.0 - zeta * zeta).sqrt());
+    let h = (2.0 * PI / wd).min(scale) / 64.0;
+    let steps = ((t0 / h).ceil() as usize).clamp(64, 1_000_000);
+    let dt = t0 / steps as f64;
+    let (x1, v1) = xv(t0);
+    let mut best = x1.abs();
+    let mut prev = (0.0, xv(0.0).1);
+    for i in 1..=steps {
+        let t = i as f64 * dt;
+        let (x, v) = xv(t);
+        best = best.max(x.abs());
+        if prev.1 * v < 0.0 {
+            let (mut lo, mut hi) = (prev.0, t);
+            for _ in 0..80 {
+                let mid = 0.5 * (lo + hi);
+                if xv(mid).1 * prev.1 > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            best = best.max(xv(0.5 * (lo + hi)).0.abs());
+        }
+        prev = (t, v);
+    }
+    let (a, b) = (x1, (v1 + s * x1) / wd);
+    let mut phase = (wd * b - s * a).atan2(s * b + wd * a);
+    if phase < 0.0 {
+        phase += PI;
+    }
+    let tau = phase / wd;
+    let after = (-s * tau).exp() * (a * (wd * tau).cos() + b * (wd * tau).sin());
+    best.max(after.abs())
+}
+
+/// Peak |x| / (F0/k) from rest under a load made of shifted steps and ramps,
+/// sum weight * unit(t - shift), that vanishes after t0.
+fn ramps_damped_peak(wn: f64, zeta: f64, t0: f64, parts: &[(Unit, f64, f64)]) -> f64 {
+    closed_form_peak(wn, zeta, t0, t0, |t| {
+        parts.iter().fold((0.0, 0.0), |(x, v), &(unit, w, shift)| {
+            let (ux, uv) = unit_response(unit, wn, zeta, t - shift);
+            (x + w * ux, v + w * uv)
+        })
+    })
+}
+
+/// Peak |x| / (F0/k) of an underdamped one-DOF system from rest under F0 sin(W t),
+/// W = pi/t0, for 0 <= t <= t0: the steady harmonic X sin(W t - phi), X = 1/sqrt((1 - r^2)^2
+/// + (2 zeta r)^2), tan phi = 2 zeta r/(1 - r^2), r = W/w_n, plus the free motion from
+/// x(0) = X sin phi, x'(0) = -X W cos phi that cancels it at the start.
+fn half_sine_damped_peak(wn: f64, zeta: f64, t0: f64) -> f64 {
+    let w = PI / t0;
+    let r = w / wn;
+    let (s, wd) = (zeta * wn, wn * (1.0 - zeta * zeta).sqrt());
+    let amp = 1.0 / ((1.0 - r * r).powi(2) + (2.0 * zeta * r).powi(2)).sqrt();
+    let phi = (2.0 * zeta * r).atan2(1.0 - r * r);
+    let a = amp * phi.sin();
+    let b = (s * a - amp * w * phi.cos()) / wd;
+    closed_form_peak(wn, zeta, t0, t0, |t| {
+        let (e, (sn, cs)) = ((-s * t).exp(), (wd * t).sin_cos());
+        (
+            amp * (w * t - phi).sin() + e * (a * cs + b * sn),
+            amp * w * (w * t - phi).cos() + e * ((wd * b - s * a) * cs - (s * b + wd * a) * sn),
+        )
+    })
 }
 
 /// Peak |x| / (F0/k) of an undamped one-DOF system from rest under a half-sine pulse
