@@ -2448,8 +2448,9 @@ fn ramps_damped_peak(wn: f64, zeta: f64, t0: f64, parts: &[(Unit, f64, f64)]) ->
 }
 
 /// Peak |x| / (F0/k) of an underdamped one-DOF system from rest under F0 sin(W t),
-/// W = pi/t0, for 0 <= t <= t0: the steady harmonic X sin(W t - phi), X = 1/sqrt((1 - r^2)^2
-/// + (2 zeta r)^2), tan phi = 2 zeta r/(1 - r^2), r = W/w_n, plus the free motion from
+/// W = pi/t0, for 0 <= t <= t0: the steady harmonic X sin(W t - phi), with
+/// X = 1/sqrt((1 - r^2)^2 + (2 zeta r)^2), tan phi = 2 zeta r/(1 - r^2) and r = W/w_n, plus
+/// the free motion from
 /// x(0) = X sin phi, x'(0) = -X W cos phi that cancels it at the start.
 fn half_sine_damped_peak(wn: f64, zeta: f64, t0: f64) -> f64 {
     let w = PI / t0;
