@@ -194,14 +194,20 @@ pub fn run(
     let sig = load.signal.signal.clone();
     let mut displacement = Vec::new();
     let mut force = Vec::new();
-    for &z in &zetas {
+    let mut progress = crate::progress::Progress::new("spectrum", zetas.len() * ratios.len());
+    for (zi, &z) in zetas.iter().enumerate() {
         let (d, f): (Vec<f64>, Vec<f64>) = ratios
             .iter()
-            .map(|&r| sdof_peaks(&sig, peak, duration, r, z))
+            .enumerate()
+            .map(|(ri, &r)| {
+                progress.tick(zi * ratios.len() + ri);
+                sdof_peaks(&sig, peak, duration, r, z)
+            })
             .unzip();
         displacement.push(d);
         force.push(f);
     }
+    drop(progress);
     let model = ctx
         .dynamic()
         .ok()

@@ -975,6 +975,9 @@ struct Recorder {
     /// Last step's (F, dF/dt) per probe, valid once `prev_t` is set.
     prev_forces: Vec<(f64, f64)>,
     prev_transmitted: (f64, f64),
+    /// A progress bar for long runs (shown after a second on a terminal), ticked every
+    /// 4,096 steps so a short step costs nothing for it.
+    progress: crate::progress::Progress,
 }
 
 /// The probes' deflections as one compressed row set (coefficients of probe j at
@@ -1068,6 +1071,7 @@ impl Recorder {
             transmitted_peak: (0.0, 0.0),
             prev_forces: Vec::new(),
             prev_transmitted: (0.0, 0.0),
+            progress: crate::progress::Progress::new("transient", grid.len()),
         }
     }
 
@@ -1228,6 +1232,9 @@ impl Recorder {
             }
         }
         self.count += 1;
+        if self.count.is_multiple_of(4096) {
+            self.progress.tick(self.count);
+        }
     }
 
     /// Whether `record` at t keeps a sample (a requested time): without a damper probe or a
