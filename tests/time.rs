@@ -545,3 +545,40 @@ fn damped_half_sine_and_triangle_closed_forms_agree_with_the_exact_run() {
         }
     }
 }
+
+/// The half-bandwidths the assembly reads from its triplets (so banded solvers skip the
+/// scan of the dense matrices) bound what a scan of those matrices finds, for every model in
+/// the repository; and they are absent when coordinates are condensed.
+#[test]
+fn the_assemblys_bands_bound_the_dense_matrices() {
+    let mut checked = 0;
+    for dir in ["models/examples", "models/textbook"] {
+        for entry in std::fs::read_dir(dir).expect("models directory") {
+            let path = entry.expect("entry").path();
+            let src = std::fs::read_to_string(&path).expect("model");
+            let out = vib::driver::run_source(
+                &path.to_string_lossy(),
+                &src,
+                Some(std::path::Path::new(dir)),
+                &vib::driver::Options::default(),
+            );
+            let Some(a) = &out.assembled else { continue };
+            let Ok(d) = vib::assembly::dynamic(a) else {
+                continue;
+            };
+            let scan = vib::analysis::banded::bandwidth;
+            match d.bands {
+                Some(b) => {
+                    assert!(d.condensed.is_empty(), "{}", path.display());
+                    assert!(scan(&[&d.m]) <= b.m, "{}", path.display());
+                    let mut kc = vec![&d.k, &d.c];
+                    kc.extend(d.k_loss.as_ref());
+                    assert!(scan(&kc) <= b.kc, "{}", path.display());
+                    checked += 1;
+                }
+                None => assert!(!d.condensed.is_empty(), "{}", path.display()),
+            }
+        }
+    }
+    assert!(checked > 50, "{checked}");
+}

@@ -354,9 +354,11 @@ pub fn run(
         Some((h, _)) if h > 0.0 => Some(h.min(until)),
         _ => None,
     };
+    // The assembly's bands hold for C unless modal damping (a dense C) was added to it.
+    let bands = dynamic.bands.filter(|_| a.modal_damping.is_none());
     let mut banded = match step_given {
         Some(h) if banded_fits && dynamic.k_loss.is_none() => {
-            BandedExact::prepare(&dynamic.m, &c, &dynamic.k, h)
+            BandedExact::prepare(&dynamic.m, &c, &dynamic.k, h, bands)
         }
         _ => None,
     };
@@ -522,7 +524,7 @@ pub fn run(
     }
     let grid = time_grid(step, until, &inputs.breakpoints, &times);
     if banded_fits && banded.is_none() {
-        banded = BandedExact::prepare(&dynamic.m, &c, &dynamic.k, step);
+        banded = BandedExact::prepare(&dynamic.m, &c, &dynamic.k, step, bands);
     }
     let banded = banded.and_then(|b| {
         let h_max = grid.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
@@ -686,7 +688,7 @@ pub fn run(
             message,
         })?,
         Method::Newmark => {
-            newmark(m, &c, k, &inputs, &grid, &x0, &v0, &mut rec).map_err(|message| {
+            newmark(m, &c, k, bands, &inputs, &grid, &x0, &v0, &mut rec).map_err(|message| {
                 AnalysisError::Failed {
                     span: def.span,
                     message,
@@ -1817,10 +1819,12 @@ struct Discrete {
 }
 
 #[allow(clippy::too_many_arguments)]
+/// `bands`, when known from the assembly, spares the scan of the dense matrices.
 fn newmark(
     m: &Mat<f64>,
     c: &Mat<f64>,
     k: &Mat<f64>,
+    bands: Option<crate::assembly::Bands>,
     inputs: &Inputs,
     grid: &[f64],
     x0: &[f64],
@@ -1833,7 +1837,7 @@ fn newmark(
     // second order, no numerical damping.
     let (gamma, beta) = (0.5, 0.25);
     // A narrow band (chains, beams) is solved banded: O(n b^2) once, O(n b) per step.
-    let bw = super::banded::bandwidth(&[m, c, k]);
+    let bw = bands.map_or_else(|| super::banded::bandwidth(&[m, c, k]), |b| b.m.max(b.kc));
     let banded = n > 16 && 4 * bw < n;
     let sys = if banded {
         let mb = super::banded::Band::from_dense(m, bw);

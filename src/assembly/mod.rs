@@ -661,6 +661,16 @@ pub struct Dynamic {
     /// x_reduced = G x_kept (identity rows for kept coordinates); empty (0 x 0) when
     /// nothing is condensed, G being the identity then.
     pub recover: Mat<f64>,
+    /// Upper bounds of the half-bandwidths of M, and of K, C and k_loss together, read from
+    /// the triplets when nothing is condensed (the kept coordinates are then the reduced
+    /// ones in order), so banded solvers need not scan the dense n x n matrices for them.
+    pub bands: Option<Bands>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Bands {
+    pub m: usize,
+    pub kc: usize,
 }
 
 impl Dynamic {
@@ -801,7 +811,19 @@ pub fn dynamic(a: &Assembled) -> Result<Dynamic, AssemblyError> {
             recover.transpose() * &full * &recover
         }
     };
+    let band = |t: &Triplets| {
+        t.entries
+            .iter()
+            .map(|&(i, j, _)| (i as usize).abs_diff(j as usize))
+            .max()
+            .unwrap_or(0)
+    };
+    let bands = cond.is_empty().then(|| Bands {
+        m: band(&a.m),
+        kc: band(&a.k).max(band(&a.c)).max(band(&a.k_loss)),
+    });
     Ok(Dynamic {
+        bands,
         keep,
         condensed: cond.iter().map(|&i| a.dofs[i].name.clone()).collect(),
         first_order,

@@ -24,6 +24,7 @@
 //! generator [[0, w], [-w, 0]] (the upper-right block of the powers of [[A, g e_p^T], [0, W]]).
 
 use super::{impulse_now, sinusoid, Breaks, Hold, Inputs, Recorder};
+use crate::assembly::Bands;
 use faer::Mat;
 
 /// The widest K and C band this route takes, and its longest step in units of the balanced
@@ -219,21 +220,24 @@ impl BandedExact {
     /// The model's part of the route for steps up to h_max, or None when it does not fit: a
     /// mass matrix that is not diagonal and positive, a band wider than MAX_BAND, no
     /// stiffness, or a step too long for the series.
+    /// `bands`, when known from the assembly, spares the scans of the dense matrices.
     pub(super) fn prepare(
         m: &Mat<f64>,
         c: &Mat<f64>,
         k: &Mat<f64>,
         h_max: f64,
+        bands: Option<Bands>,
     ) -> Option<BandedExact> {
         let n = m.nrows();
-        if n <= 40 || super::super::banded::bandwidth(&[m]) != 0 {
+        let scan = super::super::banded::bandwidth;
+        if n <= 40 || bands.map_or_else(|| scan(&[m]), |b| b.m) != 0 {
             return None;
         }
         let mv: Vec<f64> = (0..n).map(|i| m[(i, i)]).collect();
         if mv.iter().any(|x| !(*x > 0.0 && x.is_finite())) {
             return None;
         }
-        let bw = super::super::banded::bandwidth(&[k, c]);
+        let bw = bands.map_or_else(|| scan(&[k, c]), |b| b.kc);
         if bw > MAX_BAND || 4 * bw >= n {
             return None;
         }
@@ -871,7 +875,7 @@ mod tests {
         let mut dense = Recorder::new(n, &grid, &[0.1, 0.3], false);
         exact(&[], &m, &c, &k, &inputs, &grid, hold, &x0, &v0, &mut dense).unwrap();
         let h_max = grid.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
-        let mut route = BandedExact::prepare(&m, &c, &k, h_max)
+        let mut route = BandedExact::prepare(&m, &c, &k, h_max, None)
             .and_then(|b| b.with_inputs(&inputs, hold, h_max))
             .expect("the chain fits the banded route");
         assert!(route.band() < 15, "band {}", route.band());
@@ -918,12 +922,12 @@ mod tests {
     fn a_long_step_or_a_full_mass_matrix_leaves_the_route() {
         let n = 60;
         let (m, c, k) = chain(n);
-        assert!(BandedExact::prepare(&m, &c, &k, 1.0).is_none());
+        assert!(BandedExact::prepare(&m, &c, &k, 1.0, None).is_none());
         let mut full = m.clone();
         full[(3, 4)] = 0.1;
         full[(4, 3)] = 0.1;
-        assert!(BandedExact::prepare(&full, &c, &k, 1e-3).is_none());
+        assert!(BandedExact::prepare(&full, &c, &k, 1e-3, None).is_none());
         let (m, c, k) = chain(30);
-        assert!(BandedExact::prepare(&m, &c, &k, 1e-3).is_none());
+        assert!(BandedExact::prepare(&m, &c, &k, 1e-3, None).is_none());
     }
 }
