@@ -360,6 +360,19 @@ fn exact_method_is_exact_for_a_harmonic_load_at_a_coarse_step() {
     }
 }
 
+/// The closed-form and the numerical peak of m = 2 kg, k = 800 N/m (Tn = 0.314 s) with a
+/// dashpot c under `load`, run by `exact` at `step`.
+fn damped_peaks(c: f64, load: &str, until: f64, step: f64) -> (f64, f64) {
+    let out = run(&format!(
+        "mass m = 2 kg\nspring k = 800 N/m between ground and m\ndamper d = {c} N*s/m between ground and m\n\
+         force F = {load} on m\nanalysis transient {{ until = {until} s, step = {step} s }}\n"
+    ));
+    (
+        get(&out, 0, "closed_form_peak", &[]),
+        get(&out, 0, "peak", &["m"]),
+    )
+}
+
 /// Damped closed forms (rectangular pulse and impulse) against exact runs of the same
 /// model with a damper: the exact route is exact for a rectangle (held constant between
 /// breakpoints) and for an impulse (a velocity jump), so the two agree to the Hermite
@@ -374,31 +387,19 @@ fn damped_rectangle_and_impulse_closed_forms_agree_with_the_exact_run() {
         (16.0, 1.5),
         (40.0, 0.7),
     ] {
-        let out = run(&format!(
-            "mass m = 2 kg\nspring k = 800 N/m between ground and m\ndamper d = {c} N*s/m between ground and m\n\
-             force F = rectangular(amplitude = 100 N, duration = {} s) on m\n\
-             analysis transient {{ until = 1.5 s, step = 1e-4 s }}\n",
+        let load = format!(
+            "rectangular(amplitude = 100 N, duration = {} s)",
             ratio * tn
-        ));
-        let (closed, numerical) = (
-            get(&out, 0, "closed_form_peak", &[]),
-            get(&out, 0, "peak", &["m"]),
         );
+        let (closed, numerical) = damped_peaks(c, &load, 1.5, 1e-4);
         assert!(
             (closed - numerical).abs() < 1e-7 * closed,
             "c = {c}, t0/Tn = {ratio}: {closed} vs {numerical}"
         );
     }
     for c in [4.0, 16.0, 40.0] {
-        let out = run(&format!(
-            "mass m = 2 kg\nspring k = 800 N/m between ground and m\ndamper d = {c} N*s/m between ground and m\n\
-             force F = impulse(magnitude = 3 N*s, at = 0.01 s) on m\n\
-             analysis transient {{ until = 1 s, step = 1e-4 s }}\n"
-        ));
-        let (closed, numerical) = (
-            get(&out, 0, "closed_form_peak", &[]),
-            get(&out, 0, "peak", &["m"]),
-        );
+        let load = "impulse(magnitude = 3 N*s, at = 0.01 s)";
+        let (closed, numerical) = damped_peaks(c, load, 1.0, 1e-4);
         assert!(
             (closed - numerical).abs() < 1e-7 * closed,
             "impulse, c = {c}: {closed} vs {numerical}"
@@ -527,16 +528,8 @@ fn damped_half_sine_and_triangle_closed_forms_agree_with_the_exact_run() {
                 continue;
             }
             for ratio in [0.2, 0.8, 2.0] {
-                let out = run(&format!(
-                    "mass m = 2 kg\nspring k = 800 N/m between ground and m\ndamper d = {c} N*s/m between ground and m\n\
-                     force F = {shape}(amplitude = 100 N, duration = {} s) on m\n\
-                     analysis transient {{ until = 1.5 s, step = 1e-5 s }}\n",
-                    ratio * tn
-                ));
-                let (closed, numerical) = (
-                    get(&out, 0, "closed_form_peak", &[]),
-                    get(&out, 0, "peak", &["m"]),
-                );
+                let load = format!("{shape}(amplitude = 100 N, duration = {} s)", ratio * tn);
+                let (closed, numerical) = damped_peaks(c, &load, 1.5, 1e-5);
                 assert!(
                     (closed - numerical).abs() < 1e-7 * closed,
                     "{shape}, c = {c}, t0/Tn = {ratio}: {closed} vs {numerical}"

@@ -434,20 +434,9 @@ impl BandedExact {
         // the columns are kept at full reach too when that fits in 64 MB (else pass 2
         // computes them again for the kept diagonals only).
         let reach = (terms * self.bw).min(n - 1);
-        let mut size = [
-            vec![0.0f64; reach + 1],
-            vec![0.0; reach + 1],
-            vec![0.0; reach + 1],
-            vec![0.0; reach + 1],
-        ];
-        let mut wide = (4 * n * (2 * reach + 1) <= 1 << 23).then(|| {
-            [
-                Diagonals::zeros(n, reach),
-                Diagonals::zeros(n, reach),
-                Diagonals::zeros(n, reach),
-                Diagonals::zeros(n, reach),
-            ]
-        });
+        let mut size: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0.0; reach + 1]);
+        let mut wide = (4 * n * (2 * reach + 1) <= 1 << 23)
+            .then(|| std::array::from_fn::<_, 4, _>(|_| Diagonals::zeros(n, reach)));
         // Block order: xx (x from x), xv (x from v), vx, vv: a column of half `half` (its
         // unit vector in x or in v) fills blocks `half` (its x rows) and 2 + half (v rows).
         for half in 0..2 {
@@ -486,12 +475,7 @@ impl BandedExact {
                 data: w.data[(reach - band) * n..(reach + band + 1) * n].to_vec(),
             }),
             None => {
-                let mut phi = [
-                    Diagonals::zeros(n, band),
-                    Diagonals::zeros(n, band),
-                    Diagonals::zeros(n, band),
-                    Diagonals::zeros(n, band),
-                ];
+                let mut phi: [Diagonals; 4] = std::array::from_fn(|_| Diagonals::zeros(n, band));
                 for half in 0..2 {
                     for j in 0..n {
                         let (lo, hi) = column(j, half, &mut work, &mut sum);

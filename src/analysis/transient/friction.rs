@@ -81,6 +81,9 @@ fn solve_small(mut w: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
     y
 }
 
+/// Whether an event (a reversal, a breakaway) has happened by time t in state (x, v).
+type Event<'a> = &'a dyn Fn(f64, &[f64], &[f64]) -> bool;
+
 /// The friction run; returns the number of events (reversals and breakaways).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn friction_adaptive(
@@ -251,15 +254,7 @@ pub(super) fn friction_adaptive(
         ];
         // The 5th-order weights repeat the last stage's row: the method is "first same as
         // last", its seventh stage being the derivative at the step's end.
-        const B5: [f64; 7] = [
-            35.0 / 384.0,
-            0.0,
-            500.0 / 1113.0,
-            125.0 / 192.0,
-            -2187.0 / 6784.0,
-            11.0 / 84.0,
-            0.0,
-        ];
+        const B5: [f64; 7] = [A[6][0], A[6][1], A[6][2], A[6][3], A[6][4], A[6][5], 0.0];
         const B4: [f64; 7] = [
             5179.0 / 57600.0,
             0.0,
@@ -393,21 +388,27 @@ pub(super) fn friction_adaptive(
             let breaks = |tt: f64, xx: &[f64], vv: &[f64]| {
                 excesses(tt, xx, vv, &dir).into_iter().any(|e| e.2 > 0.0)
             };
-            if crossing.is_none() && breaks(t + h, &nx, &nv) {
+            // The event's time within the step, by bisection on the sub-step: the state at
+            // the first sub-step (to 2^-60 of the step) at which `happened` holds.
+            let locate = |happened: Event| {
                 let (mut lo, mut hi) = (0.0f64, h);
                 for _ in 0..60 {
                     let mid = 0.5 * (lo + hi);
                     let (mx, mv, _, _) = dp45(t, mid, &x, &v, &dir);
-                    if breaks(t + mid, &mx, &mv) {
+                    if happened(t + mid, &mx, &mv) {
                         hi = mid;
                     } else {
                         lo = mid;
                     }
                 }
-                let (bx, bv, _, _) = dp45(t, hi, &x, &v, &dir);
+                let (ex, ev, _, _) = dp45(t, hi, &x, &v, &dir);
+                (hi, ex, ev)
+            };
+            if crossing.is_none() && breaks(t + h, &nx, &nv) {
+                let (dt, bx, bv) = locate(&breaks);
                 x = bx;
                 v = bv;
-                t += hi;
+                t += dt;
                 events += 1;
                 decide(t, &x, &v, &mut dir);
                 scale(&x, &v, &mut xs, &mut vs);
@@ -420,20 +421,11 @@ pub(super) fn friction_adaptive(
                     t += h;
                 }
                 Some(j) => {
-                    let (mut lo, mut hi) = (0.0f64, h);
-                    for _ in 0..60 {
-                        let mid = 0.5 * (lo + hi);
-                        let (_, mv, _, _) = dp45(t, mid, &x, &v, &dir);
-                        if contacts[j].rate(t + mid, &mv).signum() == dir[j] {
-                            lo = mid;
-                        } else {
-                            hi = mid;
-                        }
-                    }
-                    let (ex, ev, _, _) = dp45(t, hi, &x, &v, &dir);
+                    let (dt, ex, ev) =
+                        locate(&|tt, _, vv| contacts[j].rate(tt, vv).signum() != dir[j]);
                     x = ex;
                     v = ev;
-                    t += hi;
+                    t += dt;
                     events += 1;
                     dir[j] = 0.0;
                     project(t, &mut v, &dir);
