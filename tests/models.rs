@@ -315,3 +315,40 @@ fn vib_matrices_runs_only_the_matrices() {
     assert!(!stdout.contains("transient"), "{stdout}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A large model's report header names its first twelve and last four coordinates and
+/// counts the rest, instead of one line of thousands; a small one lists them all.
+#[test]
+fn a_large_models_header_is_abbreviated() {
+    let chain = |n: usize| {
+        let mut s = String::new();
+        for i in 1..=n {
+            let from = if i == 1 {
+                "ground".to_string()
+            } else {
+                format!("m{}", i - 1)
+            };
+            s += &format!("mass m{i} = 1 kg\nspring k{i} = 1 N/m between {from} and m{i}\n");
+        }
+        let out = vib::driver::run_source("t.vib", &s, None, &vib::driver::Options::default());
+        vib::report::text::render(&out)
+            .lines()
+            .next()
+            .unwrap_or_default()
+            .to_string()
+    };
+    let small = chain(24);
+    assert!(small.starts_with("24 coordinates: m1 (translation), m2 (translation)"));
+    assert!(small.ends_with("m23 (translation), m24 (translation)") && !small.contains("more"));
+    let large = chain(100);
+    assert_eq!(
+        large,
+        format!(
+            "100 coordinates: {}, ... (84 more) ..., m97 (translation), m98 (translation), m99 (translation), m100 (translation)",
+            (1..=12)
+                .map(|i| format!("m{i} (translation)"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    );
+}

@@ -43,18 +43,24 @@ pub fn render(out: &Outcome) -> String {
         let _ = writeln!(s, "model \"{t}\"");
     }
     if let Some(a) = &out.assembled {
-        let coords: Vec<String> = a
-            .dofs
-            .iter()
-            .map(|d| format!("{} ({})", d.name, d.kind.word()))
-            .collect();
-        let _ = writeln!(
-            s,
-            "{} coordinate{}: {}",
-            coords.len(),
-            if coords.len() == 1 { "" } else { "s" },
-            coords.join(", ")
-        );
+        // A large model's header names the first and the last few coordinates: the full
+        // list of thousands is one unreadable line (the JSON output keeps every one).
+        const LISTED: usize = 24;
+        let named = |d: &crate::assembly::DofInfo| format!("{} ({})", d.name, d.kind.word());
+        let n = a.dofs.len();
+        let list = if n <= LISTED {
+            a.dofs.iter().map(named).collect::<Vec<_>>().join(", ")
+        } else {
+            let head: Vec<String> = a.dofs[..LISTED / 2].iter().map(named).collect();
+            let tail: Vec<String> = a.dofs[n - 4..].iter().map(named).collect();
+            format!(
+                "{}, ... ({} more) ..., {}",
+                head.join(", "),
+                n - LISTED / 2 - 4,
+                tail.join(", ")
+            )
+        };
+        let _ = writeln!(s, "{n} coordinate{}: {list}", if n == 1 { "" } else { "s" },);
         if let Some(t) = &a.transformation {
             let by_constrain: Vec<&str> = t
                 .eliminated
