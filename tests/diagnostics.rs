@@ -1016,6 +1016,27 @@ fn static_on_an_unrestrained_model() {
     insta::assert_snapshot!("static_singular_stiffness", r);
 }
 
+/// A long free-free chain (no spring to ground) takes the banded static solve first; its
+/// Cholesky meets the rigid-body mode's zero pivot, and the dense route names the mode.
+#[test]
+fn static_on_a_long_unrestrained_chain_names_the_rigid_body_mode() {
+    let mut s = String::from("mass m1 = 1 kg\n");
+    for i in 2..=30 {
+        s += &format!(
+            "mass m{i} = 1 kg\nspring k{i} = 100 N/m between m{} and m{i}\n",
+            i - 1
+        );
+    }
+    s += "force F = 1 N on m30\nanalysis static\n";
+    let out = run(&s);
+    assert_eq!(codes(&out), ["vib::analysis::singular_stiffness"]);
+    let r = rendered(&out);
+    assert!(
+        r.contains("nothing holds the motion m1 = ") && r.contains("m30 = "),
+        "{r}"
+    );
+}
+
 #[test]
 fn equivalent_on_two_dofs() {
     let out = run(

@@ -575,3 +575,56 @@ fn the_assemblys_bands_bound_the_dense_matrices() {
     }
     assert!(checked > 50, "{checked}");
 }
+
+/// `analysis static` on long chains (the banded Cholesky route) against closed forms: a
+/// uniform chain of 60 springs k from ground with F on its end stretches each spring by F/k,
+/// x_i = i F/k; a chain whose springs alternate 1 and 3 kN/m gives the sum of F/k_j; and with
+/// a negative spring (K indefinite but not singular) the dense route solves it.
+#[test]
+fn static_on_long_chains_matches_the_series_sums() {
+    let chain = |ks: &[f64]| {
+        let mut s = String::new();
+        for (i, k) in ks.iter().enumerate() {
+            let i = i + 1;
+            let from = if i == 1 {
+                "ground".to_string()
+            } else {
+                format!("m{}", i - 1)
+            };
+            s += &format!("mass m{i} = 1 kg\nspring k{i} = {k} N/m between {from} and m{i}\n");
+        }
+        s += &format!("force F = 2 N on m{}\nanalysis static\n", ks.len());
+        run(&s)
+    };
+    let uniform = vec![1000.0; 60];
+    let out = chain(&uniform);
+    for i in [1usize, 30, 60] {
+        let x = get(&out, 0, "displacement", &[&format!("m{i}")]);
+        assert!((x - i as f64 * 2.0 / 1000.0).abs() < 1e-14, "m{i}: {x}");
+    }
+    let alternating: Vec<f64> = (0..60)
+        .map(|i| if i % 2 == 0 { 1000.0 } else { 3000.0 })
+        .collect();
+    let out = chain(&alternating);
+    let want: f64 = alternating.iter().map(|k| 2.0 / k).sum();
+    let x = get(&out, 0, "displacement", &["m60"]);
+    assert!((x - want).abs() < 1e-14, "{x} vs {want}");
+    assert!((get(&out, 0, "force", &["k37"]) - 2.0).abs() < 1e-12);
+    // A -1500 N/m spring from m30 to ground outweighs the chain's 1000/30 N/m there: K is
+    // indefinite (the banded Cholesky declines) but invertible, and the dense LU solves it.
+    let mut s = String::new();
+    for i in 1..=30 {
+        let from = if i == 1 {
+            "ground".to_string()
+        } else {
+            format!("m{}", i - 1)
+        };
+        s += &format!("mass m{i} = 1 kg\nspring k{i} = 1000 N/m between {from} and m{i}\n");
+    }
+    s += "spring neg = -1500 N/m between ground and m30\nforce F = 2 N on m30\nanalysis static\n";
+    let out = run(&s);
+    // m30 sees the chain's 1000/30 N/m in parallel with -1500 N/m: k_eq = -1466.67 N/m.
+    let k_eq = 1000.0 / 30.0 - 1500.0;
+    let x = get(&out, 0, "displacement", &["m30"]);
+    assert!((x - 2.0 / k_eq).abs() < 1e-12, "{x} vs {}", 2.0 / k_eq);
+}

@@ -246,8 +246,56 @@ impl Band {
         }
     }
 
+    /// The lower band of a symmetric matrix given as (row, column, value) triplets with
+    /// both orientations of each off-diagonal pair (as the assembly's energy stamps are),
+    /// duplicates summed. None when an entry lies outside the band b or the two triangles
+    /// differ (the matrix is not symmetric after all).
+    pub fn from_triplets(n: usize, b: usize, entries: &[(u32, u32, f64)]) -> Option<Band> {
+        let w = b + 1;
+        let mut data = vec![0.0; n * w];
+        let mut upper = vec![0.0; n * w];
+        for &(i, j, v) in entries {
+            let (i, j) = (i as usize, j as usize);
+            if i >= n || j >= n || i.abs_diff(j) > b {
+                return None;
+            }
+            if j <= i {
+                data[i * w + (j + b - i)] += v;
+            } else {
+                upper[j * w + (i + b - j)] += v;
+            }
+        }
+        let scale = data.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for i in 0..n {
+            for p in 0..b {
+                let (lo, up) = (data[i * w + p], upper[i * w + p]);
+                if (lo - up).abs() > 1e-12 * scale {
+                    return None;
+                }
+            }
+        }
+        let diagonal = (0..n).all(|i| (0..b).all(|p| data[i * w + p] == 0.0));
+        Some(Band {
+            n,
+            b,
+            data,
+            inv_diag: Vec::new(),
+            fwd: Vec::new(),
+            bwd: Vec::new(),
+            twisted: None,
+            diagonal,
+        })
+    }
+
     /// The banded Cholesky factor L (A = L L^T), or None when A is not positive definite.
     pub fn cholesky(&self) -> Option<Band> {
+        self.cholesky_with(0.0)
+    }
+
+    /// Cholesky, also None when a pivot falls to `floor` times its column's diagonal or
+    /// below: A is then singular to working precision (a rigid-body mode leaves a last
+    /// pivot of round-off size) or nearly so.
+    pub fn cholesky_with(&self, floor: f64) -> Option<Band> {
         let (n, b) = (self.n, self.b);
         let mut l = Band {
             n,
@@ -266,7 +314,7 @@ impl Band {
                 let v = l.get(j, k);
                 s -= v * v;
             }
-            if s <= 0.0 || !s.is_finite() {
+            if s <= floor * self.get(j, j).abs() || s <= 0.0 || !s.is_finite() {
                 return None;
             }
             let d = s.sqrt();
@@ -348,6 +396,46 @@ impl Band {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Triplets with both orientations (and a duplicate) give the band of the dense sum; an
+    /// unsymmetric pair or an entry outside the band is refused; a singular matrix fails
+    /// the floored Cholesky though its last pivot is a positive round-off.
+    #[test]
+    fn band_from_triplets_and_the_floored_cholesky() {
+        let t = [
+            (0u32, 0u32, 2.0),
+            (1, 1, 2.0),
+            (2, 2, 1.0),
+            (0, 1, -1.0),
+            (1, 0, -1.0),
+            (1, 2, -0.5),
+            (2, 1, -0.5),
+            (1, 2, -0.5),
+            (2, 1, -0.5),
+            (2, 2, 1.0),
+        ];
+        let b = Band::from_triplets(3, 1, &t).unwrap();
+        let dense = Mat::<f64>::from_fn(3, 3, |i, j| {
+            [[2.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 2.0]][i][j]
+        });
+        let d = Band::from_dense(&dense, 1);
+        assert_eq!(b.data, d.data);
+        assert!(Band::from_triplets(3, 1, &[(0, 1, 1.0), (1, 0, 2.0)]).is_none());
+        assert!(Band::from_triplets(3, 1, &[(0, 2, 1.0), (2, 0, 1.0)]).is_none());
+        // A free-free chain, K = [[1, -1, 0], [-1, 2, -1], [0, -1, 1]] (singular).
+        let free = [
+            (0u32, 0u32, 1.0),
+            (1, 1, 2.0),
+            (2, 2, 1.0),
+            (0, 1, -1.0),
+            (1, 0, -1.0),
+            (1, 2, -1.0),
+            (2, 1, -1.0),
+        ];
+        let f = Band::from_triplets(3, 1, &free).unwrap();
+        assert!(f.cholesky_with(1e-10).is_none());
+        assert!(b.cholesky_with(1e-10).is_some());
+    }
 
     #[test]
     fn tridiagonal_solve_matches_dense() {

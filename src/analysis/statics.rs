@@ -57,38 +57,14 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
             *fj += gj;
         }
     }
-    let k = a.k.to_dense();
-    // A singular K has a rigid-body mode: name it rather than return garbage.
-    let evd = k
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|_| AnalysisError::Failed {
-            span: def.span,
-            message: "the stiffness eigen-decomposition failed".into(),
-        })?;
-    let s = evd.S();
-    let kmax = (0..n).fold(0.0f64, |m, i| m.max(s[i].abs()));
-    for i in 0..n {
-        if s[i].abs() <= 1e-10 * kmax || kmax == 0.0 {
-            let u = evd.U();
-            let largest = (0..n).fold(0.0f64, |m, r| m.max(u[(r, i)].abs()));
-            let parts: Vec<String> = (0..n)
-                .filter(|&r| u[(r, i)].abs() > 1e-6 * largest)
-                .map(|r| {
-                    format!(
-                        "{} = {}",
-                        a.dofs[r].name,
-                        format_sig(u[(r, i)] / largest, 4)
-                    )
-                })
-                .collect();
-            return Err(AnalysisError::SingularStiffness {
-                span: def.span,
-                mode: format!("nothing holds the motion {}", parts.join(", ")),
-                help: "the model is unrestrained (a rigid-body mode), so the flexibility K^-1 does not exist; hold it with a spring to ground".into(),
-            });
-        }
-    }
-    let (x, resid) = solve_real(&k, &f);
+    // A narrow band (a chain, a beam) is solved by banded Cholesky, O(n b^2) without a dense
+    // K (a dense eigen decomposition and LU of a 7,000-DOF chain took 100 s). A K that is not
+    // positive definite to 1e-10 of its diagonal (a rigid-body mode, a negative stiffness)
+    // goes the dense way, which names the mode or solves the indefinite system.
+    let (x, resid) = match banded_solve(&a.k, &f) {
+        Some(solved) => solved,
+        None => dense_solve(a, def, &f)?,
+    };
     let mut untrusted = Vec::new();
     if resid > 1e-8 {
         untrusted.push(format!("static solve residual {}", format_sig(resid, 2)));
@@ -125,6 +101,84 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
     };
     let q = quantities(&r);
     Ok((r, q))
+}
+
+/// K x = f by banded Cholesky when K's band (from its triplets) is narrow and K is positive
+/// definite; the relative residual comes back too.
+fn banded_solve(k: &crate::assembly::Triplets, f: &[f64]) -> Option<(Vec<f64>, f64)> {
+    let n = k.n;
+    let bw = k
+        .entries
+        .iter()
+        .map(|&(i, j, _)| (i as usize).abs_diff(j as usize))
+        .max()
+        .unwrap_or(0);
+    if n <= 16 || 4 * bw >= n {
+        return None;
+    }
+    let band = super::banded::Band::from_triplets(n, bw, &k.entries)?;
+    let factor = band.cholesky_with(1e-10)?;
+    let mut x = f.to_vec();
+    factor.solve(&mut x);
+    let mut kx = vec![0.0; n];
+    band.matvec(&x, &mut kx);
+    let norm = |v: &[f64]| v.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    let r: Vec<f64> = kx.iter().zip(f).map(|(a, b)| a - b).collect();
+    let (kmax, xmax) = (
+        k.entries.iter().fold(0.0f64, |m, e| m.max(e.2.abs())),
+        norm(&x),
+    );
+    let scale = kmax * xmax + norm(f);
+    let resid = if scale == 0.0 { 0.0 } else { norm(&r) / scale };
+    Some((
+        x,
+        if resid.is_finite() {
+            resid
+        } else {
+            f64::INFINITY
+        },
+    ))
+}
+
+/// K x = f densely: a singular K is named by its rigid-body mode, any other solved by LU.
+fn dense_solve(
+    a: &crate::assembly::Assembled,
+    def: &AnalysisDef,
+    f: &[f64],
+) -> Result<(Vec<f64>, f64), AnalysisError> {
+    let n = a.dofs.len();
+    let k = a.k.to_dense();
+    // A singular K has a rigid-body mode: name it rather than return garbage.
+    let evd = k
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|_| AnalysisError::Failed {
+            span: def.span,
+            message: "the stiffness eigen-decomposition failed".into(),
+        })?;
+    let s = evd.S();
+    let kmax = (0..n).fold(0.0f64, |m, i| m.max(s[i].abs()));
+    for i in 0..n {
+        if s[i].abs() <= 1e-10 * kmax || kmax == 0.0 {
+            let u = evd.U();
+            let largest = (0..n).fold(0.0f64, |m, r| m.max(u[(r, i)].abs()));
+            let parts: Vec<String> = (0..n)
+                .filter(|&r| u[(r, i)].abs() > 1e-6 * largest)
+                .map(|r| {
+                    format!(
+                        "{} = {}",
+                        a.dofs[r].name,
+                        format_sig(u[(r, i)] / largest, 4)
+                    )
+                })
+                .collect();
+            return Err(AnalysisError::SingularStiffness {
+                span: def.span,
+                mode: format!("nothing holds the motion {}", parts.join(", ")),
+                help: "the model is unrestrained (a rigid-body mode), so the flexibility K^-1 does not exist; hold it with a spring to ground".into(),
+            });
+        }
+    }
+    Ok(solve_real(&k, f))
 }
 
 pub fn quantities(r: &StaticResult) -> Quantities {
