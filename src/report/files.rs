@@ -29,11 +29,20 @@ fn stem(run: &Run, several: bool) -> String {
     }
 }
 
+/// A number for a CSV cell: 15 significant digits, trailing zeros dropped, so grid times
+/// read 7e-1 rather than the shortest round-trip 7.000000000000001e-1 of an accumulated
+/// step (15 digits is below any result's own accuracy; an empty cell is a non-finite one).
 fn csv_num(x: f64) -> String {
-    if x.is_finite() {
-        format!("{x:e}")
-    } else {
-        String::new()
+    if !x.is_finite() {
+        return String::new();
+    }
+    let s = format!("{x:.14e}");
+    match s.split_once('e') {
+        Some((mantissa, exp)) if mantissa.contains('.') => {
+            let m = mantissa.trim_end_matches('0').trim_end_matches('.');
+            format!("{m}e{exp}")
+        }
+        _ => s,
     }
 }
 
@@ -401,5 +410,23 @@ fn flatten(s: &mut String, prefix: &str, node: &crate::analysis::Node) {
                 flatten(s, &key, it);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::csv_num;
+
+    #[test]
+    fn csv_numbers_keep_15_digits_without_trailing_zeros() {
+        assert_eq!(csv_num(0.7000000000000001), "7e-1");
+        assert_eq!(csv_num(0.0), "0e0");
+        assert_eq!(csv_num(-1234.5), "-1.2345e3");
+        assert_eq!(csv_num(2.744350416832837e-2), "2.74435041683284e-2");
+        assert_eq!(csv_num(f64::NAN), "");
+        assert!(
+            (csv_num(std::f64::consts::PI).parse::<f64>().unwrap() - std::f64::consts::PI).abs()
+                < 1e-14
+        );
     }
 }
