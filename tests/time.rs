@@ -628,3 +628,31 @@ fn static_on_long_chains_matches_the_series_sums() {
     let x = get(&out, 0, "displacement", &["m30"]);
     assert!((x - 2.0 / k_eq).abs() < 1e-12, "{x} vs {}", 2.0 / k_eq);
 }
+
+/// Without `step`, a lumped narrow-band model's default step (a twentieth of the shortest
+/// period) comes from w_max by bisection on the inertia of K - sigma M, not from all the
+/// modes: against the closed form of a uniform fixed-free chain of 60 masses,
+/// w_max = 2 sqrt(k/m) sin((2n - 1) pi / (2 (2n + 1))), for `exact` and `newmark`.
+#[test]
+fn default_step_of_a_long_chain_comes_from_its_highest_frequency() {
+    let n = 60usize;
+    let mut s = String::new();
+    for i in 1..=n {
+        let from = if i == 1 {
+            "ground".to_string()
+        } else {
+            format!("m{}", i - 1)
+        };
+        s += &format!("mass m{i} = 2 kg\nspring k{i} = 800 N/m between {from} and m{i}\n");
+    }
+    s += &format!("force F = step(amplitude = 1 N) on m{n}\n");
+    s += "analysis transient { until = 5 s }\nanalysis transient { until = 5 s, method = newmark }\n";
+    let out = run(&s);
+    let th = (2 * n - 1) as f64 * std::f64::consts::PI / (2 * (2 * n + 1)) as f64;
+    let wmax = 2.0 * (800.0f64 / 2.0).sqrt() * th.sin();
+    let want = 2.0 * std::f64::consts::PI / wmax / 20.0;
+    for run_index in [0, 1] {
+        let h = get(&out, run_index, "step", &[]);
+        assert!((h - want).abs() < 1e-13 * want, "{h} vs {want}");
+    }
+}

@@ -287,6 +287,82 @@ impl Band {
         })
     }
 
+    /// How many eigenvalues of A x = lambda D x (D diagonal, positive) lie below sigma: the
+    /// negative pivots of the LDL^T factorization of A - sigma D (Sylvester's law of
+    /// inertia; the Sturm count of the tridiagonal case). A zero pivot is nudged to a
+    /// round-off-sized negative one, which counts sigma as above a double eigenvalue's
+    /// share only in the measure-zero case of an exact hit.
+    pub fn count_below(&self, d: &[f64], sigma: f64) -> usize {
+        let (n, b, w) = (self.n, self.b, self.b + 1);
+        let scale = self
+            .data
+            .iter()
+            .fold(0.0f64, |m, x| m.max(x.abs()))
+            .max(d.iter().fold(0.0f64, |m, x| m.max((sigma * x).abs())))
+            .max(f64::MIN_POSITIVE);
+        // L (unit lower, by its band) and the pivots, row by row.
+        let mut l = vec![0.0; n * w];
+        let mut piv = vec![0.0; n];
+        let mut negative = 0;
+        for i in 0..n {
+            let lo = i.saturating_sub(b);
+            for j in lo..i {
+                // (A - sigma D)_ij - sum_k L_ik piv_k L_jk, then / piv_j
+                let mut s = self.data[i * w + (j + b - i)];
+                for k in i.saturating_sub(b).max(j.saturating_sub(b))..j {
+                    s -= l[i * w + (k + b - i)] * piv[k] * l[j * w + (k + b - j)];
+                }
+                l[i * w + (j + b - i)] = s / piv[j];
+            }
+            let mut s = self.data[i * w + b] - sigma * d[i];
+            for k in lo..i {
+                let lik = l[i * w + (k + b - i)];
+                s -= lik * lik * piv[k];
+            }
+            if s == 0.0 || !s.is_finite() {
+                s = -f64::EPSILON * scale;
+            }
+            piv[i] = s;
+            if s < 0.0 {
+                negative += 1;
+            }
+        }
+        negative
+    }
+
+    /// The largest eigenvalue of A x = lambda D x (A symmetric, D diagonal and positive) by
+    /// bisection on `count_below` between Gershgorin bounds, to 1e-15 of its size.
+    pub fn largest_eigenvalue(&self, d: &[f64]) -> f64 {
+        let (n, b, w) = (self.n, self.b, self.b + 1);
+        // Row sums of |D^-1/2 A D^-1/2| bound |lambda|.
+        let mut bound = 0.0f64;
+        for i in 0..n {
+            let mut r = 0.0;
+            for j in i.saturating_sub(b)..(i + b + 1).min(n) {
+                let a = if j <= i {
+                    self.data[i * w + (j + b - i)]
+                } else {
+                    self.data[j * w + (i + b - j)]
+                };
+                r += a.abs() / (d[i] * d[j]).sqrt();
+            }
+            bound = bound.max(r);
+        }
+        let (mut lo, mut hi) = (-bound, bound * (1.0 + 1e-12) + f64::MIN_POSITIVE);
+        for _ in 0..200 {
+            if hi - lo <= 1e-15 * hi.abs().max(lo.abs()) {
+                break;
+            }
+            let mid = 0.5 * (lo + hi);
+            if self.count_below(d, mid) == n {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
     /// The banded Cholesky factor L (A = L L^T), or None when A is not positive definite.
     pub fn cholesky(&self) -> Option<Band> {
         self.cholesky_with(0.0)
@@ -396,6 +472,43 @@ impl Band {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The Sturm count and the largest eigenvalue of a chain K x = lambda M x against the
+    /// closed form of a uniform fixed-free chain, 4 k/m sin^2((2j - 1) pi / (2 (2n + 1))),
+    /// and against a banded (b = 2) matrix's dense eigenvalues.
+    #[test]
+    fn sturm_count_and_largest_eigenvalue() {
+        let n = 50;
+        let (k, m) = (1000.0, 2.0);
+        let a = Mat::<f64>::from_fn(n, n, |i, j| match (i.abs_diff(j), i == n - 1) {
+            (0, false) => 2.0 * k,
+            (0, true) => k,
+            (1, _) => -k,
+            _ => 0.0,
+        });
+        let band = Band::from_dense(&a, 1);
+        let d = vec![m; n];
+        let lam = |j: usize| {
+            let th = (2 * j - 1) as f64 * std::f64::consts::PI / (2 * (2 * n + 1)) as f64;
+            4.0 * k / m * th.sin().powi(2)
+        };
+        let top = band.largest_eigenvalue(&d);
+        assert!((top - lam(n)).abs() < 1e-12 * lam(n), "{top} vs {}", lam(n));
+        // Between the 10th and 11th eigenvalues: 10 below.
+        assert_eq!(band.count_below(&d, 0.5 * (lam(10) + lam(11))), 10);
+        assert_eq!(band.count_below(&d, 0.0), 0);
+        // A pentadiagonal SPD matrix against faer's dense eigenvalues.
+        let p = Mat::<f64>::from_fn(n, n, |i, j| match i.abs_diff(j) {
+            0 => 6.0 + (i % 3) as f64,
+            1 => -2.0,
+            2 => 0.5,
+            _ => 0.0,
+        });
+        let dense = p.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+        let want = dense.iter().copied().fold(f64::MIN, f64::max);
+        let got = Band::from_dense(&p, 2).largest_eigenvalue(&vec![1.0; n]);
+        assert!((got - want).abs() < 1e-12 * want, "{got} vs {want}");
+    }
 
     /// Triplets with both orientations (and a duplicate) give the band of the dense sum; an
     /// unsymmetric pair or an entry outside the band is refused; a singular matrix fails

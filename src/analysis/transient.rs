@@ -362,21 +362,45 @@ pub fn run(
         }
         _ => None,
     };
-    let modal_route = matches!(method, Method::Exact)
+    // Exact per mode needs the modes: only when the banded route does not take the run.
+    let modal_possible = matches!(method, Method::Exact)
         && n > 40
         && dynamic.first_order.is_empty()
         && a.dampers.is_empty()
         && dynamic.k_loss.is_none()
-        && !nonlinear
-        && banded.is_none();
-    let needs_eig = step_given.is_none() || dynamic.k_loss.is_some() || modal_route;
-    let eig = if needs_eig {
+        && !nonlinear;
+    // Without `step` the default needs w_max: on a lumped narrow-band model a bisection on
+    // the inertia of the banded K - sigma M gives it in O(n b^2) (the modes cost O(n^3)).
+    let wmax_banded = match bands {
+        Some(b)
+            if step_given.is_none()
+                && dynamic.k_loss.is_none()
+                && b.m == 0
+                && n > 40
+                && 4 * b.kc < n =>
+        {
+            let mdiag: Vec<f64> = (0..n).map(|i| dynamic.m[(i, i)]).collect();
+            mdiag.iter().all(|x| *x > 0.0).then(|| {
+                super::banded::Band::from_dense(&dynamic.k, b.kc)
+                    .largest_eigenvalue(&mdiag)
+                    .max(0.0)
+                    .sqrt()
+            })
+        }
+        _ => None,
+    };
+    let needs_eig = (step_given.is_none() && wmax_banded.is_none())
+        || dynamic.k_loss.is_some()
+        || (modal_possible && step_given.is_some() && banded.is_none());
+    let mut eig = if needs_eig {
         Some(ctx.eigen(def.span)?)
     } else {
         None
     };
-    let wmax = eig.as_ref().map_or(0.0, |e| {
-        e.lambdas.iter().fold(0.0f64, |m, l| m.max(*l)).sqrt()
+    let wmax = wmax_banded.unwrap_or_else(|| {
+        eig.as_ref().map_or(0.0, |e| {
+            e.lambdas.iter().fold(0.0f64, |m, l| m.max(*l)).sqrt()
+        })
     });
     if let (Some(kl), Some(eig)) = (&dynamic.k_loss, &eig) {
         let w1 = eig
@@ -530,6 +554,10 @@ pub fn run(
         let h_max = grid.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
         b.with_inputs(&inputs, hold, h_max)
     });
+    let modal_route = modal_possible && banded.is_none();
+    if modal_route && eig.is_none() {
+        eig = Some(ctx.eigen(def.span)?);
+    }
     let first_order = !dynamic.first_order.is_empty();
     if first_order && method != Method::Exact {
         return Err(AnalysisError::Option {
