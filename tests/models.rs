@@ -2,6 +2,8 @@
 //! (the numbers are asserted against textbook and closed-form values written in the files),
 //! and its parsed AST and its report are snapshots, so a change in any stage shows in review.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use vib::syntax::ast::*;
@@ -321,15 +323,7 @@ fn vib_matrices_runs_only_the_matrices() {
 #[test]
 fn a_large_models_header_is_abbreviated() {
     let chain = |n: usize| {
-        let mut s = String::new();
-        for i in 1..=n {
-            let from = if i == 1 {
-                "ground".to_string()
-            } else {
-                format!("m{}", i - 1)
-            };
-            s += &format!("mass m{i} = 1 kg\nspring k{i} = 1 N/m between {from} and m{i}\n");
-        }
+        let s = common::chain(n, |_| 1.0, |_| 1.0);
         let out = vib::driver::run_source("t.vib", &s, None, &vib::driver::Options::default());
         vib::report::text::render(&out)
             .lines()

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{get, run};
+use common::{chain, get, run};
 
 // m = 2 kg, k = 800 N/m (w_n = 20 rad/s), c = 4 N*s/m (zeta = 0.05).
 const SDOF: &str = "mass m = 2 kg\nspring k = 800 N/m between ground and m\ndamper c = 4 N*s/m between ground and m\n";
@@ -415,15 +415,7 @@ fn damped_rectangle_and_impulse_closed_forms_agree_with_the_exact_run() {
 fn banded_exact_matches_the_closed_modal_solution_of_a_uniform_chain() {
     let n = 50usize;
     let (m, k, alpha, beta) = (1.0f64, 1000.0f64, 0.1f64, 1e-4f64);
-    let mut src = String::new();
-    for i in 1..=n {
-        let from = if i == 1 {
-            "ground".to_string()
-        } else {
-            format!("m{}", i - 1)
-        };
-        src += &format!("mass m{i} = {m} kg\nspring k{i} = {k} N/m between {from} and m{i}\n");
-    }
+    let mut src = chain(n, |_| m, |_| k);
     src += &format!("damping {{ alpha = {alpha} 1/s, beta = {beta} s }}\nforce F = step(amplitude = 1 N) on m{n}\n");
     src += "analysis transient { until = 2 s, step = 1 ms, times = [0.5 s, 2 s] }\n";
     let out = run(&src);
@@ -582,22 +574,13 @@ fn the_assemblys_bands_bound_the_dense_matrices() {
 /// a negative spring (K indefinite but not singular) the dense route solves it.
 #[test]
 fn static_on_long_chains_matches_the_series_sums() {
-    let chain = |ks: &[f64]| {
-        let mut s = String::new();
-        for (i, k) in ks.iter().enumerate() {
-            let i = i + 1;
-            let from = if i == 1 {
-                "ground".to_string()
-            } else {
-                format!("m{}", i - 1)
-            };
-            s += &format!("mass m{i} = 1 kg\nspring k{i} = {k} N/m between {from} and m{i}\n");
-        }
+    let statics = |ks: &[f64]| {
+        let mut s = chain(ks.len(), |_| 1.0, |i| ks[i - 1]);
         s += &format!("force F = 2 N on m{}\nanalysis static\n", ks.len());
         run(&s)
     };
     let uniform = vec![1000.0; 60];
-    let out = chain(&uniform);
+    let out = statics(&uniform);
     for i in [1usize, 30, 60] {
         let x = get(&out, 0, "displacement", &[&format!("m{i}")]);
         assert!((x - i as f64 * 2.0 / 1000.0).abs() < 1e-14, "m{i}: {x}");
@@ -605,22 +588,14 @@ fn static_on_long_chains_matches_the_series_sums() {
     let alternating: Vec<f64> = (0..60)
         .map(|i| if i % 2 == 0 { 1000.0 } else { 3000.0 })
         .collect();
-    let out = chain(&alternating);
+    let out = statics(&alternating);
     let want: f64 = alternating.iter().map(|k| 2.0 / k).sum();
     let x = get(&out, 0, "displacement", &["m60"]);
     assert!((x - want).abs() < 1e-14, "{x} vs {want}");
     assert!((get(&out, 0, "force", &["k37"]) - 2.0).abs() < 1e-12);
     // A -1500 N/m spring from m30 to ground outweighs the chain's 1000/30 N/m there: K is
     // indefinite (the banded Cholesky declines) but invertible, and the dense LU solves it.
-    let mut s = String::new();
-    for i in 1..=30 {
-        let from = if i == 1 {
-            "ground".to_string()
-        } else {
-            format!("m{}", i - 1)
-        };
-        s += &format!("mass m{i} = 1 kg\nspring k{i} = 1000 N/m between {from} and m{i}\n");
-    }
+    let mut s = chain(30, |_| 1.0, |_| 1000.0);
     s += "spring neg = -1500 N/m between ground and m30\nforce F = 2 N on m30\nanalysis static\n";
     let out = run(&s);
     // m30 sees the chain's 1000/30 N/m in parallel with -1500 N/m: k_eq = -1466.67 N/m.
@@ -636,15 +611,7 @@ fn static_on_long_chains_matches_the_series_sums() {
 #[test]
 fn default_step_of_a_long_chain_comes_from_its_highest_frequency() {
     let n = 60usize;
-    let mut s = String::new();
-    for i in 1..=n {
-        let from = if i == 1 {
-            "ground".to_string()
-        } else {
-            format!("m{}", i - 1)
-        };
-        s += &format!("mass m{i} = 2 kg\nspring k{i} = 800 N/m between {from} and m{i}\n");
-    }
+    let mut s = chain(n, |_| 2.0, |_| 800.0);
     s += &format!("force F = step(amplitude = 1 N) on m{n}\n");
     s += "analysis transient { until = 5 s }\nanalysis transient { until = 5 s, method = newmark }\n";
     let out = run(&s);

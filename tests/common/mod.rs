@@ -45,3 +45,22 @@ pub fn get(out: &Outcome, run: usize, name: &str, idx: &[&str]) -> f64 {
         other => panic!("{other:?}"),
     }
 }
+
+/// The source of a chain grounded at m1: `mass m{i} = mass(i) kg` and
+/// `spring k{i} = stiffness(i) N/m` between m{i-1} (ground for i = 1) and m{i}, i = 1..=n.
+pub fn chain(n: usize, mass: impl Fn(usize) -> f64, stiffness: impl Fn(usize) -> f64) -> String {
+    let mut s = String::new();
+    for i in 1..=n {
+        let from = if i == 1 {
+            "ground".to_string()
+        } else {
+            format!("m{}", i - 1)
+        };
+        s += &format!(
+            "mass m{i} = {} kg\nspring k{i} = {} N/m between {from} and m{i}\n",
+            mass(i),
+            stiffness(i)
+        );
+    }
+    s
+}
