@@ -318,3 +318,65 @@ fn one_dof_lag_is_measured_from_a_reversed_generalized_force() {
     let want = (400.0 * w).atan2(1.6e5 - 20.0 * w * w);
     assert!((lag - want).abs() < 1e-12, "{lag} vs {want}");
 }
+
+/// A 40-mass chain with two dashpots (damping not proportional, so the direct solve runs,
+/// banded since Z(w) is tridiagonal): H = x_40 / F_40 at every evaluated frequency against
+/// an independent complex Thomas solve of (K - w^2 M + i w C) x = e_40 written here.
+#[test]
+fn banded_direct_frf_matches_an_independent_tridiagonal_solve() {
+    let n = 40usize;
+    let mut s = common::chain(n, |_| 1.0, |i| 1000.0 + 10.0 * (i % 3) as f64);
+    s += "damper d1 = 2 N*s/m between m10 and m11\ndamper d2 = 5 N*s/m between ground and m1\n";
+    s += &format!("force F = harmonic(amplitude = 1 N, frequency = 1 rad/s) on m{n}\n");
+    s += &format!(
+        "analysis frf {{ input = F, output = m{n}, from = 1 rad/s, to = 60 rad/s, points = 60 }}\n"
+    );
+    let out = run(&s);
+    let vib::analysis::Output::Frf(r) = &out.runs[0].output else {
+        panic!("not an frf run")
+    };
+    assert!(r.method.starts_with("direct"), "{}", r.method);
+    let k = |i: usize| 1000.0 + 10.0 * (i % 3) as f64; // spring i joins m(i-1) and m(i)
+    for (w, h) in r.omegas.iter().zip(&r.h) {
+        // Tridiagonal Z: diagonal d_i, off-diagonal e_i between i and i+1 (1-based masses).
+        let c = |i: usize, j: usize| -> f64 {
+            match (i.min(j), i.max(j)) {
+                (1, 1) => 5.0,
+                (10, 10) | (11, 11) => 2.0,
+                (10, 11) => -2.0,
+                _ => 0.0,
+            }
+        };
+        let diag = |i: usize| {
+            let kk = k(i) + if i < n { k(i + 1) } else { 0.0 };
+            (kk - w * w, w * c(i, i))
+        };
+        let off = |i: usize| (-k(i + 1), w * c(i, i + 1));
+        type C = (f64, f64);
+        let mul = |a: C, b: C| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
+        let div = |a: C, b: C| {
+            let d = b.0 * b.0 + b.1 * b.1;
+            ((a.0 * b.0 + a.1 * b.1) / d, (a.1 * b.0 - a.0 * b.1) / d)
+        };
+        let sub = |a: C, b: C| (a.0 - b.0, a.1 - b.1);
+        // Thomas: forward sweep (no pivoting; Z is far from singular off resonance and the
+        // check only needs an independent route).
+        let mut cp = vec![(0.0, 0.0); n + 1];
+        let mut dp = vec![(0.0, 0.0); n + 1];
+        let mut den = diag(1);
+        cp[1] = div(off(1), den);
+        dp[1] = div(if n == 1 { (1.0, 0.0) } else { (0.0, 0.0) }, den);
+        for i in 2..=n {
+            den = sub(diag(i), mul(off(i - 1), cp[i - 1]));
+            if i < n {
+                cp[i] = div(off(i), den);
+            }
+            let rhs = if i == n { (1.0, 0.0) } else { (0.0, 0.0) };
+            dp[i] = div(sub(rhs, mul(off(i - 1), dp[i - 1])), den);
+        }
+        let x_n = dp[n];
+        let err = ((h.re - x_n.0).powi(2) + (h.im - x_n.1).powi(2)).sqrt();
+        let size = (x_n.0 * x_n.0 + x_n.1 * x_n.1).sqrt();
+        assert!(err < 1e-9 * size, "w = {w}: {h} vs {x_n:?}");
+    }
+}

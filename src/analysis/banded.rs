@@ -1,7 +1,7 @@
 //! Banded symmetric matrices: chains and beams have a narrow band, so a time-stepping solve
 //! costs O(n b^2) to factor and O(n b) per step instead of O(n^3) and O(n^2).
 
-use faer::Mat;
+use faer::{c64, Mat};
 
 /// The half-bandwidth of a matrix: the largest |i - j| of a nonzero entry.
 pub fn bandwidth(ms: &[&Mat<f64>]) -> usize {
@@ -469,6 +469,111 @@ impl Band {
     }
 }
 
+/// Z x = f + i g for Z (entry (i, j) from `z`, read only within the half-bandwidth `band`;
+/// the dynamic stiffness
+/// K - w^2 M + i (w C + K_loss) of a chain or a beam), by banded Gaussian elimination with
+/// partial pivoting in complex arithmetic: O(n b^2), where the dense route forms and
+/// factors a 2n x 2n real matrix, O(n^3). A row swap within the band lets a row reach 2b
+/// columns right of the diagonal, so each row keeps its own column range. The relative
+/// residual comes back too (infinite for a singular Z).
+pub fn solve_complex_banded(
+    n: usize,
+    band: usize,
+    z: impl Fn(usize, usize) -> c64,
+    fr: &[f64],
+    fi: &[f64],
+) -> (Vec<c64>, f64) {
+    // Row i: (first column, entries); the first column moves right as columns are eliminated.
+    let mut rows: Vec<(usize, Vec<c64>)> = (0..n)
+        .map(|i| {
+            let lo = i.saturating_sub(band);
+            let hi = (i + band + 1).min(n);
+            (lo, (lo..hi).map(|j| z(i, j)).collect())
+        })
+        .collect();
+    let mut rhs: Vec<c64> = fr.iter().zip(fi).map(|(r, i)| c64::new(*r, *i)).collect();
+    let at = |row: &(usize, Vec<c64>), j: usize| -> c64 {
+        if j >= row.0 && j < row.0 + row.1.len() {
+            row.1[j - row.0]
+        } else {
+            c64::new(0.0, 0.0)
+        }
+    };
+    let scale = (0..n)
+        .flat_map(|i| rows[i].1.iter().map(|x| x.norm()))
+        .fold(0.0f64, f64::max);
+    let mut singular = false;
+    for j in 0..n {
+        let last = (j + band + 1).min(n);
+        let (p, best) = (j..last)
+            .map(|r| (r, at(&rows[r], j).norm()))
+            .fold((j, -1.0), |acc, x| if x.1 > acc.1 { x } else { acc });
+        if !(best > 1e-300 && best > f64::EPSILON * 1e-3 * scale) {
+            singular = true;
+            break;
+        }
+        rows.swap(j, p);
+        rhs.swap(j, p);
+        let (top, rest) = rows.split_at_mut(j + 1);
+        let pivot_row = &top[j];
+        let piv = at(pivot_row, j);
+        for (r, row) in rest.iter_mut().take(last - j - 1).enumerate() {
+            let l = at(row, j) / piv;
+            if l == c64::new(0.0, 0.0) {
+                continue;
+            }
+            // row -= l pivot_row, over columns j.. of both; the result starts at j + 1.
+            let end = (row.0 + row.1.len()).max(pivot_row.0 + pivot_row.1.len());
+            let new: Vec<c64> = (j + 1..end)
+                .map(|c| at(row, c) - l * at(pivot_row, c))
+                .collect();
+            *row = (j + 1, new);
+            let rj = rhs[j];
+            rhs[j + 1 + r] -= l * rj;
+        }
+    }
+    if singular {
+        return (vec![c64::new(f64::NAN, f64::NAN); n], f64::INFINITY);
+    }
+    // Back substitution on the upper rows.
+    let mut x = vec![c64::new(0.0, 0.0); n];
+    for i in (0..n).rev() {
+        let row = &rows[i];
+        let mut s = rhs[i];
+        for (k, v) in row.1.iter().enumerate() {
+            let c = row.0 + k;
+            if c > i {
+                s -= v * x[c];
+            }
+        }
+        x[i] = s / at(row, i);
+    }
+    // The residual on the original band.
+    let mut rmax = 0.0f64;
+    let mut fmax = 0.0f64;
+    let mut xmax = 0.0f64;
+    for i in 0..n {
+        let lo = i.saturating_sub(band);
+        let r = x[lo..(i + band + 1).min(n)]
+            .iter()
+            .enumerate()
+            .fold(c64::new(-fr[i], -fi[i]), |r, (k, xj)| r + z(i, lo + k) * xj);
+        rmax = rmax.max(r.norm());
+        fmax = fmax.max(c64::new(fr[i], fi[i]).norm());
+        xmax = xmax.max(x[i].norm());
+    }
+    let denom = scale * xmax + fmax;
+    let resid = if denom == 0.0 { 0.0 } else { rmax / denom };
+    (
+        x,
+        if resid.is_finite() {
+            resid
+        } else {
+            f64::INFINITY
+        },
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -508,6 +613,53 @@ mod tests {
         let want = dense.iter().copied().fold(f64::MIN, f64::max);
         let got = Band::from_dense(&p, 2).largest_eigenvalue(&vec![1.0; n]);
         assert!((got - want).abs() < 1e-12 * want, "{got} vs {want}");
+    }
+
+    /// The banded complex solve against the dense one on a damped chain's dynamic stiffness
+    /// near and between resonances, and on a pentadiagonal matrix that needs row swaps.
+    #[test]
+    fn banded_complex_solve_matches_the_dense_one() {
+        let n = 40;
+        for (b, w) in [(1usize, 3.0f64), (1, 31.62), (2, 17.0)] {
+            let a = Mat::<f64>::from_fn(n, n, |i, j| match i.abs_diff(j) {
+                0 => 2000.0 + 10.0 * (i % 4) as f64 - w * w,
+                1 => -1000.0,
+                2 if b == 2 => 300.0,
+                _ => 0.0,
+            });
+            let c = Mat::<f64>::from_fn(n, n, |i, j| {
+                if i == j && (i == 0 || i == 17) {
+                    5.0 * w
+                } else {
+                    0.0
+                }
+            });
+            let fr: Vec<f64> = (0..n).map(|i| if i == n - 1 { 1.0 } else { 0.0 }).collect();
+            let fi: Vec<f64> = (0..n).map(|i| 0.1 * (i as f64).sin()).collect();
+            let (xb, rb) =
+                solve_complex_banded(n, b, |i, j| c64::new(a[(i, j)], c[(i, j)]), &fr, &fi);
+            let (xd, _) = super::super::linalg::solve_complex(&a, &c, &fr, &fi);
+            let scale = xd.iter().fold(0.0f64, |m, x| m.max(x.norm()));
+            for (p, q) in xb.iter().zip(&xd) {
+                assert!((p - q).norm() < 1e-10 * scale, "b {b} w {w}: {p} vs {q}");
+            }
+            assert!(rb < 1e-13, "{rb}");
+        }
+        // A singular Z (a free-free chain at w = 0) is reported, not solved.
+        let free = Mat::<f64>::from_fn(5, 5, |i, j| match (i.abs_diff(j), i) {
+            (0, 0) | (0, 4) => 1.0,
+            (0, _) => 2.0,
+            (1, _) => -1.0,
+            _ => 0.0,
+        });
+        let (_, r) = solve_complex_banded(
+            5,
+            1,
+            |i, j| c64::new(free[(i, j)], 0.0),
+            &[1.0; 5],
+            &[0.0; 5],
+        );
+        assert!(r.is_infinite());
     }
 
     /// Triplets with both orientations (and a duplicate) give the band of the dense sum; an

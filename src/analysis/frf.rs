@@ -79,6 +79,8 @@ enum Evaluator {
         m: Mat<f64>,
         c: Mat<f64>,
         kl: Mat<f64>,
+        /// Z(w)'s half-bandwidth when it is narrow: solved banded then.
+        band: Option<usize>,
     },
     Modal {
         w2: Vec<f64>,
@@ -109,12 +111,23 @@ impl Evaluator {
     fn h(&self, io: &Io, w: f64) -> c64 {
         let iw = c64::new(0.0, w);
         let base = match self {
-            Evaluator::Direct { k, m, c, kl } => {
-                let re = k - m * faer::Scale(w * w);
-                let im = c * faer::Scale(w) + kl;
+            Evaluator::Direct { k, m, c, kl, band } => {
                 let fr: Vec<f64> = io.f0.clone();
                 let fi: Vec<f64> = io.f1.iter().map(|x| x * w).collect();
-                let (x, _) = solve_complex(&re, &im, &fr, &fi);
+                let (x, _) = match band {
+                    Some(b) => super::banded::solve_complex_banded(
+                        k.nrows(),
+                        *b,
+                        |i, j| c64::new(k[(i, j)] - w * w * m[(i, j)], w * c[(i, j)] + kl[(i, j)]),
+                        &fr,
+                        &fi,
+                    ),
+                    None => {
+                        let re = k - m * faer::Scale(w * w);
+                        let im = c * faer::Scale(w) + kl;
+                        solve_complex(&re, &im, &fr, &fi)
+                    }
+                };
                 x.iter()
                     .enumerate()
                     .map(|(i, xi)| c64::new(io.o0[i], w * io.o1[i]) * xi)
@@ -412,6 +425,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     } else {
         (
             Evaluator::Direct {
+                band: super::harmonic::direct_band(dynamic, &c),
                 k: dynamic.k.clone(),
                 m: dynamic.m.clone(),
                 c: c.clone(),
@@ -614,7 +628,9 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     let input_amplitude = declared
         .as_ref()
         .map(|f| omegas.iter().map(|&w| f(w)).collect());
-    if !use_modal && n > 50 && omegas.len() > 200 {
+    // A dense direct sweep is slow on a large model; a banded one is not.
+    let dense_direct = matches!(eval, Evaluator::Direct { band: None, .. });
+    if dense_direct && n > 50 && omegas.len() > 200 {
         ctx.warn(AnalysisWarning::Note {
             span: def.span,
             message: format!(

@@ -231,12 +231,40 @@ pub fn solve_at(
     fr: &[f64],
     fi: &[f64],
 ) -> (Vec<c64>, f64) {
+    // A narrow band is solved banded, O(n b^2), reading Z only within the band.
+    if let Some(band) = direct_band(dynamic, c) {
+        let (k, m, kl) = (&dynamic.k, &dynamic.m, dynamic.k_loss.as_ref());
+        return super::banded::solve_complex_banded(
+            dynamic.n(),
+            band,
+            |i, j| {
+                c64::new(
+                    k[(i, j)] - w * w * m[(i, j)],
+                    w * c[(i, j)] + kl.map_or(0.0, |l| l[(i, j)]),
+                )
+            },
+            fr,
+            fi,
+        );
+    }
     let re = &dynamic.k - &dynamic.m * faer::Scale(w * w);
     let mut im = c * faer::Scale(w);
     if let Some(kl) = &dynamic.k_loss {
         im += kl;
     }
     solve_complex(&re, &im, fr, fi)
+}
+
+/// The half-bandwidth of Z(w) when the banded solve pays: the assembly's bands of M, K and
+/// K_loss are known, and with `c`'s own (scanned: modal damping makes a full one) narrow.
+pub fn direct_band(dynamic: &Dynamic, c: &Mat<f64>) -> Option<usize> {
+    let b = dynamic.bands?;
+    let n = dynamic.n();
+    if n <= 16 {
+        return None;
+    }
+    let band = b.m.max(b.kc).max(super::banded::bandwidth(&[c]));
+    (4 * band < n).then_some(band)
 }
 
 pub fn singular_note(w: f64, resid: f64) -> String {
