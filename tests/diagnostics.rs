@@ -891,6 +891,27 @@ fn model_friction_is_left_out_of_linear_analyses() {
     insta::assert_snapshot!("model_friction_left_out", rendered(&out));
 }
 
+/// Static friction below the sliding one would break away and re-stick without end: an
+/// error at the `static` value, in both forms (a force, a coefficient).
+#[test]
+fn model_static_friction_below_sliding_friction() {
+    let out = run(&format!(
+        "{SDOF}friction f {{ force = 5 N, static = 2 N }} between ground and m\nanalysis transient {{ until = 1 s }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::model::static_below_kinetic"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("model_static_below_kinetic", rendered(&out));
+    let out = run(&format!(
+        "{SDOF}friction f {{ mu = 0.3, static = 0.2 }} between ground and m\nanalysis transient {{ until = 1 s }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::model::static_below_kinetic"]);
+    let r = rendered(&out);
+    assert!(
+        r.contains("mu_s = 0.2000 is below the sliding friction mu = 0.3000"),
+        "{r}"
+    );
+}
+
 // ------------------------------------------------------------------ analyses
 
 #[test]

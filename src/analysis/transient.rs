@@ -656,7 +656,14 @@ pub fn run(
     let mut notes = Vec::new();
     match method {
         _ if nonlinear => {
-            let stops = friction_adaptive(m, &c, k, &inputs, &grid, &x0, &v0, &contacts, &mut rec);
+            let run = friction_adaptive(m, &c, k, &inputs, &grid, &x0, &v0, &contacts, &mut rec);
+            let stops = run.events;
+            if let Some(t) = run.stalled_at {
+                untrusted.push(format!(
+                    "the friction integration stalled at t = {} s: its contacts switch between stick and slip without time advancing, so the run stops there",
+                    format_sig(t, 4)
+                ));
+            }
             notes.push(format!(
                 "Coulomb friction: adaptive Runge-Kutta (Dormand-Prince 5(4), relative tolerance {FRICTION_RTOL:e}) with event location at every velocity reversal and breakaway ({stops} event{}); a contact at rest sticks while the force it must hold is within static friction",
                 if stops == 1 { "" } else { "s" }

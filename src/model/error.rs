@@ -184,6 +184,19 @@ pub enum ModelError {
         value: String,
         length: String,
     },
+
+    #[error("friction `{name}`: static friction {fs} is below the sliding friction {fk}")]
+    #[diagnostic(
+        code(vib::model::static_below_kinetic),
+        help("a contact at rest holds at least what it drags with when sliding (mu_s >= mu): raise `static`, or leave it out (it defaults to the sliding value)")
+    )]
+    StaticBelowKinetic {
+        #[label("below the sliding value")]
+        span: Span,
+        name: String,
+        fs: String,
+        fk: String,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Error, Diagnostic)]

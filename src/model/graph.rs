@@ -11,7 +11,7 @@ use crate::eval::{
 };
 use crate::suggest::closest;
 use crate::syntax::Span;
-use crate::units::{format_quantity, unit_string, Dim, Quantity};
+use crate::units::{format_quantity, format_sig, unit_string, Dim, Quantity};
 use serde::Serialize;
 use std::collections::HashMap;
 
@@ -1787,6 +1787,34 @@ impl Builder<'_> {
     /// Without `normal`, the coefficients are kept per newton and the weight of the mass
     /// the element touches is applied once the masses are known (`friction_normals`).
     fn friction_params(&mut self, e: &ElementDef) -> R<(f64, f64, Option<f64>)> {
+        let (fk, fs, normal) = self.friction_values(e)?;
+        // Static below sliding friction would break away and re-stick without end.
+        if let Some(s) = e.param("static").filter(|_| fs < fk * (1.0 - 1e-12)) {
+            let (shown_s, shown_k) = if e.param("force").is_some() {
+                (
+                    format_quantity(Quantity::new(fs, Dim::FORCE)),
+                    format_quantity(Quantity::new(fk, Dim::FORCE)),
+                )
+            } else {
+                // The coefficients as written (times `normal` when it is given).
+                let per = normal.unwrap_or(1.0).max(f64::MIN_POSITIVE);
+                (
+                    format!("mu_s = {}", format_sig(fs / per, 4)),
+                    format!("mu = {}", format_sig(fk / per, 4)),
+                )
+            };
+            self.errors.push(ModelError::StaticBelowKinetic {
+                span: s.span,
+                name: e.name.text.clone(),
+                fs: shown_s,
+                fk: shown_k,
+            });
+            return Err(());
+        }
+        Ok((fk, fs, normal))
+    }
+
+    fn friction_values(&mut self, e: &ElementDef) -> R<(f64, f64, Option<f64>)> {
         match (e.param("force"), e.param("mu")) {
             (Some(f), None) => {
                 let f = self.bind(f, Dim::FORCE, "a friction force")?;

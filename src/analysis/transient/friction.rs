@@ -84,7 +84,14 @@ fn solve_small(mut w: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
 /// Whether an event (a reversal, a breakaway) has happened by time t in state (x, v).
 type Event<'a> = &'a dyn Fn(f64, &[f64], &[f64]) -> bool;
 
-/// The friction run; returns the number of events (reversals and breakaways).
+/// What a friction run did: its events (reversals and breakaways), and the time it stalled
+/// at, if its steps stopped advancing (contacts chattering between stick and slip).
+pub(super) struct FrictionRun {
+    pub events: usize,
+    pub stalled_at: Option<f64>,
+}
+
+/// The friction run.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn friction_adaptive(
     m: &Mat<f64>,
@@ -96,10 +103,13 @@ pub(super) fn friction_adaptive(
     v0: &[f64],
     contacts: &[Contact],
     rec: &mut Recorder,
-) -> usize {
+) -> FrictionRun {
     let n = x0.len();
     let Ok(minv) = minv_of(m) else {
-        return 0;
+        return FrictionRun {
+            events: 0,
+            stalled_at: None,
+        };
     };
     // M^-1 d of each contact, and the couplings d_i^T M^-1 d_j.
     let md: Vec<Vec<f64>> = contacts
@@ -356,8 +366,16 @@ pub(super) fn friction_adaptive(
     for w in grid.windows(2) {
         let (mut t, t1) = (w[0], w[1]);
         let mut guard = 0;
-        while t < t1 - 1e-15 * t1.abs().max(1.0) && guard < 100_000 {
+        while t < t1 - 1e-15 * t1.abs().max(1.0) {
             guard += 1;
+            // Events that do not let time advance would spin here: stop, and say so (the
+            // state would otherwise be recorded at t1 though it stands at t).
+            if guard > 20_000 {
+                return FrictionRun {
+                    events,
+                    stalled_at: Some(t),
+                };
+            }
             let h = h_try.min(t1 - t);
             let (nx, nv, ex, ev) = dp45(t, h, &x, &v, &dir);
             let e = norm(&nx, &nv, &ex, &ev, xs, vs);
@@ -441,7 +459,10 @@ pub(super) fn friction_adaptive(
         let acc = accel(t1, &x, &v, &dir);
         rec.record(t1, &x, &v, &acc);
     }
-    events
+    FrictionRun {
+        events,
+        stalled_at: None,
+    }
 }
 
 #[cfg(test)]
