@@ -107,12 +107,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
 /// definite; the relative residual comes back too.
 fn banded_solve(k: &crate::assembly::Triplets, f: &[f64]) -> Option<(Vec<f64>, f64)> {
     let n = k.n;
-    let bw = k
-        .entries
-        .iter()
-        .map(|&(i, j, _)| (i as usize).abs_diff(j as usize))
-        .max()
-        .unwrap_or(0);
+    let bw = k.bandwidth();
     if n <= 16 || 4 * bw >= n {
         return None;
     }

@@ -350,25 +350,22 @@ pub fn run(
     // with `step` given that is known now; otherwise once the default step is.
     let banded_fits =
         matches!(method, Method::Exact) && n > 40 && dynamic.first_order.is_empty() && !nonlinear;
-    let step_given = match options::quantity(def, "step", Dim::TIME, "a time", None)? {
+    // `step` is read once: given and positive here, checked below.
+    let step_option = options::quantity(def, "step", Dim::TIME, "a time", None)?;
+    let step_given = match step_option {
         Some((h, _)) if h > 0.0 => Some(h.min(until)),
         _ => None,
     };
     // The assembly's bands hold for C unless modal damping (a dense C) was added to it.
     let bands = dynamic.bands.filter(|_| a.modal_damping.is_none());
+    // Tried now when `step` is given and C is final (a `loss` adds to it below).
+    let tried_early = banded_fits && step_given.is_some() && dynamic.k_loss.is_none();
     let mut banded = match step_given {
-        Some(h) if banded_fits && dynamic.k_loss.is_none() => {
-            BandedExact::prepare(&dynamic.m, &c, &dynamic.k, h, bands)
-        }
+        Some(h) if tried_early => BandedExact::prepare(&dynamic.m, &c, &dynamic.k, h, bands),
         _ => None,
     };
     // Exact per mode needs the modes: only when the banded route does not take the run.
-    let modal_possible = matches!(method, Method::Exact)
-        && n > 40
-        && dynamic.first_order.is_empty()
-        && a.dampers.is_empty()
-        && dynamic.k_loss.is_none()
-        && !nonlinear;
+    let modal_possible = banded_fits && a.dampers.is_empty() && dynamic.k_loss.is_none();
     // Without `step` the default needs w_max: on a lumped narrow-band model a bisection on
     // the inertia of the banded K - sigma M gives it in O(n b^2) (the modes cost O(n^3)).
     let wmax_banded = match bands {
@@ -497,7 +494,7 @@ pub fn run(
     }
 
     // The step: a twentieth of the shortest period, and short enough for the shortest pulse.
-    let step = match options::quantity(def, "step", Dim::TIME, "a time", None)? {
+    let step = match step_option {
         Some((h, _)) if h > 0.0 => h.min(until),
         Some((_, span)) => {
             return Err(AnalysisError::Option {
@@ -547,7 +544,8 @@ pub fn run(
         });
     }
     let grid = time_grid(step, until, &inputs.breakpoints, &times);
-    if banded_fits && banded.is_none() {
+    // Otherwise the route is tried now, with the final step and C.
+    if banded_fits && !tried_early {
         banded = BandedExact::prepare(&dynamic.m, &c, &dynamic.k, step, bands);
     }
     let banded = banded.and_then(|b| {

@@ -77,6 +77,16 @@ impl Triplets {
         m
     }
 
+    /// The largest |i - j| over the entries: an upper bound of the half-bandwidth (an entry
+    /// may sum to zero with another).
+    pub fn bandwidth(&self) -> usize {
+        self.entries
+            .iter()
+            .map(|&(i, j, _)| (i as usize).abs_diff(j as usize))
+            .max()
+            .unwrap_or(0)
+    }
+
     pub fn is_zero(&self) -> bool {
         self.entries.iter().all(|e| e.2 == 0.0)
     }
@@ -811,16 +821,13 @@ pub fn dynamic(a: &Assembled) -> Result<Dynamic, AssemblyError> {
             recover.transpose() * &full * &recover
         }
     };
-    let band = |t: &Triplets| {
-        t.entries
-            .iter()
-            .map(|&(i, j, _)| (i as usize).abs_diff(j as usize))
-            .max()
-            .unwrap_or(0)
-    };
     let bands = cond.is_empty().then(|| Bands {
-        m: band(&a.m),
-        kc: band(&a.k).max(band(&a.c)).max(band(&a.k_loss)),
+        m: a.m.bandwidth(),
+        kc: a
+            .k
+            .bandwidth()
+            .max(a.c.bandwidth())
+            .max(a.k_loss.bandwidth()),
     });
     Ok(Dynamic {
         bands,

@@ -121,6 +121,13 @@ pub(super) fn friction_adaptive(
         })
         .collect();
     let dot_d = |j: usize, y: &[f64]| -> f64 { contacts[j].d.iter().map(|(i, a)| a * y[*i]).sum() };
+    // D^T M^-1 D over the stuck contacts: the couplings of their constraints.
+    let gram = |stuck: &[usize]| -> Vec<Vec<f64>> {
+        stuck
+            .iter()
+            .map(|&i| stuck.iter().map(|&j| dot_d(i, &md[j])).collect())
+            .collect()
+    };
     // The other forces: loads, springs, dampers and the slipping contacts.
     let residual = |t: f64, x: &[f64], v: &[f64], dir: &[f64]| -> Vec<f64> {
         let f = inputs.force(t);
@@ -142,10 +149,7 @@ pub(super) fn friction_adaptive(
         |dir: &[f64]| -> Vec<usize> { (0..contacts.len()).filter(|j| dir[*j] == 0.0).collect() };
     // The stuck contacts' holding forces for the residual r.
     let holding = |t: f64, r: &[f64], stuck: &[usize]| -> Vec<f64> {
-        let w = stuck
-            .iter()
-            .map(|&i| stuck.iter().map(|&j| dot_d(i, &md[j])).collect())
-            .collect();
+        let w = gram(stuck);
         let b = stuck
             .iter()
             .map(|&j| {
@@ -176,10 +180,7 @@ pub(super) fn friction_adaptive(
         if stuck.is_empty() {
             return;
         }
-        let w = stuck
-            .iter()
-            .map(|&i| stuck.iter().map(|&j| dot_d(i, &md[j])).collect())
-            .collect();
+        let w = gram(&stuck);
         let b = stuck.iter().map(|&j| contacts[j].rate(t, v)).collect();
         for (&j, y) in stuck.iter().zip(solve_small(w, b)) {
             for (vi, mdi) in v.iter_mut().zip(&md[j]) {
