@@ -447,10 +447,11 @@ pub fn single(
     for s in &a.supports {
         match s.signal.signal.phasor_at(w) {
             Some((yr, yi)) => {
-                // F = k_col Y + c_col (i w Y)
+                // F = k_col Y + c_col (i w Y) + m_col (-w^2 Y)
                 for j in 0..nred {
-                    fr[j] += s.k_col[j] * yr - s.c_col[j] * w * yi;
-                    fi[j] += s.k_col[j] * yi + s.c_col[j] * w * yr;
+                    let kw = s.k_col[j] - w * w * s.m_col[j];
+                    fr[j] += kw * yr - s.c_col[j] * w * yi;
+                    fi[j] += kw * yi + s.c_col[j] * w * yr;
                 }
                 inputs.push(s.name.clone());
                 forms.push(InputForm::Support);

@@ -232,7 +232,9 @@ impl BeamSpringR {
     }
 }
 
-/// Support motion y(t) enters as F = k_col y + c_col y'.
+/// Support motion y(t) enters as F = k_col y + c_col y' + m_col y'': through the springs
+/// and dampers it deflects, and through the inertia of bodies it carries (a pendulum hung
+/// from it: T = 1/2 m (a.q' + s y')^2 gives the force -m s a y'').
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SupportR {
     pub name: String,
@@ -241,6 +243,14 @@ pub struct SupportR {
     pub kind: CoordKind,
     pub k_col: Vec<f64>,
     pub c_col: Vec<f64>,
+    pub m_col: Vec<f64>,
+}
+
+impl SupportR {
+    /// Whether the support's acceleration drives the model through an inertia.
+    pub fn has_inertia(&self) -> bool {
+        self.m_col.iter().any(|x| *x != 0.0)
+    }
 }
 
 /// The constraint transformation q_full = T q_reduced.
@@ -342,11 +352,19 @@ pub fn assemble(
         })
         .collect();
 
+    let nsup = model.supports.len();
     let mut m = Triplets::new(n);
     let mut inertias = Vec::new();
+    let mut m_cols = vec![vec![0.0; n]; nsup];
     for s in &model.inertias {
         let lin = reduce(&s.lin);
         m.add_outer(&lin.terms, s.value);
+        // u = a.q + s y: T = 1/2 m (a.q' + s y')^2 gives the force -m s a y''.
+        if let Some((i, sy)) = lin.support {
+            for (d, a) in &lin.terms {
+                m_cols[i][d.index()] -= s.value * sy * a;
+            }
+        }
         inertias.push(InertiaR {
             element: s.element.clone(),
             value: s.value,
@@ -355,7 +373,6 @@ pub fn assemble(
             derivation: s.derivation.clone(),
         });
     }
-    let nsup = model.supports.len();
     let mut k_cols = vec![vec![0.0; n]; nsup];
     let mut c_cols = vec![vec![0.0; n]; nsup];
     let link = |l: &crate::model::Link,
@@ -462,6 +479,7 @@ pub fn assemble(
             kind: s.kind,
             k_col: k_cols[i].clone(),
             c_col: c_cols[i].clone(),
+            m_col: m_cols[i].clone(),
         })
         .collect();
     // Gravity: each weight m g acts downwards at its centre of mass; only the parts of the
