@@ -153,6 +153,12 @@ pub fn code(out: &Outcome, deny_warnings: bool, test_mode: bool) -> i32 {
     if test_mode && out.failed_expects() > 0 {
         return exit::MODEL;
     }
+    // Under `vib test` the file's own assertions decide: a result marked untrusted whose
+    // expects all hold (a textbook's coarse classroom scheme reproduced on purpose) passes;
+    // the untrusted note is still printed.
+    if test_mode && out.expects() > 0 {
+        return exit::OK;
+    }
     if out.untrusted() {
         return exit::UNTRUSTED;
     }

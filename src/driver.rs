@@ -66,6 +66,9 @@ impl Outcome {
     pub fn failed_expects(&self) -> usize {
         self.expects.iter().filter(|e| !e.passed).count()
     }
+    pub fn expects(&self) -> usize {
+        self.expects.len()
+    }
 }
 
 #[derive(Default, Clone)]

@@ -10,6 +10,7 @@ pub mod cli;
 pub mod driver;
 pub mod eval;
 pub mod model;
+pub mod numerics;
 pub mod progress;
 pub mod report;
 pub mod suggest;

@@ -270,12 +270,8 @@ pub fn spectrum(ctx: &Context, def: &AnalysisDef) -> Result<Spectrum, AnalysisEr
             let (yr, yi) = (amp * ph.cos(), amp * ph.sin());
             // F = (k_col - w^2 m_col) Y + i w c_col Y
             let kw = |j: usize| s.k_col[j] - w * w * s.m_col[j];
-            let fr: Vec<f64> = (0..n)
-                .map(|j| kw(j) * yr - s.c_col[j] * w * yi)
-                .collect();
-            let fi: Vec<f64> = (0..n)
-                .map(|j| kw(j) * yi + s.c_col[j] * w * yr)
-                .collect();
+            let fr: Vec<f64> = (0..n).map(|j| kw(j) * yr - s.c_col[j] * w * yi).collect();
+            let fi: Vec<f64> = (0..n).map(|j| kw(j) * yi + s.c_col[j] * w * yr).collect();
             add_line(w, fr, fi, &s.name, &mut lines);
         }
         if s0 != 0.0 {

@@ -145,18 +145,33 @@ pub struct TransientResult {
     pub notes: Vec<String>,
     pub energy_drift: Option<f64>,
     pub untrusted: Vec<String>,
+    /// What set the step (given, a period, an input's content).
+    pub step_reason: String,
+    /// The self-check: the half step it ran at and the largest relative difference.
+    pub self_check: Option<(f64, f64)>,
 }
 
-/// The forcing: F(t) = D u(t), one column per load signal, per support y and per support y'.
+/// The forcing: F(t) = D u(t), one column per load signal, per support y, per support y'
+/// (through its dampers) and per support y'' (through the bodies it carries).
 struct Inputs {
     d: Mat<f64>,
     /// D's columns, nonzeros only: a load acts on a few coordinates of a large model.
     d_cols: Vec<Vec<(usize, f64)>>,
     signals: Vec<(Signal, bool)>,
-    /// (time, force vector) of each impulse.
-    impulses: Vec<(f64, Vec<f64>)>,
+    /// The state's jumps: impulses, and the jumps of supports' motion through dampers and
+    /// carried inertias, one per time, summed.
+    jumps: Vec<Jump>,
     breakpoints: Vec<f64>,
     names: Vec<String>,
+}
+
+/// A jump of the state at one time: x(t+) = x(t-) + dx, v(t+) = v(t-) + dv, on the run's
+/// coordinates (dv is zero on first-order states, which have no velocity state).
+#[derive(Clone, Debug, PartialEq)]
+struct Jump {
+    t: f64,
+    dx: Vec<f64>,
+    dv: Vec<f64>,
 }
 
 impl Inputs {
@@ -285,6 +300,21 @@ impl SineCursor {
             for (i, dij) in col {
                 out[*i] += dij * uj;
             }
+        }
+    }
+}
+
+/// The larger of two (value, time) pairs by value.
+trait MaxByValue {
+    fn max_by_value(self, o: Self) -> Self;
+}
+
+impl MaxByValue for (f64, f64) {
+    fn max_by_value(self, o: Self) -> Self {
+        if o.0 > self.0 {
+            o
+        } else {
+            self
         }
     }
 }
@@ -425,34 +455,62 @@ pub fn run(
     let mut impulses = Vec::new();
     let mut breakpoints = Vec::new();
     let mut names = Vec::new();
+    // One name per signal column, for the report of what set the step.
+    let mut input_names: Vec<String> = Vec::new();
     for l in &a.loads {
         let dir = dynamic.project(&l.on.dense(nred));
         for (t, mag) in l.signal.signal.impulses() {
             impulses.push((t, dir.iter().map(|d| d * mag).collect::<Vec<f64>>()));
         }
-        breakpoints.extend(l.signal.signal.breakpoints());
+        breakpoints.extend(l.signal.signal.breakpoints_within(until));
         cols.push(dir);
         signals.push((l.signal.signal.clone(), false));
+        input_names.push(l.element.clone());
         names.push(l.element.clone());
     }
+    // Each support's columns through its dampers and carried inertias, for its jumps.
+    let mut support_jump_cols = Vec::new();
     for s in &a.supports {
-        breakpoints.extend(s.signal.signal.breakpoints());
+        let bps = s.signal.signal.breakpoints_within(until);
         cols.push(dynamic.project(&s.k_col));
         signals.push((s.signal.signal.clone(), false));
-        if s.c_col.iter().any(|x| *x != 0.0) {
-            cols.push(dynamic.project(&s.c_col));
+        input_names.push(s.name.clone());
+        let c_col = dynamic.project(&s.c_col);
+        if c_col.iter().any(|x| *x != 0.0) {
+            cols.push(c_col.clone());
             signals.push((s.signal.signal.clone(), true));
+            input_names.push(format!("{}'", s.name));
         }
+        let m_col = dynamic.project(&s.m_col);
+        if m_col.iter().any(|x| *x != 0.0) {
+            cols.push(m_col.clone());
+            input_names.push(format!("{}''", s.name));
+            signals.push((
+                Signal::Derivative {
+                    order: 2,
+                    signal: Box::new(s.signal.signal.clone()),
+                },
+                false,
+            ));
+        }
+        let moves_through = c_col.iter().chain(&m_col).any(|x| *x != 0.0);
+        if moves_through {
+            // A jump at the start counts too: y(0-) is the signal's value before t = 0.
+            let mut at = bps.clone();
+            at.push(0.0);
+            support_jump_cols.push((s.signal.signal.clone(), c_col, m_col, at));
+        }
+        breakpoints.extend(bps);
         names.push(s.name.clone());
     }
     let nu = cols.len();
     let d = Mat::<f64>::from_fn(n, nu, |i, j| cols[j][i]);
     let d_cols = cols.iter().map(|c| sparse(c)).collect();
-    let inputs = Inputs {
+    let mut inputs = Inputs {
         d,
         d_cols,
         signals,
-        impulses,
+        jumps: Vec::new(),
         breakpoints,
         names,
     };
@@ -493,9 +551,10 @@ pub fn run(
         }
     }
 
-    // The step: a twentieth of the shortest period, and short enough for the shortest pulse.
-    let step = match step_option {
-        Some((h, _)) if h > 0.0 => h.min(until),
+    // The step: a twentieth of the shortest period, and short enough for every input; the
+    // report says which of these set it.
+    let (step, step_reason) = match step_option {
+        Some((h, _)) if h > 0.0 => (h.min(until), "given (`step`)".to_string()),
         Some((_, span)) => {
             return Err(AnalysisError::Option {
                 span,
@@ -505,12 +564,23 @@ pub fn run(
             })
         }
         None => {
-            let mut h = if wmax > 0.0 {
-                2.0 * PI / wmax / 20.0
+            let mut best = if wmax > 0.0 {
+                (
+                    2.0 * PI / wmax / 20.0,
+                    format!(
+                        "a twentieth of the shortest natural period ({} s)",
+                        format_sig(2.0 * PI / wmax, 4)
+                    ),
+                )
             } else {
-                until / 1000.0
+                (until / 1000.0, "a thousandth of the run".to_string())
             };
-            for (sig, _) in &inputs.signals {
+            let mut take = |h: f64, why: String| {
+                if h > 0.0 && h < best.0 {
+                    best = (h, why);
+                }
+            };
+            for ((sig, deriv), name) in inputs.signals.iter().zip(input_names.iter()) {
                 let bps = sig.breakpoints();
                 // A linear hold interpolates a curved pulse with error (pi h/t0)^2/8 of its
                 // amplitude: 100 steps a half-sine keep that near 1e-4; straight pieces
@@ -519,19 +589,44 @@ pub fn run(
                 for w in bps.windows(2) {
                     let dt = (w[1] - w[0]).abs();
                     if dt > 0.0 {
-                        h = h.min(dt / per_piece);
+                        take(
+                            dt / per_piece,
+                            format!("{per_piece} steps a piece of the input {name}"),
+                        );
                     }
                 }
                 // The linear hold under-reads a sinusoid by about (w h)^2/12 of its
                 // amplitude: 100 steps a forcing period keep that near 3e-4 (20 left ~1 %).
                 if let Some(wf) = max_frequency(sig) {
-                    h = h.min(2.0 * PI / wf / 100.0);
+                    take(
+                        2.0 * PI / wf / 100.0,
+                        format!("100 steps a period of the input {name}"),
+                    );
+                } else if !curved_pulse(sig) {
+                    // Any other input (an expression in t, a periodic shape, a support's
+                    // velocity or acceleration): its own curvature, sampled.
+                    let order = match sig {
+                        Signal::Derivative { .. } => 0,
+                        _ => u8::from(*deriv),
+                    };
+                    if let Some(h) = curvature_step(sig, order, until, &inputs.breakpoints) {
+                        take(
+                            h,
+                            format!(
+                                "the curvature of the input {name} ({}), for a linear-hold error under {HOLD_TOL:e} of its size",
+                                sig.form()
+                            ),
+                        );
+                    }
                 }
             }
-            h.min(until / 10.0)
+            if until / 10.0 < best.0 {
+                best = (until / 10.0, "a tenth of the run".to_string());
+            }
+            best
         }
     };
-    let max_steps = 5_000_000usize;
+    let max_steps = MAX_STEPS;
     if until / step > max_steps as f64 {
         return Err(AnalysisError::Option {
             span: until_span,
@@ -544,6 +639,41 @@ pub fn run(
         });
     }
     let grid = time_grid(step, until, &inputs.breakpoints, &times);
+    // The state's jumps: impulses, and the jumps of support motion through dampers and
+    // carried inertias (its value and slope either side, taken 1e-9 of a step away).
+    {
+        let eps = 1e-12 * until;
+        let side = 1e-9 * step;
+        let mut terms = JumpTerms { terms: Vec::new() };
+        for (t, f) in &impulses {
+            terms.add(*t, eps, f, &vec![0.0; n]);
+        }
+        for (sig, c_col, m_col, at) in &support_jump_cols {
+            for &tb in at {
+                if !(0.0..=until).contains(&tb) {
+                    continue;
+                }
+                let dy = sig.at(tb + side) - sig.at(tb - side);
+                let dv = sig.derivative_at(tb + side) - sig.derivative_at(tb - side);
+                if dy == 0.0 && dv == 0.0 {
+                    continue;
+                }
+                let imp: Vec<f64> = c_col
+                    .iter()
+                    .zip(m_col)
+                    .map(|(c, m)| c * dy + m * dv)
+                    .collect();
+                let kick: Vec<f64> = m_col.iter().map(|m| m * dy).collect();
+                terms.add(tb, eps, &imp, &kick);
+            }
+        }
+        inputs.jumps = terms
+            .solve(&dynamic.m, &c, &dynamic.first_order)
+            .map_err(|message| AnalysisError::Failed {
+                span: def.span,
+                message,
+            })?;
+    }
     // Otherwise the route is tried now, with the final step and C.
     if banded_fits && !tried_early {
         banded = BandedExact::prepare(&dynamic.m, &c, &dynamic.k, step, bands);
@@ -652,99 +782,139 @@ pub fn run(
     let k = &dynamic.k;
     let mut untrusted = Vec::new();
     let mut notes = Vec::new();
-    match method {
-        _ if nonlinear => {
-            let run = friction_adaptive(m, &c, k, &inputs, &grid, &x0, &v0, &contacts, &mut rec);
-            let stops = run.events;
-            if let Some(t) = run.stalled_at {
-                untrusted.push(format!(
+    let mut self_check = None;
+    // One run of the chosen route on a grid (the report's, and the self-check's at half the
+    // step); the banded route's note when it ran.
+    let integrate = |grid: &[f64],
+                     banded: Option<BandedExact>,
+                     rec: &mut Recorder|
+     -> Result<Option<String>, AnalysisError> {
+        match method {
+            // Large lumped models with a narrow band: the banded exponential. Large models with
+            // damping proportional by construction (Rayleigh, modal, none): exact per mode,
+            // reconstructed in blocks; otherwise the dense state space.
+            Method::Exact if banded.is_some() => {
+                if let Some(mut b) = banded {
+                    b.run(&inputs, grid, &x0, &v0, rec);
+                    return Ok(Some(format!(
+                        "exact, banded: the step's matrix exponential kept to {} diagonals either side (entries under 2^-56 of their block dropped, below round-off)",
+                        b.band()
+                    )));
+                }
+            }
+            Method::Exact if modal_route && eig.is_some() => {
+                let (alpha, beta) = a
+                    .rayleigh
+                    .as_ref()
+                    .map_or((0.0, 0.0), |r| (r.alpha, r.beta));
+                if let Some(eig) = &eig {
+                    let zetas = match &a.modal_damping {
+                        Some(md) => super::modes::modal_zetas(&md.zeta, eig.lambdas.len())
+                            .unwrap_or_else(|_| vec![0.0; eig.lambdas.len()]),
+                        None => vec![0.0; eig.lambdas.len()],
+                    };
+                    let d: Vec<f64> = eig
+                        .lambdas
+                        .iter()
+                        .zip(&zetas)
+                        .map(|(l, z)| alpha + beta * l + 2.0 * z * l.max(0.0).sqrt())
+                        .collect();
+                    exact_modal(eig, &d, m, &inputs, grid, hold, &x0, &v0, rec);
+                }
+            }
+            Method::Exact => exact(
+                &dynamic.first_order,
+                m,
+                &c,
+                k,
+                &inputs,
+                grid,
+                hold,
+                &x0,
+                &v0,
+                rec,
+            )
+            .map_err(|message| AnalysisError::Failed {
+                span: def.span,
+                message,
+            })?,
+            Method::Newmark => {
+                newmark(m, &c, k, bands, &inputs, grid, &x0, &v0, rec).map_err(|message| {
+                    AnalysisError::Failed {
+                        span: def.span,
+                        message,
+                    }
+                })?
+            }
+            // `Adaptive` is never asked for (friction runs take the branch above); RK4 stands in.
+            Method::Rk4 | Method::Euler | Method::Adaptive => explicit(
+                m,
+                &c,
+                k,
+                &inputs,
+                grid,
+                &x0,
+                &v0,
+                rec,
+                method != Method::Euler,
+            )
+            .map_err(|message| AnalysisError::Failed {
+                span: def.span,
+                message,
+            })?,
+            Method::Trapezoid => trapezoid(m, &c, k, &inputs, grid, &x0, &v0, rec),
+        }
+        Ok(None)
+    };
+    if nonlinear {
+        let run = friction_adaptive(m, &c, k, &inputs, &grid, &x0, &v0, &contacts, &mut rec);
+        let stops = run.events;
+        if let Some(t) = run.stalled_at {
+            untrusted.push(format!(
                     "the friction integration stalled at t = {} s: its contacts switch between stick and slip without time advancing, so the run stops there",
                     format_sig(t, 4)
                 ));
-            }
-            notes.push(format!(
+        }
+        notes.push(format!(
                 "Coulomb friction: adaptive Runge-Kutta (Dormand-Prince 5(4), relative tolerance {FRICTION_RTOL:e}) with event location at every velocity reversal and breakaway ({stops} event{}); a contact at rest sticks while the force it must hold is within static friction",
                 if stops == 1 { "" } else { "s" }
             ));
-            for f in &a.frictions {
-                if let Some(n) = &f.normal_note {
-                    notes.push(n.clone());
-                }
+        for f in &a.frictions {
+            if let Some(n) = &f.normal_note {
+                notes.push(n.clone());
             }
         }
-        // Large lumped models with a narrow band: the banded exponential. Large models with
-        // damping proportional by construction (Rayleigh, modal, none): exact per mode,
-        // reconstructed in blocks; otherwise the dense state space.
-        Method::Exact if banded.is_some() => {
-            if let Some(mut b) = banded {
-                b.run(&inputs, &grid, &x0, &v0, &mut rec);
-                notes.push(format!(
-                    "exact, banded: the step's matrix exponential kept to {} diagonals either side (entries under 2^-56 of their block dropped, below round-off)",
-                    b.band()
+    } else {
+        let banded_note = integrate(&grid, banded, &mut rec)?;
+        let banded_used = banded_note.is_some();
+        notes.extend(banded_note);
+        // The self-check: the same run at half the step, on the same breakpoints and
+        // requested times. Its difference estimates the step's error (3/4 of it for a
+        // second-order method); above CHECK_TOL the result is not trusted.
+        let half = 0.5 * step;
+        let grid2 = time_grid(half, until, &inputs.breakpoints, &times);
+        if grid2.len() <= 2 * MAX_STEPS {
+            let banded2 = if banded_used {
+                BandedExact::prepare(&dynamic.m, &c, &dynamic.k, half, bands).and_then(|b| {
+                    let h_max = grid2.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+                    b.with_inputs(&inputs, hold, h_max)
+                })
+            } else {
+                None
+            };
+            let mut rec2 = Recorder::new(n, &grid2, &times, false);
+            integrate(&grid2, banded2, &mut rec2)?;
+            let diff = step_difference(&rec, &rec2, &kinds);
+            self_check = Some((half, diff));
+            if !(diff <= CHECK_TOL) {
+                untrusted.push(format!(
+                    "the same run at half the step ({} s) differs by {} of the largest peak (more than {CHECK_TOL:e}): the step is too long for {} and these inputs; give a shorter `step`",
+                    format_sig(half, 4),
+                    if diff.is_finite() { format!("{:.2e}", diff) } else { "an unbounded amount".into() },
+                    method.word()
                 ));
             }
         }
-        Method::Exact if modal_route && eig.is_some() => {
-            let (alpha, beta) = a
-                .rayleigh
-                .as_ref()
-                .map_or((0.0, 0.0), |r| (r.alpha, r.beta));
-            if let Some(eig) = &eig {
-                let zetas = match &a.modal_damping {
-                    Some(md) => super::modes::modal_zetas(&md.zeta, eig.lambdas.len())
-                        .unwrap_or_else(|_| vec![0.0; eig.lambdas.len()]),
-                    None => vec![0.0; eig.lambdas.len()],
-                };
-                let d: Vec<f64> = eig
-                    .lambdas
-                    .iter()
-                    .zip(&zetas)
-                    .map(|(l, z)| alpha + beta * l + 2.0 * z * l.max(0.0).sqrt())
-                    .collect();
-                exact_modal(eig, &d, m, &inputs, &grid, hold, &x0, &v0, &mut rec);
-            }
-        }
-        Method::Exact => exact(
-            &dynamic.first_order,
-            m,
-            &c,
-            k,
-            &inputs,
-            &grid,
-            hold,
-            &x0,
-            &v0,
-            &mut rec,
-        )
-        .map_err(|message| AnalysisError::Failed {
-            span: def.span,
-            message,
-        })?,
-        Method::Newmark => {
-            newmark(m, &c, k, bands, &inputs, &grid, &x0, &v0, &mut rec).map_err(|message| {
-                AnalysisError::Failed {
-                    span: def.span,
-                    message,
-                }
-            })?
-        }
-        // `Adaptive` is never asked for (friction runs take the branch above); RK4 stands in.
-        Method::Rk4 | Method::Euler | Method::Adaptive => explicit(
-            m,
-            &c,
-            k,
-            &inputs,
-            &grid,
-            &x0,
-            &v0,
-            &mut rec,
-            method != Method::Euler,
-        )
-        .map_err(|message| AnalysisError::Failed {
-            span: def.span,
-            message,
-        })?,
-        Method::Trapezoid => trapezoid(m, &c, k, &inputs, &grid, &x0, &v0, &mut rec),
     }
     if rec.peak.iter().any(|p| !p.is_finite()) {
         untrusted.push(format!(
@@ -776,6 +946,17 @@ pub fn run(
         } else {
             None
         };
+    // An undamped, unforced run keeps its energy: a drift beyond the self-check's limit is
+    // the method's error (explicit Euler gains energy every step).
+    if let Some(d) = energy_drift {
+        if !(d.abs() <= CHECK_TOL) {
+            untrusted.push(format!(
+                "the energy of this undamped, unforced run drifts by {} of its initial value: the step is too long for {}",
+                if d.is_finite() { format!("{d:.2e}") } else { "an unbounded amount".into() },
+                method.word()
+            ));
+        }
+    }
     let free = if n == 1 && inputs.signals.is_empty() && !first_order && !nonlinear {
         Some(free_response(
             m[(0, 0)],
@@ -839,9 +1020,110 @@ pub fn run(
         notes,
         energy_drift,
         untrusted,
+        step_reason,
+        self_check,
     };
     let q = quantities(&r);
     Ok((r, q))
+}
+
+/// The most steps a run takes (the self-check at half the step takes twice as many).
+const MAX_STEPS: usize = 5_000_000;
+
+/// The self-check's threshold: a run whose peaks or requested states change by more than
+/// this fraction of the largest peak when the step is halved is not trusted.
+pub const CHECK_TOL: f64 = 1e-3;
+
+/// The largest difference between two runs' peaks and requested states, relative to the
+/// largest peak of the coordinates of the same kind (translations and rotations apart).
+fn step_difference(a: &Recorder, b: &Recorder, kinds: &[CoordKind]) -> f64 {
+    let scale = |kind: CoordKind| {
+        a.peak
+            .iter()
+            .zip(&b.peak)
+            .zip(kinds)
+            .filter(|(_, k)| **k == kind)
+            .map(|((x, y), _)| x.abs().max(y.abs()))
+            .fold(0.0, f64::max)
+    };
+    let scales: Vec<f64> = kinds.iter().map(|k| scale(*k)).collect();
+    let rel = |d: f64, i: usize| {
+        if !d.is_finite() || !scales[i].is_finite() {
+            f64::INFINITY
+        } else if scales[i] > 0.0 {
+            d.abs() / scales[i]
+        } else {
+            0.0
+        }
+    };
+    let mut worst = 0.0f64;
+    for (i, (x, y)) in a.peak.iter().zip(&b.peak).enumerate() {
+        worst = worst.max(rel(x - y, i));
+    }
+    for (sa, sb) in a.samples.iter().zip(&b.samples) {
+        for (i, (x, y)) in sa.x.iter().zip(&sb.x).enumerate() {
+            worst = worst.max(rel(x - y, i));
+        }
+    }
+    worst
+}
+
+/// The relative error a linear hold may make on a sampled input: h^2 max|u''| / 12 <= this
+/// times max|u| (for a sinusoid, its amplitude under-read (w h)^2/12).
+const HOLD_TOL: f64 = 1e-5;
+
+/// The longest step for which a linear hold of u = d^order sig/dt^order errs by at most
+/// `HOLD_TOL` of u's size: h = sqrt(12 HOLD_TOL max|u| / max|u''|), the maxima sampled on
+/// each piece between breakpoints (one-sided, so a jump is not a curvature). A piece whose
+/// samples are too sparse for the step they imply is sampled again at a quarter of it.
+/// `None` when the input is straight between breakpoints.
+fn curvature_step(sig: &Signal, order: u8, until: f64, breakpoints: &[f64]) -> Option<f64> {
+    let mut edges: Vec<f64> = breakpoints
+        .iter()
+        .copied()
+        .filter(|t| *t > 0.0 && *t < until)
+        .collect();
+    edges.push(0.0);
+    edges.push(until);
+    edges.sort_by(|a, b| a.total_cmp(b));
+    edges.dedup();
+    // The sampling budget: enough to resolve a few hundred thousand steps' worth of
+    // content, bounded so a long run with many pieces stays quick.
+    const BUDGET: usize = 400_000;
+    let per_piece = (BUDGET / (4 * edges.len())).clamp(8, 256);
+    let (o, o2) = (order as usize, order as usize + 2);
+    let scan = |a: f64, b: f64, samples: usize, peak: &mut (f64, f64)| {
+        for i in 0..samples {
+            let t = a + (i as f64 + 0.5) / samples as f64 * (b - a);
+            let j = sig.jet(t);
+            let (u, u2) = (j.derivative(o), j.derivative(o2));
+            if u.is_finite() && u2.is_finite() {
+                peak.0 = peak.0.max(u.abs());
+                peak.1 = peak.1.max(u2.abs());
+            }
+        }
+    };
+    let mut peak = (0.0f64, 0.0f64);
+    let mut spent = 0;
+    for w in edges.windows(2) {
+        scan(w[0], w[1], per_piece, &mut peak);
+        spent += per_piece;
+    }
+    if peak.1 == 0.0 || peak.0 == 0.0 {
+        return None;
+    }
+    let step_of = |p: (f64, f64)| (12.0 * HOLD_TOL * p.0 / p.1).sqrt();
+    // Refine where the samples were coarser than a quarter of the implied step.
+    for w in edges.windows(2) {
+        let h = step_of(peak);
+        let spacing = (w[1] - w[0]) / per_piece as f64;
+        if spacing > 0.25 * h && spent < 4 * BUDGET {
+            let more = (((w[1] - w[0]) / (0.25 * h)).ceil() as usize).min(4 * BUDGET - spent);
+            scan(w[0], w[1], more, &mut peak);
+            spent += more;
+        }
+    }
+    Some(step_of(peak))
 }
 
 /// A pulse whose shape is not straight between its breakpoints.
@@ -1002,6 +1284,9 @@ struct Recorder {
     /// The last recorded (x, v) per coordinate, interleaved: copied element by element, which
     /// for a small model beats a library copy call per array and step.
     prev_xv: Vec<(f64, f64)>,
+    /// The state just before a jump at the next recorded time (x(t-), v(t-)): the step that
+    /// ends there is interpolated to its left limit, not across the jump.
+    left: Option<(Vec<f64>, Vec<f64>)>,
     probes: Vec<Probe>,
     /// The probes laid out flat for the per-step loop, built at the first record.
     flat: Option<FlatProbes>,
@@ -1100,6 +1385,7 @@ impl Recorder {
             next_wanted: 0,
             prev_t: None,
             prev_xv: Vec::new(),
+            left: None,
             probes: Vec::new(),
             flat: None,
             force_peak: Vec::new(),
@@ -1108,6 +1394,11 @@ impl Recorder {
             prev_transmitted: (0.0, 0.0),
             progress: crate::progress::Progress::new("transient", grid.len()),
         }
+    }
+
+    /// The state just before a jump at the time about to be recorded.
+    fn before_jump(&mut self, x: &[f64], v: &[f64]) {
+        self.left = Some((x.to_vec(), v.to_vec()));
     }
 
     fn record(&mut self, t: f64, x: &[f64], v: &[f64], acc: &[f64]) {
@@ -1119,6 +1410,26 @@ impl Recorder {
         let t_prev = self.prev_t.replace(t);
         self.prev_xv.resize(x.len(), (0.0, 0.0));
         let t0 = t_prev.unwrap_or(t);
+        if let Some((xl, vl)) = self.left.take() {
+            // The step's end before the jump: its turning point and its end value.
+            for (i, p) in self.prev_xv.iter().enumerate() {
+                let (x0, v0) = *p;
+                let (x1, v1) = (xl[i], vl[i]);
+                let mut best = (x1.abs(), t);
+                if !first && v0 * v1 < 0.0 {
+                    if let Some((tp, val)) = hermite_peak(t0, x0, v0, t, x1, v1) {
+                        best = best.max_by_value((val, tp));
+                    }
+                }
+                if best.0 > self.peak[i] {
+                    (self.peak[i], self.peak_time[i]) = best;
+                }
+            }
+            // After the jump the state starts afresh at t: no interval to interpolate.
+            for (p, (&xi, &vi)) in self.prev_xv.iter_mut().zip(x.iter().zip(v)) {
+                *p = (xi, vi);
+            }
+        }
         for ((p, (&xi, &vi)), (peak, peak_t)) in self
             .prev_xv
             .iter_mut()
@@ -1185,9 +1496,7 @@ impl Recorder {
                             if let Some((sig, sc)) = &self.probes[j].support {
                                 dx += sc * sig.at(t);
                                 dv += sc * sig.derivative_at(t);
-                                let h = 1e-6 * t.abs().max(1e-3);
-                                da += sc * (sig.derivative_at(t + h) - sig.derivative_at(t - h))
-                                    / (2.0 * h);
+                                da += sc * sig.derivative_of_order(2, t);
                             }
                         }
                         let (k, c) = (fp.k[j], fp.c[j]);
@@ -1303,22 +1612,6 @@ enum System {
     },
 }
 
-impl System {
-    /// M^-1 f.
-    fn mass_solve(&self, f: &[f64]) -> Vec<f64> {
-        match self {
-            System::Dense { minv } => (0..f.len())
-                .map(|i| (0..f.len()).map(|j| minv[(i, j)] * f[j]).sum())
-                .collect(),
-            System::Band { m_factor, .. } => {
-                let mut r = f.to_vec();
-                m_factor.solve(&mut r);
-                r
-            }
-        }
-    }
-}
-
 fn minv_of(m: &Mat<f64>) -> Result<Mat<f64>, String> {
     let n = m.nrows();
     let llt = m
@@ -1341,19 +1634,91 @@ fn accel(minv: &Mat<f64>, c: &Mat<f64>, k: &Mat<f64>, f: &[f64], x: &[f64], v: &
         .collect()
 }
 
-/// The impulses at time t (the grid holds every impulse time exactly). The state reported
+/// The state's jump at time t (the grid holds every jump time exactly). The state reported
 /// at t is the one just after the jump, as x(0+) of an impact.
-fn impulse_now(inputs: &Inputs, t: f64, eps: f64) -> Option<Vec<f64>> {
-    let mut total: Option<Vec<f64>> = None;
-    for (ti, f) in &inputs.impulses {
-        if (*ti - t).abs() <= eps {
-            let acc = total.get_or_insert_with(|| vec![0.0; f.len()]);
-            for (a, b) in acc.iter_mut().zip(f) {
-                *a += b;
+fn jump_now(inputs: &Inputs, t: f64, eps: f64) -> Option<&Jump> {
+    inputs.jumps.iter().find(|j| (j.t - t).abs() <= eps)
+}
+
+/// The jumps of the state that impulses and the jumps of support motion cause.
+///
+/// Integrating M x'' + C x' + K x = F + K_s y + C_s y' + M_s y'' + I delta(t - t_j) once
+/// and twice across t_j, with a support jump Dy and a slope jump Dy' there:
+/// M Dx = M_s Dy, and M Dv + C Dx = C_s Dy + M_s Dy' + I. So a displacement step of a
+/// support through a damper is the impulse C_s Dy; through a carried inertia (a pendulum
+/// on it) it moves the coordinates at once. First-order states (massless, damper-held)
+/// take their share through C: C_bb Dx_b = (rhs)_b - C_ba Dx_a.
+struct JumpTerms {
+    /// (time, generalized impulse I + C_s Dy + M_s Dy', M_s Dy), on the run's coordinates.
+    terms: Vec<(f64, Vec<f64>, Vec<f64>)>,
+}
+
+impl JumpTerms {
+    fn add(&mut self, t: f64, eps: f64, impulse: &[f64], kick: &[f64]) {
+        let n = impulse.len();
+        let i = match self.terms.iter().position(|(ti, ..)| (ti - t).abs() <= eps) {
+            Some(i) => i,
+            None => {
+                self.terms.push((t, vec![0.0; n], vec![0.0; n]));
+                self.terms.len() - 1
             }
+        };
+        let (_, a, b) = &mut self.terms[i];
+        for (x, y) in a.iter_mut().zip(impulse) {
+            *x += y;
+        }
+        for (x, y) in b.iter_mut().zip(kick) {
+            *x += y;
         }
     }
-    total
+
+    /// The state jumps, solved through M_aa (and C_bb for first-order states).
+    fn solve(self, m: &Mat<f64>, c: &Mat<f64>, first_order: &[usize]) -> Result<Vec<Jump>, String> {
+        if self.terms.is_empty() {
+            return Ok(Vec::new());
+        }
+        let n = m.nrows();
+        let ia: Vec<usize> = (0..n).filter(|i| !first_order.contains(i)).collect();
+        let ib = first_order;
+        let maa = Mat::<f64>::from_fn(ia.len(), ia.len(), |i, j| m[(ia[i], ia[j])]);
+        let llt = maa
+            .llt(Side::Lower)
+            .map_err(|_| "the mass matrix is singular".to_string())?;
+        let cbb = Mat::<f64>::from_fn(ib.len(), ib.len(), |i, j| c[(ib[i], ib[j])]);
+        let lu = cbb.partial_piv_lu();
+        let mut out = Vec::with_capacity(self.terms.len());
+        for (t, imp, kick) in self.terms {
+            let mut dx = vec![0.0; n];
+            let ka = Mat::<f64>::from_fn(ia.len(), 1, |i, _| kick[ia[i]]);
+            let xa = llt.solve(&ka);
+            for (p, &i) in ia.iter().enumerate() {
+                dx[i] = xa[(p, 0)];
+            }
+            if !ib.is_empty() {
+                let rb = Mat::<f64>::from_fn(ib.len(), 1, |p, _| {
+                    imp[ib[p]] - ia.iter().map(|&j| c[(ib[p], j)] * dx[j]).sum::<f64>()
+                });
+                let xb = lu.solve(&rb);
+                for (p, &i) in ib.iter().enumerate() {
+                    dx[i] = xb[(p, 0)];
+                }
+            }
+            let ra = Mat::<f64>::from_fn(ia.len(), 1, |p, _| {
+                imp[ia[p]] - (0..n).map(|j| c[(ia[p], j)] * dx[j]).sum::<f64>()
+            });
+            let va = llt.solve(&ra);
+            let mut dv = vec![0.0; n];
+            for (p, &i) in ia.iter().enumerate() {
+                dv[i] = va[(p, 0)];
+            }
+            if dx.iter().chain(&dv).any(|x| !x.is_finite()) {
+                return Err("a jump of the inputs could not be resolved (a singular damping block of a first-order state)".into());
+            }
+            out.push(Jump { t, dx, dv });
+        }
+        out.sort_by(|a, b| a.t.total_cmp(&b.t));
+        Ok(out)
+    }
 }
 
 /// The exact method mode by mode (proportional damping): each q_r'' + d_r q_r' + w_r^2 q_r =
@@ -1382,10 +1747,15 @@ fn exact_modal(
     let mut q: Vec<f64> = (0..nm).map(|r| q0[(r, 0)]).collect();
     let mut qd: Vec<f64> = (0..nm).map(|r| qd0[(r, 0)]).collect();
     let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
-    let kick = |qd: &mut Vec<f64>, t: f64| {
-        if let Some(f) = impulse_now(inputs, t, eps) {
-            for (r, v) in qd.iter_mut().enumerate() {
-                *v += (0..n).map(|i| phi[(i, r)] * f[i]).sum::<f64>();
+    // Mass-normalized modes: q = Phi^T M x, so a jump (dx, dv) moves q by Phi^T M dx.
+    let kick = |q: &mut Vec<f64>, qd: &mut Vec<f64>, t: f64| {
+        if let Some(j) = jump_now(inputs, t, eps) {
+            let mdx = Mat::<f64>::from_fn(n, 1, |i, _| j.dx[i]);
+            let mdv = Mat::<f64>::from_fn(n, 1, |i, _| j.dv[i]);
+            let (px, pv) = (phi.transpose() * (m * &mdx), phi.transpose() * (m * &mdv));
+            for r in 0..q.len() {
+                q[r] += px[(r, 0)];
+                qd[r] += pv[(r, 0)];
             }
         }
     };
@@ -1472,7 +1842,7 @@ fn exact_modal(
         }
         times.push(t);
     };
-    kick(&mut qd, grid[0]);
+    kick(&mut q, &mut qd, grid[0]);
     let u0 = inputs.u(grid[0]);
     push(grid[0], &q, &qd, &u0, &mut qx, &mut qv, &mut qa, &mut times);
     for w in grid.windows(2) {
@@ -1504,7 +1874,7 @@ fn exact_modal(
             q[r] = nq;
             qd[r] = nqd;
         }
-        kick(&mut qd, t1);
+        kick(&mut q, &mut qd, t1);
         if times.len() == block {
             flush(&qx, &qv, &qa, &mut times, rec);
         }
@@ -1607,9 +1977,6 @@ fn exact(
         z[2 * na + p] = x0[i];
     }
     set_oscillators(&mut z, grid[0]);
-    // M_aa^-1 for impulses.
-    let maa = Mat::<f64>::from_fn(na, na, |i, j| m[(ia[i], ia[j])]);
-    let minv = minv_of(&maa)?;
     // Buffers reused every step: the hot loop allocates nothing.
     let unpack = |z: &[f64], x: &mut [f64], v: &mut [f64]| {
         for (p, &i) in ia.iter().enumerate() {
@@ -1724,12 +2091,18 @@ fn exact(
         cache.len() - 1
     };
     let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
-    let kick = |z: &mut Vec<f64>, t: f64| -> bool {
-        match impulse_now(inputs, t, eps) {
-            Some(f) => {
-                let fa: Vec<f64> = ia.iter().map(|&i| f[i]).collect();
-                for p in 0..na {
-                    z[na + p] += (0..na).map(|q| minv[(p, q)] * fa[q]).sum::<f64>();
+    let kick = |z: &mut Vec<f64>, t: f64, rec: &mut Recorder| -> bool {
+        match jump_now(inputs, t, eps) {
+            Some(j) => {
+                let (mut xl, mut vl) = (vec![0.0; n], vec![0.0; n]);
+                unpack(z, &mut xl, &mut vl);
+                rec.before_jump(&xl, &vl);
+                for (p, &i) in ia.iter().enumerate() {
+                    z[p] += j.dx[i];
+                    z[na + p] += j.dv[i];
+                }
+                for (p, &i) in ib.iter().enumerate() {
+                    z[2 * na + p] += j.dx[i];
                 }
                 true
             }
@@ -1738,13 +2111,13 @@ fn exact(
     };
     let (mut x, mut v, mut acc) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let (mut ua, mut ub) = (vec![0.0; nh], vec![0.0; nh]);
-    kick(&mut z, grid[0]);
+    kick(&mut z, grid[0], rec);
     held_into(grid[0], &mut ua);
     unpack(&z, &mut x, &mut v);
     accel_of(&z, &ua, &mut acc);
     rec.record(grid[0], &x, &v, &acc);
     let mut znew = vec![0.0; padded];
-    let has_impulses = !inputs.impulses.is_empty();
+    let has_impulses = !inputs.jumps.is_empty();
     // Without first-order states the state is [x; v] in coordinate order: record reads it
     // in place.
     let in_place = ib.is_empty() && ia.iter().enumerate().all(|(p, &i)| p == i);
@@ -1800,7 +2173,7 @@ fn exact(
         if no > 0 && step % 256 == 255 {
             set_oscillators(&mut z, t1);
         }
-        if has_impulses && kick(&mut z, t1) {
+        if has_impulses && kick(&mut z, t1, rec) {
             // A velocity jump changes the damping force, so the acceleration too.
             accel_of(&z, &ub, &mut acc);
         }
@@ -1908,19 +2281,20 @@ fn newmark(
     let mut x = x0.to_vec();
     let mut v = v0.to_vec();
     let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
-    let kick = |v: &mut Vec<f64>, t: f64| -> bool {
-        match impulse_now(inputs, t, eps) {
-            Some(f) => {
-                let dv = sys.mass_solve(&f);
+    let kick = |x: &mut Vec<f64>, v: &mut Vec<f64>, t: f64, rec: &mut Recorder| -> bool {
+        match jump_now(inputs, t, eps) {
+            Some(j) => {
+                rec.before_jump(x, v);
                 for i in 0..n {
-                    v[i] += dv[i];
+                    x[i] += j.dx[i];
+                    v[i] += j.dv[i];
                 }
                 true
             }
             None => false,
         }
     };
-    kick(&mut v, grid[0]);
+    kick(&mut x, &mut v, grid[0], rec);
     let mut a = accel_now(&inputs.force(grid[0]), &x, &v);
     rec.record(grid[0], &x, &v, &a);
     // Small dense models keep K^-1 flat: a matrix-vector product per step is cheaper than
@@ -2070,10 +2444,10 @@ fn newmark(
             *xi = *ri;
             *ai = an;
         }
-        if kick(&mut v, t1) {
+        if kick(&mut x, &mut v, t1, rec) {
             a = accel_now(&f1, &x, &v);
         }
-        carried = !at_break && inputs.impulses.is_empty();
+        carried = !at_break && inputs.jumps.is_empty();
         rec.record(t1, &x, &v, &a);
     }
     Ok(())
@@ -2096,14 +2470,16 @@ fn explicit(
     let mut x = x0.to_vec();
     let mut v = v0.to_vec();
     let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
-    let kick = |v: &mut Vec<f64>, t: f64| {
-        if let Some(f) = impulse_now(inputs, t, eps) {
+    let kick = |x: &mut Vec<f64>, v: &mut Vec<f64>, t: f64, rec: &mut Recorder| {
+        if let Some(j) = jump_now(inputs, t, eps) {
+            rec.before_jump(x, v);
             for i in 0..n {
-                v[i] += (0..n).map(|j| minv[(i, j)] * f[j]).sum::<f64>();
+                x[i] += j.dx[i];
+                v[i] += j.dv[i];
             }
         }
     };
-    kick(&mut v, grid[0]);
+    kick(&mut x, &mut v, grid[0], rec);
     {
         let a0 = accel(&minv, c, k, &inputs.force(grid[0]), &x, &v);
         rec.record(grid[0], &x, &v, &a0);
@@ -2143,7 +2519,7 @@ fn explicit(
                 v[i] += h * a[i];
             }
         }
-        kick(&mut v, t1);
+        kick(&mut x, &mut v, t1, rec);
         let an = accel(&minv, c, k, &inputs.force(t1), &x, &v);
         rec.record(t1, &x, &v, &an);
     }
@@ -2186,7 +2562,17 @@ fn trapezoid(
         (g(t + h) - g((t - h).max(0.0))) / (t + h - (t - h).max(0.0))
     };
     let forces: Vec<f64> = grid.iter().map(|&t| inputs.force(t)[0]).collect();
-    let impulses: Vec<(f64, f64)> = inputs.impulses.iter().map(|(t, f)| (*t, f[0])).collect();
+    // A jump (dx, dv) at t_j superposes the free motion that starts from it.
+    let jumps: Vec<(f64, FreeResponse)> = inputs
+        .jumps
+        .iter()
+        .map(|j| {
+            (
+                j.t,
+                free_response(mm, cc, kk, j.dx[0], j.dv[0], Dim::LENGTH),
+            )
+        })
+        .collect();
     for (j, &tj) in grid.iter().enumerate() {
         let mut x = free.at(tj);
         let mut v = free.velocity(tj);
@@ -2203,10 +2589,10 @@ fn trapezoid(
             x += w * forces[i] * g(tj - grid[i]);
             v += w * forces[i] * gd(tj - grid[i]);
         }
-        for (ti, f) in &impulses {
+        for (ti, r) in &jumps {
             if *ti <= tj {
-                x += f * g(tj - ti);
-                v += f * gd(tj - ti);
+                x += r.at(tj - ti);
+                v += r.velocity(tj - ti);
             }
         }
         let a = (forces[j] - cc * v - kk * x) / mm;
@@ -2844,6 +3230,8 @@ fn friction_decay(
             .collect(),
         energy_drift: None,
         untrusted: Vec::new(),
+        step_reason: "given by the closed form (no time stepping)".into(),
+        self_check: None,
     }
 }
 
@@ -2853,6 +3241,9 @@ pub fn quantities(r: &TransientResult) -> Quantities {
     let vd: Vec<Dim> = dims.iter().map(|d| d.div(Dim::TIME)).collect();
     let ad: Vec<Dim> = vd.iter().map(|d| d.div(Dim::TIME)).collect();
     q.push("step", Node::value(r.step, Dim::TIME));
+    if let Some((_, d)) = r.self_check {
+        q.push("self_check", Node::value(d, Dim::NONE));
+    }
     q.push(
         "peak",
         Node::labelled_values(&r.coordinates, &r.peak, &dims),
@@ -3019,7 +3410,7 @@ mod tests {
                 },
                 false,
             )],
-            impulses: Vec::new(),
+            jumps: Vec::new(),
             breakpoints: Vec::new(),
             names: vec!["F".into()],
         };
@@ -3055,7 +3446,7 @@ mod tests {
             d: Mat::<f64>::zeros(1, 0),
             d_cols: Vec::new(),
             signals: Vec::new(),
-            impulses: Vec::new(),
+            jumps: Vec::new(),
             breakpoints: vec![0.5, 0.2],
             names: Vec::new(),
         };

@@ -5,6 +5,8 @@
 //! reaching back into evaluation. All numbers are SI; angular frequencies are rad/s and
 //! phases rad.
 
+use crate::numerics::roots::sign_changes;
+use crate::numerics::taylor::Jet;
 use crate::syntax::BinaryOp;
 use crate::units::Dim;
 use serde::Serialize;
@@ -69,6 +71,11 @@ pub enum Signal {
     },
     /// Any other expression in `t`.
     Expr(Box<TimeExpr>),
+    /// d^order/dt^order of a signal (a support's acceleration into the bodies it carries).
+    Derivative {
+        order: u8,
+        signal: Box<Signal>,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -282,6 +289,7 @@ impl Signal {
             Signal::Sum { parts } => parts.iter().map(|p| p.at(t)).sum(),
             Signal::Scaled { factor, signal } => factor * signal.at(t),
             Signal::Expr(e) => e.at(t),
+            Signal::Derivative { order, signal } => signal.derivative_of_order(*order, t),
         }
     }
 
@@ -372,6 +380,41 @@ impl Signal {
         }
     }
 
+    /// Every breakpoint of the signal in a run from 0 to `until`: those of `breakpoints`,
+    /// the jumps and kinks inside expressions in t (found by sampling and bisection), and a
+    /// periodic shape's breakpoints repeated over each period of the run.
+    pub fn breakpoints_within(&self, until: f64) -> Vec<f64> {
+        // A sample interval of until/20,000 resolves crossings 1e-4 of the run apart.
+        const SAMPLES: usize = 20_000;
+        match self {
+            Signal::Expr(e) => {
+                let mut out = Vec::new();
+                e.breakpoints_within(until, SAMPLES, &mut out);
+                out
+            }
+            Signal::Periodic { shape, period, .. } if *period > 0.0 => {
+                let base = shape.breakpoints_within(*period);
+                let repeats = ((until / period).ceil() as usize).min(100_000);
+                let mut out = Vec::with_capacity(base.len() * repeats + repeats);
+                for k in 0..=repeats {
+                    let t0 = k as f64 * period;
+                    out.push(t0);
+                    out.extend(base.iter().map(|b| t0 + b));
+                }
+                out.retain(|t| *t <= until);
+                out
+            }
+            Signal::Sum { parts } => parts
+                .iter()
+                .flat_map(|p| p.breakpoints_within(until))
+                .collect(),
+            Signal::Scaled { signal, .. } | Signal::Derivative { signal, .. } => {
+                signal.breakpoints_within(until)
+            }
+            _ => self.breakpoints(),
+        }
+    }
+
     /// Times where the signal or its slope jumps (pulse ends, steps, impulses): an
     /// integrator steps to each exactly.
     pub fn breakpoints(&self) -> Vec<f64> {
@@ -392,13 +435,106 @@ impl Signal {
             }
             Signal::Table { times, .. } => times.clone(),
             Signal::Sum { parts } => parts.iter().flat_map(|p| p.breakpoints()).collect(),
-            Signal::Scaled { signal, .. } => signal.breakpoints(),
+            Signal::Scaled { signal, .. } | Signal::Derivative { signal, .. } => {
+                signal.breakpoints()
+            }
             _ => Vec::new(),
         }
     }
 
-    /// d/dt of the signal (for a support's velocity into its dampers): exact for the
-    /// closed forms, a central difference otherwise.
+    /// The signal's Taylor jet at `t` (value and derivatives to `taylor::ORDER`), taken on
+    /// the right of `t` like `at`: a pulse's corner or a step is never differenced across.
+    /// Impulses are not in it (the integrators apply them as jumps).
+    pub fn jet(&self, t: f64) -> Jet {
+        match self {
+            Signal::Constant { value } => Jet::constant(*value),
+            Signal::Harmonic {
+                amplitude,
+                omega,
+                phase,
+            } => sine_jet(*amplitude, *omega, *phase, t),
+            Signal::Unbalance {
+                moment,
+                omega,
+                phase,
+            } => sine_jet(moment * omega * omega, *omega, *phase, t),
+            Signal::Impulse { .. } => Jet::constant(0.0),
+            Signal::Step { amplitude, start } => {
+                Jet::constant(if t >= *start { *amplitude } else { 0.0 })
+            }
+            Signal::Ramp { slope, start } => {
+                if t >= *start {
+                    Jet::from_derivatives(&[slope * (t - start), *slope])
+                } else {
+                    Jet::constant(0.0)
+                }
+            }
+            Signal::Pulse {
+                shape,
+                amplitude,
+                duration,
+                start,
+            } => {
+                let s = t - start;
+                if s < 0.0 || s > *duration || *duration <= 0.0 {
+                    return Jet::constant(0.0);
+                }
+                let (a, d) = (*amplitude, *duration);
+                match shape {
+                    PulseShape::Rectangular => Jet::constant(a),
+                    PulseShape::Triangular => {
+                        // Rising on [0, d/2), falling from d/2 (the apex belongs to the fall).
+                        let slope = if s < 0.5 * d {
+                            2.0 * a / d
+                        } else {
+                            -2.0 * a / d
+                        };
+                        Jet::from_derivatives(&[self.at(t), slope])
+                    }
+                    PulseShape::DecayingTriangle => {
+                        Jet::from_derivatives(&[a * (1.0 - s / d), -a / d])
+                    }
+                    PulseShape::HalfSine => sine_jet(
+                        a,
+                        std::f64::consts::PI / d,
+                        -std::f64::consts::PI * start / d,
+                        t,
+                    ),
+                }
+            }
+            Signal::Table { times, values } => table_jet(times, values, t),
+            Signal::Periodic { shape, period, .. } => {
+                if *period <= 0.0 {
+                    return Jet::constant(0.0);
+                }
+                shape.jet(t.rem_euclid(*period))
+            }
+            Signal::Sum { parts } => parts
+                .iter()
+                .fold(Jet::constant(0.0), |acc, p| acc.add(&p.jet(t))),
+            Signal::Scaled { factor, signal } => signal.jet(t).scale(*factor),
+            Signal::Derivative { order, signal } => {
+                let mut j = signal.jet(t);
+                for _ in 0..*order {
+                    j = j.differentiated();
+                }
+                j
+            }
+            Signal::Expr(e) => e.jet(t),
+        }
+    }
+
+    /// d^order/dt^order of the signal at t, on the right of t.
+    pub fn derivative_of_order(&self, order: u8, t: f64) -> f64 {
+        match order {
+            0 => self.at(t),
+            1 => self.derivative_at(t),
+            k => self.jet(t).derivative(k as usize),
+        }
+    }
+
+    /// d/dt of the signal (for a support's velocity into its dampers): exact for every form
+    /// (closed forms directly, the rest through its Taylor jet), on the right of t.
     pub fn derivative_at(&self, t: f64) -> f64 {
         match self {
             Signal::Constant { .. } | Signal::Step { .. } | Signal::Impulse { .. } => 0.0,
@@ -421,10 +557,7 @@ impl Signal {
             }
             Signal::Sum { parts } => parts.iter().map(|p| p.derivative_at(t)).sum(),
             Signal::Scaled { factor, signal } => factor * signal.derivative_at(t),
-            _ => {
-                let h = 1e-7 * t.abs().max(1e-3);
-                (self.at(t + h) - self.at(t - h)) / (2.0 * h)
-            }
+            _ => self.jet(t).derivative(1),
         }
     }
 
@@ -466,11 +599,100 @@ impl Signal {
             Signal::Sum { .. } => "sum",
             Signal::Scaled { signal, .. } => signal.form(),
             Signal::Expr(_) => "expression in t",
+            Signal::Derivative { signal, .. } => signal.form(),
         }
     }
 }
 
 impl TimeExpr {
+    /// The expression's Taylor jet at t, on the right of t (a kink of `abs`, `min`, `max`
+    /// or a jump of `heaviside` at t itself is taken on its right side).
+    pub fn jet(&self, t: f64) -> Jet {
+        match self {
+            TimeExpr::Const { value } => Jet::constant(*value),
+            TimeExpr::Time => Jet::variable(t),
+            TimeExpr::Signal { signal } => signal.jet(t),
+            TimeExpr::Neg { arg } => arg.jet(t).scale(-1.0),
+            TimeExpr::Binary { op, lhs, rhs } => {
+                let (a, b) = (lhs.jet(t), rhs.jet(t));
+                match op {
+                    BinaryOpS::Add => a.add(&b),
+                    BinaryOpS::Sub => a.sub(&b),
+                    BinaryOpS::Mul => a.mul(&b),
+                    BinaryOpS::Div => a.div(&b),
+                    BinaryOpS::Pow => a.pow(&b),
+                }
+            }
+            TimeExpr::Call { function, args } => {
+                let v: Vec<Jet> = args.iter().map(|a| a.jet(t)).collect();
+                let x = v.first().copied().unwrap_or(Jet::constant(0.0));
+                match function {
+                    Func::Sqrt => x.sqrt(),
+                    Func::Sin => x.sin_cos().0,
+                    Func::Cos => x.sin_cos().1,
+                    Func::Tan => {
+                        let (s, c) = x.sin_cos();
+                        s.div(&c)
+                    }
+                    Func::Atan2 => x.atan2(&v.get(1).copied().unwrap_or(Jet::constant(0.0))),
+                    Func::Exp => x.exp(),
+                    Func::Ln => x.ln(),
+                    Func::Abs => x.abs(),
+                    Func::Min => v
+                        .iter()
+                        .copied()
+                        .reduce(|a, b| if b.right_less(&a) { b } else { a })
+                        .unwrap_or(x),
+                    Func::Max => v
+                        .iter()
+                        .copied()
+                        .reduce(|a, b| if a.right_less(&b) { b } else { a })
+                        .unwrap_or(x),
+                    // H(g) is piecewise constant; its jumps are breakpoints.
+                    Func::Heaviside => Jet::constant(if x.right_sign() >= 0.0 { 1.0 } else { 0.0 }),
+                }
+            }
+        }
+    }
+
+    /// Every time in (0, until] where the expression may jump or kink: the zeros of the
+    /// arguments of `heaviside` and `abs`, the crossings of the arguments of `min` and
+    /// `max`, and the breakpoints of the signals inside it. Zeros are found by sampling
+    /// `samples` intervals and bisecting, so two crossings closer than until/samples can be
+    /// missed (the transient self-check at half the step is there for what this misses).
+    pub fn breakpoints_within(&self, until: f64, samples: usize, out: &mut Vec<f64>) {
+        match self {
+            TimeExpr::Const { .. } | TimeExpr::Time => {}
+            TimeExpr::Signal { signal } => out.extend(signal.breakpoints_within(until)),
+            TimeExpr::Neg { arg } => arg.breakpoints_within(until, samples, out),
+            TimeExpr::Binary { lhs, rhs, .. } => {
+                lhs.breakpoints_within(until, samples, out);
+                rhs.breakpoints_within(until, samples, out);
+            }
+            TimeExpr::Call { function, args } => {
+                for a in args {
+                    a.breakpoints_within(until, samples, out);
+                }
+                match function {
+                    Func::Heaviside | Func::Abs => {
+                        if let Some(g) = args.first() {
+                            out.extend(sign_changes(&|t| g.at(t), 0.0, until, samples));
+                        }
+                    }
+                    Func::Min | Func::Max => {
+                        for (i, a) in args.iter().enumerate() {
+                            for b in &args[i + 1..] {
+                                let d = |t: f64| a.at(t) - b.at(t);
+                                out.extend(sign_changes(&d, 0.0, until, samples));
+                            }
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+
     pub fn at(&self, t: f64) -> f64 {
         match self {
             TimeExpr::Const { value } => *value,
@@ -493,6 +715,37 @@ impl TimeExpr {
             }
         }
     }
+}
+
+/// amplitude * sin(omega t + phase) and its derivatives.
+fn sine_jet(amplitude: f64, omega: f64, phase: f64, t: f64) -> Jet {
+    let (s, c) = (omega * t + phase).sin_cos();
+    let mut d = [0.0; crate::numerics::taylor::ORDER + 1];
+    let mut w = amplitude;
+    for (k, dk) in d.iter_mut().enumerate() {
+        // d^k/dt^k sin(x) cycles sin, cos, -sin, -cos.
+        *dk = w * [s, c, -s, -c][k % 4];
+        w *= omega;
+    }
+    Jet::from_derivatives(&d)
+}
+
+/// A table's linear piece on the right of t.
+fn table_jet(times: &[f64], values: &[f64], t: f64) -> Jet {
+    if times.is_empty() || t < times[0] || t > times[times.len() - 1] {
+        return Jet::constant(0.0);
+    }
+    let i = times.partition_point(|&x| x <= t);
+    if i == 0 || i >= times.len() {
+        return Jet::constant(interpolate(times, values, t));
+    }
+    let (t0, t1) = (times[i - 1], times[i]);
+    let slope = if t1 > t0 {
+        (values[i] - values[i - 1]) / (t1 - t0)
+    } else {
+        0.0
+    };
+    Jet::from_derivatives(&[interpolate(times, values, t), slope])
 }
 
 fn interpolate(times: &[f64], values: &[f64], t: f64) -> f64 {

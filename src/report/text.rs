@@ -988,6 +988,17 @@ fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
         r.steps,
         q(r.until, Dim::TIME)
     );
+    let _ = writeln!(s, "  step set by: {}", r.step_reason);
+    if let Some((half, d)) = r.self_check {
+        let _ = writeln!(
+            s,
+            "  self-check: the run at half the step ({}) differs by {} of the largest peak ({} the {:e} limit)",
+            q(half, Dim::TIME),
+            if d.is_finite() { format!("{d:.1e}") } else { "an unbounded amount".into() },
+            if d <= crate::analysis::transient::CHECK_TOL { "within" } else { "beyond" },
+            crate::analysis::transient::CHECK_TOL
+        );
+    }
     if !r.inputs.is_empty() {
         let _ = writeln!(s, "  inputs: {}", r.inputs.join(", "));
     }

@@ -23,7 +23,7 @@
 //! F = sum h^j/j! P_j follows P_1 = [g, 0], P_(j+1) = A P_j + [g, 0] W^j, W the oscillator's
 //! generator [[0, w], [-w, 0]] (the upper-right block of the powers of [[A, g e_p^T], [0, W]]).
 
-use super::{impulse_now, sinusoid, Breaks, Hold, Inputs, Recorder};
+use super::{jump_now, sinusoid, Breaks, Hold, Inputs, Recorder};
 use crate::assembly::Bands;
 use faer::Mat;
 
@@ -680,23 +680,26 @@ impl BandedExact {
         let mut acc = vec![0.0; n];
         let (mut ua, mut ub) = (vec![0.0; nh], vec![0.0; nh]);
         let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
-        let m = self.m.clone();
-        let kick = |v: &mut [f64], t: f64| -> bool {
-            match impulse_now(inputs, t, eps) {
-                Some(f) => {
-                    for ((vi, fi), mi) in v.iter_mut().zip(&f).zip(&m) {
-                        *vi += fi / mi;
+        let kick = |x: &mut [f64], v: &mut [f64], t: f64, rec: &mut Recorder| -> bool {
+            match jump_now(inputs, t, eps) {
+                Some(j) => {
+                    rec.before_jump(x, v);
+                    for (xi, d) in x.iter_mut().zip(&j.dx) {
+                        *xi += d;
+                    }
+                    for (vi, d) in v.iter_mut().zip(&j.dv) {
+                        *vi += d;
                     }
                     true
                 }
                 None => false,
             }
         };
-        kick(&mut v[pad..pad + n], grid[0]);
+        kick(&mut x[pad..pad + n], &mut v[pad..pad + n], grid[0], rec);
         held_into(&self.held, grid[0], &mut ua);
         self.acceleration(&ua, &p, &x[pad..pad + n], &v[pad..pad + n], &mut acc);
         rec.record(grid[0], &x[pad..pad + n], &v[pad..pad + n], &acc);
-        let has_impulses = !inputs.impulses.is_empty();
+        let has_impulses = !inputs.jumps.is_empty();
         let acc_always = rec.trace.is_some() || rec.probes.iter().any(|p| p.c != 0.0);
         let mut breaks = Breaks::new(inputs);
         let mut carried = false;
@@ -753,7 +756,7 @@ impl BandedExact {
                 set_oscillators(&mut p, &mut q, t1);
             }
             if has_impulses {
-                kick(&mut v[pad..pad + n], t1);
+                kick(&mut x[pad..pad + n], &mut v[pad..pad + n], t1, rec);
             }
             // The recorder reads accelerations for damper forces, samples and the trace
             // only: on other steps they are not formed.
@@ -842,7 +845,12 @@ mod tests {
             d,
             d_cols: (0..nu).map(|j| vec![(at[j], 1.0)]).collect(),
             signals,
-            impulses: vec![(0.03, impulse)],
+            // Both routes apply the same velocity jump.
+            jumps: vec![super::super::Jump {
+                t: 0.03,
+                dx: vec![0.0; n],
+                dv: impulse,
+            }],
             breakpoints: vec![0.01234, 0.01234 + 0.0537 / 2.0, 0.01234 + 0.0537, 0.03],
             names: (0..nu).map(|j| format!("F{j}")).collect(),
         }

@@ -1,0 +1,5 @@
+//! Numerical building blocks that know nothing of models: no import of the crate's own
+//! model, assembly or analysis types (a stage may use them; they use no stage).
+
+pub mod roots;
+pub mod taylor;
