@@ -71,6 +71,19 @@ pub enum AnalysisError {
     #[diagnostic(transparent)]
     Assembly(crate::assembly::AssemblyError),
 
+    /// An input or a requested time that lies outside the run's 0..until: what it asks for
+    /// never happens in the run, so the run would answer a question that was not asked.
+    #[error("{message}")]
+    #[diagnostic(code(vib::transient::outside_run))]
+    OutsideRun {
+        #[label("{label}")]
+        span: Span,
+        message: String,
+        label: String,
+        #[help]
+        help: String,
+    },
+
     #[error("{message}")]
     #[diagnostic(code(vib::analysis::failed))]
     Failed {

@@ -369,6 +369,63 @@ pub fn run(
     };
     let trace = options::word(def, "trace") == Some("true");
     let times = super::harmonic::times_option(def)?;
+    if let Some(t) = times
+        .iter()
+        .find(|t| !(0.0..=until * (1.0 + 1e-12)).contains(*t))
+    {
+        return Err(AnalysisError::OutsideRun {
+            span: options::span(def, "times").unwrap_or(def.span),
+            message: format!(
+                "`times` asks for the state at t = {} s, outside the run (0 s to `until` = {} s)",
+                format_sig(*t, 4),
+                format_sig(until, 4)
+            ),
+            label: "outside the run".into(),
+            help: "lengthen `until`, or leave that time out".into(),
+        });
+    }
+    // An input that acts only before the run or only after it would be silently absent
+    // from the history while a closed form counts it.
+    for (sig, span, name) in a
+        .loads
+        .iter()
+        .map(|l| (&l.signal.signal, l.span, &l.element))
+        .chain(
+            a.supports
+                .iter()
+                .map(|s| (&s.signal.signal, s.span, &s.name)),
+        )
+    {
+        let Some((first, last)) = sig.acts_within() else {
+            continue;
+        };
+        let (when, help) = if first > until {
+            (
+                format!(
+                    "from t = {} s, after the run ends (`until` = {} s)",
+                    format_sig(first, 4),
+                    format_sig(until, 4)
+                ),
+                format!(
+                    "lengthen `until` past {} s, or start the input earlier",
+                    format_sig(first, 4)
+                ),
+            )
+        } else if last < 0.0 || (first < 0.0 && first == last) {
+            (
+                format!("only before the run starts (t = {} s < 0)", format_sig(last, 4)),
+                "the run starts at t = 0 from the `initial` state: give the input a time in the run, or its effect as an `initial` condition".to_string(),
+            )
+        } else {
+            continue;
+        };
+        return Err(AnalysisError::OutsideRun {
+            span,
+            message: format!("the input {name} acts {when}: it never acts in this run"),
+            label: "outside the run".into(),
+            help,
+        });
+    }
     let (coordinates, kinds) = ctx.kept_coordinates(dynamic);
 
     // Damping: elements, Rayleigh, modal; a hysteretic `loss` becomes its equivalent viscous

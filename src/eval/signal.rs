@@ -415,6 +415,31 @@ impl Signal {
         }
     }
 
+    /// When the signal acts, for the forms that say so: (first time it is nonzero, last
+    /// time), the last infinite for steps and ramps; `None` for signals that act at every
+    /// time (harmonics, constants, expressions, tables). A sum acts from its earliest part
+    /// to its latest, and is `None` when any part acts always.
+    pub fn acts_within(&self) -> Option<(f64, f64)> {
+        match self {
+            Signal::Impulse { at, .. } => Some((*at, *at)),
+            Signal::Step { start, .. } | Signal::Ramp { start, .. } => {
+                Some((*start, f64::INFINITY))
+            }
+            Signal::Pulse {
+                duration, start, ..
+            } => Some((*start, start + duration)),
+            Signal::Scaled { signal, .. } | Signal::Derivative { signal, .. } => {
+                signal.acts_within()
+            }
+            Signal::Sum { parts } => parts
+                .iter()
+                .try_fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                    p.acts_within().map(|(c, d)| (a.min(c), b.max(d)))
+                }),
+            _ => None,
+        }
+    }
+
     /// Times where the signal or its slope jumps (pulse ends, steps, impulses): an
     /// integrator steps to each exactly.
     pub fn breakpoints(&self) -> Vec<f64> {

@@ -13,7 +13,7 @@
 //! delta' changes sign, or a stuck one's |lambda| crosses F_s, is cut at the event by
 //! bisection on the sub-step.
 
-use super::{minv_of, Inputs, Recorder};
+use super::{jump_now, minv_of, Inputs, Recorder};
 use crate::eval::Signal;
 use faer::Mat;
 
@@ -328,6 +328,26 @@ pub(super) fn friction_adaptive(
         })
         .collect();
     let mut events = 0;
+    // A jump of the state (an impulse, a support's step through a damper): no friction force
+    // can hold an impulse, so a contact that moves after it slips the way it moves.
+    let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
+    let jump =
+        |t: f64, x: &mut Vec<f64>, v: &mut Vec<f64>, dir: &mut Vec<f64>, rec: &mut Recorder| {
+            if let Some(j) = jump_now(inputs, t, eps) {
+                rec.before_jump(x, v);
+                for i in 0..n {
+                    x[i] += j.dx[i];
+                    v[i] += j.dv[i];
+                }
+                for (d, ct) in dir.iter_mut().zip(contacts) {
+                    let r = ct.rate(t, v);
+                    if r != 0.0 {
+                        *d = r.signum();
+                    }
+                }
+            }
+        };
+    jump(grid[0], &mut x, &mut v, &mut dir, rec);
     decide(grid[0], &x, &v, &mut dir);
     {
         let a0 = accel(grid[0], &x, &v, &dir);
@@ -456,6 +476,10 @@ pub(super) fn friction_adaptive(
             if dir.contains(&0.0) {
                 decide(t, &x, &v, &mut dir);
             }
+        }
+        if jump_now(inputs, t1, eps).is_some() {
+            jump(t1, &mut x, &mut v, &mut dir, rec);
+            decide(t1, &x, &v, &mut dir);
         }
         let acc = accel(t1, &x, &v, &dir);
         rec.record(t1, &x, &v, &acc);
