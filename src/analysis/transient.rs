@@ -368,6 +368,9 @@ pub fn run(
         _ => Hold::Linear,
     };
     let trace = options::word(def, "trace") == Some("true");
+    // The self-check at half the step, unless the user turns it off (a long run whose step
+    // is already known to be good): it costs twice the run.
+    let check = options::word(def, "check") != Some("false");
     let times = super::harmonic::times_option(def)?;
     if let Some(t) = times
         .iter()
@@ -949,8 +952,13 @@ pub fn run(
         // requested times. Its difference estimates the step's error (3/4 of it for a
         // second-order method); above CHECK_TOL the result is not trusted.
         let half = 0.5 * step;
-        let grid2 = time_grid(half, until, &inputs.breakpoints, &times);
-        if grid2.len() <= 2 * MAX_STEPS {
+        let grid2 = if check {
+            time_grid(half, until, &inputs.breakpoints, &times)
+        } else {
+            notes.push("self-check skipped (`check = false`): the step's error is not estimated".into());
+            Vec::new()
+        };
+        if check && grid2.len() <= 2 * MAX_STEPS {
             let banded2 = if banded_used {
                 BandedExact::prepare(&dynamic.m, &c, &dynamic.k, half, bands).and_then(|b| {
                     let h_max = grid2.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);

@@ -371,6 +371,7 @@ impl AnalysisKind {
                 ("hold", Some(&["constant", "linear", "midpoint"])),
                 ("times", NONE),
                 ("trace", Some(&["true", "false"])),
+                ("check", Some(&["true", "false"])),
             ],
         }
     }
