@@ -955,7 +955,9 @@ pub fn run(
         let grid2 = if check {
             time_grid(half, until, &inputs.breakpoints, &times)
         } else {
-            notes.push("self-check skipped (`check = false`): the step's error is not estimated".into());
+            notes.push(
+                "self-check skipped (`check = false`): the step's error is not estimated".into(),
+            );
             Vec::new()
         };
         if check && grid2.len() <= 2 * MAX_STEPS {
@@ -971,9 +973,9 @@ pub fn run(
             integrate(&grid2, banded2, &mut rec2)?;
             let diff = step_difference(&rec, &rec2, &kinds);
             self_check = Some((half, diff));
-            if !(diff <= CHECK_TOL) {
+            if diff.is_nan() || diff > CHECK_TOL {
                 untrusted.push(format!(
-                    "the same run at half the step ({} s) differs by {} of the largest peak (more than {CHECK_TOL:e}): the step is too long for {} and these inputs; give a shorter `step`",
+                    "the same run at half the step ({} s) differs by {} of the largest displacement or velocity (more than {CHECK_TOL:e}): the step is too long for {} and these inputs; give a shorter `step`",
                     format_sig(half, 4),
                     if diff.is_finite() { format!("{:.2e}", diff) } else { "an unbounded amount".into() },
                     method.word()
@@ -1014,7 +1016,7 @@ pub fn run(
     // An undamped, unforced run keeps its energy: a drift beyond the self-check's limit is
     // the method's error (explicit Euler gains energy every step).
     if let Some(d) = energy_drift {
-        if !(d.abs() <= CHECK_TOL) {
+        if d.is_nan() || d.abs() > CHECK_TOL {
             untrusted.push(format!(
                 "the energy of this undamped, unforced run drifts by {} of its initial value: the step is too long for {}",
                 if d.is_finite() { format!("{d:.2e}") } else { "an unbounded amount".into() },
@@ -1100,7 +1102,8 @@ const MAX_STEPS: usize = 5_000_000;
 pub const CHECK_TOL: f64 = 1e-3;
 
 /// The largest difference between two runs' peaks and requested states, relative to the
-/// largest peak of the coordinates of the same kind (translations and rotations apart).
+/// largest peak (displacements) or the largest velocity met (velocities) of the coordinates
+/// of the same kind (translations and rotations apart).
 fn step_difference(a: &Recorder, b: &Recorder, kinds: &[CoordKind]) -> f64 {
     let scale = |kind: CoordKind| {
         a.peak
@@ -1125,9 +1128,31 @@ fn step_difference(a: &Recorder, b: &Recorder, kinds: &[CoordKind]) -> f64 {
     for (i, (x, y)) in a.peak.iter().zip(&b.peak).enumerate() {
         worst = worst.max(rel(x - y, i));
     }
+    // Velocities against the largest velocity of their kind in the kept history and the
+    // samples: a stiff mode of small displacement can carry most of the velocity, and its
+    // phase error shows there first.
+    let vscale = |kind: CoordKind| {
+        let hist = a.history.iter().map(|(_, _, v)| v);
+        let samp = a.samples.iter().chain(&b.samples).map(|s| &s.v);
+        hist.chain(samp)
+            .flat_map(|v| v.iter().zip(kinds).filter(|(_, k)| **k == kind))
+            .map(|(v, _)| v.abs())
+            .fold(0.0, f64::max)
+    };
+    let vscales: Vec<f64> = kinds.iter().map(|k| vscale(*k)).collect();
     for (sa, sb) in a.samples.iter().zip(&b.samples) {
         for (i, (x, y)) in sa.x.iter().zip(&sb.x).enumerate() {
             worst = worst.max(rel(x - y, i));
+        }
+        for (i, (x, y)) in sa.v.iter().zip(&sb.v).enumerate() {
+            let d = x - y;
+            worst = worst.max(if !d.is_finite() {
+                f64::INFINITY
+            } else if vscales[i] > 0.0 {
+                d.abs() / vscales[i]
+            } else {
+                0.0
+            });
         }
     }
     worst

@@ -6,7 +6,7 @@
 /// interval, are not found: the caller states that limit.
 pub fn sign_changes(f: &dyn Fn(f64) -> f64, a: f64, b: f64, samples: usize) -> Vec<f64> {
     let mut out = Vec::new();
-    if !(b > a) || samples == 0 {
+    if b.is_nan() || a.is_nan() || b <= a || samples == 0 {
         return out;
     }
     let h = (b - a) / samples as f64;

@@ -54,8 +54,8 @@ impl Jet {
     /// The jet of f' (its top coefficient is unknown, so zero).
     pub fn differentiated(&self) -> Jet {
         let mut c = [0.0; N];
-        for k in 0..ORDER {
-            c[k] = (k + 1) as f64 * self.0[k + 1];
+        for (k, ck) in c.iter_mut().enumerate().take(ORDER) {
+            *ck = (k + 1) as f64 * self.0[k + 1];
         }
         Jet(c)
     }
@@ -64,8 +64,8 @@ impl Jet {
     fn integrated(&self, v0: f64) -> Jet {
         let mut c = [0.0; N];
         c[0] = v0;
-        for k in 1..N {
-            c[k] = self.0[k - 1] / k as f64;
+        for (k, ck) in c.iter_mut().enumerate().skip(1) {
+            *ck = self.0[k - 1] / k as f64;
         }
         Jet(c)
     }

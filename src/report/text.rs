@@ -992,7 +992,7 @@ fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
     if let Some((half, d)) = r.self_check {
         let _ = writeln!(
             s,
-            "  self-check: the run at half the step ({}) differs by {} of the largest peak ({} the {:e} limit)",
+            "  self-check: the run at half the step ({}) differs by {} of the largest displacement or velocity ({} the {:e} limit)",
             q(half, Dim::TIME),
             if d.is_finite() { format!("{d:.1e}") } else { "an unbounded amount".into() },
             if d <= crate::analysis::transient::CHECK_TOL { "within" } else { "beyond" },
