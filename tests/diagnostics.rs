@@ -1557,3 +1557,31 @@ fn spectrum_and_holzer_options_are_checked_not_ignored() {
     assert_eq!(codes(&out), ["vib::analysis::option"]);
     assert!(rendered(&out).contains("`to` is a frequency"));
 }
+
+// ------------------------------------------------------------------ issue 17: no silent wrong number
+
+/// A negative friction coefficient, force, static value or normal force would push along
+/// the sliding velocity and feed energy in (a free "decay" that grows); a negative force
+/// was silently made positive. Each is an error at its value.
+#[test]
+fn negative_friction_values_are_errors() {
+    let out = run(&format!(
+        "{SDOF}friction f1 {{ mu = -0.1 }} between ground and m\n\
+         friction f2 {{ force = -1 N }} between ground and m\n\
+         friction f3 {{ force = 1 N, static = -2 N }} between ground and m\n\
+         friction f4 {{ mu = 0.1, normal = -3 N }} between ground and m\n\
+         analysis transient {{ until = 1 s }}\n"
+    ));
+    assert_eq!(
+        codes(&out),
+        [
+            "vib::model::negative_friction",
+            "vib::model::negative_friction",
+            "vib::model::negative_friction",
+            "vib::model::negative_friction"
+        ]
+    );
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("negative_friction", rendered(&out));
+}

@@ -197,6 +197,19 @@ pub enum ModelError {
         fs: String,
         fk: String,
     },
+
+    #[error("friction `{name}`: {key} must be zero or positive, not {value}")]
+    #[diagnostic(
+        code(vib::model::negative_friction),
+        help("friction opposes sliding with a force mu N >= 0; a negative value would push along the motion and feed energy in. Give its size (0 for no friction)")
+    )]
+    NegativeFriction {
+        #[label("not a size >= 0")]
+        span: Span,
+        name: String,
+        key: String,
+        value: String,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Error, Diagnostic)]

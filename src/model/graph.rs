@@ -1816,24 +1816,33 @@ impl Builder<'_> {
 
     fn friction_values(&mut self, e: &ElementDef) -> R<(f64, f64, Option<f64>)> {
         match (e.param("force"), e.param("mu")) {
-            (Some(f), None) => {
-                let f = self.bind(f, Dim::FORCE, "a friction force")?;
+            (Some(fv), None) => {
+                let f = self.bind(fv, Dim::FORCE, "a friction force")?;
+                let f = self.friction_magnitude(e, fv, f, "`force`", Dim::FORCE)?;
                 // With a given force, `static` is the static friction force.
                 let fs = match e.param("static") {
-                    Some(s) => self.bind(s, Dim::FORCE, "a static friction force")?,
+                    Some(s) => {
+                        let x = self.bind(s, Dim::FORCE, "a static friction force")?;
+                        self.friction_magnitude(e, s, x, "`static`", Dim::FORCE)?
+                    }
                     None => f,
                 };
-                Ok((f.abs(), fs.abs(), Some(f.abs())))
+                Ok((f, fs, Some(f)))
             }
-            (None, Some(mu)) => {
-                let mu = self.bind(mu, Dim::NONE, "a friction coefficient")?;
+            (None, Some(mv)) => {
+                let mu = self.bind(mv, Dim::NONE, "a friction coefficient")?;
+                let mu = self.friction_magnitude(e, mv, mu, "`mu`", Dim::NONE)?;
                 let mu_s = match e.param("static") {
-                    Some(s) => self.bind(s, Dim::NONE, "a static friction coefficient")?,
+                    Some(s) => {
+                        let x = self.bind(s, Dim::NONE, "a static friction coefficient")?;
+                        self.friction_magnitude(e, s, x, "`static`", Dim::NONE)?
+                    }
                     None => mu,
                 };
                 match e.param("normal") {
-                    Some(n) => {
-                        let n = self.bind(n, Dim::FORCE, "a normal force")?;
+                    Some(nv) => {
+                        let n = self.bind(nv, Dim::FORCE, "a normal force")?;
+                        let n = self.friction_magnitude(e, nv, n, "`normal`", Dim::FORCE)?;
                         Ok((mu * n, mu_s * n, Some(n)))
                     }
                     None => Ok((mu, mu_s, None)),
@@ -1849,6 +1858,34 @@ impl Builder<'_> {
                 Err(())
             }
         }
+    }
+
+    /// A friction force, coefficient or normal force is a magnitude: Coulomb friction
+    /// F = mu N opposes the sliding velocity, so a negative value would push along it and
+    /// feed energy in (a free "decay" that grows), and a non-finite one has no meaning.
+    /// Zero is allowed (no friction).
+    fn friction_magnitude(
+        &mut self,
+        e: &ElementDef,
+        v: &Spanned<Value>,
+        x: f64,
+        key: &str,
+        dim: Dim,
+    ) -> R<f64> {
+        if x >= 0.0 && x.is_finite() {
+            return Ok(x);
+        }
+        self.errors.push(ModelError::NegativeFriction {
+            span: v.span,
+            name: e.name.text.clone(),
+            key: key.into(),
+            value: if dim == Dim::NONE {
+                format_sig(x, 4)
+            } else {
+                format_quantity(Quantity::new(x, dim))
+            },
+        });
+        Err(())
     }
 
     /// `normal` defaults to the weight of the one mass a friction element touches.
