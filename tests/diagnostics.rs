@@ -1585,3 +1585,22 @@ fn negative_friction_values_are_errors() {
     assert_eq!(exit(&out), 1);
     insta::assert_snapshot!("negative_friction", rendered(&out));
 }
+
+/// Two `initial` statements on one coordinate merge; one key given twice is an error at
+/// both values (the later one used to replace the whole earlier statement).
+#[test]
+fn an_initial_key_given_twice_is_an_error() {
+    let out = run(&format!(
+        "{SDOF}initial m {{ displacement = 1 mm }}\ninitial m {{ velocity = 1 m/s }}\n\
+         initial m {{ displacement = 2 mm }}\nanalysis transient {{ until = 1 s }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::model::duplicate_initial"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(
+        r.contains("first displacement") && r.contains("second displacement"),
+        "{r}"
+    );
+    insta::assert_snapshot!("duplicate_initial", r);
+}

@@ -210,6 +210,20 @@ pub enum ModelError {
         key: String,
         value: String,
     },
+
+    #[error("the initial {key} of `{name}` is given twice")]
+    #[diagnostic(
+        code(vib::model::duplicate_initial),
+        help("keep one; `initial` statements on one coordinate merge, each key given once")
+    )]
+    DuplicateInitial {
+        #[label("second {key}")]
+        span: Span,
+        #[label("first {key}")]
+        first: Span,
+        name: String,
+        key: String,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Error, Diagnostic)]

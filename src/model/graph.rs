@@ -2109,6 +2109,11 @@ impl Builder<'_> {
 
     fn initials(&mut self) {
         let program = self.program;
+        // Several `initial` statements on one coordinate merge (one may give the
+        // displacement, another the velocity); the spans of the keys given so far, per
+        // coordinate, find a key given twice, which is an error rather than the last one
+        // silently winning (or, as before, a later statement dropping an earlier key).
+        let mut given: HashMap<CoordId, (usize, Option<Span>, Option<Span>)> = HashMap::new();
         for i in &program.initials {
             let Ok(c) = self.single_coord(&i.coordinate, "`initial`") else {
                 continue;
@@ -2181,12 +2186,45 @@ impl Builder<'_> {
                     }
                 }
             }
-            self.model.initials.push(Initial {
-                coordinate: c,
-                displacement: x0,
-                velocity: v0,
-                span: i.span,
-            });
+            let d_span = i.displacement.as_ref().map(|d| d.span);
+            let v_span = i.velocity.as_ref().map(|v| v.span);
+            let Some(&(at, d_first, v_first)) = given.get(&c) else {
+                given.insert(c, (self.model.initials.len(), d_span, v_span));
+                self.model.initials.push(Initial {
+                    coordinate: c,
+                    displacement: x0,
+                    velocity: v0,
+                    span: i.span,
+                });
+                continue;
+            };
+            let name = self.model.coordinates[c.index()].name.clone();
+            let mut twice = false;
+            for (key, now, first) in [
+                ("displacement", d_span, d_first),
+                ("velocity", v_span, v_first),
+            ] {
+                if let (Some(span), Some(first)) = (now, first) {
+                    self.errors.push(ModelError::DuplicateInitial {
+                        span,
+                        first,
+                        name: name.clone(),
+                        key: key.into(),
+                    });
+                    twice = true;
+                }
+            }
+            if twice {
+                continue;
+            }
+            let merged = &mut self.model.initials[at];
+            if d_span.is_some() {
+                merged.displacement = x0;
+            }
+            if v_span.is_some() {
+                merged.velocity = v0;
+            }
+            given.insert(c, (at, d_first.or(d_span), v_first.or(v_span)));
         }
     }
 
