@@ -1604,3 +1604,74 @@ fn an_initial_key_given_twice_is_an_error() {
     );
     insta::assert_snapshot!("duplicate_initial", r);
 }
+
+/// A tie with both ends on one body relates that body to itself: `gear between J and J`
+/// locked J (theta = -theta / n), `pin between AB@0 m and AB@1 m` locks a bar's rotation.
+#[test]
+fn a_tie_of_a_body_to_itself_is_an_error() {
+    let out = run(
+        "disk J = 1 kg*m^2\nspring k = 1 N*m/rad between ground and J\n\
+        gear mesh between J and J\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::model::self_tie"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("self_tie", rendered(&out));
+    let out = run("bar AB { mass = 1 kg, length = 2 m }\n\
+        spring k = 1 N/m between ground and AB@0 m\n\
+        pin p between AB@0 m and AB@1 m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::self_tie"]);
+}
+
+/// `constrain b = 2*a` with `pin p between a and b` leaves 2a = a: a = b = 0, the system
+/// is locked and the report said "0 coordinates". The error names the pin and, by a
+/// second label, the constraint it contradicts.
+#[test]
+fn a_tie_that_locks_the_system_names_the_ties() {
+    let out = run(
+        "mass a = 1 kg\nmass b = 1 kg\nspring k = 1 N/m between ground and a\n\
+        constrain b = 2*a\npin p between a and b\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::model::locked"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("with `constrain b`"), "{r}");
+    insta::assert_snapshot!("locked_by_a_tie", r);
+    // Two ties that contradict: b = a, then b = -a / 1 through a gear: a = 0.
+    let out = run("disk a = 1 kg*m^2\ndisk b = 1 kg*m^2\nspring k = 1 N*m/rad between ground and a\n\
+        gear g1 between a and b { ratio = 1, sense = same }\ngear g2 between a and b { ratio = 1 }\n\
+        analysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::locked"]);
+    assert!(
+        rendered(&out).contains("with `gear g1`"),
+        "{}",
+        rendered(&out)
+    );
+    // A `constrain` whose terms cancel holds its coordinate at zero.
+    let out = run(
+        "mass a = 1 kg\nmass b = 1 kg\nspring k = 1 N/m between ground and a\n\
+        spring k2 = 1 N/m between a and b\nconstrain b = a - a\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), ["vib::model::locked"]);
+}
+
+/// A pendulum hung from itself, or two hung from each other, have no pivot: each one's
+/// pivot was read as fixed. One error per cycle, at the first pendulum written, and no
+/// cascade (`no_inertia`).
+#[test]
+fn pendulums_hung_in_a_cycle_are_an_error() {
+    let out = run("pendulum p { mass = 1 kg, length = 1 m } at p@0.5 m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::pendulum_cycle"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("pendulum_hung_from_itself", rendered(&out));
+    let out = run("pendulum p { mass = 1 kg, length = 1 m } at q@0.5 m\n\
+        pendulum q { mass = 1 kg, length = 1 m } at p@1 m\n\
+        pendulum r { mass = 1 kg, length = 1 m } at q@1 m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::model::pendulum_cycle"]);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("`p` -> `q` -> `p`"), "{r}");
+    insta::assert_snapshot!("pendulums_hung_from_each_other", r);
+}

@@ -224,6 +224,47 @@ pub enum ModelError {
         name: String,
         key: String,
     },
+
+    #[error("{kind} `{name}` ties `{body}` to itself")]
+    #[diagnostic(
+        code(vib::model::self_tie),
+        help("a tie joins two different bodies (or a body and `ground`); between two ports of one body it only locks that body's own motion")
+    )]
+    SelfTie {
+        #[label("both ends on `{body}`")]
+        span: Span,
+        kind: String,
+        name: String,
+        body: String,
+    },
+
+    #[error("{by} locks `{name}`: {relation}{with} leaves only {name} = 0")]
+    #[diagnostic(
+        code(vib::model::locked),
+        help("a rigid relation that leaves a single coordinate holds it at zero: the ties and constraints contradict each other (or fix a body to ground). Remove one of them; a fixed body is simply not declared")
+    )]
+    Locked {
+        #[label("locks `{name}`")]
+        span: Span,
+        by: String,
+        name: String,
+        relation: String,
+        with: String,
+        #[label(collection)]
+        others: Vec<miette::LabeledSpan>,
+    },
+
+    #[error("pendulums hang in a cycle: {chain}")]
+    #[diagnostic(
+        code(vib::model::pendulum_cycle),
+        help("hang the top pendulum of the chain from a fixed pivot (no `at`) or from a body outside the chain")
+    )]
+    PendulumCycle {
+        #[label("hangs from {from}")]
+        span: Span,
+        chain: String,
+        from: String,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Error, Diagnostic)]

@@ -918,7 +918,7 @@ impl Builder<'_> {
                     .base
                     .as_ref()
                     .map(|b| b.text.clone())
-                    .filter(|t| *t != e.name.text && all.iter().any(|o| o.name.text == *t)),
+                    .filter(|t| all.iter().any(|o| o.name.text == *t)),
                 _ => None,
             }
         };
@@ -938,7 +938,68 @@ impl Builder<'_> {
                 break;
             }
         }
-        order.extend(all.iter().filter(|e| !placed.contains(&e.name.text)));
+        // What is left hangs in a cycle (itself included: `pendulum p at p@0.3 m`), or from
+        // one: its pivot would be a point of a pendulum whose pivot is not known, which
+        // reads as a fixed pivot. Each cycle is an error once, at the first of its
+        // pendulums in the file; the pendulums left are broken, so nothing more is said.
+        let unplaced: Vec<&crate::eval::ElementDef> = all
+            .iter()
+            .copied()
+            .filter(|e| !placed.contains(&e.name.text))
+            .collect();
+        let mut reported: std::collections::HashSet<String> = std::collections::HashSet::new();
+        for e in &unplaced {
+            // Walk up from e until a pendulum repeats: the part from its first visit on
+            // is the cycle (bounded: every step moves to an unplaced pendulum).
+            let mut path: Vec<String> = vec![e.name.text.clone()];
+            let mut at = *e;
+            let cycle = loop {
+                let Some(up) = hangs_from(at) else { break None };
+                if let Some(i) = path.iter().position(|n| *n == up) {
+                    break Some(path[i..].to_vec());
+                }
+                let Some(next) = unplaced.iter().find(|o| o.name.text == up) else {
+                    break None;
+                };
+                path.push(up);
+                at = next;
+            };
+            let Some(cycle) = cycle else { continue };
+            if cycle.iter().any(|n| reported.contains(n)) {
+                continue;
+            }
+            // Report at the member written first.
+            let first = unplaced
+                .iter()
+                .find(|o| cycle.contains(&o.name.text))
+                .copied()
+                .unwrap_or(*e);
+            let k = cycle
+                .iter()
+                .position(|n| *n == first.name.text)
+                .unwrap_or(0);
+            let mut chain: Vec<String> = cycle[k..]
+                .iter()
+                .chain(cycle[..k].iter())
+                .map(|n| format!("`{n}`"))
+                .collect();
+            chain.push(chain[0].clone());
+            let span = match &first.connection {
+                Some(ConnectionRef::At(p)) => p.span,
+                _ => first.connection_span.unwrap_or(first.name.span),
+            };
+            self.errors.push(ModelError::PendulumCycle {
+                span,
+                from: chain.get(1).cloned().unwrap_or_default(),
+                chain: chain.join(" -> "),
+            });
+            reported.extend(cycle);
+        }
+        for e in &unplaced {
+            if let Some(entry) = self.owners.get_mut(&e.name.text) {
+                entry.0 = Owner::Broken;
+            }
+        }
         for e in order {
             let name = e.name.text.clone();
             let Some(&(Owner::Pendulum { angle, length }, _)) = self.owners.get(&name) else {
@@ -1995,6 +2056,18 @@ impl Builder<'_> {
             if !ok {
                 continue;
             }
+            if lin.terms.is_empty() {
+                // Every term cancelled (`constrain b = a - a`): b = 0 holds b still.
+                let name = self.model.coordinates[left.index()].name.clone();
+                self.locked(
+                    c.span,
+                    &format!("`constrain {name}`"),
+                    left,
+                    "its terms cancel, which",
+                    &[],
+                );
+                continue;
+            }
             if let Some(&first) = seen.get(&left) {
                 self.errors.push(ModelError::ConstrainedTwice {
                     span: c.span,
@@ -2327,7 +2400,7 @@ impl Builder<'_> {
         let any_body = self.program.elements.iter().any(|e| {
             matches!(
                 e.kind,
-                ElementKind::Mass | ElementKind::Disk | ElementKind::Bar
+                ElementKind::Mass | ElementKind::Disk | ElementKind::Bar | ElementKind::Pendulum
             )
         });
         if !any_inertia

@@ -58,6 +58,20 @@ impl Builder<'_> {
         }
         let pa = self.port(a)?;
         let pb = self.port(b)?;
+        // Both ends on one body: the relation is between that body's own coordinates (a
+        // gear on itself, theta = -theta / n, locks it; two points of one bar pinned
+        // together lock its rotation), never a joint between two bodies.
+        if let (Some(x), Some(y)) = (&a.base, &b.base) {
+            if x.text == y.text {
+                self.errors.push(ModelError::SelfTie {
+                    span: e.connection_span.unwrap_or(e.name.span),
+                    kind: kind.into(),
+                    name: name.clone(),
+                    body: x.text.clone(),
+                });
+                return Err(());
+            }
+        }
         for p in [&pa, &pb] {
             if p.lin.support.is_some() {
                 self.errors.push(ModelError::NotAvailable {
@@ -105,7 +119,7 @@ impl Builder<'_> {
             _ => (1.0, String::new()),
         };
         let relation = pb.lin.add_scaled(&pa.lin, -s);
-        let resolved = self.resolve_constraints(&relation);
+        let (resolved, through) = self.resolve_traced(&relation);
         let q_side = self.resolve_constraints(&pb.lin);
         let scale = relation
             .terms
@@ -125,23 +139,39 @@ impl Builder<'_> {
                 .copied()
         };
         let in_q = |c: CoordId| q_side.terms.iter().any(|(d, _)| *d == c);
+        let written = if s == 1.0 {
+            format!("{} = {}", pb.text, pa.text)
+        } else {
+            format!(
+                "{} = {} * {}",
+                pb.text,
+                crate::units::format_quantity(Quantity::new(s, Dim::NONE)),
+                pa.text
+            )
+        };
         let Some((left, coef)) = pick(&in_q).or_else(|| pick(&|_| true)) else {
             self.warnings.push(ModelWarning::RedundantTie {
                 span: e.name.span,
                 name: name.clone(),
-                relation: if s == 1.0 {
-                    format!("{} = {}", pb.text, pa.text)
-                } else {
-                    format!(
-                        "{} = {} * {}",
-                        pb.text,
-                        crate::units::format_quantity(Quantity::new(s, Dim::NONE)),
-                        pa.text
-                    )
-                },
+                relation: written,
             });
             return Ok(());
         };
+        // One coordinate left: the relation reads coef * left = 0, which holds the body
+        // still. Written that way (a pin from ground to a mass), or reached through the
+        // constraints before it (b = 2 a with a pin b = a: a = b = 0), it locks the system
+        // rather than joining two motions, and every coordinate a chain of such relations
+        // eliminates would be reported as "0 coordinates" with nothing to say why.
+        if live.len() == 1 {
+            self.locked(
+                e.name.span,
+                &format!("{kind} `{name}`"),
+                left,
+                &written,
+                &through,
+            );
+            return Err(());
+        }
         let terms: Vec<(CoordId, f64)> = live
             .iter()
             .filter(|(c, _)| *c != left)
@@ -235,14 +265,75 @@ impl Builder<'_> {
         }
     }
 
+    /// A relation that leaves one coordinate, `coordinate` = 0: the error names what
+    /// imposed it and every constraint it was resolved through.
+    pub(super) fn locked(
+        &mut self,
+        span: Span,
+        by: &str,
+        coordinate: CoordId,
+        written: &str,
+        through: &[usize],
+    ) {
+        let others: Vec<miette::LabeledSpan> = through
+            .iter()
+            .map(|&i| {
+                let c = &self.model.constraints[i];
+                miette::LabeledSpan::new_with_span(
+                    Some(format!(
+                        "with this ({} = ...)",
+                        self.model.coordinates[c.coordinate.index()].name
+                    )),
+                    c.span,
+                )
+            })
+            .collect();
+        let with = if through.is_empty() {
+            String::new()
+        } else {
+            let names: Vec<String> = through
+                .iter()
+                .map(|&i| {
+                    let c = &self.model.constraints[i];
+                    let by = c.by.split(',').next().unwrap_or("constrain");
+                    if by == "constrain" {
+                        format!(
+                            "`constrain {}`",
+                            self.model.coordinates[c.coordinate.index()].name
+                        )
+                    } else {
+                        format!("`{by}`")
+                    }
+                })
+                .collect();
+            format!(", with {},", names.join(", "))
+        };
+        self.errors.push(ModelError::Locked {
+            span,
+            by: by.into(),
+            name: self.model.coordinates[coordinate.index()].name.clone(),
+            relation: written.into(),
+            with,
+            others,
+        });
+    }
+
     /// A displacement written in coordinates no constraint eliminates.
     pub(super) fn resolve_constraints(&self, lin: &Lin) -> Lin {
-        let by_left: HashMap<CoordId, &Constraint> = self
+        self.resolve_traced(lin).0
+    }
+
+    /// As `resolve_constraints`, with the indices (into `Model::constraints`) of the
+    /// constraints substituted, in the order first used.
+    pub(super) fn resolve_traced(&self, lin: &Lin) -> (Lin, Vec<usize>) {
+        let by_left: HashMap<CoordId, usize> = self
             .model
             .constraints
             .iter()
-            .map(|c| (c.coordinate, c))
+            .enumerate()
+            .map(|(i, c)| (c.coordinate, i))
             .collect();
+        let mut used = Vec::new();
         let mut out = lin.clone();
         // Each step replaces one eliminated coordinate by its constraint's terms; chains are
         // acyclic here (cycles were removed), so this ends. The guard only bounds a bug.
@@ -253,12 +344,16 @@ impl Builder<'_> {
             }
             guard -= 1;
             out.terms.retain(|(d, _)| *d != c);
+            let Some(&i) = by_left.get(&c) else { break };
+            if !used.contains(&i) {
+                used.push(i);
+            }
             let sub = Lin {
-                terms: by_left[&c].terms.clone(),
+                terms: self.model.constraints[i].terms.clone(),
                 support: None,
             };
             out = out.add_scaled(&sub, k);
         }
-        out
+        (out, used)
     }
 }
