@@ -1675,3 +1675,15 @@ fn pendulums_hung_in_a_cycle_are_an_error() {
     assert!(r.contains("`p` -> `q` -> `p`"), "{r}");
     insta::assert_snapshot!("pendulums_hung_from_each_other", r);
 }
+
+/// A pendulum's angle swings horizontally; its weight acts on it through the gravity
+/// stiffness. Listing it in `gravity along` would add a second, wrong, gravity load.
+#[test]
+fn gravity_along_a_pendulum_angle_is_an_error() {
+    let out = run("mass block = 1 kg\nspring k = 100 N/m between ground and block\n\
+        pendulum p { mass = 1 kg, length = 1 m } at block\ngravity along block, p\nanalysis static\n");
+    assert_eq!(codes(&out), ["vib::model::bad_port"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("gravity_along_pendulum", rendered(&out));
+}

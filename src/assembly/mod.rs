@@ -482,24 +482,15 @@ pub fn assemble(
             m_col: m_cols[i].clone(),
         })
         .collect();
-    // Gravity: each weight m g acts downwards at its centre of mass; only the parts of the
-    // motion along the listed (vertical, up positive) coordinates do work against it.
+    // Gravity: each weight m g acts downwards at its centre of mass, so it does work
+    // -m g up, with `up` the vertical displacement of that point (up positive) that the
+    // model stage resolved from `gravity along` (Weight::up): F_gravity = -m g T^T up.
     let gravity = if model.vertical.is_empty() {
         None
     } else {
         let mut f = vec![0.0; n];
         for w in &model.weights {
-            let up = Lin {
-                terms: w
-                    .lin
-                    .terms
-                    .iter()
-                    .filter(|(c, _)| model.vertical.contains(c))
-                    .copied()
-                    .collect(),
-                support: None,
-            };
-            for (d, a) in reduce(&up).terms {
+            for (d, a) in reduce(&w.up).terms {
                 f[d.index()] -= w.mass * model.g * a;
             }
         }

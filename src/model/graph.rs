@@ -231,7 +231,12 @@ pub struct BeamSpring {
 pub struct Weight {
     pub element: String,
     pub mass: f64,
+    /// The displacement of the point that carries the weight.
     pub lin: Lin,
+    /// Its vertical part (up positive), resolved from `gravity along`: the terms of `lin`
+    /// that move the point vertically. The weight m g does work -m g up, so the
+    /// generalized gravity load is -m g times these coefficients (empty without `gravity`).
+    pub up: Lin,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -254,7 +259,8 @@ pub struct Model {
     pub supports: Vec<Support>,
     pub constraints: Vec<Constraint>,
     pub weights: Vec<Weight>,
-    /// Coordinates listed in `gravity along`.
+    /// Coordinates listed in `gravity along`, as written. Which terms of a weight are
+    /// vertical follows from them (`Weight::up`); this list only says gravity is on.
     pub vertical: Vec<CoordId>,
     pub g: f64,
     pub g_set_in_file: bool,
@@ -367,6 +373,9 @@ struct Builder<'p> {
     /// A rolling disk's inertia about its centre (and how it was found), waiting for its
     /// surface.
     rolling_inertia: HashMap<String, (f64, Option<String>)>,
+    /// Per coordinate: does a positive value move the points that depend on it vertically?
+    /// Resolved from `gravity along` before the pendulums, which need it (`moves_up`).
+    up: Vec<bool>,
 }
 
 type R<T> = Result<T, ()>;
@@ -402,15 +411,17 @@ pub fn build(program: &Program) -> Built {
         hung_from: HashMap::new(),
         surfaces: HashMap::new(),
         rolling_inertia: HashMap::new(),
+        up: Vec::new(),
     };
     b.bodies();
     b.infer_node_kinds();
     b.rolling_surfaces();
+    b.gravity();
     b.pendulums();
     b.connections();
     b.friction_normals();
     b.constraints();
-    b.gravity();
+    b.weights_up();
     b.initials();
     b.targets();
     b.checks();
@@ -736,6 +747,7 @@ impl Builder<'_> {
                             terms: vec![(angle, arm)],
                             support: None,
                         },
+                        up: Lin::default(),
                     });
                 }
                 Ok(Owner::PivotBar {
@@ -789,7 +801,56 @@ impl Builder<'_> {
             element: name.to_string(),
             mass: m,
             lin: Lin::coord(x),
+            up: Lin::default(),
         });
+    }
+
+    /// A point mass m moving as `lin`: M += m lin lin^T when the point moves along one
+    /// line. A point of a pendulum hung from a vertically moving pivot moves in two
+    /// directions at once: vertically with the pivot's vertical terms v, horizontally
+    /// with the rest h (the angles, linearized about hanging). The two are orthogonal, so
+    /// T = 1/2 m (h'^2 + v'^2): one stamp on each, and no coupling between the pivot's
+    /// vertical motion and the swing.
+    fn point_mass(&mut self, name: &str, span: Span, m: f64, lin: &Lin) {
+        let (v, h) = self.split_up(lin);
+        for part in [h, v] {
+            if part.is_ground() {
+                continue;
+            }
+            self.model.inertias.push(InertiaStamp {
+                element: name.to_string(),
+                span,
+                value: m,
+                kind: CoordKind::Translation,
+                lin: part,
+                derivation: None,
+            });
+        }
+    }
+
+    /// (vertical part, the rest) of a displacement: its terms split by `up`. The support
+    /// term, which `gravity along` cannot name, stays with the rest.
+    fn split_up(&self, lin: &Lin) -> (Lin, Lin) {
+        let is_up = |c: &CoordId| self.up.get(c.index()).copied().unwrap_or(false);
+        let v = Lin {
+            terms: lin
+                .terms
+                .iter()
+                .filter(|(c, _)| is_up(c))
+                .copied()
+                .collect(),
+            support: None,
+        };
+        let h = Lin {
+            terms: lin
+                .terms
+                .iter()
+                .filter(|(c, _)| !is_up(c))
+                .copied()
+                .collect(),
+            support: lin.support,
+        };
+        (v, h)
     }
 
     /// A moment of inertia J on the rotation `lin`.
@@ -1074,13 +1135,14 @@ impl Builder<'_> {
             }
             let cg_lin = pivot.add_scaled(&Lin::coord(angle), cg);
             if mass > 0.0 {
-                self.model.inertias.push(InertiaStamp {
+                self.point_mass(&name, e.name.span, mass, &cg_lin);
+                // Its weight loads what it hangs from (the vertical terms of the pivot);
+                // on the angle it acts through the gravity stiffness below instead.
+                self.model.weights.push(Weight {
                     element: name.clone(),
-                    span: e.name.span,
-                    value: mass,
-                    kind: CoordKind::Translation,
+                    mass,
                     lin: cg_lin,
-                    derivation: None,
+                    up: Lin::default(),
                 });
                 self.gravity_link(&name, e.name.span, mass, &name, cg, angle);
             }
@@ -1734,7 +1796,7 @@ impl Builder<'_> {
                             continue;
                         }
                     };
-                    let (lin, kind) = match (&e.connection, self.owners.get(&name).map(|o| o.0)) {
+                    let lin = match (&e.connection, self.owners.get(&name).map(|o| o.0)) {
                         (Some(ConnectionRef::At(p)), _) => {
                             let Ok(port) = self.port(p) else { continue };
                             if port.kind != PortKind::Translation || port.lin.support.is_some() {
@@ -1770,9 +1832,9 @@ impl Builder<'_> {
                                 label: name.clone(),
                                 value: None,
                             });
-                            (port.lin, CoordKind::Translation)
+                            port.lin
                         }
-                        (None, Some(Owner::Mass(c))) => (Lin::coord(c), CoordKind::Translation),
+                        (None, Some(Owner::Mass(c))) => Lin::coord(c),
                         (Some(c), _) => {
                             let span = match c {
                                 ConnectionRef::Between(p, _)
@@ -1796,15 +1858,10 @@ impl Builder<'_> {
                         element: name.clone(),
                         mass: m,
                         lin: lin.clone(),
+                        up: Lin::default(),
                     });
-                    self.model.inertias.push(InertiaStamp {
-                        element: name.clone(),
-                        span: e.value.as_ref().map_or(e.name.span, |v| v.span),
-                        value: m,
-                        kind,
-                        lin,
-                        derivation: None,
-                    });
+                    let span = e.value.as_ref().map_or(e.name.span, |v| v.span);
+                    self.point_mass(&name, span, m, &lin);
                 }
                 ElementKind::Pendulum
                 | ElementKind::Pin
@@ -2171,12 +2228,61 @@ impl Builder<'_> {
         }
     }
 
+    /// `gravity along`: which coordinates move points vertically (`up`). A weight acts
+    /// through the vertical displacement of the point that carries it, whatever
+    /// coordinates that involves:
+    /// - a listed coordinate moves vertically (a mass, a node, a pivoted bar's or a
+    ///   turning disk's angle, whose points then move arm * angle vertically);
+    /// - a free bar's points move x + (d - cg) angle along one line, and so do a free
+    ///   disk's (x + d angle): listing either coordinate makes that line vertical, so both
+    ///   are vertical;
+    /// - a pendulum's angle never is: linearized about hanging, its points swing
+    ///   horizontally, and its weight acts on the angle through the gravity stiffness
+    ///   m g cg. Listing it is an error rather than a second, wrong, gravity load.
     fn gravity(&mut self) {
         let program = self.program;
+        self.up = vec![false; self.model.coordinates.len()];
         for p in &program.gravity.along {
-            if let Ok(c) = self.single_coord(p, "`gravity along`") {
-                self.model.vertical.push(c);
+            let Ok(c) = self.single_coord(p, "`gravity along`") else {
+                continue;
+            };
+            let owner = self.model.coordinates[c.index()].owner.clone();
+            match self.owners.get(&owner).map(|o| o.0) {
+                Some(Owner::Pendulum { .. }) => {
+                    self.errors.push(ModelError::BadPort {
+                        span: p.span,
+                        message: format!("`gravity along` names the angle of pendulum `{owner}`"),
+                        label: "a pendulum's angle swings horizontally".into(),
+                        help: Some(format!(
+                            "a pendulum's weight already acts on its angle through the gravity stiffness `{owner} (gravity)`; list the vertical coordinates of what it hangs from, if any"
+                        )),
+                    });
+                    continue;
+                }
+                Some(Owner::FreeBar { x, angle, .. } | Owner::FreeDisk { x, angle, .. }) => {
+                    self.up[x.index()] = true;
+                    self.up[angle.index()] = true;
+                }
+                _ => self.up[c.index()] = true,
             }
+            self.model.vertical.push(c);
+        }
+    }
+
+    /// Each weight's vertical part, once every weight is known (carried masses come with
+    /// the connections).
+    fn weights_up(&mut self) {
+        if self.model.vertical.is_empty() {
+            return;
+        }
+        let ups: Vec<Lin> = self
+            .model
+            .weights
+            .iter()
+            .map(|w| self.split_up(&w.lin).0)
+            .collect();
+        for (w, up) in self.model.weights.iter_mut().zip(ups) {
+            w.up = up;
         }
     }
 
