@@ -7,6 +7,7 @@
 mod common;
 
 use common::{get, run};
+use std::f64::consts::PI;
 
 const G: f64 = 9.81;
 
@@ -117,6 +118,116 @@ fn a_pendulum_on_a_vertically_moving_block() {
     let w2 = get(&out, 1, "frequency", &["2"]);
     assert!(close(w1, (G / 0.5f64).sqrt(), 1e-9), "{w1}");
     assert!(close(w2, (300.0f64 / 4.0).sqrt(), 1e-9), "{w2}");
+}
+
+// ------------------------------------------------------------------ pivot motion
+
+/// A pendulum (L = 0.6 m) hung from a support moving Y sin(w t) horizontally:
+/// m L^2 theta'' + m g L theta = -m L y'', so theta / Y = w^2 / (g - w^2 L).
+fn swing_per_unit(w: f64) -> f64 {
+    w * w / (G - w * w * 0.6)
+}
+
+#[test]
+fn a_pendulum_on_a_moving_support_harmonic() {
+    let out = run(
+        "support top = harmonic(amplitude = 5 mm, frequency = 0.5 Hz)\n\
+         pendulum p { mass = 0.5 kg, length = 0.6 m } at top\nanalysis harmonic\n",
+    );
+    let want = 5e-3 * swing_per_unit(PI);
+    let got = get(&out, 0, "amplitude", &["p"]);
+    assert!(close(got, want, 1e-9), "{got} vs {want}");
+    assert!(close(got, 0.01269, 1e-3), "{got}");
+}
+
+/// `analysis frf { input = top }`: the support's acceleration is the whole input (no
+/// spring or damper touches it), H(w) = w^2 / (g - w^2 L) at every frequency evaluated,
+/// by both routes. The input lacked -w^2 m_col: H was 0.
+#[test]
+fn a_pendulum_on_a_moving_support_frf_modal_and_direct() {
+    for method in ["modal", "direct"] {
+        let out = run(&format!(
+            "support top = harmonic(amplitude = 5 mm, frequency = 0.5 Hz)\n\
+             pendulum p {{ mass = 0.5 kg, length = 0.6 m }} at top\n\
+             analysis frf {{ input = top, output = p, from = 0.5 rad/s, to = 12 rad/s, points = 40, method = {method} }}\n"
+        ));
+        let vib::analysis::Output::Frf(r) = &out.runs[0].output else {
+            panic!("not an frf run")
+        };
+        assert!(r.omegas.len() >= 40);
+        for (w, h) in r.omegas.iter().zip(&r.h) {
+            let want = swing_per_unit(*w);
+            assert!(close(h.re, want, 1e-8), "{method} w = {w}: {h} vs {want}");
+            assert!(h.im.abs() <= 1e-12 * want.abs(), "{method} w = {w}: {h}");
+        }
+    }
+}
+
+/// The support moving as the sum of two harmonics (5 mm at 0.5 Hz, 2 mm at 1 Hz): each
+/// drives theta_i = Y_i w_i^2 / (g - w_i^2 L) (undamped: in phase or opposite), so the
+/// bound is |theta_1| + |theta_2| and the peak over the common period (2 s) is
+/// max |theta_1 sin(w_1 t) + theta_2 sin(w_2 t)|, found here by sampling.
+#[test]
+fn a_pendulum_on_a_support_moving_as_a_sum_of_harmonics() {
+    let out = run(
+        "support top = harmonic(amplitude = 5 mm, frequency = 0.5 Hz) + harmonic(amplitude = 2 mm, frequency = 1 Hz)\n\
+         pendulum p { mass = 0.5 kg, length = 0.6 m } at top\nanalysis harmonic\n",
+    );
+    let (w1, w2) = (PI, 2.0 * PI);
+    let (t1, t2) = (5e-3 * swing_per_unit(w1), 2e-3 * swing_per_unit(w2));
+    let bound = get(&out, 0, "bound", &["p"]);
+    assert!(close(bound, t1.abs() + t2.abs(), 1e-9), "{bound}");
+    let mut best: f64 = 0.0;
+    for i in 0..200_000 {
+        let t = i as f64 * 2.0 / 200_000.0;
+        best = best.max((t1 * (w1 * t).sin() + t2 * (w2 * t).sin()).abs());
+    }
+    let peak = get(&out, 0, "peak", &["p"]);
+    assert!(close(peak, best, 1e-6), "{peak} vs {best}");
+}
+
+/// A pendulum (m = 2 kg, L = 0.6 m) hung from a block (M = 3 kg, k = 100 N/m), a force
+/// F sin(w t) on the block. With q = (x, theta):
+///   M = [[M + m, m L], [m L, m L^2]], K = [[k, 0], [0, m g L]],
+/// (K - w^2 M) X = (F, 0), solved here by Cramer's rule, against `harmonic` at 5 rad/s and
+/// against `frf` (both routes) at every frequency it evaluates.
+#[test]
+fn a_pendulum_on_a_moving_block_against_the_two_by_two() {
+    let (mb, m, l, k) = (3.0, 2.0, 0.6, 100.0);
+    let x_of = |w: f64| {
+        let a = k - w * w * (mb + m);
+        let b = -w * w * m * l;
+        let d = m * G * l - w * w * m * l * l;
+        let det = a * d - b * b;
+        (d / det, -b / det) // per newton
+    };
+    let model = "mass block = 3 kg\nspring k = 100 N/m between ground and block\n\
+        pendulum p { mass = 2 kg, length = 0.6 m } at block\n\
+        force F = harmonic(amplitude = 10 N, frequency = 5 rad/s) on block\n";
+    let out = run(&format!("{model}analysis harmonic\n"));
+    let (x, th) = x_of(5.0);
+    assert!(close(
+        get(&out, 0, "amplitude", &["block"]),
+        10.0 * x.abs(),
+        1e-9
+    ));
+    assert!(close(
+        get(&out, 0, "amplitude", &["p"]),
+        10.0 * th.abs(),
+        1e-9
+    ));
+    for method in ["modal", "direct"] {
+        let out = run(&format!(
+            "{model}analysis frf {{ input = F, output = p, from = 1 rad/s, to = 20 rad/s, points = 30, method = {method} }}\n"
+        ));
+        let vib::analysis::Output::Frf(r) = &out.runs[0].output else {
+            panic!("not an frf run")
+        };
+        for (w, h) in r.omegas.iter().zip(&r.h) {
+            let want = x_of(*w).1;
+            assert!(close(h.re, want, 1e-8), "{method} w = {w}: {h} vs {want}");
+        }
+    }
 }
 
 // ------------------------------------------------------------------ initial conditions

@@ -89,18 +89,24 @@ enum Evaluator {
         /// o . phi_r (complex parts: constant and times i w)
         o0: Vec<c64>,
         o1: Vec<c64>,
+        /// phi_r . f (parts: constant, times i w, times -w^2)
         f0: Vec<f64>,
         f1: Vec<f64>,
-        /// (o0 . phi_r)(phi_r . f0) when the input and output have no i w parts (a force in,
-        /// a displacement out: the common case), so each evaluation is one real loop.
+        f2: Vec<f64>,
+        /// (o0 . phi_r)(phi_r . f0) when the input and output have no i w or w^2 parts (a
+        /// force in, a displacement out: the common case), so each evaluation is one real
+        /// loop.
         real_residues: Option<Vec<f64>>,
     },
 }
 
-/// Input vector f(w) = f0 + i w f1, output o(w) = o0 + i w o1, feed-through d0 + i w d1.
+/// Input vector f(w) = f0 + i w f1 - w^2 f2, output o(w) = o0 + i w o1, feed-through
+/// d0 + i w d1. A support's motion Y drives through the springs (k_col), the dampers
+/// (c_col) and the inertia of the bodies it carries (m_col: F = m_col y'' = -w^2 m_col Y).
 struct Io {
     f0: Vec<f64>,
     f1: Vec<f64>,
+    f2: Vec<f64>,
     o0: Vec<f64>,
     o1: Vec<f64>,
     d0: f64,
@@ -112,7 +118,12 @@ impl Evaluator {
         let iw = c64::new(0.0, w);
         let base = match self {
             Evaluator::Direct { k, m, c, kl, band } => {
-                let fr: Vec<f64> = io.f0.clone();
+                let fr: Vec<f64> = io
+                    .f0
+                    .iter()
+                    .zip(&io.f2)
+                    .map(|(a, b)| a - w * w * b)
+                    .collect();
                 let fi: Vec<f64> = io.f1.iter().map(|x| x * w).collect();
                 let (x, _) = match band {
                     Some(b) => super::banded::solve_complex_banded(
@@ -158,12 +169,13 @@ impl Evaluator {
                 o1,
                 f0,
                 f1,
+                f2,
                 ..
             } => {
                 let mut acc = c64::new(0.0, 0.0);
                 for r in 0..w2.len() {
                     let den = c64::new(w2[r] - w * w, w * d[r]);
-                    let num = (o0[r] + iw * o1[r]) * c64::new(f0[r], w * f1[r]);
+                    let num = (o0[r] + iw * o1[r]) * c64::new(f0[r] - w * w * f2[r], w * f1[r]);
                     acc += num / den;
                 }
                 acc
@@ -173,9 +185,10 @@ impl Evaluator {
     }
 }
 
-/// An input's forcing (f0 + i w f1), its dimension, its declared amplitude as a function of
-/// w, and the support it is (if it is one).
+/// An input's forcing (f0 + i w f1 - w^2 f2), its dimension, its declared amplitude as a
+/// function of w, and the support it is (if it is one).
 type InputParts = (
+    Vec<f64>,
     Vec<f64>,
     Vec<f64>,
     Dim,
@@ -213,8 +226,9 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     let nred = a.dofs.len();
     let n = dynamic.n();
 
-    // Input: f(w) = f0 + i w f1 on the reduced coordinates, and its declared amplitude.
-    let (f0, f1, in_dim, declared, input_kind): InputParts = match &input.kind {
+    // Input: f(w) = f0 + i w f1 - w^2 f2 on the reduced coordinates, and its declared
+    // amplitude.
+    let (f0, f1, f2, in_dim, declared, input_kind): InputParts = match &input.kind {
         TargetR::Load(i) => {
             let l = &a.loads[*i];
             let sig = l.signal.signal.clone();
@@ -227,6 +241,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             };
             (
                 l.on.dense(nred),
+                vec![0.0; nred],
                 vec![0.0; nred],
                 l.signal.dim,
                 declared,
@@ -243,9 +258,12 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             } else {
                 None
             };
+            // F = k_col y + c_col y' + m_col y'' (assembly::SupportR): a pendulum hung
+            // from the support is driven by its acceleration alone.
             (
                 s.k_col.clone(),
                 s.c_col.clone(),
+                s.m_col.clone(),
                 s.kind.dim(),
                 declared,
                 Some(*i),
@@ -337,6 +355,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     // Project onto the dynamic coordinates.
     let pf0 = dynamic.project(&f0);
     let pf1 = dynamic.project(&f1);
+    let pf2 = dynamic.project(&f2);
     let po0 = dynamic.project(&o0);
     let po1 = dynamic.project(&o1);
 
@@ -392,7 +411,8 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
         let count = modes_req.map_or(nm, |x| x.0);
         let mut w2 = Vec::new();
         let mut d = Vec::new();
-        let (mut mo0, mut mo1, mut mf0, mut mf1) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut mo0, mut mo1) = (Vec::new(), Vec::new());
+        let (mut mf0, mut mf1, mut mf2) = (Vec::new(), Vec::new(), Vec::new());
         for r in 0..count {
             let col = |v: &[f64]| -> f64 { (0..n).map(|i| phi[(i, r)] * v[i]).sum() };
             w2.push(eig.lambdas[r]);
@@ -401,14 +421,17 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             mo1.push(c64::new(col(&po1), 0.0));
             mf0.push(col(&pf0));
             mf1.push(col(&pf1));
+            mf2.push(col(&pf2));
         }
         let label = if count < nm {
             format!("modal superposition, {count} of {nm} modes")
         } else {
             format!("modal superposition, all {nm} modes (exact)")
         };
-        let real_residues = (po1.iter().all(|x| *x == 0.0) && pf1.iter().all(|x| *x == 0.0))
-            .then(|| mo0.iter().zip(&mf0).map(|(o, f)| o.re * f).collect());
+        let real_residues = (po1.iter().all(|x| *x == 0.0)
+            && pf1.iter().all(|x| *x == 0.0)
+            && pf2.iter().all(|x| *x == 0.0))
+        .then(|| mo0.iter().zip(&mf0).map(|(o, f)| o.re * f).collect());
         (
             Evaluator::Modal {
                 w2,
@@ -417,6 +440,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
                 o1: mo1,
                 f0: mf0,
                 f1: mf1,
+                f2: mf2,
                 real_residues,
             },
             label,
@@ -441,6 +465,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     let io = Io {
         f0: pf0,
         f1: pf1,
+        f2: pf2,
         o0: po0,
         o1: po1,
         d0,
