@@ -1687,3 +1687,19 @@ fn gravity_along_a_pendulum_angle_is_an_error() {
     assert_eq!(exit(&out), 1);
     insta::assert_snapshot!("gravity_along_pendulum", rendered(&out));
 }
+
+/// A point of a pendulum hung from a vertically moving block moves with the block
+/// vertically and swings horizontally: a spring there would act along the sum of the two,
+/// which is no line. Refused at the port.
+#[test]
+fn a_spring_on_a_pendulum_with_a_vertical_pivot_is_not_available() {
+    let out = run(
+        "mass block = 1 kg\nspring k = 100 N/m between ground and block\n\
+        pendulum p { mass = 1 kg, length = 1 m } at block\n\
+        spring s = 10 N/m between ground and p@1 m\ngravity along block\nanalysis static\n",
+    );
+    assert_eq!(codes(&out), ["vib::model::not_available"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("pendulum_point_on_vertical_pivot", rendered(&out));
+}

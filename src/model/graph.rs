@@ -1067,7 +1067,7 @@ impl Builder<'_> {
                 continue;
             };
             let pivot = match &e.connection {
-                Some(ConnectionRef::At(p)) => match self.port(p) {
+                Some(ConnectionRef::At(p)) => match self.port_motion(p) {
                     Ok(port) if port.kind != PortKind::Rotation => port.lin,
                     Ok(_) => {
                         self.errors.push(ModelError::BadPort {
@@ -1212,8 +1212,32 @@ impl Builder<'_> {
         }
     }
 
-    /// Resolve a port to its displacement.
+    /// Resolve a port to its displacement along one line: what a spring, damper,
+    /// friction element, force, tie, constraint or analysis output acts along. A point
+    /// of a pendulum hung from a vertically moving point moves in two directions (the
+    /// pivot's vertical motion and the horizontal swing, `point_mass`); their sum is
+    /// no displacement along any line, so such a point is refused here.
     fn port(&mut self, p: &PortRef) -> R<Port> {
+        let port = self.port_motion(p)?;
+        let (v, h) = self.split_up(&port.lin);
+        if !v.is_ground() && !h.is_ground() {
+            self.errors.push(ModelError::NotAvailable {
+                span: p.span,
+                message: format!("`{}` moves both vertically and horizontally", port.text),
+                label: "a point of a pendulum on a vertically moving pivot".into(),
+                help: Some(
+                    "an element here would act along no single line: attach it to the pivot's body, or to a pendulum whose pivot moves horizontally"
+                        .into(),
+                ),
+            });
+            return Err(());
+        }
+        Ok(port)
+    }
+
+    /// Resolve a port to its whole motion, in whatever directions: for what rides on the
+    /// point (a carried mass, a pendulum's pivot), whose inertia is split by direction.
+    fn port_motion(&mut self, p: &PortRef) -> R<Port> {
         let text = p.text();
         let Some(base) = &p.base else {
             return Ok(Port {
@@ -1798,7 +1822,9 @@ impl Builder<'_> {
                     };
                     let lin = match (&e.connection, self.owners.get(&name).map(|o| o.0)) {
                         (Some(ConnectionRef::At(p)), _) => {
-                            let Ok(port) = self.port(p) else { continue };
+                            let Ok(port) = self.port_motion(p) else {
+                                continue;
+                            };
                             if port.kind != PortKind::Translation || port.lin.support.is_some() {
                                 self.errors.push(ModelError::BadPort {
                                     span: p.span,
