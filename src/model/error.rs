@@ -197,6 +197,74 @@ pub enum ModelError {
         fs: String,
         fk: String,
     },
+
+    #[error("friction `{name}`: {key} must be zero or positive, not {value}")]
+    #[diagnostic(
+        code(vib::model::negative_friction),
+        help("friction opposes sliding with a force mu N >= 0; a negative value would push along the motion and feed energy in. Give its size (0 for no friction)")
+    )]
+    NegativeFriction {
+        #[label("not a size >= 0")]
+        span: Span,
+        name: String,
+        key: String,
+        value: String,
+    },
+
+    #[error("the initial {key} of `{name}` is given twice")]
+    #[diagnostic(
+        code(vib::model::duplicate_initial),
+        help("keep one; `initial` statements on one coordinate merge, each key given once")
+    )]
+    DuplicateInitial {
+        #[label("second {key}")]
+        span: Span,
+        #[label("first {key}")]
+        first: Span,
+        name: String,
+        key: String,
+    },
+
+    #[error("{kind} `{name}` ties `{body}` to itself")]
+    #[diagnostic(
+        code(vib::model::self_tie),
+        help("a tie joins two different bodies (or a body and `ground`); between two ports of one body it only locks that body's own motion")
+    )]
+    SelfTie {
+        #[label("both ends on `{body}`")]
+        span: Span,
+        kind: String,
+        name: String,
+        body: String,
+    },
+
+    #[error("{by} locks `{name}`: {relation}{with} leaves only {name} = 0")]
+    #[diagnostic(
+        code(vib::model::locked),
+        help("a rigid relation that leaves a single coordinate holds it at zero: the ties and constraints contradict each other (or fix a body to ground). Remove one of them; a fixed body is simply not declared")
+    )]
+    Locked {
+        #[label("locks `{name}`")]
+        span: Span,
+        by: String,
+        name: String,
+        relation: String,
+        with: String,
+        #[label(collection)]
+        others: Vec<miette::LabeledSpan>,
+    },
+
+    #[error("pendulums hang in a cycle: {chain}")]
+    #[diagnostic(
+        code(vib::model::pendulum_cycle),
+        help("hang the top pendulum of the chain from a fixed pivot (no `at`) or from a body outside the chain")
+    )]
+    PendulumCycle {
+        #[label("hangs from {from}")]
+        span: Span,
+        chain: String,
+        from: String,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Error, Diagnostic)]

@@ -231,7 +231,12 @@ pub struct BeamSpring {
 pub struct Weight {
     pub element: String,
     pub mass: f64,
+    /// The displacement of the point that carries the weight.
     pub lin: Lin,
+    /// Its vertical part (up positive), resolved from `gravity along`: the terms of `lin`
+    /// that move the point vertically. The weight m g does work -m g up, so the
+    /// generalized gravity load is -m g times these coefficients (empty without `gravity`).
+    pub up: Lin,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -254,7 +259,8 @@ pub struct Model {
     pub supports: Vec<Support>,
     pub constraints: Vec<Constraint>,
     pub weights: Vec<Weight>,
-    /// Coordinates listed in `gravity along`.
+    /// Coordinates listed in `gravity along`, as written. Which terms of a weight are
+    /// vertical follows from them (`Weight::up`); this list only says gravity is on.
     pub vertical: Vec<CoordId>,
     pub g: f64,
     pub g_set_in_file: bool,
@@ -367,6 +373,9 @@ struct Builder<'p> {
     /// A rolling disk's inertia about its centre (and how it was found), waiting for its
     /// surface.
     rolling_inertia: HashMap<String, (f64, Option<String>)>,
+    /// Per coordinate: does a positive value move the points that depend on it vertically?
+    /// Resolved from `gravity along` before the pendulums, which need it (`moves_up`).
+    up: Vec<bool>,
 }
 
 type R<T> = Result<T, ()>;
@@ -402,15 +411,17 @@ pub fn build(program: &Program) -> Built {
         hung_from: HashMap::new(),
         surfaces: HashMap::new(),
         rolling_inertia: HashMap::new(),
+        up: Vec::new(),
     };
     b.bodies();
     b.infer_node_kinds();
     b.rolling_surfaces();
+    b.gravity();
     b.pendulums();
     b.connections();
     b.friction_normals();
     b.constraints();
-    b.gravity();
+    b.weights_up();
     b.initials();
     b.targets();
     b.checks();
@@ -736,6 +747,7 @@ impl Builder<'_> {
                             terms: vec![(angle, arm)],
                             support: None,
                         },
+                        up: Lin::default(),
                     });
                 }
                 Ok(Owner::PivotBar {
@@ -789,7 +801,56 @@ impl Builder<'_> {
             element: name.to_string(),
             mass: m,
             lin: Lin::coord(x),
+            up: Lin::default(),
         });
+    }
+
+    /// A point mass m moving as `lin`: M += m lin lin^T when the point moves along one
+    /// line. A point of a pendulum hung from a vertically moving pivot moves in two
+    /// directions at once: vertically with the pivot's vertical terms v, horizontally
+    /// with the rest h (the angles, linearized about hanging). The two are orthogonal, so
+    /// T = 1/2 m (h'^2 + v'^2): one stamp on each, and no coupling between the pivot's
+    /// vertical motion and the swing.
+    fn point_mass(&mut self, name: &str, span: Span, m: f64, lin: &Lin) {
+        let (v, h) = self.split_up(lin);
+        for part in [h, v] {
+            if part.is_ground() {
+                continue;
+            }
+            self.model.inertias.push(InertiaStamp {
+                element: name.to_string(),
+                span,
+                value: m,
+                kind: CoordKind::Translation,
+                lin: part,
+                derivation: None,
+            });
+        }
+    }
+
+    /// (vertical part, the rest) of a displacement: its terms split by `up`. The support
+    /// term, which `gravity along` cannot name, stays with the rest.
+    fn split_up(&self, lin: &Lin) -> (Lin, Lin) {
+        let is_up = |c: &CoordId| self.up.get(c.index()).copied().unwrap_or(false);
+        let v = Lin {
+            terms: lin
+                .terms
+                .iter()
+                .filter(|(c, _)| is_up(c))
+                .copied()
+                .collect(),
+            support: None,
+        };
+        let h = Lin {
+            terms: lin
+                .terms
+                .iter()
+                .filter(|(c, _)| !is_up(c))
+                .copied()
+                .collect(),
+            support: lin.support,
+        };
+        (v, h)
     }
 
     /// A moment of inertia J on the rotation `lin`.
@@ -918,7 +979,7 @@ impl Builder<'_> {
                     .base
                     .as_ref()
                     .map(|b| b.text.clone())
-                    .filter(|t| *t != e.name.text && all.iter().any(|o| o.name.text == *t)),
+                    .filter(|t| all.iter().any(|o| o.name.text == *t)),
                 _ => None,
             }
         };
@@ -938,14 +999,75 @@ impl Builder<'_> {
                 break;
             }
         }
-        order.extend(all.iter().filter(|e| !placed.contains(&e.name.text)));
+        // What is left hangs in a cycle (itself included: `pendulum p at p@0.3 m`), or from
+        // one: its pivot would be a point of a pendulum whose pivot is not known, which
+        // reads as a fixed pivot. Each cycle is an error once, at the first of its
+        // pendulums in the file; the pendulums left are broken, so nothing more is said.
+        let unplaced: Vec<&crate::eval::ElementDef> = all
+            .iter()
+            .copied()
+            .filter(|e| !placed.contains(&e.name.text))
+            .collect();
+        let mut reported: std::collections::HashSet<String> = std::collections::HashSet::new();
+        for e in &unplaced {
+            // Walk up from e until a pendulum repeats: the part from its first visit on
+            // is the cycle (bounded: every step moves to an unplaced pendulum).
+            let mut path: Vec<String> = vec![e.name.text.clone()];
+            let mut at = *e;
+            let cycle = loop {
+                let Some(up) = hangs_from(at) else { break None };
+                if let Some(i) = path.iter().position(|n| *n == up) {
+                    break Some(path[i..].to_vec());
+                }
+                let Some(next) = unplaced.iter().find(|o| o.name.text == up) else {
+                    break None;
+                };
+                path.push(up);
+                at = next;
+            };
+            let Some(cycle) = cycle else { continue };
+            if cycle.iter().any(|n| reported.contains(n)) {
+                continue;
+            }
+            // Report at the member written first.
+            let first = unplaced
+                .iter()
+                .find(|o| cycle.contains(&o.name.text))
+                .copied()
+                .unwrap_or(*e);
+            let k = cycle
+                .iter()
+                .position(|n| *n == first.name.text)
+                .unwrap_or(0);
+            let mut chain: Vec<String> = cycle[k..]
+                .iter()
+                .chain(cycle[..k].iter())
+                .map(|n| format!("`{n}`"))
+                .collect();
+            chain.push(chain[0].clone());
+            let span = match &first.connection {
+                Some(ConnectionRef::At(p)) => p.span,
+                _ => first.connection_span.unwrap_or(first.name.span),
+            };
+            self.errors.push(ModelError::PendulumCycle {
+                span,
+                from: chain.get(1).cloned().unwrap_or_default(),
+                chain: chain.join(" -> "),
+            });
+            reported.extend(cycle);
+        }
+        for e in &unplaced {
+            if let Some(entry) = self.owners.get_mut(&e.name.text) {
+                entry.0 = Owner::Broken;
+            }
+        }
         for e in order {
             let name = e.name.text.clone();
             let Some(&(Owner::Pendulum { angle, length }, _)) = self.owners.get(&name) else {
                 continue;
             };
             let pivot = match &e.connection {
-                Some(ConnectionRef::At(p)) => match self.port(p) {
+                Some(ConnectionRef::At(p)) => match self.port_motion(p) {
                     Ok(port) if port.kind != PortKind::Rotation => port.lin,
                     Ok(_) => {
                         self.errors.push(ModelError::BadPort {
@@ -1013,13 +1135,14 @@ impl Builder<'_> {
             }
             let cg_lin = pivot.add_scaled(&Lin::coord(angle), cg);
             if mass > 0.0 {
-                self.model.inertias.push(InertiaStamp {
+                self.point_mass(&name, e.name.span, mass, &cg_lin);
+                // Its weight loads what it hangs from (the vertical terms of the pivot);
+                // on the angle it acts through the gravity stiffness below instead.
+                self.model.weights.push(Weight {
                     element: name.clone(),
-                    span: e.name.span,
-                    value: mass,
-                    kind: CoordKind::Translation,
+                    mass,
                     lin: cg_lin,
-                    derivation: None,
+                    up: Lin::default(),
                 });
                 self.gravity_link(&name, e.name.span, mass, &name, cg, angle);
             }
@@ -1089,8 +1212,32 @@ impl Builder<'_> {
         }
     }
 
-    /// Resolve a port to its displacement.
+    /// Resolve a port to its displacement along one line: what a spring, damper,
+    /// friction element, force, tie, constraint or analysis output acts along. A point
+    /// of a pendulum hung from a vertically moving point moves in two directions (the
+    /// pivot's vertical motion and the horizontal swing, `point_mass`); their sum is
+    /// no displacement along any line, so such a point is refused here.
     fn port(&mut self, p: &PortRef) -> R<Port> {
+        let port = self.port_motion(p)?;
+        let (v, h) = self.split_up(&port.lin);
+        if !v.is_ground() && !h.is_ground() {
+            self.errors.push(ModelError::NotAvailable {
+                span: p.span,
+                message: format!("`{}` moves both vertically and horizontally", port.text),
+                label: "a point of a pendulum on a vertically moving pivot".into(),
+                help: Some(
+                    "an element here would act along no single line: attach it to the pivot's body, or to a pendulum whose pivot moves horizontally"
+                        .into(),
+                ),
+            });
+            return Err(());
+        }
+        Ok(port)
+    }
+
+    /// Resolve a port to its whole motion, in whatever directions: for what rides on the
+    /// point (a carried mass, a pendulum's pivot), whose inertia is split by direction.
+    fn port_motion(&mut self, p: &PortRef) -> R<Port> {
         let text = p.text();
         let Some(base) = &p.base else {
             return Ok(Port {
@@ -1673,9 +1820,11 @@ impl Builder<'_> {
                             continue;
                         }
                     };
-                    let (lin, kind) = match (&e.connection, self.owners.get(&name).map(|o| o.0)) {
+                    let lin = match (&e.connection, self.owners.get(&name).map(|o| o.0)) {
                         (Some(ConnectionRef::At(p)), _) => {
-                            let Ok(port) = self.port(p) else { continue };
+                            let Ok(port) = self.port_motion(p) else {
+                                continue;
+                            };
                             if port.kind != PortKind::Translation || port.lin.support.is_some() {
                                 self.errors.push(ModelError::BadPort {
                                     span: p.span,
@@ -1709,9 +1858,9 @@ impl Builder<'_> {
                                 label: name.clone(),
                                 value: None,
                             });
-                            (port.lin, CoordKind::Translation)
+                            port.lin
                         }
-                        (None, Some(Owner::Mass(c))) => (Lin::coord(c), CoordKind::Translation),
+                        (None, Some(Owner::Mass(c))) => Lin::coord(c),
                         (Some(c), _) => {
                             let span = match c {
                                 ConnectionRef::Between(p, _)
@@ -1735,15 +1884,10 @@ impl Builder<'_> {
                         element: name.clone(),
                         mass: m,
                         lin: lin.clone(),
+                        up: Lin::default(),
                     });
-                    self.model.inertias.push(InertiaStamp {
-                        element: name.clone(),
-                        span: e.value.as_ref().map_or(e.name.span, |v| v.span),
-                        value: m,
-                        kind,
-                        lin,
-                        derivation: None,
-                    });
+                    let span = e.value.as_ref().map_or(e.name.span, |v| v.span);
+                    self.point_mass(&name, span, m, &lin);
                 }
                 ElementKind::Pendulum
                 | ElementKind::Pin
@@ -1816,24 +1960,33 @@ impl Builder<'_> {
 
     fn friction_values(&mut self, e: &ElementDef) -> R<(f64, f64, Option<f64>)> {
         match (e.param("force"), e.param("mu")) {
-            (Some(f), None) => {
-                let f = self.bind(f, Dim::FORCE, "a friction force")?;
+            (Some(fv), None) => {
+                let f = self.bind(fv, Dim::FORCE, "a friction force")?;
+                let f = self.friction_magnitude(e, fv, f, "`force`", Dim::FORCE)?;
                 // With a given force, `static` is the static friction force.
                 let fs = match e.param("static") {
-                    Some(s) => self.bind(s, Dim::FORCE, "a static friction force")?,
+                    Some(s) => {
+                        let x = self.bind(s, Dim::FORCE, "a static friction force")?;
+                        self.friction_magnitude(e, s, x, "`static`", Dim::FORCE)?
+                    }
                     None => f,
                 };
-                Ok((f.abs(), fs.abs(), Some(f.abs())))
+                Ok((f, fs, Some(f)))
             }
-            (None, Some(mu)) => {
-                let mu = self.bind(mu, Dim::NONE, "a friction coefficient")?;
+            (None, Some(mv)) => {
+                let mu = self.bind(mv, Dim::NONE, "a friction coefficient")?;
+                let mu = self.friction_magnitude(e, mv, mu, "`mu`", Dim::NONE)?;
                 let mu_s = match e.param("static") {
-                    Some(s) => self.bind(s, Dim::NONE, "a static friction coefficient")?,
+                    Some(s) => {
+                        let x = self.bind(s, Dim::NONE, "a static friction coefficient")?;
+                        self.friction_magnitude(e, s, x, "`static`", Dim::NONE)?
+                    }
                     None => mu,
                 };
                 match e.param("normal") {
-                    Some(n) => {
-                        let n = self.bind(n, Dim::FORCE, "a normal force")?;
+                    Some(nv) => {
+                        let n = self.bind(nv, Dim::FORCE, "a normal force")?;
+                        let n = self.friction_magnitude(e, nv, n, "`normal`", Dim::FORCE)?;
                         Ok((mu * n, mu_s * n, Some(n)))
                     }
                     None => Ok((mu, mu_s, None)),
@@ -1849,6 +2002,34 @@ impl Builder<'_> {
                 Err(())
             }
         }
+    }
+
+    /// A friction force, coefficient or normal force is a magnitude: Coulomb friction
+    /// F = mu N opposes the sliding velocity, so a negative value would push along it and
+    /// feed energy in (a free "decay" that grows), and a non-finite one has no meaning.
+    /// Zero is allowed (no friction).
+    fn friction_magnitude(
+        &mut self,
+        e: &ElementDef,
+        v: &Spanned<Value>,
+        x: f64,
+        key: &str,
+        dim: Dim,
+    ) -> R<f64> {
+        if x >= 0.0 && x.is_finite() {
+            return Ok(x);
+        }
+        self.errors.push(ModelError::NegativeFriction {
+            span: v.span,
+            name: e.name.text.clone(),
+            key: key.into(),
+            value: if dim == Dim::NONE {
+                format_sig(x, 4)
+            } else {
+                format_quantity(Quantity::new(x, dim))
+            },
+        });
+        Err(())
     }
 
     /// `normal` defaults to the weight of the one mass a friction element touches.
@@ -1958,6 +2139,18 @@ impl Builder<'_> {
             if !ok {
                 continue;
             }
+            if lin.terms.is_empty() {
+                // Every term cancelled (`constrain b = a - a`): b = 0 holds b still.
+                let name = self.model.coordinates[left.index()].name.clone();
+                self.locked(
+                    c.span,
+                    &format!("`constrain {name}`"),
+                    left,
+                    "its terms cancel, which",
+                    &[],
+                );
+                continue;
+            }
             if let Some(&first) = seen.get(&left) {
                 self.errors.push(ModelError::ConstrainedTwice {
                     span: c.span,
@@ -2061,17 +2254,71 @@ impl Builder<'_> {
         }
     }
 
+    /// `gravity along`: which coordinates move points vertically (`up`). A weight acts
+    /// through the vertical displacement of the point that carries it, whatever
+    /// coordinates that involves:
+    /// - a listed coordinate moves vertically (a mass, a node, a pivoted bar's or a
+    ///   turning disk's angle, whose points then move arm * angle vertically);
+    /// - a free bar's points move x + (d - cg) angle along one line, and so do a free
+    ///   disk's (x + d angle): listing either coordinate makes that line vertical, so both
+    ///   are vertical;
+    /// - a pendulum's angle never is: linearized about hanging, its points swing
+    ///   horizontally, and its weight acts on the angle through the gravity stiffness
+    ///   m g cg. Listing it is an error rather than a second, wrong, gravity load.
     fn gravity(&mut self) {
         let program = self.program;
+        self.up = vec![false; self.model.coordinates.len()];
         for p in &program.gravity.along {
-            if let Ok(c) = self.single_coord(p, "`gravity along`") {
-                self.model.vertical.push(c);
+            let Ok(c) = self.single_coord(p, "`gravity along`") else {
+                continue;
+            };
+            let owner = self.model.coordinates[c.index()].owner.clone();
+            match self.owners.get(&owner).map(|o| o.0) {
+                Some(Owner::Pendulum { .. }) => {
+                    self.errors.push(ModelError::BadPort {
+                        span: p.span,
+                        message: format!("`gravity along` names the angle of pendulum `{owner}`"),
+                        label: "a pendulum's angle swings horizontally".into(),
+                        help: Some(format!(
+                            "a pendulum's weight already acts on its angle through the gravity stiffness `{owner} (gravity)`; list the vertical coordinates of what it hangs from, if any"
+                        )),
+                    });
+                    continue;
+                }
+                Some(Owner::FreeBar { x, angle, .. } | Owner::FreeDisk { x, angle, .. }) => {
+                    self.up[x.index()] = true;
+                    self.up[angle.index()] = true;
+                }
+                _ => self.up[c.index()] = true,
             }
+            self.model.vertical.push(c);
+        }
+    }
+
+    /// Each weight's vertical part, once every weight is known (carried masses come with
+    /// the connections).
+    fn weights_up(&mut self) {
+        if self.model.vertical.is_empty() {
+            return;
+        }
+        let ups: Vec<Lin> = self
+            .model
+            .weights
+            .iter()
+            .map(|w| self.split_up(&w.lin).0)
+            .collect();
+        for (w, up) in self.model.weights.iter_mut().zip(ups) {
+            w.up = up;
         }
     }
 
     fn initials(&mut self) {
         let program = self.program;
+        // Several `initial` statements on one coordinate merge (one may give the
+        // displacement, another the velocity); the spans of the keys given so far, per
+        // coordinate, find a key given twice, which is an error rather than the last one
+        // silently winning (or, as before, a later statement dropping an earlier key).
+        let mut given: HashMap<CoordId, (usize, Option<Span>, Option<Span>)> = HashMap::new();
         for i in &program.initials {
             let Ok(c) = self.single_coord(&i.coordinate, "`initial`") else {
                 continue;
@@ -2144,12 +2391,45 @@ impl Builder<'_> {
                     }
                 }
             }
-            self.model.initials.push(Initial {
-                coordinate: c,
-                displacement: x0,
-                velocity: v0,
-                span: i.span,
-            });
+            let d_span = i.displacement.as_ref().map(|d| d.span);
+            let v_span = i.velocity.as_ref().map(|v| v.span);
+            let Some(&(at, d_first, v_first)) = given.get(&c) else {
+                given.insert(c, (self.model.initials.len(), d_span, v_span));
+                self.model.initials.push(Initial {
+                    coordinate: c,
+                    displacement: x0,
+                    velocity: v0,
+                    span: i.span,
+                });
+                continue;
+            };
+            let name = self.model.coordinates[c.index()].name.clone();
+            let mut twice = false;
+            for (key, now, first) in [
+                ("displacement", d_span, d_first),
+                ("velocity", v_span, v_first),
+            ] {
+                if let (Some(span), Some(first)) = (now, first) {
+                    self.errors.push(ModelError::DuplicateInitial {
+                        span,
+                        first,
+                        name: name.clone(),
+                        key: key.into(),
+                    });
+                    twice = true;
+                }
+            }
+            if twice {
+                continue;
+            }
+            let merged = &mut self.model.initials[at];
+            if d_span.is_some() {
+                merged.displacement = x0;
+            }
+            if v_span.is_some() {
+                merged.velocity = v0;
+            }
+            given.insert(c, (at, d_first.or(d_span), v_first.or(v_span)));
         }
     }
 
@@ -2252,7 +2532,7 @@ impl Builder<'_> {
         let any_body = self.program.elements.iter().any(|e| {
             matches!(
                 e.kind,
-                ElementKind::Mass | ElementKind::Disk | ElementKind::Bar
+                ElementKind::Mass | ElementKind::Disk | ElementKind::Bar | ElementKind::Pendulum
             )
         });
         if !any_inertia
