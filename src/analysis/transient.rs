@@ -1114,7 +1114,15 @@ fn step_difference(a: &Recorder, b: &Recorder, kinds: &[CoordKind]) -> f64 {
             .map(|((x, y), _)| x.abs().max(y.abs()))
             .fold(0.0, f64::max)
     };
-    let scales: Vec<f64> = kinds.iter().map(|k| scale(*k)).collect();
+    // One scale per kind (two at most), looked up per coordinate.
+    let per_kind = |f: &dyn Fn(CoordKind) -> f64| {
+        let (t, r) = (f(CoordKind::Translation), f(CoordKind::Rotation));
+        kinds
+            .iter()
+            .map(|k| if *k == CoordKind::Translation { t } else { r })
+            .collect::<Vec<f64>>()
+    };
+    let scales = per_kind(&scale);
     let rel = |d: f64, i: usize| {
         if !d.is_finite() || !scales[i].is_finite() {
             f64::INFINITY
@@ -1139,7 +1147,7 @@ fn step_difference(a: &Recorder, b: &Recorder, kinds: &[CoordKind]) -> f64 {
             .map(|(v, _)| v.abs())
             .fold(0.0, f64::max)
     };
-    let vscales: Vec<f64> = kinds.iter().map(|k| vscale(*k)).collect();
+    let vscales = per_kind(&vscale);
     for (sa, sb) in a.samples.iter().zip(&b.samples) {
         for (i, (x, y)) in sa.x.iter().zip(&sb.x).enumerate() {
             worst = worst.max(rel(x - y, i));
