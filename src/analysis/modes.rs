@@ -7,14 +7,20 @@ use super::error::{AnalysisError, AnalysisWarning};
 use super::linalg::{generalized_symmetric, residuals, state_space_eigenvalues};
 use super::results::{Node, Quantities};
 use super::Context;
-use crate::assembly::Dynamic;
+use crate::assembly::{Assembled, Dynamic};
 use crate::eval::{AnalysisDef, OptionValue, Value, ZetaSpec};
 use crate::model::CoordKind;
 use crate::units::Dim;
-use faer::Mat;
+use faer::{Mat, Side};
 
-/// A w below this fraction of the largest is a rigid-body mode, reported as 0.
-pub const RIGID_TOL: f64 = 1e-6;
+/// An eigenvalue of the unit-stiffness matrix S (see `rigid_body_count`) at or below this
+/// fraction of its largest counts as zero. S has entries of order 1, so its computed
+/// eigenvalues carry an absolute error of about n eps (below 1e-12 for the 6,000
+/// coordinates of the dense limit), while the smallest nonzero one of a real structure is
+/// far above: (pi/N)^2/4 = 7e-8 for a free chain of N = 6,000, (d/L)^2 for two springs d
+/// apart on a bar of length L. So lines of action dependent to within about 3e-6
+/// (sqrt(1e-11)) count as dependent.
+const STRUCTURE_TOL: f64 = 1e-11;
 /// Eigen-residuals above this make the result untrusted.
 pub const RESIDUAL_LIMIT: f64 = 1e-8;
 
@@ -106,6 +112,9 @@ pub struct Eigen {
     /// Shapes recovered on every coordinate of the dynamic system (first-order ones
     /// condensed statically for the undamped problem).
     pub phi_full: Mat<f64>,
+    /// Whether the first-order coordinates were condensed statically (their stiffness
+    /// block solved); when it is singular they are held at 0 for the undamped problem.
+    pub first_order_condensed: bool,
 }
 
 pub fn undamped(dynamic: &Dynamic) -> Result<Eigen, String> {
@@ -123,6 +132,7 @@ pub fn undamped(dynamic: &Dynamic) -> Result<Eigen, String> {
     // For the conservative problem a damper-held massless coordinate is held by springs
     // alone: condense it statically (K_aa - K_ab K_bb^-1 K_ba).
     let mut back = Mat::<f64>::zeros(fo.len(), na);
+    let mut first_order_condensed = false;
     if !fo.is_empty() {
         let kab = sub(&dynamic.k, &inertial, fo);
         let kbb = sub(&dynamic.k, fo, fo);
@@ -132,6 +142,7 @@ pub fn undamped(dynamic: &Dynamic) -> Result<Eigen, String> {
         if x.norm_max().is_finite() {
             k = &k - &kab * &x;
             back = -x;
+            first_order_condensed = true;
         }
     }
     let (lambdas, phi) = generalized_symmetric(&k, &m)
@@ -157,7 +168,163 @@ pub fn undamped(dynamic: &Dynamic) -> Result<Eigen, String> {
         phi,
         residuals: res,
         phi_full,
+        first_order_condensed,
     })
+}
+
+/// The number of rigid-body modes of the model, from its structure alone.
+///
+/// K = sum_e k_e a_e a_e^T over the springs (gravity stiffnesses are springs too) and
+/// sum_ij K_ij a_i a_j^T over each beam spring, whose K_e (the inverse of a flexibility
+/// matrix) is positive definite. With positive stiffnesses, x^T K x = sum_e k_e (a_e . x)^2,
+/// so null(K) = {x : a_e . x = 0 for every row a_e}: the nullity of the stacked deflection
+/// rows, which does not depend on how stiff each element is. A 1e12 N/m bolt beside a
+/// 1 N/m spring gives the same count as two equal springs, where a threshold on w (which
+/// the bolt's w sets the scale of) calls the soft mode rigid.
+///
+/// The rows are those of the reduced coordinates, before condensation. The eigen-solver sees
+/// the Schur complement K_aa - K_ab K_bb^-1 K_ba of the condensed coordinates b (Guyan, and
+/// the damper-held massless ones for the undamped problem), and for a symmetric K with
+/// K_bb nonsingular, rank K = rank K_bb + rank(Schur complement) (Guttman's rank
+/// additivity), so both have the same nullity. K_bb nonsingular is the precondition of the
+/// condensation: the assembly refuses an unheld massless coordinate, and `undamped` holds
+/// the first-order coordinates at 0 when their block cannot be solved; their columns are
+/// then left out here, as the solver leaves them out.
+///
+/// Negative stiffnesses break x^T K x = sum of squares: the rows' null space is still in
+/// null(K), so the count is a lower bound, and a null vector made by a cancellation of
+/// values (+k and -k on one coordinate) is reported as computed.
+pub fn rigid_body_count(assembled: &Assembled, dynamic: &Dynamic, eig: &Eigen) -> usize {
+    let nred = assembled.dofs.len();
+    // Columns: reduced coordinates, less first-order ones held at 0 by the solver.
+    let mut col: Vec<Option<usize>> = (0..nred).map(Some).collect();
+    if !eig.first_order_condensed {
+        for &p in &dynamic.first_order {
+            col[dynamic.keep[p].index()] = None;
+        }
+    }
+    let mut n = 0;
+    for c in col.iter_mut().flatten() {
+        *c = n;
+        n += 1;
+    }
+    if n == 0 {
+        return 0;
+    }
+    let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
+    let mut push = |terms: &[(crate::assembly::Dof, f64)]| {
+        let r: Vec<(usize, f64)> = terms
+            .iter()
+            .filter_map(|(d, a)| col[d.index()].map(|j| (j, *a)))
+            .filter(|(_, a)| *a != 0.0 && a.is_finite())
+            .collect();
+        if !r.is_empty() {
+            rows.push(r);
+        }
+    };
+    for s in &assembled.springs {
+        // A spring of zero stiffness adds nothing to K (the model warns about it).
+        if s.value != 0.0 && s.value.is_finite() {
+            push(&s.delta.terms);
+        }
+    }
+    for b in &assembled.beam_springs {
+        if b.stiffness.iter().any(|x| *x != 0.0) {
+            for (_, p) in &b.points {
+                push(&p.terms);
+            }
+        }
+    }
+    // Scale: each column to unit norm (a coordinate's unit, m or rad, and a lever arm's
+    // size do not change the rank), then each row to unit norm, so S = sum r r^T has
+    // entries of order 1 and its eigenvalues are comparable with one tolerance.
+    let mut cnorm = vec![0.0f64; n];
+    for r in &rows {
+        for &(j, a) in r {
+            cnorm[j] += a * a;
+        }
+    }
+    for c in cnorm.iter_mut() {
+        *c = c.sqrt();
+    }
+    for r in rows.iter_mut() {
+        for (j, a) in r.iter_mut() {
+            *a /= cnorm[*j];
+        }
+        let norm = r.iter().map(|(_, a)| a * a).sum::<f64>().sqrt();
+        for (_, a) in r.iter_mut() {
+            *a /= norm;
+        }
+    }
+    let tridiagonal = rows
+        .iter()
+        .all(|r| r.iter().all(|(i, _)| r.iter().all(|(j, _)| i.abs_diff(*j) <= 1)));
+    let mu = if tridiagonal {
+        // A chain: S is tridiagonal; its eigenvalues alone cost O(n^2), not O(n^3).
+        let mut diag = vec![0.0f64; n];
+        let mut sub = vec![0.0f64; n];
+        for r in &rows {
+            for &(i, a) in r {
+                for &(j, b) in r {
+                    if i == j {
+                        diag[i] += a * b;
+                    } else if i == j + 1 {
+                        sub[j] += a * b;
+                    }
+                }
+            }
+        }
+        tridiagonal_eigenvalues(&diag, &sub)
+    } else {
+        let mut s = Mat::<f64>::zeros(n, n);
+        for r in &rows {
+            for &(i, a) in r {
+                for &(j, b) in r {
+                    s[(i, j)] += a * b;
+                }
+            }
+        }
+        s.self_adjoint_eigenvalues(Side::Lower).ok()
+    };
+    let Some(mu) = mu else {
+        // The eigenvalue solver failed (it does not on a finite symmetric matrix): count
+        // nothing as rigid, so every mode is reported as computed.
+        return 0;
+    };
+    let largest = mu.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    mu.iter()
+        .filter(|x| x.abs() <= STRUCTURE_TOL * largest || largest == 0.0)
+        .count()
+}
+
+/// The eigenvalues of the symmetric tridiagonal matrix with diagonal `diag` and
+/// subdiagonal `sub` (sub[i] = A(i + 1, i); the last entry unused), without eigenvectors.
+fn tridiagonal_eigenvalues(diag: &[f64], sub: &[f64]) -> Option<Vec<f64>> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::evd;
+    let n = diag.len();
+    let par = faer::get_global_parallelism();
+    let d = faer::Col::<f64>::from_fn(n, |i| diag[i]);
+    let e = faer::Col::<f64>::from_fn(n, |i| if i + 1 < n { sub[i] } else { 0.0 });
+    let mut s = faer::diag::Diag::<f64>::zeros(n);
+    let mut buf = MemBuffer::new(evd::self_adjoint_evd_scratch::<f64>(
+        n,
+        evd::ComputeEigenvectors::No,
+        par,
+        Default::default(),
+    ));
+    evd::tridiagonal_self_adjoint_evd(
+        d.as_diagonal(),
+        e.as_diagonal(),
+        s.as_mut(),
+        None,
+        par,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .ok()?;
+    let sc = s.column_vector();
+    Some((0..n).map(|i| sc[i]).collect())
 }
 
 /// The modal damping matrix C = M Phi diag(2 zeta_i w_i) Phi^T M on the inertial
@@ -206,14 +373,10 @@ fn sign_rule(v: &mut [f64]) {
     }
 }
 
-/// A shape on the dynamic coordinates carried to the coordinates the constraints
-/// eliminated: x_reduced = G x_kept, then each eliminated row of T (in `eliminated_ids`
-/// order).
-fn tied_rows(ctx: &Context, dynamic: &crate::assembly::Dynamic, shape: &[f64]) -> Vec<f64> {
-    let Some(t) = &ctx.assembled.transformation else {
-        return Vec::new();
-    };
-    let nred = ctx.assembled.dofs.len();
+/// A shape on the dynamic coordinates carried to the reduced coordinates (before
+/// condensation): x_reduced = G x_kept.
+fn reduced_shape(assembled: &Assembled, dynamic: &Dynamic, shape: &[f64]) -> Vec<f64> {
+    let nred = assembled.dofs.len();
     let mut xr = vec![0.0; nred];
     if dynamic.condensed.is_empty() {
         for (d, v) in dynamic.keep.iter().zip(shape) {
@@ -226,6 +389,69 @@ fn tied_rows(ctx: &Context, dynamic: &crate::assembly::Dynamic, shape: &[f64]) -
                 .sum();
         }
     }
+    xr
+}
+
+/// w^2 of each mode as the Rayleigh quotient of its shape, from the elements' energies:
+/// w^2 = sum_e k_e (a_e . x)^2 / sum_s m_s (b_s . x)^2 on the reduced coordinates (beam
+/// springs: sum_ij K_ij u_i u_j), x the shape recovered through the condensation (where
+/// the quotient of the condensed problem equals the full one, the condensed coordinates
+/// carrying no inertia).
+///
+/// The dense solver's w^2 carries an absolute error of about eps times the largest w^2
+/// (Golub & Van Loan, sec. 8.1, the Weyl bound for a backward-stable solver), so next to a
+/// 1e12 N/m bolt a 1 N/m spring's w^2 = 0.5 is off by ~1e-4; its shape is accurate to
+/// about eps (the gap to the other modes is large), and the Rayleigh quotient's error is
+/// second order in the shape's (Parlett, The Symmetric Eigenvalue Problem, sec. 4.6), and
+/// sums no stamps of very different sizes. So the quotient is as accurate as the solver's
+/// value for every mode and far more accurate for a soft mode beside stiff ones. Where it
+/// is not finite (an overflow on the way), the solver's value is kept.
+fn energy_lambdas(assembled: &Assembled, dynamic: &Dynamic, eig: &Eigen) -> Vec<f64> {
+    let n = dynamic.n();
+    (0..eig.lambdas.len())
+        .map(|j| {
+            let shape: Vec<f64> = (0..n).map(|i| eig.phi_full[(i, j)]).collect();
+            let x = reduced_shape(assembled, dynamic, &shape);
+            let mut v = 0.0;
+            for s in &assembled.springs {
+                let d = s.delta.dot(&x);
+                v += s.value * d * d;
+            }
+            for b in &assembled.beam_springs {
+                let np = b.points.len();
+                let u: Vec<f64> = b.points.iter().map(|(_, a)| a.dot(&x)).collect();
+                for i in 0..np {
+                    for k in 0..np {
+                        v += b.stiffness[i * np + k] * u[i] * u[k];
+                    }
+                }
+            }
+            let t: f64 = assembled
+                .inertias
+                .iter()
+                .map(|s| {
+                    let d = s.lin.dot(&x);
+                    s.value * d * d
+                })
+                .sum();
+            let q = v / t;
+            if q.is_finite() && t > 0.0 {
+                q
+            } else {
+                eig.lambdas[j]
+            }
+        })
+        .collect()
+}
+
+/// A shape on the dynamic coordinates carried to the coordinates the constraints
+/// eliminated: x_reduced = G x_kept, then each eliminated row of T (in `eliminated_ids`
+/// order).
+fn tied_rows(ctx: &Context, dynamic: &crate::assembly::Dynamic, shape: &[f64]) -> Vec<f64> {
+    let Some(t) = &ctx.assembled.transformation else {
+        return Vec::new();
+    };
+    let xr = reduced_shape(ctx.assembled, dynamic, shape);
     t.eliminated_ids
         .iter()
         .map(|&i| t.rows[i].iter().map(|(d, k)| k * xr[d.index()]).sum())
@@ -237,6 +463,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     let eig = ctx.eigen(def.span)?;
     let (labels, kinds) = ctx.kept_coordinates(dynamic);
     let n_modes = eig.lambdas.len();
+    let lambdas = energy_lambdas(ctx.assembled, dynamic, eig);
 
     // Options.
     let mut count = n_modes;
@@ -359,11 +586,15 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         }
     }
 
-    let wmax = eig
-        .lambdas
-        .iter()
-        .fold(0.0f64, |m, l| m.max(l.abs()))
-        .sqrt();
+    // The r modes of smallest |w^2| are the rigid-body ones, r from the structure; every
+    // other mode is reported as computed, however small its w.
+    let n_rigid = rigid_body_count(ctx.assembled, dynamic, eig).min(n_modes);
+    let mut by_size: Vec<usize> = (0..n_modes).collect();
+    by_size.sort_by(|&i, &j| lambdas[i].abs().total_cmp(&lambdas[j].abs()));
+    let mut is_rigid = vec![false; n_modes];
+    for &j in &by_size[..n_rigid] {
+        is_rigid[j] = true;
+    }
     let norm_idx = match &normalization {
         Normalization::Coordinate(c) => labels.iter().position(|l| l == c),
         _ => None,
@@ -371,9 +602,9 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     let mut modes = Vec::new();
     let mut warnings = Vec::new();
     for j in 0..n_modes {
-        let lambda = eig.lambdas[j];
+        let lambda = lambdas[j];
         let omega_abs = lambda.abs().sqrt();
-        let rigid = omega_abs < RIGID_TOL * wmax || wmax == 0.0;
+        let rigid = is_rigid[j];
         let growth = if !rigid && lambda < 0.0 {
             Some(omega_abs)
         } else {
@@ -569,7 +800,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     let mut extra = None;
     if let Some(OptionValue::Word(w)) = def.option("method") {
         if w.text != "eigen" {
-            let exact: Vec<f64> = eig.lambdas.iter().map(|l| l.max(0.0).sqrt()).collect();
+            let exact: Vec<f64> = lambdas.iter().map(|l| l.max(0.0).sqrt()).collect();
             let (report, q) = super::methods::run(ctx, def, &w.text, &exact, &result.coordinates)?;
             result.method = Some(report);
             extra = Some(q);
