@@ -1557,3 +1557,77 @@ fn spectrum_and_holzer_options_are_checked_not_ignored() {
     assert_eq!(codes(&out), ["vib::analysis::option"]);
     assert!(rendered(&out).contains("`to` is a frequency"));
 }
+
+// ------------------------------------------------------------------ issue 17: no silent wrong number
+
+#[test]
+fn eval_not_finite_an_overflowing_mass() {
+    // 1e200 kg * 1e200 was an infinite mass, reported as "condensed (massless)".
+    let out = run("mass m = 1e200 kg * 1e200\nspring k = 1 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::not_finite"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("overflows: beyond about 1.8e308 in SI units"), "{r}");
+    insta::assert_snapshot!("eval_not_finite_mass", r);
+}
+
+#[test]
+fn eval_not_finite_at_the_expression_where_it_arises() {
+    // The product overflows, not the sum around it nor the literal in it.
+    let out = run("mass m = 1 kg\nlet k0 = 1e308 N/m\nspring k = (k0 * 10 + 1 N/m) between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::not_finite"]);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("`k0*10` is not a finite number"), "{r}");
+    insta::assert_snapshot!("eval_not_finite_spring", r);
+}
+
+#[test]
+fn eval_not_finite_in_radians_and_in_a_time_function() {
+    // 1e308 Hz is finite in cycles but 6.3e308 rad/s where it binds.
+    let out = run(&format!(
+        "{SDOF}force F = harmonic(1 N, 1e308 Hz) on m\nanalysis harmonic\n"
+    ));
+    assert_eq!(codes(&out), ["vib::eval::not_finite"]);
+    assert!(rendered(&out).contains("overflows in radians"), "{}", rendered(&out));
+    // A constant factor times a time function's amplitude.
+    let out = run(&format!(
+        "{SDOF}force F = 1e200 * harmonic(1e200 N, 5 rad/s) on m\nanalysis harmonic\n"
+    ));
+    assert_eq!(codes(&out), ["vib::eval::not_finite"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_not_finite_signal", rendered(&out));
+}
+
+#[test]
+fn eval_domain_a_negative_quantity_to_a_fractional_power() {
+    // (-4 m^2)^(1/2) was NaN m, silently.
+    let out = run("let a = (-4 m^2)^(1/2)\nshow a\n");
+    assert_eq!(codes(&out), ["vib::eval::domain"]);
+    assert_eq!(exit(&out), 1);
+    assert!(rendered(&out).contains("a negative quantity to a fractional power"));
+}
+
+#[test]
+fn eval_domain_zero_gravity_for_a_mass_given_by_weight() {
+    // m = W/g with g = 0 printed "= inf kg".
+    let out = run("let g = 0 m/s^2\nmass m { weight = 10 N }\nspring k = 1 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::domain"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_zero_gravity_weight", rendered(&out));
+    // Without a weight, g = 0 is a model without gravity and stays allowed.
+    let out = run("let g = 0 m/s^2\nmass m = 1 kg\nspring k = 1 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), NONE);
+}
+
+#[test]
+fn modes_an_eigen_solution_that_overflows_is_an_error() {
+    // 1e300 N/m on 1e-300 kg: every value is finite, w^2 = 1e600 is not; it printed inf.
+    let out = run("mass m = 1e-300 kg\nspring k = 1e300 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::analysis::failed"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("modes_not_finite", rendered(&out));
+}

@@ -461,6 +461,16 @@ fn tied_rows(ctx: &Context, dynamic: &crate::assembly::Dynamic, shape: &[f64]) -
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities), AnalysisError> {
     let dynamic = ctx.dynamic()?;
     let eig = ctx.eigen(def.span)?;
+    // An eigenvalue or a shape that is not finite is no result (1e300 N/m on 1e-300 kg:
+    // k/m overflows in the reduction M^-1/2 K M^-1/2): refuse it rather than print inf.
+    if eig.lambdas.iter().any(|l| !l.is_finite()) || !eig.phi_full.norm_max().is_finite() {
+        return Err(AnalysisError::Failed {
+            span: def.span,
+            message: "the eigen-solution is not finite: a stiffness over a mass beyond about \
+                      1.8e308 1/s^2 overflows it; check the units of the masses and stiffnesses"
+                .into(),
+        });
+    }
     let (labels, kinds) = ctx.kept_coordinates(dynamic);
     let n_modes = eig.lambdas.len();
     let lambdas = energy_lambdas(ctx.assembled, dynamic, eig);

@@ -161,6 +161,19 @@ pub enum EvalError {
         label: String,
     },
 
+    /// An arithmetic result that is not a finite number: an overflow past about 1.8e308
+    /// (in SI units, or in radians for a value in cycles), or an undefined value.
+    #[error("`{text}` is not a finite number")]
+    #[diagnostic(code(vib::eval::not_finite))]
+    NotFinite {
+        #[label("{label}")]
+        span: Span,
+        text: String,
+        label: String,
+        #[help]
+        help: String,
+    },
+
     #[error("unknown analysis `{kind}`")]
     #[diagnostic(code(vib::eval::unknown_analysis))]
     UnknownAnalysis {

@@ -216,6 +216,19 @@ impl<'a> Evaluator<'a> {
                     "gravity `g`",
                     self.lets[i].value.span,
                 ) {
+                    // A mass given by its weight is W/g: g = 0 makes it infinite, a negative
+                    // g a negative mass, neither of which the model stage can tell apart
+                    // from a value.
+                    if g <= 0.0 && self.weight_given() {
+                        self.errors.push(EvalError::Domain {
+                            span: self.lets[i].value.span,
+                            message: "a mass given by its weight (m = W/g) needs g > 0".into(),
+                            label: format!(
+                                "g = {}",
+                                format_quantity(Quantity::new(g, Dim::new(0, 1, -2, 0)))
+                            ),
+                        });
+                    }
                     program.gravity.g = g;
                     program.gravity.set_at = Some(self.lets[i].name.span);
                 }
@@ -797,6 +810,14 @@ impl<'a> Evaluator<'a> {
                 if let Some(w) = param(self, "weight") {
                     let w = w?;
                     let g = self.gravity_value()?;
+                    if g.value <= 0.0 {
+                        // Reported at `let g` too; here for the expression that reads W/g.
+                        return self.err(EvalError::Domain {
+                            span: field.span,
+                            message: "a mass given by its weight (m = W/g) needs g > 0".into(),
+                            label: format!("g = {}", format_quantity(g)),
+                        });
+                    }
                     if let Value::Quantity(q) = w {
                         return Ok(Value::Quantity(q.div(g)));
                     }
@@ -856,6 +877,13 @@ impl<'a> Evaluator<'a> {
             key: field.text.clone(),
             owner: format!("`{}`", e.name.text),
             help,
+        })
+    }
+
+    /// Whether some `mass` is given by `{ weight = ... }`.
+    fn weight_given(&self) -> bool {
+        self.elements.iter().any(|e| {
+            e.kind.text == "mass" && e.block.pairs.iter().any(|p| p.key.text == "weight")
         })
     }
 
@@ -1061,7 +1089,53 @@ impl<'a> Evaluator<'a> {
 
     // ------------------------------------------------------------------ expressions
 
+    /// The value of an expression. Every value is checked finite where it is made, so an
+    /// overflow is reported at the product that overflows, not later as an infinite mass or
+    /// a frequency of `inf` (issue 17: no silent wrong number).
     pub fn expr(&mut self, e: &Expr) -> R<Value> {
+        let v = self.expr_value(e)?;
+        self.check_finite(e, v)
+    }
+
+    /// `v` if it is finite: a quantity's value in SI units and in radians (a value in
+    /// cycles binds to its slot as (2 pi)^p times itself, which must not overflow either),
+    /// each element of a list, every coefficient of a time function.
+    fn check_finite(&mut self, e: &Expr, v: Value) -> R<Value> {
+        let bad_quantity = |q: &Quantity| -> Option<String> {
+            if q.value.is_nan() {
+                Some("undefined: not a number".into())
+            } else if q.value.is_infinite() {
+                Some("overflows: beyond about 1.8e308 in SI units".into())
+            } else if !q.cycles_to_radians().value.is_finite() {
+                Some("overflows in radians (1 cycle = 2 pi rad)".into())
+            } else {
+                None
+            }
+        };
+        let bad = match &v {
+            Value::Quantity(q) => bad_quantity(q),
+            Value::List(items) => items
+                .iter()
+                .find_map(bad_quantity)
+                .map(|l| format!("a list element {l}")),
+            Value::Signal(s) => (!s.signal.coefficients_finite())
+                .then(|| "a coefficient of this time function overflows".to_string()),
+            _ => None,
+        };
+        match bad {
+            None => Ok(v),
+            Some(label) => self.err(EvalError::NotFinite {
+                span: e.span,
+                text: expr_text(e),
+                label,
+                help: "vib computes in SI units (kg, m, s, N, rad) in double precision, whose \
+                       largest number is about 1.8e308: check the exponents and units here"
+                    .into(),
+            }),
+        }
+    }
+
+    fn expr_value(&mut self, e: &Expr) -> R<Value> {
         match &e.kind {
             ExprKind::Number { value, unit, .. } => match unit {
                 None => Ok(Value::Quantity(Quantity::number(*value))),
@@ -1388,6 +1462,11 @@ impl<'a> Evaluator<'a> {
             return Ok(Quantity::number(v));
         }
         match to_ratio(p) {
+            Some(r) if x.value < 0.0 && !r.is_integer() => self.err(EvalError::Domain {
+                span: e.span,
+                message: "a negative quantity to a fractional power".into(),
+                label: format!("{} to the power {}", format_quantity(x), p),
+            }),
             Some(r) => Ok(x.powr(r)),
             None => self.err(EvalError::Domain {
                 span: rhs.span,

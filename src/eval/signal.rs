@@ -428,6 +428,51 @@ impl Signal {
         }
     }
 
+    /// Whether every coefficient of the signal, times the constant factors around it, is
+    /// a finite number: `1e200 * harmonic(1e200 N, ...)` is a force of amplitude 1e400,
+    /// which no later stage can use. Products inside an expression in `t` are formed only
+    /// when it is sampled, so there only the constants are checked.
+    pub fn coefficients_finite(&self) -> bool {
+        self.finite_scaled(1.0)
+    }
+
+    fn finite_scaled(&self, f: f64) -> bool {
+        let ok = |x: f64| x.is_finite() && (f * x).is_finite();
+        match self {
+            Signal::Constant { value } => ok(*value),
+            Signal::Harmonic {
+                amplitude,
+                omega,
+                phase,
+            } => ok(*amplitude) && omega.is_finite() && phase.is_finite(),
+            // The force's amplitude is moment * w^2 at the speed, and at the analysis
+            // frequency in `harmonic`; at the speed it must be a number.
+            Signal::Unbalance {
+                moment,
+                omega,
+                phase,
+            } => ok(*moment) && ok(moment * omega * omega) && phase.is_finite(),
+            Signal::Impulse { magnitude, at } => ok(*magnitude) && at.is_finite(),
+            Signal::Step { amplitude, start } => ok(*amplitude) && start.is_finite(),
+            Signal::Ramp { slope, start } => ok(*slope) && start.is_finite(),
+            Signal::Pulse {
+                amplitude,
+                duration,
+                start,
+                ..
+            } => ok(*amplitude) && duration.is_finite() && start.is_finite(),
+            Signal::Table { times, values } => {
+                times.iter().all(|t| t.is_finite()) && values.iter().all(|v| ok(*v))
+            }
+            Signal::Periodic { shape, period, .. } => {
+                period.is_finite() && shape.finite_scaled(f)
+            }
+            Signal::Sum { parts } => parts.iter().all(|p| p.finite_scaled(f)),
+            Signal::Scaled { factor, signal } => ok(*factor) && signal.finite_scaled(f * factor),
+            Signal::Expr(e) => e.constants_finite(),
+        }
+    }
+
     pub fn is_frequency_domain(&self) -> bool {
         self.phasors().is_some()
     }
@@ -471,6 +516,18 @@ impl Signal {
 }
 
 impl TimeExpr {
+    /// Whether every constant in the expression (and every signal in it) is finite.
+    fn constants_finite(&self) -> bool {
+        match self {
+            TimeExpr::Const { value } => value.is_finite(),
+            TimeExpr::Time => true,
+            TimeExpr::Signal { signal } => signal.coefficients_finite(),
+            TimeExpr::Neg { arg } => arg.constants_finite(),
+            TimeExpr::Binary { lhs, rhs, .. } => lhs.constants_finite() && rhs.constants_finite(),
+            TimeExpr::Call { args, .. } => args.iter().all(|a| a.constants_finite()),
+        }
+    }
+
     pub fn at(&self, t: f64) -> f64 {
         match self {
             TimeExpr::Const { value } => *value,
