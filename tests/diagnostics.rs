@@ -1631,3 +1631,88 @@ fn modes_an_eigen_solution_that_overflows_is_an_error() {
     assert_eq!(exit(&out), 1);
     insta::assert_snapshot!("modes_not_finite", rendered(&out));
 }
+
+#[test]
+fn eval_negative_modal_zeta() {
+    // zeta = -5 % printed e^(--0.5000 t).
+    let out = run(&format!("{SDOF}damping {{ zeta = -5 % }}\nanalysis modes\n"));
+    assert_eq!(codes(&out), ["vib::eval::negative"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("write `5 %`"), "{r}");
+    insta::assert_snapshot!("eval_negative_zeta", r);
+    // In a per-mode list the label is on the negative value.
+    let out = run("mass a = 1 kg\nmass b = 1 kg\nspring k1 = 1 N/m between ground and a\nspring k2 = 1 N/m between a and b\ndamping { zeta = [0.02, -0.1] }\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::negative"]);
+    insta::assert_snapshot!("eval_negative_zeta_list", rendered(&out));
+}
+
+#[test]
+fn eval_negative_rayleigh_coefficients() {
+    let out = run(&format!(
+        "{SDOF}damping {{ alpha = 0.1 1/s, beta = -1e-3 s }}\nanalysis modes\n"
+    ));
+    assert_eq!(codes(&out), ["vib::eval::negative"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_negative_rayleigh_beta", rendered(&out));
+    let out = run(&format!("{SDOF}damping {{ alpha = -0.1 1/s }}\nanalysis modes\n"));
+    assert_eq!(codes(&out), ["vib::eval::negative"]);
+    assert!(rendered(&out).contains("Rayleigh `alpha` is negative"));
+}
+
+#[test]
+fn spectrum_negative_zeta_is_an_option_error() {
+    let out = run(&format!(
+        "{SDOF}force F = rectangular(amplitude = 1 N, duration = 0.12 s) on m\n\
+         analysis spectrum {{ pulse = F, zeta = [0, -0.1] }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("spectrum_negative_zeta", rendered(&out));
+    // A ratio with a unit was read as its number.
+    let out = run(&format!(
+        "{SDOF}force F = rectangular(amplitude = 1 N, duration = 0.12 s) on m\n\
+         analysis spectrum {{ pulse = F, zeta = [0.1 s] }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert!(rendered(&out).contains("damping ratios (plain numbers)"));
+}
+
+#[test]
+fn eval_negative_harmonic_frequency() {
+    let out = run(&format!(
+        "{SDOF}force F = harmonic(1 N, -5 rad/s) on m\nanalysis harmonic\n"
+    ));
+    assert_eq!(codes(&out), ["vib::eval::negative"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("write `5 rad/s`"), "{r}");
+    insta::assert_snapshot!("eval_negative_frequency", r);
+}
+
+#[test]
+fn frf_negative_frequency_bound_is_an_option_error() {
+    let out = run(&format!(
+        "{SDOF}force F = harmonic(1 N, 5 rad/s) on m\n\
+         analysis frf {{ input = F, output = m, from = -1 rad/s, to = 10 rad/s }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert!(rendered(&out).contains("`from` is a frequency, 0 or more"));
+}
+
+#[test]
+fn eval_negative_expect_tolerance() {
+    let out = run(&format!(
+        "{SDOF}analysis modes\nexpect modes.frequency[1] = 3.162 rad/s within -1 %\n"
+    ));
+    assert_eq!(codes(&out), ["vib::eval::negative"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("write `within 1 %`"), "{r}");
+    insta::assert_snapshot!("eval_negative_tolerance", r);
+}

@@ -51,15 +51,25 @@ pub fn quantity(
     }
 }
 
-/// A frequency option (rad/s; Hz and rpm convert).
+/// A frequency option (rad/s; Hz and rpm convert), 0 or more: a negative frequency bound
+/// (`frf`'s `from`, Holzer's scan) describes no sweep a user means.
 pub fn frequency(def: &AnalysisDef, key: &str) -> Result<Option<(f64, Span)>, AnalysisError> {
-    quantity(
+    let w = quantity(
         def,
         key,
         Dim::new(0, 0, -1, 1),
         "a frequency",
         Some("e.g. `1 Hz`, `10 rad/s`, `600 rpm`"),
-    )
+    )?;
+    match w {
+        Some((x, span)) if x < 0.0 => Err(AnalysisError::Option {
+            span,
+            message: format!("`{key}` is a frequency, 0 or more"),
+            label: "negative".into(),
+            help: Some("a frequency is a size: e.g. `1 Hz`, `10 rad/s`, `600 rpm`".into()),
+        }),
+        other => Ok(other),
+    }
 }
 
 /// A whole number from 1 to `MAX_COUNT`, with its span.

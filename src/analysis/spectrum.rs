@@ -100,6 +100,77 @@ fn sdof_peaks(shape: &Signal, f0: f64, duration: f64, ratio: f64, zeta: f64) -> 
     (px, pf)
 }
 
+/// The `zeta` option: damping ratios, plain numbers of at least 0 (default 0, 0.1, 0.2,
+/// 0.3, 0.5). A negative ratio is not damping (the response would grow without bound and
+/// its "peak" would be wherever the integration stopped), a dimensioned value or a word is
+/// no ratio: each is an error, never read as some default.
+fn zeta_option(def: &AnalysisDef) -> Result<Vec<f64>, AnalysisError> {
+    let v = match def.option("zeta") {
+        None => return Ok(vec![0.0, 0.1, 0.2, 0.3, 0.5]),
+        Some(OptionValue::Value(v)) => v,
+        Some(_) => {
+            return Err(AnalysisError::Option {
+                span: super::options::span(def, "zeta").unwrap_or(def.span),
+                message: "`zeta` is a list of damping ratios".into(),
+                label: "not a value".into(),
+                help: Some("e.g. `zeta = [0, 0.05, 0.1]`".into()),
+            })
+        }
+    };
+    let items = match &v.value {
+        Value::List(items) => items.clone(),
+        Value::Quantity(q) => vec![*q],
+        other => {
+            return Err(AnalysisError::Option {
+                span: v.span,
+                message: format!("`zeta` is a list of damping ratios, found {}", other.describe()),
+                label: "not damping ratios".into(),
+                help: Some("e.g. `zeta = [0, 0.05, 0.1]`".into()),
+            })
+        }
+    };
+    let mut zetas = Vec::with_capacity(items.len());
+    for q in items {
+        let Ok(z) = q.bind(Dim::NONE) else {
+            return Err(AnalysisError::Option {
+                span: v.span,
+                message: format!(
+                    "`zeta` is a list of damping ratios (plain numbers), found {}",
+                    crate::eval::unit_label(q.dim)
+                ),
+                label: "not a damping ratio".into(),
+                help: Some("e.g. `zeta = [0, 0.05, 0.1]` or `[0, 5 %, 10 %]`".into()),
+            });
+        };
+        if z < 0.0 {
+            return Err(AnalysisError::Option {
+                span: v.span,
+                message: format!(
+                    "`zeta` has the negative damping ratio {}: negative damping feeds energy \
+                     into the motion",
+                    crate::units::format_sig(z, 4)
+                ),
+                label: "a negative damping ratio".into(),
+                help: Some(
+                    "zeta is the fraction of critical damping, 0 or more (5 % is 0.05): e.g. \
+                     `zeta = [0, 0.1]`"
+                        .into(),
+                ),
+            });
+        }
+        zetas.push(z);
+    }
+    if zetas.is_empty() {
+        return Err(AnalysisError::Option {
+            span: v.span,
+            message: "`zeta` is empty: the spectrum has no curve".into(),
+            label: "no damping ratio".into(),
+            help: Some("e.g. `zeta = [0, 0.1]`".into()),
+        });
+    }
+    Ok(zetas)
+}
+
 /// The pulse's duration (first to last breakpoint) and peak |F|.
 fn pulse_extent(s: &Signal) -> Option<(f64, f64)> {
     let mut b = s.breakpoints();
@@ -162,14 +233,7 @@ pub fn run(
             help: None,
         });
     }
-    let zetas: Vec<f64> = match def.option("zeta") {
-        Some(OptionValue::Value(v)) => match &v.value {
-            Value::List(items) => items.iter().map(|q| q.value).collect(),
-            Value::Quantity(q) => vec![q.value],
-            _ => vec![0.0],
-        },
-        _ => vec![0.0, 0.1, 0.2, 0.3, 0.5],
-    };
+    let zetas = zeta_option(def)?;
     let ratio = |key: &str, default: f64| -> Result<f64, AnalysisError> {
         Ok(
             super::options::quantity(def, key, Dim::NONE, "a ratio t0/Tn", None)?

@@ -174,6 +174,19 @@ pub enum EvalError {
         help: String,
     },
 
+    /// A value that must not be negative (a damping ratio, Rayleigh coefficient, frequency,
+    /// tolerance), with what was probably meant.
+    #[error("{message}")]
+    #[diagnostic(code(vib::eval::negative))]
+    Negative {
+        #[label("{label}")]
+        span: Span,
+        message: String,
+        label: String,
+        #[help]
+        help: String,
+    },
+
     #[error("unknown analysis `{kind}`")]
     #[diagnostic(code(vib::eval::unknown_analysis))]
     UnknownAnalysis {

@@ -373,6 +373,11 @@ impl<'a> Evaluator<'a> {
         if form == "zeta" {
             let Some((_, e)) = pairs.first() else { return };
             let Ok(v) = self.expr(e) else { return };
+            // A list written out gives each value its own span.
+            let item_span = |i: usize| match &e.kind {
+                ExprKind::List(items) => items.get(i).map_or(e.span, |x| x.span),
+                _ => e.span,
+            };
             let zeta = match &v {
                 Value::List(items) => {
                     let mut out = Vec::new();
@@ -386,9 +391,21 @@ impl<'a> Evaluator<'a> {
                             }
                         }
                     }
+                    if let Some(i) = out.iter().position(|z| *z < 0.0) {
+                        let text = match &e.kind {
+                            ExprKind::List(items) => items.get(i).map(positive_text),
+                            _ => None,
+                        };
+                        self.negative_zeta(item_span(i), out[i], text);
+                        return;
+                    }
                     ZetaSpec::PerMode(out)
                 }
                 other => match self.bind_quantity(other, Dim::NONE, "a damping ratio", e.span) {
+                    Ok(z) if z < 0.0 => {
+                        self.negative_zeta(e.span, z, Some(positive_text(e)));
+                        return;
+                    }
                     Ok(z) => ZetaSpec::All(z),
                     Err(_) => return,
                 },
@@ -413,6 +430,29 @@ impl<'a> Evaluator<'a> {
                 let Ok(x) = self.bind_quantity(&v, slot, what, e.span) else {
                     return;
                 };
+                if x < 0.0 {
+                    // C = alpha M + beta K with a negative coefficient puts energy in: it is
+                    // not damping, and every time response would grow.
+                    let (name, unit) = if k.text == "alpha" {
+                        ("alpha", "1/s")
+                    } else {
+                        ("beta", "s")
+                    };
+                    self.errors.push(EvalError::Negative {
+                        span: e.span,
+                        message: format!(
+                            "Rayleigh `{name}` is negative: C = alpha M + beta K would feed \
+                             energy into the model"
+                        ),
+                        label: format!("{name} = {} {unit}", short(x)),
+                        help: format!(
+                            "Rayleigh coefficients are 0 or more ({name} in {unit}): write \
+                             `{name} = {}`",
+                            positive_text(e)
+                        ),
+                    });
+                    return;
+                }
                 if k.text == "alpha" {
                     alpha = x;
                 } else {
@@ -421,6 +461,23 @@ impl<'a> Evaluator<'a> {
             }
             program.rayleigh = Some(RayleighDef { alpha, beta, span });
         }
+    }
+
+    /// A negative damping ratio is not damping: the free motion would grow as
+    /// e^(|zeta| w t). The help says how a ratio is written.
+    /// `text` is the value as written without its minus sign, when it was written as one.
+    fn negative_zeta(&mut self, span: Span, z: f64, text: Option<String>) {
+        let positive = text.unwrap_or_else(|| short(-z));
+        self.errors.push(EvalError::Negative {
+            span,
+            message: "a damping ratio is negative: negative damping feeds energy into the motion"
+                .into(),
+            label: format!("zeta = {}", short(z)),
+            help: format!(
+                "zeta is the fraction of critical damping, 0 or more (5 % is 0.05): write \
+                 `{positive}`"
+            ),
+        });
     }
 
     fn initial(
@@ -580,6 +637,17 @@ impl<'a> Evaluator<'a> {
                         help: Some("write `within 1 %` or `within 0.01 mm`".into()),
                     });
                 };
+                if q.value < 0.0 {
+                    return self.err(EvalError::Negative {
+                        span: t.span,
+                        message: "a tolerance is negative: no value would be within it".into(),
+                        label: "negative".into(),
+                        help: format!(
+                            "a tolerance is a size, 0 or more: write `within {}`",
+                            positive_text(t)
+                        ),
+                    });
+                }
                 if relative {
                     (Tolerance::Relative(q.value), Some(t.span))
                 } else {
@@ -2080,6 +2148,21 @@ impl<'a> Evaluator<'a> {
         let span = a[i].map_or(Span::default(), |x| x.span);
         let slot = Dim::new(0, 0, -1, 1);
         match q.bind(slot) {
+            // A sine of negative frequency is the sine of the positive one, mirrored:
+            // A sin(-w t + phi) = A sin(w t + 180 deg - phi). A frequency or a speed is a
+            // size, so a negative one is refused and the equivalent form offered.
+            Ok(w) if w < 0.0 => {
+                let text = a[i].map_or(String::new(), positive_text);
+                self.err(EvalError::Negative {
+                    span,
+                    message: "a frequency is negative".into(),
+                    label: format!("{} rad/s", short(w)),
+                    help: format!(
+                        "a frequency or speed is 0 or more: write `{text}`; \
+                         A sin(-w t + phase) is the motion A sin(w t + 180 deg - phase)"
+                    ),
+                })
+            }
             Ok(w) => Ok(w),
             Err(_) => self.mismatch(span, "a frequency", slot, q.dim),
         }
@@ -2301,6 +2384,32 @@ impl<'a> Evaluator<'a> {
                 reason,
             }),
         }
+    }
+}
+
+/// A number in six significant figures without trailing zeros (`-0.05`, `1e-3`), for a
+/// message that repeats a value back.
+fn short(x: f64) -> String {
+    let s = crate::units::format_sig(x, 6);
+    let (mantissa, exp) = match s.find('e') {
+        Some(i) => s.split_at(i),
+        None => (s.as_str(), ""),
+    };
+    let mantissa = if mantissa.contains('.') {
+        mantissa.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        mantissa
+    };
+    format!("{mantissa}{exp}")
+}
+
+/// An expression as written, without its leading minus (`-5 %` -> `5 %`); any other
+/// expression (a name holding a negative value) negated as `-(...)`.
+fn positive_text(e: &Expr) -> String {
+    match &e.kind {
+        ExprKind::Neg(inner) => expr_text(inner),
+        ExprKind::Number { .. } => expr_text(e).trim_start_matches('-').to_string(),
+        _ => format!("-({})", expr_text(e)),
     }
 }
 
