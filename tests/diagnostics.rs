@@ -1563,12 +1563,16 @@ fn spectrum_and_holzer_options_are_checked_not_ignored() {
 #[test]
 fn eval_not_finite_an_overflowing_mass() {
     // 1e200 kg * 1e200 was an infinite mass, reported as "condensed (massless)".
-    let out = run("mass m = 1e200 kg * 1e200\nspring k = 1 N/m between ground and m\nanalysis modes\n");
+    let out =
+        run("mass m = 1e200 kg * 1e200\nspring k = 1 N/m between ground and m\nanalysis modes\n");
     assert_eq!(codes(&out), ["vib::eval::not_finite"]);
     assert_eq!(warnings(&out), NONE);
     assert_eq!(exit(&out), 1);
     let r = rendered(&out);
-    assert!(r.contains("overflows: beyond about 1.8e308 in SI units"), "{r}");
+    assert!(
+        r.contains("overflows: beyond about 1.8e308 in SI units"),
+        "{r}"
+    );
     insta::assert_snapshot!("eval_not_finite_mass", r);
 }
 
@@ -1590,7 +1594,11 @@ fn eval_not_finite_in_radians_and_in_a_time_function() {
         "{SDOF}force F = harmonic(1 N, 1e308 Hz) on m\nanalysis harmonic\n"
     ));
     assert_eq!(codes(&out), ["vib::eval::not_finite"]);
-    assert!(rendered(&out).contains("overflows in radians"), "{}", rendered(&out));
+    assert!(
+        rendered(&out).contains("overflows in radians"),
+        "{}",
+        rendered(&out)
+    );
     // A constant factor times a time function's amplitude.
     let out = run(&format!(
         "{SDOF}force F = 1e200 * harmonic(1e200 N, 5 rad/s) on m\nanalysis harmonic\n"
@@ -1618,14 +1626,17 @@ fn eval_domain_zero_gravity_for_a_mass_given_by_weight() {
     assert_eq!(exit(&out), 1);
     insta::assert_snapshot!("eval_zero_gravity_weight", rendered(&out));
     // Without a weight, g = 0 is a model without gravity and stays allowed.
-    let out = run("let g = 0 m/s^2\nmass m = 1 kg\nspring k = 1 N/m between ground and m\nanalysis modes\n");
+    let out = run(
+        "let g = 0 m/s^2\nmass m = 1 kg\nspring k = 1 N/m between ground and m\nanalysis modes\n",
+    );
     assert_eq!(codes(&out), NONE);
 }
 
 #[test]
 fn modes_an_eigen_solution_that_overflows_is_an_error() {
     // 1e300 N/m on 1e-300 kg: every value is finite, w^2 = 1e600 is not; it printed inf.
-    let out = run("mass m = 1e-300 kg\nspring k = 1e300 N/m between ground and m\nanalysis modes\n");
+    let out =
+        run("mass m = 1e-300 kg\nspring k = 1e300 N/m between ground and m\nanalysis modes\n");
     assert_eq!(codes(&out), ["vib::analysis::failed"]);
     assert_eq!(warnings(&out), NONE);
     assert_eq!(exit(&out), 1);
@@ -1635,7 +1646,9 @@ fn modes_an_eigen_solution_that_overflows_is_an_error() {
 #[test]
 fn eval_negative_modal_zeta() {
     // zeta = -5 % printed e^(--0.5000 t).
-    let out = run(&format!("{SDOF}damping {{ zeta = -5 % }}\nanalysis modes\n"));
+    let out = run(&format!(
+        "{SDOF}damping {{ zeta = -5 % }}\nanalysis modes\n"
+    ));
     assert_eq!(codes(&out), ["vib::eval::negative"]);
     assert_eq!(warnings(&out), NONE);
     assert_eq!(exit(&out), 1);
@@ -1657,7 +1670,9 @@ fn eval_negative_rayleigh_coefficients() {
     assert_eq!(warnings(&out), NONE);
     assert_eq!(exit(&out), 1);
     insta::assert_snapshot!("eval_negative_rayleigh_beta", rendered(&out));
-    let out = run(&format!("{SDOF}damping {{ alpha = -0.1 1/s }}\nanalysis modes\n"));
+    let out = run(&format!(
+        "{SDOF}damping {{ alpha = -0.1 1/s }}\nanalysis modes\n"
+    ));
     assert_eq!(codes(&out), ["vib::eval::negative"]);
     assert!(rendered(&out).contains("Rayleigh `alpha` is negative"));
 }
@@ -1715,4 +1730,15 @@ fn eval_negative_expect_tolerance() {
     let r = rendered(&out);
     assert!(r.contains("write `within 1 %`"), "{r}");
     insta::assert_snapshot!("eval_negative_tolerance", r);
+}
+
+#[test]
+fn modes_an_eigen_solution_that_underflows_is_an_error() {
+    // 1e-300 N/m on 1e300 kg: w^2 = 1e-600 underflows to 0, which printed as a computed w = 0.
+    let out =
+        run("mass m = 1e300 kg\nspring k = 1e-300 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::analysis::failed"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("modes_underflow", rendered(&out));
 }

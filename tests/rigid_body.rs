@@ -41,7 +41,10 @@ fn a_soft_mode_beside_a_bolt_is_not_rigid() {
     let out = run("mass a = 1 kg\nmass b = 1 kg\nspring soft = 1 N/m between ground and a\nspring bolt = 1e12 N/m between a and b\nanalysis modes\n");
     let w1 = w(&out, 1);
     assert!((w1 - 0.5f64.sqrt()).abs() <= 1e-6 * 0.5f64.sqrt(), "{w1}");
-    assert!((w1 - soft_root(1.0, 1.0, 1.0, 1e12).sqrt()).abs() <= 1e-14, "{w1}");
+    assert!(
+        (w1 - soft_root(1.0, 1.0, 1.0, 1e12).sqrt()).abs() <= 1e-14,
+        "{w1}"
+    );
     assert_eq!(rigid(&out), [false, false]);
     assert_eq!(rigid_warnings(&out), 0);
 }
@@ -85,7 +88,9 @@ fn a_free_bar_on_one_spring_has_one_rigid_mode() {
 /// pair sliding) and w^2 = (g/L) (1 + m/M) (Thomson, the pendulum on a free cart).
 #[test]
 fn a_pendulum_on_a_free_cart_has_one_rigid_mode() {
-    let out = run("mass cart = 3 kg\npendulum P { mass = 1 kg, length = 0.5 m } at cart\nanalysis modes\n");
+    let out = run(
+        "mass cart = 3 kg\npendulum P { mass = 1 kg, length = 0.5 m } at cart\nanalysis modes\n",
+    );
     assert_eq!(rigid(&out), [true, false]);
     let w2 = w(&out, 2);
     let exact = 9.81 / 0.5 * (1.0 + 1.0 / 3.0);
@@ -125,4 +130,14 @@ fn soft_modes_beside_stiff_ones_match_the_closed_form() {
             assert_eq!(rigid(&out), [false, false], "{src}");
         }
     }
+}
+
+/// +k and -k on one mass cancel to K = 0 exactly: no element is missing (the structure
+/// holds the mass), so the mode is not rigid; w^2 = 0 is reported as computed.
+#[test]
+fn a_cancelling_negative_spring_is_reported_as_computed() {
+    let out = run("mass m = 1 kg\nspring k1 = 5 N/m between ground and m\nspring k2 = -5 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(rigid(&out), [false]);
+    assert_eq!(get(&out, 0, "omega_squared", &["1"]), 0.0);
+    assert_eq!(rigid_warnings(&out), 0);
 }

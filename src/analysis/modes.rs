@@ -256,9 +256,10 @@ pub fn rigid_body_count(assembled: &Assembled, dynamic: &Dynamic, eig: &Eigen) -
             *a /= norm;
         }
     }
-    let tridiagonal = rows
-        .iter()
-        .all(|r| r.iter().all(|(i, _)| r.iter().all(|(j, _)| i.abs_diff(*j) <= 1)));
+    let tridiagonal = rows.iter().all(|r| {
+        r.iter()
+            .all(|(i, _)| r.iter().all(|(j, _)| i.abs_diff(*j) <= 1))
+    });
     let mu = if tridiagonal {
         // A chain: S is tridiagonal; its eigenvalues alone cost O(n^2), not O(n^3).
         let mut diag = vec![0.0f64; n];
@@ -406,23 +407,31 @@ fn reduced_shape(assembled: &Assembled, dynamic: &Dynamic, shape: &[f64]) -> Vec
 /// sums no stamps of very different sizes. So the quotient is as accurate as the solver's
 /// value for every mode and far more accurate for a soft mode beside stiff ones. Where it
 /// is not finite (an overflow on the way), the solver's value is kept.
-fn energy_lambdas(assembled: &Assembled, dynamic: &Dynamic, eig: &Eigen) -> Vec<f64> {
+///
+/// Each w^2 comes with its scale, the same quotient of the energies' magnitudes
+/// (sum |k| (a . phi)^2 / ...): below the smallest normal double (2.2e-308) every element's
+/// energy has underflowed, and w^2 = 0 is then no result, where a scale above it with
+/// w^2 = 0 is a true cancellation (+k and -k on one coordinate).
+fn energy_lambdas(assembled: &Assembled, dynamic: &Dynamic, eig: &Eigen) -> Vec<(f64, f64)> {
     let n = dynamic.n();
     (0..eig.lambdas.len())
         .map(|j| {
             let shape: Vec<f64> = (0..n).map(|i| eig.phi_full[(i, j)]).collect();
             let x = reduced_shape(assembled, dynamic, &shape);
-            let mut v = 0.0;
+            let (mut v, mut size) = (0.0, 0.0);
             for s in &assembled.springs {
                 let d = s.delta.dot(&x);
                 v += s.value * d * d;
+                size += (s.value * d * d).abs();
             }
             for b in &assembled.beam_springs {
                 let np = b.points.len();
                 let u: Vec<f64> = b.points.iter().map(|(_, a)| a.dot(&x)).collect();
                 for i in 0..np {
                     for k in 0..np {
-                        v += b.stiffness[i * np + k] * u[i] * u[k];
+                        let e = b.stiffness[i * np + k] * u[i] * u[k];
+                        v += e;
+                        size += e.abs();
                     }
                 }
             }
@@ -434,11 +443,11 @@ fn energy_lambdas(assembled: &Assembled, dynamic: &Dynamic, eig: &Eigen) -> Vec<
                     s.value * d * d
                 })
                 .sum();
-            let q = v / t;
-            if q.is_finite() && t > 0.0 {
-                q
+            let (q, scale) = (v / t, size / t);
+            if q.is_finite() && scale.is_finite() && t > 0.0 {
+                (q, scale)
             } else {
-                eig.lambdas[j]
+                (eig.lambdas[j], eig.lambdas[j].abs())
             }
         })
         .collect()
@@ -473,7 +482,9 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     }
     let (labels, kinds) = ctx.kept_coordinates(dynamic);
     let n_modes = eig.lambdas.len();
-    let lambdas = energy_lambdas(ctx.assembled, dynamic, eig);
+    let (lambdas, scales): (Vec<f64>, Vec<f64>) = energy_lambdas(ctx.assembled, dynamic, eig)
+        .into_iter()
+        .unzip();
 
     // Options.
     let mut count = n_modes;
@@ -604,6 +615,19 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     let mut is_rigid = vec![false; n_modes];
     for &j in &by_size[..n_rigid] {
         is_rigid[j] = true;
+    }
+    // An elastic mode whose every energy underflowed (1e-300 N/m on 1e300 kg: w^2 = 1e-600)
+    // would print w = 0 as if computed: refuse it, as an overflow is.
+    if let Some(j) = (0..n_modes).find(|&j| !is_rigid[j] && scales[j] < f64::MIN_POSITIVE) {
+        return Err(AnalysisError::Failed {
+            span: def.span,
+            message: format!(
+                "the eigen-solution underflows: w^2 of mode {} is below the smallest double \
+                 (about 2.2e-308 rad^2/s^2), a stiffness over a mass too small to compute; \
+                 check the units of the masses and stiffnesses",
+                j + 1
+            ),
+        });
     }
     let norm_idx = match &normalization {
         Normalization::Coordinate(c) => labels.iter().position(|l| l == c),

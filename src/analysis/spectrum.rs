@@ -123,7 +123,10 @@ fn zeta_option(def: &AnalysisDef) -> Result<Vec<f64>, AnalysisError> {
         other => {
             return Err(AnalysisError::Option {
                 span: v.span,
-                message: format!("`zeta` is a list of damping ratios, found {}", other.describe()),
+                message: format!(
+                    "`zeta` is a list of damping ratios, found {}",
+                    other.describe()
+                ),
                 label: "not damping ratios".into(),
                 help: Some("e.g. `zeta = [0, 0.05, 0.1]`".into()),
             })

@@ -950,9 +950,9 @@ impl<'a> Evaluator<'a> {
 
     /// Whether some `mass` is given by `{ weight = ... }`.
     fn weight_given(&self) -> bool {
-        self.elements.iter().any(|e| {
-            e.kind.text == "mass" && e.block.pairs.iter().any(|p| p.key.text == "weight")
-        })
+        self.elements
+            .iter()
+            .any(|e| e.kind.text == "mass" && e.block.pairs.iter().any(|p| p.key.text == "weight"))
     }
 
     fn gravity_value(&mut self) -> R<Quantity> {

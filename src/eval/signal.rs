@@ -464,9 +464,7 @@ impl Signal {
             Signal::Table { times, values } => {
                 times.iter().all(|t| t.is_finite()) && values.iter().all(|v| ok(*v))
             }
-            Signal::Periodic { shape, period, .. } => {
-                period.is_finite() && shape.finite_scaled(f)
-            }
+            Signal::Periodic { shape, period, .. } => period.is_finite() && shape.finite_scaled(f),
             Signal::Sum { parts } => parts.iter().all(|p| p.finite_scaled(f)),
             Signal::Scaled { factor, signal } => ok(*factor) && signal.finite_scaled(f * factor),
             Signal::Expr(e) => e.constants_finite(),
