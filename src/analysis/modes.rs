@@ -15,7 +15,7 @@ use faer::{Mat, Side};
 
 /// An eigenvalue of the unit-stiffness matrix S (see `rigid_body_count`) at or below this
 /// fraction of its largest counts as zero. S has entries of order 1, so its computed
-/// eigenvalues carry an absolute error of about n eps (below 1e-12 for the 6,000
+/// eigenvalues carry an absolute error of about n eps (about 1e-12 for the 6,000
 /// coordinates of the dense limit), while the smallest nonzero one of a real structure is
 /// far above: (pi/N)^2/4 = 7e-8 for a free chain of N = 6,000, (d/L)^2 for two springs d
 /// apart on a bar of length L. So lines of action dependent to within about 3e-6
@@ -400,13 +400,16 @@ fn reduced_shape(assembled: &Assembled, dynamic: &Dynamic, shape: &[f64]) -> Vec
 /// carrying no inertia).
 ///
 /// The dense solver's w^2 carries an absolute error of about eps times the largest w^2
-/// (Golub & Van Loan, sec. 8.1, the Weyl bound for a backward-stable solver), so next to a
-/// 1e12 N/m bolt a 1 N/m spring's w^2 = 0.5 is off by ~1e-4; its shape is accurate to
-/// about eps (the gap to the other modes is large), and the Rayleigh quotient's error is
-/// second order in the shape's (Parlett, The Symmetric Eigenvalue Problem, sec. 4.6), and
-/// sums no stamps of very different sizes. So the quotient is as accurate as the solver's
-/// value for every mode and far more accurate for a soft mode beside stiff ones. Where it
-/// is not finite (an overflow on the way), the solver's value is kept.
+/// (Weyl's theorem for a backward-stable solver; Golub & Van Loan, Matrix Computations,
+/// sec. 8.1), so next to a 1e12 N/m bolt a 1 N/m spring's w^2 = 0.5 is off by ~1e-4. Its
+/// shape is accurate to about eps times the largest w^2 over the gap to the next mode
+/// (here the bolt's mode, so to about eps), and the Rayleigh quotient's error is second
+/// order in the shape's, |rho - lambda| <= |r|^2 / gap (Parlett, The Symmetric Eigenvalue
+/// Problem, the Rayleigh quotient bounds); the energies never add a soft element's stamp to
+/// a stiff one's, as K_ii = 1e12 + 1 does. So the quotient is as accurate as the solver's
+/// value for every mode, and far more accurate for a soft mode beside stiff ones (measured:
+/// to 2e-16 at stiffness ratios up to 1e16). Where it is not finite (an overflow on the
+/// way), the solver's value is kept.
 ///
 /// Each w^2 comes with its scale, the same quotient of the energies' magnitudes
 /// (sum |k| (a . phi)^2 / ...): below the smallest normal double (2.2e-308) every element's
