@@ -235,25 +235,27 @@ pub fn rigid_body_count(assembled: &Assembled, dynamic: &Dynamic, eig: &Eigen) -
             }
         }
     }
-    // Scale: each column to unit norm (a coordinate's unit, m or rad, and a lever arm's
-    // size do not change the rank), then each row to unit norm, so S = sum r r^T has
-    // entries of order 1 and its eigenvalues are comparable with one tolerance.
-    let mut cnorm = vec![0.0f64; n];
+    // Scale: each column to a largest entry of 1 (a coordinate's unit, m or rad, and a
+    // lever arm's size do not change the rank), then each row likewise, so S = sum r r^T
+    // has entries of order 1 and its eigenvalues are comparable with one tolerance. (The
+    // largest entry rather than the 2-norm: its square cannot underflow.)
+    let mut cmax = vec![0.0f64; n];
     for r in &rows {
         for &(j, a) in r {
-            cnorm[j] += a * a;
+            cmax[j] = cmax[j].max(a.abs());
         }
-    }
-    for c in cnorm.iter_mut() {
-        *c = c.sqrt();
     }
     for r in rows.iter_mut() {
         for (j, a) in r.iter_mut() {
-            *a /= cnorm[*j];
+            *a /= cmax[*j];
         }
-        let norm = r.iter().map(|(_, a)| a * a).sum::<f64>().sqrt();
-        for (_, a) in r.iter_mut() {
-            *a /= norm;
+        // (A row whose entries all underflowed against their columns' largest is a zero
+        // row, and stays one.)
+        let rmax = r.iter().fold(0.0f64, |m, (_, a)| m.max(a.abs()));
+        if rmax > 0.0 {
+            for (_, a) in r.iter_mut() {
+                *a /= rmax;
+            }
         }
     }
     let tridiagonal = rows.iter().all(|r| {
