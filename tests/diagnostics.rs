@@ -1703,3 +1703,186 @@ fn a_spring_on_a_pendulum_with_a_vertical_pivot_is_not_available() {
     assert_eq!(exit(&out), 1);
     insta::assert_snapshot!("pendulum_point_on_vertical_pivot", rendered(&out));
 }
+
+#[test]
+fn eval_not_finite_an_overflowing_mass() {
+    // 1e200 kg * 1e200 was an infinite mass, reported as "condensed (massless)".
+    let out =
+        run("mass m = 1e200 kg * 1e200\nspring k = 1 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::not_finite"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(
+        r.contains("overflows: beyond about 1.8e308 in SI units"),
+        "{r}"
+    );
+    insta::assert_snapshot!("eval_not_finite_mass", r);
+}
+
+#[test]
+fn eval_not_finite_at_the_expression_where_it_arises() {
+    // The product overflows, not the sum around it nor the literal in it.
+    let out = run("mass m = 1 kg\nlet k0 = 1e308 N/m\nspring k = (k0 * 10 + 1 N/m) between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::not_finite"]);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("`k0*10` is not a finite number"), "{r}");
+    insta::assert_snapshot!("eval_not_finite_spring", r);
+}
+
+#[test]
+fn eval_not_finite_in_radians_and_in_a_time_function() {
+    // 1e308 Hz is finite in cycles but 6.3e308 rad/s where it binds.
+    let out = run(&format!(
+        "{SDOF}force F = harmonic(1 N, 1e308 Hz) on m\nanalysis harmonic\n"
+    ));
+    assert_eq!(codes(&out), ["vib::eval::not_finite"]);
+    assert!(
+        rendered(&out).contains("overflows in radians"),
+        "{}",
+        rendered(&out)
+    );
+    // A constant factor times a time function's amplitude.
+    let out = run(&format!(
+        "{SDOF}force F = 1e200 * harmonic(1e200 N, 5 rad/s) on m\nanalysis harmonic\n"
+    ));
+    assert_eq!(codes(&out), ["vib::eval::not_finite"]);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_not_finite_signal", rendered(&out));
+}
+
+#[test]
+fn eval_domain_a_negative_quantity_to_a_fractional_power() {
+    // (-4 m^2)^(1/2) was NaN m, silently.
+    let out = run("let a = (-4 m^2)^(1/2)\nshow a\n");
+    assert_eq!(codes(&out), ["vib::eval::domain"]);
+    assert_eq!(exit(&out), 1);
+    assert!(rendered(&out).contains("a negative quantity to a fractional power"));
+}
+
+#[test]
+fn eval_domain_zero_gravity_for_a_mass_given_by_weight() {
+    // m = W/g with g = 0 printed "= inf kg".
+    let out = run("let g = 0 m/s^2\nmass m { weight = 10 N }\nspring k = 1 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::domain"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_zero_gravity_weight", rendered(&out));
+    // Without a weight, g = 0 is a model without gravity and stays allowed.
+    let out = run(
+        "let g = 0 m/s^2\nmass m = 1 kg\nspring k = 1 N/m between ground and m\nanalysis modes\n",
+    );
+    assert_eq!(codes(&out), NONE);
+}
+
+#[test]
+fn modes_an_eigen_solution_that_overflows_is_an_error() {
+    // 1e300 N/m on 1e-300 kg: every value is finite, w^2 = 1e600 is not; it printed inf.
+    let out =
+        run("mass m = 1e-300 kg\nspring k = 1e300 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::analysis::failed"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("modes_not_finite", rendered(&out));
+}
+
+#[test]
+fn eval_negative_modal_zeta() {
+    // zeta = -5 % printed e^(--0.5000 t).
+    let out = run(&format!(
+        "{SDOF}damping {{ zeta = -5 % }}\nanalysis modes\n"
+    ));
+    assert_eq!(codes(&out), ["vib::eval::negative"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("write `5 %`"), "{r}");
+    insta::assert_snapshot!("eval_negative_zeta", r);
+    // In a per-mode list the label is on the negative value.
+    let out = run("mass a = 1 kg\nmass b = 1 kg\nspring k1 = 1 N/m between ground and a\nspring k2 = 1 N/m between a and b\ndamping { zeta = [0.02, -0.1] }\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::negative"]);
+    insta::assert_snapshot!("eval_negative_zeta_list", rendered(&out));
+}
+
+#[test]
+fn eval_negative_rayleigh_coefficients() {
+    let out = run(&format!(
+        "{SDOF}damping {{ alpha = 0.1 1/s, beta = -1e-3 s }}\nanalysis modes\n"
+    ));
+    assert_eq!(codes(&out), ["vib::eval::negative"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("eval_negative_rayleigh_beta", rendered(&out));
+    let out = run(&format!(
+        "{SDOF}damping {{ alpha = -0.1 1/s }}\nanalysis modes\n"
+    ));
+    assert_eq!(codes(&out), ["vib::eval::negative"]);
+    assert!(rendered(&out).contains("Rayleigh `alpha` is negative"));
+}
+
+#[test]
+fn spectrum_negative_zeta_is_an_option_error() {
+    let out = run(&format!(
+        "{SDOF}force F = rectangular(amplitude = 1 N, duration = 0.12 s) on m\n\
+         analysis spectrum {{ pulse = F, zeta = [0, -0.1] }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("spectrum_negative_zeta", rendered(&out));
+    // A ratio with a unit was read as its number.
+    let out = run(&format!(
+        "{SDOF}force F = rectangular(amplitude = 1 N, duration = 0.12 s) on m\n\
+         analysis spectrum {{ pulse = F, zeta = [0.1 s] }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert!(rendered(&out).contains("damping ratios (plain numbers)"));
+}
+
+#[test]
+fn eval_negative_harmonic_frequency() {
+    let out = run(&format!(
+        "{SDOF}force F = harmonic(1 N, -5 rad/s) on m\nanalysis harmonic\n"
+    ));
+    assert_eq!(codes(&out), ["vib::eval::negative"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("write `5 rad/s`"), "{r}");
+    insta::assert_snapshot!("eval_negative_frequency", r);
+}
+
+#[test]
+fn frf_negative_frequency_bound_is_an_option_error() {
+    let out = run(&format!(
+        "{SDOF}force F = harmonic(1 N, 5 rad/s) on m\n\
+         analysis frf {{ input = F, output = m, from = -1 rad/s, to = 10 rad/s }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert!(rendered(&out).contains("`from` is a frequency, 0 or more"));
+}
+
+#[test]
+fn eval_negative_expect_tolerance() {
+    let out = run(&format!(
+        "{SDOF}analysis modes\nexpect modes.frequency[1] = 3.162 rad/s within -1 %\n"
+    ));
+    assert_eq!(codes(&out), ["vib::eval::negative"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    let r = rendered(&out);
+    assert!(r.contains("write `within 1 %`"), "{r}");
+    insta::assert_snapshot!("eval_negative_tolerance", r);
+}
+
+#[test]
+fn modes_an_eigen_solution_that_underflows_is_an_error() {
+    // 1e-300 N/m on 1e300 kg: w^2 = 1e-600 underflows to 0, which printed as a computed w = 0.
+    let out =
+        run("mass m = 1e300 kg\nspring k = 1e-300 N/m between ground and m\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::analysis::failed"]);
+    assert_eq!(warnings(&out), NONE);
+    assert_eq!(exit(&out), 1);
+    insta::assert_snapshot!("modes_underflow", rendered(&out));
+}

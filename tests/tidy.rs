@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 /// The pipeline in order; a module may use its own stage and any earlier one. The first
 /// four are leaves that every stage may use.
 const ORDER: &[&str] = &[
-    "suggest", "progress", "units", "numerics", "syntax", "eval", "model", "assembly",
-    "analysis", "driver", "report", "cli",
+    "suggest", "progress", "units", "numerics", "syntax", "eval", "model", "assembly", "analysis",
+    "driver", "report", "cli",
 ];
 
 /// Modules that use no other part of the crate.

@@ -7,14 +7,20 @@ use super::error::{AnalysisError, AnalysisWarning};
 use super::linalg::{generalized_symmetric, residuals, state_space_eigenvalues};
 use super::results::{Node, Quantities};
 use super::Context;
-use crate::assembly::Dynamic;
+use crate::assembly::{Assembled, Dynamic};
 use crate::eval::{AnalysisDef, OptionValue, Value, ZetaSpec};
 use crate::model::CoordKind;
 use crate::units::Dim;
-use faer::Mat;
+use faer::{Mat, Side};
 
-/// A w below this fraction of the largest is a rigid-body mode, reported as 0.
-pub const RIGID_TOL: f64 = 1e-6;
+/// An eigenvalue of the unit-stiffness matrix S (see `rigid_body_count`) at or below this
+/// fraction of its largest counts as zero. S has entries of order 1, so its computed
+/// eigenvalues carry an absolute error of about n eps (about 1e-12 for the 6,000
+/// coordinates of the dense limit), while the smallest nonzero one of a real structure is
+/// far above: (pi/N)^2/4 = 7e-8 for a free chain of N = 6,000, (d/L)^2 for two springs d
+/// apart on a bar of length L. So lines of action dependent to within about 3e-6
+/// (sqrt(1e-11)) count as dependent.
+const STRUCTURE_TOL: f64 = 1e-11;
 /// Eigen-residuals above this make the result untrusted.
 pub const RESIDUAL_LIMIT: f64 = 1e-8;
 
@@ -106,6 +112,9 @@ pub struct Eigen {
     /// Shapes recovered on every coordinate of the dynamic system (first-order ones
     /// condensed statically for the undamped problem).
     pub phi_full: Mat<f64>,
+    /// Whether the first-order coordinates were condensed statically (their stiffness
+    /// block solved); when it is singular they are held at 0 for the undamped problem.
+    pub first_order_condensed: bool,
 }
 
 pub fn undamped(dynamic: &Dynamic) -> Result<Eigen, String> {
@@ -123,6 +132,7 @@ pub fn undamped(dynamic: &Dynamic) -> Result<Eigen, String> {
     // For the conservative problem a damper-held massless coordinate is held by springs
     // alone: condense it statically (K_aa - K_ab K_bb^-1 K_ba).
     let mut back = Mat::<f64>::zeros(fo.len(), na);
+    let mut first_order_condensed = false;
     if !fo.is_empty() {
         let kab = sub(&dynamic.k, &inertial, fo);
         let kbb = sub(&dynamic.k, fo, fo);
@@ -132,6 +142,7 @@ pub fn undamped(dynamic: &Dynamic) -> Result<Eigen, String> {
         if x.norm_max().is_finite() {
             k = &k - &kab * &x;
             back = -x;
+            first_order_condensed = true;
         }
     }
     let (lambdas, phi) = generalized_symmetric(&k, &m)
@@ -157,7 +168,166 @@ pub fn undamped(dynamic: &Dynamic) -> Result<Eigen, String> {
         phi,
         residuals: res,
         phi_full,
+        first_order_condensed,
     })
+}
+
+/// The number of rigid-body modes of the model, from its structure alone.
+///
+/// K = sum_e k_e a_e a_e^T over the springs (gravity stiffnesses are springs too) and
+/// sum_ij K_ij a_i a_j^T over each beam spring, whose K_e (the inverse of a flexibility
+/// matrix) is positive definite. With positive stiffnesses, x^T K x = sum_e k_e (a_e . x)^2,
+/// so null(K) = {x : a_e . x = 0 for every row a_e}: the nullity of the stacked deflection
+/// rows, which does not depend on how stiff each element is. A 1e12 N/m bolt beside a
+/// 1 N/m spring gives the same count as two equal springs, where a threshold on w (which
+/// the bolt's w sets the scale of) calls the soft mode rigid.
+///
+/// The rows are those of the reduced coordinates, before condensation. The eigen-solver sees
+/// the Schur complement K_aa - K_ab K_bb^-1 K_ba of the condensed coordinates b (Guyan, and
+/// the damper-held massless ones for the undamped problem), and for a symmetric K with
+/// K_bb nonsingular, rank K = rank K_bb + rank(Schur complement) (Guttman's rank
+/// additivity), so both have the same nullity. K_bb nonsingular is the precondition of the
+/// condensation: the assembly refuses an unheld massless coordinate, and `undamped` holds
+/// the first-order coordinates at 0 when their block cannot be solved; their columns are
+/// then left out here, as the solver leaves them out.
+///
+/// Negative stiffnesses break x^T K x = sum of squares: the rows' null space is still in
+/// null(K), so the count is a lower bound, and a null vector made by a cancellation of
+/// values (+k and -k on one coordinate) is reported as computed.
+pub fn rigid_body_count(assembled: &Assembled, dynamic: &Dynamic, eig: &Eigen) -> usize {
+    let nred = assembled.dofs.len();
+    // Columns: reduced coordinates, less first-order ones held at 0 by the solver.
+    let mut col: Vec<Option<usize>> = (0..nred).map(Some).collect();
+    if !eig.first_order_condensed {
+        for &p in &dynamic.first_order {
+            col[dynamic.keep[p].index()] = None;
+        }
+    }
+    let mut n = 0;
+    for c in col.iter_mut().flatten() {
+        *c = n;
+        n += 1;
+    }
+    if n == 0 {
+        return 0;
+    }
+    let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
+    let mut push = |terms: &[(crate::assembly::Dof, f64)]| {
+        let r: Vec<(usize, f64)> = terms
+            .iter()
+            .filter_map(|(d, a)| col[d.index()].map(|j| (j, *a)))
+            .filter(|(_, a)| *a != 0.0 && a.is_finite())
+            .collect();
+        if !r.is_empty() {
+            rows.push(r);
+        }
+    };
+    for s in &assembled.springs {
+        // A spring of zero stiffness adds nothing to K (the model warns about it).
+        if s.value != 0.0 && s.value.is_finite() {
+            push(&s.delta.terms);
+        }
+    }
+    for b in &assembled.beam_springs {
+        if b.stiffness.iter().any(|x| *x != 0.0) {
+            for (_, p) in &b.points {
+                push(&p.terms);
+            }
+        }
+    }
+    // Scale: each column to a largest entry of 1 (a coordinate's unit, m or rad, and a
+    // lever arm's size do not change the rank), then each row likewise, so S = sum r r^T
+    // has entries of order 1 and its eigenvalues are comparable with one tolerance. (The
+    // largest entry rather than the 2-norm: its square cannot underflow.)
+    let mut cmax = vec![0.0f64; n];
+    for r in &rows {
+        for &(j, a) in r {
+            cmax[j] = cmax[j].max(a.abs());
+        }
+    }
+    for r in rows.iter_mut() {
+        for (j, a) in r.iter_mut() {
+            *a /= cmax[*j];
+        }
+        // (A row whose entries all underflowed against their columns' largest is a zero
+        // row, and stays one.)
+        let rmax = r.iter().fold(0.0f64, |m, (_, a)| m.max(a.abs()));
+        if rmax > 0.0 {
+            for (_, a) in r.iter_mut() {
+                *a /= rmax;
+            }
+        }
+    }
+    let tridiagonal = rows.iter().all(|r| {
+        r.iter()
+            .all(|(i, _)| r.iter().all(|(j, _)| i.abs_diff(*j) <= 1))
+    });
+    let mu = if tridiagonal {
+        // A chain: S is tridiagonal; its eigenvalues alone cost O(n^2), not O(n^3).
+        let mut diag = vec![0.0f64; n];
+        let mut sub = vec![0.0f64; n];
+        for r in &rows {
+            for &(i, a) in r {
+                for &(j, b) in r {
+                    if i == j {
+                        diag[i] += a * b;
+                    } else if i == j + 1 {
+                        sub[j] += a * b;
+                    }
+                }
+            }
+        }
+        tridiagonal_eigenvalues(&diag, &sub)
+    } else {
+        let mut s = Mat::<f64>::zeros(n, n);
+        for r in &rows {
+            for &(i, a) in r {
+                for &(j, b) in r {
+                    s[(i, j)] += a * b;
+                }
+            }
+        }
+        s.self_adjoint_eigenvalues(Side::Lower).ok()
+    };
+    let Some(mu) = mu else {
+        // The eigenvalue solver failed (it does not on a finite symmetric matrix): count
+        // nothing as rigid, so every mode is reported as computed.
+        return 0;
+    };
+    let largest = mu.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    mu.iter()
+        .filter(|x| x.abs() <= STRUCTURE_TOL * largest || largest == 0.0)
+        .count()
+}
+
+/// The eigenvalues of the symmetric tridiagonal matrix with diagonal `diag` and
+/// subdiagonal `sub` (sub[i] = A(i + 1, i); the last entry unused), without eigenvectors.
+fn tridiagonal_eigenvalues(diag: &[f64], sub: &[f64]) -> Option<Vec<f64>> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::evd;
+    let n = diag.len();
+    let par = faer::get_global_parallelism();
+    let d = faer::Col::<f64>::from_fn(n, |i| diag[i]);
+    let e = faer::Col::<f64>::from_fn(n, |i| if i + 1 < n { sub[i] } else { 0.0 });
+    let mut s = faer::diag::Diag::<f64>::zeros(n);
+    let mut buf = MemBuffer::new(evd::self_adjoint_evd_scratch::<f64>(
+        n,
+        evd::ComputeEigenvectors::No,
+        par,
+        Default::default(),
+    ));
+    evd::tridiagonal_self_adjoint_evd(
+        d.as_diagonal(),
+        e.as_diagonal(),
+        s.as_mut(),
+        None,
+        par,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .ok()?;
+    let sc = s.column_vector();
+    Some((0..n).map(|i| sc[i]).collect())
 }
 
 /// The modal damping matrix C = M Phi diag(2 zeta_i w_i) Phi^T M on the inertial
@@ -206,14 +376,10 @@ fn sign_rule(v: &mut [f64]) {
     }
 }
 
-/// A shape on the dynamic coordinates carried to the coordinates the constraints
-/// eliminated: x_reduced = G x_kept, then each eliminated row of T (in `eliminated_ids`
-/// order).
-fn tied_rows(ctx: &Context, dynamic: &crate::assembly::Dynamic, shape: &[f64]) -> Vec<f64> {
-    let Some(t) = &ctx.assembled.transformation else {
-        return Vec::new();
-    };
-    let nred = ctx.assembled.dofs.len();
+/// A shape on the dynamic coordinates carried to the reduced coordinates (before
+/// condensation): x_reduced = G x_kept.
+fn reduced_shape(assembled: &Assembled, dynamic: &Dynamic, shape: &[f64]) -> Vec<f64> {
+    let nred = assembled.dofs.len();
     let mut xr = vec![0.0; nred];
     if dynamic.condensed.is_empty() {
         for (d, v) in dynamic.keep.iter().zip(shape) {
@@ -226,6 +392,80 @@ fn tied_rows(ctx: &Context, dynamic: &crate::assembly::Dynamic, shape: &[f64]) -
                 .sum();
         }
     }
+    xr
+}
+
+/// w^2 of each mode as the Rayleigh quotient of its shape, from the elements' energies:
+/// w^2 = sum_e k_e (a_e . x)^2 / sum_s m_s (b_s . x)^2 on the reduced coordinates (beam
+/// springs: sum_ij K_ij u_i u_j), x the shape recovered through the condensation (where
+/// the quotient of the condensed problem equals the full one, the condensed coordinates
+/// carrying no inertia).
+///
+/// The dense solver's w^2 carries an absolute error of about eps times the largest w^2
+/// (Weyl's theorem for a backward-stable solver; Golub & Van Loan, Matrix Computations,
+/// sec. 8.1), so next to a 1e12 N/m bolt a 1 N/m spring's w^2 = 0.5 is off by ~1e-4. Its
+/// shape is accurate to about eps times the largest w^2 over the gap to the next mode
+/// (here the bolt's mode, so to about eps), and the Rayleigh quotient's error is second
+/// order in the shape's, |rho - lambda| <= |r|^2 / gap (Parlett, The Symmetric Eigenvalue
+/// Problem, the Rayleigh quotient bounds); the energies never add a soft element's stamp to
+/// a stiff one's, as K_ii = 1e12 + 1 does. So the quotient is as accurate as the solver's
+/// value for every mode, and far more accurate for a soft mode beside stiff ones (measured:
+/// to 2e-16 at stiffness ratios up to 1e16). Where it is not finite (an overflow on the
+/// way), the solver's value is kept.
+///
+/// Each w^2 comes with its scale, the same quotient of the energies' magnitudes
+/// (sum |k| (a . phi)^2 / ...): below the smallest normal double (2.2e-308) every element's
+/// energy has underflowed, and w^2 = 0 is then no result, where a scale above it with
+/// w^2 = 0 is a true cancellation (+k and -k on one coordinate).
+fn energy_lambdas(assembled: &Assembled, dynamic: &Dynamic, eig: &Eigen) -> Vec<(f64, f64)> {
+    let n = dynamic.n();
+    (0..eig.lambdas.len())
+        .map(|j| {
+            let shape: Vec<f64> = (0..n).map(|i| eig.phi_full[(i, j)]).collect();
+            let x = reduced_shape(assembled, dynamic, &shape);
+            let (mut v, mut size) = (0.0, 0.0);
+            for s in &assembled.springs {
+                let d = s.delta.dot(&x);
+                v += s.value * d * d;
+                size += (s.value * d * d).abs();
+            }
+            for b in &assembled.beam_springs {
+                let np = b.points.len();
+                let u: Vec<f64> = b.points.iter().map(|(_, a)| a.dot(&x)).collect();
+                for i in 0..np {
+                    for k in 0..np {
+                        let e = b.stiffness[i * np + k] * u[i] * u[k];
+                        v += e;
+                        size += e.abs();
+                    }
+                }
+            }
+            let t: f64 = assembled
+                .inertias
+                .iter()
+                .map(|s| {
+                    let d = s.lin.dot(&x);
+                    s.value * d * d
+                })
+                .sum();
+            let (q, scale) = (v / t, size / t);
+            if q.is_finite() && scale.is_finite() && t > 0.0 {
+                (q, scale)
+            } else {
+                (eig.lambdas[j], eig.lambdas[j].abs())
+            }
+        })
+        .collect()
+}
+
+/// A shape on the dynamic coordinates carried to the coordinates the constraints
+/// eliminated: x_reduced = G x_kept, then each eliminated row of T (in `eliminated_ids`
+/// order).
+fn tied_rows(ctx: &Context, dynamic: &crate::assembly::Dynamic, shape: &[f64]) -> Vec<f64> {
+    let Some(t) = &ctx.assembled.transformation else {
+        return Vec::new();
+    };
+    let xr = reduced_shape(ctx.assembled, dynamic, shape);
     t.eliminated_ids
         .iter()
         .map(|&i| t.rows[i].iter().map(|(d, k)| k * xr[d.index()]).sum())
@@ -235,8 +475,21 @@ fn tied_rows(ctx: &Context, dynamic: &crate::assembly::Dynamic, shape: &[f64]) -
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities), AnalysisError> {
     let dynamic = ctx.dynamic()?;
     let eig = ctx.eigen(def.span)?;
+    // An eigenvalue or a shape that is not finite is no result (1e300 N/m on 1e-300 kg:
+    // k/m overflows in the reduction M^-1/2 K M^-1/2): refuse it rather than print inf.
+    if eig.lambdas.iter().any(|l| !l.is_finite()) || !eig.phi_full.norm_max().is_finite() {
+        return Err(AnalysisError::Failed {
+            span: def.span,
+            message: "the eigen-solution is not finite: a stiffness over a mass beyond about \
+                      1.8e308 1/s^2 overflows it; check the units of the masses and stiffnesses"
+                .into(),
+        });
+    }
     let (labels, kinds) = ctx.kept_coordinates(dynamic);
     let n_modes = eig.lambdas.len();
+    let (lambdas, scales): (Vec<f64>, Vec<f64>) = energy_lambdas(ctx.assembled, dynamic, eig)
+        .into_iter()
+        .unzip();
 
     // Options.
     let mut count = n_modes;
@@ -359,11 +612,28 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         }
     }
 
-    let wmax = eig
-        .lambdas
-        .iter()
-        .fold(0.0f64, |m, l| m.max(l.abs()))
-        .sqrt();
+    // The r modes of smallest |w^2| are the rigid-body ones, r from the structure; every
+    // other mode is reported as computed, however small its w.
+    let n_rigid = rigid_body_count(ctx.assembled, dynamic, eig).min(n_modes);
+    let mut by_size: Vec<usize> = (0..n_modes).collect();
+    by_size.sort_by(|&i, &j| lambdas[i].abs().total_cmp(&lambdas[j].abs()));
+    let mut is_rigid = vec![false; n_modes];
+    for &j in &by_size[..n_rigid] {
+        is_rigid[j] = true;
+    }
+    // An elastic mode whose every energy underflowed (1e-300 N/m on 1e300 kg: w^2 = 1e-600)
+    // would print w = 0 as if computed: refuse it, as an overflow is.
+    if let Some(j) = (0..n_modes).find(|&j| !is_rigid[j] && scales[j] < f64::MIN_POSITIVE) {
+        return Err(AnalysisError::Failed {
+            span: def.span,
+            message: format!(
+                "the eigen-solution underflows: w^2 of mode {} is below the smallest double \
+                 (about 2.2e-308 rad^2/s^2), a stiffness over a mass too small to compute; \
+                 check the units of the masses and stiffnesses",
+                j + 1
+            ),
+        });
+    }
     let norm_idx = match &normalization {
         Normalization::Coordinate(c) => labels.iter().position(|l| l == c),
         _ => None,
@@ -371,9 +641,9 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     let mut modes = Vec::new();
     let mut warnings = Vec::new();
     for j in 0..n_modes {
-        let lambda = eig.lambdas[j];
+        let lambda = lambdas[j];
         let omega_abs = lambda.abs().sqrt();
-        let rigid = omega_abs < RIGID_TOL * wmax || wmax == 0.0;
+        let rigid = is_rigid[j];
         let growth = if !rigid && lambda < 0.0 {
             Some(omega_abs)
         } else {
@@ -569,7 +839,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     let mut extra = None;
     if let Some(OptionValue::Word(w)) = def.option("method") {
         if w.text != "eigen" {
-            let exact: Vec<f64> = eig.lambdas.iter().map(|l| l.max(0.0).sqrt()).collect();
+            let exact: Vec<f64> = lambdas.iter().map(|l| l.max(0.0).sqrt()).collect();
             let (report, q) = super::methods::run(ctx, def, &w.text, &exact, &result.coordinates)?;
             result.method = Some(report);
             extra = Some(q);

@@ -161,6 +161,32 @@ pub enum EvalError {
         label: String,
     },
 
+    /// An arithmetic result that is not a finite number: an overflow past about 1.8e308
+    /// (in SI units, or in radians for a value in cycles), or an undefined value.
+    #[error("`{text}` is not a finite number")]
+    #[diagnostic(code(vib::eval::not_finite))]
+    NotFinite {
+        #[label("{label}")]
+        span: Span,
+        text: String,
+        label: String,
+        #[help]
+        help: String,
+    },
+
+    /// A value that must not be negative (a damping ratio, Rayleigh coefficient, frequency,
+    /// tolerance), with what was probably meant.
+    #[error("{message}")]
+    #[diagnostic(code(vib::eval::negative))]
+    Negative {
+        #[label("{label}")]
+        span: Span,
+        message: String,
+        label: String,
+        #[help]
+        help: String,
+    },
+
     #[error("unknown analysis `{kind}`")]
     #[diagnostic(code(vib::eval::unknown_analysis))]
     UnknownAnalysis {

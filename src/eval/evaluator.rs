@@ -216,6 +216,19 @@ impl<'a> Evaluator<'a> {
                     "gravity `g`",
                     self.lets[i].value.span,
                 ) {
+                    // A mass given by its weight is W/g: g = 0 makes it infinite, a negative
+                    // g a negative mass, neither of which the model stage can tell apart
+                    // from a value.
+                    if g <= 0.0 && self.weight_given() {
+                        self.errors.push(EvalError::Domain {
+                            span: self.lets[i].value.span,
+                            message: "a mass given by its weight (m = W/g) needs g > 0".into(),
+                            label: format!(
+                                "g = {}",
+                                format_quantity(Quantity::new(g, Dim::new(0, 1, -2, 0)))
+                            ),
+                        });
+                    }
                     program.gravity.g = g;
                     program.gravity.set_at = Some(self.lets[i].name.span);
                 }
@@ -360,6 +373,11 @@ impl<'a> Evaluator<'a> {
         if form == "zeta" {
             let Some((_, e)) = pairs.first() else { return };
             let Ok(v) = self.expr(e) else { return };
+            // A list written out gives each value its own span.
+            let item_span = |i: usize| match &e.kind {
+                ExprKind::List(items) => items.get(i).map_or(e.span, |x| x.span),
+                _ => e.span,
+            };
             let zeta = match &v {
                 Value::List(items) => {
                     let mut out = Vec::new();
@@ -373,9 +391,21 @@ impl<'a> Evaluator<'a> {
                             }
                         }
                     }
+                    if let Some(i) = out.iter().position(|z| *z < 0.0) {
+                        let text = match &e.kind {
+                            ExprKind::List(items) => items.get(i).map(positive_text),
+                            _ => None,
+                        };
+                        self.negative_zeta(item_span(i), out[i], text);
+                        return;
+                    }
                     ZetaSpec::PerMode(out)
                 }
                 other => match self.bind_quantity(other, Dim::NONE, "a damping ratio", e.span) {
+                    Ok(z) if z < 0.0 => {
+                        self.negative_zeta(e.span, z, Some(positive_text(e)));
+                        return;
+                    }
                     Ok(z) => ZetaSpec::All(z),
                     Err(_) => return,
                 },
@@ -400,6 +430,29 @@ impl<'a> Evaluator<'a> {
                 let Ok(x) = self.bind_quantity(&v, slot, what, e.span) else {
                     return;
                 };
+                if x < 0.0 {
+                    // C = alpha M + beta K with a negative coefficient puts energy in: it is
+                    // not damping, and every time response would grow.
+                    let (name, unit) = if k.text == "alpha" {
+                        ("alpha", "1/s")
+                    } else {
+                        ("beta", "s")
+                    };
+                    self.errors.push(EvalError::Negative {
+                        span: e.span,
+                        message: format!(
+                            "Rayleigh `{name}` is negative: C = alpha M + beta K would feed \
+                             energy into the model"
+                        ),
+                        label: format!("{name} = {} {unit}", short(x)),
+                        help: format!(
+                            "Rayleigh coefficients are 0 or more ({name} in {unit}): write \
+                             `{name} = {}`",
+                            positive_text(e)
+                        ),
+                    });
+                    return;
+                }
                 if k.text == "alpha" {
                     alpha = x;
                 } else {
@@ -408,6 +461,23 @@ impl<'a> Evaluator<'a> {
             }
             program.rayleigh = Some(RayleighDef { alpha, beta, span });
         }
+    }
+
+    /// A negative damping ratio is not damping: the free motion would grow as
+    /// e^(|zeta| w t). The help says how a ratio is written.
+    /// `text` is the value as written without its minus sign, when it was written as one.
+    fn negative_zeta(&mut self, span: Span, z: f64, text: Option<String>) {
+        let positive = text.unwrap_or_else(|| short(-z));
+        self.errors.push(EvalError::Negative {
+            span,
+            message: "a damping ratio is negative: negative damping feeds energy into the motion"
+                .into(),
+            label: format!("zeta = {}", short(z)),
+            help: format!(
+                "zeta is the fraction of critical damping, 0 or more (5 % is 0.05): write \
+                 `{positive}`"
+            ),
+        });
     }
 
     fn initial(
@@ -567,6 +637,17 @@ impl<'a> Evaluator<'a> {
                         help: Some("write `within 1 %` or `within 0.01 mm`".into()),
                     });
                 };
+                if q.value < 0.0 {
+                    return self.err(EvalError::Negative {
+                        span: t.span,
+                        message: "a tolerance is negative: no value would be within it".into(),
+                        label: "negative".into(),
+                        help: format!(
+                            "a tolerance is a size, 0 or more: write `within {}`",
+                            positive_text(t)
+                        ),
+                    });
+                }
                 if relative {
                     (Tolerance::Relative(q.value), Some(t.span))
                 } else {
@@ -797,6 +878,14 @@ impl<'a> Evaluator<'a> {
                 if let Some(w) = param(self, "weight") {
                     let w = w?;
                     let g = self.gravity_value()?;
+                    if g.value <= 0.0 {
+                        // Reported at `let g` too; here for the expression that reads W/g.
+                        return self.err(EvalError::Domain {
+                            span: field.span,
+                            message: "a mass given by its weight (m = W/g) needs g > 0".into(),
+                            label: format!("g = {}", format_quantity(g)),
+                        });
+                    }
                     if let Value::Quantity(q) = w {
                         return Ok(Value::Quantity(q.div(g)));
                     }
@@ -857,6 +946,13 @@ impl<'a> Evaluator<'a> {
             owner: format!("`{}`", e.name.text),
             help,
         })
+    }
+
+    /// Whether some `mass` is given by `{ weight = ... }`.
+    fn weight_given(&self) -> bool {
+        self.elements
+            .iter()
+            .any(|e| e.kind.text == "mass" && e.block.pairs.iter().any(|p| p.key.text == "weight"))
     }
 
     fn gravity_value(&mut self) -> R<Quantity> {
@@ -1061,7 +1157,53 @@ impl<'a> Evaluator<'a> {
 
     // ------------------------------------------------------------------ expressions
 
+    /// The value of an expression. Every value is checked finite where it is made, so an
+    /// overflow is reported at the product that overflows, not later as an infinite mass or
+    /// a frequency of `inf` (issue 17: no silent wrong number).
     pub fn expr(&mut self, e: &Expr) -> R<Value> {
+        let v = self.expr_value(e)?;
+        self.check_finite(e, v)
+    }
+
+    /// `v` if it is finite: a quantity's value in SI units and in radians (a value in
+    /// cycles binds to its slot as (2 pi)^p times itself, which must not overflow either),
+    /// each element of a list, every coefficient of a time function.
+    fn check_finite(&mut self, e: &Expr, v: Value) -> R<Value> {
+        let bad_quantity = |q: &Quantity| -> Option<String> {
+            if q.value.is_nan() {
+                Some("undefined: not a number".into())
+            } else if q.value.is_infinite() {
+                Some("overflows: beyond about 1.8e308 in SI units".into())
+            } else if !q.cycles_to_radians().value.is_finite() {
+                Some("overflows in radians (1 cycle = 2 pi rad)".into())
+            } else {
+                None
+            }
+        };
+        let bad = match &v {
+            Value::Quantity(q) => bad_quantity(q),
+            Value::List(items) => items
+                .iter()
+                .find_map(bad_quantity)
+                .map(|l| format!("a list element {l}")),
+            Value::Signal(s) => (!s.signal.coefficients_finite())
+                .then(|| "a coefficient of this time function overflows".to_string()),
+            _ => None,
+        };
+        match bad {
+            None => Ok(v),
+            Some(label) => self.err(EvalError::NotFinite {
+                span: e.span,
+                text: expr_text(e),
+                label,
+                help: "vib computes in SI units (kg, m, s, N, rad) in double precision, whose \
+                       largest number is about 1.8e308: check the exponents and units here"
+                    .into(),
+            }),
+        }
+    }
+
+    fn expr_value(&mut self, e: &Expr) -> R<Value> {
         match &e.kind {
             ExprKind::Number { value, unit, .. } => match unit {
                 None => Ok(Value::Quantity(Quantity::number(*value))),
@@ -1388,6 +1530,11 @@ impl<'a> Evaluator<'a> {
             return Ok(Quantity::number(v));
         }
         match to_ratio(p) {
+            Some(r) if x.value < 0.0 && !r.is_integer() => self.err(EvalError::Domain {
+                span: e.span,
+                message: "a negative quantity to a fractional power".into(),
+                label: format!("{} to the power {}", format_quantity(x), p),
+            }),
             Some(r) => Ok(x.powr(r)),
             None => self.err(EvalError::Domain {
                 span: rhs.span,
@@ -2001,6 +2148,21 @@ impl<'a> Evaluator<'a> {
         let span = a[i].map_or(Span::default(), |x| x.span);
         let slot = Dim::new(0, 0, -1, 1);
         match q.bind(slot) {
+            // A sine of negative frequency is the sine of the positive one, mirrored:
+            // A sin(-w t + phi) = A sin(w t + 180 deg - phi). A frequency or a speed is a
+            // size, so a negative one is refused and the equivalent form offered.
+            Ok(w) if w < 0.0 => {
+                let text = a[i].map_or(String::new(), positive_text);
+                self.err(EvalError::Negative {
+                    span,
+                    message: "a frequency is negative".into(),
+                    label: format!("{} rad/s", short(w)),
+                    help: format!(
+                        "a frequency or speed is 0 or more: write `{text}`; \
+                         A sin(-w t + phase) is the motion A sin(w t + 180 deg - phase)"
+                    ),
+                })
+            }
             Ok(w) => Ok(w),
             Err(_) => self.mismatch(span, "a frequency", slot, q.dim),
         }
@@ -2222,6 +2384,32 @@ impl<'a> Evaluator<'a> {
                 reason,
             }),
         }
+    }
+}
+
+/// A number in six significant figures without trailing zeros (`-0.05`, `1e-3`), for a
+/// message that repeats a value back.
+fn short(x: f64) -> String {
+    let s = crate::units::format_sig(x, 6);
+    let (mantissa, exp) = match s.find('e') {
+        Some(i) => s.split_at(i),
+        None => (s.as_str(), ""),
+    };
+    let mantissa = if mantissa.contains('.') {
+        mantissa.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        mantissa
+    };
+    format!("{mantissa}{exp}")
+}
+
+/// An expression as written, without its leading minus (`-5 %` -> `5 %`); any other
+/// expression (a name holding a negative value) negated as `-(...)`.
+fn positive_text(e: &Expr) -> String {
+    match &e.kind {
+        ExprKind::Neg(inner) => expr_text(inner),
+        ExprKind::Number { .. } => expr_text(e).trim_start_matches('-').to_string(),
+        _ => format!("-({})", expr_text(e)),
     }
 }
 
