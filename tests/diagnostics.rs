@@ -1886,3 +1886,15 @@ fn modes_an_eigen_solution_that_underflows_is_an_error() {
     assert_eq!(exit(&out), 1);
     insta::assert_snapshot!("modes_underflow", rendered(&out));
 }
+
+/// `analysis harmonic { frequency = -5 rad/s }` was solved at -5 rad/s (the same amplitude,
+/// a phase that means nothing); it is an option error now.
+#[test]
+fn harmonic_negative_frequency_is_refused() {
+    let out = run(&format!(
+        "{SDOF}force F = harmonic(1 N, 5 rad/s) on m\nanalysis harmonic {{ frequency = -5 rad/s }}\n"
+    ));
+    assert_eq!(codes(&out), ["vib::analysis::option"]);
+    assert_eq!(exit(&out), 1);
+    assert!(rendered(&out).contains("positive frequency"));
+}

@@ -168,6 +168,16 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(Output, Quantities), Ana
             })
         }
     };
+    // A negative frequency is the same motion at +w with the phase turned by pi: as an
+    // option it describes nothing a user means, so it is refused rather than folded.
+    if w < 0.0 || !w.is_finite() {
+        return Err(AnalysisError::Option {
+            span: v.span,
+            message: "`frequency` is a positive frequency".into(),
+            label: "negative".into(),
+            help: Some("e.g. `frequency = 50 rad/s`".into()),
+        });
+    }
     let r = single(ctx, def, w, times)?;
     let q = quantities(&r);
     Ok((Output::Single(r), q))
