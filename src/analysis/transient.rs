@@ -147,8 +147,8 @@ pub struct TransientResult {
     pub untrusted: Vec<String>,
     /// What set the step (given, a period, an input's content).
     pub step_reason: String,
-    /// The self-check: the half step it ran at and the largest relative difference.
-    pub self_check: Option<(f64, f64)>,
+    /// The self-check, when it was made.
+    pub self_check: Option<SelfCheck>,
 }
 
 /// The forcing: F(t) = D u(t), one column per load signal, per support y, per support y'
@@ -952,15 +952,62 @@ pub fn run(
         // requested times. Its difference estimates the step's error (3/4 of it for a
         // second-order method); above CHECK_TOL the result is not trusted.
         let half = 0.5 * step;
-        let grid2 = if check {
+        // The exact method with every input carried exactly by its step (straight between
+        // breakpoints, or a sinusoid riding as oscillator states) is exact at every step
+        // end at any step: only the peaks between steps are interpolated, by cubic Hermite,
+        // whose error is under (w h)^4/384 of the peak for the fastest frequency w in the
+        // response (a bound, no second run needed).
+        let oscillators_ride = hold == Hold::Linear && (banded_used || !modal_route);
+        let first_order_free = dynamic.first_order.is_empty();
+        let carried = method == Method::Exact
+            && hold == Hold::Linear
+            && (banded_used || !modal_route)
+            && inputs
+                .signals
+                .iter()
+                .all(|(sig, deriv)| carried_exactly(sig, *deriv, oscillators_ride));
+        // Damping can make a mode decay faster than any undamped frequency (an overdamped
+        // root near c/m): on a diagonal M, max_i sum_j |c_ij| / m_ii bounds those rates
+        // (Gershgorin on M^-1 C); otherwise no bound is claimed.
+        let mdiag = (0..n).all(|i| (0..n).all(|j| i == j || m[(i, j)] == 0.0));
+        let w_damp = if c.norm_max() == 0.0 {
+            Some(0.0)
+        } else if mdiag {
+            Some(
+                (0..n)
+                    .map(|i| (0..n).map(|j| c[(i, j)].abs()).sum::<f64>() / m[(i, i)])
+                    .fold(0.0, f64::max),
+            )
+        } else {
+            None
+        };
+        let w_top = inputs
+            .signals
+            .iter()
+            .filter_map(|(sig, _)| max_frequency(sig))
+            .fold(wmax.max(w_damp.unwrap_or(f64::INFINITY)), f64::max);
+        let hmax = grid.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        let bound = (w_top * hmax).powi(4) / 384.0;
+        let proven = carried
+            && first_order_free
+            && wmax > 0.0
+            && bound.is_finite()
+            && bound <= 0.1 * CHECK_TOL;
+        if check && proven {
+            self_check = Some(SelfCheck::Exact { bound });
+        }
+        let rerun = check && !proven;
+        let grid2 = if rerun {
             time_grid(half, until, &inputs.breakpoints, &times)
+        } else if proven {
+            Vec::new()
         } else {
             notes.push(
                 "self-check skipped (`check = false`): the step's error is not estimated".into(),
             );
             Vec::new()
         };
-        if check && grid2.len() <= 2 * MAX_STEPS {
+        if rerun && grid2.len() <= 2 * MAX_STEPS {
             let banded2 = if banded_used {
                 BandedExact::prepare(&dynamic.m, &c, &dynamic.k, half, bands).and_then(|b| {
                     let h_max = grid2.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
@@ -972,7 +1019,10 @@ pub fn run(
             let mut rec2 = Recorder::new(n, &grid2, &times, false);
             integrate(&grid2, banded2, &mut rec2)?;
             let diff = step_difference(&rec, &rec2, &kinds);
-            self_check = Some((half, diff));
+            self_check = Some(SelfCheck::HalfStep {
+                half,
+                difference: diff,
+            });
             if diff.is_nan() || diff > CHECK_TOL {
                 untrusted.push(format!(
                     "the same run at half the step ({} s) differs by {} of the largest displacement or velocity (more than {CHECK_TOL:e}): the step is too long for {} and these inputs; give a shorter `step`",
@@ -1092,6 +1142,41 @@ pub fn run(
     };
     let q = quantities(&r);
     Ok((r, q))
+}
+
+/// How a transient result was checked.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SelfCheck {
+    /// The same run at half the step, and the largest relative difference.
+    HalfStep { half: f64, difference: f64 },
+    /// Exact at every step end (the exact method, every input carried exactly by its step);
+    /// the bound (w h)^4/384 on the interpolated peaks.
+    Exact { bound: f64 },
+}
+
+/// Whether the exact method carries an input exactly over any step: straight between its
+/// breakpoints under the linear hold (constants, steps, ramps, straight pulses, tables, and
+/// their velocities and accelerations, whose jumps are state jumps), or a sinusoid riding
+/// as oscillator states (`oscillators`: the route has them).
+fn carried_exactly(sig: &Signal, deriv: bool, oscillators: bool) -> bool {
+    use super::super::eval::signal::PulseShape;
+    if oscillators && sinusoid(sig, deriv).is_some() {
+        return true;
+    }
+    fn straight(sig: &Signal) -> bool {
+        match sig {
+            Signal::Constant { .. }
+            | Signal::Step { .. }
+            | Signal::Ramp { .. }
+            | Signal::Impulse { .. }
+            | Signal::Table { .. } => true,
+            Signal::Pulse { shape, .. } => *shape != PulseShape::HalfSine,
+            Signal::Scaled { signal, .. } | Signal::Derivative { signal, .. } => straight(signal),
+            Signal::Sum { parts } => parts.iter().all(straight),
+            _ => false,
+        }
+    }
+    straight(sig)
 }
 
 /// The most steps a run takes (the self-check at half the step takes twice as many).
@@ -3339,8 +3424,12 @@ pub fn quantities(r: &TransientResult) -> Quantities {
     let vd: Vec<Dim> = dims.iter().map(|d| d.div(Dim::TIME)).collect();
     let ad: Vec<Dim> = vd.iter().map(|d| d.div(Dim::TIME)).collect();
     q.push("step", Node::value(r.step, Dim::TIME));
-    if let Some((_, d)) = r.self_check {
-        q.push("self_check", Node::value(d, Dim::NONE));
+    match r.self_check {
+        Some(SelfCheck::HalfStep { difference, .. }) => {
+            q.push("self_check", Node::value(difference, Dim::NONE))
+        }
+        Some(SelfCheck::Exact { bound }) => q.push("self_check", Node::value(bound, Dim::NONE)),
+        None => {}
     }
     q.push(
         "peak",

@@ -989,15 +989,27 @@ fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
         q(r.until, Dim::TIME)
     );
     let _ = writeln!(s, "  step set by: {}", r.step_reason);
-    if let Some((half, d)) = r.self_check {
-        let _ = writeln!(
-            s,
-            "  self-check: the run at half the step ({}) differs by {} of the largest displacement or velocity ({} the {:e} limit)",
-            q(half, Dim::TIME),
-            if d.is_finite() { format!("{d:.1e}") } else { "an unbounded amount".into() },
-            if d <= crate::analysis::transient::CHECK_TOL { "within" } else { "beyond" },
-            crate::analysis::transient::CHECK_TOL
-        );
+    match r.self_check {
+        Some(crate::analysis::transient::SelfCheck::HalfStep {
+            half,
+            difference: d,
+        }) => {
+            let _ = writeln!(
+                s,
+                "  self-check: the run at half the step ({}) differs by {} of the largest displacement or velocity ({} the {:e} limit)",
+                q(half, Dim::TIME),
+                if d.is_finite() { format!("{d:.1e}") } else { "an unbounded amount".into() },
+                if d <= crate::analysis::transient::CHECK_TOL { "within" } else { "beyond" },
+                crate::analysis::transient::CHECK_TOL
+            );
+        }
+        Some(crate::analysis::transient::SelfCheck::Exact { bound }) => {
+            let _ = writeln!(
+                s,
+                "  self-check: exact at every step (each input is carried exactly by the step); peaks between steps interpolated to within {bound:.1e} of their size"
+            );
+        }
+        None => {}
     }
     if !r.inputs.is_empty() {
         let _ = writeln!(s, "  inputs: {}", r.inputs.join(", "));
