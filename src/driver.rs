@@ -91,7 +91,28 @@ pub fn run_file(path: &Path, opts: &Options) -> std::io::Result<Outcome> {
     ))
 }
 
+/// Run a model's text through the whole pipeline. The pipeline recurses on nested input
+/// (bounded by `limits`), so it runs on a thread with a stack of its own
+/// (`limits::PIPELINE_STACK`): a caller's thread, however small its stack, never overflows.
 pub fn run_source(name: &str, source: &str, base_dir: Option<&Path>, opts: &Options) -> Outcome {
+    std::thread::scope(|scope| {
+        let worker = std::thread::Builder::new()
+            .name("vib pipeline".into())
+            .stack_size(crate::limits::PIPELINE_STACK)
+            .spawn_scoped(scope, || run_source_here(name, source, base_dir, opts));
+        match worker {
+            Ok(handle) => match handle.join() {
+                Ok(out) => out,
+                // A panic is a bug, not the user's: re-raise it where it can be seen.
+                Err(panic) => std::panic::resume_unwind(panic),
+            },
+            // No thread to be had: run here, on the caller's stack.
+            Err(_) => run_source_here(name, source, base_dir, opts),
+        }
+    })
+}
+
+fn run_source_here(name: &str, source: &str, base_dir: Option<&Path>, opts: &Options) -> Outcome {
     // Overrides and extra statements go after the file's text, so their spans point at
     // text the diagnostics can show.
     let mut text = source.to_string();

@@ -9,6 +9,7 @@ pub mod assembly;
 pub mod cli;
 pub mod driver;
 pub mod eval;
+pub mod limits;
 pub mod model;
 pub mod numerics;
 pub mod progress;

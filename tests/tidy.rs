@@ -5,14 +5,14 @@
 use std::path::{Path, PathBuf};
 
 /// The pipeline in order; a module may use its own stage and any earlier one. The first
-/// four are leaves that every stage may use.
+/// five are leaves that every stage may use.
 const ORDER: &[&str] = &[
-    "suggest", "progress", "units", "numerics", "syntax", "eval", "model", "assembly", "analysis",
-    "driver", "report", "cli",
+    "limits", "suggest", "progress", "units", "numerics", "syntax", "eval", "model", "assembly",
+    "analysis", "driver", "report", "cli",
 ];
 
 /// Modules that use no other part of the crate.
-const SELF_CONTAINED: &[&str] = &["numerics", "suggest", "progress"];
+const SELF_CONTAINED: &[&str] = &["limits", "numerics", "suggest", "progress"];
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(dir) else {

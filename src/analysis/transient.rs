@@ -1179,8 +1179,8 @@ fn carried_exactly(sig: &Signal, deriv: bool, oscillators: bool) -> bool {
     straight(sig)
 }
 
-/// The most steps a run takes (the self-check at half the step takes twice as many).
-const MAX_STEPS: usize = 5_000_000;
+// The most steps a run takes (the self-check at half the step takes twice as many).
+use crate::limits::MAX_STEPS;
 
 /// The self-check's threshold: a run whose peaks or requested states change by more than
 /// this fraction of the largest peak when the step is halved is not trusted.

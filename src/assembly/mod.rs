@@ -660,8 +660,8 @@ fn transformation(model: &Model) -> Transformation {
     }
 }
 
-/// Above this many coordinates the dense solvers are not used.
-pub const DENSE_LIMIT: usize = 6000;
+// Above this many coordinates the dense solvers are not used.
+pub use crate::limits::DENSE_LIMIT;
 
 /// The system the dynamic analyses solve: massless spring-only coordinates condensed out
 /// (Guyan, exact for them since they carry no inertia), everything dense.

@@ -47,6 +47,16 @@ pub enum EvalError {
         chain: String,
     },
 
+    #[error("`{name}` needs {depth} definitions evaluated one inside another, more than {limit}")]
+    #[diagnostic(code(vib::eval::too_deep), help("a `let` that needs the next one, which needs the next, and so on, this many times is evaluated one inside another; write the chain with fewer links, or give some of its values directly"))]
+    TooDeep {
+        #[label("the chain starts here")]
+        span: Span,
+        name: String,
+        depth: usize,
+        limit: usize,
+    },
+
     #[error("unknown unit `{run}`")]
     #[diagnostic(code(vib::units::unknown_unit))]
     UnknownUnit {

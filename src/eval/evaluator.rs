@@ -65,6 +65,8 @@ pub struct Evaluator<'a> {
     opts: &'a EvalOptions,
     /// Unit runs seen so far: a large model writes the same few units thousands of times.
     unit_cache: HashMap<String, Quantity>,
+    /// A chain deeper than `limits::MAX_LET_DEPTH` was reported.
+    too_deep: bool,
 }
 
 const BUILTINS: &[&str] = &["pi", "g"];
@@ -81,6 +83,7 @@ pub fn evaluate(file: &ast::File, opts: &EvalOptions) -> Evaluation {
         warnings: Vec::new(),
         opts,
         unit_cache: HashMap::new(),
+        too_deep: false,
     };
     let program = ev.run(file);
     Evaluation {
@@ -988,6 +991,22 @@ impl<'a> Evaluator<'a> {
                 });
             }
             None => {}
+        }
+        // Each link of a chain is one level of recursion: bounded, so a long chain is a
+        // diagnostic and not a stack overflow (the pipeline's stack fits this many).
+        if self.chain.len() >= crate::limits::MAX_LET_DEPTH {
+            // One report per file: every later start on the same chain meets it again.
+            if self.too_deep {
+                return Err(Reported);
+            }
+            self.too_deep = true;
+            let (first, span) = self.chain[0].clone();
+            return self.err(EvalError::TooDeep {
+                span,
+                name: first,
+                depth: self.chain.len() + 1,
+                limit: crate::limits::MAX_LET_DEPTH,
+            });
         }
         self.memo.insert(key, State::InProgress);
         self.chain.push((name.to_string(), expr.span));

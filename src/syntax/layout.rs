@@ -10,9 +10,9 @@
 use super::ast::Span;
 use super::error::SyntaxError;
 
-/// Deeper bracket nesting than this is refused before the parser sees it, so a file of
-/// `((((...` is a clean error instead of a stack overflow.
-pub const MAX_NESTING: usize = 64;
+// Deeper bracket nesting than this is refused before the parser sees it, so a file of
+// `((((...` is a clean error instead of a stack overflow.
+pub use crate::limits::MAX_NESTING;
 
 pub struct Layout {
     /// The source with comments blanked and newlines inside `( )`/`[ ]` turned into spaces.

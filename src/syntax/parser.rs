@@ -13,8 +13,8 @@ use pest::Parser as _;
 #[grammar = "../grammar/vib.pest"]
 struct VibParser;
 
-/// Expression trees deeper than this are refused, so evaluation can recurse safely.
-pub const MAX_EXPR_DEPTH: usize = 200;
+// Expression trees deeper than this are refused, so evaluation can recurse safely.
+pub use crate::limits::MAX_EXPR_DEPTH;
 
 /// Element kinds of the core language. A kind is a keyword only at a statement's start.
 pub const ELEMENT_KINDS: &[&str] = &[

@@ -1,0 +1,25 @@
+//! The limits that keep a run inside the machine, in one place: how deep the input may
+//! nest, how large a dense system may be, how many steps a run may take, and the stack the
+//! pipeline runs on. Each is a diagnostic when exceeded, never a crash.
+
+/// Brackets nested deeper than this are `vib::syntax::nesting_too_deep`.
+pub const MAX_NESTING: usize = 64;
+
+/// Expressions nested deeper than this are a syntax error (the parser recurses per level).
+pub const MAX_EXPR_DEPTH: usize = 200;
+
+/// `let`s (and element keys) that each need the next one evaluated first, deeper than this,
+/// are `vib::eval::too_deep`: evaluation is on demand and recurses once per link.
+pub const MAX_LET_DEPTH: usize = 2_000;
+
+/// The stack the pipeline runs on (a thread of its own, so a library caller's thread size
+/// does not matter): MAX_LET_DEPTH links of MAX_EXPR_DEPTH-deep expressions fit in it in a
+/// debug build. Reserved address space, touched only as deep as a run goes.
+pub const PIPELINE_STACK: usize = 512 * 1024 * 1024;
+
+/// The largest system the dense routes build (n x n matrices).
+pub const DENSE_LIMIT: usize = 6000;
+
+/// The most steps a transient run takes (its self-check at half the step takes twice as
+/// many).
+pub const MAX_STEPS: usize = 5_000_000;
