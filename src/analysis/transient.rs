@@ -981,16 +981,40 @@ pub fn run(
         } else {
             None
         };
+        // The highest undamped frequency: known when the step was chosen from it; otherwise
+        // bounded by Gershgorin on M^-1 K for a diagonal M (w^2 <= max_i sum_j |k_ij| / m_ii),
+        // or taken from the eigen-solution of a small model.
+        let w_stiff = if wmax > 0.0 {
+            Some(wmax)
+        } else if mdiag {
+            Some(
+                (0..n)
+                    .map(|i| (0..n).map(|j| k[(i, j)].abs()).sum::<f64>() / m[(i, i)])
+                    .fold(0.0, f64::max)
+                    .sqrt(),
+            )
+        } else if n <= 200 {
+            ctx.eigen(def.span)
+                .ok()
+                .map(|e| e.lambdas.iter().fold(0.0f64, |a, l| a.max(l.abs())).sqrt())
+        } else {
+            None
+        };
         let w_top = inputs
             .signals
             .iter()
             .filter_map(|(sig, _)| max_frequency(sig))
-            .fold(wmax.max(w_damp.unwrap_or(f64::INFINITY)), f64::max);
+            .fold(
+                w_stiff
+                    .unwrap_or(f64::INFINITY)
+                    .max(w_damp.unwrap_or(f64::INFINITY)),
+                f64::max,
+            );
         let hmax = grid.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
         let bound = (w_top * hmax).powi(4) / 384.0;
         let proven = carried
             && first_order_free
-            && wmax > 0.0
+            && w_top > 0.0
             && bound.is_finite()
             && bound <= 0.1 * CHECK_TOL;
         if check && proven {
