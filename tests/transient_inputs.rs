@@ -197,3 +197,13 @@ fn inputs_and_times_outside_the_run_are_errors() {
         outside
     );
 }
+
+#[test]
+fn an_input_that_overflows_in_the_run_is_an_error() {
+    // e^(t / 1 ms) passes f64's largest value after about 0.71 s.
+    let out = outcome(&format!(
+        "{SDOF}force F = 1 N * exp(t / 1 ms) on m\nanalysis transient {{ until = 1 s }}\n"
+    ));
+    let codes: Vec<String> = out.items.iter().map(|i| i.code.clone()).collect();
+    assert_eq!(codes, ["vib::transient::not_finite"]);
+}

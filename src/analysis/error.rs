@@ -84,6 +84,20 @@ pub enum AnalysisError {
         help: String,
     },
 
+    /// A time function that is not a finite number somewhere in the run (`exp(t / 1 ms)`
+    /// overflows), found by sampling it before the run.
+    #[error("the input {name} is not a finite number at t = {at}")]
+    #[diagnostic(
+        code(vib::transient::not_finite),
+        help("an expression in t that overflows (or divides by zero) in the run cannot drive it; check its time scale")
+    )]
+    InputNotFinite {
+        #[label("overflows in the run")]
+        span: Span,
+        name: String,
+        at: String,
+    },
+
     #[error("{message}")]
     #[diagnostic(code(vib::analysis::failed))]
     Failed {

@@ -387,6 +387,35 @@ pub fn run(
             help: "lengthen `until`, or leave that time out".into(),
         });
     }
+    // An expression in t that overflows somewhere in the run would drive it with inf or NaN:
+    // sampled on 4,096 points and either side of its breakpoints, it is refused first.
+    for (sig, span, name) in a
+        .loads
+        .iter()
+        .map(|l| (&l.signal.signal, l.span, &l.element))
+        .chain(
+            a.supports
+                .iter()
+                .map(|s| (&s.signal.signal, s.span, &s.name)),
+        )
+    {
+        let side = 1e-9 * until;
+        let bps = sig.breakpoints_within(until);
+        let probe = (0..=4096)
+            .map(|i| until * i as f64 / 4096.0)
+            .chain(bps.iter().flat_map(|b| [b - side, b + side]))
+            .filter(|t| (0.0..=until).contains(t));
+        if let Some(t) = probe
+            .into_iter()
+            .find(|t| !sig.at(*t).is_finite() || !sig.derivative_at(*t).is_finite())
+        {
+            return Err(AnalysisError::InputNotFinite {
+                span,
+                name: name.clone(),
+                at: format!("{} s", format_sig(t, 4)),
+            });
+        }
+    }
     // An input that acts only before the run or only after it would be silently absent
     // from the history while a closed form counts it.
     for (sig, span, name) in a
