@@ -998,13 +998,18 @@ pub fn run(
         // Damping can make a mode decay faster than any undamped frequency (an overdamped
         // root near c/m): on a diagonal M, max_i sum_j |c_ij| / m_ii bounds those rates
         // (Gershgorin on M^-1 C); otherwise no bound is claimed.
-        let mdiag = (0..n).all(|i| (0..n).all(|j| i == j || m[(i, j)] == 0.0));
+        // The assembly's bands spare the dense scans on a large model (the rows' nonzeros
+        // lie within them).
+        let (band_m, band_kc) = bands.map_or((n, n), |b| (b.m, b.kc));
+        let row = |i: usize, b: usize| i.saturating_sub(b)..(i + b + 1).min(n);
+        let mdiag =
+            band_m == 0 || (0..n).all(|i| row(i, band_m).all(|j| i == j || m[(i, j)] == 0.0));
         let w_damp = if c.norm_max() == 0.0 {
             Some(0.0)
         } else if mdiag {
             Some(
                 (0..n)
-                    .map(|i| (0..n).map(|j| c[(i, j)].abs()).sum::<f64>() / m[(i, i)])
+                    .map(|i| row(i, band_kc).map(|j| c[(i, j)].abs()).sum::<f64>() / m[(i, i)])
                     .fold(0.0, f64::max),
             )
         } else {
@@ -1018,7 +1023,7 @@ pub fn run(
         } else if mdiag {
             Some(
                 (0..n)
-                    .map(|i| (0..n).map(|j| k[(i, j)].abs()).sum::<f64>() / m[(i, i)])
+                    .map(|i| row(i, band_kc).map(|j| k[(i, j)].abs()).sum::<f64>() / m[(i, i)])
                     .fold(0.0, f64::max)
                     .sqrt(),
             )
