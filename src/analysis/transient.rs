@@ -387,8 +387,10 @@ pub fn run(
             help: "lengthen `until`, or leave that time out".into(),
         });
     }
-    // An expression in t that overflows somewhere in the run would drive it with inf or NaN:
-    // sampled on 4,096 points and either side of its breakpoints, it is refused first.
+    // Each input once: an expression in t that overflows somewhere in the run would drive
+    // it with inf or NaN (sampled on 4,096 points and either side of its breakpoints, it is
+    // refused first); an input that acts only before the run or only after it would be
+    // silently absent from the history while a closed form counts it.
     for (sig, span, name) in a
         .loads
         .iter()
@@ -415,19 +417,6 @@ pub fn run(
                 at: format!("{} s", format_sig(t, 4)),
             });
         }
-    }
-    // An input that acts only before the run or only after it would be silently absent
-    // from the history while a closed form counts it.
-    for (sig, span, name) in a
-        .loads
-        .iter()
-        .map(|l| (&l.signal.signal, l.span, &l.element))
-        .chain(
-            a.supports
-                .iter()
-                .map(|s| (&s.signal.signal, s.span, &s.name)),
-        )
-    {
         let Some((first, last)) = sig.acts_within() else {
             continue;
         };
