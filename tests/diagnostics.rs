@@ -1898,3 +1898,14 @@ fn harmonic_negative_frequency_is_refused() {
     assert_eq!(exit(&out), 1);
     assert!(rendered(&out).contains("positive frequency"));
 }
+
+/// `let g = -9.81 m/s^2` turned every weight and pendulum stiffness around (a pendulum
+/// "hanging" upside down reported as stable); g is a size, its direction `gravity along`.
+#[test]
+fn eval_negative_g_is_refused() {
+    let out =
+        run("let g = -9.81 m/s^2\npendulum p { mass = 1 kg, length = 1 m }\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::eval::domain"]);
+    assert_eq!(exit(&out), 1);
+    assert!(rendered(&out).contains("not negative"));
+}

@@ -222,7 +222,19 @@ impl<'a> Evaluator<'a> {
                     // A mass given by its weight is W/g: g = 0 makes it infinite, a negative
                     // g a negative mass, neither of which the model stage can tell apart
                     // from a value.
-                    if g <= 0.0 && self.weight_given() {
+                    // g is the size of gravity's acceleration; which way is down is said by
+                    // `gravity along` (up positive): a negative g would turn every weight and
+                    // pendulum stiffness around.
+                    if g < 0.0 {
+                        self.errors.push(EvalError::Domain {
+                            span: self.lets[i].value.span,
+                            message: "`g` is the size of gravity's acceleration, not negative (`gravity along` says which way is up)".into(),
+                            label: format!(
+                                "g = {}",
+                                format_quantity(Quantity::new(g, Dim::new(0, 1, -2, 0)))
+                            ),
+                        });
+                    } else if g == 0.0 && self.weight_given() {
                         self.errors.push(EvalError::Domain {
                             span: self.lets[i].value.span,
                             message: "a mass given by its weight (m = W/g) needs g > 0".into(),
