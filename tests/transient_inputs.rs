@@ -150,6 +150,14 @@ fn an_impulse_on_a_damper_held_node_moves_it() {
     let want = 0.02 * (-50.0f64 * 0.2 / 10.0).exp();
     let got = get(&out, 0, "displacement", &["1", "n"]);
     assert!(rel(got, want) < 1e-9, "{got} vs {want}");
+    // Its velocity is its rate -k x / c (it was reported as 0: the state has no velocity).
+    let v = get(&out, 0, "velocity", &["1", "n"]);
+    assert!(rel(v, -5.0 * want) < 1e-9, "{v} vs {}", -5.0 * want);
+    // A support step through its damper moves it at once by the step: c (x' - y') + k x = 0.
+    let out = run("mass m = 1 kg\nspring k0 = 100 N/m between ground and m\nnode n\nsupport floor = step(amplitude = 10 mm, start = 0.1 s)\ndamper c = 10 N*s/m between floor and n\nspring k = 50 N/m between ground and n\nanalysis transient { until = 1 s, times = [0.3 s] }\n");
+    let want = 0.01 * (-50.0f64 * 0.2 / 10.0).exp();
+    let got = get(&out, 0, "displacement", &["1", "n"]);
+    assert!(rel(got, want) < 1e-9, "{got} vs {want}");
 }
 
 fn outcome(src: &str) -> vib::driver::Outcome {

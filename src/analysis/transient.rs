@@ -2217,6 +2217,24 @@ fn exact(
             x[i] = z[2 * na + p];
         }
     };
+    // A first-order state's rate x_b' = A_b z + B_b u (its rows of the state equation):
+    // reported as its velocity, which the state does not carry.
+    let fo_rows: Vec<f64> = (0..ib.len())
+        .flat_map(|p| (0..sa).map(move |j| (p, j)))
+        .map(|(p, j)| a_aug[(2 * na + p, j)])
+        .collect();
+    let fo_b: Vec<f64> = (0..ib.len())
+        .flat_map(|p| (0..nh).map(move |j| (p, j)))
+        .map(|(p, j)| b_held[(2 * na + p, j)])
+        .collect();
+    let rates = |z: &[f64], u: &[f64], v: &mut [f64]| {
+        for (p, &i) in ib.iter().enumerate() {
+            let zr = &fo_rows[p * sa..(p + 1) * sa];
+            let ur = &fo_b[p * nh..(p + 1) * nh];
+            v[i] = zr.iter().zip(z).map(|(a, b)| a * b).sum::<f64>()
+                + ur.iter().zip(u).map(|(a, b)| a * b).sum::<f64>();
+        }
+    };
     let a_rows: Vec<f64> = (0..na)
         .flat_map(|p| (0..sa).map(move |j| (p, j)))
         .map(|(p, j)| a_aug[(na + p, j)])
@@ -2344,6 +2362,7 @@ fn exact(
     kick(&mut z, grid[0], rec);
     held_into(grid[0], &mut ua);
     unpack(&z, &mut x, &mut v);
+    rates(&z, &ua, &mut v);
     accel_of(&z, &ua, &mut acc);
     rec.record(grid[0], &x, &v, &acc);
     let mut znew = vec![0.0; padded];
@@ -2411,6 +2430,7 @@ fn exact(
             rec.record(t1, &z[..n], &z[n..2 * n], &acc);
         } else {
             unpack(&z, &mut x, &mut v);
+            rates(&z, &ub, &mut v);
             rec.record(t1, &x, &v, &acc);
         }
     }
