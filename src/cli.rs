@@ -126,7 +126,10 @@ fn finish(out: &Outcome, common: &Common, body: Option<String>, test_mode: bool)
     let mut stdout = std::io::stdout().lock();
     match common.format {
         Format::Json => {
-            let _ = writeln!(stdout, "{}", report::json::render(out));
+            // Streamed: the report of a large model is hundreds of megabytes.
+            let mut w = std::io::BufWriter::new(&mut stdout);
+            let _ = report::json::write(out, &mut w).and_then(|()| writeln!(w));
+            let _ = w.flush();
             if !diags.is_empty() {
                 eprint!("{diags}");
             }
@@ -237,7 +240,9 @@ pub fn main_with(cli: Cli) -> i32 {
                             failed += 1;
                         }
                         if common.format == Format::Json {
-                            println!("{}", report::json::render(&out));
+                            let mut w = std::io::BufWriter::new(std::io::stdout().lock());
+                            let _ = report::json::write(&out, &mut w).and_then(|()| writeln!(w));
+                            let _ = w.flush();
                         } else {
                             println!(
                                 "{} {}: {n_ok} of {} expects hold",

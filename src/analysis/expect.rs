@@ -139,7 +139,7 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
                 )),
             ));
         };
-        let Some(mut node) = run.quantities.get(&q.text) else {
+        let Some(node) = run.quantities.get(&q.text) else {
             let names = run.quantities.names();
             return Err(path_err(
                 q.span,
@@ -150,75 +150,67 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
                     .or_else(|| Some(format!("it reports {}", names.join(", ")))),
             ));
         };
+        let mut at = At::Node(node);
         for seg in segs {
-            let Node::List { items, labels } = node else {
-                let span = seg_span(seg).unwrap_or(e.path.span);
-                return Err(path_err(
-                    span,
-                    "this quantity takes no more indices".into(),
-                    "one index too many",
-                    None,
-                ));
-            };
-            node = match seg {
-                PathSegment::IndexNumber(n, span) => {
-                    let i = *n as usize;
-                    if i == 0 || i > items.len() {
-                        return Err(path_err(
-                            *span,
-                            format!("index {i} is out of range 1..{}", items.len()),
-                            "out of range",
-                            Some("modes and rows are numbered from 1".into()),
-                        ));
-                    }
-                    &items[i - 1]
-                }
-                PathSegment::IndexName(id) => {
-                    let Some(labels) = labels else {
-                        return Err(path_err(
-                            id.span,
-                            "this list is indexed by number".into(),
-                            "not a number",
-                            Some("e.g. `[1]`".into()),
-                        ));
-                    };
-                    match labels.iter().position(|l| *l == id.text) {
-                        Some(i) => &items[i],
-                        None => {
-                            return Err(path_err(
-                                id.span,
-                                format!("`{}` is not one of {}", id.text, labels.join(", ")),
-                                "unknown name",
-                                closest(&id.text, labels).map(|s| format!("did you mean `{s}`?")),
-                            ))
-                        }
+            at = match at {
+                At::Node(Node::List { items, labels }) => {
+                    let i = pick(seg, items.len(), labels.as_deref(), e)?;
+                    match items.get(i) {
+                        Some(n) => At::Node(n),
+                        None => At::Value(f64::NAN, Dim::NONE),
                     }
                 }
-                other => {
-                    let span = seg_span(other).unwrap_or(e.path.span);
+                At::Node(Node::Matrix {
+                    rows,
+                    cols,
+                    values,
+                    dim,
+                }) => {
+                    // A matrix's rows are numbered (modes), its columns named.
+                    let i = pick(seg, *rows, None, e)?;
+                    At::Row {
+                        cols,
+                        values: values
+                            .get(i * cols.len()..(i + 1) * cols.len())
+                            .unwrap_or(&[]),
+                        dim: *dim,
+                    }
+                }
+                At::Row { cols, values, dim } => {
+                    let j = pick(seg, cols.len(), Some(cols), e)?;
+                    At::Value(values.get(j).copied().unwrap_or(f64::NAN), dim)
+                }
+                At::Node(Node::Value { .. } | Node::Text(_)) | At::Value(..) => {
+                    let span = seg_span(seg).unwrap_or(e.path.span);
                     return Err(path_err(
                         span,
-                        "an index is a number or a coordinate name".into(),
-                        "here",
+                        "this quantity takes no more indices".into(),
+                        "one index too many",
                         None,
                     ));
                 }
             };
         }
-        return match node {
-            Node::Value { value, dim } => Ok((*value, *dim)),
-            Node::Text(t) => Err(path_err(
+        let needs_index = |n: usize| {
+            Err(path_err(
+                e.path.span,
+                format!("this names a list of {n}; add an index"),
+                "needs an index",
+                Some("e.g. `[1]` or `[m1]`".into()),
+            ))
+        };
+        return match at {
+            At::Node(Node::Value { value, dim }) => Ok((*value, *dim)),
+            At::Value(value, dim) => Ok((value, dim)),
+            At::Node(Node::Text(t)) => Err(path_err(
                 e.path.span,
                 format!("this result is `{t}`, not a number"),
                 "no value",
                 None,
             )),
-            Node::List { items, .. } => Err(path_err(
-                e.path.span,
-                format!("this names a list of {}; add an index", items.len()),
-                "needs an index",
-                Some("e.g. `[1]` or `[m1]`".into()),
-            )),
+            At::Node(Node::List { items, .. }) => needs_index(items.len()),
+            At::Node(Node::Matrix { rows, .. }) => needs_index(*rows),
+            At::Row { cols, .. } => needs_index(cols.len()),
         };
     }
     // A parameter, or an element's property.
@@ -253,6 +245,69 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
         "unknown",
         closest(&root.text, &names).map(|s| format!("did you mean `{s}`?")),
     ))
+}
+
+/// Where a walk along a result path stands: a node, a row of a `Node::Matrix` (which has
+/// no node of its own), or one of its entries.
+enum At<'a> {
+    Node(&'a Node),
+    Row {
+        cols: &'a [String],
+        values: &'a [f64],
+        dim: Dim,
+    },
+    Value(f64, Dim),
+}
+
+/// The 0-based position an index segment names in a list of `len` items, labelled or not.
+fn pick(
+    seg: &PathSegment,
+    len: usize,
+    labels: Option<&[String]>,
+    e: &ExpectDef,
+) -> Result<usize, AnalysisError> {
+    match seg {
+        PathSegment::IndexNumber(n, span) => {
+            let i = *n as usize;
+            if i == 0 || i > len {
+                return Err(path_err(
+                    *span,
+                    format!("index {i} is out of range 1..{len}"),
+                    "out of range",
+                    Some("modes and rows are numbered from 1".into()),
+                ));
+            }
+            Ok(i - 1)
+        }
+        PathSegment::IndexName(id) => {
+            let Some(labels) = labels else {
+                return Err(path_err(
+                    id.span,
+                    "this list is indexed by number".into(),
+                    "not a number",
+                    Some("e.g. `[1]`".into()),
+                ));
+            };
+            match labels.iter().position(|l| *l == id.text) {
+                Some(i) => Ok(i),
+                None => Err(path_err(
+                    id.span,
+                    format!("`{}` is not one of {}", id.text, labels.join(", ")),
+                    "unknown name",
+                    closest(&id.text, labels).map(|s| format!("did you mean `{s}`?")),
+                )),
+            }
+        }
+        other => {
+            let span = seg_span(other).unwrap_or(e.path.span);
+            Err(path_err(
+                span,
+                "an index is a number or a coordinate name".into(),
+                "here",
+                None,
+            ))
+        }
+    }
 }
 
 fn seg_span(s: &PathSegment) -> Option<Span> {

@@ -891,19 +891,23 @@ pub fn quantities(r: &ModesResult) -> Quantities {
         ),
     );
     // Kept coordinates, then the tied ones, so `modes.shape[i][wheel]` reaches either.
-    let names: Vec<String> = r.coordinates.iter().chain(&r.tied).cloned().collect();
-    let dims = vec![Dim::NONE; names.len()];
+    // One row per mode in one matrix, the names once: a Node per entry was 4 million
+    // nodes and label copies for 2,000 coordinates.
+    let names: std::sync::Arc<[String]> = r.coordinates.iter().chain(&r.tied).cloned().collect();
+    let mut values = Vec::with_capacity(r.modes.len() * names.len());
+    for m in &r.modes {
+        let row = m.shape.iter().chain(&m.tied_shape).copied();
+        // A row shorter than the names (no tied shape) reads 0 there, as the text does.
+        values.extend(row.chain(std::iter::repeat(0.0)).take(names.len()));
+    }
     q.push(
         "shape",
-        Node::list(
-            r.modes
-                .iter()
-                .map(|m| {
-                    let v: Vec<f64> = m.shape.iter().chain(&m.tied_shape).copied().collect();
-                    Node::labelled_values(&names, &v, &dims)
-                })
-                .collect(),
-        ),
+        Node::Matrix {
+            rows: r.modes.len(),
+            cols: names,
+            values,
+            dim: Dim::NONE,
+        },
     );
     q.push(
         "residual",

@@ -410,6 +410,20 @@ fn flatten(s: &mut String, prefix: &str, node: &crate::analysis::Node) {
                 flatten(s, &key, it);
             }
         }
+        Node::Matrix {
+            rows,
+            cols,
+            values,
+            dim,
+        } => {
+            let unit = unit_string(*dim);
+            for i in 0..*rows {
+                for (j, c) in cols.iter().enumerate() {
+                    let v = values.get(i * cols.len() + j).copied().unwrap_or(f64::NAN);
+                    let _ = writeln!(s, "{prefix}[{}][{c}],{},{unit}", i + 1, csv_num(v));
+                }
+            }
+        }
     }
 }
 

@@ -202,6 +202,26 @@ fn modes(s: &mut String, r: &ModesResult) {
         t.row(vec![format!("{}", i + 1), w, f, p, num(m.omega2), note]);
     }
     s.push_str(&t.render("  "));
+    if r.modes.len() > SHAPES_IN_TEXT {
+        // A table of n modes by n coordinates is n^2 numbers: 4 million for 2,000 masses,
+        // tens of megabytes no one reads. The frequencies stay; the shapes are in the files.
+        let _ = writeln!(
+            s,
+            "  mode shapes ({}): {} modes of {} coordinates, left out of the text report              (more than {SHAPES_IN_TEXT}); `--out DIR` writes them as CSV, `--format json`              reports them, and `expect modes.shape[i][coordinate]` reads them",
+            r.normalization.describe(),
+            r.modes.len(),
+            r.coordinates.len() + r.tied.len()
+        );
+    } else {
+        shapes(s, r);
+    }
+    modes_tail(s, r);
+}
+
+/// The most mode shapes the text report prints as a table.
+pub const SHAPES_IN_TEXT: usize = 300;
+
+fn shapes(s: &mut String, r: &ModesResult) {
     let _ = writeln!(s, "  mode shapes ({}):", r.normalization.describe());
     let mut header = vec!["coordinate".to_string()];
     header.extend((1..=r.modes.len()).map(|i| format!("{i}")));
@@ -238,6 +258,9 @@ fn modes(s: &mut String, r: &ModesResult) {
         t.row(row);
     }
     s.push_str(&t.render("  "));
+}
+
+fn modes_tail(s: &mut String, r: &ModesResult) {
     match &r.damping {
         DampingForm::None => {}
         DampingForm::Proportional(src) => {

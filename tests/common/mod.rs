@@ -26,6 +26,18 @@ pub fn get(out: &Outcome, run: usize, name: &str, idx: &[&str]) -> f64 {
         .quantities
         .get(name)
         .unwrap_or_else(|| panic!("no {name}"));
+    if let Node::Matrix { cols, .. } = node {
+        // A matrix (mode shapes): a 1-based row number, then a column label.
+        let [row, col] = idx else {
+            panic!("a matrix takes a row and a column")
+        };
+        let i: usize = row.parse().expect("row number");
+        let j = cols
+            .iter()
+            .position(|x| x == col)
+            .unwrap_or_else(|| panic!("no {col}"));
+        return node.row(i - 1).expect("row")[j];
+    }
     for i in idx {
         node = match node {
             Node::List { items, labels } => match labels {
