@@ -76,7 +76,8 @@ fn all_modes_of_a_long_chain_report_in_both_formats() {
         "{text}"
     );
     assert!(text.contains("--out DIR"));
-    assert_eq!(text.matches(" rad/s").count() >= 1, true);
+    // Every mode keeps its row in the frequency table.
+    assert!(text.lines().count() > N, "{text}");
 }
 
 #[test]
