@@ -174,11 +174,11 @@ pub fn run_source(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opti
         out.stop = Stop::Checked;
         return out;
     }
-    let needs_dynamic = program.analyses.iter().any(|a| {
-        !matches!(
-            a.kind,
-            crate::eval::AnalysisKind::Matrices | crate::eval::AnalysisKind::Static
-        )
+    // The sparse modes route reads the triplets only: no dense system for it.
+    let needs_dynamic = program.analyses.iter().any(|a| match a.kind {
+        crate::eval::AnalysisKind::Matrices | crate::eval::AnalysisKind::Static => false,
+        crate::eval::AnalysisKind::Modes => !analysis::sparse_modes::takes(&assembled, a),
+        _ => true,
     });
     let dynamic = if needs_dynamic {
         assembly::dynamic(&assembled)

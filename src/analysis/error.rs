@@ -85,6 +85,14 @@ pub enum AnalysisError {
     },
 
     #[error("{message}")]
+    #[diagnostic(code(vib::modes::sparse))]
+    SparseModes {
+        #[label("this analysis")]
+        span: Span,
+        message: String,
+    },
+
+    #[error("{message}")]
     #[diagnostic(code(vib::analysis::failed))]
     Failed {
         #[label("here")]

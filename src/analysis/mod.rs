@@ -16,6 +16,7 @@ pub mod methods;
 pub mod modes;
 pub mod options;
 pub mod results;
+pub mod sparse_modes;
 pub mod spectrum;
 pub mod statics;
 pub mod superposition;
@@ -209,7 +210,7 @@ pub fn run_all(ctx: &Context) -> Outcome {
         let title = def.title(kinds_count(def.kind) > 1);
         let r: Result<(Output, Quantities, Vec<String>), AnalysisError> = match def.kind {
             AnalysisKind::Modes => modes::run(ctx, def).map(|(r, q)| {
-                let mut untrusted = Vec::new();
+                let mut untrusted = r.untrusted.clone();
                 if r.max_residual > modes::RESIDUAL_LIMIT {
                     untrusted.push(format!(
                         "eigen-residual {} exceeds {}",

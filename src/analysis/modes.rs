@@ -98,6 +98,10 @@ pub struct ModesResult {
     pub max_residual: f64,
     /// A classical method asked for with `method = ...`, beside the exact solution.
     pub method: Option<super::methods::MethodReport>,
+    /// How the modes were found, when not by the dense solver of every mode.
+    pub route: Option<String>,
+    /// Why the result cannot be trusted (beside a large residual), if it cannot.
+    pub untrusted: Vec<String>,
 }
 
 /// The undamped eigen-solution of the dynamic system, shared by the analyses that need
@@ -365,7 +369,7 @@ pub fn modal_zetas(spec: &ZetaSpec, count: usize) -> Result<Vec<f64>, usize> {
 
 /// The sign rule: the largest-magnitude component of the mass-normalized shape is positive
 /// (on a tie, within rounding, the first of them).
-fn sign_rule(v: &mut [f64]) {
+pub(crate) fn sign_rule(v: &mut [f64]) {
     let max = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     if let Some(x) = v.iter().find(|x| x.abs() >= max * (1.0 - 1e-9)) {
         if *x < 0.0 {
@@ -423,31 +427,7 @@ fn energy_lambdas(assembled: &Assembled, dynamic: &Dynamic, eig: &Eigen) -> Vec<
         .map(|j| {
             let shape: Vec<f64> = (0..n).map(|i| eig.phi_full[(i, j)]).collect();
             let x = reduced_shape(assembled, dynamic, &shape);
-            let (mut v, mut size) = (0.0, 0.0);
-            for s in &assembled.springs {
-                let d = s.delta.dot(&x);
-                v += s.value * d * d;
-                size += (s.value * d * d).abs();
-            }
-            for b in &assembled.beam_springs {
-                let np = b.points.len();
-                let u: Vec<f64> = b.points.iter().map(|(_, a)| a.dot(&x)).collect();
-                for i in 0..np {
-                    for k in 0..np {
-                        let e = b.stiffness[i * np + k] * u[i] * u[k];
-                        v += e;
-                        size += e.abs();
-                    }
-                }
-            }
-            let t: f64 = assembled
-                .inertias
-                .iter()
-                .map(|s| {
-                    let d = s.lin.dot(&x);
-                    s.value * d * d
-                })
-                .sum();
+            let (v, size, t) = energies(assembled, &x);
             let (q, scale) = (v / t, size / t);
             if q.is_finite() && scale.is_finite() && t > 0.0 {
                 (q, scale)
@@ -456,6 +436,38 @@ fn energy_lambdas(assembled: &Assembled, dynamic: &Dynamic, eig: &Eigen) -> Vec<
             }
         })
         .collect()
+}
+
+/// The elements' energies of a shape x on the reduced coordinates: sum_e k_e (a_e . x)^2
+/// (beam springs: sum_ij K_ij u_i u_j), the same sum of magnitudes, and
+/// sum_s m_s (b_s . x)^2 (see `energy_lambdas`).
+pub(crate) fn energies(assembled: &Assembled, x: &[f64]) -> (f64, f64, f64) {
+    let (mut v, mut size) = (0.0, 0.0);
+    for s in &assembled.springs {
+        let d = s.delta.dot(x);
+        v += s.value * d * d;
+        size += (s.value * d * d).abs();
+    }
+    for b in &assembled.beam_springs {
+        let np = b.points.len();
+        let u: Vec<f64> = b.points.iter().map(|(_, a)| a.dot(x)).collect();
+        for i in 0..np {
+            for k in 0..np {
+                let e = b.stiffness[i * np + k] * u[i] * u[k];
+                v += e;
+                size += e.abs();
+            }
+        }
+    }
+    let t: f64 = assembled
+        .inertias
+        .iter()
+        .map(|s| {
+            let d = s.lin.dot(x);
+            s.value * d * d
+        })
+        .sum();
+    (v, size, t)
 }
 
 /// A shape on the dynamic coordinates carried to the coordinates the constraints
@@ -472,7 +484,138 @@ fn tied_rows(ctx: &Context, dynamic: &crate::assembly::Dynamic, shape: &[f64]) -
         .collect()
 }
 
+/// Reads `normalize`: `mass` (the default), `max`, or a coordinate of the modes.
+pub(crate) fn read_normalization(
+    def: &AnalysisDef,
+    labels: &[String],
+    kinds: &[CoordKind],
+) -> Result<Normalization, AnalysisError> {
+    let mut normalization = Normalization::Mass;
+    // `normalize = AB.x` names a coordinate with a dot in it.
+    let as_word;
+    let opt = match def.option("normalize") {
+        Some(OptionValue::Port(p)) => {
+            as_word = OptionValue::Word(crate::syntax::Ident {
+                text: p.text(),
+                span: p.span,
+            });
+            Some(&as_word)
+        }
+        other => other,
+    };
+    if let Some(opt) = opt {
+        match opt {
+            OptionValue::Word(w) if w.text == "mass" => normalization = Normalization::Mass,
+            OptionValue::Word(w) if w.text == "max" => {
+                let has_t = kinds.contains(&CoordKind::Translation);
+                let has_r = kinds.contains(&CoordKind::Rotation);
+                if has_t && has_r {
+                    let t = labels
+                        .iter()
+                        .zip(kinds)
+                        .find(|(_, k)| **k == CoordKind::Translation)
+                        .map(|(l, _)| l.clone())
+                        .unwrap_or_default();
+                    return Err(AnalysisError::Option {
+                        span: w.span,
+                        message: "`normalize = max` compares translations with rotations".into(),
+                        label: "mixed coordinate kinds".into(),
+                        help: Some(format!(
+                            "name a coordinate to scale to 1, e.g. `normalize = {t}`"
+                        )),
+                    });
+                }
+                normalization = Normalization::Max;
+            }
+            OptionValue::Word(w) => {
+                if !labels.contains(&w.text) {
+                    let help = crate::suggest::closest(&w.text, labels)
+                        .map(|s| format!("did you mean `{s}`?"))
+                        .or_else(|| {
+                            Some(format!(
+                                "`normalize` is `mass`, `max` or one of {}",
+                                labels.join(", ")
+                            ))
+                        });
+                    return Err(AnalysisError::Option {
+                        span: w.span,
+                        message: format!("`{}` is not a coordinate of the modes", w.text),
+                        label: "unknown coordinate".into(),
+                        help,
+                    });
+                }
+                normalization = Normalization::Coordinate(w.text.clone());
+            }
+            OptionValue::Port(_) => {}
+            OptionValue::Value(v) => {
+                return Err(AnalysisError::Option {
+                    span: v.span,
+                    message: "`normalize` is `mass`, `max` or a coordinate name".into(),
+                    label: "a value".into(),
+                    help: None,
+                })
+            }
+        }
+    }
+    Ok(normalization)
+}
+
+/// A mass-normalized shape (sign rule applied) in the requested normalization; a mode
+/// that does not move the normalizing coordinate stays mass-normalized, with a note.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn normalized_shape(
+    mass_shape: &[f64],
+    normalization: &Normalization,
+    norm_idx: Option<usize>,
+    j: usize,
+    count: usize,
+    def: &AnalysisDef,
+    warnings: &mut Vec<AnalysisWarning>,
+) -> Vec<f64> {
+    match normalization {
+        Normalization::Mass => mass_shape.to_vec(),
+        Normalization::Max => {
+            let m = mass_shape
+                .iter()
+                .fold(0.0f64, |a, x| if x.abs() > a.abs() { *x } else { a });
+            mass_shape.iter().map(|x| x / m).collect()
+        }
+        Normalization::Coordinate(c) => {
+            let i = norm_idx.unwrap_or(0);
+            let v = mass_shape[i];
+            let largest = mass_shape.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            if v.abs() <= 1e-9 * largest {
+                if j < count {
+                    warnings.push(AnalysisWarning::Note {
+                        span: def.span,
+                        message: format!(
+                            "mode {} does not move `{c}`; it is shown mass-normalized",
+                            j + 1
+                        ),
+                        label: "this analysis".into(),
+                        help: Some("normalize by another coordinate to see it scaled".into()),
+                    });
+                }
+                mass_shape.to_vec()
+            } else {
+                mass_shape.iter().map(|x| x / v).collect()
+            }
+        }
+    }
+}
+
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities), AnalysisError> {
+    if super::sparse_modes::wanted(ctx.assembled, def) {
+        return super::sparse_modes::run(ctx, def);
+    }
+    run_dense(ctx, def)
+}
+
+/// Every mode, by the dense generalized eigensolver on the dynamic system.
+pub fn run_dense(
+    ctx: &Context,
+    def: &AnalysisDef,
+) -> Result<(ModesResult, Quantities), AnalysisError> {
     let dynamic = ctx.dynamic()?;
     let eig = ctx.eigen(def.span)?;
     // An eigenvalue or a shape that is not finite is no result (1e300 N/m on 1e-300 kg:
@@ -493,7 +636,6 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
 
     // Options.
     let mut count = n_modes;
-    let mut normalization = Normalization::Mass;
     if let Some(opt) = def.option("count") {
         let (v, span) = match opt {
             OptionValue::Value(v) => (&v.value, v.span),
@@ -545,72 +687,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         }
         count = c;
     }
-    // `normalize = AB.x` names a coordinate with a dot in it.
-    let as_word;
-    let opt = match def.option("normalize") {
-        Some(OptionValue::Port(p)) => {
-            as_word = OptionValue::Word(crate::syntax::Ident {
-                text: p.text(),
-                span: p.span,
-            });
-            Some(&as_word)
-        }
-        other => other,
-    };
-    if let Some(opt) = opt {
-        match opt {
-            OptionValue::Word(w) if w.text == "mass" => normalization = Normalization::Mass,
-            OptionValue::Word(w) if w.text == "max" => {
-                let has_t = kinds.contains(&CoordKind::Translation);
-                let has_r = kinds.contains(&CoordKind::Rotation);
-                if has_t && has_r {
-                    let t = labels
-                        .iter()
-                        .zip(&kinds)
-                        .find(|(_, k)| **k == CoordKind::Translation)
-                        .map(|(l, _)| l.clone())
-                        .unwrap_or_default();
-                    return Err(AnalysisError::Option {
-                        span: w.span,
-                        message: "`normalize = max` compares translations with rotations".into(),
-                        label: "mixed coordinate kinds".into(),
-                        help: Some(format!(
-                            "name a coordinate to scale to 1, e.g. `normalize = {t}`"
-                        )),
-                    });
-                }
-                normalization = Normalization::Max;
-            }
-            OptionValue::Word(w) => {
-                if !labels.contains(&w.text) {
-                    let help = crate::suggest::closest(&w.text, &labels)
-                        .map(|s| format!("did you mean `{s}`?"))
-                        .or_else(|| {
-                            Some(format!(
-                                "`normalize` is `mass`, `max` or one of {}",
-                                labels.join(", ")
-                            ))
-                        });
-                    return Err(AnalysisError::Option {
-                        span: w.span,
-                        message: format!("`{}` is not a coordinate of the modes", w.text),
-                        label: "unknown coordinate".into(),
-                        help,
-                    });
-                }
-                normalization = Normalization::Coordinate(w.text.clone());
-            }
-            OptionValue::Port(_) => {}
-            OptionValue::Value(v) => {
-                return Err(AnalysisError::Option {
-                    span: v.span,
-                    message: "`normalize` is `mass`, `max` or a coordinate name".into(),
-                    label: "a value".into(),
-                    help: None,
-                })
-            }
-        }
-    }
+    let normalization = read_normalization(def, &labels, &kinds)?;
 
     // The r modes of smallest |w^2| are the rigid-body ones, r from the structure; every
     // other mode is reported as computed, however small its w.
@@ -651,36 +728,15 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         };
         let mut mass_shape: Vec<f64> = (0..dynamic.n()).map(|i| eig.phi_full[(i, j)]).collect();
         sign_rule(&mut mass_shape);
-        let shape = match &normalization {
-            Normalization::Mass => mass_shape.clone(),
-            Normalization::Max => {
-                let m = mass_shape
-                    .iter()
-                    .fold(0.0f64, |a, x| if x.abs() > a.abs() { *x } else { a });
-                mass_shape.iter().map(|x| x / m).collect()
-            }
-            Normalization::Coordinate(c) => {
-                let i = norm_idx.unwrap_or(0);
-                let v = mass_shape[i];
-                let largest = mass_shape.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-                if v.abs() <= 1e-9 * largest {
-                    if j < count {
-                        warnings.push(AnalysisWarning::Note {
-                            span: def.span,
-                            message: format!(
-                                "mode {} does not move `{c}`; it is shown mass-normalized",
-                                j + 1
-                            ),
-                            label: "this analysis".into(),
-                            help: Some("normalize by another coordinate to see it scaled".into()),
-                        });
-                    }
-                    mass_shape.clone()
-                } else {
-                    mass_shape.iter().map(|x| x / v).collect()
-                }
-            }
-        };
+        let shape = normalized_shape(
+            &mass_shape,
+            &normalization,
+            norm_idx,
+            j,
+            count,
+            def,
+            &mut warnings,
+        );
         let tied_shape = tied_rows(ctx, dynamic, &shape);
         modes.push(Mode {
             tied_shape,
@@ -834,6 +890,8 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         total_dofs: dynamic.n(),
         max_residual,
         method: None,
+        route: None,
+        untrusted: Vec::new(),
     };
     let mut result = result;
     let mut extra = None;

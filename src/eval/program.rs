@@ -326,6 +326,7 @@ impl AnalysisKind {
                         "holzer",
                         "dunkerley",
                         "rayleigh",
+                        "lanczos",
                     ]),
                 ),
                 ("mode", NONE),

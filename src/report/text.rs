@@ -202,6 +202,28 @@ fn modes(s: &mut String, r: &ModesResult) {
         t.row(vec![format!("{}", i + 1), w, f, p, num(m.omega2), note]);
     }
     s.push_str(&t.render("  "));
+    if let Some(route) = &r.route {
+        let _ = writeln!(s, "  {route}");
+    }
+    let rows = r.coordinates.len() + r.tied.len();
+    if rows > SHAPE_ROWS {
+        // A 100,000-row table helps no reader: the CSV has every coordinate.
+        let _ = writeln!(
+            s,
+            "  mode shapes ({}): {rows} coordinates, more than the {SHAPE_ROWS} printed; \
+             `vib run FILE --out DIR` writes them all to CSV",
+            r.normalization.describe()
+        );
+    } else {
+        shape_table(s, r);
+    }
+    damping_and_rest(s, r);
+}
+
+/// Mode-shape tables longer than this many coordinates are not printed.
+const SHAPE_ROWS: usize = 300;
+
+fn shape_table(s: &mut String, r: &ModesResult) {
     let _ = writeln!(s, "  mode shapes ({}):", r.normalization.describe());
     let mut header = vec!["coordinate".to_string()];
     header.extend((1..=r.modes.len()).map(|i| format!("{i}")));
@@ -238,6 +260,9 @@ fn modes(s: &mut String, r: &ModesResult) {
         t.row(row);
     }
     s.push_str(&t.render("  "));
+}
+
+fn damping_and_rest(s: &mut String, r: &ModesResult) {
     match &r.damping {
         DampingForm::None => {}
         DampingForm::Proportional(src) => {

@@ -1,0 +1,339 @@
+//! Sparse symmetric pencils K - sigma M and their LDL^T factorization (faer's sparse
+//! simplicial LDL^T under an AMD ordering), with the inertia of D: the Sturm count.
+//!
+//! The factorization is LDL^T without pivoting, D diagonal (1 x 1 pivots only). By
+//! Sylvester's law of inertia, P (K - sigma M) P^T = L D L^T has as many negative
+//! eigenvalues as D has negative entries, and for M positive definite the eigenvalues of
+//! K - sigma M below zero are in one-to-one correspondence with the eigenvalues lambda of
+//! K x = lambda M x below sigma (Parlett, The Symmetric Eigenvalue Problem, sec. 3.3, the
+//! spectrum slicing theorem). An indefinite matrix may have no LDL^T without pivoting; a
+//! zero pivot is then reported as an error, never a silent answer.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
+    SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+
+/// Why a sparse factorization could not be made.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SparseError {
+    /// The symbolic analysis (ordering, fill) failed: out of memory or index overflow.
+    Symbolic(String),
+    /// A pivot of D was zero or not finite (column `index` of the permuted matrix).
+    ZeroPivot { index: usize },
+}
+
+impl std::fmt::Display for SparseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SparseError::Symbolic(s) => write!(f, "the sparse symbolic analysis failed: {s}"),
+            SparseError::ZeroPivot { index } => {
+                write!(f, "a zero pivot at step {index} of the LDL^T factorization")
+            }
+        }
+    }
+}
+
+/// Two symmetric matrices K and M stored on one pattern (both triangles, compressed
+/// columns, rows sorted, duplicates summed), so K - sigma M for any sigma is a pass over
+/// the values and one symbolic analysis serves every shift.
+pub struct Pencil {
+    pub n: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    k: Vec<f64>,
+    m: Vec<f64>,
+    symbolic: SymbolicCholesky<usize>,
+}
+
+/// A numeric LDL^T factorization of K - sigma M.
+pub struct Factor<'a> {
+    pencil: &'a Pencil,
+    pub sigma: f64,
+    values: Vec<f64>,
+    /// Number of negative entries of D: the eigenvalues below sigma.
+    pub negative: usize,
+    /// The smallest |D_j| / |(K - sigma M)_jj| over the pivots: how close to singular.
+    pub smallest_pivot_ratio: f64,
+}
+
+impl Pencil {
+    /// Builds the pencil from triplets (row, column, value) of K and of M, each a full
+    /// symmetric matrix (both triangles given, as `Triplets::add_outer` writes them).
+    pub fn new(
+        n: usize,
+        k: &[(u32, u32, f64)],
+        m: &[(u32, u32, f64)],
+    ) -> Result<Pencil, SparseError> {
+        // (column, row, value in K, value in M), sorted and merged.
+        let mut all: Vec<(u32, u32, f64, f64)> = Vec::with_capacity(k.len() + m.len());
+        all.extend(k.iter().map(|&(i, j, v)| (j, i, v, 0.0)));
+        all.extend(m.iter().map(|&(i, j, v)| (j, i, 0.0, v)));
+        all.sort_unstable_by_key(|e| (e.0, e.1));
+        let mut col_ptr = vec![0usize; n + 1];
+        let mut row_idx = Vec::with_capacity(all.len());
+        let mut kv = Vec::with_capacity(all.len());
+        let mut mv = Vec::with_capacity(all.len());
+        let mut last: Option<(u32, u32)> = None;
+        for (j, i, a, b) in all {
+            if last == Some((j, i)) {
+                if let (Some(x), Some(y)) = (kv.last_mut(), mv.last_mut()) {
+                    *x += a;
+                    *y += b;
+                }
+                continue;
+            }
+            last = Some((j, i));
+            row_idx.push(i as usize);
+            kv.push(a);
+            mv.push(b);
+            col_ptr[j as usize + 1] += 1;
+        }
+        // Every diagonal entry present, so that K - sigma M has one for any sigma.
+        let mut has_diag = vec![false; n];
+        {
+            let mut p = 0;
+            for j in 0..n {
+                let c = col_ptr[j + 1];
+                for r in &row_idx[p..p + c] {
+                    if *r == j {
+                        has_diag[j] = true;
+                    }
+                }
+                p += c;
+            }
+        }
+        if has_diag.iter().any(|d| !d) {
+            // Rebuild with explicit zero diagonals (rare: a coordinate with no stamp).
+            let mut trip_k: Vec<(u32, u32, f64)> = k.to_vec();
+            for (j, d) in has_diag.iter().enumerate() {
+                if !d {
+                    trip_k.push((j as u32, j as u32, 0.0));
+                }
+            }
+            return Pencil::new(n, &trip_k, m);
+        }
+        for j in 0..n {
+            col_ptr[j + 1] += col_ptr[j];
+        }
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            sym,
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams {
+                // Simplicial: D is then one entry per column, read directly for the
+                // inertia (and a banded or tree-like model has small supernodes anyway).
+                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+                ..Default::default()
+            },
+        )
+        .map_err(|e| SparseError::Symbolic(format!("{e:?}")))?;
+        Ok(Pencil {
+            n,
+            col_ptr,
+            row_idx,
+            k: kv,
+            m: mv,
+            symbolic,
+        })
+    }
+
+    fn spmv(&self, vals: &[f64], x: &[f64], y: &mut [f64]) {
+        // Both triangles are stored, so column j of A is row j of A: y = A x by columns.
+        for (j, yj) in y.iter_mut().enumerate() {
+            let mut s = 0.0;
+            for p in self.col_ptr[j]..self.col_ptr[j + 1] {
+                s += vals[p] * x[self.row_idx[p]];
+            }
+            *yj = s;
+        }
+    }
+
+    /// y = K x
+    pub fn k_mul(&self, x: &[f64], y: &mut [f64]) {
+        self.spmv(&self.k, x, y)
+    }
+
+    /// y = M x
+    pub fn m_mul(&self, x: &[f64], y: &mut [f64]) {
+        self.spmv(&self.m, x, y)
+    }
+
+    fn inf_norm(&self, vals: &[f64]) -> f64 {
+        (0..self.n)
+            .map(|j| {
+                (self.col_ptr[j]..self.col_ptr[j + 1])
+                    .map(|p| vals[p].abs())
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// ||K||_inf (= ||K||_1 for a symmetric matrix), an upper bound of ||K||_2.
+    pub fn k_norm(&self) -> f64 {
+        self.inf_norm(&self.k)
+    }
+
+    pub fn m_norm(&self) -> f64 {
+        self.inf_norm(&self.m)
+    }
+
+    /// The diagonals of K and M.
+    pub fn diagonals(&self) -> (Vec<f64>, Vec<f64>) {
+        let mut dk = vec![0.0; self.n];
+        let mut dm = vec![0.0; self.n];
+        for j in 0..self.n {
+            for p in self.col_ptr[j]..self.col_ptr[j + 1] {
+                if self.row_idx[p] == j {
+                    dk[j] += self.k[p];
+                    dm[j] += self.m[p];
+                }
+            }
+        }
+        (dk, dm)
+    }
+
+    /// Factors K - sigma M = P^T L D L^T P.
+    pub fn factor(&self, sigma: f64) -> Result<Factor<'_>, SparseError> {
+        let vals: Vec<f64> = self
+            .k
+            .iter()
+            .zip(&self.m)
+            .map(|(k, m)| k - sigma * m)
+            .collect();
+        let sym = SymbolicSparseColMatRef::new_checked(
+            self.n,
+            self.n,
+            &self.col_ptr,
+            None,
+            &self.row_idx,
+        );
+        let a = SparseColMatRef::new(sym, &vals);
+        let mut values = vec![0.0; self.symbolic.len_val()];
+        let par = Par::Seq;
+        let mut mem = MemBuffer::try_new(
+            self.symbolic
+                .factorize_numeric_ldlt_scratch::<f64>(par, Default::default()),
+        )
+        .map_err(|_| SparseError::Symbolic("out of memory".into()))?;
+        self.symbolic
+            .factorize_numeric_ldlt(
+                &mut values,
+                a,
+                Side::Lower,
+                LdltRegularization::default(),
+                par,
+                MemStack::new(&mut mem),
+                Default::default(),
+            )
+            .map_err(|e| match e {
+                faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index } => {
+                    SparseError::ZeroPivot { index }
+                }
+            })?;
+        // D: in the simplicial layout, the first stored entry of column j of L is D_j.
+        let SymbolicCholeskyRaw::Simplicial(simp) = self.symbolic.raw() else {
+            return Err(SparseError::Symbolic(
+                "the factorization is not simplicial".into(),
+            ));
+        };
+        let lp = simp.col_ptr();
+        // The diagonal of the permuted matrix, for the pivots' relative size.
+        let diag: Vec<f64> = {
+            let (dk, dm) = self.diagonals();
+            dk.iter().zip(&dm).map(|(k, m)| k - sigma * m).collect()
+        };
+        let fwd: Option<Vec<usize>> = self.symbolic.perm().map(|p| p.arrays().0.to_vec());
+        let mut negative = 0;
+        let mut smallest = f64::INFINITY;
+        for j in 0..self.n {
+            let d = values[lp[j]];
+            if !d.is_finite() || d == 0.0 {
+                return Err(SparseError::ZeroPivot { index: j });
+            }
+            if d < 0.0 {
+                negative += 1;
+            }
+            let orig = fwd.as_ref().map_or(j, |f| f[j]);
+            let a = diag[orig].abs();
+            let r = if a > 0.0 { d.abs() / a } else { f64::INFINITY };
+            smallest = smallest.min(r);
+        }
+        Ok(Factor {
+            pencil: self,
+            sigma,
+            values,
+            negative,
+            smallest_pivot_ratio: smallest,
+        })
+    }
+}
+
+impl Factor<'_> {
+    /// Solves (K - sigma M) x = b in place.
+    pub fn solve(&self, b: &mut [f64]) {
+        let n = self.pencil.n;
+        let ldlt =
+            faer::sparse::linalg::cholesky::LdltRef::new(&self.pencil.symbolic, &self.values);
+        let mut mem = MemBuffer::new(
+            self.pencil
+                .symbolic
+                .solve_in_place_scratch::<f64>(1, Par::Seq),
+        );
+        let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
+        ldlt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut mem));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fixed-free chain of n unit masses and unit springs.
+    type Entries = Vec<(u32, u32, f64)>;
+
+    fn chain(n: usize) -> (Entries, Entries) {
+        let mut k = Vec::new();
+        let mut m = Vec::new();
+        for i in 0..n as u32 {
+            m.push((i, i, 1.0));
+            k.push((i, i, 1.0));
+            if i > 0 {
+                k.push((i - 1, i - 1, 1.0));
+                k.push((i - 1, i, -1.0));
+                k.push((i, i - 1, -1.0));
+            }
+        }
+        (k, m)
+    }
+
+    #[test]
+    fn sturm_count_matches_closed_form() {
+        let n = 50;
+        let (k, m) = chain(n);
+        let p = Pencil::new(n, &k, &m).unwrap();
+        let lam = |j: usize| {
+            let s = ((2 * j - 1) as f64 * std::f64::consts::PI / (2.0 * (2 * n + 1) as f64)).sin();
+            4.0 * s * s
+        };
+        for j in 1..=n {
+            let f = p.factor(lam(j) * (1.0 + 1e-9)).unwrap();
+            assert_eq!(f.negative, j);
+        }
+        let f = p.factor(0.0).unwrap();
+        assert_eq!(f.negative, 0);
+        let x: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        let mut b = vec![0.0; n];
+        p.k_mul(&x, &mut b);
+        f.solve(&mut b);
+        for (a, b) in x.iter().zip(&b) {
+            assert!((a - b).abs() < 1e-10);
+        }
+    }
+}
