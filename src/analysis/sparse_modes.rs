@@ -18,7 +18,7 @@ use crate::assembly::{Assembled, DENSE_LIMIT};
 use crate::eval::{AnalysisDef, OptionValue, Value};
 use crate::numerics::{lanczos, sparse};
 
-/// Above this many coordinates `modes { count }` takes the sparse route by default.
+/// From this many coordinates on, `modes { count }` takes the sparse route by default.
 pub const SPARSE_FROM: usize = 2000;
 
 /// A Ritz pair is accepted when its residual in the shift-inverted operator is below this
@@ -47,9 +47,9 @@ fn forced(def: &AnalysisDef) -> bool {
 }
 
 /// Whether this analysis asks for the sparse route: `method = lanczos`, or `count` given on
-/// a model of more than `SPARSE_FROM` coordinates.
+/// a model of `SPARSE_FROM` coordinates or more.
 pub fn wanted(assembled: &Assembled, def: &AnalysisDef) -> bool {
-    forced(def) || (read_count(def).is_some() && assembled.dofs.len() > SPARSE_FROM)
+    forced(def) || (read_count(def).is_some() && assembled.dofs.len() >= SPARSE_FROM)
 }
 
 /// Whether the sparse route runs (wanted, and nothing keeps the model off it): the driver
