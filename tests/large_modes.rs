@@ -108,3 +108,25 @@ fn free_chain_is_refused_with_a_reason() {
     let msg: Vec<String> = out.items.iter().map(|i| format!("{}", i.report)).collect();
     assert!(msg.iter().any(|m| m.contains("rigid-body")), "{msg:?}");
 }
+
+/// A repeated eigenvalue: one start vector finds one copy, and the Sturm count (3 below
+/// just above 1000 rad^2/s^2, where 2 modes were returned) marks the run untrusted.
+#[test]
+fn sturm_count_catches_a_missed_repeated_mode() {
+    let src = "mass m1 = 1 kg\nspring k1 = 1000 N/m between ground and m1\n\
+               mass m2 = 1 kg\nspring k2 = 1000 N/m between ground and m2\n\
+               mass m3 = 2 kg\nspring k3 = 1000 N/m between ground and m3\n\
+               analysis modes { count = 2, method = lanczos }\n";
+    let out = run(src);
+    let u = &out.runs[0].untrusted;
+    assert!(u.iter().any(|s| s.contains("Sturm count finds 3")), "{u:?}");
+}
+
+/// `method = lanczos` with a `count` that is not a whole number is an error.
+#[test]
+fn lanczos_refuses_a_wrong_count() {
+    let src = "mass m1 = 1 kg\nspring k1 = 1000 N/m between ground and m1\n\
+               analysis modes { count = 2.5, method = lanczos }\n";
+    let out = run_source("t.vib", src, None, &Options::default());
+    assert!(out.items.iter().any(|i| i.code == "vib::analysis::option"));
+}

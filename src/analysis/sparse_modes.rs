@@ -96,6 +96,20 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         }
         return super::modes::run_dense(ctx, def);
     }
+    // A `count` that is not a whole number is an error, never read as the default.
+    if let (Some(opt), None) = (def.option("count"), read_count(def)) {
+        let span = match opt {
+            OptionValue::Value(v) => v.span,
+            OptionValue::Port(p) => p.span,
+            OptionValue::Word(w) => w.span,
+        };
+        return Err(AnalysisError::Option {
+            span,
+            message: "`count` is a whole number of modes".into(),
+            label: "not a count".into(),
+            help: Some("e.g. `count = 3`".into()),
+        });
+    }
     let Some(count) = read_count(def).or(forced(def).then_some(10.min(n))) else {
         return super::modes::run_dense(ctx, def);
     };
