@@ -118,7 +118,7 @@ fn models() -> Vec<(String, String)> {
 fn mutated_models_never_panic() {
     let models = models();
     assert!(models.len() > 50, "found {} models", models.len());
-    let mut rng = Rng(0x5eed_0f_1717);
+    let mut rng = Rng(0x005e_ed0f_1717);
     let mut panics = Vec::new();
     // Most mutants are only checked (parse, evaluate, build, assemble): the front stages
     // are where malformed text goes; every other one is run through its analyses too.

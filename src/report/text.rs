@@ -202,15 +202,21 @@ fn modes(s: &mut String, r: &ModesResult) {
         t.row(vec![format!("{}", i + 1), w, f, p, num(m.omega2), note]);
     }
     s.push_str(&t.render("  "));
-    if r.modes.len() > SHAPES_IN_TEXT {
-        // A table of n modes by n coordinates is n^2 numbers: 4 million for 2,000 masses,
-        // tens of megabytes no one reads. The frequencies stay; the shapes are in the files.
+    if let Some(route) = &r.route {
+        let _ = writeln!(s, "  {route}");
+    }
+    let rows = r.coordinates.len() + r.tied.len();
+    if r.modes.len() > SHAPES_IN_TEXT || rows > SHAPES_IN_TEXT {
+        // A table of n modes by n coordinates is n^2 numbers (4 million for 2,000 masses),
+        // and 10 shapes of a 100,000-coordinate model are a million: tens of megabytes no
+        // one reads. The frequencies stay; the shapes are in the files.
         let _ = writeln!(
             s,
-            "  mode shapes ({}): {} modes of {} coordinates, left out of the text report              (more than {SHAPES_IN_TEXT}); `--out DIR` writes them as CSV, `--format json`              reports them, and `expect modes.shape[i][coordinate]` reads them",
+            "  mode shapes ({}): {} modes of {rows} coordinates, left out of the text report \
+             (more than {SHAPES_IN_TEXT} of either); `--out DIR` writes them as CSV, \
+             `--format json` reports them, and `expect modes.shape[i][coordinate]` reads them",
             r.normalization.describe(),
             r.modes.len(),
-            r.coordinates.len() + r.tied.len()
         );
     } else {
         shapes(s, r);
@@ -218,7 +224,7 @@ fn modes(s: &mut String, r: &ModesResult) {
     modes_tail(s, r);
 }
 
-/// The most mode shapes the text report prints as a table.
+/// The most mode shapes, or coordinates of a shape, the text report prints as a table.
 pub const SHAPES_IN_TEXT: usize = 300;
 
 fn shapes(s: &mut String, r: &ModesResult) {
