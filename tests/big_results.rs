@@ -27,14 +27,7 @@ fn source() -> String {
 
 #[test]
 fn all_modes_of_a_long_chain_report_in_both_formats() {
-    let out = run_source("chain.vib", &source(), None, &Options::default());
-    let errors: Vec<String> = out
-        .items
-        .iter()
-        .filter(|i| !i.warning)
-        .map(|i| format!("{:?}", i.report))
-        .collect();
-    assert!(errors.is_empty(), "{errors:#?}");
+    let out = common::run(&source());
     assert_eq!(out.expects.len(), 3);
     assert!(out.expects.iter().all(|e| e.passed), "{:?}", out.expects);
 

@@ -474,14 +474,35 @@ pub(crate) fn energies(assembled: &Assembled, x: &[f64]) -> (f64, f64, f64) {
 /// eliminated: x_reduced = G x_kept, then each eliminated row of T (in `eliminated_ids`
 /// order).
 fn tied_rows(ctx: &Context, dynamic: &crate::assembly::Dynamic, shape: &[f64]) -> Vec<f64> {
-    let Some(t) = &ctx.assembled.transformation else {
+    if ctx.assembled.transformation.is_none() {
+        return Vec::new();
+    }
+    eliminated_rows(ctx.assembled, &reduced_shape(ctx.assembled, dynamic, shape))
+}
+
+/// A shape on the reduced coordinates carried to the coordinates the constraints
+/// eliminated (each eliminated row of T, in `eliminated_ids` order).
+pub(super) fn eliminated_rows(a: &Assembled, xr: &[f64]) -> Vec<f64> {
+    let Some(t) = &a.transformation else {
         return Vec::new();
     };
-    let xr = reduced_shape(ctx.assembled, dynamic, shape);
     t.eliminated_ids
         .iter()
         .map(|&i| t.rows[i].iter().map(|(d, k)| k * xr[d.index()]).sum())
         .collect()
+}
+
+/// The names of the coordinates the constraints eliminated, in `eliminated_ids` order.
+pub(super) fn tied_names(a: &Assembled) -> Vec<String> {
+    a.transformation
+        .as_ref()
+        .map(|t| {
+            t.eliminated_ids
+                .iter()
+                .map(|&i| t.full[i].clone())
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 /// Reads `normalize`: `mass` (the default), `max`, or a coordinate of the modes.
@@ -860,17 +881,7 @@ pub fn run_dense(
 
     let max_residual = eig.residuals.iter().fold(0.0f64, |a, b| a.max(*b));
     modes.truncate(count);
-    let tied = ctx
-        .assembled
-        .transformation
-        .as_ref()
-        .map(|t| {
-            t.eliminated_ids
-                .iter()
-                .map(|&i| t.full[i].clone())
-                .collect()
-        })
-        .unwrap_or_default();
+    let tied = tied_names(ctx.assembled);
     let result = ModesResult {
         coordinates: labels,
         tied,

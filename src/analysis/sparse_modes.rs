@@ -265,7 +265,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
             def,
             &mut warnings,
         );
-        let tied_shape = tied_rows(ctx, &shape);
+        let tied_shape = super::modes::eliminated_rows(ctx.assembled, &shape);
         modes.push(Mode {
             omega2: lambda,
             omega: lambda.max(0.0).sqrt(),
@@ -297,16 +297,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
             })
             .collect()
     });
-    let tied = a
-        .transformation
-        .as_ref()
-        .map(|t| {
-            t.eliminated_ids
-                .iter()
-                .map(|&i| t.full[i].clone())
-                .collect()
-        })
-        .unwrap_or_default();
+    let tied = super::modes::tied_names(a);
     let max_residual = residuals.iter().fold(0.0f64, |m, r| m.max(*r));
     let result = ModesResult {
         coordinates: labels,
@@ -329,15 +320,4 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     ctx.warn_all(warnings);
     let q = super::modes::quantities(&result);
     Ok((result, q))
-}
-
-/// The shape on the coordinates a tie or `constrain` eliminated, through q_full = T q.
-fn tied_rows(ctx: &Context, shape: &[f64]) -> Vec<f64> {
-    let Some(t) = &ctx.assembled.transformation else {
-        return Vec::new();
-    };
-    t.eliminated_ids
-        .iter()
-        .map(|&i| t.rows[i].iter().map(|(d, k)| k * shape[d.index()]).sum())
-        .collect()
 }

@@ -27,9 +27,14 @@ use faer::{Mat, Side};
 use std::f64::consts::PI;
 
 mod banded_exact;
+mod check;
 mod friction;
+mod jumps;
 use banded_exact::BandedExact;
+use check::{carried_exactly, curvature_step, step_difference, HOLD_TOL};
+pub use check::{SelfCheck, CHECK_TOL};
 use friction::{friction_adaptive, Contact, FRICTION_RTOL};
+use jumps::{jump_now, Jump, JumpTerms};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
@@ -163,15 +168,6 @@ struct Inputs {
     jumps: Vec<Jump>,
     breakpoints: Vec<f64>,
     names: Vec<String>,
-}
-
-/// A jump of the state at one time: x(t+) = x(t-) + dx, v(t+) = v(t-) + dv, on the run's
-/// coordinates (dv is zero on first-order states, which have no velocity state).
-#[derive(Clone, Debug, PartialEq)]
-struct Jump {
-    t: f64,
-    dx: Vec<f64>,
-    dv: Vec<f64>,
 }
 
 impl Inputs {
@@ -391,7 +387,16 @@ pub fn run(
     // it with inf or NaN (sampled on 4,096 points and either side of its breakpoints, it is
     // refused first); an input that acts only before the run or only after it would be
     // silently absent from the history while a closed form counts it.
-    for (sig, span, name) in a
+    // Each input's breakpoints in the run (loads, then supports), found once: inside an
+    // expression they are a 20,000-point search.
+    let input_breaks: Vec<Vec<f64>> = a
+        .loads
+        .iter()
+        .map(|l| &l.signal.signal)
+        .chain(a.supports.iter().map(|s| &s.signal.signal))
+        .map(|sig| sig.breakpoints_within(until))
+        .collect();
+    for ((sig, span, name), bps) in a
         .loads
         .iter()
         .map(|l| (&l.signal.signal, l.span, &l.element))
@@ -400,9 +405,9 @@ pub fn run(
                 .iter()
                 .map(|s| (&s.signal.signal, s.span, &s.name)),
         )
+        .zip(&input_breaks)
     {
         let side = 1e-9 * until;
-        let bps = sig.breakpoints_within(until);
         let probe = (0..=4096)
             .map(|i| until * i as f64 / 4096.0)
             .chain(bps.iter().flat_map(|b| [b - side, b + side]))
@@ -535,12 +540,13 @@ pub fn run(
     let mut names = Vec::new();
     // One name per signal column, for the report of what set the step.
     let mut input_names: Vec<String> = Vec::new();
-    for l in &a.loads {
+    let (load_breaks, support_breaks) = input_breaks.split_at(a.loads.len());
+    for (l, bps) in a.loads.iter().zip(load_breaks) {
         let dir = dynamic.project(&l.on.dense(nred));
         for (t, mag) in l.signal.signal.impulses() {
             impulses.push((t, dir.iter().map(|d| d * mag).collect::<Vec<f64>>()));
         }
-        breakpoints.extend(l.signal.signal.breakpoints_within(until));
+        breakpoints.extend_from_slice(bps);
         cols.push(dir);
         signals.push((l.signal.signal.clone(), false));
         input_names.push(l.element.clone());
@@ -548,8 +554,7 @@ pub fn run(
     }
     // Each support's columns through its dampers and carried inertias, for its jumps.
     let mut support_jump_cols = Vec::new();
-    for s in &a.supports {
-        let bps = s.signal.signal.breakpoints_within(until);
+    for (s, bps) in a.supports.iter().zip(support_breaks) {
         cols.push(dynamic.project(&s.k_col));
         signals.push((s.signal.signal.clone(), false));
         input_names.push(s.name.clone());
@@ -1191,170 +1196,8 @@ pub fn run(
     Ok((r, q))
 }
 
-/// How a transient result was checked.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum SelfCheck {
-    /// The same run at half the step, and the largest relative difference.
-    HalfStep { half: f64, difference: f64 },
-    /// Exact at every step end (the exact method, every input carried exactly by its step);
-    /// the bound (w h)^4/384 on the interpolated peaks.
-    Exact { bound: f64 },
-}
-
-/// Whether the exact method carries an input exactly over any step: straight between its
-/// breakpoints under the linear hold (constants, steps, ramps, straight pulses, tables, and
-/// their velocities and accelerations, whose jumps are state jumps), or a sinusoid riding
-/// as oscillator states (`oscillators`: the route has them).
-fn carried_exactly(sig: &Signal, deriv: bool, oscillators: bool) -> bool {
-    use super::super::eval::signal::PulseShape;
-    if oscillators && sinusoid(sig, deriv).is_some() {
-        return true;
-    }
-    fn straight(sig: &Signal) -> bool {
-        match sig {
-            Signal::Constant { .. }
-            | Signal::Step { .. }
-            | Signal::Ramp { .. }
-            | Signal::Impulse { .. }
-            | Signal::Table { .. } => true,
-            Signal::Pulse { shape, .. } => *shape != PulseShape::HalfSine,
-            Signal::Scaled { signal, .. } | Signal::Derivative { signal, .. } => straight(signal),
-            Signal::Sum { parts } => parts.iter().all(straight),
-            _ => false,
-        }
-    }
-    straight(sig)
-}
-
 // The most steps a run takes (the self-check at half the step takes twice as many).
 use crate::limits::MAX_STEPS;
-
-/// The self-check's threshold: a run whose peaks or requested states change by more than
-/// this fraction of the largest peak when the step is halved is not trusted.
-pub const CHECK_TOL: f64 = 1e-3;
-
-/// The largest difference between two runs' peaks and requested states, relative to the
-/// largest peak (displacements) or the largest velocity met (velocities) of the coordinates
-/// of the same kind (translations and rotations apart).
-fn step_difference(a: &Recorder, b: &Recorder, kinds: &[CoordKind]) -> f64 {
-    let scale = |kind: CoordKind| {
-        a.peak
-            .iter()
-            .zip(&b.peak)
-            .zip(kinds)
-            .filter(|(_, k)| **k == kind)
-            .map(|((x, y), _)| x.abs().max(y.abs()))
-            .fold(0.0, f64::max)
-    };
-    // One scale per kind (two at most), looked up per coordinate.
-    let per_kind = |f: &dyn Fn(CoordKind) -> f64| {
-        let (t, r) = (f(CoordKind::Translation), f(CoordKind::Rotation));
-        kinds
-            .iter()
-            .map(|k| if *k == CoordKind::Translation { t } else { r })
-            .collect::<Vec<f64>>()
-    };
-    let scales = per_kind(&scale);
-    let rel = |d: f64, i: usize| {
-        if !d.is_finite() || !scales[i].is_finite() {
-            f64::INFINITY
-        } else if scales[i] > 0.0 {
-            d.abs() / scales[i]
-        } else {
-            0.0
-        }
-    };
-    let mut worst = 0.0f64;
-    for (i, (x, y)) in a.peak.iter().zip(&b.peak).enumerate() {
-        worst = worst.max(rel(x - y, i));
-    }
-    // Velocities against the largest velocity of their kind in the kept history and the
-    // samples: a stiff mode of small displacement can carry most of the velocity, and its
-    // phase error shows there first.
-    let vscale = |kind: CoordKind| {
-        let hist = a.history.iter().map(|(_, _, v)| v);
-        let samp = a.samples.iter().chain(&b.samples).map(|s| &s.v);
-        hist.chain(samp)
-            .flat_map(|v| v.iter().zip(kinds).filter(|(_, k)| **k == kind))
-            .map(|(v, _)| v.abs())
-            .fold(0.0, f64::max)
-    };
-    let vscales = per_kind(&vscale);
-    for (sa, sb) in a.samples.iter().zip(&b.samples) {
-        for (i, (x, y)) in sa.x.iter().zip(&sb.x).enumerate() {
-            worst = worst.max(rel(x - y, i));
-        }
-        for (i, (x, y)) in sa.v.iter().zip(&sb.v).enumerate() {
-            let d = x - y;
-            worst = worst.max(if !d.is_finite() {
-                f64::INFINITY
-            } else if vscales[i] > 0.0 {
-                d.abs() / vscales[i]
-            } else {
-                0.0
-            });
-        }
-    }
-    worst
-}
-
-/// The relative error a linear hold may make on a sampled input: h^2 max|u''| / 12 <= this
-/// times max|u| (for a sinusoid, its amplitude under-read (w h)^2/12).
-const HOLD_TOL: f64 = 1e-5;
-
-/// The longest step for which a linear hold of u = d^order sig/dt^order errs by at most
-/// `HOLD_TOL` of u's size: h = sqrt(12 HOLD_TOL max|u| / max|u''|), the maxima sampled on
-/// each piece between breakpoints (one-sided, so a jump is not a curvature). A piece whose
-/// samples are too sparse for the step they imply is sampled again at a quarter of it.
-/// `None` when the input is straight between breakpoints.
-fn curvature_step(sig: &Signal, order: u8, until: f64, breakpoints: &[f64]) -> Option<f64> {
-    let mut edges: Vec<f64> = breakpoints
-        .iter()
-        .copied()
-        .filter(|t| *t > 0.0 && *t < until)
-        .collect();
-    edges.push(0.0);
-    edges.push(until);
-    edges.sort_by(|a, b| a.total_cmp(b));
-    edges.dedup();
-    // The sampling budget: enough to resolve a few hundred thousand steps' worth of
-    // content, bounded so a long run with many pieces stays quick.
-    const BUDGET: usize = 400_000;
-    let per_piece = (BUDGET / (4 * edges.len())).clamp(8, 256);
-    let (o, o2) = (order as usize, order as usize + 2);
-    let scan = |a: f64, b: f64, samples: usize, peak: &mut (f64, f64)| {
-        for i in 0..samples {
-            let t = a + (i as f64 + 0.5) / samples as f64 * (b - a);
-            let j = sig.jet(t);
-            let (u, u2) = (j.derivative(o), j.derivative(o2));
-            if u.is_finite() && u2.is_finite() {
-                peak.0 = peak.0.max(u.abs());
-                peak.1 = peak.1.max(u2.abs());
-            }
-        }
-    };
-    let mut peak = (0.0f64, 0.0f64);
-    let mut spent = 0;
-    for w in edges.windows(2) {
-        scan(w[0], w[1], per_piece, &mut peak);
-        spent += per_piece;
-    }
-    if peak.1 == 0.0 || peak.0 == 0.0 {
-        return None;
-    }
-    let step_of = |p: (f64, f64)| (12.0 * HOLD_TOL * p.0 / p.1).sqrt();
-    // Refine where the samples were coarser than a quarter of the implied step.
-    for w in edges.windows(2) {
-        let h = step_of(peak);
-        let spacing = (w[1] - w[0]) / per_piece as f64;
-        if spacing > 0.25 * h && spent < 4 * BUDGET {
-            let more = (((w[1] - w[0]) / (0.25 * h)).ceil() as usize).min(4 * BUDGET - spent);
-            scan(w[0], w[1], more, &mut peak);
-            spent += more;
-        }
-    }
-    Some(step_of(peak))
-}
 
 /// A pulse whose shape is not straight between its breakpoints.
 fn curved_pulse(s: &Signal) -> bool {
@@ -1862,93 +1705,6 @@ fn accel(minv: &Mat<f64>, c: &Mat<f64>, k: &Mat<f64>, f: &[f64], x: &[f64], v: &
     (0..n)
         .map(|i| (0..n).map(|j| minv[(i, j)] * r[j]).sum())
         .collect()
-}
-
-/// The state's jump at time t (the grid holds every jump time exactly). The state reported
-/// at t is the one just after the jump, as x(0+) of an impact.
-fn jump_now(inputs: &Inputs, t: f64, eps: f64) -> Option<&Jump> {
-    inputs.jumps.iter().find(|j| (j.t - t).abs() <= eps)
-}
-
-/// The jumps of the state that impulses and the jumps of support motion cause.
-///
-/// Integrating M x'' + C x' + K x = F + K_s y + C_s y' + M_s y'' + I delta(t - t_j) once
-/// and twice across t_j, with a support jump Dy and a slope jump Dy' there:
-/// M Dx = M_s Dy, and M Dv + C Dx = C_s Dy + M_s Dy' + I. So a displacement step of a
-/// support through a damper is the impulse C_s Dy; through a carried inertia (a pendulum
-/// on it) it moves the coordinates at once. First-order states (massless, damper-held)
-/// take their share through C: C_bb Dx_b = (rhs)_b - C_ba Dx_a.
-struct JumpTerms {
-    /// (time, generalized impulse I + C_s Dy + M_s Dy', M_s Dy), on the run's coordinates.
-    terms: Vec<(f64, Vec<f64>, Vec<f64>)>,
-}
-
-impl JumpTerms {
-    fn add(&mut self, t: f64, eps: f64, impulse: &[f64], kick: &[f64]) {
-        let n = impulse.len();
-        let i = match self.terms.iter().position(|(ti, ..)| (ti - t).abs() <= eps) {
-            Some(i) => i,
-            None => {
-                self.terms.push((t, vec![0.0; n], vec![0.0; n]));
-                self.terms.len() - 1
-            }
-        };
-        let (_, a, b) = &mut self.terms[i];
-        for (x, y) in a.iter_mut().zip(impulse) {
-            *x += y;
-        }
-        for (x, y) in b.iter_mut().zip(kick) {
-            *x += y;
-        }
-    }
-
-    /// The state jumps, solved through M_aa (and C_bb for first-order states).
-    fn solve(self, m: &Mat<f64>, c: &Mat<f64>, first_order: &[usize]) -> Result<Vec<Jump>, String> {
-        if self.terms.is_empty() {
-            return Ok(Vec::new());
-        }
-        let n = m.nrows();
-        let ia: Vec<usize> = (0..n).filter(|i| !first_order.contains(i)).collect();
-        let ib = first_order;
-        let maa = Mat::<f64>::from_fn(ia.len(), ia.len(), |i, j| m[(ia[i], ia[j])]);
-        let llt = maa
-            .llt(Side::Lower)
-            .map_err(|_| "the mass matrix is singular".to_string())?;
-        let cbb = Mat::<f64>::from_fn(ib.len(), ib.len(), |i, j| c[(ib[i], ib[j])]);
-        let lu = cbb.partial_piv_lu();
-        let mut out = Vec::with_capacity(self.terms.len());
-        for (t, imp, kick) in self.terms {
-            let mut dx = vec![0.0; n];
-            let ka = Mat::<f64>::from_fn(ia.len(), 1, |i, _| kick[ia[i]]);
-            let xa = llt.solve(&ka);
-            for (p, &i) in ia.iter().enumerate() {
-                dx[i] = xa[(p, 0)];
-            }
-            if !ib.is_empty() {
-                let rb = Mat::<f64>::from_fn(ib.len(), 1, |p, _| {
-                    imp[ib[p]] - ia.iter().map(|&j| c[(ib[p], j)] * dx[j]).sum::<f64>()
-                });
-                let xb = lu.solve(&rb);
-                for (p, &i) in ib.iter().enumerate() {
-                    dx[i] = xb[(p, 0)];
-                }
-            }
-            let ra = Mat::<f64>::from_fn(ia.len(), 1, |p, _| {
-                imp[ia[p]] - (0..n).map(|j| c[(ia[p], j)] * dx[j]).sum::<f64>()
-            });
-            let va = llt.solve(&ra);
-            let mut dv = vec![0.0; n];
-            for (p, &i) in ia.iter().enumerate() {
-                dv[i] = va[(p, 0)];
-            }
-            if dx.iter().chain(&dv).any(|x| !x.is_finite()) {
-                return Err("a jump of the inputs could not be resolved (a singular damping block of a first-order state)".into());
-            }
-            out.push(Jump { t, dx, dv });
-        }
-        out.sort_by(|a, b| a.t.total_cmp(&b.t));
-        Ok(out)
-    }
 }
 
 /// The exact method mode by mode (proportional damping): each q_r'' + d_r q_r' + w_r^2 q_r =

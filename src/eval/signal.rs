@@ -266,10 +266,9 @@ impl Signal {
                 duration,
                 start,
             } => {
-                let s = t - start;
-                if s < 0.0 || s > *duration || *duration <= 0.0 {
+                let Some(s) = pulse_time(t, *start, *duration) else {
                     return 0.0;
-                }
+                };
                 let u = s / duration;
                 amplitude
                     * match shape {
@@ -500,10 +499,9 @@ impl Signal {
                 duration,
                 start,
             } => {
-                let s = t - start;
-                if s < 0.0 || s > *duration || *duration <= 0.0 {
+                let Some(s) = pulse_time(t, *start, *duration) else {
                     return Jet::constant(0.0);
-                }
+                };
                 let (a, d) = (*amplitude, *duration);
                 match shape {
                     PulseShape::Rectangular => Jet::constant(a),
@@ -796,6 +794,12 @@ impl TimeExpr {
             }
         }
     }
+}
+
+/// The time into a pulse at t, when t is within it (its ends included).
+fn pulse_time(t: f64, start: f64, duration: f64) -> Option<f64> {
+    let s = t - start;
+    (duration > 0.0 && (0.0..=duration).contains(&s)).then_some(s)
 }
 
 /// amplitude * sin(omega t + phase) and its derivatives.
