@@ -36,12 +36,12 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use faer::{c64, Mat};
-use vib::analysis::linalg::generalized_symmetric;
 use vib::analysis::Node;
 use vib::assembly::{self, Assembled};
 use vib::driver::{self, Stop};
 use vib::eval::{self, EvalOptions};
 use vib::model;
+use vib::numerics::dense::generalized_symmetric;
 use vib::syntax;
 
 const PIPELINE_GOAL_MS: f64 = 50.0;

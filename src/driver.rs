@@ -198,7 +198,7 @@ fn run_source_here(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opt
     // The sparse modes route reads the triplets only: no dense system for it.
     let needs_dynamic = program.analyses.iter().any(|a| match a.kind {
         crate::eval::AnalysisKind::Matrices | crate::eval::AnalysisKind::Static => false,
-        crate::eval::AnalysisKind::Modes => !analysis::sparse_modes::takes(&assembled, a),
+        crate::eval::AnalysisKind::Modes => !analysis::eigen::sparse::takes(&assembled, a),
         _ => true,
     });
     let dynamic = if needs_dynamic {

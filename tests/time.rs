@@ -551,7 +551,7 @@ fn the_assemblys_bands_bound_the_dense_matrices() {
             let Ok(d) = vib::assembly::dynamic(a) else {
                 continue;
             };
-            let scan = vib::analysis::banded::bandwidth;
+            let scan = vib::numerics::banded::bandwidth;
             match d.bands {
                 Some(b) => {
                     assert!(d.condensed.is_empty(), "{}", path.display());

@@ -1,8 +1,8 @@
 //! `expect PATH = EXPR [within TOL]`: walk a result path and compare.
 
-use super::error::AnalysisError;
-use super::results::Node;
-use super::Run;
+use crate::analysis::error::AnalysisError;
+use crate::analysis::results::Node;
+use crate::analysis::Run;
 use crate::eval::{AnalysisKind, ElementDef, ExpectDef, Program, Tolerance, Value};
 use crate::suggest::closest;
 use crate::syntax::{PathSegment, Span};

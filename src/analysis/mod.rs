@@ -1,26 +1,14 @@
 //! Stage 5: the analyses. Each takes the assembled system and returns a result value with
 //! units and labels; formatting lives in `report`.
 
-pub mod banded;
-pub mod classical;
-pub mod equivalent;
+pub mod eigen;
 pub mod error;
 pub mod expect;
-pub mod expm;
-pub mod frf;
-pub mod harmonic;
-pub mod influence;
-pub mod linalg;
-pub mod matrices;
-pub mod methods;
-pub mod modes;
+pub mod frequency;
 pub mod options;
 pub mod results;
-pub mod sparse_modes;
-pub mod spectrum;
-pub mod statics;
-pub mod superposition;
-pub mod transient;
+pub mod structure;
+pub mod time;
 
 pub use error::{AnalysisError, AnalysisWarning};
 pub use results::{Node, Quantities};
@@ -28,7 +16,11 @@ pub use results::{Node, Quantities};
 use crate::assembly::{Assembled, AssemblyError, Dynamic};
 use crate::eval::{AnalysisDef, AnalysisKind, Program};
 use crate::model::Model;
+use eigen::modes;
+use frequency::{frf, harmonic, superposition};
 use std::cell::{OnceCell, RefCell};
+use structure::{equivalent, flexibility as influence, matrices, r#static as statics};
+use time::{spectrum, transient};
 
 pub struct Context<'a> {
     pub program: &'a Program,

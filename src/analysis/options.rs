@@ -2,7 +2,7 @@
 //! span. One set of parsers for every analysis, so each option kind says the same thing
 //! when it is wrong.
 
-use super::error::AnalysisError;
+use crate::analysis::error::AnalysisError;
 use crate::eval::{AnalysisDef, OptionValue, Value};
 use crate::syntax::Span;
 use crate::units::Dim;

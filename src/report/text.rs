@@ -2,11 +2,11 @@
 //! on every mode table, residuals as bounds.
 
 use super::table::Table;
-use crate::analysis::equivalent::{Contribution, EquivalentResult};
-use crate::analysis::harmonic::HarmonicResult;
-use crate::analysis::matrices::{entry_dim, MatricesResult};
-use crate::analysis::modes::{DampingForm, ModesResult};
-use crate::analysis::statics::StaticResult;
+use crate::analysis::eigen::modes::{DampingForm, ModesResult};
+use crate::analysis::frequency::harmonic::HarmonicResult;
+use crate::analysis::structure::equivalent::{Contribution, EquivalentResult};
+use crate::analysis::structure::matrices::{entry_dim, MatricesResult};
+use crate::analysis::structure::r#static::StaticResult;
 use crate::analysis::Output;
 use crate::driver::Outcome;
 use crate::model::CoordKind;
@@ -348,7 +348,7 @@ fn modes_tail(s: &mut String, r: &ModesResult) {
     }
 }
 
-fn method_report(s: &mut String, m: &crate::analysis::methods::MethodReport) {
+fn method_report(s: &mut String, m: &crate::analysis::eigen::methods::MethodReport) {
     let w = Dim::new(0, 0, -1, 1);
     let name = match m.method.as_str() {
         "iteration" => "matrix iteration (power method on the dynamic matrix)",
@@ -373,7 +373,7 @@ fn method_report(s: &mut String, m: &crate::analysis::methods::MethodReport) {
         header.extend(m.coordinates.iter().cloned());
         header.push("scale".into());
         let mut t = Table::new(vec![header]);
-        let shown: Vec<(usize, &crate::analysis::classical::Iterate)> =
+        let shown: Vec<(usize, &crate::numerics::classical::Iterate)> =
             if m.trace || it.iterates.len() <= 12 {
                 it.iterates.iter().enumerate().collect()
             } else {
@@ -756,7 +756,7 @@ fn harmonic(s: &mut String, r: &HarmonicResult) {
     }
 }
 
-fn frf(s: &mut String, r: &crate::analysis::frf::FrfResult) {
+fn frf(s: &mut String, r: &crate::analysis::frequency::frf::FrfResult) {
     let _ = writeln!(
         s,
         "  {} of {} per unit {}",
@@ -807,7 +807,7 @@ fn frf(s: &mut String, r: &crate::analysis::frf::FrfResult) {
     let _ = writeln!(s, "  the full table and plot: `vib run --out DIR`");
 }
 
-fn superposed(s: &mut String, r: &crate::analysis::superposition::SuperposedResult) {
+fn superposed(s: &mut String, r: &crate::analysis::frequency::superposition::SuperposedResult) {
     let _ = writeln!(
         s,
         "  each input at its own frequency, superposed: {}",
@@ -961,8 +961,8 @@ fn superposed(s: &mut String, r: &crate::analysis::superposition::SuperposedResu
     }
 }
 
-fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
-    use crate::analysis::transient::Method;
+fn transient(s: &mut String, r: &crate::analysis::time::transient::TransientResult) {
+    use crate::analysis::time::transient::Method;
     if let Some(fd) = &r.friction_decay {
         let d = r.kinds.first().map_or(Dim::LENGTH, |k| k.dim());
         let _ = writeln!(
@@ -996,9 +996,9 @@ fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
         Method::Exact => format!(
             "exact discretization, input {} between steps",
             match r.hold {
-                crate::analysis::transient::Hold::Linear => "linear",
-                crate::analysis::transient::Hold::Constant => "held constant",
-                crate::analysis::transient::Hold::Midpoint => "taken at mid-step",
+                crate::analysis::time::transient::Hold::Linear => "linear",
+                crate::analysis::time::transient::Hold::Constant => "held constant",
+                crate::analysis::time::transient::Hold::Midpoint => "taken at mid-step",
             }
         ),
         Method::Newmark => "Newmark average acceleration (gamma = 1/2, beta = 1/4)".into(),
@@ -1019,7 +1019,7 @@ fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
     );
     let _ = writeln!(s, "  step set by: {}", r.step_reason);
     match r.self_check {
-        Some(crate::analysis::transient::SelfCheck::HalfStep {
+        Some(crate::analysis::time::transient::SelfCheck::HalfStep {
             half,
             difference: d,
         }) => {
@@ -1028,11 +1028,11 @@ fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
                 "  self-check: the run at half the step ({}) differs by {} of the largest displacement or velocity ({} the {:e} limit)",
                 q(half, Dim::TIME),
                 if d.is_finite() { format!("{d:.1e}") } else { "an unbounded amount".into() },
-                if d <= crate::analysis::transient::CHECK_TOL { "within" } else { "beyond" },
-                crate::analysis::transient::CHECK_TOL
+                if d <= crate::analysis::time::transient::CHECK_TOL { "within" } else { "beyond" },
+                crate::analysis::time::transient::CHECK_TOL
             );
         }
-        Some(crate::analysis::transient::SelfCheck::Exact { bound }) => {
+        Some(crate::analysis::time::transient::SelfCheck::Exact { bound }) => {
             let _ = writeln!(
                 s,
                 "  self-check: exact at every step (each input is carried exactly by the step); peaks between steps interpolated to within {bound:.1e} of their size"
@@ -1152,7 +1152,7 @@ fn transient(s: &mut String, r: &crate::analysis::transient::TransientResult) {
     }
 }
 
-fn flexibility(s: &mut String, r: &crate::analysis::influence::FlexibilityResult) {
+fn flexibility(s: &mut String, r: &crate::analysis::structure::flexibility::FlexibilityResult) {
     match &r.a {
         Some(a) => {
             let _ = writeln!(
@@ -1240,7 +1240,7 @@ fn matrix_plain(s: &mut String, name: &str, labels: &[String], m: &faer::Mat<f64
     s.push_str(&t.render("  "));
 }
 
-fn spectrum(s: &mut String, r: &crate::analysis::spectrum::SpectrumResult) {
+fn spectrum(s: &mut String, r: &crate::analysis::time::spectrum::SpectrumResult) {
     let _ = writeln!(s, "  response spectrum of {} (duration t0 = {}, peak F0 = {}): peak over all time, residual phase included",
         r.pulse, q(r.duration, Dim::TIME), q(r.peak_force, Dim::FORCE));
     for (label, data) in [

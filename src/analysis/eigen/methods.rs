@@ -2,12 +2,12 @@
 //! the classical methods of `classical`, run on the model's K and M, each beside the exact
 //! eigen-solution with its error, and with the iterates for a textbook's table.
 
-use super::classical::{self, HolzerEnd, IterationOptions, IterationResult, Target};
-use super::error::AnalysisError;
-use super::options;
-use super::results::{Node, Quantities};
-use super::Context;
+use crate::analysis::error::AnalysisError;
+use crate::analysis::options;
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
 use crate::eval::{AnalysisDef, OptionValue, Value};
+use crate::numerics::classical::{self, HolzerEnd, IterationOptions, IterationResult, Target};
 use crate::units::Dim;
 use faer::Mat;
 
@@ -98,7 +98,7 @@ pub fn run(
                 classical::stodola(&a, m, &opts)
             } else {
                 report.iterated = match target {
-                    Target::Highest => super::linalg::inverse(m).map(|mi| &mi * k),
+                    Target::Highest => crate::numerics::dense::inverse(m).map(|mi| &mi * k),
                     _ => classical::flexibility(k).ok().map(|a| &a * m),
                 };
                 classical::matrix_iteration(k, m, target, &opts)

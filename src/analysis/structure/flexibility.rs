@@ -3,13 +3,13 @@
 //! det(K - w^2 M), and the orthogonality products of the modes. A singular K has no
 //! flexibility: the report says so and names the rigid-body mode (Kelly SP 5.23).
 
-use super::classical;
-use super::error::{AnalysisError, AnalysisWarning};
-use super::matrices::entry_dim;
-use super::results::{Node, Quantities};
-use super::Context;
+use crate::analysis::error::{AnalysisError, AnalysisWarning};
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::structure::matrices::entry_dim;
+use crate::analysis::Context;
 use crate::eval::AnalysisDef;
 use crate::model::CoordKind;
+use crate::numerics::classical;
 use crate::units::{format_sig, Dim};
 use faer::Mat;
 

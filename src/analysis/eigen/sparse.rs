@@ -8,12 +8,12 @@
 //! condensation, no first-order states) and that are held against rigid-body motion;
 //! anything else keeps the dense route, and above `DENSE_LIMIT` is refused naming why.
 
-use super::error::{AnalysisError, AnalysisWarning};
-use super::modes::{
+use crate::analysis::eigen::modes::{
     energies, normalized_shape, read_normalization, DampingForm, Mode, ModesResult,
 };
-use super::results::Quantities;
-use super::Context;
+use crate::analysis::error::{AnalysisError, AnalysisWarning};
+use crate::analysis::results::Quantities;
+use crate::analysis::Context;
 use crate::assembly::{Assembled, DENSE_LIMIT};
 use crate::eval::{AnalysisDef, OptionValue, Value};
 use crate::numerics::{lanczos, sparse};
@@ -94,7 +94,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
                 format!("the lowest modes cannot be found by sparse shift-invert Lanczos: {why}"),
             ));
         }
-        return super::modes::run_dense(ctx, def);
+        return crate::analysis::eigen::modes::run_dense(ctx, def);
     }
     // A `count` that is not a whole number is an error, never read as the default.
     if let (Some(opt), None) = (def.option("count"), read_count(def)) {
@@ -111,7 +111,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         });
     }
     let Some(count) = read_count(def).or(forced(def).then_some(10.min(n))) else {
-        return super::modes::run_dense(ctx, def);
+        return crate::analysis::eigen::modes::run_dense(ctx, def);
     };
     if count > n {
         return Err(AnalysisError::CountTooLarge {
@@ -247,7 +247,9 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     }
 
     let norm_idx = match &normalization {
-        super::modes::Normalization::Coordinate(c) => labels.iter().position(|l| l == c),
+        crate::analysis::eigen::modes::Normalization::Coordinate(c) => {
+            labels.iter().position(|l| l == c)
+        }
         _ => None,
     };
     let mut warnings: Vec<AnalysisWarning> = Vec::new();
@@ -255,7 +257,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     for (j, phi) in pairs.vectors.iter().enumerate() {
         let lambda = lambdas[j];
         let mut mass_shape = phi.clone();
-        super::modes::sign_rule(&mut mass_shape);
+        crate::analysis::eigen::modes::sign_rule(&mut mass_shape);
         let shape = normalized_shape(
             &mass_shape,
             &normalization,
@@ -265,7 +267,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
             def,
             &mut warnings,
         );
-        let tied_shape = super::modes::eliminated_rows(ctx.assembled, &shape);
+        let tied_shape = crate::analysis::eigen::modes::eliminated_rows(ctx.assembled, &shape);
         modes.push(Mode {
             omega2: lambda,
             omega: lambda.max(0.0).sqrt(),
@@ -297,7 +299,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
             })
             .collect()
     });
-    let tied = super::modes::tied_names(a);
+    let tied = crate::analysis::eigen::modes::tied_names(a);
     let max_residual = residuals.iter().fold(0.0f64, |m, r| m.max(*r));
     let result = ModesResult {
         coordinates: labels,
@@ -318,6 +320,6 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         untrusted: notes,
     };
     ctx.warn_all(warnings);
-    let q = super::modes::quantities(&result);
+    let q = crate::analysis::eigen::modes::quantities(&result);
     Ok((result, q))
 }

@@ -1,12 +1,12 @@
 //! `analysis static`: K x = F under the static part of the loads (constants, steps' final
 //! values, gravity, a support's constant offset), and the force in every spring.
 
-use super::error::AnalysisError;
-use super::linalg::solve_real;
-use super::results::{Node, Quantities};
-use super::Context;
+use crate::analysis::error::AnalysisError;
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
 use crate::eval::AnalysisDef;
 use crate::model::CoordKind;
+use crate::numerics::dense::solve_real;
 use crate::units::{format_sig, Dim};
 use faer::Side;
 
@@ -111,7 +111,7 @@ fn banded_solve(k: &crate::assembly::Triplets, f: &[f64]) -> Option<(Vec<f64>, f
     if n <= 16 || 4 * bw >= n {
         return None;
     }
-    let band = super::banded::Band::from_triplets(n, bw, &k.entries)?;
+    let band = crate::numerics::banded::Band::from_triplets(n, bw, &k.entries)?;
     let factor = band.cholesky_with(1e-10)?;
     let mut x = f.to_vec();
     factor.solve(&mut x);

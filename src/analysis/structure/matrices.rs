@@ -1,9 +1,9 @@
 //! `analysis matrices`: M, C, K on the reduced coordinates, with units per entry, and the
 //! constraint transformation T.
 
-use super::error::AnalysisError;
-use super::results::{Node, Quantities};
-use super::Context;
+use crate::analysis::error::AnalysisError;
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
 use crate::eval::AnalysisDef;
 use crate::model::CoordKind;
 use crate::units::{Dim, Ratio};

@@ -229,7 +229,7 @@ impl BandedExact {
         bands: Option<Bands>,
     ) -> Option<BandedExact> {
         let n = m.nrows();
-        let scan = super::super::banded::bandwidth;
+        let scan = crate::numerics::banded::bandwidth;
         if n <= 40 || bands.map_or_else(|| scan(&[m]), |b| b.m) != 0 {
             return None;
         }
@@ -770,8 +770,8 @@ impl BandedExact {
 
 #[cfg(test)]
 mod tests {
-    use super::super::{exact, time_grid, Recorder};
     use super::*;
+    use crate::analysis::time::transient::{exact, time_grid, Recorder};
     use crate::eval::signal::PulseShape;
     use crate::eval::Signal;
 
@@ -846,7 +846,7 @@ mod tests {
             d_cols: (0..nu).map(|j| vec![(at[j], 1.0)]).collect(),
             signals,
             // Both routes apply the same velocity jump.
-            jumps: vec![super::super::Jump {
+            jumps: vec![crate::analysis::time::transient::Jump {
                 t: 0.03,
                 dx: vec![0.0; n],
                 dv: impulse,

@@ -3,13 +3,13 @@
 //! (proportional: zeta_i = phi_i^T C phi_i / (2 w_i); otherwise from the state-space
 //! eigenvalues s = -zeta w +- i w sqrt(1 - zeta^2)).
 
-use super::error::{AnalysisError, AnalysisWarning};
-use super::linalg::{generalized_symmetric, residuals, state_space_eigenvalues};
-use super::results::{Node, Quantities};
-use super::Context;
+use crate::analysis::error::{AnalysisError, AnalysisWarning};
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
 use crate::assembly::{Assembled, Dynamic};
 use crate::eval::{AnalysisDef, OptionValue, Value, ZetaSpec};
 use crate::model::CoordKind;
+use crate::numerics::dense::{generalized_symmetric, residuals, state_space_eigenvalues};
 use crate::units::Dim;
 use faer::{Mat, Side};
 
@@ -97,7 +97,7 @@ pub struct ModesResult {
     pub total_dofs: usize,
     pub max_residual: f64,
     /// A classical method asked for with `method = ...`, beside the exact solution.
-    pub method: Option<super::methods::MethodReport>,
+    pub method: Option<crate::analysis::eigen::methods::MethodReport>,
     /// How the modes were found, when not by the dense solver of every mode.
     pub route: Option<String>,
     /// Why the result cannot be trusted (beside a large residual), if it cannot.
@@ -626,8 +626,8 @@ pub(crate) fn normalized_shape(
 }
 
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities), AnalysisError> {
-    if super::sparse_modes::wanted(ctx.assembled, def) {
-        return super::sparse_modes::run(ctx, def);
+    if crate::analysis::eigen::sparse::wanted(ctx.assembled, def) {
+        return crate::analysis::eigen::sparse::run(ctx, def);
     }
     run_dense(ctx, def)
 }
@@ -909,7 +909,13 @@ pub fn run_dense(
     if let Some(OptionValue::Word(w)) = def.option("method") {
         if w.text != "eigen" {
             let exact: Vec<f64> = lambdas.iter().map(|l| l.max(0.0).sqrt()).collect();
-            let (report, q) = super::methods::run(ctx, def, &w.text, &exact, &result.coordinates)?;
+            let (report, q) = crate::analysis::eigen::methods::run(
+                ctx,
+                def,
+                &w.text,
+                &exact,
+                &result.coordinates,
+            )?;
             result.method = Some(report);
             extra = Some(q);
         }

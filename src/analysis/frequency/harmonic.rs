@@ -4,14 +4,14 @@
 //! F = (k + i w c) Y. Convention: x(t) = Im(X e^{i w t}), so a force F0 sin(w t + phase) has
 //! F = F0 e^{i phase}, and x = |X| sin(w t - lag) with lag = -arg X.
 
-use super::error::{AnalysisError, AnalysisWarning};
-use super::linalg::solve_complex;
-use super::modes::{modal_damping_matrix, modal_zetas};
-use super::results::{Node, Quantities};
-use super::Context;
+use crate::analysis::eigen::modes::{modal_damping_matrix, modal_zetas};
+use crate::analysis::error::{AnalysisError, AnalysisWarning};
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
 use crate::assembly::Dynamic;
 use crate::eval::{AnalysisDef, OptionValue, Signal, Value};
 use crate::model::CoordKind;
+use crate::numerics::dense::solve_complex;
 use crate::units::{format_sig, Dim};
 use faer::{c64, Mat};
 use std::f64::consts::PI;
@@ -121,7 +121,7 @@ impl HarmonicResult {
 #[derive(Clone, Debug)]
 pub enum Output {
     Single(HarmonicResult),
-    Superposed(super::superposition::SuperposedResult),
+    Superposed(crate::analysis::frequency::superposition::SuperposedResult),
 }
 
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(Output, Quantities), AnalysisError> {
@@ -129,15 +129,15 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(Output, Quantities), Ana
     let Some(opt) = def.option("frequency") else {
         // Each input at its own frequency: one frequency is the single solve at it, several
         // are superposed.
-        let spec = super::superposition::spectrum(ctx, def)?;
+        let spec = crate::analysis::frequency::superposition::spectrum(ctx, def)?;
         if let Some(w) = spec.single_frequency() {
             let mut r = single(ctx, def, w, times)?;
             r.own_frequency = true;
             let q = quantities(&r);
             return Ok((Output::Single(r), q));
         }
-        let r = super::superposition::run(ctx, def, spec, &times)?;
-        let q = super::superposition::quantities(&r);
+        let r = crate::analysis::frequency::superposition::run(ctx, def, spec, &times)?;
+        let q = crate::analysis::frequency::superposition::quantities(&r);
         return Ok((Output::Superposed(r), q));
     };
     let OptionValue::Value(v) = opt else {
@@ -244,7 +244,7 @@ pub fn solve_at(
     // A narrow band is solved banded, O(n b^2), reading Z only within the band.
     if let Some(band) = direct_band(dynamic, c) {
         let (k, m, kl) = (&dynamic.k, &dynamic.m, dynamic.k_loss.as_ref());
-        return super::banded::solve_complex_banded(
+        return crate::numerics::banded::solve_complex_banded(
             dynamic.n(),
             band,
             |i, j| {
@@ -273,7 +273,7 @@ pub fn direct_band(dynamic: &Dynamic, c: &Mat<f64>) -> Option<usize> {
     if n <= 16 {
         return None;
     }
-    let band = b.m.max(b.kc).max(super::banded::bandwidth(&[c]));
+    let band = b.m.max(b.kc).max(crate::numerics::banded::bandwidth(&[c]));
     (4 * band < n).then_some(band)
 }
 

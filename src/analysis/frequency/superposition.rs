@@ -3,13 +3,13 @@
 //! their superposition: the bound (sum of amplitudes) and the true peak of the sum over the
 //! common period when the frequencies are commensurate.
 
-use super::error::{AnalysisError, AnalysisWarning};
-use super::harmonic::{recover, singular_note, solve_at, total_damping};
-use super::linalg::solve_real;
-use super::results::{Node, Quantities};
-use super::Context;
+use crate::analysis::error::{AnalysisError, AnalysisWarning};
+use crate::analysis::frequency::harmonic::{recover, singular_note, solve_at, total_damping};
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
 use crate::eval::{AnalysisDef, Signal};
 use crate::model::CoordKind;
+use crate::numerics::dense::solve_real;
 use crate::units::Dim;
 use std::f64::consts::PI;
 

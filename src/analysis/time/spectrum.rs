@@ -5,12 +5,12 @@
 //! and transmitted force max |k x + c x'|/F0. On a one-DOF model the model's own point is
 //! reported too (x_max = spectrum F0 / k).
 
-use super::error::AnalysisError;
-use super::expm::expm;
-use super::results::{Node, Quantities};
-use super::Context;
+use crate::analysis::error::AnalysisError;
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
 use crate::assembly::TargetR;
 use crate::eval::{AnalysisDef, OptionValue, Signal, Value};
+use crate::numerics::expm::expm;
 use crate::units::Dim;
 use faer::Mat;
 use std::f64::consts::PI;
@@ -91,7 +91,9 @@ fn sdof_peaks(shape: &Signal, f0: f64, duration: f64, ratio: f64, zeta: f64) -> 
         if let Some((t0, x0, v0)) = prev {
             // A displacement peak between steps, by cubic interpolation of (x, x'); the
             // force is sampled at the fine step (Tn/80).
-            if let Some((_, p)) = super::transient::hermite_peak(t0, x0, v0, t, x, v) {
+            if let Some((_, p)) =
+                crate::analysis::time::transient::hermite_peak(t0, x0, v0, t, x, v)
+            {
                 px = px.max(p);
             }
         }
@@ -110,7 +112,7 @@ fn zeta_option(def: &AnalysisDef) -> Result<Vec<f64>, AnalysisError> {
         Some(OptionValue::Value(v)) => v,
         Some(_) => {
             return Err(AnalysisError::Option {
-                span: super::options::span(def, "zeta").unwrap_or(def.span),
+                span: crate::analysis::options::span(def, "zeta").unwrap_or(def.span),
                 message: "`zeta` is a list of damping ratios".into(),
                 label: "not a value".into(),
                 help: Some("e.g. `zeta = [0, 0.05, 0.1]`".into()),
@@ -239,12 +241,12 @@ pub fn run(
     let zetas = zeta_option(def)?;
     let ratio = |key: &str, default: f64| -> Result<f64, AnalysisError> {
         Ok(
-            super::options::quantity(def, key, Dim::NONE, "a ratio t0/Tn", None)?
+            crate::analysis::options::quantity(def, key, Dim::NONE, "a ratio t0/Tn", None)?
                 .map_or(default, |r| r.0),
         )
     };
     let (from, to) = (ratio("from", 0.1)?, ratio("to", 3.0)?);
-    let points = super::options::count(def, "points")?
+    let points = crate::analysis::options::count(def, "points")?
         .map_or(60, |p| p.0)
         .max(2);
     if !(from > 0.0 && to > from) {
@@ -281,7 +283,7 @@ pub fn run(
         .filter(|d| d.n() == 1 && d.first_order.is_empty())
         .and_then(|d| {
             let (m, k) = (d.m[(0, 0)], d.k[(0, 0)]);
-            let c = super::harmonic::total_damping(ctx, def, d).ok()?[(0, 0)];
+            let c = crate::analysis::frequency::harmonic::total_damping(ctx, def, d).ok()?[(0, 0)];
             if k <= 0.0 || m <= 0.0 {
                 return None;
             }

@@ -8,15 +8,15 @@
 //! modes when the damping is proportional, and O(modes) per frequency. The default is
 //! modal where it is exact, direct otherwise.
 
-use super::error::{AnalysisError, AnalysisWarning};
-use super::linalg::solve_complex;
-use super::modes::{modal_damping_matrix, modal_zetas};
-use super::options;
-use super::results::{Node, Quantities};
-use super::Context;
+use crate::analysis::eigen::modes::{modal_damping_matrix, modal_zetas};
+use crate::analysis::error::{AnalysisError, AnalysisWarning};
+use crate::analysis::options;
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
 use crate::assembly::TargetR;
 use crate::eval::AnalysisDef;
 use crate::model::{CoordKind, PortKind};
+use crate::numerics::dense::solve_complex;
 use crate::units::{format_sig, Dim};
 use faer::{c64, Mat};
 
@@ -126,7 +126,7 @@ impl Evaluator {
                     .collect();
                 let fi: Vec<f64> = io.f1.iter().map(|x| x * w).collect();
                 let (x, _) = match band {
-                    Some(b) => super::banded::solve_complex_banded(
+                    Some(b) => crate::numerics::banded::solve_complex_banded(
                         k.nrows(),
                         *b,
                         |i, j| c64::new(k[(i, j)] - w * w * m[(i, j)], w * c[(i, j)] + kl[(i, j)]),
@@ -449,7 +449,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     } else {
         (
             Evaluator::Direct {
-                band: super::harmonic::direct_band(dynamic, &c),
+                band: crate::analysis::frequency::harmonic::direct_band(dynamic, &c),
                 k: dynamic.k.clone(),
                 m: dynamic.m.clone(),
                 c: c.clone(),

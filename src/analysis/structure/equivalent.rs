@@ -2,9 +2,9 @@
 //! each coefficient the sum of its elements' contributions value * a^2, where a is the
 //! kinematic factor du_port/dq (T = 1/2 m u'^2 with u = a q gives m a^2).
 
-use super::error::AnalysisError;
-use super::results::{Node, Quantities};
-use super::Context;
+use crate::analysis::error::AnalysisError;
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
 use crate::assembly::RLin;
 use crate::eval::{AnalysisDef, ZetaSpec};
 use crate::model::CoordKind;

@@ -12,15 +12,15 @@
 //! own numbers a textbook table reproduces. An impulse is an exact velocity jump M^-1 I in
 //! every method.
 
-use super::error::{AnalysisError, AnalysisWarning};
-use super::expm::expm;
-use super::harmonic::total_damping;
-use super::linalg::state_space;
-use super::options;
-use super::results::{Node, Quantities};
-use super::Context;
+use crate::analysis::error::{AnalysisError, AnalysisWarning};
+use crate::analysis::frequency::harmonic::total_damping;
+use crate::analysis::options;
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
 use crate::eval::{AnalysisDef, Signal};
 use crate::model::CoordKind;
+use crate::numerics::dense::state_space;
+use crate::numerics::expm::expm;
 use crate::units::{format_sig, Dim};
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
@@ -367,7 +367,7 @@ pub fn run(
     // The self-check at half the step, unless the user turns it off (a long run whose step
     // is already known to be good): it costs twice the run.
     let check = options::word(def, "check") != Some("false");
-    let times = super::harmonic::times_option(def)?;
+    let times = crate::analysis::frequency::harmonic::times_option(def)?;
     if let Some(t) = times
         .iter()
         .find(|t| !(0.0..=until * (1.0 + 1e-12)).contains(*t))
@@ -491,7 +491,7 @@ pub fn run(
         {
             let mdiag: Vec<f64> = (0..n).map(|i| dynamic.m[(i, i)]).collect();
             mdiag.iter().all(|x| *x > 0.0).then(|| {
-                super::banded::Band::from_dense(&dynamic.k, b.kc)
+                crate::numerics::banded::Band::from_dense(&dynamic.k, b.kc)
                     .largest_eigenvalue(&mdiag)
                     .max(0.0)
                     .sqrt()
@@ -892,8 +892,10 @@ pub fn run(
                     .map_or((0.0, 0.0), |r| (r.alpha, r.beta));
                 if let Some(eig) = &eig {
                     let zetas = match &a.modal_damping {
-                        Some(md) => super::modes::modal_zetas(&md.zeta, eig.lambdas.len())
-                            .unwrap_or_else(|_| vec![0.0; eig.lambdas.len()]),
+                        Some(md) => {
+                            crate::analysis::eigen::modes::modal_zetas(&md.zeta, eig.lambdas.len())
+                                .unwrap_or_else(|_| vec![0.0; eig.lambdas.len()])
+                        }
                         None => vec![0.0; eig.lambdas.len()],
                     };
                     let d: Vec<f64> = eig
@@ -1201,7 +1203,7 @@ use crate::limits::MAX_STEPS;
 
 /// A pulse whose shape is not straight between its breakpoints.
 fn curved_pulse(s: &Signal) -> bool {
-    use super::super::eval::signal::PulseShape;
+    use crate::eval::signal::PulseShape;
     match s {
         Signal::Pulse { shape, .. } => *shape == PulseShape::HalfSine,
         Signal::Scaled { signal, .. } => curved_pulse(signal),
@@ -1675,10 +1677,10 @@ impl Recorder {
 #[allow(clippy::large_enum_variant)]
 enum System {
     Band {
-        m: super::banded::Band,
-        c: super::banded::Band,
-        k: super::banded::Band,
-        m_factor: super::banded::Band,
+        m: crate::numerics::banded::Band,
+        c: crate::numerics::banded::Band,
+        k: crate::numerics::banded::Band,
+        m_factor: crate::numerics::banded::Band,
     },
     Dense {
         minv: Mat<f64>,
@@ -1712,7 +1714,7 @@ fn accel(minv: &Mat<f64>, c: &Mat<f64>, k: &Mat<f64>, f: &[f64], x: &[f64], v: &
 /// steps at a time as one matrix product (the per-step reconstruction dominates otherwise).
 #[allow(clippy::too_many_arguments)]
 fn exact_modal(
-    eig: &super::modes::Eigen,
+    eig: &crate::analysis::eigen::modes::Eigen,
     d: &[f64],
     m: &Mat<f64>,
     inputs: &Inputs,
@@ -2249,17 +2251,20 @@ fn newmark(
     // second order, no numerical damping.
     let (gamma, beta) = (0.5, 0.25);
     // A narrow band (chains, beams) is solved banded: O(n b^2) once, O(n b) per step.
-    let bw = bands.map_or_else(|| super::banded::bandwidth(&[m, c, k]), |b| b.m.max(b.kc));
+    let bw = bands.map_or_else(
+        || crate::numerics::banded::bandwidth(&[m, c, k]),
+        |b| b.m.max(b.kc),
+    );
     let banded = n > 16 && 4 * bw < n;
     let sys = if banded {
-        let mb = super::banded::Band::from_dense(m, bw);
+        let mb = crate::numerics::banded::Band::from_dense(m, bw);
         let factor = mb
             .cholesky()
             .ok_or_else(|| "the mass matrix is singular".to_string())?;
         System::Band {
             m: mb,
-            c: super::banded::Band::from_dense(c, bw),
-            k: super::banded::Band::from_dense(k, bw),
+            c: crate::numerics::banded::Band::from_dense(c, bw),
+            k: crate::numerics::banded::Band::from_dense(k, bw),
             m_factor: factor,
         }
     } else {
@@ -2317,7 +2322,7 @@ fn newmark(
     enum Factor {
         Inverse(Vec<f64>),
         Dense(faer::linalg::solvers::PartialPivLu<f64>),
-        Band(super::banded::Band),
+        Band(crate::numerics::banded::Band),
     }
     let mut cache: Vec<(f64, Factor)> = Vec::new();
     let mut t1v = vec![0.0; n];
@@ -2355,7 +2360,7 @@ fn newmark(
                         c: cb,
                         k: kb,
                         ..
-                    } => super::banded::Band::combine(&[(kb, 1.0), (cb, wc), (mb, wm)]),
+                    } => crate::numerics::banded::Band::combine(&[(kb, 1.0), (cb, wc), (mb, wm)]),
                     System::Dense { .. } => None,
                 };
                 let f = if let Some(khat) = banded_khat {
@@ -2611,7 +2616,7 @@ fn trapezoid(
 /// (F0/k)(1 + e^(-zeta pi / sqrt(1 - zeta^2))); an undamped rectangular pulse 2 F0/k for
 /// t0 >= Tn/2, else 2 (F0/k) sin(pi t0/Tn); an impulse I, undamped, I/(m w_n).
 fn duhamel_peak(m: f64, c: f64, k: f64, sig: &Signal, scale: f64) -> Option<(f64, String)> {
-    use super::super::eval::signal::PulseShape;
+    use crate::eval::signal::PulseShape;
     let (sig, scale) = match sig {
         Signal::Scaled { factor, signal } => (signal.as_ref(), scale * factor),
         other => (other, scale),

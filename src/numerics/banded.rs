@@ -638,7 +638,7 @@ mod tests {
             let fi: Vec<f64> = (0..n).map(|i| 0.1 * (i as f64).sin()).collect();
             let (xb, rb) =
                 solve_complex_banded(n, b, |i, j| c64::new(a[(i, j)], c[(i, j)]), &fr, &fi);
-            let (xd, _) = super::super::linalg::solve_complex(&a, &c, &fr, &fi);
+            let (xd, _) = crate::numerics::dense::solve_complex(&a, &c, &fr, &fi);
             let scale = xd.iter().fold(0.0f64, |m, x| m.max(x.norm()));
             for (p, q) in xb.iter().zip(&xd) {
                 assert!((p - q).norm() < 1e-10 * scale, "b {b} w {w}: {p} vs {q}");
