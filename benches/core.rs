@@ -117,6 +117,7 @@ fn opts() -> EvalOptions {
     EvalOptions {
         base_dir: None,
         overrides_from: None,
+        analyses: vib::analysis::registry::schemas(),
     }
 }
 
@@ -521,9 +522,9 @@ fn run_frf(source: &str) -> FrfRun {
     let re = node_values(q.get("real"), "real");
     let im = node_values(q.get("imag"), "imag");
     let bw = node_values(q.get("bandwidth"), "bandwidth");
-    let method = match &run.output {
-        vib::analysis::Output::Frf(r) => r.method.clone(),
-        _ => panic!("not an frf output"),
+    let method = match run.result::<vib::analysis::frequency::frf::FrfResult>() {
+        Some(r) => r.method.clone(),
+        None => panic!("not an frf output"),
     };
     let evals = omegas.len()
         + bw.iter()
@@ -950,9 +951,9 @@ fn run_transient(name: &str, source: &str) -> TrRun {
         out.errors()
     );
     let run = &out.runs[0];
-    let (steps, method) = match &run.output {
-        vib::analysis::Output::Transient(r) => (r.steps, r.method.word().to_string()),
-        _ => panic!("not a transient output"),
+    let (steps, method) = match run.result::<vib::analysis::time::transient::TransientResult>() {
+        Some(r) => (r.steps, r.method.word().to_string()),
+        None => panic!("not a transient output"),
     };
     let x = match run.quantities.get("displacement") {
         Some(Node::List { items, .. }) => items

@@ -13,6 +13,8 @@ pub mod exit {
     pub const MODEL: i32 = 1;
     pub const USAGE: i32 = 2;
     pub const UNTRUSTED: i32 = 3;
+    /// A bug in vib (`vib::internal`), never the model's fault: EX_SOFTWARE of sysexits.
+    pub const INTERNAL: i32 = 70;
 }
 
 #[derive(Parser, Debug)]
@@ -147,6 +149,9 @@ fn finish(out: &Outcome, common: &Common, body: Option<String>, test_mode: bool)
 }
 
 pub fn code(out: &Outcome, deny_warnings: bool, test_mode: bool) -> i32 {
+    if out.internal() {
+        return exit::INTERNAL;
+    }
     if out.errors() > 0 || out.stop == Stop::Failed {
         return exit::MODEL;
     }

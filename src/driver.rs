@@ -11,6 +11,9 @@ use miette::Diagnostic;
 use std::path::Path;
 
 /// One diagnostic from any stage, with what reports need to know of it.
+/// The code of every internal error, whatever the stage.
+pub const INTERNAL_CODE: &str = "vib::internal";
+
 pub struct Item {
     pub report: miette::Report,
     pub warning: bool,
@@ -59,6 +62,10 @@ impl Outcome {
     }
     pub fn warnings(&self) -> usize {
         self.items.iter().filter(|i| i.warning).count()
+    }
+    /// Whether vib broke one of its own promises (`vib::internal`): a bug, not the model's.
+    pub fn internal(&self) -> bool {
+        self.items.iter().any(|i| i.code == INTERNAL_CODE)
     }
     pub fn untrusted(&self) -> bool {
         self.runs.iter().any(|r| !r.untrusted.is_empty())
@@ -159,6 +166,7 @@ fn run_source_here(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opt
         &EvalOptions {
             base_dir: base_dir.map(|p| p.to_path_buf()),
             overrides_from,
+            analyses: analysis::registry::schemas(),
         },
     );
     let eval_failed = !ev.errors.is_empty();
@@ -196,11 +204,7 @@ fn run_source_here(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opt
         return out;
     }
     // The sparse modes route reads the triplets only: no dense system for it.
-    let needs_dynamic = program.analyses.iter().any(|a| match a.kind {
-        crate::eval::AnalysisKind::Matrices | crate::eval::AnalysisKind::Static => false,
-        crate::eval::AnalysisKind::Modes => !analysis::eigen::sparse::takes(&assembled, a),
-        _ => true,
-    });
+    let needs_dynamic = analysis::registry::needs_dense(&assembled, &program.analyses);
     let dynamic = if needs_dynamic {
         assembly::dynamic(&assembled)
     } else {

@@ -1909,3 +1909,26 @@ fn eval_negative_g_is_refused() {
     assert_eq!(exit(&out), 1);
     assert!(rendered(&out).contains("not negative"));
 }
+
+#[test]
+fn a_number_for_a_word_option_is_an_error_not_the_default() {
+    // `hold = 3` once ran with the linear hold, and `trace = 2` on a plain `modes` was
+    // ignored: every word option is checked against its analysis's schema before it runs.
+    let base = "mass m = 1 kg\nspring k = 100 N/m between ground and m\ninitial m { displacement = 1 mm }\n";
+    for (analysis, key) in [
+        ("analysis transient { until = 1 s, hold = 3 }", "hold"),
+        ("analysis transient { until = 1 s, method = 1 }", "method"),
+        ("analysis modes { trace = 2 }", "trace"),
+        ("let s = 2\nanalysis modes { trace = s }", "trace"),
+    ] {
+        let out = run(&format!("{base}{analysis}\n"));
+        assert_eq!(codes(&out), ["vib::analysis::option"], "{analysis}");
+        assert_eq!(exit(&out), 1, "{analysis}");
+        let r = rendered(&out);
+        assert!(r.contains(&format!("`{key}` is one of")), "{r}");
+    }
+    let out = run(&format!(
+        "{base}analysis transient {{ until = 1 s, hold = 3 }}\n"
+    ));
+    insta::assert_snapshot!("analysis_word_option_given_a_number", rendered(&out));
+}

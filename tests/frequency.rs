@@ -332,7 +332,7 @@ fn banded_direct_frf_matches_an_independent_tridiagonal_solve() {
         "analysis frf {{ input = F, output = m{n}, from = 1 rad/s, to = 60 rad/s, points = 60 }}\n"
     );
     let out = run(&s);
-    let vib::analysis::Output::Frf(r) = &out.runs[0].output else {
+    let Some(r) = out.runs[0].result::<vib::analysis::frequency::frf::FrfResult>() else {
         panic!("not an frf run")
     };
     assert!(r.method.starts_with("direct"), "{}", r.method);

@@ -5,13 +5,13 @@
 mod common;
 
 use common::{get, run};
-use vib::analysis::Output;
+use vib::analysis::eigen::modes::ModesResult;
 use vib::driver::Outcome;
 
 fn rigid(out: &Outcome) -> Vec<bool> {
-    match &out.runs[0].output {
-        Output::Modes(r) => r.modes.iter().map(|m| m.rigid).collect(),
-        _ => panic!("not modes"),
+    match out.runs[0].result::<ModesResult>() {
+        Some(r) => r.modes.iter().map(|m| m.rigid).collect(),
+        None => panic!("not modes"),
     }
 }
 

@@ -419,7 +419,7 @@ fn banded_exact_matches_the_closed_modal_solution_of_a_uniform_chain() {
     src += &format!("damping {{ alpha = {alpha} 1/s, beta = {beta} s }}\nforce F = step(amplitude = 1 N) on m{n}\n");
     src += "analysis transient { until = 2 s, step = 1 ms, times = [0.5 s, 2 s] }\n";
     let out = run(&src);
-    let vib::analysis::Output::Transient(r) = &out.runs[0].output else {
+    let Some(r) = out.runs[0].result::<vib::analysis::time::transient::TransientResult>() else {
         panic!("not a transient run")
     };
     assert!(

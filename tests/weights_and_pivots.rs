@@ -151,7 +151,7 @@ fn a_pendulum_on_a_moving_support_frf_modal_and_direct() {
              pendulum p {{ mass = 0.5 kg, length = 0.6 m }} at top\n\
              analysis frf {{ input = top, output = p, from = 0.5 rad/s, to = 12 rad/s, points = 40, method = {method} }}\n"
         ));
-        let vib::analysis::Output::Frf(r) = &out.runs[0].output else {
+        let Some(r) = out.runs[0].result::<vib::analysis::frequency::frf::FrfResult>() else {
             panic!("not an frf run")
         };
         assert!(r.omegas.len() >= 40);
@@ -220,7 +220,7 @@ fn a_pendulum_on_a_moving_block_against_the_two_by_two() {
         let out = run(&format!(
             "{model}analysis frf {{ input = F, output = p, from = 1 rad/s, to = 20 rad/s, points = 30, method = {method} }}\n"
         ));
-        let vib::analysis::Output::Frf(r) = &out.runs[0].output else {
+        let Some(r) = out.runs[0].result::<vib::analysis::frequency::frf::FrfResult>() else {
             panic!("not an frf run")
         };
         for (w, h) in r.omegas.iter().zip(&r.h) {

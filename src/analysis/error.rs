@@ -25,6 +25,19 @@ pub enum AnalysisError {
         what: String,
     },
 
+    /// A broken promise inside vib (an option word evaluation accepted that the analysis
+    /// does not know, say): never the user's fault, and never a silently wrong number.
+    #[error("internal error: {message}")]
+    #[diagnostic(
+        code(vib::internal),
+        help("this is a bug in vib, not in the model; please report it with the file")
+    )]
+    Internal {
+        #[label("while running this")]
+        span: Span,
+        message: String,
+    },
+
     #[error("{message}")]
     #[diagnostic(code(vib::analysis::option))]
     Option {

@@ -60,7 +60,7 @@ fn path_err(span: Span, message: String, label: &str, help: Option<String>) -> A
 fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim), AnalysisError> {
     let root = &e.path.root;
     let mut segs = e.path.segments.iter().peekable();
-    if let Some(kind) = AnalysisKind::from_word(&root.text) {
+    if let Some(kind) = super::registry::find(&root.text).map(|a| AnalysisKind::new(a.word())) {
         let of_kind: Vec<&crate::eval::AnalysisDef> =
             program.analyses.iter().filter(|a| a.kind == kind).collect();
         if of_kind.is_empty() {
@@ -236,7 +236,7 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
         };
         return element_field(el, &f.text, f.span);
     }
-    let mut names: Vec<&str> = AnalysisKind::ALL.iter().map(|k| k.word()).collect();
+    let mut names: Vec<&str> = super::registry::ANALYSES.iter().map(|a| a.word()).collect();
     names.extend(program.parameters.iter().map(|(n, _)| n.text.as_str()));
     names.extend(program.elements.iter().map(|x| x.name.text.as_str()));
     Err(path_err(

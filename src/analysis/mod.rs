@@ -6,6 +6,7 @@ pub mod error;
 pub mod expect;
 pub mod frequency;
 pub mod options;
+pub mod registry;
 pub mod results;
 pub mod structure;
 pub mod time;
@@ -17,10 +18,9 @@ use crate::assembly::{Assembled, AssemblyError, Dynamic};
 use crate::eval::{AnalysisDef, AnalysisKind, Program};
 use crate::model::Model;
 use eigen::modes;
-use frequency::{frf, harmonic, superposition};
+pub use registry::{AnalysisResult, Solved};
 use std::cell::{OnceCell, RefCell};
-use structure::{equivalent, flexibility as influence, matrices, r#static as statics};
-use time::{spectrum, transient};
+use std::sync::Arc;
 
 pub struct Context<'a> {
     pub program: &'a Program,
@@ -34,31 +34,28 @@ pub struct Context<'a> {
     eigen: OnceCell<Result<modes::Eigen, String>>,
 }
 
-/// One analysis's result. A run holds one per analysis statement, so the size spread of
-/// the variants costs nothing worth boxing for.
-#[allow(clippy::large_enum_variant)]
-#[derive(Clone, Debug)]
-pub enum Output {
-    Modes(modes::ModesResult),
-    Matrices(matrices::MatricesResult),
-    Static(statics::StaticResult),
-    Equivalent(equivalent::EquivalentResult),
-    Harmonic(harmonic::HarmonicResult),
-    Superposed(superposition::SuperposedResult),
-    Frf(frf::FrfResult),
-    Transient(transient::TransientResult),
-    Flexibility(influence::FlexibilityResult),
-    Spectrum(spectrum::SpectrumResult),
-}
-
 #[derive(Clone, Debug)]
 pub struct Run {
     pub def: AnalysisDef,
     pub title: String,
-    pub output: Output,
+    /// The analysis's result value; `result::<T>()` reads it as its type.
+    pub output: Arc<dyn AnalysisResult>,
     pub quantities: Quantities,
     /// Why the numbers cannot be trusted, if they cannot.
     pub untrusted: Vec<String>,
+}
+
+impl Run {
+    /// The result as `T`, if it is one (`run.result::<ModesResult>()`).
+    pub fn result<T: 'static>(&self) -> Option<&T> {
+        self.result_any().downcast_ref::<T>()
+    }
+
+    /// The result as `Any`, for renderers that try each type. (Not `self.output.as_any()`:
+    /// the `Arc` is itself an `AnalysisResult`, and would answer for itself.)
+    pub fn result_any(&self) -> &dyn std::any::Any {
+        (*self.output).as_any()
+    }
 }
 
 pub struct Outcome {
@@ -183,7 +180,7 @@ pub fn run_all(ctx: &Context) -> Outcome {
         .program
         .analyses
         .iter()
-        .filter(|a| !matches!(a.kind, AnalysisKind::Harmonic | AnalysisKind::Transient))
+        .filter(|a| registry::find(a.kind.word()).is_some_and(|r| !r.takes_friction()))
         .map(|a| a.kind.word())
         .collect();
     // Each kind once, in file order (`modes, static, modes` names modes once).
@@ -200,52 +197,21 @@ pub fn run_all(ctx: &Context) -> Outcome {
     }
     for def in &ctx.program.analyses {
         let title = def.title(kinds_count(def.kind) > 1);
-        let r: Result<(Output, Quantities, Vec<String>), AnalysisError> = match def.kind {
-            AnalysisKind::Modes => modes::run(ctx, def).map(|(r, q)| {
-                let mut untrusted = r.untrusted.clone();
-                if r.max_residual > modes::RESIDUAL_LIMIT {
-                    untrusted.push(format!(
-                        "eigen-residual {} exceeds {}",
-                        crate::units::format_sig(r.max_residual, 2),
-                        modes::RESIDUAL_LIMIT
-                    ));
-                }
-                (Output::Modes(r), q, untrusted)
-            }),
-            AnalysisKind::Matrices => {
-                matrices::run(ctx, def).map(|(r, q)| (Output::Matrices(r), q, Vec::new()))
+        let r = match registry::find(def.kind.word()) {
+            Some(analysis) => {
+                options::check_words(def, analysis.keys()).and_then(|()| analysis.run(ctx, def))
             }
-            AnalysisKind::Static => statics::run(ctx, def).map(|(r, q)| {
-                let u = r.untrusted.clone();
-                (Output::Static(r), q, u)
-            }),
-            AnalysisKind::Equivalent => {
-                equivalent::run(ctx, def).map(|(r, q)| (Output::Equivalent(r), q, Vec::new()))
-            }
-            AnalysisKind::Harmonic => harmonic::run(ctx, def).map(|(r, q)| match r {
-                harmonic::Output::Single(r) => {
-                    let u = r.untrusted.clone();
-                    (Output::Harmonic(r), q, u)
-                }
-                harmonic::Output::Superposed(r) => {
-                    let u = r.untrusted.clone();
-                    (Output::Superposed(r), q, u)
-                }
-            }),
-            AnalysisKind::Frf => frf::run(ctx, def).map(|(r, q)| (Output::Frf(r), q, Vec::new())),
-            AnalysisKind::Spectrum => {
-                spectrum::run(ctx, def).map(|(r, q)| (Output::Spectrum(r), q, Vec::new()))
-            }
-            AnalysisKind::Flexibility => {
-                influence::run(ctx, def).map(|(r, q)| (Output::Flexibility(r), q, Vec::new()))
-            }
-            AnalysisKind::Transient => transient::run(ctx, def).map(|(r, q)| {
-                let u = r.untrusted.clone();
-                (Output::Transient(r), q, u)
+            None => Err(AnalysisError::Internal {
+                span: def.kind_span,
+                message: format!("no analysis is registered as `{}`", def.kind.word()),
             }),
         };
         match r {
-            Ok((output, quantities, untrusted)) => {
+            Ok(Solved {
+                result: output,
+                quantities,
+                untrusted,
+            }) => {
                 for u in &untrusted {
                     ctx.warn(AnalysisWarning::Untrusted {
                         span: def.span,

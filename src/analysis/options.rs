@@ -109,6 +109,84 @@ pub fn count(def: &AnalysisDef, key: &str) -> Result<Option<(usize, Span)>, Anal
     }
 }
 
+/// An option whose value is one of a fixed set of words, read into its own type. The
+/// analysis's schema lists `T::WORDS`, so the words evaluation accepts and the words the
+/// analysis reads are one list (see `option_words!`).
+pub trait Words: Sized + Copy {
+    const WORDS: &'static [&'static str];
+    fn from_word(word: &str) -> Option<Self>;
+}
+
+/// Implements [`Words`] for a type: `option_words!(Hold { "linear" => Hold::Linear, ... })`.
+macro_rules! option_words {
+    ($ty:ty { $($word:literal => $value:expr),+ $(,)? }) => {
+        impl $crate::analysis::options::Words for $ty {
+            const WORDS: &'static [&'static str] = &[$($word),+];
+            fn from_word(word: &str) -> Option<Self> {
+                match word {
+                    $($word => Some($value),)+
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+
+pub(crate) use option_words;
+
+/// `true` or `false`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Flag(pub bool);
+
+option_words!(Flag { "true" => Flag(true), "false" => Flag(false) });
+
+/// The typed value of a word option, `default` when it is not given. A word outside
+/// `T::WORDS` cannot come from a checked program (evaluation refuses it): reaching it is
+/// an internal error, never the default.
+pub fn choice<T: Words>(def: &AnalysisDef, key: &str, default: T) -> Result<T, AnalysisError> {
+    match def.option(key) {
+        None => Ok(default),
+        Some(OptionValue::Word(w)) => {
+            T::from_word(&w.text).ok_or_else(|| AnalysisError::Internal {
+                span: w.span,
+                message: format!("`{}` reached the analysis as a value of `{key}`", w.text),
+            })
+        }
+        Some(_) => Err(AnalysisError::Option {
+            span: span(def, key).unwrap_or(def.span),
+            message: format!("`{key}` is one of {}", T::WORDS.join(", ")),
+            label: "not one of those words".into(),
+            help: None,
+        }),
+    }
+}
+
+/// Every key of `keys` that takes one of a set of words was given a word: a number or an
+/// expression there (`hold = 3`) is an error before the analysis runs, whether or not the
+/// analysis reads that key on this route, never read as the default.
+pub fn check_words(
+    def: &AnalysisDef,
+    keys: &[crate::eval::AnalysisKey],
+) -> Result<(), AnalysisError> {
+    for (key, words) in keys {
+        let Some(words) = words.filter(|w| !w.is_empty()) else {
+            continue;
+        };
+        match def.option(key) {
+            None | Some(OptionValue::Word(_)) => {}
+            Some(_) => {
+                return Err(AnalysisError::Option {
+                    span: span(def, key).unwrap_or(def.span),
+                    message: format!("`{key}` is one of {}", words.join(", ")),
+                    label: "not one of those words".into(),
+                    help: None,
+                })
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The word given for `key`, if a word was given.
 pub fn word<'a>(def: &'a AnalysisDef, key: &str) -> Option<&'a str> {
     match def.option(key) {

@@ -22,6 +22,8 @@ pub struct EvalOptions {
     pub base_dir: Option<PathBuf>,
     /// Statements at or after this byte offset are `--set` overrides.
     pub overrides_from: Option<usize>,
+    /// The analysis kinds and the keys of their blocks (`analysis::registry::schemas`).
+    pub analyses: Vec<AnalysisSchema>,
 }
 
 pub struct Evaluation {
@@ -308,8 +310,9 @@ impl<'a> Evaluator<'a> {
                     }
                 }
                 StatementKind::Analysis { kind, label, block } => {
-                    let Some(k) = AnalysisKind::from_word(&kind.text) else {
-                        let words: Vec<&str> = AnalysisKind::ALL.iter().map(|k| k.word()).collect();
+                    let Some(schema) = self.opts.analyses.iter().find(|s| s.word == kind.text)
+                    else {
+                        let words: Vec<&str> = self.opts.analyses.iter().map(|s| s.word).collect();
                         let help = closest(&kind.text, &words)
                             .map(|s| format!("did you mean `{s}`?"))
                             .or_else(|| Some(format!("the analyses are {}", words.join(", "))));
@@ -320,10 +323,11 @@ impl<'a> Evaluator<'a> {
                         });
                         continue;
                     };
+                    let k = AnalysisKind::new(schema.word);
                     let n = counts.entry(k).or_insert(0);
                     *n += 1;
                     let number = *n;
-                    let options = self.analysis_options(k, block);
+                    let options = self.analysis_options(schema, block);
                     program.analyses.push(AnalysisDef {
                         kind: k,
                         kind_span: kind.span,
@@ -534,12 +538,12 @@ impl<'a> Evaluator<'a> {
 
     fn analysis_options(
         &mut self,
-        kind: AnalysisKind,
+        kind: &AnalysisSchema,
         block: &'a ast::Block,
     ) -> Vec<(Ident, OptionValue)> {
-        let schema = kind.keys();
+        let schema = kind.keys;
         let names: Vec<&str> = schema.iter().map(|(k, _)| *k).collect();
-        let owner = format!("`analysis {}`", kind.word());
+        let owner = format!("`analysis {}`", kind.word);
         let Ok(pairs) = self.check_keys(block, &names, &owner) else {
             return Vec::new();
         };

@@ -264,117 +264,31 @@ pub struct InitialDef {
     pub span: Span,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum AnalysisKind {
-    Modes,
-    Matrices,
-    Static,
-    Equivalent,
-    Harmonic,
-    Frf,
-    Transient,
-    Flexibility,
-    Spectrum,
+/// One key of an analysis block and the words it accepts: `None`, any word is passed on
+/// (a coordinate or element name, or a port); `Some([])`, an expression only; otherwise
+/// one of those words.
+pub type AnalysisKey = (&'static str, Option<&'static [&'static str]>);
+
+/// What evaluation needs to know of an analysis kind: its word and the keys of its block.
+/// The analyses own these (`analysis::registry`); the driver hands them in through
+/// `EvalOptions`, so this stage names no analysis.
+#[derive(Clone, Copy, Debug)]
+pub struct AnalysisSchema {
+    pub word: &'static str,
+    pub keys: &'static [AnalysisKey],
 }
 
+/// An analysis kind, by the word after `analysis` (one of the schemas evaluation was given).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct AnalysisKind(&'static str);
+
 impl AnalysisKind {
-    pub const ALL: &'static [AnalysisKind] = &[
-        AnalysisKind::Modes,
-        AnalysisKind::Matrices,
-        AnalysisKind::Static,
-        AnalysisKind::Equivalent,
-        AnalysisKind::Harmonic,
-        AnalysisKind::Frf,
-        AnalysisKind::Transient,
-        AnalysisKind::Flexibility,
-        AnalysisKind::Spectrum,
-    ];
+    pub fn new(word: &'static str) -> AnalysisKind {
+        AnalysisKind(word)
+    }
 
     pub fn word(self) -> &'static str {
-        match self {
-            AnalysisKind::Modes => "modes",
-            AnalysisKind::Matrices => "matrices",
-            AnalysisKind::Static => "static",
-            AnalysisKind::Equivalent => "equivalent",
-            AnalysisKind::Harmonic => "harmonic",
-            AnalysisKind::Frf => "frf",
-            AnalysisKind::Transient => "transient",
-            AnalysisKind::Flexibility => "flexibility",
-            AnalysisKind::Spectrum => "spectrum",
-        }
-    }
-
-    pub fn from_word(w: &str) -> Option<AnalysisKind> {
-        AnalysisKind::ALL.iter().copied().find(|k| k.word() == w)
-    }
-
-    /// Keys of the analysis block, and for each the option words it accepts (`None`: any
-    /// word is passed on, e.g. a coordinate name; `Some([])`: an expression only).
-    pub fn keys(self) -> &'static [(&'static str, Option<&'static [&'static str]>)] {
-        const NONE: Option<&[&str]> = Some(&[]);
-        match self {
-            AnalysisKind::Modes => &[
-                ("count", NONE),
-                ("normalize", None),
-                (
-                    "method",
-                    Some(&[
-                        "eigen",
-                        "iteration",
-                        "stodola",
-                        "highest",
-                        "holzer",
-                        "dunkerley",
-                        "rayleigh",
-                        "lanczos",
-                    ]),
-                ),
-                ("mode", NONE),
-                ("start", NONE),
-                ("trace", Some(&["true", "false"])),
-                ("from", NONE),
-                ("to", NONE),
-                ("points", NONE),
-            ],
-            AnalysisKind::Matrices
-            | AnalysisKind::Static
-            | AnalysisKind::Equivalent
-            | AnalysisKind::Flexibility => &[],
-            AnalysisKind::Harmonic => &[("frequency", NONE), ("times", NONE)],
-            AnalysisKind::Frf => &[
-                ("input", None),
-                ("output", None),
-                ("from", NONE),
-                ("to", NONE),
-                ("points", NONE),
-                ("method", Some(&["direct", "modal"])),
-                ("modes", NONE),
-                (
-                    "quantity",
-                    Some(&["displacement", "velocity", "acceleration", "force"]),
-                ),
-                ("spacing", Some(&["linear", "log"])),
-            ],
-            AnalysisKind::Spectrum => &[
-                ("pulse", None),
-                ("zeta", NONE),
-                ("from", NONE),
-                ("to", NONE),
-                ("points", NONE),
-            ],
-            AnalysisKind::Transient => &[
-                ("until", NONE),
-                ("step", NONE),
-                (
-                    "method",
-                    Some(&["exact", "newmark", "rk4", "euler", "trapezoid"]),
-                ),
-                ("hold", Some(&["constant", "linear", "midpoint"])),
-                ("times", NONE),
-                ("trace", Some(&["true", "false"])),
-                ("check", Some(&["true", "false"])),
-            ],
-        }
+        self.0
     }
 }
 

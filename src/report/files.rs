@@ -2,7 +2,15 @@
 //! SVG. Nothing is written without `--out`.
 
 use super::svg::{self, Plot, Scale, Series};
-use crate::analysis::{Output, Run};
+use crate::analysis::eigen::modes::ModesResult;
+use crate::analysis::frequency::frf::FrfResult;
+use crate::analysis::frequency::harmonic::HarmonicResult;
+use crate::analysis::structure::flexibility::FlexibilityResult;
+use crate::analysis::structure::matrices::MatricesResult;
+use crate::analysis::structure::r#static::StaticResult;
+use crate::analysis::time::spectrum::SpectrumResult;
+use crate::analysis::time::transient::TransientResult;
+use crate::analysis::Run;
 use crate::driver::Outcome;
 use crate::units::unit_string;
 use std::fmt::Write;
@@ -64,264 +72,256 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
             .count()
             > 1;
         let stem = stem(run, several);
-        match &run.output {
-            Output::Modes(r) => {
-                let mut s = String::from("mode,w [rad/s],f [Hz],period [s],w^2 [rad^2/s^2],zeta");
-                for c in &r.coordinates {
-                    let _ = write!(s, ",{c} shape");
+        if let Some(r) = run.result::<ModesResult>() {
+            let mut s = String::from("mode,w [rad/s],f [Hz],period [s],w^2 [rad^2/s^2],zeta");
+            for c in &r.coordinates {
+                let _ = write!(s, ",{c} shape");
+            }
+            s.push('\n');
+            for (i, m) in r.modes.iter().enumerate() {
+                let period = if m.omega > 0.0 {
+                    2.0 * std::f64::consts::PI / m.omega
+                } else {
+                    f64::INFINITY
+                };
+                let _ = write!(
+                    s,
+                    "{},{},{},{},{},{}",
+                    i + 1,
+                    csv_num(m.omega),
+                    csv_num(m.omega / (2.0 * std::f64::consts::PI)),
+                    csv_num(period),
+                    csv_num(m.omega2),
+                    m.zeta.map_or(String::new(), csv_num)
+                );
+                for v in &m.shape {
+                    let _ = write!(s, ",{}", csv_num(*v));
                 }
                 s.push('\n');
-                for (i, m) in r.modes.iter().enumerate() {
-                    let period = if m.omega > 0.0 {
-                        2.0 * std::f64::consts::PI / m.omega
-                    } else {
-                        f64::INFINITY
-                    };
+            }
+            put(format!("{stem}.csv"), s)?;
+        } else if let Some(r) = run.result::<MatricesResult>() {
+            for (name, m) in [("M", &r.m), ("C", &r.c), ("K", &r.k)] {
+                let mut s = format!("{name},{}\n", r.coordinates.join(","));
+                for (i, c) in r.coordinates.iter().enumerate() {
+                    let row: Vec<String> = (0..r.coordinates.len())
+                        .map(|j| csv_num(m[(i, j)]))
+                        .collect();
+                    let _ = writeln!(s, "{c},{}", row.join(","));
+                }
+                put(format!("{stem}-{name}.csv"), s)?;
+            }
+        } else if let Some(r) = run.result::<SpectrumResult>() {
+            let mut s = String::from("t0/Tn");
+            for z in &r.zetas {
+                let _ = write!(s, ",displacement zeta={z},force zeta={z}");
+            }
+            s.push('\n');
+            for (i, ratio) in r.ratios.iter().enumerate() {
+                let _ = write!(s, "{}", csv_num(*ratio));
+                for j in 0..r.zetas.len() {
                     let _ = write!(
                         s,
-                        "{},{},{},{},{},{}",
-                        i + 1,
-                        csv_num(m.omega),
-                        csv_num(m.omega / (2.0 * std::f64::consts::PI)),
-                        csv_num(period),
-                        csv_num(m.omega2),
-                        m.zeta.map_or(String::new(), csv_num)
+                        ",{},{}",
+                        csv_num(r.displacement[j][i]),
+                        csv_num(r.force[j][i])
                     );
-                    for v in &m.shape {
-                        let _ = write!(s, ",{}", csv_num(*v));
-                    }
-                    s.push('\n');
-                }
-                put(format!("{stem}.csv"), s)?;
-            }
-            Output::Matrices(r) => {
-                for (name, m) in [("M", &r.m), ("C", &r.c), ("K", &r.k)] {
-                    let mut s = format!("{name},{}\n", r.coordinates.join(","));
-                    for (i, c) in r.coordinates.iter().enumerate() {
-                        let row: Vec<String> = (0..r.coordinates.len())
-                            .map(|j| csv_num(m[(i, j)]))
-                            .collect();
-                        let _ = writeln!(s, "{c},{}", row.join(","));
-                    }
-                    put(format!("{stem}-{name}.csv"), s)?;
-                }
-            }
-            Output::Spectrum(r) => {
-                let mut s = String::from("t0/Tn");
-                for z in &r.zetas {
-                    let _ = write!(s, ",displacement zeta={z},force zeta={z}");
                 }
                 s.push('\n');
-                for (i, ratio) in r.ratios.iter().enumerate() {
-                    let _ = write!(s, "{}", csv_num(*ratio));
-                    for j in 0..r.zetas.len() {
-                        let _ = write!(
-                            s,
-                            ",{},{}",
-                            csv_num(r.displacement[j][i]),
-                            csv_num(r.force[j][i])
-                        );
-                    }
-                    s.push('\n');
+            }
+            put(format!("{stem}.csv"), s)?;
+            for (name, data, label) in [
+                ("displacement", &r.displacement, "k x_max / F0"),
+                ("force", &r.force, "F_T,max / F0"),
+            ] {
+                let plot = Plot {
+                    title: format!("response spectrum of {}: {label}", r.pulse),
+                    x_label: "t0 / Tn".into(),
+                    y_label: label.into(),
+                    x_scale: Scale::Linear,
+                    y_scale: Scale::Linear,
+                    series: r
+                        .zetas
+                        .iter()
+                        .zip(data.iter())
+                        .map(|(z, d)| Series {
+                            name: format!("zeta = {}", crate::units::format_sig(*z, 3)),
+                            points: r.ratios.iter().copied().zip(d.iter().copied()).collect(),
+                        })
+                        .collect(),
+                    markers: r
+                        .model
+                        .map(|m| vec![(m.0, "this model".to_string())])
+                        .unwrap_or_default(),
+                };
+                put(format!("{stem}-{name}.svg"), svg::render(&plot))?;
+            }
+        } else if let Some(r) = run.result::<FlexibilityResult>() {
+            if let Some(a) = &r.a {
+                let mut s = format!("A,{}\n", r.coordinates.join(","));
+                for (i, c) in r.coordinates.iter().enumerate() {
+                    let row: Vec<String> = (0..r.coordinates.len())
+                        .map(|j| csv_num(a[(i, j)]))
+                        .collect();
+                    let _ = writeln!(s, "{c},{}", row.join(","));
                 }
-                put(format!("{stem}.csv"), s)?;
-                for (name, data, label) in [
-                    ("displacement", &r.displacement, "k x_max / F0"),
-                    ("force", &r.force, "F_T,max / F0"),
-                ] {
-                    let plot = Plot {
-                        title: format!("response spectrum of {}: {label}", r.pulse),
-                        x_label: "t0 / Tn".into(),
-                        y_label: label.into(),
-                        x_scale: Scale::Linear,
-                        y_scale: Scale::Linear,
-                        series: r
-                            .zetas
-                            .iter()
-                            .zip(data.iter())
-                            .map(|(z, d)| Series {
-                                name: format!("zeta = {}", crate::units::format_sig(*z, 3)),
-                                points: r.ratios.iter().copied().zip(d.iter().copied()).collect(),
-                            })
-                            .collect(),
-                        markers: r
-                            .model
-                            .map(|m| vec![(m.0, "this model".to_string())])
-                            .unwrap_or_default(),
-                    };
+                put(format!("{stem}-A.csv"), s)?;
+            }
+        } else if let Some(r) = run.result::<StaticResult>() {
+            let mut s = String::from("coordinate,displacement,unit\n");
+            for (i, c) in r.coordinates.iter().enumerate() {
+                let _ = writeln!(
+                    s,
+                    "{c},{},{}",
+                    csv_num(r.displacement[i]),
+                    unit_string(r.kinds[i].dim())
+                );
+            }
+            put(format!("{stem}.csv"), s)?;
+        } else if let Some(h) = run
+            .result::<HarmonicResult>()
+            .filter(|h| h.one_dof.is_some())
+        {
+            let mut s = String::from("quantity,value,unit\n");
+            for (name, node) in &run.quantities.0 {
+                flatten(&mut s, name, node);
+            }
+            put(format!("{stem}.csv"), s)?;
+            if let Some(o) = &h.one_dof {
+                for (name, plot) in response_curves(o.r, o.zeta) {
                     put(format!("{stem}-{name}.svg"), svg::render(&plot))?;
                 }
             }
-            Output::Flexibility(r) => {
-                if let Some(a) = &r.a {
-                    let mut s = format!("A,{}\n", r.coordinates.join(","));
-                    for (i, c) in r.coordinates.iter().enumerate() {
-                        let row: Vec<String> = (0..r.coordinates.len())
-                            .map(|j| csv_num(a[(i, j)]))
-                            .collect();
-                        let _ = writeln!(s, "{c},{}", row.join(","));
-                    }
-                    put(format!("{stem}-A.csv"), s)?;
-                }
+        } else if let Some(r) = run.result::<TransientResult>() {
+            let mut s = String::from("t [s]");
+            for (i, c) in r.coordinates.iter().enumerate() {
+                let u = unit_string(r.kinds[i].dim());
+                let _ = write!(
+                    s,
+                    ",{c} [{u}],{c}' [{}]",
+                    unit_string(r.kinds[i].dim().div(crate::units::Dim::TIME))
+                );
             }
-            Output::Static(r) => {
-                let mut s = String::from("coordinate,displacement,unit\n");
-                for (i, c) in r.coordinates.iter().enumerate() {
-                    let _ = writeln!(
-                        s,
-                        "{c},{},{}",
-                        csv_num(r.displacement[i]),
-                        unit_string(r.kinds[i].dim())
-                    );
-                }
-                put(format!("{stem}.csv"), s)?;
-            }
-            Output::Harmonic(h) if h.one_dof.is_some() => {
-                let mut s = String::from("quantity,value,unit\n");
-                for (name, node) in &run.quantities.0 {
-                    flatten(&mut s, name, node);
-                }
-                put(format!("{stem}.csv"), s)?;
-                if let Some(o) = &h.one_dof {
-                    for (name, plot) in response_curves(o.r, o.zeta) {
-                        put(format!("{stem}-{name}.svg"), svg::render(&plot))?;
-                    }
-                }
-            }
-            Output::Equivalent(_) | Output::Harmonic(_) | Output::Superposed(_) => {
-                let mut s = String::from("quantity,value,unit\n");
-                for (name, node) in &run.quantities.0 {
-                    flatten(&mut s, name, node);
-                }
-                put(format!("{stem}.csv"), s)?;
-            }
-            Output::Transient(r) => {
-                let mut s = String::from("t [s]");
-                for (i, c) in r.coordinates.iter().enumerate() {
-                    let u = unit_string(r.kinds[i].dim());
-                    let _ = write!(
-                        s,
-                        ",{c} [{u}],{c}' [{}]",
-                        unit_string(r.kinds[i].dim().div(crate::units::Dim::TIME))
-                    );
+            s.push('\n');
+            for (t, x, v) in &r.history {
+                let _ = write!(s, "{}", csv_num(*t));
+                for i in 0..x.len() {
+                    let _ = write!(s, ",{},{}", csv_num(x[i]), csv_num(v[i]));
                 }
                 s.push('\n');
-                for (t, x, v) in &r.history {
-                    let _ = write!(s, "{}", csv_num(*t));
-                    for i in 0..x.len() {
-                        let _ = write!(s, ",{},{}", csv_num(x[i]), csv_num(v[i]));
-                    }
-                    s.push('\n');
-                }
-                put(format!("{stem}.csv"), s)?;
-                let series = r
-                    .coordinates
-                    .iter()
-                    .enumerate()
-                    .map(|(i, c)| Series {
-                        name: c.clone(),
-                        points: r.history.iter().map(|(t, x, _)| (*t, x[i])).collect(),
-                    })
-                    .collect();
-                let plot = Plot {
-                    title: "displacement histories".into(),
-                    x_label: "t (s)".into(),
-                    y_label: "x (m or rad)".into(),
+            }
+            put(format!("{stem}.csv"), s)?;
+            let series = r
+                .coordinates
+                .iter()
+                .enumerate()
+                .map(|(i, c)| Series {
+                    name: c.clone(),
+                    points: r.history.iter().map(|(t, x, _)| (*t, x[i])).collect(),
+                })
+                .collect();
+            let plot = Plot {
+                title: "displacement histories".into(),
+                x_label: "t (s)".into(),
+                y_label: "x (m or rad)".into(),
+                x_scale: Scale::Linear,
+                y_scale: Scale::Linear,
+                series,
+                markers: Vec::new(),
+            };
+            put(format!("{stem}.svg"), svg::render(&plot))?;
+            if let Some(c) = r.coordinates.first() {
+                let phase = Plot {
+                    title: format!("phase plane of {c}"),
+                    x_label: c.to_string(),
+                    y_label: format!("{c}'"),
                     x_scale: Scale::Linear,
                     y_scale: Scale::Linear,
-                    series,
+                    series: vec![Series {
+                        name: c.clone(),
+                        points: r.history.iter().map(|(_, x, v)| (x[0], v[0])).collect(),
+                    }],
                     markers: Vec::new(),
                 };
-                put(format!("{stem}.svg"), svg::render(&plot))?;
-                if let Some(c) = r.coordinates.first() {
-                    let phase = Plot {
-                        title: format!("phase plane of {c}"),
-                        x_label: c.to_string(),
-                        y_label: format!("{c}'"),
-                        x_scale: Scale::Linear,
-                        y_scale: Scale::Linear,
-                        series: vec![Series {
-                            name: c.clone(),
-                            points: r.history.iter().map(|(_, x, v)| (x[0], v[0])).collect(),
-                        }],
-                        markers: Vec::new(),
-                    };
-                    put(format!("{stem}-phase-plane.svg"), svg::render(&phase))?;
-                }
+                put(format!("{stem}-phase-plane.svg"), svg::render(&phase))?;
             }
-            Output::Frf(r) => {
-                let hu = unit_string(r.h_dim);
-                let mut s =
-                    format!("w [rad/s],f [Hz],|H| [{hu}],phase lag [deg],re [{hu}],im [{hu}]");
-                if r.input_amplitude.is_some() {
-                    let _ = write!(s, ",amplitude [{}]", unit_string(r.out_dim));
+        } else if let Some(r) = run.result::<FrfResult>() {
+            let hu = unit_string(r.h_dim);
+            let mut s = format!("w [rad/s],f [Hz],|H| [{hu}],phase lag [deg],re [{hu}],im [{hu}]");
+            if r.input_amplitude.is_some() {
+                let _ = write!(s, ",amplitude [{}]", unit_string(r.out_dim));
+            }
+            s.push('\n');
+            for (i, (w, h)) in r.omegas.iter().zip(&r.h).enumerate() {
+                let _ = write!(
+                    s,
+                    "{},{},{},{},{},{}",
+                    csv_num(*w),
+                    csv_num(w / (2.0 * std::f64::consts::PI)),
+                    csv_num(h.norm()),
+                    csv_num(-h.im.atan2(h.re).to_degrees()),
+                    csv_num(h.re),
+                    csv_num(h.im)
+                );
+                if let Some(a) = &r.input_amplitude {
+                    let _ = write!(s, ",{}", csv_num(h.norm() * a[i]));
                 }
                 s.push('\n');
-                for (i, (w, h)) in r.omegas.iter().zip(&r.h).enumerate() {
-                    let _ = write!(
-                        s,
-                        "{},{},{},{},{},{}",
-                        csv_num(*w),
-                        csv_num(w / (2.0 * std::f64::consts::PI)),
-                        csv_num(h.norm()),
-                        csv_num(-h.im.atan2(h.re).to_degrees()),
-                        csv_num(h.re),
-                        csv_num(h.im)
-                    );
-                    if let Some(a) = &r.input_amplitude {
-                        let _ = write!(s, ",{}", csv_num(h.norm() * a[i]));
-                    }
-                    s.push('\n');
-                }
-                put(format!("{stem}.csv"), s)?;
-                let markers: Vec<(f64, String)> = r
-                    .natural
-                    .iter()
-                    .enumerate()
-                    .map(|(i, w)| (*w, format!("w{}", i + 1)))
-                    .collect();
-                let x_scale = if r.spacing_log {
-                    Scale::Log
-                } else {
-                    Scale::Linear
-                };
-                let mag = Plot {
-                    title: format!("{} of {} per unit {}", r.quantity.word(), r.output, r.input),
-                    x_label: "w (rad/s)".into(),
-                    y_label: format!("|H| ({hu})"),
-                    x_scale,
-                    y_scale: Scale::Log,
-                    series: vec![Series {
-                        name: "|H|".into(),
-                        points: r
-                            .omegas
-                            .iter()
-                            .zip(&r.h)
-                            .map(|(w, h)| (*w, h.norm()))
-                            .collect(),
-                    }],
-                    markers: markers.clone(),
-                };
-                put(format!("{stem}.svg"), svg::render(&mag))?;
-                let phase = Plot {
-                    title: format!("phase lag of {} behind {}", r.output, r.input),
-                    x_label: "w (rad/s)".into(),
-                    y_label: "phase lag (deg)".into(),
-                    x_scale,
-                    y_scale: Scale::Linear,
-                    series: vec![Series {
-                        name: "lag".into(),
-                        points: r
-                            .omegas
-                            .iter()
-                            .zip(&r.h)
-                            .map(|(w, h)| (*w, -h.im.atan2(h.re).to_degrees()))
-                            .collect(),
-                    }],
-                    markers,
-                };
-                put(format!("{stem}-phase.svg"), svg::render(&phase))?;
             }
+            put(format!("{stem}.csv"), s)?;
+            let markers: Vec<(f64, String)> = r
+                .natural
+                .iter()
+                .enumerate()
+                .map(|(i, w)| (*w, format!("w{}", i + 1)))
+                .collect();
+            let x_scale = if r.spacing_log {
+                Scale::Log
+            } else {
+                Scale::Linear
+            };
+            let mag = Plot {
+                title: format!("{} of {} per unit {}", r.quantity.word(), r.output, r.input),
+                x_label: "w (rad/s)".into(),
+                y_label: format!("|H| ({hu})"),
+                x_scale,
+                y_scale: Scale::Log,
+                series: vec![Series {
+                    name: "|H|".into(),
+                    points: r
+                        .omegas
+                        .iter()
+                        .zip(&r.h)
+                        .map(|(w, h)| (*w, h.norm()))
+                        .collect(),
+                }],
+                markers: markers.clone(),
+            };
+            put(format!("{stem}.svg"), svg::render(&mag))?;
+            let phase = Plot {
+                title: format!("phase lag of {} behind {}", r.output, r.input),
+                x_label: "w (rad/s)".into(),
+                y_label: "phase lag (deg)".into(),
+                x_scale,
+                y_scale: Scale::Linear,
+                series: vec![Series {
+                    name: "lag".into(),
+                    points: r
+                        .omegas
+                        .iter()
+                        .zip(&r.h)
+                        .map(|(w, h)| (*w, -h.im.atan2(h.re).to_degrees()))
+                        .collect(),
+                }],
+                markers,
+            };
+            put(format!("{stem}-phase.svg"), svg::render(&phase))?;
+        } else {
+            let mut s = String::from("quantity,value,unit\n");
+            for (name, node) in &run.quantities.0 {
+                flatten(&mut s, name, node);
+            }
+            put(format!("{stem}.csv"), s)?;
         }
     }
     Ok(written)

@@ -3,18 +3,49 @@
 
 use super::table::Table;
 use crate::analysis::eigen::modes::{DampingForm, ModesResult};
+use crate::analysis::frequency::frf::FrfResult;
 use crate::analysis::frequency::harmonic::HarmonicResult;
+use crate::analysis::frequency::superposition::SuperposedResult;
 use crate::analysis::structure::equivalent::{Contribution, EquivalentResult};
+use crate::analysis::structure::flexibility::FlexibilityResult;
 use crate::analysis::structure::matrices::{entry_dim, MatricesResult};
 use crate::analysis::structure::r#static::StaticResult;
-use crate::analysis::Output;
+use crate::analysis::time::spectrum::SpectrumResult;
+use crate::analysis::time::transient::TransientResult;
 use crate::driver::Outcome;
 use crate::model::CoordKind;
 use crate::units::{format_quantity, format_sig, unit_string, Dim, Quantity};
+use std::any::Any;
 use std::fmt::Write;
 
 const SIG: usize = 4;
 const HZ: Dim = Dim::with_cycle(0, 0, -1, 0, 1);
+
+/// The text renderer of each result type, one line each: a new analysis's result adds its
+/// line here.
+fn render_result(s: &mut String, result: &dyn Any) -> bool {
+    macro_rules! renderers {
+        ($($ty:ty => $f:ident),+ $(,)?) => {
+            $(if let Some(r) = result.downcast_ref::<$ty>() {
+                $f(s, r);
+                return true;
+            })+
+        };
+    }
+    renderers! {
+        ModesResult => modes,
+        MatricesResult => matrices,
+        StaticResult => statics,
+        EquivalentResult => equivalent,
+        HarmonicResult => harmonic,
+        FrfResult => frf,
+        SuperposedResult => superposed,
+        TransientResult => transient,
+        FlexibilityResult => flexibility,
+        SpectrumResult => spectrum,
+    }
+    false
+}
 
 fn q(v: f64, d: Dim) -> String {
     format_quantity(Quantity::new(v, d))
@@ -113,17 +144,10 @@ pub fn render(out: &Outcome) -> String {
     for run in &out.runs {
         s.push('\n');
         let _ = writeln!(s, "== {} ==", run.title);
-        match &run.output {
-            Output::Modes(r) => modes(&mut s, r),
-            Output::Matrices(r) => matrices(&mut s, r),
-            Output::Static(r) => statics(&mut s, r),
-            Output::Equivalent(r) => equivalent(&mut s, r),
-            Output::Harmonic(r) => harmonic(&mut s, r),
-            Output::Frf(r) => frf(&mut s, r),
-            Output::Superposed(r) => superposed(&mut s, r),
-            Output::Transient(r) => transient(&mut s, r),
-            Output::Flexibility(r) => flexibility(&mut s, r),
-            Output::Spectrum(r) => spectrum(&mut s, r),
+        if !render_result(&mut s, run.result_any()) {
+            // Every registered analysis's result has a renderer below; one without is a
+            // bug, said as such rather than left blank.
+            let _ = writeln!(s, "  internal error: no text renderer for this result");
         }
         for u in &run.untrusted {
             let _ = writeln!(s, "  NOT TRUSTED: {u}");

@@ -71,7 +71,7 @@ pub fn run(
         }
     }
     let target_mode = options::count(def, "mode")?.map(|c| c.0);
-    let trace = options::word(def, "trace") == Some("true");
+    let options::Flag(trace) = options::choice(def, "trace", options::Flag(false))?;
     let mut report = MethodReport {
         method: method.to_string(),
         coordinates: labels.to_vec(),

@@ -4,10 +4,12 @@
 //! eigenvalues s = -zeta w +- i w sqrt(1 - zeta^2)).
 
 use crate::analysis::error::{AnalysisError, AnalysisWarning};
+use crate::analysis::options::{Flag, Words};
+use crate::analysis::registry::{Analysis, Needs, Solved, EXPRESSION, NAME};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
 use crate::assembly::{Assembled, Dynamic};
-use crate::eval::{AnalysisDef, OptionValue, Value, ZetaSpec};
+use crate::eval::{AnalysisDef, AnalysisKey, OptionValue, Value, ZetaSpec};
 use crate::model::CoordKind;
 use crate::numerics::dense::{generalized_symmetric, residuals, state_space_eigenvalues};
 use crate::units::Dim;
@@ -622,6 +624,63 @@ pub(crate) fn normalized_shape(
                 mass_shape.iter().map(|x| x / v).collect()
             }
         }
+    }
+}
+
+/// `analysis modes`.
+pub struct Modes;
+
+/// The words of `modes { method = ... }`: the exact solution, the classical methods beside
+/// it (`eigen::methods`), and the sparse route forced.
+pub const METHOD_WORDS: &[&str] = &[
+    "eigen",
+    "iteration",
+    "stodola",
+    "highest",
+    "holzer",
+    "dunkerley",
+    "rayleigh",
+    "lanczos",
+];
+
+impl Analysis for Modes {
+    fn word(&self) -> &'static str {
+        "modes"
+    }
+
+    fn keys(&self) -> &'static [AnalysisKey] {
+        &[
+            ("count", EXPRESSION),
+            ("normalize", NAME),
+            ("method", Some(METHOD_WORDS)),
+            ("mode", EXPRESSION),
+            ("start", EXPRESSION),
+            ("trace", Some(Flag::WORDS)),
+            ("from", EXPRESSION),
+            ("to", EXPRESSION),
+            ("points", EXPRESSION),
+        ]
+    }
+
+    fn needs(&self, assembled: &Assembled, def: &AnalysisDef) -> Needs {
+        if crate::analysis::eigen::sparse::takes(assembled, def) {
+            Needs::Triplets
+        } else {
+            Needs::Dense
+        }
+    }
+
+    fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
+        let (r, q) = run(ctx, def)?;
+        let mut untrusted = r.untrusted.clone();
+        if r.max_residual > RESIDUAL_LIMIT {
+            untrusted.push(format!(
+                "eigen-residual {} exceeds {}",
+                crate::units::format_sig(r.max_residual, 2),
+                RESIDUAL_LIMIT
+            ));
+        }
+        Ok(Solved::new(r, q).untrusted(untrusted))
     }
 }
 

@@ -11,10 +11,12 @@
 use crate::analysis::eigen::modes::{modal_damping_matrix, modal_zetas};
 use crate::analysis::error::{AnalysisError, AnalysisWarning};
 use crate::analysis::options;
+use crate::analysis::options::Words;
+use crate::analysis::registry::{Analysis, Solved, EXPRESSION, NAME};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
 use crate::assembly::TargetR;
-use crate::eval::AnalysisDef;
+use crate::eval::{AnalysisDef, AnalysisKey};
 use crate::model::{CoordKind, PortKind};
 use crate::numerics::dense::solve_complex;
 use crate::units::{format_sig, Dim};
@@ -196,6 +198,59 @@ type InputParts = (
     Option<usize>,
 );
 
+/// `analysis frf`.
+pub struct Frf;
+
+/// `method = direct | modal`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrfMethod {
+    Direct,
+    Modal,
+}
+
+crate::analysis::options::option_words!(FrfMethod { "direct" => FrfMethod::Direct, "modal" => FrfMethod::Modal });
+
+/// `spacing = linear | log` of the user's grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Spacing {
+    Linear,
+    Log,
+}
+
+crate::analysis::options::option_words!(Spacing { "linear" => Spacing::Linear, "log" => Spacing::Log });
+
+crate::analysis::options::option_words!(FrfQuantity {
+    "displacement" => FrfQuantity::Displacement,
+    "velocity" => FrfQuantity::Velocity,
+    "acceleration" => FrfQuantity::Acceleration,
+    "force" => FrfQuantity::Force,
+});
+
+impl Analysis for Frf {
+    fn word(&self) -> &'static str {
+        "frf"
+    }
+
+    fn keys(&self) -> &'static [AnalysisKey] {
+        &[
+            ("input", NAME),
+            ("output", NAME),
+            ("from", EXPRESSION),
+            ("to", EXPRESSION),
+            ("points", EXPRESSION),
+            ("method", Some(FrfMethod::WORDS)),
+            ("modes", EXPRESSION),
+            ("quantity", Some(FrfQuantity::WORDS)),
+            ("spacing", Some(Spacing::WORDS)),
+        ]
+    }
+
+    fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
+        let (r, q) = run(ctx, def)?;
+        Ok(Solved::new(r, q))
+    }
+}
+
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), AnalysisError> {
     let a = ctx.assembled;
     let dynamic = ctx.dynamic()?;
@@ -217,12 +272,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     };
     let input = target("input")?;
     let output = target("output")?;
-    let quantity = match options::word(def, "quantity") {
-        Some("velocity") => FrfQuantity::Velocity,
-        Some("acceleration") => FrfQuantity::Acceleration,
-        Some("force") => FrfQuantity::Force,
-        _ => FrfQuantity::Displacement,
-    };
+    let quantity = options::choice(def, "quantity", FrfQuantity::Displacement)?;
     let nred = a.dofs.len();
     let n = dynamic.n();
 
@@ -386,8 +436,11 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     }
     let proportional = off <= 1e-9 * diag_max.max(f64::MIN_POSITIVE);
     let modal_ok = proportional && dynamic.first_order.is_empty() && dynamic.k_loss.is_none();
-    let want = options::word(def, "method");
-    if want == Some("modal") && !modal_ok {
+    let want = match def.option("method") {
+        Some(_) => Some(options::choice(def, "method", FrfMethod::Direct)?),
+        None => None,
+    };
+    if want == Some(FrfMethod::Modal) && !modal_ok {
         return Err(AnalysisError::Option {
             span: options::span(def, "method").unwrap_or(def.span),
             message: "modal superposition of the undamped modes is not exact here".into(),
@@ -406,7 +459,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             });
         }
     }
-    let use_modal = want != Some("direct") && (modal_ok || want == Some("modal"));
+    let use_modal = want != Some(FrfMethod::Direct) && (modal_ok || want == Some(FrfMethod::Modal));
     let (eval, method, modes_used) = if use_modal {
         let count = modes_req.map_or(nm, |x| x.0);
         let mut w2 = Vec::new();
@@ -510,7 +563,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             help: None,
         });
     }
-    let spacing_log = options::word(def, "spacing") == Some("log");
+    let spacing_log = options::choice(def, "spacing", Spacing::Linear)? == Spacing::Log;
     if spacing_log && from.0 <= 0.0 {
         return Err(AnalysisError::Option {
             span: from.1,

@@ -6,10 +6,11 @@
 
 use crate::analysis::eigen::modes::{modal_damping_matrix, modal_zetas};
 use crate::analysis::error::{AnalysisError, AnalysisWarning};
+use crate::analysis::registry::{Analysis, Solved, EXPRESSION};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
 use crate::assembly::Dynamic;
-use crate::eval::{AnalysisDef, OptionValue, Signal, Value};
+use crate::eval::{AnalysisDef, AnalysisKey, OptionValue, Signal, Value};
 use crate::model::CoordKind;
 use crate::numerics::dense::solve_complex;
 use crate::units::{format_sig, Dim};
@@ -122,6 +123,36 @@ impl HarmonicResult {
 pub enum Output {
     Single(HarmonicResult),
     Superposed(crate::analysis::frequency::superposition::SuperposedResult),
+}
+
+/// `analysis harmonic`.
+pub struct Harmonic;
+
+impl Analysis for Harmonic {
+    fn word(&self) -> &'static str {
+        "harmonic"
+    }
+
+    fn keys(&self) -> &'static [AnalysisKey] {
+        &[("frequency", EXPRESSION), ("times", EXPRESSION)]
+    }
+
+    fn takes_friction(&self) -> bool {
+        true
+    }
+
+    fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
+        Ok(match run(ctx, def)? {
+            (Output::Single(r), q) => {
+                let untrusted = r.untrusted.clone();
+                Solved::new(r, q).untrusted(untrusted)
+            }
+            (Output::Superposed(r), q) => {
+                let untrusted = r.untrusted.clone();
+                Solved::new(r, q).untrusted(untrusted)
+            }
+        })
+    }
 }
 
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(Output, Quantities), AnalysisError> {

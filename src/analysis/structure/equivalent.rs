@@ -3,10 +3,11 @@
 //! kinematic factor du_port/dq (T = 1/2 m u'^2 with u = a q gives m a^2).
 
 use crate::analysis::error::AnalysisError;
+use crate::analysis::registry::{Analysis, Solved};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
 use crate::assembly::RLin;
-use crate::eval::{AnalysisDef, ZetaSpec};
+use crate::eval::{AnalysisDef, AnalysisKey, ZetaSpec};
 use crate::model::CoordKind;
 use crate::units::Dim;
 
@@ -59,6 +60,24 @@ fn factor_of(lin: &RLin, dof: usize) -> f64 {
         .filter(|(d, _)| d.index() == dof)
         .map(|(_, k)| *k)
         .sum()
+}
+
+/// `analysis equivalent`.
+pub struct Equivalent;
+
+impl Analysis for Equivalent {
+    fn word(&self) -> &'static str {
+        "equivalent"
+    }
+
+    fn keys(&self) -> &'static [AnalysisKey] {
+        &[]
+    }
+
+    fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
+        let (r, q) = run(ctx, def)?;
+        Ok(Solved::new(r, q))
+    }
 }
 
 pub fn run(

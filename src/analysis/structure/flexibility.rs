@@ -4,10 +4,11 @@
 //! flexibility: the report says so and names the rigid-body mode (Kelly SP 5.23).
 
 use crate::analysis::error::{AnalysisError, AnalysisWarning};
+use crate::analysis::registry::{Analysis, Solved};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::structure::matrices::entry_dim;
 use crate::analysis::Context;
-use crate::eval::AnalysisDef;
+use crate::eval::{AnalysisDef, AnalysisKey};
 use crate::model::CoordKind;
 use crate::numerics::classical;
 use crate::units::{format_sig, Dim};
@@ -24,6 +25,24 @@ pub struct FlexibilityResult {
     pub polynomial: Option<Vec<f64>>,
     pub mass_products: Mat<f64>,
     pub stiffness_products: Mat<f64>,
+}
+
+/// `analysis flexibility`.
+pub struct Flexibility;
+
+impl Analysis for Flexibility {
+    fn word(&self) -> &'static str {
+        "flexibility"
+    }
+
+    fn keys(&self) -> &'static [AnalysisKey] {
+        &[]
+    }
+
+    fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
+        let (r, q) = run(ctx, def)?;
+        Ok(Solved::new(r, q))
+    }
 }
 
 pub fn run(

@@ -2,9 +2,11 @@
 //! constraint transformation T.
 
 use crate::analysis::error::AnalysisError;
+use crate::analysis::registry::{Analysis, Needs, Solved};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
-use crate::eval::AnalysisDef;
+use crate::assembly::Assembled;
+use crate::eval::{AnalysisDef, AnalysisKey};
 use crate::model::CoordKind;
 use crate::units::{Dim, Ratio};
 use faer::Mat;
@@ -46,6 +48,28 @@ pub fn entry_dim(which: char, a: CoordKind, b: CoordKind) -> Dim {
         d.rad = Ratio::int(-1);
     }
     d
+}
+
+/// `analysis matrices`.
+pub struct Matrices;
+
+impl Analysis for Matrices {
+    fn word(&self) -> &'static str {
+        "matrices"
+    }
+
+    fn keys(&self) -> &'static [AnalysisKey] {
+        &[]
+    }
+
+    fn needs(&self, _assembled: &Assembled, _def: &AnalysisDef) -> Needs {
+        Needs::Triplets
+    }
+
+    fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
+        let (r, q) = run(ctx, def)?;
+        Ok(Solved::new(r, q))
+    }
 }
 
 pub fn run(

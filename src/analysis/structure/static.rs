@@ -2,9 +2,11 @@
 //! values, gravity, a support's constant offset), and the force in every spring.
 
 use crate::analysis::error::AnalysisError;
+use crate::analysis::registry::{Analysis, Needs, Solved};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
-use crate::eval::AnalysisDef;
+use crate::assembly::Assembled;
+use crate::eval::{AnalysisDef, AnalysisKey};
 use crate::model::CoordKind;
 use crate::numerics::dense::solve_real;
 use crate::units::{format_sig, Dim};
@@ -21,6 +23,29 @@ pub struct StaticResult {
     pub loads_skipped: Vec<String>,
     pub gravity: Option<f64>,
     pub untrusted: Vec<String>,
+}
+
+/// `analysis static`.
+pub struct Static;
+
+impl Analysis for Static {
+    fn word(&self) -> &'static str {
+        "static"
+    }
+
+    fn keys(&self) -> &'static [AnalysisKey] {
+        &[]
+    }
+
+    fn needs(&self, _assembled: &Assembled, _def: &AnalysisDef) -> Needs {
+        Needs::Triplets
+    }
+
+    fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
+        let (r, q) = run(ctx, def)?;
+        let untrusted = r.untrusted.clone();
+        Ok(Solved::new(r, q).untrusted(untrusted))
+    }
 }
 
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities), AnalysisError> {

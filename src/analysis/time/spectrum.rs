@@ -6,10 +6,11 @@
 //! reported too (x_max = spectrum F0 / k).
 
 use crate::analysis::error::AnalysisError;
+use crate::analysis::registry::{Analysis, Solved, EXPRESSION, NAME};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
 use crate::assembly::TargetR;
-use crate::eval::{AnalysisDef, OptionValue, Signal, Value};
+use crate::eval::{AnalysisDef, AnalysisKey, OptionValue, Signal, Value};
 use crate::numerics::expm::expm;
 use crate::units::Dim;
 use faer::Mat;
@@ -192,6 +193,30 @@ fn pulse_extent(s: &Signal) -> Option<(f64, f64)> {
         .map(|i| s.at(t1 * i as f64 / n as f64).abs())
         .fold(0.0, f64::max);
     Some((t1, peak))
+}
+
+/// `analysis spectrum`.
+pub struct Spectrum;
+
+impl Analysis for Spectrum {
+    fn word(&self) -> &'static str {
+        "spectrum"
+    }
+
+    fn keys(&self) -> &'static [AnalysisKey] {
+        &[
+            ("pulse", NAME),
+            ("zeta", EXPRESSION),
+            ("from", EXPRESSION),
+            ("to", EXPRESSION),
+            ("points", EXPRESSION),
+        ]
+    }
+
+    fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
+        let (r, q) = run(ctx, def)?;
+        Ok(Solved::new(r, q))
+    }
 }
 
 pub fn run(

@@ -14,10 +14,11 @@
 
 use crate::analysis::error::{AnalysisError, AnalysisWarning};
 use crate::analysis::frequency::harmonic::total_damping;
-use crate::analysis::options;
+use crate::analysis::options::{self, Flag, Words};
+use crate::analysis::registry::{Analysis, Solved, EXPRESSION};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
-use crate::eval::{AnalysisDef, Signal};
+use crate::eval::{AnalysisDef, AnalysisKey, Signal};
 use crate::model::CoordKind;
 use crate::numerics::dense::state_space;
 use crate::numerics::expm::expm;
@@ -60,12 +61,27 @@ impl Method {
     }
 }
 
+// `Adaptive` is chosen for friction, never written.
+crate::analysis::options::option_words!(Method {
+    "exact" => Method::Exact,
+    "newmark" => Method::Newmark,
+    "rk4" => Method::Rk4,
+    "euler" => Method::Euler,
+    "trapezoid" => Method::Trapezoid,
+});
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Hold {
     Linear,
     Constant,
     Midpoint,
 }
+
+crate::analysis::options::option_words!(Hold {
+    "linear" => Hold::Linear,
+    "constant" => Hold::Constant,
+    "midpoint" => Hold::Midpoint,
+});
 
 impl Hold {
     pub fn word(self) -> &'static str {
@@ -326,6 +342,37 @@ impl SwapPair for (f64, f64) {
     }
 }
 
+/// `analysis transient`.
+pub struct Transient;
+
+impl Analysis for Transient {
+    fn word(&self) -> &'static str {
+        "transient"
+    }
+
+    fn keys(&self) -> &'static [AnalysisKey] {
+        &[
+            ("until", EXPRESSION),
+            ("step", EXPRESSION),
+            ("method", Some(Method::WORDS)),
+            ("hold", Some(Hold::WORDS)),
+            ("times", EXPRESSION),
+            ("trace", Some(Flag::WORDS)),
+            ("check", Some(Flag::WORDS)),
+        ]
+    }
+
+    fn takes_friction(&self) -> bool {
+        true
+    }
+
+    fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
+        let (r, q) = run(ctx, def)?;
+        let untrusted = r.untrusted.clone();
+        Ok(Solved::new(r, q).untrusted(untrusted))
+    }
+}
+
 pub fn run(
     ctx: &Context,
     def: &AnalysisDef,
@@ -351,22 +398,12 @@ pub fn run(
         });
     }
     let nonlinear = !a.frictions.is_empty();
-    let method = match options::word(def, "method") {
-        Some("newmark") => Method::Newmark,
-        Some("rk4") => Method::Rk4,
-        Some("euler") => Method::Euler,
-        Some("trapezoid") => Method::Trapezoid,
-        _ => Method::Exact,
-    };
-    let hold = match options::word(def, "hold") {
-        Some("constant") => Hold::Constant,
-        Some("midpoint") => Hold::Midpoint,
-        _ => Hold::Linear,
-    };
-    let trace = options::word(def, "trace") == Some("true");
+    let method = options::choice(def, "method", Method::Exact)?;
+    let hold = options::choice(def, "hold", Hold::Linear)?;
+    let Flag(trace) = options::choice(def, "trace", Flag(false))?;
     // The self-check at half the step, unless the user turns it off (a long run whose step
     // is already known to be good): it costs twice the run.
-    let check = options::word(def, "check") != Some("false");
+    let Flag(check) = options::choice(def, "check", Flag(true))?;
     let times = crate::analysis::frequency::harmonic::times_option(def)?;
     if let Some(t) = times
         .iter()
