@@ -113,10 +113,10 @@ fn chain_source(n: usize, vary: bool, analysis: Option<&str>) -> String {
     s
 }
 
-fn opts() -> EvalOptions {
+fn opts() -> EvalOptions<'static> {
     EvalOptions {
-        base_dir: None,
-        overrides_from: None,
+        files: &vib::eval::NoFiles,
+        bindings: &[],
         analyses: vib::analysis::registry::schemas(),
     }
 }

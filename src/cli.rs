@@ -116,6 +116,8 @@ fn load(
         overrides,
         check_only,
         extra_analysis: extra,
+        progress: Some(std::sync::Arc::new(crate::progress::Terminal)),
+        ..Options::default()
     };
     driver::run_file(file, &opts).map_err(|e| {
         eprintln!("error: cannot read `{}`: {e}", file.display());

@@ -133,10 +133,10 @@ fn mutated_models_never_panic() {
                 ..Options::default()
             };
             let src = m.clone();
-            let r = std::panic::catch_unwind(move || {
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
                 let out = run_source("mutant.vib", &src, None, &opts);
                 out.errors()
-            });
+            }));
             if r.is_err() {
                 panics.push(format!("{name} (mutant {k}):\n{m}"));
             }

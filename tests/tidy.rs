@@ -91,3 +91,42 @@ fn stages_use_only_earlier_stages_and_numerics_uses_none() {
         bad.join("\n")
     );
 }
+
+/// The stages before the driver touch no file system and no terminal: files come through
+/// `eval::Files` and progress through the caller's `progress::Sink`, so a session (and a
+/// design study running one hundreds of times) decides both.
+#[test]
+fn only_the_driver_and_later_read_files_or_make_progress_bars() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    let early = [
+        "syntax", "eval", "model", "assembly", "analysis", "numerics",
+    ];
+    let mut bad = Vec::new();
+    for f in &files {
+        let Some(stage) = stage_of(&src, f) else {
+            continue;
+        };
+        if !early.contains(&stage.as_str()) {
+            continue;
+        }
+        let Ok(text) = std::fs::read_to_string(f) else {
+            continue;
+        };
+        // Unit tests may write scratch files; the code they test may not.
+        let code = text.split("#[cfg(test)]").next().unwrap_or("");
+        for (i, line) in code.lines().enumerate() {
+            for needle in ["std::fs::", "Progress::new(", "progress::Terminal"] {
+                if line.contains(needle) {
+                    bad.push(format!("{}:{}: {needle}", f.display(), i + 1));
+                }
+            }
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "a stage reads files or makes its own progress bar:\n{}",
+        bad.join("\n")
+    );
+}

@@ -27,6 +27,8 @@ pub struct Context<'a> {
     pub model: &'a Model,
     pub assembled: &'a Assembled,
     pub dynamic: &'a Result<Dynamic, AssemblyError>,
+    /// The caller's progress sink (a terminal bar, or nothing).
+    progress: &'a dyn crate::progress::Sink,
     warnings: RefCell<Vec<AnalysisWarning>>,
     rigid_warned: RefCell<bool>,
     /// The undamped eigen-solution, solved once per run on first use: modes, harmonic,
@@ -70,12 +72,14 @@ impl<'a> Context<'a> {
         model: &'a Model,
         assembled: &'a Assembled,
         dynamic: &'a Result<Dynamic, AssemblyError>,
+        progress: &'a dyn crate::progress::Sink,
     ) -> Context<'a> {
         Context {
             program,
             model,
             assembled,
             dynamic,
+            progress,
             warnings: RefCell::new(Vec::new()),
             rigid_warned: RefCell::new(false),
             eigen: OnceCell::new(),
@@ -115,6 +119,11 @@ impl<'a> Context<'a> {
                 (dof.name.clone(), dof.kind)
             })
             .unzip()
+    }
+
+    /// A progress bar from the caller's sink for a loop of `total` steps.
+    pub fn progress(&self, label: &'static str, total: usize) -> Box<dyn crate::progress::Bar> {
+        self.progress.bar(label, total)
     }
 
     pub fn warn(&self, w: AnalysisWarning) {

@@ -12,18 +12,42 @@ use crate::syntax::ast::{self, BinaryOp, Expr, ExprKind, Ident, Span, StatementK
 use crate::units::{format_quantity, parse_unit, unit_string, Dim, Quantity, Ratio, UnitError};
 use std::collections::HashMap;
 use std::f64::consts::PI;
-use std::path::PathBuf;
 
 /// Standard gravity as the textbook uses it; a file may `let g = 9.80665 m/s^2`.
 pub const DEFAULT_G: f64 = 9.81;
 
-pub struct EvalOptions {
-    /// Directory that `table("file.csv")` paths are relative to.
-    pub base_dir: Option<PathBuf>,
-    /// Statements at or after this byte offset are `--set` overrides.
-    pub overrides_from: Option<usize>,
+pub struct EvalOptions<'b> {
+    /// Where `table("file.csv")` reads its file: the caller's, cached per session, so the
+    /// evaluator touches no disk of its own.
+    pub files: &'b dyn Files,
+    /// Values that replace the file's `let`s: `--set NAME=EXPR`, a design study's trial.
+    pub bindings: &'b [Binding<'b>],
     /// The analysis kinds and the keys of their blocks (`analysis::registry::schemas`).
     pub analyses: Vec<AnalysisSchema>,
+}
+
+/// How `table("...")` reads a file: the path as written in the model, the text or why not.
+pub trait Files: Sync {
+    fn read(&self, path: &str) -> Result<String, String>;
+}
+
+/// No files at all: every `table` is an error (a model evaluated without a file system).
+pub struct NoFiles;
+
+impl Files for NoFiles {
+    fn read(&self, path: &str) -> Result<String, String> {
+        Err(format!("no files are readable here (asked for `{path}`)"))
+    }
+}
+
+/// A value for a `let` of the file, in place of the one written there.
+#[derive(Clone, Debug)]
+pub enum Binding<'b> {
+    /// An expression evaluated in the file's scope (`--set k=2*k0`), parsed on its own;
+    /// its spans point into the text the caller shows diagnostics against.
+    Expr { name: &'b Ident, value: &'b Expr },
+    /// A value already made (a design study's trial stiffness): no text, no parse.
+    Value { name: String, value: Value },
 }
 
 pub struct Evaluation {
@@ -64,7 +88,7 @@ pub struct Evaluator<'a> {
     chain: Vec<(String, Span)>,
     errors: Vec<EvalError>,
     warnings: Vec<EvalWarning>,
-    opts: &'a EvalOptions,
+    opts: &'a EvalOptions<'a>,
     /// Unit runs seen so far: a large model writes the same few units thousands of times.
     unit_cache: HashMap<String, Quantity>,
     /// A chain deeper than `limits::MAX_LET_DEPTH` was reported.
@@ -73,7 +97,7 @@ pub struct Evaluator<'a> {
 
 const BUILTINS: &[&str] = &["pi", "g"];
 
-pub fn evaluate(file: &ast::File, opts: &EvalOptions) -> Evaluation {
+pub fn evaluate<'a>(file: &'a ast::File, opts: &'a EvalOptions<'a>) -> Evaluation {
     let mut ev = Evaluator {
         lets: Vec::new(),
         let_index: HashMap::new(),
@@ -101,10 +125,6 @@ impl<'a> Evaluator<'a> {
         Err(Reported)
     }
 
-    fn is_override(&self, span: Span) -> bool {
-        self.opts.overrides_from.is_some_and(|o| span.start >= o)
-    }
-
     // ------------------------------------------------------------------ declarations
 
     fn declare(&mut self, file: &'a ast::File) {
@@ -112,27 +132,6 @@ impl<'a> Evaluator<'a> {
         for st in &file.statements {
             match &st.kind {
                 StatementKind::Let { name, value } => {
-                    if self.is_override(st.span) {
-                        match self.let_index.get(name.text.as_str()) {
-                            Some(&i) => self.lets[i].value = value,
-                            None if name.text == "g" => {
-                                let i = self.lets.len();
-                                self.lets.push(LetDef { name, value });
-                                self.let_index.insert(&name.text, i);
-                            }
-                            None => {
-                                let names: Vec<&str> = self.let_index.keys().copied().collect();
-                                let help = closest(&name.text, &names)
-                                    .map(|s| format!("did you mean `{s}`?"));
-                                self.errors.push(EvalError::UnknownOverride {
-                                    span: name.span,
-                                    name: name.text.clone(),
-                                    help,
-                                });
-                            }
-                        }
-                        continue;
-                    }
                     if name.text == "pi" {
                         self.errors.push(EvalError::Builtin {
                             span: name.span,
@@ -187,8 +186,49 @@ impl<'a> Evaluator<'a> {
         }
     }
 
+    /// The caller's bindings replace the file's `let`s: an expression takes the place of the
+    /// written one (evaluated in the file's scope, on demand, like any `let`); a value is
+    /// the `let`'s result from the start, so its expression is never evaluated. `g` may be
+    /// bound without a `let g` in the file (it is a built-in).
+    fn bind(&mut self) {
+        let opts = self.opts;
+        for b in opts.bindings {
+            let (name, span) = match b {
+                Binding::Expr { name, .. } => (name.text.as_str(), name.span),
+                Binding::Value { name, .. } => (name.as_str(), Span::new(0, 0)),
+            };
+            let i = match (self.let_index.get(name), b) {
+                (Some(&i), _) => i,
+                (None, Binding::Expr { name, value }) if name.text == "g" => {
+                    let i = self.lets.len();
+                    self.lets.push(LetDef { name, value });
+                    self.let_index.insert(&name.text, i);
+                    continue;
+                }
+                (None, _) => {
+                    let names: Vec<&str> = self.let_index.keys().copied().collect();
+                    let help = closest(name, &names).map(|s| format!("did you mean `{s}`?"));
+                    self.errors.push(EvalError::UnknownOverride {
+                        span,
+                        name: name.to_string(),
+                        help,
+                    });
+                    continue;
+                }
+            };
+            match b {
+                Binding::Expr { value, .. } => self.lets[i].value = value,
+                Binding::Value { value, .. } => {
+                    self.memo
+                        .insert(Key::Let(i), State::Done(Ok(value.clone())));
+                }
+            }
+        }
+    }
+
     fn run(&mut self, file: &'a ast::File) -> Program {
         self.declare(file);
+        self.bind();
         let mut program = Program {
             title: None,
             parameters: Vec::new(),
@@ -260,9 +300,6 @@ impl<'a> Evaluator<'a> {
         let mut counts: HashMap<AnalysisKind, usize> = HashMap::new();
         let mut damping_seen: HashMap<&'static str, Span> = HashMap::new();
         for st in &file.statements {
-            if self.is_override(st.span) {
-                continue;
-            }
             match &st.kind {
                 StatementKind::Model { title } => program.title = Some(title.clone()),
                 StatementKind::Show { values } => {
@@ -2397,17 +2434,13 @@ impl<'a> Evaluator<'a> {
                 help: Some("e.g. `table(\"force.csv\")`".into()),
             });
         };
-        let full = match &self.opts.base_dir {
-            Some(d) => d.join(&path),
-            None => PathBuf::from(&path),
-        };
-        let text = match std::fs::read_to_string(&full) {
+        let text = match self.opts.files.read(&path) {
             Ok(t) => t,
-            Err(err) => {
+            Err(reason) => {
                 return self.err(EvalError::Table {
                     span: pe.span,
                     path,
-                    reason: err.to_string(),
+                    reason,
                 })
             }
         };

@@ -8,6 +8,8 @@ pub mod program;
 pub mod signal;
 
 pub use error::{EvalError, EvalWarning};
-pub use evaluator::{evaluate, expr_text, unit_label, EvalOptions, Evaluation, DEFAULT_G};
+pub use evaluator::{
+    evaluate, expr_text, unit_label, Binding, EvalOptions, Evaluation, Files, NoFiles, DEFAULT_G,
+};
 pub use program::*;
 pub use signal::{Phasor, Signal, TypedSignal};

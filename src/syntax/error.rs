@@ -151,6 +151,33 @@ impl SyntaxError {
             | SyntaxError::BadNumber { span } => *span,
         }
     }
+
+    /// The same error `by` bytes further on: for text parsed on its own that the caller
+    /// shows after other text (a `--set` binding after the file).
+    pub fn shifted(mut self, by: usize) -> SyntaxError {
+        let shift = |s: &mut Span| *s = Span::new(s.start + by, s.end + by);
+        match &mut self {
+            SyntaxError::MismatchedBracket {
+                span, open_span, ..
+            } => {
+                shift(span);
+                shift(open_span);
+            }
+            SyntaxError::Unexpected { span, .. }
+            | SyntaxError::UnterminatedString { span }
+            | SyntaxError::TooDeep { span, .. }
+            | SyntaxError::ExprTooDeep { span, .. }
+            | SyntaxError::UnmatchedClose { span, .. }
+            | SyntaxError::Unclosed { span, .. }
+            | SyntaxError::NonAscii { span }
+            | SyntaxError::UnknownKind { span, .. }
+            | SyntaxError::PortPosition { span, .. }
+            | SyntaxError::UnitAfterPower { span, .. }
+            | SyntaxError::TwoBlocks { span }
+            | SyntaxError::BadNumber { span } => shift(span),
+        }
+        self
+    }
 }
 
 // miette labels take anything convertible to SourceSpan; keep our own Span in the AST.

@@ -7,4 +7,4 @@ pub mod parser;
 
 pub use ast::*;
 pub use error::SyntaxError;
-pub use parser::{parse, Parsed, ELEMENT_KINDS};
+pub use parser::{parse, parse_at, Parsed, ELEMENT_KINDS};

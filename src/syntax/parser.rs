@@ -58,8 +58,15 @@ pub struct Parsed {
 /// Parse a whole file. Statements with errors are left out of `file` and reported in
 /// `errors`; the others are still there, so later stages can report their problems too.
 pub fn parse(source: &str) -> Parsed {
+    parse_at(source, 0)
+}
+
+/// `source` parsed as if it began `base` bytes into a longer text: every span is offset by
+/// `base`, so text parsed on its own (a `--set` binding, an extra analysis statement) points
+/// into the text its diagnostics are shown against, and the rest is never parsed again.
+pub fn parse_at(source: &str, base: usize) -> Parsed {
     let lay = layout(source);
-    let mut errors = lay.errors;
+    let mut errors: Vec<SyntaxError> = lay.errors.into_iter().map(|e| e.shifted(base)).collect();
     let mut statements = Vec::new();
     for span in &lay.statements {
         let text = &lay.text[span.start..span.end];
@@ -67,7 +74,7 @@ pub fn parse(source: &str) -> Parsed {
             Ok(mut pairs) => {
                 let Some(stmt) = pairs.next() else { continue };
                 let mut b = Builder {
-                    offset: span.start,
+                    offset: base + span.start,
                     text,
                     errors: Vec::new(),
                 };
@@ -85,7 +92,7 @@ pub fn parse(source: &str) -> Parsed {
                 let again = VibParser::parse(Rule::statement, text);
                 pest::set_error_detail(false);
                 if let Err(e) = again {
-                    errors.push(translate(&e, text, span.start));
+                    errors.push(translate(&e, text, base + span.start));
                 }
             }
         }

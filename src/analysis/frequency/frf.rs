@@ -612,7 +612,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     }
     omegas.sort_by(|a, b| a.total_cmp(b));
     omegas.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * a.abs().max(1.0));
-    let mut progress = crate::progress::Progress::new("frf", omegas.len());
+    let mut progress = ctx.progress("frf", omegas.len());
     let h: Vec<c64> = omegas
         .iter()
         .enumerate()

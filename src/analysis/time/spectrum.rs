@@ -288,7 +288,7 @@ pub fn run(
     let sig = load.signal.signal.clone();
     let mut displacement = Vec::new();
     let mut force = Vec::new();
-    let mut progress = crate::progress::Progress::new("spectrum", zetas.len() * ratios.len());
+    let mut progress = ctx.progress("spectrum", zetas.len() * ratios.len());
     for (zi, &z) in zetas.iter().enumerate() {
         let (d, f): (Vec<f64>, Vec<f64>) = ratios
             .iter()

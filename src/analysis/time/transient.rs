@@ -842,6 +842,7 @@ pub fn run(
         .filter(|ct| !ct.d.is_empty())
         .collect();
     let mut rec = Recorder::new(n, &grid, &times, trace);
+    rec.progress = Some(ctx.progress("transient", grid.len()));
     let support_names: Vec<&str> = a.supports.iter().map(|s| s.name.as_str()).collect();
     let grounded = |port: &str| port == "ground" || support_names.contains(&port);
     for (links, spring) in [(&a.springs, true), (&a.dampers, false)] {
@@ -1407,9 +1408,9 @@ struct Recorder {
     /// Last step's (F, dF/dt) per probe, valid once `prev_t` is set.
     prev_forces: Vec<(f64, f64)>,
     prev_transmitted: (f64, f64),
-    /// A progress bar for long runs (shown after a second on a terminal), ticked every
-    /// 4,096 steps so a short step costs nothing for it.
-    progress: crate::progress::Progress,
+    /// The caller's progress bar for long runs, ticked every 4,096 steps so a short step
+    /// costs nothing for it; none for a self-check's repeat or a test.
+    progress: Option<Box<dyn crate::progress::Bar>>,
 }
 
 /// The probes' deflections as one compressed row set (coefficients of probe j at
@@ -1504,7 +1505,7 @@ impl Recorder {
             transmitted_peak: (0.0, 0.0),
             prev_forces: Vec::new(),
             prev_transmitted: (0.0, 0.0),
-            progress: crate::progress::Progress::new("transient", grid.len()),
+            progress: None,
         }
     }
 
@@ -1689,7 +1690,9 @@ impl Recorder {
         }
         self.count += 1;
         if self.count.is_multiple_of(4096) {
-            self.progress.tick(self.count);
+            if let Some(p) = &mut self.progress {
+                p.tick(self.count);
+            }
         }
     }
 

@@ -9,11 +9,18 @@ use crate::model::{self, Model};
 use crate::syntax;
 use miette::Diagnostic;
 use std::path::Path;
+use std::sync::Arc;
 
-/// One diagnostic from any stage, with what reports need to know of it.
+mod files;
+mod session;
+
+pub use files::DiskFiles;
+pub use session::Session;
+
 /// The code of every internal error, whatever the stage.
 pub const INTERNAL_CODE: &str = "vib::internal";
 
+/// One diagnostic from any stage, with what reports need to know of it.
 pub struct Item {
     pub report: miette::Report,
     pub warning: bool,
@@ -78,14 +85,18 @@ impl Outcome {
     }
 }
 
-#[derive(Default, Clone)]
+#[derive(Clone, Default)]
 pub struct Options {
-    /// `--set NAME=EXPR` overrides.
+    /// `--set NAME=EXPR` overrides, as the user wrote them.
     pub overrides: Vec<(String, String)>,
+    /// Values bound to the file's `let`s without any text (a design study's trials).
+    pub values: Vec<(String, crate::eval::Value)>,
     /// Parse, evaluate, build and assemble; do not solve.
     pub check_only: bool,
     /// Analyses to run in place of the file's (for `vib matrices`).
     pub extra_analysis: Option<String>,
+    /// Where long analyses report progress; none shown when `None`.
+    pub progress: Option<Arc<dyn crate::progress::Sink>>,
 }
 
 pub fn run_file(path: &Path, opts: &Options) -> std::io::Result<Outcome> {
@@ -98,54 +109,26 @@ pub fn run_file(path: &Path, opts: &Options) -> std::io::Result<Outcome> {
     ))
 }
 
-/// Run a model's text through the whole pipeline. The pipeline recurses on nested input
-/// (bounded by `limits`), so it runs on a thread with a stack of its own
-/// (`limits::PIPELINE_STACK`): a caller's thread, however small its stack, never overflows.
+/// Run a model's text through the whole pipeline once (a `Session` used once).
 pub fn run_source(name: &str, source: &str, base_dir: Option<&Path>, opts: &Options) -> Outcome {
-    std::thread::scope(|scope| {
-        let worker = std::thread::Builder::new()
-            .name("vib pipeline".into())
-            .stack_size(crate::limits::PIPELINE_STACK)
-            .spawn_scoped(scope, || run_source_here(name, source, base_dir, opts));
-        match worker {
-            Ok(handle) => match handle.join() {
-                Ok(out) => out,
-                // A panic is a bug, not the user's: re-raise it where it can be seen.
-                Err(panic) => std::panic::resume_unwind(panic),
-            },
-            // No thread to be had: run here, on the caller's stack.
-            Err(_) => run_source_here(name, source, base_dir, opts),
-        }
-    })
+    Session::new(name, source, base_dir).run(opts)
 }
 
-fn run_source_here(name: &str, source: &str, base_dir: Option<&Path>, opts: &Options) -> Outcome {
-    // Overrides and extra statements go after the file's text, so their spans point at
-    // text the diagnostics can show.
-    let mut text = source.to_string();
-    let mut overrides_from = None;
-    let mut extra_from = None;
-    if let Some(extra) = &opts.extra_analysis {
-        if !text.ends_with('\n') {
-            text.push('\n');
-        }
-        extra_from = Some(text.len());
-        text.push_str(extra);
-        text.push('\n');
-    }
-    if !opts.overrides.is_empty() {
-        if !text.ends_with('\n') {
-            text.push('\n');
-        }
-        text.push_str("# --set\n");
-        overrides_from = Some(text.len());
-        for (k, v) in &opts.overrides {
-            text.push_str(&format!("let {k} = {v}\n"));
-        }
-    }
+/// The pipeline after parsing: `file` is the session's parse of the model, `text` what
+/// diagnostics are shown against (the model's text, then any `--set` and extra-analysis
+/// text), `extra` the statements parsed from that extra text.
+pub(crate) fn run_parsed(
+    session: &Session,
+    text: String,
+    file: &syntax::File,
+    bindings: &[eval::Binding],
+    extra_from: Option<usize>,
+    mut items: Vec<Item>,
+    opts: &Options,
+) -> Outcome {
     let mut out = Outcome {
-        source: text.clone(),
-        name: name.to_string(),
+        source: text,
+        name: session.name().to_string(),
         items: Vec::new(),
         program: None,
         model: None,
@@ -155,17 +138,16 @@ fn run_source_here(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opt
         expect_failures: Vec::new(),
         stop: Stop::Failed,
     };
-    let parsed = syntax::parse(&text);
-    let syntax_failed = !parsed.errors.is_empty();
-    out.items.extend(parsed.errors.into_iter().map(Item::new));
+    let syntax_failed = !items.is_empty();
+    out.items.append(&mut items);
     if syntax_failed {
         return out;
     }
     let ev = eval::evaluate(
-        &parsed.file,
+        file,
         &EvalOptions {
-            base_dir: base_dir.map(|p| p.to_path_buf()),
-            overrides_from,
+            files: session.files(),
+            bindings,
             analyses: analysis::registry::schemas(),
         },
     );
@@ -210,7 +192,12 @@ fn run_source_here(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opt
     } else {
         Err(assembly::AssemblyError::TooLarge { n: 0, limit: 0 })
     };
-    let ctx = Context::new(&program, &built.model, &assembled, &dynamic);
+    let silent = crate::progress::Silent;
+    let sink: &dyn crate::progress::Sink = match &opts.progress {
+        Some(s) => s.as_ref(),
+        None => &silent,
+    };
+    let ctx = Context::new(&program, &built.model, &assembled, &dynamic, sink);
     let result = analysis::run_all(&ctx);
     let analysis_failed = !result.errors.is_empty();
     out.items.extend(result.errors.into_iter().map(Item::new));
