@@ -85,15 +85,26 @@ pub enum Command {
     },
 }
 
+/// `--set NAME=EXPR` as given: a name set twice, or a value with a line break in it (whose
+/// rest the one-line `let` would not see), is a usage error, never silently merged.
 fn parse_sets(sets: &[String]) -> Result<Vec<(String, String)>, String> {
-    sets.iter()
-        .map(|s| match s.split_once('=') {
-            Some((k, v)) if !k.trim().is_empty() && !v.trim().is_empty() => {
-                Ok((k.trim().to_string(), v.trim().to_string()))
-            }
-            _ => Err(format!("--set takes NAME=EXPR, got `{s}`")),
-        })
-        .collect()
+    let mut out: Vec<(String, String)> = Vec::new();
+    for s in sets {
+        let (k, v) = match s.split_once('=') {
+            Some((k, v)) if !k.trim().is_empty() && !v.trim().is_empty() => (k.trim(), v.trim()),
+            _ => return Err(format!("--set takes NAME=EXPR, got `{s}`")),
+        };
+        if s.contains(['\n', '\r']) {
+            return Err(format!(
+                "--set `{k}`: the value has a line break in it; give one expression on one line"
+            ));
+        }
+        if out.iter().any(|(n, _)| n == k) {
+            return Err(format!("--set `{k}` is given twice; give each name once"));
+        }
+        out.push((k.to_string(), v.to_string()));
+    }
+    Ok(out)
 }
 
 fn style() -> Style {

@@ -8,6 +8,10 @@ pub const MAX_NESTING: usize = 64;
 /// Expressions nested deeper than this are a syntax error (the parser recurses per level).
 pub const MAX_EXPR_DEPTH: usize = 200;
 
+/// The most operands in one chain of operators (`1 g + 1 g + ...`): a chain is one level of
+/// nesting, but the tree it becomes is as deep as it is long, and evaluation recurses over it.
+pub const MAX_EXPR_TERMS: usize = 1_000;
+
 /// `let`s (and element keys) that each need the next one evaluated first, deeper than this,
 /// are `vib::eval::too_deep`: evaluation is on demand and recurses once per link.
 pub const MAX_LET_DEPTH: usize = 2_000;

@@ -204,13 +204,20 @@ fn syntax_other_deep_nestings_are_clean_errors() {
         format!("let x = {}1{}", "sqrt(".repeat(10_000), ")".repeat(10_000)),
         format!("let x = {}1{}", "-(".repeat(10_000), ")".repeat(10_000)),
         format!("let x = {}1", "-".repeat(10_000)),
-        format!("let x = 1{}", "+1".repeat(10_000)),
-        format!("let x = 1{}", "^1".repeat(10_000)),
         format!("let x = 1{}", "[1]".repeat(10_000)),
     ];
     for src in deep {
         let out = run(&format!("{src}\n{SDOF}"));
         assert_eq!(codes(&out), ["vib::syntax::too_deep"], "{}", &src[..40]);
+        assert_eq!(exit(&out), 1);
+    }
+    // A long flat chain is not deep: it is refused for its length, and says so.
+    for src in [
+        format!("let x = 1{}", "+1".repeat(10_000)),
+        format!("let x = 1{}", "^1".repeat(10_000)),
+    ] {
+        let out = run(&format!("{src}\n{SDOF}"));
+        assert_eq!(codes(&out), ["vib::syntax::too_long"], "{}", &src[..40]);
         assert_eq!(exit(&out), 1);
     }
     // Unclosed and too deep at once: both are said, nothing overflows.
@@ -1931,4 +1938,119 @@ fn a_number_for_a_word_option_is_an_error_not_the_default() {
         "{base}analysis transient {{ until = 1 s, hold = 3 }}\n"
     ));
     insta::assert_snapshot!("analysis_word_option_given_a_number", rendered(&out));
+}
+
+// ------------------------------------------------------------------ issue 15: what a new user hit
+
+/// Run a file through the real binary, as a user would.
+fn vib_cli(args: &[&str], file: &[u8]) -> (i32, String, String) {
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("vib-diag-{}-{n}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("f.vib");
+    std::fs::write(&path, file).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vib"))
+        .args(args)
+        .arg(&path)
+        .env("VIB_NO_PROGRESS", "1")
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let path = path.display().to_string();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).replace(&path, "f.vib"),
+        String::from_utf8_lossy(&out.stderr).replace(&path, "f.vib"),
+    )
+}
+
+#[test]
+fn set_errors_point_at_the_command_line_not_past_the_file() {
+    let src =
+        "let mu = 0.1\nmass m = 1 kg\nspring k = 10 N/m between ground and m\nanalysis modes\n";
+    for (name, value, code) in [
+        ("nosuch", "1", "vib::eval::unknown_override"),
+        ("mu", "(0.1", "vib::syntax::unclosed"),
+        ("g", "abc", "vib::eval::unknown_name"),
+        ("mu", "1e999", "vib::syntax::bad_number"),
+    ] {
+        let out = run_set(src, &[(name, value)]);
+        assert_eq!(codes(&out), [code]);
+        let r = rendered(&out);
+        assert!(r.contains("[--set:1:"), "{r}");
+        assert!(r.contains(&format!(" 1 │ {name}={value}\n")), "{r}");
+        assert!(
+            !r.contains("let "),
+            "the file's text or an invented line shown:\n{r}"
+        );
+        let code = code.rsplit("::").next().unwrap_or(code);
+        insta::assert_snapshot!(format!("set_points_at_command_line_{name}_{code}"), r);
+    }
+}
+
+#[test]
+fn set_twice_or_with_a_line_break_is_a_usage_error() {
+    let src = b"let mu = 0.1\nmass m = 1 kg\nspring k = 10 N/m between ground and m\n";
+    let (code, _, err) = vib_cli(&["run", "--set", "mu=0.2", "--set", "mu=0.3"], src);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("`mu` is given twice"), "{err}");
+    let (code, _, err) = vib_cli(&["run", "--set", "mu=0.2\n+ 1"], src);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("line break"), "{err}");
+}
+
+#[test]
+fn a_diagnostic_on_a_huge_line_shows_a_window() {
+    let src = format!(
+        "mass m = 1 kg\nlet x = {} 1 kg kg\nspring k = 10 N/m between ground and m\n",
+        "1 kg + ".repeat(150_000)
+    );
+    let out = run(&src);
+    assert_eq!(codes(&out), ["vib::syntax::unexpected"]);
+    let r = rendered(&out);
+    assert!(r.len() < 2_000, "{} bytes rendered", r.len());
+    // The column is the file's, not the window's.
+    assert!(r.contains("[model.vib:2:1050015]"), "{r}");
+    insta::assert_snapshot!("huge_line_window", r);
+}
+
+#[test]
+fn a_flat_sum_is_long_not_deep() {
+    let sum = vec!["1 g"; 201].join(" + ");
+    let out = run(&format!(
+        "mass m = {sum}\nspring k = 10 N/m between ground and m\nanalysis modes\n"
+    ));
+    assert_eq!(codes(&out), NONE);
+    assert_eq!(exit(&out), 0);
+    // Too long is said as too long.
+    let sum = vec!["1 g"; 1_001].join(" + ");
+    let out = run(&format!(
+        "mass m = {sum}\nspring k = 10 N/m between ground and m\n"
+    ));
+    assert_eq!(codes(&out), ["vib::syntax::too_long"]);
+    assert!(rendered(&out).contains("more than 1000 terms"));
+}
+
+#[test]
+fn a_byte_that_is_not_utf8_is_located() {
+    let (code, _, err) = vib_cli(
+        &["run"],
+        b"mass m = 1 kg\n# caf\xe9 au lait\nspring k = 10 N/m between ground and m\n",
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("vib::syntax::not_utf8"), "{err}");
+    assert!(err.contains("[f.vib:2:6]"), "{err}");
+    insta::assert_snapshot!("not_utf8_located", err);
+}
+
+#[test]
+fn a_byte_order_mark_is_accepted() {
+    let (code, out, err) = vib_cli(
+        &["run"],
+        b"\xef\xbb\xbfmass m = 1 kg\nspring k = 10 N/m between ground and m\nanalysis modes\n",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("== modes =="), "{out}");
 }

@@ -61,9 +61,61 @@ pub struct Outcome {
     /// A diagnostic for each failed expect, pointing at its line (shown by `vib test`).
     pub expect_failures: Vec<Item>,
     pub stop: Stop,
+    /// Where each `--set NAME=EXPR` sits in `source` (as `let NAME = EXPR`), so a diagnostic
+    /// about it is shown against the command line, not as an invented line of the file.
+    pub sets: Vec<SetText>,
+}
+
+/// One `--set NAME=EXPR`: `source[at..]` holds it as `let NAME = EXPR`.
+#[derive(Clone, Debug)]
+pub struct SetText {
+    pub at: usize,
+    pub name: String,
+    pub value: String,
+}
+
+impl SetText {
+    /// The text as the user wrote it on the command line.
+    pub fn shown(&self) -> String {
+        format!("{}={}", self.name, self.value)
+    }
+    /// Where the `let` line ends in the source.
+    pub fn end(&self) -> usize {
+        self.at + "let ".len() + self.name.len() + " = ".len() + self.value.len()
+    }
+    /// A source offset inside this line, mapped into `shown()`.
+    pub fn map(&self, o: usize) -> usize {
+        let name_at = self.at + "let ".len();
+        let value_at = name_at + self.name.len() + " = ".len();
+        if o <= name_at {
+            0
+        } else if o <= name_at + self.name.len() {
+            o - name_at
+        } else if o < value_at {
+            self.name.len()
+        } else {
+            (self.name.len() + 1 + (o - value_at)).min(self.name.len() + 1 + self.value.len())
+        }
+    }
 }
 
 impl Outcome {
+    /// A run that stopped before parsing, with these diagnostics.
+    pub fn failed(name: String, source: String, items: Vec<Item>) -> Outcome {
+        Outcome {
+            source,
+            name,
+            items,
+            program: None,
+            model: None,
+            assembled: None,
+            runs: Vec::new(),
+            expects: Vec::new(),
+            expect_failures: Vec::new(),
+            stop: Stop::Failed,
+            sets: Vec::new(),
+        }
+    }
     pub fn errors(&self) -> usize {
         self.items.iter().filter(|i| !i.warning).count()
     }
@@ -100,13 +152,28 @@ pub struct Options {
 }
 
 pub fn run_file(path: &Path, opts: &Options) -> std::io::Result<Outcome> {
-    let source = std::fs::read_to_string(path)?;
-    Ok(run_source(
-        &path.display().to_string(),
-        &source,
-        path.parent(),
-        opts,
-    ))
+    let bytes = std::fs::read(path)?;
+    let name = path.display().to_string();
+    match String::from_utf8(bytes) {
+        Ok(source) => Ok(run_source(&name, &source, path.parent(), opts)),
+        // Not text: the first bad byte is located as a diagnostic (line and column), not an
+        // I/O error with no place; nothing of the file is run.
+        Err(e) => {
+            let at = e.utf8_error().valid_up_to();
+            let byte = e.as_bytes().get(at).copied().unwrap_or(0);
+            let source = String::from_utf8_lossy(e.as_bytes()).into_owned();
+            // The lossy text equals the file up to `at`, so the span is exact there.
+            let end = source[at..]
+                .chars()
+                .next()
+                .map_or(at, |c| at + c.len_utf8());
+            let err = syntax::SyntaxError::NotUtf8 {
+                span: syntax::Span::new(at, end),
+                byte,
+            };
+            Ok(Outcome::failed(name, source, vec![Item::new(err)]))
+        }
+    }
 }
 
 /// Run a model's text through the whole pipeline once (a `Session` used once).
@@ -137,6 +204,7 @@ pub(crate) fn run_parsed(
         expects: Vec::new(),
         expect_failures: Vec::new(),
         stop: Stop::Failed,
+        sets: Vec::new(),
     };
     let syntax_failed = !items.is_empty();
     out.items.append(&mut items);

@@ -15,8 +15,10 @@ pub struct Session {
 }
 
 impl Session {
-    /// Parse `source` (named `name` in diagnostics; `table` paths relative to `base_dir`).
+    /// Parse `source` (a leading UTF-8 byte-order mark dropped; named `name` in diagnostics; `table` paths relative to `base_dir`).
     pub fn new(name: &str, source: &str, base_dir: Option<&Path>) -> Session {
+        // A byte-order mark is an editor's marker, not text of the model.
+        let source = source.strip_prefix('\u{FEFF}').unwrap_or(source);
         Session {
             name: name.to_string(),
             source: source.to_string(),
@@ -75,6 +77,7 @@ impl Session {
             extra = Some(parsed.file);
         }
         let mut set_lines = Vec::new();
+        let mut sets = Vec::new();
         if !opts.overrides.is_empty() {
             if !text.ends_with('\n') {
                 text.push('\n');
@@ -82,6 +85,11 @@ impl Session {
             text.push_str("# --set\n");
             for (k, v) in &opts.overrides {
                 let line = format!("let {k} = {v}");
+                sets.push(super::SetText {
+                    at: text.len(),
+                    name: k.clone(),
+                    value: v.clone(),
+                });
                 let parsed = syntax::parse_at(&line, text.len());
                 text.push_str(&line);
                 text.push('\n');
@@ -113,6 +121,8 @@ impl Session {
             }
             None => &self.parsed.file,
         };
-        run_parsed(self, text, file, &bindings, extra_from, items, opts)
+        let mut out = run_parsed(self, text, file, &bindings, extra_from, items, opts);
+        out.sets = sets;
+        out
     }
 }

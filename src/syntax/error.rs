@@ -49,6 +49,17 @@ pub enum SyntaxError {
         limit: usize,
     },
 
+    #[error("an expression of more than {limit} terms in one chain")]
+    #[diagnostic(
+        code(vib::syntax::too_long),
+        help("sum the terms in parts, each a `let`, and add the parts")
+    )]
+    ExprTooLong {
+        #[label("this expression")]
+        span: Span,
+        limit: usize,
+    },
+
     #[error("`{found}` does not close `{open}`")]
     #[diagnostic(code(vib::syntax::mismatched_bracket))]
     MismatchedBracket {
@@ -131,6 +142,17 @@ pub enum SyntaxError {
         #[label("this number")]
         span: Span,
     },
+
+    #[error("the file is not UTF-8 text: byte 0x{byte:02X} is not a character")]
+    #[diagnostic(
+        code(vib::syntax::not_utf8),
+        help("save the file as UTF-8 (or plain ASCII); bytes that are not UTF-8 are shown as a replacement character")
+    )]
+    NotUtf8 {
+        #[label("this byte")]
+        span: Span,
+        byte: u8,
+    },
 }
 
 impl SyntaxError {
@@ -140,6 +162,7 @@ impl SyntaxError {
             | SyntaxError::UnterminatedString { span }
             | SyntaxError::TooDeep { span, .. }
             | SyntaxError::ExprTooDeep { span, .. }
+            | SyntaxError::ExprTooLong { span, .. }
             | SyntaxError::MismatchedBracket { span, .. }
             | SyntaxError::UnmatchedClose { span, .. }
             | SyntaxError::Unclosed { span, .. }
@@ -148,7 +171,8 @@ impl SyntaxError {
             | SyntaxError::PortPosition { span, .. }
             | SyntaxError::UnitAfterPower { span, .. }
             | SyntaxError::TwoBlocks { span }
-            | SyntaxError::BadNumber { span } => *span,
+            | SyntaxError::BadNumber { span }
+            | SyntaxError::NotUtf8 { span, .. } => *span,
         }
     }
 
@@ -167,6 +191,7 @@ impl SyntaxError {
             | SyntaxError::UnterminatedString { span }
             | SyntaxError::TooDeep { span, .. }
             | SyntaxError::ExprTooDeep { span, .. }
+            | SyntaxError::ExprTooLong { span, .. }
             | SyntaxError::UnmatchedClose { span, .. }
             | SyntaxError::Unclosed { span, .. }
             | SyntaxError::NonAscii { span }
@@ -174,7 +199,8 @@ impl SyntaxError {
             | SyntaxError::PortPosition { span, .. }
             | SyntaxError::UnitAfterPower { span, .. }
             | SyntaxError::TwoBlocks { span }
-            | SyntaxError::BadNumber { span } => shift(span),
+            | SyntaxError::BadNumber { span }
+            | SyntaxError::NotUtf8 { span, .. } => shift(span),
         }
         self
     }

@@ -14,7 +14,7 @@ use pest::Parser as _;
 struct VibParser;
 
 // Expression trees deeper than this are refused, so evaluation can recurse safely.
-pub use crate::limits::MAX_EXPR_DEPTH;
+pub use crate::limits::{MAX_EXPR_DEPTH, MAX_EXPR_TERMS};
 
 /// Element kinds of the core language. A kind is a keyword only at a statement's start.
 pub const ELEMENT_KINDS: &[&str] = &[
@@ -497,8 +497,16 @@ impl Builder<'_> {
             }
         }
         operands.push((prefixes, current?));
-        if operands.len() > MAX_EXPR_DEPTH || operands.iter().any(|(p, _)| p.len() > MAX_EXPR_DEPTH)
-        {
+        // A flat chain (`1 g + 1 g + ...`) is long, not deep; its length has a limit of its
+        // own, since the tree it becomes (and every walk over it) is as deep as it is long.
+        if operands.len() > MAX_EXPR_TERMS {
+            self.errors.push(SyntaxError::ExprTooLong {
+                span,
+                limit: MAX_EXPR_TERMS,
+            });
+            return None;
+        }
+        if operands.iter().any(|(p, _)| p.len() > MAX_EXPR_DEPTH) {
             self.errors.push(SyntaxError::ExprTooDeep {
                 span,
                 limit: MAX_EXPR_DEPTH,
@@ -527,10 +535,20 @@ impl Builder<'_> {
             }
         }
         let out = climb(operands, ops);
-        if depth(&out) > MAX_EXPR_DEPTH {
+        let (nesting, tree) = depth(&out);
+        if nesting > MAX_EXPR_DEPTH {
             self.errors.push(SyntaxError::ExprTooDeep {
                 span,
                 limit: MAX_EXPR_DEPTH,
+            });
+            return None;
+        }
+        // Chains inside chains (through brackets and calls) make a tree deeper than any one
+        // of them: that depth is what evaluation recurses over, so it has the chain's limit.
+        if tree > MAX_EXPR_TERMS {
+            self.errors.push(SyntaxError::ExprTooLong {
+                span,
+                limit: MAX_EXPR_TERMS,
             });
             return None;
         }
@@ -702,37 +720,45 @@ fn apply(out: &mut Vec<Expr>, op: Option<StackOp>) {
     }
 }
 
-fn depth(e: &Expr) -> usize {
+/// How deeply an expression nests: each operand, argument, index or sign is a level, but a
+/// chain of operators of one precedence (`a + b - c + d`) is one level however long.
+fn depth(e: &Expr) -> (usize, usize) {
     // Iterative, so a pathological tree cannot overflow here either.
     let mut max = 0;
-    let mut todo = vec![(e, 1usize)];
-    while let Some((e, d)) = todo.pop() {
+    let mut tree = 0;
+    let mut todo = vec![(e, 1usize, 1usize)];
+    while let Some((e, d, t)) = todo.pop() {
         max = max.max(d);
+        tree = tree.max(t);
         match &e.kind {
-            ExprKind::Neg(a) => todo.push((a, d + 1)),
-            ExprKind::Binary { lhs, rhs, .. } => {
-                todo.push((lhs, d + 1));
-                todo.push((rhs, d + 1));
+            ExprKind::Neg(a) => todo.push((a, d + 1, t + 1)),
+            ExprKind::Binary { op, lhs, rhs } => {
+                let level = |c: &Expr| match &c.kind {
+                    ExprKind::Binary { op: o, .. } if prec(*o).0 == prec(*op).0 => d,
+                    _ => d + 1,
+                };
+                todo.push((lhs, level(lhs), t + 1));
+                todo.push((rhs, level(rhs), t + 1));
             }
             ExprKind::Call { args, .. } => {
                 for a in args {
-                    todo.push((&a.value, d + 1));
+                    todo.push((&a.value, d + 1, t + 1));
                 }
             }
-            ExprKind::Field { base, .. } => todo.push((base, d + 1)),
+            ExprKind::Field { base, .. } => todo.push((base, d + 1, t + 1)),
             ExprKind::Index { base, index } => {
-                todo.push((base, d + 1));
-                todo.push((index, d + 1));
+                todo.push((base, d + 1, t + 1));
+                todo.push((index, d + 1, t + 1));
             }
             ExprKind::List(items) => {
                 for i in items {
-                    todo.push((i, d + 1));
+                    todo.push((i, d + 1, t + 1));
                 }
             }
             _ => {}
         }
     }
-    max
+    (max, tree)
 }
 
 fn unescape(s: &str) -> String {
