@@ -262,12 +262,30 @@ pub fn main_with(cli: Cli) -> i32 {
                             let _ = report::json::write(&out, &mut w).and_then(|()| writeln!(w));
                             let _ = w.flush();
                         } else {
-                            println!(
-                                "{} {}: {n_ok} of {} expects hold",
-                                if ok { "ok  " } else { "FAIL" },
-                                out.name,
-                                out.expects.len()
-                            );
+                            // Say why a file failed, or that it had nothing to check: a
+                            // count of 0 of 0 says neither.
+                            let status = if ok { "ok  " } else { "FAIL" };
+                            let errors = out.errors();
+                            if errors > 0 || (out.stop == Stop::Failed && out.expects.is_empty()) {
+                                let first = out
+                                    .items
+                                    .iter()
+                                    .find(|i| !i.warning)
+                                    .map_or(String::new(), |i| format!(": {}", i.report));
+                                println!(
+                                    "{status} {}: {errors} error{} before any expect could be checked{first}",
+                                    out.name,
+                                    if errors == 1 { "" } else { "s" },
+                                );
+                            } else if out.expects.is_empty() {
+                                println!("{status} {}: no expects", out.name);
+                            } else {
+                                println!(
+                                    "{status} {}: {n_ok} of {} expects hold",
+                                    out.name,
+                                    out.expects.len()
+                                );
+                            }
                             for e in out.expects.iter().filter(|e| !e.passed) {
                                 println!(
                                     "       {} = {} {}, expected {} within {}",
@@ -287,6 +305,9 @@ pub fn main_with(cli: Cli) -> i32 {
                     Err(c) => {
                         failed += 1;
                         worst = worst.max(c);
+                        if common.format == Format::Text {
+                            println!("FAIL {}: cannot be read", f.display());
+                        }
                     }
                 }
             }

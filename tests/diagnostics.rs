@@ -2054,3 +2054,75 @@ fn a_byte_order_mark_is_accepted() {
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("== modes =="), "{out}");
 }
+
+#[test]
+fn vib_test_says_why_a_file_failed_names_a_missing_one_and_says_no_expects() {
+    let dir = std::env::temp_dir().join(format!("vib-test-cmd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.vib");
+    std::fs::write(
+        &bad,
+        "mass m = 0 kg\nspring k = 10 N/m between ground and m\nanalysis modes\nexpect modes.frequency[1] = 1 rad/s\n",
+    )
+    .unwrap();
+    let none = dir.join("none.vib");
+    std::fs::write(&none, format!("{SDOF}analysis modes\n")).unwrap();
+    let missing = dir.join("missing.vib");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vib"))
+        .arg("test")
+        .args([&bad, &none, &missing])
+        .env("VIB_NO_PROGRESS", "1")
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains(
+            "bad.vib: 1 error before any expect could be checked: a mass must be positive"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("none.vib: no expects"), "{text}");
+    assert!(
+        text.contains("FAIL ") && text.contains("missing.vib: cannot be read"),
+        "{text}"
+    );
+    assert!(text.contains("vib test: 1 passed, 2 failed"), "{text}");
+}
+
+#[test]
+fn a_torsional_transmitted_force_is_a_moment_in_the_text_report() {
+    let out = run("disk d = 1 kg*m^2\nspring s = 100 N*m/rad between ground and d\nmoment M = step(amplitude = 1 N*m, start = 0 s) on d\nanalysis transient { until = 1 s }\n");
+    let text = vib::report::text::render(&out);
+    assert!(
+        text.contains("peak force into ground and supports: 2.000 N*m"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_message_about_an_expression_in_t_reads_as_english() {
+    let out = run("let a = t * 1 kg\nmass m = a\nspring k = 10 N/m between ground and m\n");
+    let r = rendered(&out);
+    assert!(
+        r.contains("found an expression in t (a time function)"),
+        "{r}"
+    );
+    assert!(!r.contains("a expression"), "{r}");
+}
+
+#[test]
+fn a_gear_ratio_of_zero_is_a_ratio_error() {
+    let out = run("disk a = 1 kg*m^2\ndisk b = 1 kg*m^2\nspring s = 10 N*m/rad between ground and a\ngear mesh between a and b { ratio = 0 }\n");
+    assert_eq!(codes(&out), ["vib::model::non_positive_ratio"]);
+    assert!(!rendered(&out).contains("inertia"));
+}
+
+#[test]
+fn an_undamped_resonance_is_marked_untrusted() {
+    let out = run(&format!(
+        "{SDOF}force F = harmonic(amplitude = 1 N, frequency = sqrt(10) * 1 rad/s) on m\nanalysis harmonic\n"
+    ));
+    assert!(out.untrusted());
+    assert_eq!(exit(&out), 3);
+}

@@ -72,6 +72,24 @@ pub fn frequency(def: &AnalysisDef, key: &str) -> Result<Option<(f64, Span)>, An
     }
 }
 
+/// A whole number from `least` to `MAX_COUNT`, with its span (a sweep's `points` needs two
+/// ends: one point is refused, never silently raised).
+pub fn count_from(
+    def: &AnalysisDef,
+    key: &str,
+    least: usize,
+) -> Result<Option<(usize, Span)>, AnalysisError> {
+    match count(def, key)? {
+        Some((n, span)) if n < least => Err(AnalysisError::Option {
+            span,
+            message: format!("`{key}` is at least {least}: a sweep needs both its ends"),
+            label: format!("{n}"),
+            help: Some(format!("give `{key} = {least}` or more")),
+        }),
+        other => Ok(other),
+    }
+}
+
 /// A whole number from 1 to `MAX_COUNT`, with its span.
 pub fn count(def: &AnalysisDef, key: &str) -> Result<Option<(usize, Span)>, AnalysisError> {
     match def.option(key) {
@@ -95,7 +113,7 @@ pub fn count(def: &AnalysisDef, key: &str) -> Result<Option<(usize, Span)>, Anal
             }
             _ => Err(AnalysisError::Option {
                 span: v.span,
-                message: format!("`{key}` is a whole number"),
+                message: format!("`{key}` is a whole number from 1 to 1,000,000"),
                 label: "not a count".into(),
                 help: None,
             }),

@@ -220,6 +220,32 @@ pub enum EvalError {
         first: Span,
     },
 
+    #[error("a second `model` title")]
+    #[diagnostic(
+        code(vib::eval::duplicate_title),
+        help("a file has one title; keep one `model \"...\"` line")
+    )]
+    DuplicateTitle {
+        #[label("second title")]
+        span: Span,
+        #[label("first title")]
+        first: Span,
+    },
+
+    #[error("two `analysis {kind}` labelled \"{label}\"")]
+    #[diagnostic(
+        code(vib::eval::duplicate_label),
+        help("an `expect` names an analysis by its kind and label: give each its own label")
+    )]
+    DuplicateLabel {
+        #[label("second one")]
+        span: Span,
+        kind: String,
+        label: String,
+        #[label("first one")]
+        first: Span,
+    },
+
     #[error("`--set {name}=...` names no `let` in the file")]
     #[diagnostic(code(vib::eval::unknown_override))]
     UnknownOverride {

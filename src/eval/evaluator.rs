@@ -299,9 +299,23 @@ impl<'a> Evaluator<'a> {
 
         let mut counts: HashMap<AnalysisKind, usize> = HashMap::new();
         let mut damping_seen: HashMap<&'static str, Span> = HashMap::new();
+        // A second title or a second analysis of one kind and label would be silently
+        // replaced or shadowed (an `expect` reads the first): both are errors.
+        let mut title_at: Option<Span> = None;
+        let mut labels_seen: HashMap<(AnalysisKind, String), Span> = HashMap::new();
         for st in &file.statements {
             match &st.kind {
-                StatementKind::Model { title } => program.title = Some(title.clone()),
+                StatementKind::Model { title } => {
+                    if let Some(first) = title_at {
+                        self.errors.push(EvalError::DuplicateTitle {
+                            span: st.span,
+                            first,
+                        });
+                        continue;
+                    }
+                    title_at = Some(st.span);
+                    program.title = Some(title.clone());
+                }
                 StatementKind::Show { values } => {
                     let mut items = Vec::new();
                     for e in values {
@@ -361,6 +375,18 @@ impl<'a> Evaluator<'a> {
                         continue;
                     };
                     let k = AnalysisKind::new(schema.word);
+                    if let Some(l) = label {
+                        if let Some(first) = labels_seen.get(&(k, l.clone())) {
+                            self.errors.push(EvalError::DuplicateLabel {
+                                span: st.span,
+                                kind: schema.word.to_string(),
+                                label: l.clone(),
+                                first: *first,
+                            });
+                            continue;
+                        }
+                        labels_seen.insert((k, l.clone()), st.span);
+                    }
                     let n = counts.entry(k).or_insert(0);
                     *n += 1;
                     let number = *n;
@@ -1954,7 +1980,7 @@ impl<'a> Evaluator<'a> {
                 if !h.dim.is_none() || h.value < 1.0 || h.value.fract() != 0.0 || h.value > 1e5 {
                     return self.err(EvalError::Argument {
                         span: a[2].map_or(e.span, |x| x.span),
-                        message: "`harmonics` is a whole number of terms".into(),
+                        message: "`harmonics` is a whole number of terms, 1 to 100,000".into(),
                         label: "not a count".into(),
                         help: Some("e.g. `harmonics = 15`".into()),
                     });

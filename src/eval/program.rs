@@ -27,7 +27,12 @@ impl Value {
                 }
                 crate::units::format_quantity(q)
             }
-            Value::Signal(s) => format!("a {} time function", s.signal.form()),
+            // "an impulse time function", "an expression in t", never "a expression in t ...".
+            Value::Signal(s) => match s.signal.form() {
+                "expression in t" => "an expression in t (a time function)".into(),
+                f if f.starts_with(['a', 'e', 'i', 'o', 'u']) => format!("an {f} time function"),
+                f => format!("a {f} time function"),
+            },
             Value::List(items) => format!("a list of {}", items.len()),
             Value::Str(_) => "a string".into(),
         }

@@ -18,6 +18,17 @@ pub enum ModelError {
         value: String,
     },
 
+    #[error("a gear ratio must be positive")]
+    #[diagnostic(
+        code(vib::model::non_positive_ratio),
+        help("`ratio` is the first port's speed over the second's, a number above 0: e.g. `ratio = 3`, or `teeth = [20, 60]`")
+    )]
+    NonPositiveRatio {
+        #[label("this is {value}")]
+        span: Span,
+        value: String,
+    },
+
     #[error("`{name}` is not a port")]
     #[diagnostic(code(vib::model::not_a_port))]
     NotAPort {

@@ -961,12 +961,18 @@ fn superposed(s: &mut String, r: &crate::analysis::frequency::superposition::Sup
         }
     }
     if let Some(b) = r.transmitted_bound {
+        // A torsional model transmits a moment (N*m), as its JSON says.
+        let fd = if r.kinds.first() == Some(&CoordKind::Rotation) {
+            Dim::new(1, 2, -2, 0)
+        } else {
+            Dim::FORCE
+        };
         let _ = writeln!(
             s,
             "  transmitted force: bound {}{}",
-            q(b, Dim::FORCE),
+            q(b, fd),
             r.transmitted_peak
-                .map_or(String::new(), |p| format!(", peak {}", q(p, Dim::FORCE)))
+                .map_or(String::new(), |p| format!(", peak {}", q(p, fd)))
         );
     }
     if !r.times.is_empty() {
@@ -1160,10 +1166,16 @@ fn transient(s: &mut String, r: &crate::analysis::time::transient::TransientResu
         s.push_str(&t.render("  "));
     }
     if let Some((f, time)) = r.transmitted_peak {
+        // A torsional model transmits a moment (N*m), as its JSON says.
+        let fd = if r.kinds.first() == Some(&CoordKind::Rotation) {
+            Dim::new(1, 2, -2, 0)
+        } else {
+            Dim::FORCE
+        };
         let _ = writeln!(
             s,
             "  peak force into ground and supports: {} at t = {}",
-            q(f, Dim::FORCE),
+            q(f, fd),
             q(time, Dim::TIME)
         );
     }

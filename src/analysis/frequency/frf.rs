@@ -572,7 +572,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             help: None,
         });
     }
-    let points = options::count(def, "points")?.map_or(400, |x| x.0).max(2);
+    let points = options::count_from(def, "points", 2)?.map_or(400, |x| x.0);
     let mut omegas: Vec<f64> = (0..points)
         .map(|i| {
             let u = i as f64 / (points - 1) as f64;

@@ -531,7 +531,21 @@ pub fn single(
         f
     };
     let (xk, resid) = solve_at(dynamic, &c, w, &fkr, &fki);
-    if resid > 1e-8 || xk.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
+    // A small residual does not make the answer trustworthy at an undamped resonance: there
+    // Z(w) is singular to rounding and the amplitude is set by w's last bits. The response
+    // at w (1 + 1e-12) tells: a change of more than 1e-3 is a sensitivity beyond 1e9.
+    let sensitive = || {
+        let (xs, _) = solve_at(dynamic, &c, w * (1.0 + 1e-12), &fkr, &fki);
+        let size: f64 = xk.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+        let change: f64 = xk
+            .iter()
+            .zip(&xs)
+            .map(|(a, b)| (a - b).norm_sqr())
+            .sum::<f64>()
+            .sqrt();
+        size > 0.0 && (change.is_nan() || change > 1e-3 * size)
+    };
+    if resid > 1e-8 || xk.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) || sensitive() {
         untrusted.push(singular_note(w, resid));
     }
     let x = recover(dynamic, &xk);

@@ -271,9 +271,7 @@ pub fn run(
         )
     };
     let (from, to) = (ratio("from", 0.1)?, ratio("to", 3.0)?);
-    let points = crate::analysis::options::count(def, "points")?
-        .map_or(60, |p| p.0)
-        .max(2);
+    let points = crate::analysis::options::count_from(def, "points", 2)?.map_or(60, |p| p.0);
     if !(from > 0.0 && to > from) {
         return Err(AnalysisError::Option {
             span: def.span,

@@ -214,7 +214,14 @@ impl Builder<'_> {
         }
         if let Some(v) = e.param("ratio") {
             let n = self.bind(v, Dim::NONE, "a gear ratio")?;
-            return self.positive(n, v.span, "a gear ratio", Dim::NONE);
+            if n.is_nan() || n <= 0.0 {
+                self.errors.push(ModelError::NonPositiveRatio {
+                    span: v.span,
+                    value: crate::units::format_sig(n, 4),
+                });
+                return Err(());
+            }
+            return Ok(n);
         }
         if let Some(v) = e.param("teeth") {
             let counts: Vec<f64> = match &v.value {
