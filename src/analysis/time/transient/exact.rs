@@ -4,6 +4,16 @@
 #[allow(unused_imports)]
 use super::*;
 
+/// One step length's exact discretization, flattened column-major: Phi (with the
+/// acceleration rows below the state's) and the input gains applied to the step's start and
+/// end values.
+pub(super) struct Discrete {
+    pub(super) h: f64,
+    pub(super) phi: Vec<f64>,
+    pub(super) ga: Vec<f64>,
+    pub(super) gb: Vec<f64>,
+}
+
 /// Newmark's view of M, C, K: banded (with M's Cholesky factor) when the band is narrow,
 /// otherwise dense with M^-1. One value per run, so the variants' sizes do not matter.
 #[allow(clippy::large_enum_variant)]

@@ -4,16 +4,6 @@
 #[allow(unused_imports)]
 use super::*;
 
-/// One step length's exact discretization, flattened column-major: Phi (with the
-/// acceleration rows below the state's) and the input gains applied to the step's start and
-/// end values.
-pub(super) struct Discrete {
-    pub(super) h: f64,
-    pub(super) phi: Vec<f64>,
-    pub(super) ga: Vec<f64>,
-    pub(super) gb: Vec<f64>,
-}
-
 #[allow(clippy::too_many_arguments)]
 /// `bands`, when known from the assembly, spares the scan of the dense matrices.
 pub(super) fn newmark(
