@@ -203,3 +203,36 @@ pub fn span(def: &AnalysisDef, key: &str) -> Option<Span> {
         OptionValue::Value(v) => Some(v.span),
     }
 }
+
+/// The `times = [...]` option, in seconds.
+pub fn times(def: &AnalysisDef) -> Result<Vec<f64>, AnalysisError> {
+    let mut times = Vec::new();
+    if let Some(OptionValue::Value(tv)) = def.option("times") {
+        let items = match &tv.value {
+            Value::List(items) => items.clone(),
+            Value::Quantity(q) => vec![*q],
+            other => {
+                return Err(AnalysisError::Option {
+                    span: tv.span,
+                    message: format!("`times` is a list of times, found {}", other.describe()),
+                    label: "not times".into(),
+                    help: Some("e.g. `times = [0 s, 0.1 s]`".into()),
+                })
+            }
+        };
+        for q in items {
+            match q.bind(Dim::TIME) {
+                Ok(t) => times.push(t),
+                Err(_) => {
+                    return Err(AnalysisError::Option {
+                        span: tv.span,
+                        message: "`times` is a list of times".into(),
+                        label: "not times".into(),
+                        help: Some("e.g. `times = [0 s, 0.1 s]`".into()),
+                    })
+                }
+            }
+        }
+    }
+    Ok(times)
+}

@@ -502,7 +502,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     } else {
         (
             Evaluator::Direct {
-                band: crate::analysis::frequency::harmonic::direct_band(dynamic, &c),
+                band: crate::analysis::frequency::kernel::direct_band(dynamic, &c),
                 k: dynamic.k.clone(),
                 m: dynamic.m.clone(),
                 c: c.clone(),

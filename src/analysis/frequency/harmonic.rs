@@ -4,7 +4,7 @@
 //! F = (k + i w c) Y. Convention: x(t) = Im(X e^{i w t}), so a force F0 sin(w t + phase) has
 //! F = F0 e^{i phase}, and x = |X| sin(w t - lag) with lag = -arg X.
 
-use crate::analysis::eigen::modes::{modal_damping_matrix, modal_zetas};
+use super::kernel::{recover, singular_note, solve_at, total_damping};
 use crate::analysis::error::{AnalysisError, AnalysisWarning};
 use crate::analysis::registry::{Analysis, Solved, EXPRESSION};
 use crate::analysis::results::{Node, Quantities};
@@ -12,9 +12,8 @@ use crate::analysis::Context;
 use crate::assembly::Dynamic;
 use crate::eval::{AnalysisDef, AnalysisKey, OptionValue, Signal, Value};
 use crate::model::CoordKind;
-use crate::numerics::dense::solve_complex;
 use crate::units::{format_sig, Dim};
-use faer::{c64, Mat};
+use faer::Mat;
 use std::f64::consts::PI;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -156,7 +155,7 @@ impl Analysis for Harmonic {
 }
 
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(Output, Quantities), AnalysisError> {
-    let times = times_option(def)?;
+    let times = crate::analysis::options::times(def)?;
     let Some(opt) = def.option("frequency") else {
         // Each input at its own frequency: one frequency is the single solve at it, several
         // are superposed.
@@ -212,126 +211,6 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(Output, Quantities), Ana
     let r = single(ctx, def, w, times)?;
     let q = quantities(&r);
     Ok((Output::Single(r), q))
-}
-
-/// The `times = [...]` option, in seconds.
-pub fn times_option(def: &AnalysisDef) -> Result<Vec<f64>, AnalysisError> {
-    let mut times = Vec::new();
-    if let Some(OptionValue::Value(tv)) = def.option("times") {
-        let items = match &tv.value {
-            Value::List(items) => items.clone(),
-            Value::Quantity(q) => vec![*q],
-            _ => Vec::new(),
-        };
-        for q in items {
-            match q.bind(Dim::TIME) {
-                Ok(t) => times.push(t),
-                Err(_) => {
-                    return Err(AnalysisError::Option {
-                        span: tv.span,
-                        message: "`times` is a list of times".into(),
-                        label: "not times".into(),
-                        help: Some("e.g. `times = [0 s, 0.1 s]`".into()),
-                    })
-                }
-            }
-        }
-    }
-    Ok(times)
-}
-
-/// C of the dynamic system with modal damping added: C + M Phi diag(2 zeta w) Phi^T M.
-pub fn total_damping<'d>(
-    ctx: &Context,
-    def: &AnalysisDef,
-    dynamic: &'d Dynamic,
-) -> Result<std::borrow::Cow<'d, Mat<f64>>, AnalysisError> {
-    // Borrowed unless modal damping adds to it: a large model's C is not copied.
-    let c = std::borrow::Cow::Borrowed(&dynamic.c);
-    if let Some(md) = &ctx.assembled.modal_damping {
-        let eig = ctx.eigen(def.span)?;
-        let zetas =
-            modal_zetas(&md.zeta, eig.lambdas.len()).map_err(|given| AnalysisError::Option {
-                span: md.span,
-                message: format!("`zeta` has {given} values for {} modes", eig.lambdas.len()),
-                label: "one value per mode".into(),
-                help: None,
-            })?;
-        return Ok(std::borrow::Cow::Owned(
-            &*c + modal_damping_matrix(dynamic, eig, &zetas),
-        ));
-    }
-    Ok(c)
-}
-
-/// Solve Z(w) X = F on the dynamic coordinates; the relative residual comes back too.
-pub fn solve_at(
-    dynamic: &Dynamic,
-    c: &Mat<f64>,
-    w: f64,
-    fr: &[f64],
-    fi: &[f64],
-) -> (Vec<c64>, f64) {
-    // A narrow band is solved banded, O(n b^2), reading Z only within the band.
-    if let Some(band) = direct_band(dynamic, c) {
-        let (k, m, kl) = (&dynamic.k, &dynamic.m, dynamic.k_loss.as_ref());
-        return crate::numerics::banded::solve_complex_banded(
-            dynamic.n(),
-            band,
-            |i, j| {
-                c64::new(
-                    k[(i, j)] - w * w * m[(i, j)],
-                    w * c[(i, j)] + kl.map_or(0.0, |l| l[(i, j)]),
-                )
-            },
-            fr,
-            fi,
-        );
-    }
-    let re = &dynamic.k - &dynamic.m * faer::Scale(w * w);
-    let mut im = c * faer::Scale(w);
-    if let Some(kl) = &dynamic.k_loss {
-        im += kl;
-    }
-    solve_complex(&re, &im, fr, fi)
-}
-
-/// The half-bandwidth of Z(w) when the banded solve pays: the assembly's bands of M, K and
-/// K_loss are known, and with `c`'s own (scanned: modal damping makes a full one) narrow.
-pub fn direct_band(dynamic: &Dynamic, c: &Mat<f64>) -> Option<usize> {
-    let b = dynamic.bands?;
-    let n = dynamic.n();
-    if n <= 16 {
-        return None;
-    }
-    let band = b.m.max(b.kc).max(crate::numerics::banded::bandwidth(&[c]));
-    (4 * band < n).then_some(band)
-}
-
-pub fn singular_note(w: f64, resid: f64) -> String {
-    format!(
-        "the impedance Z(w) is singular or ill-conditioned at {} rad/s (residual {}): w is at or very near an undamped natural frequency",
-        format_sig(w, 4),
-        format_sig(resid, 2)
-    )
-}
-
-/// Complex amplitudes on every reduced coordinate (condensed ones recovered).
-pub fn recover(dynamic: &Dynamic, xk: &[c64]) -> Vec<(f64, f64)> {
-    // Nothing condensed: the kept coordinates are all of them, in order.
-    if dynamic.condensed.is_empty() {
-        return xk.iter().map(|z| (z.re, z.im)).collect();
-    }
-    let n = dynamic.recover.nrows();
-    let mut x = vec![(0.0, 0.0); n];
-    for (i, xi) in x.iter_mut().enumerate() {
-        for (j, z) in xk.iter().enumerate() {
-            let g = dynamic.recover[(i, j)];
-            xi.0 += g * z.re;
-            xi.1 += g * z.im;
-        }
-    }
-    x
 }
 
 /// Coulomb friction under harmonic load, by equivalent viscous damping: each element gets

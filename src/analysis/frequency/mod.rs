@@ -3,4 +3,5 @@
 
 pub mod frf;
 pub mod harmonic;
+pub mod kernel;
 pub mod superposition;

@@ -4,7 +4,7 @@
 //! common period when the frequencies are commensurate.
 
 use crate::analysis::error::{AnalysisError, AnalysisWarning};
-use crate::analysis::frequency::harmonic::{recover, singular_note, solve_at, total_damping};
+use crate::analysis::frequency::kernel::{recover, singular_note, solve_at, total_damping};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
 use crate::eval::{AnalysisDef, Signal};

@@ -13,7 +13,7 @@
 //! every method.
 
 use crate::analysis::error::{AnalysisError, AnalysisWarning};
-use crate::analysis::frequency::harmonic::total_damping;
+use crate::analysis::frequency::kernel::total_damping;
 use crate::analysis::options::{self, Flag, Words};
 use crate::analysis::registry::{Analysis, Solved, EXPRESSION};
 use crate::analysis::results::{Node, Quantities};
@@ -248,7 +248,7 @@ pub fn run(
     // The self-check at half the step, unless the user turns it off (a long run whose step
     // is already known to be good): it costs twice the run.
     let Flag(check) = options::choice(def, "check", Flag(true))?;
-    let times = crate::analysis::frequency::harmonic::times_option(def)?;
+    let times = crate::analysis::options::times(def)?;
     if let Some(t) = times
         .iter()
         .find(|t| !(0.0..=until * (1.0 + 1e-12)).contains(*t))
