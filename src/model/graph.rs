@@ -1248,7 +1248,10 @@ impl Builder<'_> {
             });
         };
         let Some(&(owner, ekind)) = self.owners.get(&base.text) else {
-            let names: Vec<&str> = self.owners.keys().map(|s| s.as_str()).collect();
+            // Sorted: `owners` is a hash map, and a tie between two names must not be
+            // settled by its order (the suggestion changed from run to run).
+            let mut names: Vec<&str> = self.owners.keys().map(|s| s.as_str()).collect();
+            names.sort_unstable();
             let help = closest(&base.text, &names).map(|s| format!("did you mean `{s}`?"));
             let is_param = self.program.parameter(&base.text).is_some();
             self.errors.push(ModelError::UnknownPort {

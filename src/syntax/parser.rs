@@ -1123,10 +1123,14 @@ mod tests {
             parse(&src).errors[0],
             SyntaxError::ExprTooDeep { .. }
         ));
+        // A flat chain is long, not deep: refused for its length past the limit only.
         let src = format!("let a = 1{}", "+1".repeat(10_000));
         assert!(matches!(
             parse(&src).errors[0],
-            SyntaxError::ExprTooDeep { .. }
+            SyntaxError::ExprTooLong { .. }
         ));
+        assert!(parse(&format!("let a = 1{}", "+1".repeat(500)))
+            .errors
+            .is_empty());
     }
 }
