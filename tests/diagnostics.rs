@@ -2126,3 +2126,12 @@ fn an_undamped_resonance_is_marked_untrusted() {
     assert!(out.untrusted());
     assert_eq!(exit(&out), 3);
 }
+
+#[test]
+fn massless_nodes_held_only_by_each_other_are_unheld() {
+    let out = run("mass m = 1 kg\nnode a\nnode b\nspring k = 10 N/m between ground and m\nspring k1 = 10 N/m between a and b\nspring k2 = 10 N/m between b and a\nanalysis modes\n");
+    assert_eq!(codes(&out), ["vib::assembly::unheld_massless"]);
+    // A massless node between a stiff and a soft spring (ratio 1e12) is held.
+    let out = run("mass m = 1 kg\nnode a\nnode b\nspring k = 1e12 N/m between ground and a\nspring k1 = 1 N/m between a and b\nspring k2 = 1e12 N/m between b and m\nanalysis modes\n");
+    assert_eq!(out.errors(), 0, "{}", rendered(&out));
+}

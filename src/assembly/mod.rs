@@ -809,9 +809,20 @@ pub fn dynamic(a: &Assembled) -> Result<Dynamic, AssemblyError> {
         let x = faer::linalg::solvers::Solve::solve(&lu, kba.as_ref());
         // Check the solve: a singular Kbb leaves a massless coordinate unheld.
         let resid = &kbb * &x - &kba;
+        // A small residual is not enough: nodes held only by each other (a singular Kbb with
+        // no coupling to the bodies, Kba = 0) solve exactly to x = 0 and would reach the
+        // eigen-solver as a singular mass matrix. Full pivoting puts |U_ii| in falling order,
+        // so a last pivot at rounding level beside the first is a singular Kbb (the bound is
+        // near machine precision, so a stiffness ratio of 1e12 between springs still passes).
+        let u = lu.U();
+        let pivots = (0..nb.min(u.nrows()).min(u.ncols())).map(|i| u[(i, i)].abs());
+        let (pmax, pmin) = pivots.fold((0.0f64, f64::INFINITY), |(hi, lo), p| {
+            (hi.max(p), lo.min(p))
+        });
+        let singular = pmin.is_nan() || pmin <= 64.0 * f64::EPSILON * pmax;
         let bad = !x.as_ref().norm_max().is_finite()
             || resid.norm_max() > 1e-8 * (kba.norm_max() + 1.0) * (kbb.norm_max() + 1.0);
-        if bad || kbb.norm_max() == 0.0 {
+        if bad || singular || kbb.norm_max() == 0.0 {
             return Err(AssemblyError::UnheldMassless {
                 names: cond.iter().map(|&i| a.dofs[i].name.clone()).collect(),
             });
