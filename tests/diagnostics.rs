@@ -2135,3 +2135,13 @@ fn massless_nodes_held_only_by_each_other_are_unheld() {
     let out = run("mass m = 1 kg\nnode a\nnode b\nspring k = 1e12 N/m between ground and a\nspring k1 = 1 N/m between a and b\nspring k2 = 1e12 N/m between b and m\nanalysis modes\n");
     assert_eq!(out.errors(), 0, "{}", rendered(&out));
 }
+
+#[test]
+fn a_brace_storm_gets_no_help_about_a_block_on_the_next_line() {
+    let r = rendered(&run("{{{{}}}}\n"));
+    assert!(!r.contains("own line"), "{r}");
+    assert!(r.contains("a statement starts with a word"), "{r}");
+    // A real block put on the next line keeps its help.
+    let r = rendered(&run(&format!("{SDOF}analysis modes\n{{ count = 1 }}\n")));
+    assert!(r.contains("opens on its statement's own line"), "{r}");
+}

@@ -949,8 +949,17 @@ fn translate(e: &pest::error::Error<Rule>, text: &str, offset: usize) -> SyntaxE
             }
         }
     }
-    if rest.starts_with('{') {
-        help = Some("a `{` block opens on its statement's own line, after the statement".into());
+    if let Some(inner) = rest.strip_prefix('{') {
+        // `{ key = ... }` at the start of a statement is a block put on the next line; `{{{{`
+        // or `{}` there is no block at all, and the help about the line would mislead.
+        let key_follows = inner
+            .trim_start()
+            .starts_with(|c: char| c.is_ascii_alphabetic() || c == '_');
+        help = Some(if pos == 0 && !key_follows {
+            "a statement starts with a word (`let`, `mass`, `analysis`, ...); a `{ }` block holds the keys of the statement it ends".into()
+        } else {
+            "a `{` block opens on its statement's own line, after the statement".into()
+        });
     }
     SyntaxError::Unexpected {
         span: Span::new(offset + pos, offset + pos + len),
