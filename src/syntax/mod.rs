@@ -4,6 +4,7 @@ pub mod ast;
 pub mod error;
 pub mod layout;
 pub mod parser;
+mod simple;
 
 pub use ast::*;
 pub use error::SyntaxError;

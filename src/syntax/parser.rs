@@ -63,6 +63,17 @@ pub fn parse(source: &str) -> Parsed {
     let mut statements = Vec::new();
     for span in &lay.statements {
         let text = &lay.text[span.start..span.end];
+        if let Some(s) = super::simple::element(text, span.start) {
+            // The grammar is the definition: the tests (debug builds) read every such
+            // statement with pest too and require the same AST.
+            #[cfg(debug_assertions)]
+            {
+                let by_pest = parse_with_pest(text, span.start);
+                debug_assert_eq!(by_pest.as_ref(), Ok(&s), "fast path differs on {text:?}");
+            }
+            statements.push(s);
+            continue;
+        }
         match VibParser::parse(Rule::statement, text) {
             Ok(mut pairs) => {
                 let Some(stmt) = pairs.next() else { continue };
@@ -94,6 +105,25 @@ pub fn parse(source: &str) -> Parsed {
     Parsed {
         file: File { statements },
         errors,
+    }
+}
+
+/// One statement through pest alone: its AST, or the number of errors (for the check that
+/// `simple::element` agrees with the grammar).
+#[cfg(debug_assertions)]
+pub(super) fn parse_with_pest(text: &str, offset: usize) -> Result<Statement, usize> {
+    let mut pairs = VibParser::parse(Rule::statement, text).map_err(|_| 1usize)?;
+    let stmt = pairs.next().ok_or(0usize)?;
+    let mut b = Builder {
+        offset,
+        text,
+        errors: Vec::new(),
+    };
+    let s = b.statement(stmt).ok_or(0usize)?;
+    if b.errors.is_empty() {
+        Ok(s)
+    } else {
+        Err(b.errors.len())
     }
 }
 
