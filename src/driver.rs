@@ -161,6 +161,9 @@ fn run_source_here(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opt
             overrides_from,
         },
     );
+    // The program owns everything later stages need: the AST (a large model's biggest
+    // structure) is freed here rather than held to the end of the run.
+    drop(parsed.file);
     let eval_failed = !ev.errors.is_empty();
     out.items.extend(ev.errors.into_iter().map(Item::new));
     out.items.extend(ev.warnings.into_iter().map(Item::new));

@@ -7,10 +7,10 @@
 use super::error::{EvalError, EvalWarning};
 use super::program::*;
 use super::signal::{BinaryOpS, Func, PulseShape, Signal, TimeExpr, TypedSignal};
+use crate::numerics::hash::FastMap as HashMap;
 use crate::suggest::closest;
 use crate::syntax::ast::{self, BinaryOp, Expr, ExprKind, Ident, Span, StatementKind};
 use crate::units::{format_quantity, parse_unit, unit_string, Dim, Quantity, Ratio, UnitError};
-use std::collections::HashMap;
 use std::f64::consts::PI;
 use std::path::PathBuf;
 
@@ -48,6 +48,40 @@ enum State {
     Done(R<Value>),
 }
 
+/// Memoized values: `let`s and element values by index (one per element of a large model,
+/// so no hashing), element keys (few) in a map.
+#[derive(Default)]
+struct Memo {
+    lets: Vec<Option<State>>,
+    values: Vec<Option<State>>,
+    params: HashMap<(usize, usize), State>,
+}
+
+impl Memo {
+    fn get(&self, key: Key) -> Option<&State> {
+        match key {
+            Key::Let(i) => self.lets.get(i)?.as_ref(),
+            Key::ElementValue(i) => self.values.get(i)?.as_ref(),
+            Key::ElementParam(i, j) => self.params.get(&(i, j)),
+        }
+    }
+    fn insert(&mut self, key: Key, state: State) {
+        fn slot(v: &mut Vec<Option<State>>, i: usize, state: State) {
+            if v.len() <= i {
+                v.resize_with(i + 1, || None);
+            }
+            v[i] = Some(state);
+        }
+        match key {
+            Key::Let(i) => slot(&mut self.lets, i, state),
+            Key::ElementValue(i) => slot(&mut self.values, i, state),
+            Key::ElementParam(i, j) => {
+                self.params.insert((i, j), state);
+            }
+        }
+    }
+}
+
 struct LetDef<'a> {
     name: &'a Ident,
     value: &'a Expr,
@@ -58,8 +92,10 @@ pub struct Evaluator<'a> {
     let_index: HashMap<&'a str, usize>,
     elements: Vec<&'a ast::Element>,
     element_index: HashMap<&'a str, usize>,
-    memo: HashMap<Key, State>,
-    chain: Vec<(String, Span)>,
+    memo: Memo,
+    /// The names being evaluated, outermost first (borrowed: a large model pushes one per
+    /// element value).
+    chain: Vec<(&'a str, Span)>,
     errors: Vec<EvalError>,
     warnings: Vec<EvalWarning>,
     opts: &'a EvalOptions,
@@ -74,15 +110,15 @@ const BUILTINS: &[&str] = &["pi", "g"];
 pub fn evaluate(file: &ast::File, opts: &EvalOptions) -> Evaluation {
     let mut ev = Evaluator {
         lets: Vec::new(),
-        let_index: HashMap::new(),
+        let_index: HashMap::default(),
         elements: Vec::new(),
-        element_index: HashMap::new(),
-        memo: HashMap::new(),
+        element_index: HashMap::default(),
+        memo: Memo::default(),
         chain: Vec::new(),
         errors: Vec::new(),
         warnings: Vec::new(),
         opts,
-        unit_cache: HashMap::new(),
+        unit_cache: HashMap::default(),
         too_deep: false,
     };
     let program = ev.run(file);
@@ -106,7 +142,13 @@ impl<'a> Evaluator<'a> {
     // ------------------------------------------------------------------ declarations
 
     fn declare(&mut self, file: &'a ast::File) {
-        let mut first_seen: HashMap<&'a str, Span> = HashMap::new();
+        // Sized once for every statement: growing a map of 200,000 names rehashes it
+        // over and over.
+        let n = file.statements.len();
+        let mut first_seen: HashMap<&'a str, Span> =
+            HashMap::with_capacity_and_hasher(n, Default::default());
+        self.element_index.reserve(n);
+        self.elements.reserve(n);
         for st in &file.statements {
             match &st.kind {
                 StatementKind::Let { name, value } => {
@@ -190,7 +232,7 @@ impl<'a> Evaluator<'a> {
         let mut program = Program {
             title: None,
             parameters: Vec::new(),
-            elements: Vec::new(),
+            elements: Vec::with_capacity(self.elements.len()),
             constraints: Vec::new(),
             modal_damping: None,
             rayleigh: None,
@@ -255,8 +297,8 @@ impl<'a> Evaluator<'a> {
             }
         }
 
-        let mut counts: HashMap<AnalysisKind, usize> = HashMap::new();
-        let mut damping_seen: HashMap<&'static str, Span> = HashMap::new();
+        let mut counts: HashMap<AnalysisKind, usize> = HashMap::default();
+        let mut damping_seen: HashMap<&'static str, Span> = HashMap::default();
         for st in &file.statements {
             if self.is_override(st.span) {
                 continue;
@@ -735,8 +777,13 @@ impl<'a> Evaluator<'a> {
     fn element_def(&mut self, i: usize) -> R<ElementDef> {
         let e = self.elements[i];
         let kind = ElementKind::from_word(&e.kind.text).ok_or(Reported)?;
-        let owner = format!("`{}`", kind.word());
-        let keys = self.check_keys(&e.block, kind.keys(), &owner)?;
+        // Most elements of a large model have no block: nothing to check, and no owner
+        // text to format for a message that cannot arise.
+        let keys = if e.block.pairs.is_empty() {
+            Vec::new()
+        } else {
+            self.check_keys(&e.block, kind.keys(), &format!("`{}`", kind.word()))?
+        };
         let value = match &e.value {
             Some(expr) => Some(Spanned {
                 value: self.element_value(i)?,
@@ -883,7 +930,7 @@ impl<'a> Evaluator<'a> {
         let param = |ev: &mut Self, key: &str| -> Option<R<Value>> {
             let idx = kind.keys().iter().position(|x| *x == key)?;
             let p = e.block.pairs.iter().find(|p| p.key.text == key)?;
-            Some(ev.memo_eval(Key::ElementParam(i, idx), key, &p.value))
+            Some(ev.memo_eval(Key::ElementParam(i, idx), &p.key.text, &p.value))
         };
         if field.text == "value" {
             if e.value.is_some() {
@@ -986,11 +1033,11 @@ impl<'a> Evaluator<'a> {
         self.memo_eval(Key::Let(i), &name.text, expr)
     }
 
-    fn memo_eval(&mut self, key: Key, name: &str, expr: &Expr) -> R<Value> {
-        match self.memo.get(&key) {
+    fn memo_eval(&mut self, key: Key, name: &'a str, expr: &Expr) -> R<Value> {
+        match self.memo.get(key) {
             Some(State::Done(r)) => return r.clone(),
             Some(State::InProgress) => {
-                let start = self.chain.iter().position(|(n, _)| n == name).unwrap_or(0);
+                let start = self.chain.iter().position(|(n, _)| *n == name).unwrap_or(0);
                 let mut names: Vec<String> = self.chain[start..]
                     .iter()
                     .map(|(n, _)| format!("`{n}`"))
@@ -1012,7 +1059,8 @@ impl<'a> Evaluator<'a> {
                 return Err(Reported);
             }
             self.too_deep = true;
-            let (first, span) = self.chain[0].clone();
+            let (first, span) = self.chain[0];
+            let first = first.to_string();
             return self.err(EvalError::TooDeep {
                 span,
                 name: first,
@@ -1021,7 +1069,7 @@ impl<'a> Evaluator<'a> {
             });
         }
         self.memo.insert(key, State::InProgress);
-        self.chain.push((name.to_string(), expr.span));
+        self.chain.push((name, expr.span));
         let r = self.expr(expr);
         self.chain.pop();
         self.memo.insert(key, State::Done(r.clone()));

@@ -9,11 +9,11 @@ use crate::eval::{
     ConnectionRef, ElementDef, ElementKind, PortAccessRef, PortRef, Program, Spanned, TypedSignal,
     Value,
 };
+use crate::numerics::hash::FastMap as HashMap;
 use crate::suggest::closest;
 use crate::syntax::Span;
 use crate::units::{format_quantity, format_sig, unit_string, Dim, Quantity};
 use serde::Serialize;
-use std::collections::HashMap;
 
 mod beam_spring;
 mod disks;
@@ -356,7 +356,8 @@ enum Owner {
 struct Builder<'p> {
     program: &'p Program,
     model: Model,
-    owners: HashMap<String, (Owner, ElementKind)>,
+    /// Each element's owner, by its name (borrowed from the program: one key per element).
+    owners: HashMap<&'p str, (Owner, ElementKind)>,
     errors: Vec<ModelError>,
     warnings: Vec<ModelWarning>,
     node_kinds: HashMap<CoordId, CoordKind>,
@@ -402,15 +403,15 @@ pub fn build(program: &Program) -> Built {
             edges: Vec::new(),
             targets: Vec::new(),
         },
-        owners: HashMap::new(),
+        owners: HashMap::default(),
         errors: Vec::new(),
         warnings: Vec::new(),
-        node_kinds: HashMap::new(),
+        node_kinds: HashMap::default(),
         pending_normal: Vec::new(),
-        pivots: HashMap::new(),
-        hung_from: HashMap::new(),
-        surfaces: HashMap::new(),
-        rolling_inertia: HashMap::new(),
+        pivots: HashMap::default(),
+        hung_from: HashMap::default(),
+        surfaces: HashMap::default(),
+        rolling_inertia: HashMap::default(),
         up: Vec::new(),
     };
     b.bodies();
@@ -449,6 +450,22 @@ fn slot_err(span: Span, what: &str, expected: Dim, found: Dim) -> ModelError {
 }
 
 const KG_M2: Dim = Dim::new(1, 2, 0, 0);
+
+/// What a spring's or damper's value is, for a unit mismatch: fixed words, so the common
+/// case (no mismatch) formats nothing per element.
+fn spring_what(k: CoordKind) -> &'static str {
+    match k {
+        CoordKind::Translation => "a translation spring's stiffness",
+        CoordKind::Rotation => "a rotation spring's stiffness",
+    }
+}
+
+fn damper_what(k: CoordKind) -> &'static str {
+    match k {
+        CoordKind::Translation => "a translation damper's coefficient",
+        CoordKind::Rotation => "a rotation damper's coefficient",
+    }
+}
 
 impl Builder<'_> {
     fn new_coord(
@@ -524,7 +541,7 @@ impl Builder<'_> {
     fn bodies(&mut self) {
         let program = self.program;
         for e in &program.elements {
-            let name = e.name.text.clone();
+            let name = &e.name.text;
             let owner = match e.kind {
                 ElementKind::Mass => {
                     if matches!(e.connection, Some(ConnectionRef::At(_))) {
@@ -533,7 +550,7 @@ impl Builder<'_> {
                         let c = self.new_coord(
                             name.clone(),
                             CoordKind::Translation,
-                            &name,
+                            name,
                             e.name.span,
                             false,
                         );
@@ -552,13 +569,8 @@ impl Builder<'_> {
                     Err(()) => Owner::Broken,
                 },
                 ElementKind::Pendulum => {
-                    let c = self.new_coord(
-                        name.clone(),
-                        CoordKind::Rotation,
-                        &name,
-                        e.name.span,
-                        false,
-                    );
+                    let c =
+                        self.new_coord(name.clone(), CoordKind::Rotation, name, e.name.span, false);
                     match e
                         .param("length")
                         .map(|l| self.bind(l, Dim::LENGTH, "a pendulum's length"))
@@ -591,7 +603,7 @@ impl Builder<'_> {
                     let c = self.new_coord(
                         name.clone(),
                         CoordKind::Translation,
-                        &name,
+                        name,
                         e.name.span,
                         true,
                     );
@@ -660,7 +672,7 @@ impl Builder<'_> {
                 }
                 _ => Owner::Other,
             };
-            self.owners.insert(name, (owner, e.kind));
+            self.owners.insert(&e.name.text, (owner, e.kind));
         }
     }
 
@@ -888,6 +900,11 @@ impl Builder<'_> {
     /// A node's kind comes from what connects to it.
     fn infer_node_kinds(&mut self) {
         let program = self.program;
+        // Only a `node` has a kind to infer: a model without one has nothing to do here
+        // (and a large one would look up both ends of every element for nothing).
+        if !program.elements.iter().any(|e| e.kind == ElementKind::Node) {
+            return;
+        }
         // Each pass that changes anything fixes one more node, so this ends; a chain of
         // nodes declared in an unhelpful order may need as many passes as it has nodes.
         loop {
@@ -919,7 +936,7 @@ impl Builder<'_> {
 
     fn node_of(&self, p: &PortRef) -> Option<CoordId> {
         let b = p.base.as_ref()?;
-        match self.owners.get(&b.text) {
+        match self.owners.get(b.text.as_str()) {
             Some((Owner::Node(c), _)) if matches!(p.access, PortAccessRef::Whole) => Some(*c),
             _ => None,
         }
@@ -927,7 +944,7 @@ impl Builder<'_> {
 
     fn peek_kind(&self, p: &PortRef) -> Option<CoordKind> {
         let b = p.base.as_ref()?;
-        let (owner, _) = self.owners.get(&b.text)?;
+        let (owner, _) = self.owners.get(b.text.as_str())?;
         match (owner, &p.access) {
             (Owner::Node(c), PortAccessRef::Whole) => self.node_kinds.get(c).copied(),
             (Owner::Mass(_), _) => Some(CoordKind::Translation),
@@ -984,7 +1001,7 @@ impl Builder<'_> {
             }
         };
         let mut order = Vec::with_capacity(all.len());
-        let mut placed = std::collections::HashSet::new();
+        let mut placed = crate::numerics::hash::FastSet::default();
         loop {
             let before = order.len();
             for e in &all {
@@ -1008,7 +1025,8 @@ impl Builder<'_> {
             .copied()
             .filter(|e| !placed.contains(&e.name.text))
             .collect();
-        let mut reported: std::collections::HashSet<String> = std::collections::HashSet::new();
+        let mut reported: crate::numerics::hash::FastSet<String> =
+            crate::numerics::hash::FastSet::default();
         for e in &unplaced {
             // Walk up from e until a pendulum repeats: the part from its first visit on
             // is the cycle (bounded: every step moves to an unplaced pendulum).
@@ -1057,13 +1075,14 @@ impl Builder<'_> {
             reported.extend(cycle);
         }
         for e in &unplaced {
-            if let Some(entry) = self.owners.get_mut(&e.name.text) {
+            if let Some(entry) = self.owners.get_mut(e.name.text.as_str()) {
                 entry.0 = Owner::Broken;
             }
         }
         for e in order {
             let name = e.name.text.clone();
-            let Some(&(Owner::Pendulum { angle, length }, _)) = self.owners.get(&name) else {
+            let Some(&(Owner::Pendulum { angle, length }, _)) = self.owners.get(name.as_str())
+            else {
                 continue;
             };
             let pivot = match &e.connection {
@@ -1127,7 +1146,7 @@ impl Builder<'_> {
             if let Some(ConnectionRef::At(p)) = &e.connection {
                 if let (Some(b), PortAccessRef::At(q)) = (&p.base, &p.access) {
                     if let (Some(&(Owner::Pendulum { angle: up, .. }, _)), Ok(d)) =
-                        (self.owners.get(&b.text), q.value.bind(Dim::LENGTH))
+                        (self.owners.get(b.text.as_str()), q.value.bind(Dim::LENGTH))
                     {
                         self.hung_from.insert(name.clone(), (b.text.clone(), up, d));
                     }
@@ -1219,8 +1238,12 @@ impl Builder<'_> {
     /// no displacement along any line, so such a point is refused here.
     fn port(&mut self, p: &PortRef) -> R<Port> {
         let port = self.port_motion(p)?;
-        let (v, h) = self.split_up(&port.lin);
-        if !v.is_ground() && !h.is_ground() {
+        // `split_up` without building the two parts: is there a vertical term, and a
+        // horizontal term or a support?
+        let is_up = |c: CoordId| self.up.get(c.index()).copied().unwrap_or(false);
+        let vertical = port.lin.terms.iter().any(|&(c, _)| is_up(c));
+        let rest = port.lin.support.is_some() || port.lin.terms.iter().any(|&(c, _)| !is_up(c));
+        if vertical && rest {
             self.errors.push(ModelError::NotAvailable {
                 span: p.span,
                 message: format!("`{}` moves both vertically and horizontally", port.text),
@@ -1247,8 +1270,8 @@ impl Builder<'_> {
                 span: p.span,
             });
         };
-        let Some(&(owner, ekind)) = self.owners.get(&base.text) else {
-            let names: Vec<&str> = self.owners.keys().map(|s| s.as_str()).collect();
+        let Some(&(owner, ekind)) = self.owners.get(base.text.as_str()) else {
+            let names: Vec<&str> = self.owners.keys().copied().collect();
             let help = closest(&base.text, &names).map(|s| format!("did you mean `{s}`?"));
             let is_param = self.program.parameter(&base.text).is_some();
             self.errors.push(ModelError::UnknownPort {
@@ -1273,10 +1296,11 @@ impl Builder<'_> {
                 help: Some(allowed.into()),
             });
         };
+        // Called once, on whichever arm resolves the port: it takes the text.
         let port = |lin: Lin, kind: PortKind| Port {
             lin,
             kind,
-            text: text.clone(),
+            text,
             span: p.span,
         };
         match owner {
@@ -1585,9 +1609,7 @@ impl Builder<'_> {
                                 self.missing_value(e, "stiffness", "2 kN/m");
                                 continue;
                             };
-                            let Ok(k) =
-                                self.bind(v, slot, &format!("a {} spring's stiffness", ck.word()))
-                            else {
+                            let Ok(k) = self.bind(v, slot, spring_what(ck)) else {
                                 continue;
                             };
                             if k <= 0.0 {
@@ -1614,8 +1636,8 @@ impl Builder<'_> {
                                 kind: ck,
                                 delta,
                                 loss,
-                                from: pa.text.clone(),
-                                to: pb.text.clone(),
+                                from: pa.text,
+                                to: pb.text,
                             });
                         }
                         ElementKind::Damper => {
@@ -1627,11 +1649,7 @@ impl Builder<'_> {
                                 self.missing_value(e, "coefficient", "50 N*s/m");
                                 continue;
                             };
-                            let Ok(c) = self.bind(
-                                v,
-                                slot,
-                                &format!("a {} damper's coefficient", ck.word()),
-                            ) else {
+                            let Ok(c) = self.bind(v, slot, damper_what(ck)) else {
                                 continue;
                             };
                             if c < 0.0 {
@@ -1651,8 +1669,8 @@ impl Builder<'_> {
                                 kind: ck,
                                 delta,
                                 loss: 0.0,
-                                from: pa.text.clone(),
-                                to: pb.text.clone(),
+                                from: pa.text,
+                                to: pb.text,
                             });
                         }
                         _ => {
@@ -1820,7 +1838,7 @@ impl Builder<'_> {
                             continue;
                         }
                     };
-                    let lin = match (&e.connection, self.owners.get(&name).map(|o| o.0)) {
+                    let lin = match (&e.connection, self.owners.get(name.as_str()).map(|o| o.0)) {
                         (Some(ConnectionRef::At(p)), _) => {
                             let Ok(port) = self.port_motion(p) else {
                                 continue;
@@ -1843,7 +1861,7 @@ impl Builder<'_> {
                             }
                             if let (Some(b), PortAccessRef::At(q)) = (&p.base, &p.access) {
                                 if let Some(&(Owner::Pendulum { angle, .. }, _)) =
-                                    self.owners.get(&b.text)
+                                    self.owners.get(b.text.as_str())
                                 {
                                     if let Ok(d) = q.value.bind(Dim::LENGTH) {
                                         self.gravity_link(&name, e.name.span, m, &b.text, d, angle);
@@ -2091,7 +2109,7 @@ impl Builder<'_> {
 
     fn constraints(&mut self) {
         let program = self.program;
-        let mut seen: HashMap<CoordId, Span> = HashMap::new();
+        let mut seen: HashMap<CoordId, Span> = HashMap::default();
         for c in &program.constraints {
             let Ok(left) = self.single_coord(&c.coordinate, "the left side of `constrain`") else {
                 continue;
@@ -2273,7 +2291,7 @@ impl Builder<'_> {
                 continue;
             };
             let owner = self.model.coordinates[c.index()].owner.clone();
-            match self.owners.get(&owner).map(|o| o.0) {
+            match self.owners.get(owner.as_str()).map(|o| o.0) {
                 Some(Owner::Pendulum { .. }) => {
                     self.errors.push(ModelError::BadPort {
                         span: p.span,
@@ -2318,7 +2336,7 @@ impl Builder<'_> {
         // displacement, another the velocity); the spans of the keys given so far, per
         // coordinate, find a key given twice, which is an error rather than the last one
         // silently winning (or, as before, a later statement dropping an earlier key).
-        let mut given: HashMap<CoordId, (usize, Option<Span>, Option<Span>)> = HashMap::new();
+        let mut given: HashMap<CoordId, (usize, Option<Span>, Option<Span>)> = HashMap::default();
         for i in &program.initials {
             let Ok(c) = self.single_coord(&i.coordinate, "`initial`") else {
                 continue;
@@ -2505,17 +2523,22 @@ impl Builder<'_> {
     fn checks(&mut self) {
         // Dangling nodes: a node joins at least two elements (a constraint counts as one).
         let mut count = vec![0usize; self.model.coordinates.len()];
+        // One buffer for every edge's coordinates (an edge per element of a large model).
+        let mut touched: Vec<CoordId> = Vec::new();
         for e in &self.model.edges {
-            let mut touched: Vec<CoordId> = e.from.iter().chain(e.to.iter()).copied().collect();
+            touched.clear();
+            touched.extend(e.from.iter().chain(e.to.iter()).copied());
             touched.sort();
             touched.dedup();
-            for c in touched {
+            for c in &touched {
                 count[c.index()] += 1;
             }
         }
         for (i, c) in self.model.coordinates.iter().enumerate() {
-            let is_node = matches!(self.owners.get(&c.owner), Some((Owner::Node(_), _)));
-            if is_node && count[i] < 2 {
+            // The count first: only a coordinate joined less than twice needs its owner.
+            if count[i] < 2
+                && matches!(self.owners.get(c.owner.as_str()), Some((Owner::Node(_), _)))
+            {
                 self.errors.push(ModelError::DanglingNode {
                     span: c.span,
                     name: c.name.clone(),

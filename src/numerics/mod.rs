@@ -1,6 +1,7 @@
 //! Numerical building blocks that know nothing of models: no import of the crate's own
 //! model, assembly or analysis types (a stage may use them; they use no stage).
 
+pub mod hash;
 pub mod lanczos;
 pub mod roots;
 pub mod sparse;

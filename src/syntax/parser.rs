@@ -60,7 +60,7 @@ pub struct Parsed {
 pub fn parse(source: &str) -> Parsed {
     let lay = layout(source);
     let mut errors = lay.errors;
-    let mut statements = Vec::new();
+    let mut statements = Vec::with_capacity(lay.statements.len());
     for span in &lay.statements {
         let text = &lay.text[span.start..span.end];
         if let Some(s) = super::simple::element(text, span.start) {

@@ -151,7 +151,13 @@ impl Builder<'_> {
     pub(super) fn rolling_surfaces(&mut self) {
         let program = self.program;
         for e in &program.elements {
-            let Some(&(Owner::RollingDisk { x, radius }, _)) = self.owners.get(&e.name.text) else {
+            // Only a disk can roll: the common element is passed over without a lookup.
+            if e.kind != ElementKind::Disk {
+                continue;
+            }
+            let Some(&(Owner::RollingDisk { x, radius }, _)) =
+                self.owners.get(e.name.text.as_str())
+            else {
                 continue;
             };
             let surface = match e.port_list("surface") {
@@ -221,7 +227,7 @@ impl Builder<'_> {
         &mut self,
         p: &PortRef,
         owner: Owner,
-        port: impl Fn(Lin, PortKind) -> Port,
+        port: impl FnOnce(Lin, PortKind) -> Port,
     ) -> R<Port> {
         let base = p
             .base

@@ -244,7 +244,7 @@ impl Builder<'_> {
         }
         let radius = |s: &Self, p: &PortRef| -> Option<f64> {
             let base = p.base.as_ref()?;
-            match s.owners.get(&base.text) {
+            match s.owners.get(base.text.as_str()) {
                 Some((Owner::Disk(_, r), _)) => *r,
                 Some((Owner::FreeDisk { radius, .. }, _)) => *radius,
                 Some((Owner::RollingDisk { radius, .. }, _)) => Some(*radius),
