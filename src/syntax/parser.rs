@@ -58,17 +58,24 @@ pub struct Parsed {
 /// Parse a whole file. Statements with errors are left out of `file` and reported in
 /// `errors`; the others are still there, so later stages can report their problems too.
 pub fn parse(source: &str) -> Parsed {
+    parse_at(source, 0)
+}
+
+/// `source` parsed as if it began `base` bytes into a longer text: every span is offset by
+/// `base`, so text parsed on its own (a `--set` binding, an extra analysis statement) points
+/// into the text its diagnostics are shown against, and the rest is never parsed again.
+pub fn parse_at(source: &str, base: usize) -> Parsed {
     let lay = layout(source);
-    let mut errors = lay.errors;
+    let mut errors: Vec<SyntaxError> = lay.errors.into_iter().map(|e| e.shifted(base)).collect();
     let mut statements = Vec::with_capacity(lay.statements.len());
     for span in &lay.statements {
         let text = &lay.text[span.start..span.end];
-        if let Some(s) = super::simple::element(text, span.start) {
+        if let Some(s) = super::simple::element(text, base + span.start) {
             // The grammar is the definition: the tests (debug builds) read every such
             // statement with pest too and require the same AST.
             #[cfg(debug_assertions)]
             {
-                let by_pest = parse_with_pest(text, span.start);
+                let by_pest = parse_with_pest(text, base + span.start);
                 debug_assert_eq!(by_pest.as_ref(), Ok(&s), "fast path differs on {text:?}");
             }
             statements.push(s);
@@ -78,7 +85,7 @@ pub fn parse(source: &str) -> Parsed {
             Ok(mut pairs) => {
                 let Some(stmt) = pairs.next() else { continue };
                 let mut b = Builder {
-                    offset: span.start,
+                    offset: base + span.start,
                     text,
                     errors: Vec::new(),
                 };
@@ -96,7 +103,7 @@ pub fn parse(source: &str) -> Parsed {
                 let again = VibParser::parse(Rule::statement, text);
                 pest::set_error_detail(false);
                 if let Err(e) = again {
-                    errors.push(translate(&e, text, span.start));
+                    errors.push(translate(&e, text, base + span.start));
                 }
             }
         }

@@ -1,12 +1,14 @@
 //! `analysis static`: K x = F under the static part of the loads (constants, steps' final
 //! values, gravity, a support's constant offset), and the force in every spring.
 
-use super::error::AnalysisError;
-use super::linalg::solve_real;
-use super::results::{Node, Quantities};
-use super::Context;
-use crate::eval::AnalysisDef;
+use crate::analysis::error::AnalysisError;
+use crate::analysis::registry::{Analysis, Needs, Solved};
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
+use crate::assembly::Assembled;
+use crate::eval::{AnalysisDef, AnalysisKey};
 use crate::model::CoordKind;
+use crate::numerics::dense::solve_real;
 use crate::units::{format_sig, Dim};
 use faer::Side;
 
@@ -21,6 +23,29 @@ pub struct StaticResult {
     pub loads_skipped: Vec<String>,
     pub gravity: Option<f64>,
     pub untrusted: Vec<String>,
+}
+
+/// `analysis static`.
+pub struct Static;
+
+impl Analysis for Static {
+    fn word(&self) -> &'static str {
+        "static"
+    }
+
+    fn keys(&self) -> &'static [AnalysisKey] {
+        &[]
+    }
+
+    fn needs(&self, _assembled: &Assembled, _def: &AnalysisDef) -> Needs {
+        Needs::Triplets
+    }
+
+    fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
+        let (r, q) = run(ctx, def)?;
+        let untrusted = r.untrusted.clone();
+        Ok(Solved::new(r, q).untrusted(untrusted))
+    }
 }
 
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities), AnalysisError> {
@@ -111,7 +136,7 @@ fn banded_solve(k: &crate::assembly::Triplets, f: &[f64]) -> Option<(Vec<f64>, f
     if n <= 16 || 4 * bw >= n {
         return None;
     }
-    let band = super::banded::Band::from_triplets(n, bw, &k.entries)?;
+    let band = crate::numerics::banded::Band::from_triplets(n, bw, &k.entries)?;
     let factor = band.cholesky_with(1e-10)?;
     let mut x = f.to_vec();
     factor.solve(&mut x);
