@@ -111,7 +111,7 @@ pub fn run_file(path: &Path, opts: &Options) -> std::io::Result<Outcome> {
 
 /// Run a model's text through the whole pipeline once (a `Session` used once).
 pub fn run_source(name: &str, source: &str, base_dir: Option<&Path>, opts: &Options) -> Outcome {
-    Session::new(name, source, base_dir).run(opts)
+    Session::new(name, source, base_dir).run_once(opts)
 }
 
 /// The pipeline after parsing: `file` is the session's parse of the model, `text` what
@@ -120,7 +120,7 @@ pub fn run_source(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opti
 pub(crate) fn run_parsed(
     session: &Session,
     text: String,
-    file: &syntax::File,
+    file: std::borrow::Cow<'_, syntax::File>,
     bindings: &[eval::Binding],
     extra_from: Option<usize>,
     mut items: Vec<Item>,
@@ -144,13 +144,16 @@ pub(crate) fn run_parsed(
         return out;
     }
     let ev = eval::evaluate(
-        file,
+        &file,
         &EvalOptions {
             files: session.files(),
             bindings,
             analyses: analysis::registry::schemas(),
         },
     );
+    // The program owns what later stages need: a parse handed over (`Session::run_once`)
+    // is freed here, not held to the end of the run.
+    drop(file);
     let eval_failed = !ev.errors.is_empty();
     out.items.extend(ev.errors.into_iter().map(Item::new));
     out.items.extend(ev.warnings.into_iter().map(Item::new));

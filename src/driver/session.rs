@@ -5,6 +5,7 @@
 use super::{run_parsed, DiskFiles, Item, Options, Outcome};
 use crate::eval::{Binding, Files};
 use crate::syntax::{self, ast::StatementKind, Parsed};
+use std::borrow::Cow;
 use std::path::Path;
 
 pub struct Session {
@@ -38,24 +39,33 @@ impl Session {
     /// (`limits::PIPELINE_STACK`): a caller's thread, however small its stack, never
     /// overflows.
     pub fn run(&self, opts: &Options) -> Outcome {
-        std::thread::scope(|scope| {
-            let worker = std::thread::Builder::new()
-                .name("vib pipeline".into())
-                .stack_size(crate::limits::PIPELINE_STACK)
-                .spawn_scoped(scope, || self.run_here(opts));
-            match worker {
-                Ok(handle) => match handle.join() {
-                    Ok(out) => out,
-                    // A panic is a bug, not the user's: re-raise it where it can be seen.
-                    Err(panic) => std::panic::resume_unwind(panic),
-                },
-                // No thread to be had: run here, on the caller's stack.
-                Err(_) => self.run_here(opts),
-            }
+        on_pipeline_stack(|| self.run_here(opts, None))
+    }
+
+    /// Run once, the session's last run (the command line's): the parse is handed to the
+    /// pipeline, which frees it as soon as it is evaluated instead of holding it to the
+    /// end. A large model's AST is its largest structure (about 120 MB for 200,000
+    /// statements), so this keeps it out of the run's peak memory.
+    pub fn run_once(mut self, opts: &Options) -> Outcome {
+        let file = std::mem::replace(
+            &mut self.parsed.file,
+            syntax::File {
+                statements: Vec::new(),
+            },
+        );
+        // Taken by whichever call runs the pipeline (the worker, or the fallback when no
+        // thread can be had).
+        let slot = std::sync::Mutex::new(Some(file));
+        let this = &self;
+        on_pipeline_stack(|| {
+            let file = slot.lock().unwrap_or_else(|e| e.into_inner()).take();
+            this.run_here(opts, file)
         })
     }
 
-    fn run_here(&self, opts: &Options) -> Outcome {
+    /// `owned`: the model's parse when the caller gave it up (`run_once`), else the
+    /// session's is borrowed.
+    fn run_here(&self, opts: &Options, owned: Option<syntax::File>) -> Outcome {
         // Text given beside the model (`vib matrices`' analysis, `--set` expressions) is
         // parsed on its own, with spans placed after the model's text, and shown there by
         // diagnostics; the model itself is not parsed again.
@@ -102,17 +112,40 @@ impl Session {
             value: value.clone(),
         }));
         // The model's statements with the extra ones after them: only `vib matrices` pays
-        // for the copy.
-        let joined;
-        let file = match extra {
-            Some(mut e) => {
-                let mut statements = self.parsed.file.statements.clone();
+        // for the copy (none when the parse was handed over).
+        let file = match (extra, owned) {
+            (Some(mut e), owned) => {
+                let mut statements = match owned {
+                    Some(f) => f.statements,
+                    None => self.parsed.file.statements.clone(),
+                };
                 statements.append(&mut e.statements);
-                joined = syntax::File { statements };
-                &joined
+                Cow::Owned(syntax::File { statements })
             }
-            None => &self.parsed.file,
+            (None, Some(f)) => Cow::Owned(f),
+            (None, None) => Cow::Borrowed(&self.parsed.file),
         };
         run_parsed(self, text, file, &bindings, extra_from, items, opts)
     }
+}
+
+/// Run `f` on a thread with the pipeline's own stack. The pipeline recurses on nested
+/// input (bounded by `limits`), so a caller's thread, however small its stack, never
+/// overflows.
+fn on_pipeline_stack(f: impl Fn() -> Outcome + Sync) -> Outcome {
+    std::thread::scope(|scope| {
+        let worker = std::thread::Builder::new()
+            .name("vib pipeline".into())
+            .stack_size(crate::limits::PIPELINE_STACK)
+            .spawn_scoped(scope, &f);
+        match worker {
+            Ok(handle) => match handle.join() {
+                Ok(out) => out,
+                // A panic is a bug, not the user's: re-raise it where it can be seen.
+                Err(panic) => std::panic::resume_unwind(panic),
+            },
+            // No thread to be had: run here, on the caller's stack.
+            Err(_) => f(),
+        }
+    })
 }
