@@ -5,6 +5,7 @@ pub mod banded;
 pub mod classical;
 pub mod dense;
 pub mod expm;
+pub mod hash;
 pub mod lanczos;
 pub mod roots;
 pub mod sparse;
