@@ -16,9 +16,14 @@ pub const MAX_EXPR_TERMS: usize = 1_000;
 /// are `vib::eval::too_deep`: evaluation is on demand and recurses once per link.
 pub const MAX_LET_DEPTH: usize = 2_000;
 
+/// The most expressions evaluated one inside another at once, counted across the `let`s an
+/// expression needs (a chain of `let`s each a long sum of the next): evaluation recurses per
+/// level, and this bound, not the product of the two limits above, is what the stack holds.
+pub const MAX_EVAL_DEPTH: usize = 20_000;
+
 /// The stack the pipeline runs on (a thread of its own, so a library caller's thread size
-/// does not matter): MAX_LET_DEPTH links of MAX_EXPR_DEPTH-deep expressions fit in it in a
-/// debug build. Reserved address space, touched only as deep as a run goes.
+/// does not matter): MAX_EVAL_DEPTH levels of evaluation fit in it in a debug build
+/// (tests/limits.rs). Reserved address space, touched only as deep as a run goes.
 pub const PIPELINE_STACK: usize = 512 * 1024 * 1024;
 
 /// The largest system the dense routes build (n x n matrices).

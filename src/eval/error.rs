@@ -57,6 +57,15 @@ pub enum EvalError {
         limit: usize,
     },
 
+    #[error("evaluating `{name}` nests more than {limit} expressions one inside another, through the `let`s it needs")]
+    #[diagnostic(code(vib::eval::too_deep), help("each `let` an expression names is evaluated inside it: a chain of long expressions, each needing the next, multiplies; give some of the values directly, or shorten the chain"))]
+    EvalTooDeep {
+        #[label("evaluated from here")]
+        span: Span,
+        name: String,
+        limit: usize,
+    },
+
     #[error("unknown unit `{run}`")]
     #[diagnostic(code(vib::units::unknown_unit))]
     UnknownUnit {

@@ -129,6 +129,8 @@ pub struct Evaluator<'a> {
     unit_cache: HashMap<String, Quantity>,
     /// A chain deeper than `limits::MAX_LET_DEPTH` was reported.
     too_deep: bool,
+    /// Expressions being evaluated one inside another right now (across `let`s).
+    eval_depth: usize,
 }
 
 const BUILTINS: &[&str] = &["pi", "g"];
@@ -146,6 +148,7 @@ pub fn evaluate<'a>(file: &'a ast::File, opts: &'a EvalOptions<'a>) -> Evaluatio
         opts,
         unit_cache: HashMap::default(),
         too_deep: false,
+        eval_depth: 0,
     };
     let program = ev.run(file);
     Evaluation {
@@ -1307,8 +1310,28 @@ impl<'a> Evaluator<'a> {
     /// overflow is reported at the product that overflows, not later as an infinite mass or
     /// a frequency of `inf` (issue 17: no silent wrong number).
     pub fn expr(&mut self, e: &Expr) -> R<Value> {
-        let v = self.expr_value(e)?;
-        self.check_finite(e, v)
+        // Bounded, so a chain of long `let`s is a diagnostic and not a stack overflow.
+        if self.eval_depth >= crate::limits::MAX_EVAL_DEPTH {
+            if self.too_deep {
+                return Err(Reported);
+            }
+            self.too_deep = true;
+            let (name, span) = self
+                .chain
+                .first()
+                .map_or(("this expression".to_string(), e.span), |(n, s)| {
+                    (n.to_string(), *s)
+                });
+            return self.err(EvalError::EvalTooDeep {
+                span,
+                name,
+                limit: crate::limits::MAX_EVAL_DEPTH,
+            });
+        }
+        self.eval_depth += 1;
+        let v = self.expr_value(e);
+        self.eval_depth -= 1;
+        self.check_finite(e, v?)
     }
 
     /// `v` if it is finite: a quantity's value in SI units and in radians (a value in
