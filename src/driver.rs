@@ -195,10 +195,14 @@ fn run_source_here(name: &str, source: &str, base_dir: Option<&Path>, opts: &Opt
         out.stop = Stop::Checked;
         return out;
     }
-    // The sparse modes route reads the triplets only: no dense system for it.
+    // The sparse routes read the triplets only: no dense system for them (a sparse route
+    // that cannot take the model says so, and names the route that can).
     let needs_dynamic = program.analyses.iter().any(|a| match a.kind {
         crate::eval::AnalysisKind::Matrices | crate::eval::AnalysisKind::Static => false,
         crate::eval::AnalysisKind::Modes => !analysis::sparse_modes::takes(&assembled, a),
+        crate::eval::AnalysisKind::Harmonic | crate::eval::AnalysisKind::Transient => {
+            !analysis::sparse_routes::wanted(&assembled, a)
+        }
         _ => true,
     });
     let dynamic = if needs_dynamic {

@@ -106,6 +106,39 @@ pub enum AnalysisError {
         message: String,
     },
 
+    /// The sparse static route (large or `solver = sparse`) cannot take the model.
+    #[error("{message}")]
+    #[diagnostic(code("vib::static::sparse"))]
+    SparseStatic {
+        #[label("this analysis")]
+        span: Span,
+        message: String,
+        #[help]
+        help: String,
+    },
+
+    /// The sparse harmonic route (large or `solver = sparse`) cannot take the model.
+    #[error("{message}")]
+    #[diagnostic(code(vib::harmonic::sparse))]
+    SparseHarmonic {
+        #[label("this analysis")]
+        span: Span,
+        message: String,
+        #[help]
+        help: String,
+    },
+
+    /// The sparse Newmark route (large or `solver = sparse`) cannot take the model.
+    #[error("{message}")]
+    #[diagnostic(code(vib::transient::sparse))]
+    SparseTransient {
+        #[label("this analysis")]
+        span: Span,
+        message: String,
+        #[help]
+        help: String,
+    },
+
     #[error("{message}")]
     #[diagnostic(code(vib::analysis::failed))]
     Failed {

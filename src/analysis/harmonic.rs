@@ -136,6 +136,9 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(Output, Quantities), Ana
             let q = quantities(&r);
             return Ok((Output::Single(r), q));
         }
+        if super::sparse_routes::wanted(ctx.assembled, def) {
+            return Err(super::sparse_routes::superposed_refused(ctx.assembled, def));
+        }
         let r = super::superposition::run(ctx, def, spec, &times)?;
         let q = super::superposition::quantities(&r);
         return Ok((Output::Superposed(r), q));
@@ -411,9 +414,12 @@ pub fn single(
     w: f64,
     times: Vec<f64>,
 ) -> Result<HarmonicResult, AnalysisError> {
-    let dynamic = ctx.dynamic()?;
+    // Above the dense limit (or with `solver = sparse`) Z(w) is factored sparse from the
+    // triplets: no dense system is built.
+    let sparse = super::sparse_routes::harmonic_takes(ctx, def)?;
+    let dynamic = if sparse { None } else { Some(ctx.dynamic()?) };
     let a = ctx.assembled;
-    let n = dynamic.n();
+    let n = dynamic.map_or(a.dofs.len(), |d| d.n());
     let nred = a.dofs.len();
 
     // Forcing at w, on the reduced coordinates.
@@ -481,29 +487,55 @@ pub fn single(
             help: Some("harmonic(...), unbalance(...) and their sums are frequency-domain".into()),
         });
     }
-    let fkr = dynamic.project(&fr);
-    let fki = dynamic.project(&fi);
-
-    let mut c = total_damping(ctx, def, dynamic)?;
     let mut untrusted = Vec::new();
-    let friction = if a.frictions.is_empty() {
-        Vec::new()
-    } else {
-        let input_amp = fkr
-            .iter()
-            .zip(&fki)
-            .map(|(r, i)| r.hypot(*i))
-            .fold(0.0f64, f64::max);
-        let (f, c_eq, notes) = coulomb(ctx, dynamic, &c, w, &fkr, &fki, input_amp);
-        c = std::borrow::Cow::Owned(c_eq);
-        untrusted.extend(notes);
-        f
+    // The solve, and what the one-DOF figures read of the system: (m, k, c, the coordinate).
+    let (x, xk, friction, scalars) = match dynamic {
+        Some(dynamic) => {
+            let fkr = dynamic.project(&fr);
+            let fki = dynamic.project(&fi);
+            let mut c = total_damping(ctx, def, dynamic)?;
+            let friction = if a.frictions.is_empty() {
+                Vec::new()
+            } else {
+                let input_amp = fkr
+                    .iter()
+                    .zip(&fki)
+                    .map(|(r, i)| r.hypot(*i))
+                    .fold(0.0f64, f64::max);
+                let (f, c_eq, notes) = coulomb(ctx, dynamic, &c, w, &fkr, &fki, input_amp);
+                c = std::borrow::Cow::Owned(c_eq);
+                untrusted.extend(notes);
+                f
+            };
+            let (xk, resid) = solve_at(dynamic, &c, w, &fkr, &fki);
+            if resid > 1e-8 || xk.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
+                untrusted.push(singular_note(w, resid));
+            }
+            let x = recover(dynamic, &xk);
+            let scalars = (n == 1 && dynamic.first_order.is_empty()).then(|| {
+                (
+                    dynamic.m[(0, 0)],
+                    dynamic.k[(0, 0)],
+                    c[(0, 0)],
+                    dynamic.keep[0].index(),
+                )
+            });
+            (x, xk, friction, scalars)
+        }
+        None => {
+            let (xk, resid) = super::sparse_routes::harmonic_solve(a, def, w, &fr, &fi)?;
+            if resid > 1e-8 || xk.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
+                untrusted.push(singular_note(w, resid));
+            }
+            let x: Vec<(f64, f64)> = xk.iter().map(|z| (z.re, z.im)).collect();
+            // Nothing is condensed on this route: one coordinate is the system; a massless
+            // one is a first-order state, which the dense route gives no one-DOF figures.
+            let (dm, dk, dc) = (a.m.diagonal(), a.k.diagonal(), a.c.diagonal());
+            let scalars = (n == 1 && dm[0] > 0.0).then(|| (dm[0], dk[0], dc[0], 0usize));
+            (x, xk, Vec::new(), scalars)
+        }
     };
-    let (xk, resid) = solve_at(dynamic, &c, w, &fkr, &fki);
-    if resid > 1e-8 || xk.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
-        untrusted.push(singular_note(w, resid));
-    }
-    let x = recover(dynamic, &xk);
+    let fa_of = |i: usize| fr[i].hypot(fi[i]);
     // Base motion: the motion relative to the one moving support, for coordinates of its kind.
     let moving: Vec<(usize, (f64, f64))> = a
         .supports
@@ -567,10 +599,7 @@ pub fn single(
             }
         }
     }
-    let one_dof = if n == 1 && dynamic.first_order.is_empty() {
-        let m = dynamic.m[(0, 0)];
-        let k = dynamic.k[(0, 0)];
-        let cc = c[(0, 0)];
+    let one_dof = if let Some((m, k, cc, dof)) = scalars {
         let omega_n = if k > 0.0 && m > 0.0 {
             (k / m).sqrt()
         } else {
@@ -587,7 +616,15 @@ pub fn single(
             f64::INFINITY
         };
         let xa = xk[0].norm();
-        let fa = fkr[0].hypot(fki[0]);
+        // The one kept coordinate's force: G^T f is f at it when nothing is condensed; with
+        // condensed coordinates the dense route's projection.
+        let fa = match dynamic {
+            Some(d) => {
+                let (pr, pi) = (d.project(&fr), d.project(&fi));
+                pr[0].hypot(pi[0])
+            }
+            None => fa_of(dof),
+        };
         let form = if forms.iter().all(|f| *f == InputForm::Force) {
             InputForm::Force
         } else if forms.iter().all(|f| *f == InputForm::Unbalance) {
@@ -602,10 +639,7 @@ pub fn single(
             InputForm::Unbalance => Some(("Lambda = r^2 M".to_string(), r * r * magnification)),
             // X/Y is a transmissibility only when the coordinate moves like the support.
             InputForm::Support
-                if support_amp > 0.0
-                    && a.supports
-                        .iter()
-                        .any(|s| s.kind == a.dofs[dynamic.keep[0].index()].kind) =>
+                if support_amp > 0.0 && a.supports.iter().any(|s| s.kind == a.dofs[dof].kind) =>
             {
                 Some(("T = X/Y".to_string(), xa / support_amp))
             }
@@ -613,7 +647,6 @@ pub fn single(
         };
         // Force through every element tied to ground or a support: (k + i w c)(x - y).
         let mut ft = (0.0, 0.0);
-        let dof = dynamic.keep[0].index();
         // A beam's supports carry the sum of the loads at its points.
         for b in &a.beam_springs {
             let s = b.reaction_per_unit(dof);

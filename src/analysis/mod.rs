@@ -17,6 +17,7 @@ pub mod modes;
 pub mod options;
 pub mod results;
 pub mod sparse_modes;
+pub mod sparse_routes;
 pub mod spectrum;
 pub mod statics;
 pub mod superposition;

@@ -61,8 +61,15 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
     // K (a dense eigen decomposition and LU of a 7,000-DOF chain took 100 s). A K that is not
     // positive definite to 1e-10 of its diagonal (a rigid-body mode, a negative stiffness)
     // goes the dense way, which names the mode or solves the indefinite system.
-    let (x, resid) = match banded_solve(&a.k, &f) {
+    // A large model the band does not take (or `solver = sparse`): sparse LDL^T of K from
+    // the triplets (`sparse_routes`), which names a rigid-body mode as the dense route does.
+    let sparse = super::sparse_routes::forced(def);
+    let banded = if sparse { None } else { banded_solve(&a.k, &f) };
+    let (x, resid) = match banded {
         Some(solved) => solved,
+        None if sparse || n >= super::sparse_routes::STATIC_SPARSE_FROM => {
+            super::sparse_routes::static_solve(a, def, &f)?
+        }
         None => dense_solve(a, def, &f)?,
     };
     let mut untrusted = Vec::new();

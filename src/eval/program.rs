@@ -336,11 +336,13 @@ impl AnalysisKind {
                 ("to", NONE),
                 ("points", NONE),
             ],
-            AnalysisKind::Matrices
-            | AnalysisKind::Static
-            | AnalysisKind::Equivalent
-            | AnalysisKind::Flexibility => &[],
-            AnalysisKind::Harmonic => &[("frequency", NONE), ("times", NONE)],
+            AnalysisKind::Matrices | AnalysisKind::Equivalent | AnalysisKind::Flexibility => &[],
+            AnalysisKind::Static => &[("solver", Some(&["sparse"]))],
+            AnalysisKind::Harmonic => &[
+                ("frequency", NONE),
+                ("times", NONE),
+                ("solver", Some(&["sparse"])),
+            ],
             AnalysisKind::Frf => &[
                 ("input", None),
                 ("output", None),
@@ -373,6 +375,7 @@ impl AnalysisKind {
                 ("times", NONE),
                 ("trace", Some(&["true", "false"])),
                 ("check", Some(&["true", "false"])),
+                ("solver", Some(&["sparse"])),
             ],
         }
     }

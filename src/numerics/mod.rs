@@ -4,4 +4,5 @@
 pub mod lanczos;
 pub mod roots;
 pub mod sparse;
+pub mod sparse_system;
 pub mod taylor;
