@@ -30,6 +30,7 @@ mod banded_exact;
 mod check;
 mod friction;
 mod jumps;
+mod sparse_newmark;
 use banded_exact::BandedExact;
 use check::{carried_exactly, curvature_step, step_difference, HOLD_TOL};
 pub use check::{SelfCheck, CHECK_TOL};
@@ -330,128 +331,24 @@ pub fn run(
     ctx: &Context,
     def: &AnalysisDef,
 ) -> Result<(TransientResult, Quantities), AnalysisError> {
+    // Above the dense limit, or with `solver = sparse`: Newmark on the sparse system.
+    if super::sparse_routes::wanted(ctx.assembled, def) {
+        return sparse_newmark::run(ctx, def);
+    }
     let dynamic = ctx.dynamic()?;
     let a = ctx.assembled;
     let n = dynamic.n();
-    let Some((until, until_span)) = options::quantity(def, "until", Dim::TIME, "a time", None)?
-    else {
-        return Err(AnalysisError::Option {
-            span: def.span,
-            message: "`analysis transient` needs `until`".into(),
-            label: "how long?".into(),
-            help: Some("e.g. `analysis transient { until = 2 s }`".into()),
-        });
-    };
-    if until <= 0.0 || !until.is_finite() {
-        return Err(AnalysisError::Option {
-            span: until_span,
-            message: "`until` is a positive time".into(),
-            label: "not positive".into(),
-            help: None,
-        });
-    }
+    let Prelude {
+        until,
+        until_span,
+        method,
+        hold,
+        trace,
+        check,
+        times,
+        input_breaks,
+    } = prelude(ctx, def)?;
     let nonlinear = !a.frictions.is_empty();
-    let method = match options::word(def, "method") {
-        Some("newmark") => Method::Newmark,
-        Some("rk4") => Method::Rk4,
-        Some("euler") => Method::Euler,
-        Some("trapezoid") => Method::Trapezoid,
-        _ => Method::Exact,
-    };
-    let hold = match options::word(def, "hold") {
-        Some("constant") => Hold::Constant,
-        Some("midpoint") => Hold::Midpoint,
-        _ => Hold::Linear,
-    };
-    let trace = options::word(def, "trace") == Some("true");
-    // The self-check at half the step, unless the user turns it off (a long run whose step
-    // is already known to be good): it costs twice the run.
-    let check = options::word(def, "check") != Some("false");
-    let times = super::harmonic::times_option(def)?;
-    if let Some(t) = times
-        .iter()
-        .find(|t| !(0.0..=until * (1.0 + 1e-12)).contains(*t))
-    {
-        return Err(AnalysisError::OutsideRun {
-            span: options::span(def, "times").unwrap_or(def.span),
-            message: format!(
-                "`times` asks for the state at t = {} s, outside the run (0 s to `until` = {} s)",
-                format_sig(*t, 4),
-                format_sig(until, 4)
-            ),
-            label: "outside the run".into(),
-            help: "lengthen `until`, or leave that time out".into(),
-        });
-    }
-    // Each input once: an expression in t that overflows somewhere in the run would drive
-    // it with inf or NaN (sampled on 4,096 points and either side of its breakpoints, it is
-    // refused first); an input that acts only before the run or only after it would be
-    // silently absent from the history while a closed form counts it.
-    // Each input's breakpoints in the run (loads, then supports), found once: inside an
-    // expression they are a 20,000-point search.
-    let input_breaks: Vec<Vec<f64>> = a
-        .loads
-        .iter()
-        .map(|l| &l.signal.signal)
-        .chain(a.supports.iter().map(|s| &s.signal.signal))
-        .map(|sig| sig.breakpoints_within(until))
-        .collect();
-    for ((sig, span, name), bps) in a
-        .loads
-        .iter()
-        .map(|l| (&l.signal.signal, l.span, &l.element))
-        .chain(
-            a.supports
-                .iter()
-                .map(|s| (&s.signal.signal, s.span, &s.name)),
-        )
-        .zip(&input_breaks)
-    {
-        let side = 1e-9 * until;
-        let probe = (0..=4096)
-            .map(|i| until * i as f64 / 4096.0)
-            .chain(bps.iter().flat_map(|b| [b - side, b + side]))
-            .filter(|t| (0.0..=until).contains(t));
-        if let Some(t) = probe
-            .into_iter()
-            .find(|t| !sig.at(*t).is_finite() || !sig.derivative_at(*t).is_finite())
-        {
-            return Err(AnalysisError::InputNotFinite {
-                span,
-                name: name.clone(),
-                at: format!("{} s", format_sig(t, 4)),
-            });
-        }
-        let Some((first, last)) = sig.acts_within() else {
-            continue;
-        };
-        let (when, help) = if first > until {
-            (
-                format!(
-                    "from t = {} s, after the run ends (`until` = {} s)",
-                    format_sig(first, 4),
-                    format_sig(until, 4)
-                ),
-                format!(
-                    "lengthen `until` past {} s, or start the input earlier",
-                    format_sig(first, 4)
-                ),
-            )
-        } else if last < 0.0 || (first < 0.0 && first == last) {
-            (
-                format!("only before the run starts (t = {} s < 0)", format_sig(last, 4)),
-                "the run starts at t = 0 from the `initial` state: give the input a time in the run, or its effect as an `initial` condition".to_string(),
-            )
-        } else {
-            continue;
-        };
-        return Err(AnalysisError::OutsideRun {
-            span,
-            message: format!("the input {name} acts {when}: it never acts in this run"),
-            label: "outside the run".into(),
-            help,
-        });
-    }
     let (coordinates, kinds) = ctx.kept_coordinates(dynamic);
 
     // Damping: elements, Rayleigh, modal; a hysteretic `loss` becomes its equivalent viscous
@@ -634,81 +531,7 @@ pub fn run(
         }
     }
 
-    // The step: a twentieth of the shortest period, and short enough for every input; the
-    // report says which of these set it.
-    let (step, step_reason) = match step_option {
-        Some((h, _)) if h > 0.0 => (h.min(until), "given (`step`)".to_string()),
-        Some((_, span)) => {
-            return Err(AnalysisError::Option {
-                span,
-                message: "`step` is a positive time".into(),
-                label: "not positive".into(),
-                help: None,
-            })
-        }
-        None => {
-            let mut best = if wmax > 0.0 {
-                (
-                    2.0 * PI / wmax / 20.0,
-                    format!(
-                        "a twentieth of the shortest natural period ({} s)",
-                        format_sig(2.0 * PI / wmax, 4)
-                    ),
-                )
-            } else {
-                (until / 1000.0, "a thousandth of the run".to_string())
-            };
-            let mut take = |h: f64, why: String| {
-                if h > 0.0 && h < best.0 {
-                    best = (h, why);
-                }
-            };
-            for ((sig, deriv), name) in inputs.signals.iter().zip(input_names.iter()) {
-                let bps = sig.breakpoints();
-                // A linear hold interpolates a curved pulse with error (pi h/t0)^2/8 of its
-                // amplitude: 100 steps a half-sine keep that near 1e-4; straight pieces
-                // are exact under the hold, so 10 a piece is plenty.
-                let per_piece = if curved_pulse(sig) { 100.0 } else { 10.0 };
-                for w in bps.windows(2) {
-                    let dt = (w[1] - w[0]).abs();
-                    if dt > 0.0 {
-                        take(
-                            dt / per_piece,
-                            format!("{per_piece} steps a piece of the input {name}"),
-                        );
-                    }
-                }
-                // The linear hold under-reads a sinusoid by about (w h)^2/12 of its
-                // amplitude: 100 steps a forcing period keep that near 3e-4 (20 left ~1 %).
-                if let Some(wf) = max_frequency(sig) {
-                    take(
-                        2.0 * PI / wf / 100.0,
-                        format!("100 steps a period of the input {name}"),
-                    );
-                } else if !curved_pulse(sig) {
-                    // Any other input (an expression in t, a periodic shape, a support's
-                    // velocity or acceleration): its own curvature, sampled.
-                    let order = match sig {
-                        Signal::Derivative { .. } => 0,
-                        _ => u8::from(*deriv),
-                    };
-                    if let Some(h) = curvature_step(sig, order, until, &inputs.breakpoints) {
-                        take(
-                            h,
-                            format!(
-                                "the curvature of the input {name} ({}), for a linear-hold error under {HOLD_TOL:e} of its size",
-                                sig.form()
-                            ),
-                        );
-                    }
-                }
-            }
-            if until / 10.0 < best.0 {
-                best = (until / 10.0, "a tenth of the run".to_string());
-            }
-            best
-        }
-    };
+    let (step, step_reason) = choose_step(step_option, wmax, &inputs, &input_names, until)?;
     let max_steps = MAX_STEPS;
     if until / step > max_steps as f64 {
         return Err(AnalysisError::Option {
@@ -1196,6 +1019,238 @@ pub fn run(
     Ok((r, q))
 }
 
+/// What every route of a transient run reads first: `until`, the method and its options,
+/// the requested times, and each input (loads, then supports) checked finite in the run
+/// and acting in it, with its breakpoints in the run.
+pub(super) struct Prelude {
+    until: f64,
+    until_span: crate::syntax::Span,
+    method: Method,
+    hold: Hold,
+    trace: bool,
+    check: bool,
+    times: Vec<f64>,
+    input_breaks: Vec<Vec<f64>>,
+}
+
+fn prelude(ctx: &Context, def: &AnalysisDef) -> Result<Prelude, AnalysisError> {
+    let a = ctx.assembled;
+    let Some((until, until_span)) = options::quantity(def, "until", Dim::TIME, "a time", None)?
+    else {
+        return Err(AnalysisError::Option {
+            span: def.span,
+            message: "`analysis transient` needs `until`".into(),
+            label: "how long?".into(),
+            help: Some("e.g. `analysis transient { until = 2 s }`".into()),
+        });
+    };
+    if until <= 0.0 || !until.is_finite() {
+        return Err(AnalysisError::Option {
+            span: until_span,
+            message: "`until` is a positive time".into(),
+            label: "not positive".into(),
+            help: None,
+        });
+    }
+    let method = match options::word(def, "method") {
+        Some("newmark") => Method::Newmark,
+        Some("rk4") => Method::Rk4,
+        Some("euler") => Method::Euler,
+        Some("trapezoid") => Method::Trapezoid,
+        _ => Method::Exact,
+    };
+    let hold = match options::word(def, "hold") {
+        Some("constant") => Hold::Constant,
+        Some("midpoint") => Hold::Midpoint,
+        _ => Hold::Linear,
+    };
+    let trace = options::word(def, "trace") == Some("true");
+    // The self-check at half the step, unless the user turns it off (a long run whose step
+    // is already known to be good): it costs twice the run.
+    let check = options::word(def, "check") != Some("false");
+    let times = super::harmonic::times_option(def)?;
+    if let Some(t) = times
+        .iter()
+        .find(|t| !(0.0..=until * (1.0 + 1e-12)).contains(*t))
+    {
+        return Err(AnalysisError::OutsideRun {
+            span: options::span(def, "times").unwrap_or(def.span),
+            message: format!(
+                "`times` asks for the state at t = {} s, outside the run (0 s to `until` = {} s)",
+                format_sig(*t, 4),
+                format_sig(until, 4)
+            ),
+            label: "outside the run".into(),
+            help: "lengthen `until`, or leave that time out".into(),
+        });
+    }
+    // Each input once: an expression in t that overflows somewhere in the run would drive
+    // it with inf or NaN (sampled on 4,096 points and either side of its breakpoints, it is
+    // refused first); an input that acts only before the run or only after it would be
+    // silently absent from the history while a closed form counts it.
+    // Each input's breakpoints in the run (loads, then supports), found once: inside an
+    // expression they are a 20,000-point search.
+    let input_breaks: Vec<Vec<f64>> = a
+        .loads
+        .iter()
+        .map(|l| &l.signal.signal)
+        .chain(a.supports.iter().map(|s| &s.signal.signal))
+        .map(|sig| sig.breakpoints_within(until))
+        .collect();
+    for ((sig, span, name), bps) in a
+        .loads
+        .iter()
+        .map(|l| (&l.signal.signal, l.span, &l.element))
+        .chain(
+            a.supports
+                .iter()
+                .map(|s| (&s.signal.signal, s.span, &s.name)),
+        )
+        .zip(&input_breaks)
+    {
+        let side = 1e-9 * until;
+        let probe = (0..=4096)
+            .map(|i| until * i as f64 / 4096.0)
+            .chain(bps.iter().flat_map(|b| [b - side, b + side]))
+            .filter(|t| (0.0..=until).contains(t));
+        if let Some(t) = probe
+            .into_iter()
+            .find(|t| !sig.at(*t).is_finite() || !sig.derivative_at(*t).is_finite())
+        {
+            return Err(AnalysisError::InputNotFinite {
+                span,
+                name: name.clone(),
+                at: format!("{} s", format_sig(t, 4)),
+            });
+        }
+        let Some((first, last)) = sig.acts_within() else {
+            continue;
+        };
+        let (when, help) = if first > until {
+            (
+                format!(
+                    "from t = {} s, after the run ends (`until` = {} s)",
+                    format_sig(first, 4),
+                    format_sig(until, 4)
+                ),
+                format!(
+                    "lengthen `until` past {} s, or start the input earlier",
+                    format_sig(first, 4)
+                ),
+            )
+        } else if last < 0.0 || (first < 0.0 && first == last) {
+            (
+                format!("only before the run starts (t = {} s < 0)", format_sig(last, 4)),
+                "the run starts at t = 0 from the `initial` state: give the input a time in the run, or its effect as an `initial` condition".to_string(),
+            )
+        } else {
+            continue;
+        };
+        return Err(AnalysisError::OutsideRun {
+            span,
+            message: format!("the input {name} acts {when}: it never acts in this run"),
+            label: "outside the run".into(),
+            help,
+        });
+    }
+    Ok(Prelude {
+        until,
+        until_span,
+        method,
+        hold,
+        trace,
+        check,
+        times,
+        input_breaks,
+    })
+}
+
+/// The step: given, or chosen from the highest natural frequency `wmax` and every input;
+/// with the reason the report gives.
+fn choose_step(
+    step_option: Option<(f64, crate::syntax::Span)>,
+    wmax: f64,
+    inputs: &Inputs,
+    input_names: &[String],
+    until: f64,
+) -> Result<(f64, String), AnalysisError> {
+    // The step: a twentieth of the shortest period, and short enough for every input; the
+    // report says which of these set it.
+    Ok(match step_option {
+        Some((h, _)) if h > 0.0 => (h.min(until), "given (`step`)".to_string()),
+        Some((_, span)) => {
+            return Err(AnalysisError::Option {
+                span,
+                message: "`step` is a positive time".into(),
+                label: "not positive".into(),
+                help: None,
+            })
+        }
+        None => {
+            let mut best = if wmax > 0.0 {
+                (
+                    2.0 * PI / wmax / 20.0,
+                    format!(
+                        "a twentieth of the shortest natural period ({} s)",
+                        format_sig(2.0 * PI / wmax, 4)
+                    ),
+                )
+            } else {
+                (until / 1000.0, "a thousandth of the run".to_string())
+            };
+            let mut take = |h: f64, why: String| {
+                if h > 0.0 && h < best.0 {
+                    best = (h, why);
+                }
+            };
+            for ((sig, deriv), name) in inputs.signals.iter().zip(input_names.iter()) {
+                let bps = sig.breakpoints();
+                // A linear hold interpolates a curved pulse with error (pi h/t0)^2/8 of its
+                // amplitude: 100 steps a half-sine keep that near 1e-4; straight pieces
+                // are exact under the hold, so 10 a piece is plenty.
+                let per_piece = if curved_pulse(sig) { 100.0 } else { 10.0 };
+                for w in bps.windows(2) {
+                    let dt = (w[1] - w[0]).abs();
+                    if dt > 0.0 {
+                        take(
+                            dt / per_piece,
+                            format!("{per_piece} steps a piece of the input {name}"),
+                        );
+                    }
+                }
+                // The linear hold under-reads a sinusoid by about (w h)^2/12 of its
+                // amplitude: 100 steps a forcing period keep that near 3e-4 (20 left ~1 %).
+                if let Some(wf) = max_frequency(sig) {
+                    take(
+                        2.0 * PI / wf / 100.0,
+                        format!("100 steps a period of the input {name}"),
+                    );
+                } else if !curved_pulse(sig) {
+                    // Any other input (an expression in t, a periodic shape, a support's
+                    // velocity or acceleration): its own curvature, sampled.
+                    let order = match sig {
+                        Signal::Derivative { .. } => 0,
+                        _ => u8::from(*deriv),
+                    };
+                    if let Some(h) = curvature_step(sig, order, until, &inputs.breakpoints) {
+                        take(
+                            h,
+                            format!(
+                                "the curvature of the input {name} ({}), for a linear-hold error under {HOLD_TOL:e} of its size",
+                                sig.form()
+                            ),
+                        );
+                    }
+                }
+            }
+            if until / 10.0 < best.0 {
+                best = (until / 10.0, "a tenth of the run".to_string());
+            }
+            best
+        }
+    })
+}
+
 // The most steps a run takes (the self-check at half the step takes twice as many).
 use crate::limits::MAX_STEPS;
 
@@ -1280,10 +1335,16 @@ pub(super) fn hermite_peak(
             roots[0] = -c / b;
         }
     } else {
+        // The cancellation-free form (Press et al., Numerical Recipes, sec. 5.6): with
+        // a near zero (a turning point on an almost straight velocity) the textbook
+        // (-b -+ sqrt(disc)) / 2a loses every digit of the small root to round-off.
         let disc = b * b - 4.0 * a * c;
         if disc >= 0.0 {
-            roots[0] = (-b + disc.sqrt()) / (2.0 * a);
-            roots[1] = (-b - disc.sqrt()) / (2.0 * a);
+            let q = -0.5 * (b + b.signum() * disc.sqrt());
+            roots[0] = q / a;
+            if q != 0.0 {
+                roots[1] = c / q;
+            }
         }
     }
     roots

@@ -144,6 +144,25 @@ impl SymSystem {
         self.mul_values(&self.values[which], x, y)
     }
 
+    /// y = f + A x + B u for two value arrays on the pattern, in one pass.
+    pub fn mul2_add(
+        &self,
+        f: &[f64],
+        (a, x): (&[f64], &[f64]),
+        (b, u): (&[f64], &[f64]),
+        y: &mut [f64],
+    ) {
+        for (j, (yj, fj)) in y.iter_mut().zip(f).enumerate() {
+            let (p0, p1) = (self.col_ptr[j], self.col_ptr[j + 1]);
+            let mut s = 0.0;
+            for p in p0..p1 {
+                let i = self.row_idx[p];
+                s += a[p] * x[i] + b[p] * u[i];
+            }
+            *yj = fj + s;
+        }
+    }
+
     /// y = f + A x + B u + C w for three value arrays on the pattern, in one pass: the
     /// right side of a Newmark step without intermediate products.
     #[allow(clippy::too_many_arguments)]
@@ -350,6 +369,11 @@ pub struct Ldlt<'a> {
 }
 
 impl Ldlt<'_> {
+    /// Entries stored in the factor (L's and D's).
+    pub fn nnz(&self) -> usize {
+        self.factor.len()
+    }
+
     /// Solves A x = b in place; no allocation (the scratch is the factor's own).
     pub fn solve(&mut self, b: &mut [f64]) {
         let ldlt = LdltRef::new(self.symbolic, &self.factor);
