@@ -166,6 +166,11 @@ def main():
                     row = q["displacement"][0] if isinstance(q["displacement"], list) else q["displacement"]
                     got = np.array([row[l]["value"] for l in labels])
                 diff = float(np.max(np.abs(got - x)) / np.max(np.abs(x)))
+                if name.startswith("static"):
+                    # The closed form of the uniform chain under a unit tip load: x_i = i / k.
+                    exact = np.arange(1, n + 1) / K
+                    err = lambda y: float(np.max(np.abs(y - exact)) / np.max(exact))
+                    print(f"    closed form x_i = i/k: vib error {err(got):.1e}, scipy error {err(x):.1e}")
             print(f"{name:<48} {chk:>11.2f} {run_s:>10.2f} {run_s - chk:>8.2f} {kb / 1024:>8.0f} "
                   f"{'' if sc is None else f'{sc:.3f}':>8} "
                   f"{'' if diff is None else f'{diff:.1e}':>12}   (exit {rc})")

@@ -317,7 +317,7 @@ fn newmark_energy_is_kept_above_the_dense_limit() {
         + "initial m1 { displacement = 1 cm }\ninitial m6100 { velocity = 1 m/s }\n\
            analysis transient { until = 0.2 s, step = 1 ms, method = newmark, check = false }\n";
     let out = run(&src);
-    let vib::analysis::Output::Transient(r) = &out.runs[0].output else {
+    let Some(r) = out.runs[0].result::<vib::analysis::time::transient::TransientResult>() else {
         panic!("not a transient run")
     };
     let drift = r.energy_drift.expect("an energy drift");

@@ -27,6 +27,9 @@ use faer::{c64, Conj, MatMut, Par, Side};
 
 pub use super::sparse::SparseError;
 
+/// Up to this half-bandwidth the LDL^T keeps the natural order (see `SymSystem::ldlt`).
+pub const NATURAL_BAND: usize = 32;
+
 /// Matrices on one pattern: both triangles, compressed columns, rows sorted, duplicates
 /// summed, every diagonal entry present (explicitly zero where no matrix has one).
 pub struct SymSystem {
@@ -243,10 +246,32 @@ impl SymSystem {
     fn symbolic(&self) -> Result<&SymbolicCholesky<usize>, SparseError> {
         self.symbolic
             .get_or_init(|| {
+                // A narrow band (a chain, a beam, a tree numbered along its branches) keeps
+                // its own order: its fill stays inside the band (George & Liu, Computer
+                // Solution of Large Sparse Positive Definite Systems, sec. 4.2) and the
+                // solves then stream through memory; anything wider is ordered by AMD.
+                let band = (0..self.n)
+                    .flat_map(|j| {
+                        self.row_idx[self.col_ptr[j]..self.col_ptr[j + 1]]
+                            .iter()
+                            .map(move |i| i.abs_diff(j))
+                    })
+                    .max()
+                    .unwrap_or(0);
+                // The natural order as an explicit permutation: faer's `Identity` reads the
+                // pattern as one triangle, and this one holds both.
+                let ident: Vec<usize> = (0..self.n).collect();
+                let ordering = if band <= NATURAL_BAND {
+                    SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(
+                        &ident, &ident, self.n,
+                    ))
+                } else {
+                    SymmetricOrdering::Amd
+                };
                 factorize_symbolic_cholesky(
                     self.symbolic_ref(),
                     Side::Lower,
-                    SymmetricOrdering::Amd,
+                    ordering,
                     CholeskySymbolicParams {
                         // Simplicial: D is one entry per column, read directly for the
                         // inertia; chains, trees and narrow bands have small supernodes.
@@ -491,6 +516,27 @@ mod tests {
         // K - 10 M is indefinite: every lambda of the chain is below 4 / min(m) = 4.
         let f = s.ldlt(&s.combine(&[1.0, 0.0, -10.0])).unwrap();
         assert_eq!(f.negative, n);
+    }
+
+    #[test]
+    fn wide_band_is_ordered_and_solved() {
+        // A star: every coordinate tied to coordinate 0 (band n - 1 > NATURAL_BAND, so AMD).
+        let n = 80;
+        let mut k = Vec::new();
+        for i in 1..n as u32 {
+            k.extend([(0, 0, 1.0), (0, i, -1.0), (i, 0, -1.0), (i, i, 2.0)]);
+        }
+        k.push((0, 0, 1.0));
+        let s = SymSystem::new(n, &[&k]).unwrap();
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+        let mut b = vec![0.0; n];
+        s.mul(0, &x, &mut b);
+        let mut f = s.ldlt(s.values(0)).unwrap();
+        assert_eq!(f.negative, 0);
+        f.solve(&mut b);
+        for (a, b) in x.iter().zip(&b) {
+            assert!((a - b).abs() < 1e-10, "{a} {b}");
+        }
     }
 
     #[test]

@@ -151,7 +151,7 @@ pub(super) fn run(
                     .max(a.c.bandwidth())
                     .max(a.k_loss.bandwidth());
             let band = (n > 40 && 4 * kc < n)
-                .then(|| crate::analysis::banded::Band::from_triplets(n, kc, &a.k.entries))
+                .then(|| crate::numerics::banded::Band::from_triplets(n, kc, &a.k.entries))
                 .flatten();
             match band {
                 Some(b) => b.largest_eigenvalue(&mdiag).max(0.0).sqrt(),

@@ -4,14 +4,15 @@
 //! F = (k + i w c) Y. Convention: x(t) = Im(X e^{i w t}), so a force F0 sin(w t + phase) has
 //! F = F0 e^{i phase}, and x = |X| sin(w t - lag) with lag = -arg X.
 
-use super::error::{AnalysisError, AnalysisWarning};
-use super::linalg::solve_complex;
-use super::modes::{modal_damping_matrix, modal_zetas};
-use super::results::{Node, Quantities};
-use super::Context;
-use crate::assembly::Dynamic;
-use crate::eval::{AnalysisDef, OptionValue, Signal, Value};
+use crate::analysis::eigen::modes::{modal_damping_matrix, modal_zetas};
+use crate::analysis::error::{AnalysisError, AnalysisWarning};
+use crate::analysis::registry::{Analysis, Needs, Solved, EXPRESSION};
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
+use crate::assembly::{Assembled, Dynamic};
+use crate::eval::{AnalysisDef, AnalysisKey, OptionValue, Signal, Value};
 use crate::model::CoordKind;
+use crate::numerics::dense::solve_complex;
 use crate::units::{format_sig, Dim};
 use faer::{c64, Mat};
 use std::f64::consts::PI;
@@ -99,8 +100,14 @@ impl HarmonicResult {
     /// Lag behind the reference in degrees: in [0, 180] on one DOF, (-180, 180] otherwise.
     /// `None` for an amplitude printed as 0.
     pub fn lag_deg(&self, i: usize) -> Option<f64> {
+        self.lag_deg_within(i, self.largest())
+    }
+
+    /// `lag_deg` with the largest amplitude given: a loop over the coordinates reads it
+    /// once (asked per coordinate it made the phases O(n^2), a minute at 10^5 coordinates).
+    pub fn lag_deg_within(&self, i: usize, largest: f64) -> Option<f64> {
         let amp = self.amplitude(i);
-        if amp <= 1e-9 * self.largest() || amp == 0.0 {
+        if amp <= 1e-9 * largest || amp == 0.0 {
             return None;
         }
         let (a, b) = self.x[i];
@@ -121,7 +128,51 @@ impl HarmonicResult {
 #[derive(Clone, Debug)]
 pub enum Output {
     Single(HarmonicResult),
-    Superposed(super::superposition::SuperposedResult),
+    Superposed(crate::analysis::frequency::superposition::SuperposedResult),
+}
+
+/// `analysis harmonic`.
+pub struct Harmonic;
+
+impl Analysis for Harmonic {
+    fn word(&self) -> &'static str {
+        "harmonic"
+    }
+
+    fn keys(&self) -> &'static [AnalysisKey] {
+        &[
+            ("frequency", EXPRESSION),
+            ("times", EXPRESSION),
+            ("solver", Some(crate::analysis::sparse_routes::SOLVER_WORDS)),
+        ]
+    }
+
+    /// Above the dense limit, or with `solver = sparse`, the sparse route (or its refusal)
+    /// reads the triplets only.
+    fn needs(&self, assembled: &Assembled, def: &AnalysisDef) -> Needs {
+        if crate::analysis::sparse_routes::wanted(assembled, def) {
+            Needs::Triplets
+        } else {
+            Needs::Dense
+        }
+    }
+
+    fn takes_friction(&self) -> bool {
+        true
+    }
+
+    fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
+        Ok(match run(ctx, def)? {
+            (Output::Single(r), q) => {
+                let untrusted = r.untrusted.clone();
+                Solved::new(r, q).untrusted(untrusted)
+            }
+            (Output::Superposed(r), q) => {
+                let untrusted = r.untrusted.clone();
+                Solved::new(r, q).untrusted(untrusted)
+            }
+        })
+    }
 }
 
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(Output, Quantities), AnalysisError> {
@@ -129,18 +180,21 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(Output, Quantities), Ana
     let Some(opt) = def.option("frequency") else {
         // Each input at its own frequency: one frequency is the single solve at it, several
         // are superposed.
-        let spec = super::superposition::spectrum(ctx, def)?;
+        let spec = crate::analysis::frequency::superposition::spectrum(ctx, def)?;
         if let Some(w) = spec.single_frequency() {
             let mut r = single(ctx, def, w, times)?;
             r.own_frequency = true;
             let q = quantities(&r);
             return Ok((Output::Single(r), q));
         }
-        if super::sparse_routes::wanted(ctx.assembled, def) {
-            return Err(super::sparse_routes::superposed_refused(ctx.assembled, def));
+        if crate::analysis::sparse_routes::wanted(ctx.assembled, def) {
+            return Err(super::sparse_harmonic::superposed_refused(
+                ctx.assembled,
+                def,
+            ));
         }
-        let r = super::superposition::run(ctx, def, spec, &times)?;
-        let q = super::superposition::quantities(&r);
+        let r = crate::analysis::frequency::superposition::run(ctx, def, spec, &times)?;
+        let q = crate::analysis::frequency::superposition::quantities(&r);
         return Ok((Output::Superposed(r), q));
     };
     let OptionValue::Value(v) = opt else {
@@ -247,7 +301,7 @@ pub fn solve_at(
     // A narrow band is solved banded, O(n b^2), reading Z only within the band.
     if let Some(band) = direct_band(dynamic, c) {
         let (k, m, kl) = (&dynamic.k, &dynamic.m, dynamic.k_loss.as_ref());
-        return super::banded::solve_complex_banded(
+        return crate::numerics::banded::solve_complex_banded(
             dynamic.n(),
             band,
             |i, j| {
@@ -276,7 +330,7 @@ pub fn direct_band(dynamic: &Dynamic, c: &Mat<f64>) -> Option<usize> {
     if n <= 16 {
         return None;
     }
-    let band = b.m.max(b.kc).max(super::banded::bandwidth(&[c]));
+    let band = b.m.max(b.kc).max(crate::numerics::banded::bandwidth(&[c]));
     (4 * band < n).then_some(band)
 }
 
@@ -416,7 +470,7 @@ pub fn single(
 ) -> Result<HarmonicResult, AnalysisError> {
     // Above the dense limit (or with `solver = sparse`) Z(w) is factored sparse from the
     // triplets: no dense system is built.
-    let sparse = super::sparse_routes::harmonic_takes(ctx, def)?;
+    let sparse = super::sparse_harmonic::harmonic_takes(ctx, def)?;
     let dynamic = if sparse { None } else { Some(ctx.dynamic()?) };
     let a = ctx.assembled;
     let n = dynamic.map_or(a.dofs.len(), |d| d.n());
@@ -523,7 +577,7 @@ pub fn single(
             (x, xk, friction, scalars)
         }
         None => {
-            let (xk, resid) = super::sparse_routes::harmonic_solve(a, def, w, &fr, &fi)?;
+            let (xk, resid) = super::sparse_harmonic::harmonic_solve(a, def, w, &fr, &fi)?;
             if resid > 1e-8 || xk.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
                 untrusted.push(singular_note(w, resid));
             }
@@ -781,7 +835,7 @@ pub fn quantities(r: &HarmonicResult) -> Quantities {
         Node::labelled_values(&r.coordinates, &amps, &dims),
     );
     let phases: Vec<Node> = (0..r.x.len())
-        .map(|i| match r.lag_deg(i) {
+        .map(|i| match r.lag_deg_within(i, largest) {
             Some(d) => Node::value(d * PI / 180.0, Dim::RADIAN),
             None => Node::Text("none".into()),
         })

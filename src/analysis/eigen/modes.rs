@@ -3,13 +3,15 @@
 //! (proportional: zeta_i = phi_i^T C phi_i / (2 w_i); otherwise from the state-space
 //! eigenvalues s = -zeta w +- i w sqrt(1 - zeta^2)).
 
-use super::error::{AnalysisError, AnalysisWarning};
-use super::linalg::{generalized_symmetric, residuals, state_space_eigenvalues};
-use super::results::{Node, Quantities};
-use super::Context;
+use crate::analysis::error::{AnalysisError, AnalysisWarning};
+use crate::analysis::options::{Flag, Words};
+use crate::analysis::registry::{Analysis, Needs, Solved, EXPRESSION, NAME};
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
 use crate::assembly::{Assembled, Dynamic};
-use crate::eval::{AnalysisDef, OptionValue, Value, ZetaSpec};
+use crate::eval::{AnalysisDef, AnalysisKey, OptionValue, Value, ZetaSpec};
 use crate::model::CoordKind;
+use crate::numerics::dense::{generalized_symmetric, residuals, state_space_eigenvalues};
 use crate::units::Dim;
 use faer::{Mat, Side};
 
@@ -97,7 +99,7 @@ pub struct ModesResult {
     pub total_dofs: usize,
     pub max_residual: f64,
     /// A classical method asked for with `method = ...`, beside the exact solution.
-    pub method: Option<super::methods::MethodReport>,
+    pub method: Option<crate::analysis::eigen::methods::MethodReport>,
     /// How the modes were found, when not by the dense solver of every mode.
     pub route: Option<String>,
     /// Why the result cannot be trusted (beside a large residual), if it cannot.
@@ -625,9 +627,66 @@ pub(crate) fn normalized_shape(
     }
 }
 
+/// `analysis modes`.
+pub struct Modes;
+
+/// The words of `modes { method = ... }`: the exact solution, the classical methods beside
+/// it (`eigen::methods`), and the sparse route forced.
+pub const METHOD_WORDS: &[&str] = &[
+    "eigen",
+    "iteration",
+    "stodola",
+    "highest",
+    "holzer",
+    "dunkerley",
+    "rayleigh",
+    "lanczos",
+];
+
+impl Analysis for Modes {
+    fn word(&self) -> &'static str {
+        "modes"
+    }
+
+    fn keys(&self) -> &'static [AnalysisKey] {
+        &[
+            ("count", EXPRESSION),
+            ("normalize", NAME),
+            ("method", Some(METHOD_WORDS)),
+            ("mode", EXPRESSION),
+            ("start", EXPRESSION),
+            ("trace", Some(Flag::WORDS)),
+            ("from", EXPRESSION),
+            ("to", EXPRESSION),
+            ("points", EXPRESSION),
+        ]
+    }
+
+    fn needs(&self, assembled: &Assembled, def: &AnalysisDef) -> Needs {
+        if crate::analysis::eigen::sparse::takes(assembled, def) {
+            Needs::Triplets
+        } else {
+            Needs::Dense
+        }
+    }
+
+    fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
+        let (r, q) = run(ctx, def)?;
+        let mut untrusted = r.untrusted.clone();
+        if r.max_residual > RESIDUAL_LIMIT {
+            untrusted.push(format!(
+                "eigen-residual {} exceeds {}",
+                crate::units::format_sig(r.max_residual, 2),
+                RESIDUAL_LIMIT
+            ));
+        }
+        Ok(Solved::new(r, q).untrusted(untrusted))
+    }
+}
+
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities), AnalysisError> {
-    if super::sparse_modes::wanted(ctx.assembled, def) {
-        return super::sparse_modes::run(ctx, def);
+    if crate::analysis::eigen::sparse::wanted(ctx.assembled, def) {
+        return crate::analysis::eigen::sparse::run(ctx, def);
     }
     run_dense(ctx, def)
 }
@@ -909,7 +968,13 @@ pub fn run_dense(
     if let Some(OptionValue::Word(w)) = def.option("method") {
         if w.text != "eigen" {
             let exact: Vec<f64> = lambdas.iter().map(|l| l.max(0.0).sqrt()).collect();
-            let (report, q) = super::methods::run(ctx, def, &w.text, &exact, &result.coordinates)?;
+            let (report, q) = crate::analysis::eigen::methods::run(
+                ctx,
+                def,
+                &w.text,
+                &exact,
+                &result.coordinates,
+            )?;
             result.method = Some(report);
             extra = Some(q);
         }

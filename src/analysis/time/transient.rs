@@ -12,15 +12,18 @@
 //! own numbers a textbook table reproduces. An impulse is an exact velocity jump M^-1 I in
 //! every method.
 
-use super::error::{AnalysisError, AnalysisWarning};
-use super::expm::expm;
-use super::harmonic::total_damping;
-use super::linalg::state_space;
-use super::options;
-use super::results::{Node, Quantities};
-use super::Context;
-use crate::eval::{AnalysisDef, Signal};
+use crate::analysis::error::{AnalysisError, AnalysisWarning};
+use crate::analysis::frequency::harmonic::total_damping;
+use crate::analysis::options::{self, Flag, Words};
+use crate::analysis::registry::{Analysis, Needs, Solved, EXPRESSION};
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::sparse_routes::{self, SOLVER_WORDS};
+use crate::analysis::Context;
+use crate::assembly::Assembled;
+use crate::eval::{AnalysisDef, AnalysisKey, Signal};
 use crate::model::CoordKind;
+use crate::numerics::dense::state_space;
+use crate::numerics::expm::expm;
 use crate::units::{format_sig, Dim};
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
@@ -61,12 +64,27 @@ impl Method {
     }
 }
 
+// `Adaptive` is chosen for friction, never written.
+crate::analysis::options::option_words!(Method {
+    "exact" => Method::Exact,
+    "newmark" => Method::Newmark,
+    "rk4" => Method::Rk4,
+    "euler" => Method::Euler,
+    "trapezoid" => Method::Trapezoid,
+});
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Hold {
     Linear,
     Constant,
     Midpoint,
 }
+
+crate::analysis::options::option_words!(Hold {
+    "linear" => Hold::Linear,
+    "constant" => Hold::Constant,
+    "midpoint" => Hold::Midpoint,
+});
 
 impl Hold {
     pub fn word(self) -> &'static str {
@@ -327,12 +345,54 @@ impl SwapPair for (f64, f64) {
     }
 }
 
+/// `analysis transient`.
+pub struct Transient;
+
+impl Analysis for Transient {
+    fn word(&self) -> &'static str {
+        "transient"
+    }
+
+    fn keys(&self) -> &'static [AnalysisKey] {
+        &[
+            ("until", EXPRESSION),
+            ("step", EXPRESSION),
+            ("method", Some(Method::WORDS)),
+            ("hold", Some(Hold::WORDS)),
+            ("times", EXPRESSION),
+            ("trace", Some(Flag::WORDS)),
+            ("check", Some(Flag::WORDS)),
+            ("solver", Some(SOLVER_WORDS)),
+        ]
+    }
+
+    fn takes_friction(&self) -> bool {
+        true
+    }
+
+    /// Above the dense limit, or with `solver = sparse`, the sparse Newmark route (or its
+    /// refusal) reads the triplets only.
+    fn needs(&self, assembled: &Assembled, def: &AnalysisDef) -> Needs {
+        if sparse_routes::wanted(assembled, def) {
+            Needs::Triplets
+        } else {
+            Needs::Dense
+        }
+    }
+
+    fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
+        let (r, q) = run(ctx, def)?;
+        let untrusted = r.untrusted.clone();
+        Ok(Solved::new(r, q).untrusted(untrusted))
+    }
+}
+
 pub fn run(
     ctx: &Context,
     def: &AnalysisDef,
 ) -> Result<(TransientResult, Quantities), AnalysisError> {
     // Above the dense limit, or with `solver = sparse`: Newmark on the sparse system.
-    if super::sparse_routes::wanted(ctx.assembled, def) {
+    if sparse_routes::wanted(ctx.assembled, def) {
         return sparse_newmark::run(ctx, def);
     }
     let dynamic = ctx.dynamic()?;
@@ -388,7 +448,7 @@ pub fn run(
         {
             let mdiag: Vec<f64> = (0..n).map(|i| dynamic.m[(i, i)]).collect();
             mdiag.iter().all(|x| *x > 0.0).then(|| {
-                super::banded::Band::from_dense(&dynamic.k, b.kc)
+                crate::numerics::banded::Band::from_dense(&dynamic.k, b.kc)
                     .largest_eigenvalue(&mdiag)
                     .max(0.0)
                     .sqrt()
@@ -715,8 +775,10 @@ pub fn run(
                     .map_or((0.0, 0.0), |r| (r.alpha, r.beta));
                 if let Some(eig) = &eig {
                     let zetas = match &a.modal_damping {
-                        Some(md) => super::modes::modal_zetas(&md.zeta, eig.lambdas.len())
-                            .unwrap_or_else(|_| vec![0.0; eig.lambdas.len()]),
+                        Some(md) => {
+                            crate::analysis::eigen::modes::modal_zetas(&md.zeta, eig.lambdas.len())
+                                .unwrap_or_else(|_| vec![0.0; eig.lambdas.len()])
+                        }
                         None => vec![0.0; eig.lambdas.len()],
                     };
                     let d: Vec<f64> = eig
@@ -1052,23 +1114,13 @@ fn prelude(ctx: &Context, def: &AnalysisDef) -> Result<Prelude, AnalysisError> {
             help: None,
         });
     }
-    let method = match options::word(def, "method") {
-        Some("newmark") => Method::Newmark,
-        Some("rk4") => Method::Rk4,
-        Some("euler") => Method::Euler,
-        Some("trapezoid") => Method::Trapezoid,
-        _ => Method::Exact,
-    };
-    let hold = match options::word(def, "hold") {
-        Some("constant") => Hold::Constant,
-        Some("midpoint") => Hold::Midpoint,
-        _ => Hold::Linear,
-    };
-    let trace = options::word(def, "trace") == Some("true");
+    let method = options::choice(def, "method", Method::Exact)?;
+    let hold = options::choice(def, "hold", Hold::Linear)?;
+    let Flag(trace) = options::choice(def, "trace", Flag(false))?;
     // The self-check at half the step, unless the user turns it off (a long run whose step
     // is already known to be good): it costs twice the run.
-    let check = options::word(def, "check") != Some("false");
-    let times = super::harmonic::times_option(def)?;
+    let Flag(check) = options::choice(def, "check", Flag(true))?;
+    let times = crate::analysis::frequency::harmonic::times_option(def)?;
     if let Some(t) = times
         .iter()
         .find(|t| !(0.0..=until * (1.0 + 1e-12)).contains(*t))
@@ -1256,7 +1308,7 @@ use crate::limits::MAX_STEPS;
 
 /// A pulse whose shape is not straight between its breakpoints.
 fn curved_pulse(s: &Signal) -> bool {
-    use super::super::eval::signal::PulseShape;
+    use crate::eval::signal::PulseShape;
     match s {
         Signal::Pulse { shape, .. } => *shape == PulseShape::HalfSine,
         Signal::Scaled { signal, .. } => curved_pulse(signal),
@@ -1736,10 +1788,10 @@ impl Recorder {
 #[allow(clippy::large_enum_variant)]
 enum System {
     Band {
-        m: super::banded::Band,
-        c: super::banded::Band,
-        k: super::banded::Band,
-        m_factor: super::banded::Band,
+        m: crate::numerics::banded::Band,
+        c: crate::numerics::banded::Band,
+        k: crate::numerics::banded::Band,
+        m_factor: crate::numerics::banded::Band,
     },
     Dense {
         minv: Mat<f64>,
@@ -1773,7 +1825,7 @@ fn accel(minv: &Mat<f64>, c: &Mat<f64>, k: &Mat<f64>, f: &[f64], x: &[f64], v: &
 /// steps at a time as one matrix product (the per-step reconstruction dominates otherwise).
 #[allow(clippy::too_many_arguments)]
 fn exact_modal(
-    eig: &super::modes::Eigen,
+    eig: &crate::analysis::eigen::modes::Eigen,
     d: &[f64],
     m: &Mat<f64>,
     inputs: &Inputs,
@@ -2310,17 +2362,20 @@ fn newmark(
     // second order, no numerical damping.
     let (gamma, beta) = (0.5, 0.25);
     // A narrow band (chains, beams) is solved banded: O(n b^2) once, O(n b) per step.
-    let bw = bands.map_or_else(|| super::banded::bandwidth(&[m, c, k]), |b| b.m.max(b.kc));
+    let bw = bands.map_or_else(
+        || crate::numerics::banded::bandwidth(&[m, c, k]),
+        |b| b.m.max(b.kc),
+    );
     let banded = n > 16 && 4 * bw < n;
     let sys = if banded {
-        let mb = super::banded::Band::from_dense(m, bw);
+        let mb = crate::numerics::banded::Band::from_dense(m, bw);
         let factor = mb
             .cholesky()
             .ok_or_else(|| "the mass matrix is singular".to_string())?;
         System::Band {
             m: mb,
-            c: super::banded::Band::from_dense(c, bw),
-            k: super::banded::Band::from_dense(k, bw),
+            c: crate::numerics::banded::Band::from_dense(c, bw),
+            k: crate::numerics::banded::Band::from_dense(k, bw),
             m_factor: factor,
         }
     } else {
@@ -2378,7 +2433,7 @@ fn newmark(
     enum Factor {
         Inverse(Vec<f64>),
         Dense(faer::linalg::solvers::PartialPivLu<f64>),
-        Band(super::banded::Band),
+        Band(crate::numerics::banded::Band),
     }
     let mut cache: Vec<(f64, Factor)> = Vec::new();
     let mut t1v = vec![0.0; n];
@@ -2416,7 +2471,7 @@ fn newmark(
                         c: cb,
                         k: kb,
                         ..
-                    } => super::banded::Band::combine(&[(kb, 1.0), (cb, wc), (mb, wm)]),
+                    } => crate::numerics::banded::Band::combine(&[(kb, 1.0), (cb, wc), (mb, wm)]),
                     System::Dense { .. } => None,
                 };
                 let f = if let Some(khat) = banded_khat {
@@ -2672,7 +2727,7 @@ fn trapezoid(
 /// (F0/k)(1 + e^(-zeta pi / sqrt(1 - zeta^2))); an undamped rectangular pulse 2 F0/k for
 /// t0 >= Tn/2, else 2 (F0/k) sin(pi t0/Tn); an impulse I, undamped, I/(m w_n).
 fn duhamel_peak(m: f64, c: f64, k: f64, sig: &Signal, scale: f64) -> Option<(f64, String)> {
-    use super::super::eval::signal::PulseShape;
+    use crate::eval::signal::PulseShape;
     let (sig, scale) = match sig {
         Signal::Scaled { factor, signal } => (signal.as_ref(), scale * factor),
         other => (other, scale),
