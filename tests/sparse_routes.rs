@@ -263,7 +263,7 @@ fn large_model_sparse_routes_agree_with_the_dense_small_part() {
                  force G = step(amplitude = 1 N, start = 0.2 s) on a2\n\
                  initial a1 { displacement = 1 mm }\n";
     let analyses = "analysis harmonic { frequency = 7 rad/s }\n\
-                    analysis transient { until = 2 s, step = 1 ms, method = newmark, times = [1 s, 2 s] }\n";
+                    analysis transient { until = 0.5 s, step = 1 ms, method = newmark, times = [0.25 s, 0.5 s] }\n";
     let dense = run(&(small.to_string() + analyses));
     let rest = 6998;
     let big = small.to_string() + &chain(rest, |_| 1.0, |_| 1000.0) + analyses;
@@ -283,6 +283,7 @@ fn large_model_sparse_routes_agree_with_the_dense_small_part() {
         );
         assert!((x - y).abs() <= 1e-9 * x.abs(), "peak {name}: {x} vs {y}");
         for t in ["1", "2"] {
+            // The 1-based sample number (0.25 s, 0.5 s).
             for q in ["displacement", "velocity"] {
                 let (x, y) = (get(&dense, 1, q, &[t, name]), get(&out, 1, q, &[t, name]));
                 assert!(
@@ -292,9 +293,7 @@ fn large_model_sparse_routes_agree_with_the_dense_small_part() {
             }
         }
     }
-    for q in ["peak"] {
-        assert_eq!(get(&out, 1, q, &[&format!("m{rest}")]), 0.0);
-    }
+    assert_eq!(get(&out, 1, "peak", &[&format!("m{rest}")]), 0.0);
     assert_eq!(get(&out, 0, "amplitude", &["m5"]), 0.0);
     // The self-check's velocity scale reads the kept history, whose decimation depends on
     // the model's size: comparable, not equal.

@@ -117,7 +117,8 @@ fn rigid_body(a: &Assembled, def: &AnalysisDef, sys: &SymSystem) -> AnalysisErro
     sys.mul(0, &x, &mut kx);
     let xkx: f64 = x.iter().zip(&kx).map(|(a, b)| a * b).sum();
     let xdx: f64 = x.iter().zip(&d).map(|(a, b)| a * a * b).sum();
-    if !(xkx.abs() <= 1e-8 * xdx) {
+    // Not small (or not a number): K is not singular along x.
+    if xkx.is_nan() || xkx.abs() > 1e-8 * xdx {
         return indefinite;
     }
     let largest = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
