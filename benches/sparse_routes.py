@@ -52,9 +52,12 @@ CASES = [
 
 
 def timed(args):
-    p = subprocess.run(["/usr/bin/time", "-f", "%e %M"] + args, capture_output=True, text=True)
-    secs, kb = p.stderr.strip().split("\n")[-1].split()
-    return float(secs), int(kb), p.stdout, p.returncode
+    # Wall time, and user + system CPU time: on a shared machine the CPU time is the
+    # steadier figure (the wall time counts the other builds' share of the cores).
+    p = subprocess.run(["/usr/bin/time", "-f", "%e %U %S %M"] + args, capture_output=True,
+                       text=True)
+    secs, user, system, kb = p.stderr.strip().split("\n")[-1].split()
+    return (float(secs), float(user) + float(system)), int(kb), p.stdout, p.returncode
 
 
 def vib_case(n, tmp, name, analysis, force):
@@ -79,14 +82,23 @@ def scipy_matrices(n):
     return k, c, m
 
 
+def clock():
+    return time.perf_counter(), time.process_time()
+
+
+def elapsed(t):
+    """(wall, CPU) seconds since `clock()`."""
+    return time.perf_counter() - t[0], time.process_time() - t[1]
+
+
 def scipy_static(n, k):
     import numpy as np
     import scipy.sparse.linalg as sla
     f = np.zeros(n)
     f[-1] = 1.0
-    t = time.perf_counter()
+    t = clock()
     x = sla.spsolve(k, f)
-    return time.perf_counter() - t, x
+    return elapsed(t), x
 
 
 def scipy_harmonic(n, k, c, m):
@@ -94,10 +106,10 @@ def scipy_harmonic(n, k, c, m):
     import scipy.sparse.linalg as sla
     f = np.zeros(n, dtype=complex)
     f[-1] = 1.0
-    t = time.perf_counter()
+    t = clock()
     z = (k - W * W * m + 1j * W * c).tocsc()
     x = sla.spsolve(z, f)
-    return time.perf_counter() - t, x
+    return elapsed(t), x
 
 
 def scipy_newmark(n, k, c, m, steps, h):
@@ -105,7 +117,7 @@ def scipy_newmark(n, k, c, m, steps, h):
     the recurrence vib runs (Chopra, table 5.4.2)."""
     import numpy as np
     import scipy.sparse.linalg as sla
-    t = time.perf_counter()
+    t = clock()
     gamma, beta = 0.5, 0.25
     f = np.zeros(n)
     f[-1] = 1.0
@@ -123,7 +135,7 @@ def scipy_newmark(n, k, c, m, steps, h):
         an = c1 * (xn - x) - c2 * v - c3 * a
         v = v + h * (1 - gamma) * a + h * gamma * an
         x, a = xn, an
-    return time.perf_counter() - t, x
+    return elapsed(t), x
 
 
 def values(q, name, row=None):
@@ -144,8 +156,9 @@ def main():
     except ImportError:
         have_scipy = False
     print(f"n = {n}")
-    print(f"{'case':<48} {'vib check s':>11} {'vib run s':>10} {'solve s':>8} {'peak MB':>8} "
-          f"{'scipy s':>8} {'max rel diff':>12}")
+    print("times: wall / CPU seconds; solve = run - check (the solve and the report)")
+    print(f"{'case':<48} {'vib check':>11} {'vib run':>11} {'solve':>11} {'peak MB':>8} "
+          f"{'scipy':>11} {'max rel diff':>12}")
     with tempfile.TemporaryDirectory() as tmp:
         for name, analysis, force in CASES:
             chk, run_s, kb, q, rc = vib_case(n, tmp, name, analysis, force)
@@ -171,8 +184,10 @@ def main():
                     exact = np.arange(1, n + 1) / K
                     err = lambda y: float(np.max(np.abs(y - exact)) / np.max(exact))
                     print(f"    closed form x_i = i/k: vib error {err(got):.1e}, scipy error {err(x):.1e}")
-            print(f"{name:<48} {chk:>11.2f} {run_s:>10.2f} {run_s - chk:>8.2f} {kb / 1024:>8.0f} "
-                  f"{'' if sc is None else f'{sc:.3f}':>8} "
+            pair = lambda t: f"{t[0]:.2f}/{t[1]:.2f}"
+            solve = (run_s[0] - chk[0], run_s[1] - chk[1])
+            print(f"{name:<48} {pair(chk):>11} {pair(run_s):>11} {pair(solve):>11} "
+                  f"{kb / 1024:>8.0f} {'' if sc is None else pair(sc):>11} "
                   f"{'' if diff is None else f'{diff:.1e}':>12}   (exit {rc})")
 
 
