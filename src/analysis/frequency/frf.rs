@@ -502,7 +502,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     } else {
         (
             Evaluator::Direct {
-                band: crate::analysis::frequency::harmonic::direct_band(dynamic, &c),
+                band: crate::analysis::frequency::kernel::direct_band(dynamic, &c),
                 k: dynamic.k.clone(),
                 m: dynamic.m.clone(),
                 c: c.clone(),
@@ -612,7 +612,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     }
     omegas.sort_by(|a, b| a.total_cmp(b));
     omegas.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * a.abs().max(1.0));
-    let mut progress = crate::progress::Progress::new("frf", omegas.len());
+    let mut progress = ctx.progress("frf", omegas.len());
     let h: Vec<c64> = omegas
         .iter()
         .enumerate()

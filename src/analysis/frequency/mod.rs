@@ -3,5 +3,6 @@
 
 pub mod frf;
 pub mod harmonic;
+pub mod kernel;
 pub mod sparse_harmonic;
 pub mod superposition;

@@ -288,7 +288,7 @@ pub fn run(
     let sig = load.signal.signal.clone();
     let mut displacement = Vec::new();
     let mut force = Vec::new();
-    let mut progress = crate::progress::Progress::new("spectrum", zetas.len() * ratios.len());
+    let mut progress = ctx.progress("spectrum", zetas.len() * ratios.len());
     for (zi, &z) in zetas.iter().enumerate() {
         let (d, f): (Vec<f64>, Vec<f64>) = ratios
             .iter()
@@ -308,7 +308,7 @@ pub fn run(
         .filter(|d| d.n() == 1 && d.first_order.is_empty())
         .and_then(|d| {
             let (m, k) = (d.m[(0, 0)], d.k[(0, 0)]);
-            let c = crate::analysis::frequency::harmonic::total_damping(ctx, def, d).ok()?[(0, 0)];
+            let c = crate::analysis::frequency::kernel::total_damping(ctx, def, d).ok()?[(0, 0)];
             if k <= 0.0 || m <= 0.0 {
                 return None;
             }
