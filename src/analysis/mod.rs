@@ -8,6 +8,7 @@ pub mod frequency;
 pub mod options;
 pub mod registry;
 pub mod results;
+pub mod sparse_routes;
 pub mod structure;
 pub mod time;
 

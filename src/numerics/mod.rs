@@ -9,4 +9,5 @@ pub mod hash;
 pub mod lanczos;
 pub mod roots;
 pub mod sparse;
+pub mod sparse_system;
 pub mod taylor;

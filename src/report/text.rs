@@ -705,7 +705,7 @@ fn harmonic(s: &mut String, r: &HarmonicResult) {
         } else {
             (
                 q(amp, d),
-                r.lag_deg(i)
+                r.lag_deg_within(i, largest)
                     .map_or("-".into(), |x| format!("{} deg", num(x))),
             )
         };

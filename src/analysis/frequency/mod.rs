@@ -4,4 +4,5 @@
 pub mod frf;
 pub mod harmonic;
 pub mod kernel;
+pub mod sparse_harmonic;
 pub mod superposition;

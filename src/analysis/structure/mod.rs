@@ -4,4 +4,5 @@
 pub mod equivalent;
 pub mod flexibility;
 pub mod matrices;
+pub mod sparse_static;
 pub mod r#static;
