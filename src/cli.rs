@@ -211,7 +211,12 @@ pub fn main_with(cli: Cli) -> i32 {
                         }
                     }
                 }
-                finish(&out, &common, Some(body), false)
+                let code = finish(&out, &common, Some(body), false);
+                // The process ends here: freeing a large model's outcome piece by piece
+                // (tens of millions of small allocations at 100,000 coordinates) is time the
+                // user waits for and the operating system does at exit anyway.
+                std::mem::forget(out);
+                code
             }
             Err(c) => c,
         },

@@ -63,7 +63,8 @@ fn long_expressions_through_a_let_chain_are_a_diagnostic_not_a_stack_overflow() 
     // sum with the next let innermost, nested function calls, nested negations, a product
     // of powers. The evaluation must stop at the limit with one diagnostic in every case,
     // in a debug build too, where frames are largest.
-    let shapes: Vec<(&str, Box<dyn Fn(&str) -> String>)> = vec![
+    type Shape = Box<dyn Fn(&str) -> String>;
+    let shapes: Vec<(&str, Shape)> = vec![
         ("sum", Box::new(|n| format!("{n}{}", " + 1".repeat(199)))),
         (
             "calls",

@@ -127,6 +127,12 @@ impl Quantity {
     /// Returns the SI value in the slot's units (rad for angle slots). A
     /// slot that itself names cycles is treated as its radian equivalent
     /// and the result is expressed back in cycles.
+    /// Whether a negative power of cycles is read as a period when bound to `slot`: only
+    /// a time slot does (`1/(5 Hz)` is 0.2 s); everywhere else a cycle is 2 pi rad.
+    pub fn cycles_are_a_period(self, slot: Dim) -> bool {
+        self.dim.cycle.is_negative() && slot == Dim::TIME
+    }
+
     pub fn bind(self, slot: Dim) -> Result<f64, UnitError> {
         let mismatch = UnitError::Mismatch {
             expected: slot,
@@ -138,7 +144,10 @@ impl Quantity {
         let mut value = self.value;
         let mut rad = self.dim.rad;
         let c = self.dim.cycle;
-        if c.is_positive() {
+        // A cycle is 2 pi rad, in either power: 1/(100 Hz)^2 in a compliance is
+        // 1/(2 pi 100 rad/s)^2. The one exception is a time slot, where s/cycle is a period
+        // (`1/(5 Hz)` is 0.2 s), as a user means it.
+        if c.is_positive() || (c.is_negative() && !self.cycles_are_a_period(slot)) {
             value *= TAU.powf(c.to_f64());
             rad = rad + c;
         }
@@ -196,6 +205,26 @@ mod tests {
 
     fn rad_s() -> Dim {
         Dim::new(0, 0, -1, 1)
+    }
+
+    #[test]
+    fn one_over_cycles_is_a_period_in_a_time_slot_and_radians_elsewhere() {
+        let tau = std::f64::consts::TAU;
+        // 1/(50 Hz) as a duration: 0.02 s.
+        let period = Quantity::new(1.0, Dim::NONE).div(Quantity::new(50.0, unit("Hz").dim));
+        assert!((period.bind(Dim::TIME).unwrap() - 0.02).abs() < 1e-15);
+        // k/(100 Hz)^2 as a mass: k/(2 pi 100)^2 (was k/100^2, (2 pi)^2 too large).
+        let hz = unit("Hz");
+        let w2 = Quantity::new(100.0, hz.dim).mul(Quantity::new(100.0, hz.dim));
+        let k = Quantity::new(4e4, Dim::new(1, 0, -2, 0));
+        let m = k.div(w2).bind(Dim::MASS).unwrap();
+        assert!((m - 4e4 / (tau * 100.0).powi(2)).abs() < 1e-12 * m);
+        // A compliance 4.8/(J (100 Hz)^2) in rad/(N*m).
+        let j = Quantity::new(2.0, Dim::new(1, 2, 0, 0));
+        let c = Quantity::new(4.8, Dim::NONE).div(j.mul(w2));
+        let slot = Dim::new(-1, -2, 2, 1);
+        let got = c.bind(slot).unwrap();
+        assert!((got - 4.8 / (2.0 * (tau * 100.0).powi(2))).abs() < 1e-12 * got);
     }
 
     #[test]
