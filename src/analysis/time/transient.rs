@@ -533,45 +533,12 @@ pub fn run(
         .collect();
     let mut rec = Recorder::new(n, &grid, &times, trace);
     rec.progress = Some(ctx.progress("transient", grid.len()));
-    let support_names: Vec<&str> = a.supports.iter().map(|s| s.name.as_str()).collect();
-    let grounded = |port: &str| port == "ground" || support_names.contains(&port);
-    for (links, spring) in [(&a.springs, true), (&a.dampers, false)] {
-        for l in links.iter() {
-            rec.probes.push(Probe {
-                name: l.element.clone(),
-                kind: l.kind,
-                k: if spring { l.value } else { 0.0 },
-                c: if spring { 0.0 } else { l.value },
-                d: dynamic.project_lin(&l.delta),
-                support: l
-                    .delta
-                    .support
-                    .map(|(i, s)| (a.supports[i].signal.signal.clone(), s)),
-                ground_sign: if grounded(&l.from) {
-                    1.0
-                } else if grounded(&l.to) {
-                    -1.0
-                } else {
-                    0.0
-                },
-            });
-        }
-    }
-    // A beam_spring's load at each point, (K_e u)_i: a probe of unit stiffness along
-    // sum_j K_ij a_j, carried by the beam's supports into the ground.
-    for b in &a.beam_springs {
-        for ((text, _), row) in b.points.iter().zip(b.load_rows(nred)) {
-            rec.probes.push(Probe {
-                name: format!("{}.{text}", b.element),
-                kind: CoordKind::Translation,
-                k: 1.0,
-                c: 0.0,
-                d: sparse(&dynamic.project(&row)),
-                support: None,
-                ground_sign: 1.0,
-            });
-        }
-    }
+    rec.probes = element_probes(
+        a,
+        nred,
+        |d| dynamic.project_lin(d),
+        |row| sparse(&dynamic.project(row)),
+    );
     // On one DOF modal damping is a dashpot to ground: its force goes into the ground too.
     if let (Some(md), 1) = (&a.modal_damping, n) {
         let z = match &md.zeta {

@@ -53,6 +53,60 @@ pub(super) struct Probe {
     pub(super) ground_sign: f64,
 }
 
+/// The probes of every spring, damper and beam-spring point of the model: one description
+/// of each element's output for every route. `on_coords` maps a link's deflection, and
+/// `row_on_coords` a beam spring's load row on the reduced coordinates (`nred` of them), onto
+/// the coordinates the route integrates (the dense route's kept ones, the sparse route's
+/// all), nonzeros only.
+pub(super) fn element_probes(
+    a: &crate::assembly::Assembled,
+    nred: usize,
+    on_coords: impl Fn(&crate::assembly::RLin) -> Vec<(usize, f64)>,
+    row_on_coords: impl Fn(&[f64]) -> Vec<(usize, f64)>,
+) -> Vec<Probe> {
+    let support_names: Vec<&str> = a.supports.iter().map(|s| s.name.as_str()).collect();
+    let grounded = |port: &str| port == "ground" || support_names.contains(&port);
+    let mut probes = Vec::new();
+    for (links, spring) in [(&a.springs, true), (&a.dampers, false)] {
+        for l in links.iter() {
+            probes.push(Probe {
+                name: l.element.clone(),
+                kind: l.kind,
+                k: if spring { l.value } else { 0.0 },
+                c: if spring { 0.0 } else { l.value },
+                d: on_coords(&l.delta),
+                support: l
+                    .delta
+                    .support
+                    .map(|(i, s)| (a.supports[i].signal.signal.clone(), s)),
+                ground_sign: if grounded(&l.from) {
+                    1.0
+                } else if grounded(&l.to) {
+                    -1.0
+                } else {
+                    0.0
+                },
+            });
+        }
+    }
+    // A beam_spring's load at each point, (K_e u)_i: a probe of unit stiffness along
+    // sum_j K_ij a_j, carried by the beam's supports into the ground.
+    for b in &a.beam_springs {
+        for ((text, _), row) in b.points.iter().zip(b.load_rows(nred)) {
+            probes.push(Probe {
+                name: format!("{}.{text}", b.element),
+                kind: CoordKind::Translation,
+                k: 1.0,
+                c: 0.0,
+                d: row_on_coords(&row),
+                support: None,
+                ground_sign: 1.0,
+            });
+        }
+    }
+    probes
+}
+
 /// Collects peaks, requested samples, the decimated history and the trace.
 pub(super) struct Recorder {
     pub(super) peak: Vec<f64>,

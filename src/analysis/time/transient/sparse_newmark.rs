@@ -301,43 +301,7 @@ pub(super) fn run(
     let (coordinates, kinds): (Vec<String>, Vec<CoordKind>) =
         a.dofs.iter().map(|d| (d.name.clone(), d.kind)).unzip();
     let mut rec = Recorder::new(n, &grid, &times, trace);
-    let support_names: Vec<&str> = a.supports.iter().map(|s| s.name.as_str()).collect();
-    let grounded = |port: &str| port == "ground" || support_names.contains(&port);
-    for (links, spring) in [(&a.springs, true), (&a.dampers, false)] {
-        for l in links.iter() {
-            rec.probes.push(Probe {
-                name: l.element.clone(),
-                kind: l.kind,
-                k: if spring { l.value } else { 0.0 },
-                c: if spring { 0.0 } else { l.value },
-                d: lin_terms(&l.delta),
-                support: l
-                    .delta
-                    .support
-                    .map(|(i, s)| (a.supports[i].signal.signal.clone(), s)),
-                ground_sign: if grounded(&l.from) {
-                    1.0
-                } else if grounded(&l.to) {
-                    -1.0
-                } else {
-                    0.0
-                },
-            });
-        }
-    }
-    for b in &a.beam_springs {
-        for ((text, _), row) in b.points.iter().zip(b.load_rows(n)) {
-            rec.probes.push(Probe {
-                name: format!("{}.{text}", b.element),
-                kind: CoordKind::Translation,
-                k: 1.0,
-                c: 0.0,
-                d: sparse(&row),
-                support: None,
-                ground_sign: 1.0,
-            });
-        }
-    }
+    rec.probes = element_probes(a, n, lin_terms, sparse);
     rec.force_peak = vec![(0.0, 0.0); rec.probes.len()];
 
     let mut untrusted = Vec::new();
