@@ -50,6 +50,28 @@ const STATEMENT_WORDS: &[&str] = &[
     "expect",
 ];
 
+/// The grammar's reserved words, which name nothing: one list for the fast path of
+/// `simple.rs` (which must refuse what pest refuses) and the help for a misused one.
+pub(super) const RESERVED: &[&str] = &[
+    "let",
+    "show",
+    "model",
+    "initial",
+    "analysis",
+    "constrain",
+    "damping",
+    "gravity",
+    "expect",
+    "within",
+    "along",
+    "between",
+    "and",
+    "on",
+    "at",
+    "ground",
+    "t",
+];
+
 pub struct Parsed {
     pub file: File,
     pub errors: Vec<SyntaxError>,
@@ -933,25 +955,6 @@ fn translate(e: &pest::error::Error<Rule>, text: &str, offset: usize) -> SyntaxE
     if rest.starts_with('_') && text[..pos].ends_with(|c: char| c.is_ascii_digit()) {
         help = Some("numbers have no `_` separators".into());
     }
-    const RESERVED: &[&str] = &[
-        "let",
-        "show",
-        "model",
-        "initial",
-        "analysis",
-        "constrain",
-        "damping",
-        "gravity",
-        "expect",
-        "within",
-        "along",
-        "between",
-        "and",
-        "on",
-        "at",
-        "ground",
-        "t",
-    ];
     let word = found.trim_matches('`');
     if RESERVED.contains(&word) && (expected.contains("a name") || expected.contains("a port")) {
         help = Some(format!(

@@ -17,25 +17,7 @@ use super::parser::ELEMENT_KINDS;
 /// it is one of these whole (`reserved ~ !ident_char`: no reserved word is a prefix of one
 /// tried before it, so "starts with a reserved word followed by a non-word character" and
 /// "is a reserved word" agree on a maximal word).
-const RESERVED: &[&str] = &[
-    "let",
-    "show",
-    "model",
-    "initial",
-    "analysis",
-    "constrain",
-    "damping",
-    "gravity",
-    "expect",
-    "within",
-    "along",
-    "between",
-    "and",
-    "on",
-    "at",
-    "ground",
-    "t",
-];
+use super::parser::RESERVED;
 
 struct Scan<'t> {
     b: &'t [u8],
