@@ -32,3 +32,7 @@ pub const DENSE_LIMIT: usize = 6000;
 /// The most steps a transient run takes (its self-check at half the step takes twice as
 /// many).
 pub const MAX_STEPS: usize = 5_000_000;
+
+/// Trial runs one design or sweep may make: each re-runs the file's analyses, so this
+/// bounds a study's work (201 points x 41 range points is about 8,000).
+pub const MAX_TRIALS: usize = 1_000_000;

@@ -280,6 +280,27 @@ fn expr(e: &Expr) -> String {
             format!("[{}]", items.iter().map(expr).collect::<Vec<_>>().join(" "))
         }
         ExprKind::Port(p) => port(p),
+        ExprKind::Condition(c) => {
+            let range = match &c.range {
+                None => String::new(),
+                Some(r) => match &r.values {
+                    vib::syntax::ForValues::Range { from, to } => {
+                        format!(" for {} in {} .. {}", r.name.text, expr(from), expr(to))
+                    }
+                    vib::syntax::ForValues::List { items } => format!(
+                        " for {} in [{}]",
+                        r.name.text,
+                        items.iter().map(expr).collect::<Vec<_>>().join(" ")
+                    ),
+                },
+            };
+            format!(
+                "({} {} {}{range})",
+                c.compare.symbol(),
+                path_text(&c.path),
+                expr(&c.value)
+            )
+        }
     }
 }
 

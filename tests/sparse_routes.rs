@@ -62,7 +62,9 @@ fn agree(a: &Outcome, b: &Outcome, tol: f64) {
             Node::Value { value, .. } => out.push(Ok(*value)),
             Node::Text(t) => out.push(Err(t.clone())),
             Node::List { items, .. } => items.iter().for_each(|i| flat(i, out)),
-            Node::Matrix { values, .. } => out.extend(values.iter().map(|v| Ok(*v))),
+            Node::Matrix { values, .. } | Node::Solutions { values, .. } => {
+                out.extend(values.iter().map(|v| Ok(*v)))
+            }
         }
     }
     assert_eq!(a.runs.len(), b.runs.len());

@@ -39,6 +39,17 @@ pub enum AnalysisError {
     },
 
     #[error("{message}")]
+    #[diagnostic(code(vib::design::setup))]
+    Design {
+        #[label("{label}")]
+        span: Span,
+        message: String,
+        label: String,
+        #[help]
+        help: Option<String>,
+    },
+
+    #[error("{message}")]
     #[diagnostic(code(vib::analysis::option))]
     Option {
         #[label("{label}")]
@@ -218,6 +229,15 @@ pub enum AnalysisWarning {
         number: usize,
         omega2: String,
         growth: String,
+    },
+
+    #[error("no admissible value at resolution {resolution}")]
+    #[diagnostic(code(vib::analysis::no_solution), severity(Warning), help("{help}"))]
+    NoSolution {
+        #[label("this design")]
+        span: Span,
+        resolution: String,
+        help: String,
     },
 
     #[error("{message}")]

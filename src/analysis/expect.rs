@@ -5,7 +5,7 @@ use crate::analysis::results::Node;
 use crate::analysis::Run;
 use crate::eval::{AnalysisKind, ElementDef, ExpectDef, Program, Tolerance, Value};
 use crate::suggest::closest;
-use crate::syntax::{PathSegment, Span};
+use crate::syntax::{Path, PathSegment, Span};
 use crate::units::{format_quantity, format_sig, Dim, Quantity};
 use serde::Serialize;
 
@@ -33,18 +33,7 @@ fn trim(s: String) -> String {
 }
 
 pub fn path_text(e: &ExpectDef) -> String {
-    let mut s = e.path.root.text.clone();
-    for seg in &e.path.segments {
-        match seg {
-            PathSegment::Field(f) => s += &format!(".{}", f.text),
-            PathSegment::Number(n, _) => s += &format!(".{n}"),
-            PathSegment::Label(l, _) => s += &format!(".\"{l}\""),
-            PathSegment::IndexNumber(n, _) => s += &format!("[{n}]"),
-            PathSegment::IndexName(id) => s += &format!("[{}]", id.text),
-            PathSegment::IndexLabel(l, _) => s += &format!("[\"{l}\"]"),
-        }
-    }
-    s
+    e.path.text()
 }
 
 fn path_err(span: Span, message: String, label: &str, help: Option<String>) -> AnalysisError {
@@ -56,10 +45,21 @@ fn path_err(span: Span, message: String, label: &str, help: Option<String>) -> A
     }
 }
 
-/// The value a path names.
+/// The value an expect's path names.
 fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim), AnalysisError> {
-    let root = &e.path.root;
-    let mut segs = e.path.segments.iter().peekable();
+    resolve_path(program, runs, &e.path)
+}
+
+/// The value a result path names, in `runs` (the analyses of `program` that ran), or a
+/// parameter's or an element's value: the walk every `expect` and every design
+/// requirement takes.
+pub fn resolve_path(
+    program: &Program,
+    runs: &[Run],
+    path: &Path,
+) -> Result<(f64, Dim), AnalysisError> {
+    let root = &path.root;
+    let mut segs = path.segments.iter().peekable();
     if let Some(kind) = super::registry::find(&root.text).map(|a| AnalysisKind::new(a.word())) {
         let of_kind: Vec<&crate::eval::AnalysisDef> =
             program.analyses.iter().filter(|a| a.kind == kind).collect();
@@ -129,7 +129,7 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
         };
         let Some(PathSegment::Field(q)) = segs.next() else {
             return Err(path_err(
-                e.path.span,
+                path.span,
                 "a result path names a quantity".into(),
                 "after the analysis",
                 Some(format!(
@@ -153,8 +153,12 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
         let mut at = At::Node(node);
         for seg in segs {
             at = match at {
+                At::Node(Node::Solutions { values, dim }) => {
+                    let i = pick(seg, values.len(), None, path)?;
+                    At::Value(values[i], *dim)
+                }
                 At::Node(Node::List { items, labels }) => {
-                    let i = pick(seg, items.len(), labels.as_deref(), e)?;
+                    let i = pick(seg, items.len(), labels.as_deref(), path)?;
                     match items.get(i) {
                         Some(n) => At::Node(n),
                         None => At::Value(f64::NAN, Dim::NONE),
@@ -167,7 +171,7 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
                     dim,
                 }) => {
                     // A matrix's rows are numbered (modes), its columns named.
-                    let i = pick(seg, *rows, None, e)?;
+                    let i = pick(seg, *rows, None, path)?;
                     At::Row {
                         cols,
                         values: values
@@ -177,11 +181,11 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
                     }
                 }
                 At::Row { cols, values, dim } => {
-                    let j = pick(seg, cols.len(), Some(cols), e)?;
+                    let j = pick(seg, cols.len(), Some(cols), path)?;
                     At::Value(values.get(j).copied().unwrap_or(f64::NAN), dim)
                 }
                 At::Node(Node::Value { .. } | Node::Text(_)) | At::Value(..) => {
-                    let span = seg_span(seg).unwrap_or(e.path.span);
+                    let span = seg_span(seg).unwrap_or(path.span);
                     return Err(path_err(
                         span,
                         "this quantity takes no more indices".into(),
@@ -193,7 +197,7 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
         }
         let needs_index = |n: usize| {
             Err(path_err(
-                e.path.span,
+                path.span,
                 format!("this names a list of {n}; add an index"),
                 "needs an index",
                 Some("e.g. `[1]` or `[m1]`".into()),
@@ -202,8 +206,17 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
         return match at {
             At::Node(Node::Value { value, dim }) => Ok((*value, *dim)),
             At::Value(value, dim) => Ok((value, dim)),
+            At::Node(Node::Solutions { values, dim }) => match values.first() {
+                Some(v) => Ok((*v, *dim)),
+                None => Err(path_err(
+                    path.span,
+                    "there is no solution to read".into(),
+                    "none found",
+                    None,
+                )),
+            },
             At::Node(Node::Text(t)) => Err(path_err(
-                e.path.span,
+                path.span,
                 format!("this result is `{t}`, not a number"),
                 "no value",
                 None,
@@ -215,9 +228,9 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
     }
     // A parameter, or an element's property.
     if let Some(v) = program.parameter(&root.text) {
-        if !e.path.segments.is_empty() {
+        if !path.segments.is_empty() {
             return Err(path_err(
-                e.path.span,
+                path.span,
                 format!("`{}` is a parameter: it has no fields", root.text),
                 "here",
                 None,
@@ -226,7 +239,7 @@ fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim),
         return value_of(v, root.span);
     }
     if let Some(el) = program.elements.iter().find(|x| x.name.text == root.text) {
-        let Some(PathSegment::Field(f)) = e.path.segments.first() else {
+        let Some(PathSegment::Field(f)) = path.segments.first() else {
             return Err(path_err(
                 root.span,
                 format!("`{}` is an element", root.text),
@@ -264,7 +277,7 @@ fn pick(
     seg: &PathSegment,
     len: usize,
     labels: Option<&[String]>,
-    e: &ExpectDef,
+    path: &Path,
 ) -> Result<usize, AnalysisError> {
     match seg {
         PathSegment::IndexNumber(n, span) => {
@@ -299,7 +312,7 @@ fn pick(
             }
         }
         other => {
-            let span = seg_span(other).unwrap_or(e.path.span);
+            let span = seg_span(other).unwrap_or(path.span);
             Err(path_err(
                 span,
                 "an index is a number or a coordinate name".into(),

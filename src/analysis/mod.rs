@@ -10,6 +10,7 @@ pub mod registry;
 pub mod results;
 pub mod sparse_routes;
 pub mod structure;
+pub mod study;
 pub mod time;
 
 pub use error::{AnalysisError, AnalysisWarning};
@@ -35,6 +36,8 @@ pub struct Context<'a> {
     /// The undamped eigen-solution, solved once per run on first use: modes, harmonic,
     /// frf, transient, flexibility and the classical methods all need the same one.
     eigen: OnceCell<Result<modes::Eigen, String>>,
+    /// How a study re-runs the file (the driver's session); none inside a trial.
+    trials: Option<&'a dyn study::Trials>,
 }
 
 #[derive(Clone, Debug)]
@@ -84,7 +87,18 @@ impl<'a> Context<'a> {
             warnings: RefCell::new(Vec::new()),
             rigid_warned: RefCell::new(false),
             eigen: OnceCell::new(),
+            trials: None,
         }
+    }
+
+    /// The same context, with a way for studies to re-run the file.
+    pub fn with_trials(mut self, trials: &'a dyn study::Trials) -> Context<'a> {
+        self.trials = Some(trials);
+        self
+    }
+
+    pub fn trials(&self) -> Option<&'a dyn study::Trials> {
+        self.trials
     }
 
     /// The undamped modes of the dynamic system (see `modes::undamped`), computed once;

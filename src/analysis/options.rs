@@ -187,7 +187,7 @@ pub fn check_words(
     keys: &[crate::eval::AnalysisKey],
 ) -> Result<(), AnalysisError> {
     for (key, words) in keys {
-        let Some(words) = words.filter(|w| !w.is_empty()) else {
+        let Some(words) = words.words().filter(|w| !w.is_empty()) else {
             continue;
         };
         match def.option(key) {
@@ -215,11 +215,7 @@ pub fn word<'a>(def: &'a AnalysisDef, key: &str) -> Option<&'a str> {
 
 /// Where `key`'s value is written.
 pub fn span(def: &AnalysisDef, key: &str) -> Option<Span> {
-    match def.option(key)? {
-        OptionValue::Word(w) => Some(w.span),
-        OptionValue::Port(p) => Some(p.span),
-        OptionValue::Value(v) => Some(v.span),
-    }
+    def.option(key)?.span()
 }
 
 /// The `times = [...]` option, in seconds.

@@ -9,15 +9,15 @@ use super::error::AnalysisError;
 use super::results::Quantities;
 use super::Context;
 use crate::assembly::Assembled;
-use crate::eval::{AnalysisDef, AnalysisKey, AnalysisSchema};
+use crate::eval::{AnalysisDef, AnalysisKey, AnalysisSchema, Takes};
 use std::any::Any;
 use std::fmt::Debug;
 use std::sync::Arc;
 
 /// A key that takes an expression only.
-pub const EXPRESSION: Option<&[&str]> = Some(&[]);
+pub const EXPRESSION: Takes = Takes::Expression;
 /// A key that takes any word (a coordinate or element name, checked by the analysis) or a port.
-pub const NAME: Option<&[&str]> = None;
+pub const NAME: Takes = Takes::Name;
 
 /// What an analysis reads of the assembled system.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -91,6 +91,8 @@ pub static ANALYSES: &[&dyn Analysis] = &[
     &super::time::transient::Transient,
     &super::structure::flexibility::Flexibility,
     &super::time::spectrum::Spectrum,
+    &super::study::design::Design,
+    &super::study::sweep::Sweep,
 ];
 
 /// The analysis of that word.

@@ -29,6 +29,12 @@ pub enum Node {
         values: Vec<f64>,
         dim: Dim,
     },
+    /// Values of one unit that a path reads as its first unless indexed: a design's
+    /// solutions, where `design.value[k]` is the first and `design.value[k][j]` the j-th.
+    Solutions {
+        values: Vec<f64>,
+        dim: Dim,
+    },
 }
 
 impl Node {
@@ -152,6 +158,17 @@ impl Serialize for Node {
                         cols,
                         order: &order,
                         values: &values[i * cols.len()..(i + 1) * cols.len()],
+                        unit: &unit,
+                    })?;
+                }
+                q.end()
+            }
+            Node::Solutions { values, dim } => {
+                let unit = unit_string(*dim);
+                let mut q = s.serialize_seq(Some(values.len()))?;
+                for v in values {
+                    q.serialize_element(&ValueEntry {
+                        value: *v,
                         unit: &unit,
                     })?;
                 }

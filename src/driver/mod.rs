@@ -13,6 +13,7 @@ use std::sync::Arc;
 
 mod files;
 mod session;
+mod trials;
 
 pub use files::DiskFiles;
 pub use session::Session;
@@ -220,8 +221,18 @@ pub(crate) fn run_parsed(
         },
     );
     // The program owns what later stages need: a parse handed over (`Session::run_once`)
-    // is freed here, not held to the end of the run.
-    drop(file);
+    // is freed here, not held to the end of the run, unless a study will re-run it.
+    let has_study = ev
+        .program
+        .analyses
+        .iter()
+        .any(|a| matches!(a.kind.word(), "design" | "sweep"));
+    let file = if has_study {
+        Some(file)
+    } else {
+        drop(file);
+        None
+    };
     let eval_failed = !ev.errors.is_empty();
     out.items.extend(ev.errors.into_iter().map(Item::new));
     out.items.extend(ev.warnings.into_iter().map(Item::new));
@@ -268,7 +279,15 @@ pub(crate) fn run_parsed(
         Some(s) => s.as_ref(),
         None => &silent,
     };
-    let ctx = Context::new(&program, &built.model, &assembled, &dynamic, sink);
+    let trials = file.as_deref().map(|file| trials::SessionTrials {
+        session,
+        file,
+        bindings,
+    });
+    let mut ctx = Context::new(&program, &built.model, &assembled, &dynamic, sink);
+    if let Some(t) = &trials {
+        ctx = ctx.with_trials(t);
+    }
     let result = analysis::run_all(&ctx);
     let analysis_failed = !result.errors.is_empty();
     out.items.extend(result.errors.into_iter().map(Item::new));

@@ -657,10 +657,45 @@ impl<'a> Evaluator<'a> {
         };
         let mut out = Vec::new();
         for (key, e) in pairs {
-            let words = schema
+            let takes = schema
                 .iter()
                 .find(|(k, _)| *k == key.text)
-                .and_then(|(_, w)| *w);
+                .map_or(Takes::Expression, |(_, t)| *t);
+            let special = match takes {
+                Takes::Lets => Some(self.lets_option(e).map(OptionValue::Lets)),
+                Takes::Values => match &e.kind {
+                    ExprKind::List(items) => Some(
+                        items
+                            .iter()
+                            .map(|it| {
+                                self.expr(it).map(|value| Spanned {
+                                    value,
+                                    span: it.span,
+                                })
+                            })
+                            .collect::<R<Vec<_>>>()
+                            .map(OptionValue::Values),
+                    ),
+                    _ => None,
+                },
+                Takes::Conditions => Some(self.conditions_option(e).map(OptionValue::Conditions)),
+                Takes::Items => Some(self.items_option(e).map(OptionValue::Items)),
+                Takes::Analyses => Some(self.analyses_option(e).map(OptionValue::Analyses)),
+                _ => None,
+            };
+            match special {
+                Some(Ok(v)) => {
+                    out.push((key.clone(), v));
+                    continue;
+                }
+                Some(Err(_)) => continue,
+                None => {}
+            }
+            let words = match takes {
+                Takes::Name => None,
+                Takes::Words(w) => Some(w),
+                _ => Some(&[][..]),
+            };
             if let Some(word) = e.as_word() {
                 let is_param = self.let_index.contains_key(word.text.as_str());
                 let accepted = match words {
@@ -732,6 +767,240 @@ impl<'a> Evaluator<'a> {
             }
         }
         out
+    }
+
+    /// `vary = k` or `vary = [k, c]`: `let`s holding numbers (rule 4 of the design rules).
+    fn lets_option(&mut self, e: &Expr) -> R<Vec<Ident>> {
+        let items: Vec<&Expr> = match &e.kind {
+            ExprKind::List(items) => items.iter().collect(),
+            _ => vec![e],
+        };
+        let mut names = Vec::new();
+        for it in items {
+            let Some(id) = it.as_word() else {
+                return self.err(EvalError::Argument {
+                    span: it.span,
+                    message: "a design varies `let`s, named".into(),
+                    label: "not a name".into(),
+                    help: Some("e.g. `vary = k` or `vary = [k, c]`, with `let k = ...`".into()),
+                });
+            };
+            if id.text == "g" || !self.let_index.contains_key(id.text.as_str()) {
+                let what = if id.text == "g" {
+                    "`g` is gravity, not a parameter of the model".to_string()
+                } else if self.element_index.contains_key(id.text.as_str()) {
+                    format!("`{}` is an element, not a `let`", id.text)
+                } else {
+                    format!("`{}` is not a `let` of the file", id.text)
+                };
+                return self.err(EvalError::Argument {
+                    span: id.span,
+                    message: what,
+                    label: "not a parameter".into(),
+                    help: Some(format!(
+                        "vary a parameter: write `let {0} = ...` and use `{0}` where the value goes",
+                        if id.text == "g" { "p" } else { id.text.as_str() }
+                    )),
+                });
+            }
+            let v = self.expr(it)?;
+            if !matches!(v, Value::Quantity(_)) {
+                return self.err(EvalError::Argument {
+                    span: id.span,
+                    message: format!("`{}` holds {}, not a number", id.text, v.describe()),
+                    label: "not a number".into(),
+                    help: Some("a design varies a `let` holding a number with its unit".into()),
+                });
+            }
+            names.push(id.clone());
+        }
+        Ok(names)
+    }
+
+    /// `require = [...]`: each condition's right side and range evaluated now, with this
+    /// run's values (a design's trial re-evaluates them with its own).
+    fn conditions_option(&mut self, e: &Expr) -> R<Vec<ConditionDef>> {
+        let items: Vec<&Expr> = match &e.kind {
+            ExprKind::List(items) => items.iter().collect(),
+            _ => vec![e],
+        };
+        let mut out = Vec::new();
+        for it in items {
+            let ExprKind::Condition(c) = &it.kind else {
+                return self.err(EvalError::Argument {
+                    span: it.span,
+                    message: "a requirement is `PATH <= VALUE` (or `>=`, `<`, `>`, `=`)".into(),
+                    label: "not a requirement".into(),
+                    help: Some("e.g. `require = [harmonic.amplitude[m1] <= 2 mm]`".into()),
+                });
+            };
+            let value = Spanned {
+                value: self.expr(&c.value)?,
+                span: c.value.span,
+            };
+            let range = match &c.range {
+                None => None,
+                Some(f) => {
+                    if !self.let_index.contains_key(f.name.text.as_str()) {
+                        return self.err(EvalError::Argument {
+                            span: f.name.span,
+                            message: format!("`{}` is not a `let` of the file", f.name.text),
+                            label: "not a parameter".into(),
+                            help: Some(format!(
+                                "`for {0} in ...` runs over a `let {0} = ...` that the model uses",
+                                f.name.text
+                            )),
+                        });
+                    }
+                    if c.compare == crate::syntax::Compare::Equal {
+                        return self.err(EvalError::Argument {
+                            span: f.span,
+                            message: "an equation holds at a point, not over a range".into(),
+                            label: "`for` with `=`".into(),
+                            help: Some("use `<=` or `>=` over a range".into()),
+                        });
+                    }
+                    let values = match &f.values {
+                        ast::ForValues::Range { from, to } => {
+                            RangeValues::Between(self.range_end(from)?, self.range_end(to)?)
+                        }
+                        ast::ForValues::List { items } => RangeValues::List(
+                            items
+                                .iter()
+                                .map(|x| self.range_end(x))
+                                .collect::<R<Vec<_>>>()?,
+                        ),
+                    };
+                    Some(RangeDef {
+                        name: f.name.clone(),
+                        values,
+                        span: f.span,
+                    })
+                }
+            };
+            out.push(ConditionDef {
+                path: c.path.clone(),
+                compare: c.compare,
+                value,
+                range,
+                span: it.span,
+            });
+        }
+        Ok(out)
+    }
+
+    fn range_end(&mut self, e: &Expr) -> R<Spanned<Quantity>> {
+        match self.expr(e)? {
+            Value::Quantity(q) => Ok(Spanned {
+                value: q,
+                span: e.span,
+            }),
+            other => self.err(EvalError::Argument {
+                span: e.span,
+                message: "a range runs between numbers".into(),
+                label: format!("this is {}", other.describe()),
+                help: None,
+            }),
+        }
+    }
+
+    /// `show = [...]`: an item whose first name is an analysis kind, `design` or `sweep` is
+    /// a result path; any other an expression evaluated now.
+    fn items_option(&mut self, e: &Expr) -> R<Vec<ShowItem>> {
+        let items: Vec<&Expr> = match &e.kind {
+            ExprKind::List(items) => items.iter().collect(),
+            _ => vec![e],
+        };
+        let mut out = Vec::new();
+        for it in items {
+            if let Some(path) = self.result_path(it) {
+                out.push(ShowItem::Path(path));
+                continue;
+            }
+            let value = self.expr(it)?;
+            out.push(ShowItem::Value {
+                text: expr_text(it),
+                value: Spanned {
+                    value,
+                    span: it.span,
+                },
+            });
+        }
+        Ok(out)
+    }
+
+    /// `harmonic.amplitude[m1]` written as an expression, read as the result path it is.
+    fn result_path(&self, e: &Expr) -> Option<ast::Path> {
+        fn walk(e: &Expr, segs: &mut Vec<ast::PathSegment>) -> Option<Ident> {
+            match &e.kind {
+                ExprKind::Name(id) => Some(id.clone()),
+                ExprKind::Field { base, field } => {
+                    let root = walk(base, segs)?;
+                    segs.push(ast::PathSegment::Field(field.clone()));
+                    Some(root)
+                }
+                ExprKind::Index { base, index } => {
+                    let root = walk(base, segs)?;
+                    segs.push(match &index.kind {
+                        ExprKind::Name(id) => ast::PathSegment::IndexName(id.clone()),
+                        ExprKind::Number {
+                            value, unit: None, ..
+                        } if value.fract() == 0.0 && *value >= 1.0 && *value < 4e9 => {
+                            ast::PathSegment::IndexNumber(*value as u32, index.span)
+                        }
+                        ExprKind::Str(l) => ast::PathSegment::IndexLabel(l.clone(), index.span),
+                        _ => return None,
+                    });
+                    Some(root)
+                }
+                _ => None,
+            }
+        }
+        let mut segments = Vec::new();
+        let root = walk(e, &mut segments)?;
+        let is_result = self.opts.analyses.iter().any(|a| a.word == root.text);
+        is_result.then_some(ast::Path {
+            root,
+            segments,
+            span: e.span,
+        })
+    }
+
+    /// `analysis = harmonic`, `analysis = "run-up"`, or a list of those.
+    fn analyses_option(&mut self, e: &Expr) -> R<Vec<AnalysisRef>> {
+        let items: Vec<&Expr> = match &e.kind {
+            ExprKind::List(items) => items.iter().collect(),
+            _ => vec![e],
+        };
+        let mut out = Vec::new();
+        for it in items {
+            match &it.kind {
+                ExprKind::Str(l) => out.push(AnalysisRef::Label(l.clone(), it.span)),
+                ExprKind::Name(id) if self.opts.analyses.iter().any(|a| a.word == id.text) => {
+                    out.push(AnalysisRef::Kind(id.clone()))
+                }
+                _ => {
+                    let words: Vec<&str> = self.opts.analyses.iter().map(|a| a.word).collect();
+                    let help = it
+                        .as_word()
+                        .and_then(|w| closest(&w.text, &words))
+                        .map(|s| format!("did you mean `{s}`?"))
+                        .or_else(|| {
+                            Some(
+                                "name an analysis kind (`harmonic`) or a label (`\"run-up\"`)"
+                                    .into(),
+                            )
+                        });
+                    return self.err(EvalError::Argument {
+                        span: it.span,
+                        message: "`analysis` names analyses by kind or by label".into(),
+                        label: "not an analysis".into(),
+                        help,
+                    });
+                }
+            }
+        }
+        Ok(out)
     }
 
     fn expect(
@@ -1374,6 +1643,12 @@ impl<'a> Evaluator<'a> {
 
     fn expr_value(&mut self, e: &Expr) -> R<Value> {
         match &e.kind {
+            ExprKind::Condition(_) => self.err(EvalError::Argument {
+                span: e.span,
+                message: "a comparison is a requirement, not a value".into(),
+                label: "a requirement".into(),
+                help: Some("requirements go in `analysis design { require = [...] }`".into()),
+            }),
             ExprKind::Number { value, unit, .. } => match unit {
                 None => Ok(Value::Quantity(Quantity::number(*value))),
                 Some(u) => {
@@ -2635,6 +2910,12 @@ pub fn expr_text(e: &Expr) -> String {
         ExprKind::Binary { op, lhs, rhs } => {
             let wrap = |x: &Expr| match x.kind {
                 ExprKind::Binary { .. } => format!("({})", expr_text(x)),
+                // `(50 rad/s)^2`, not `50 rad/s^2`: a unit run would swallow the power.
+                ExprKind::Number { unit: Some(_), .. } | ExprKind::Neg(_)
+                    if *op == BinaryOp::Pow =>
+                {
+                    format!("({})", expr_text(x))
+                }
                 _ => expr_text(x),
             };
             let sep = if matches!(op, BinaryOp::Add | BinaryOp::Sub) {
@@ -2665,6 +2946,12 @@ pub fn expr_text(e: &Expr) -> String {
             ast::PortBase::Ground => "ground".into(),
             ast::PortBase::Named(n) => format!("{}@…", n.text),
         },
+        ExprKind::Condition(c) => format!(
+            "{} {} {}",
+            c.path.text(),
+            c.compare.symbol(),
+            expr_text(&c.value)
+        ),
     }
 }
 

@@ -269,10 +269,41 @@ pub struct InitialDef {
     pub span: Span,
 }
 
-/// One key of an analysis block and the words it accepts: `None`, any word is passed on
-/// (a coordinate or element name, or a port); `Some([])`, an expression only; otherwise
-/// one of those words.
-pub type AnalysisKey = (&'static str, Option<&'static [&'static str]>);
+/// What the value of one key of an analysis block may be.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Takes {
+    /// An expression only.
+    Expression,
+    /// Any word (a coordinate or element name, checked by the analysis), a port, or an
+    /// expression.
+    Name,
+    /// One of these words.
+    Words(&'static [&'static str]),
+    /// The names of one or more `let`s holding numbers (a design's `vary`).
+    Lets,
+    /// One value, or a list of values each of its own dimension (a two-parameter design's
+    /// `from` and `to`).
+    Values,
+    /// Requirements `PATH OP EXPR [for NAME in RANGE]` (a design's `require`).
+    Conditions,
+    /// Result paths or expressions, of any dimension (`show`).
+    Items,
+    /// Analyses by kind or by label, one or a list (a design's `analysis`).
+    Analyses,
+}
+
+impl Takes {
+    /// The words of a `Words` key.
+    pub fn words(self) -> Option<&'static [&'static str]> {
+        match self {
+            Takes::Words(w) => Some(w),
+            _ => None,
+        }
+    }
+}
+
+/// One key of an analysis block and what its value may be.
+pub type AnalysisKey = (&'static str, Takes);
 
 /// What evaluation needs to know of an analysis kind: its word and the keys of its block.
 /// The analyses own these (`analysis::registry`); the driver hands them in through
@@ -303,6 +334,76 @@ pub enum OptionValue {
     /// A port named by a key that takes one (`output = AB@0.3 m`).
     Port(PortRef),
     Value(Spanned<Value>),
+    /// `Takes::Lets`: the `let`s named, each holding a number.
+    Lets(Vec<Ident>),
+    /// `Takes::Values` given as a list: one value each, dimensions free.
+    Values(Vec<Spanned<Value>>),
+    /// `Takes::Conditions`.
+    Conditions(Vec<ConditionDef>),
+    /// `Takes::Items`.
+    Items(Vec<ShowItem>),
+    /// `Takes::Analyses`.
+    Analyses(Vec<AnalysisRef>),
+}
+
+impl OptionValue {
+    /// Where the value is written (the first item's place for a list of names or refs).
+    pub fn span(&self) -> Option<Span> {
+        match self {
+            OptionValue::Word(w) => Some(w.span),
+            OptionValue::Port(p) => Some(p.span),
+            OptionValue::Value(v) => Some(v.span),
+            OptionValue::Lets(ids) => ids.first().map(|i| i.span),
+            OptionValue::Values(vs) => vs.first().map(|v| v.span),
+            OptionValue::Conditions(cs) => cs.first().map(|c| c.span),
+            OptionValue::Items(items) => items.first().map(|i| match i {
+                ShowItem::Path(p) => p.span,
+                ShowItem::Value { value, .. } => value.span,
+            }),
+            OptionValue::Analyses(rs) => rs.first().map(|r| match r {
+                AnalysisRef::Kind(k) => k.span,
+                AnalysisRef::Label(_, s) => *s,
+            }),
+        }
+    }
+}
+
+/// A requirement with its right side evaluated: `path compare value [for name in range]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConditionDef {
+    pub path: Path,
+    pub compare: crate::syntax::Compare,
+    pub value: Spanned<Value>,
+    pub range: Option<RangeDef>,
+    pub span: Span,
+}
+
+/// `for NAME in A .. B` (every value between) or `for NAME in [..]` (exactly those).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RangeDef {
+    pub name: Ident,
+    pub values: RangeValues,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum RangeValues {
+    Between(Spanned<Quantity>, Spanned<Quantity>),
+    List(Vec<Spanned<Quantity>>),
+}
+
+/// One item of a `show` list: a result path, or a value with the text it was written as.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ShowItem {
+    Path(Path),
+    Value { text: String, value: Spanned<Value> },
+}
+
+/// An analysis named by its kind (`harmonic`) or its label (`"run-up"`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum AnalysisRef {
+    Kind(Ident),
+    Label(String, Span),
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -2483,6 +2483,8 @@ impl Builder<'_> {
                         });
                         continue;
                     }
+                    // Only `Takes::Name` keys get here, which hold none of the others.
+                    _ => continue,
                 };
                 let text = pref.text();
                 let name = pref

@@ -156,6 +156,57 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 };
                 put(format!("{stem}-{name}.svg"), svg::render(&plot))?;
             }
+        } else if let Some(r) = run.result::<crate::analysis::study::sweep::SweepResult>() {
+            let p = &r.parameter;
+            let mut s = format!("{} [{}]", p.name, crate::units::unit_string(p.dim));
+            // Each item's unit from its first value (an item keeps one unit over a sweep).
+            let units: Vec<String> = (0..r.items.len())
+                .map(|k| {
+                    r.rows
+                        .iter()
+                        .find_map(|row| row[k].as_ref().ok().map(|(_, d)| unit_string(*d)))
+                        .unwrap_or_default()
+                })
+                .collect();
+            for (item, u) in r.items.iter().zip(&units) {
+                let _ = write!(s, ",{item} [{u}]");
+            }
+            s.push('\n');
+            for (x, row) in r.values.iter().zip(&r.rows) {
+                let _ = write!(s, "{}", csv_num(*x));
+                for v in row {
+                    match v {
+                        Ok((y, _)) => {
+                            let _ = write!(s, ",{}", csv_num(*y));
+                        }
+                        Err(_) => s.push_str(",failed"),
+                    }
+                }
+                s.push('\n');
+            }
+            put(format!("{stem}.csv"), s)?;
+            // One plot per item: items of different units share no axis.
+            for (k, (item, u)) in r.items.iter().zip(&units).enumerate() {
+                let points: Vec<(f64, f64)> = r
+                    .values
+                    .iter()
+                    .zip(&r.rows)
+                    .filter_map(|(x, row)| row[k].as_ref().ok().map(|(y, _)| (*x, *y)))
+                    .collect();
+                let plot = Plot {
+                    title: format!("{item} against {}", p.name),
+                    x_label: format!("{} [{}]", p.name, unit_string(p.dim)),
+                    y_label: format!("{item} [{u}]"),
+                    x_scale: if r.log { Scale::Log } else { Scale::Linear },
+                    y_scale: Scale::Linear,
+                    series: vec![Series {
+                        name: item.clone(),
+                        points,
+                    }],
+                    markers: Vec::new(),
+                };
+                put(format!("{stem}-{}.svg", k + 1), svg::render(&plot))?;
+            }
         } else if let Some(r) = run.result::<FlexibilityResult>() {
             if let Some(a) = &r.a {
                 let mut s = format!("A,{}\n", r.coordinates.join(","));
@@ -408,6 +459,12 @@ fn flatten(s: &mut String, prefix: &str, node: &crate::analysis::Node) {
                     None => format!("{prefix}[{}]", i + 1),
                 };
                 flatten(s, &key, it);
+            }
+        }
+        Node::Solutions { values, dim } => {
+            let unit = unit_string(*dim);
+            for (i, v) in values.iter().enumerate() {
+                let _ = writeln!(s, "{prefix}[{}],{},{unit}", i + 1, csv_num(*v));
             }
         }
         Node::Matrix {

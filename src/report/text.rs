@@ -10,6 +10,8 @@ use crate::analysis::structure::equivalent::{Contribution, EquivalentResult};
 use crate::analysis::structure::flexibility::FlexibilityResult;
 use crate::analysis::structure::matrices::{entry_dim, MatricesResult};
 use crate::analysis::structure::r#static::StaticResult;
+use crate::analysis::study::design::DesignResult;
+use crate::analysis::study::sweep::SweepResult;
 use crate::analysis::time::spectrum::SpectrumResult;
 use crate::analysis::time::transient::TransientResult;
 use crate::driver::Outcome;
@@ -43,6 +45,8 @@ fn render_result(s: &mut String, result: &dyn Any) -> bool {
         TransientResult => transient,
         FlexibilityResult => flexibility,
         SpectrumResult => spectrum,
+        DesignResult => design,
+        SweepResult => sweep,
     }
     false
 }
@@ -1302,4 +1306,123 @@ fn spectrum(s: &mut String, r: &crate::analysis::time::spectrum::SpectrumResult)
         let _ = writeln!(s, "  this model: t0/Tn = {}, zeta = {}: k x_max/F0 = {}, x_max = {}; F_T,max/F0 = {}, F_T,max = {}",
             num(ratio), num(z), num(sd), q(xmax, Dim::LENGTH), num(sf), q(fmax, Dim::FORCE));
     }
+}
+
+fn design(s: &mut String, r: &crate::analysis::study::design::DesignResult) {
+    use crate::analysis::study::design::Goal;
+    let p = &r.parameter;
+    let pq = |x: f64| q(x, p.dim);
+    let _ = writeln!(
+        s,
+        "  vary {} from {} to {} ({} points, {}; goal {})",
+        p.name,
+        pq(p.from),
+        pq(p.to),
+        r.points,
+        if r.log { "log-spaced" } else { "evenly spaced" },
+        r.goal.word()
+    );
+    for c in &r.requirements {
+        let _ = writeln!(s, "  require {c}");
+    }
+    let bound = |b: bool| if b { " (range bound)" } else { "" };
+    match r.goal {
+        Goal::Solve => {
+            if r.solutions.is_empty() {
+                let _ = writeln!(s, "  no solution at resolution {}", r.resolution);
+            }
+            for (j, x) in r.solutions.iter().enumerate() {
+                let _ = writeln!(s, "  solution {}: {} = {}", j + 1, p.name, pq(*x));
+            }
+        }
+        _ => {
+            if r.intervals.is_empty() {
+                let _ = writeln!(s, "  no admissible value at resolution {}", r.resolution);
+            }
+            for iv in &r.intervals {
+                let _ = writeln!(
+                    s,
+                    "  admissible: {} from {}{} to {}{}",
+                    p.name,
+                    pq(iv.lower),
+                    bound(iv.lower_bound),
+                    pq(iv.upper),
+                    bound(iv.upper_bound)
+                );
+            }
+        }
+    }
+    if let Some(v) = r.value {
+        let what = match r.goal {
+            Goal::Minimize => "the smallest admissible value",
+            Goal::Maximize => "the largest admissible value",
+            _ => "the first solution",
+        };
+        let _ = writeln!(s, "  design: {} = {} ({what})", p.name, pq(v));
+    }
+    if !r.verification.is_empty() {
+        let at = r.value.or_else(|| r.intervals.first().map(|i| i.lower));
+        let _ = writeln!(
+            s,
+            "  verified by a run at {} = {}:",
+            p.name,
+            at.map_or_else(|| "-".into(), pq)
+        );
+        for c in &r.verification {
+            let at = match &c.worst_at {
+                Some((n, w)) => format!(" (worst at {n} = {})", format_quantity(*w)),
+                None => String::new(),
+            };
+            let _ = writeln!(
+                s,
+                "    {} {}: {} {} {}{at}",
+                if c.holds { "holds" } else { "FAILS" },
+                c.text.split(' ').next().unwrap_or(""),
+                q(c.lhs, c.dim),
+                c.compare.symbol(),
+                q(c.rhs, c.dim),
+            );
+        }
+    }
+    for (text, v) in &r.shown {
+        let v = match v {
+            Ok((x, d)) => q(*x, *d),
+            Err(why) => format!("failed ({why})"),
+        };
+        let _ = writeln!(s, "  show {text} = {v}");
+    }
+    let _ = writeln!(
+        s,
+        "  resolution: {}; an admissible interval narrower than that may be missed",
+        r.resolution
+    );
+    let failures = if r.failures.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "; failed trials: {}",
+            r.failures
+                .iter()
+                .map(|(c, n)| format!("{n} x {c}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    let _ = writeln!(s, "  {} trial runs{failures}", r.trials);
+}
+
+fn sweep(s: &mut String, r: &crate::analysis::study::sweep::SweepResult) {
+    let p = &r.parameter;
+    let mut header = vec![format!("{} [{}]", p.name, crate::units::unit_string(p.dim))];
+    header.extend(r.items.iter().cloned());
+    let mut t = Table::new(vec![header]);
+    for (x, row) in r.values.iter().zip(&r.rows) {
+        let mut cells = vec![num(*x)];
+        cells.extend(row.iter().map(|v| match v {
+            Ok((x, d)) => q(*x, *d),
+            Err(why) => format!("failed ({why})"),
+        }));
+        t.row(cells);
+    }
+    s.push_str(&t.render("  "));
 }

@@ -153,6 +153,24 @@ pub enum PortAccess {
     At { position: Box<Expr>, negative: bool },
 }
 
+impl Path {
+    /// The path as written (`harmonic."run-up".amplitude[m1]`).
+    pub fn text(&self) -> String {
+        let mut s = self.root.text.clone();
+        for seg in &self.segments {
+            match seg {
+                PathSegment::Field(f) => s += &format!(".{}", f.text),
+                PathSegment::Number(n, _) => s += &format!(".{n}"),
+                PathSegment::Label(l, _) => s += &format!(".\"{l}\""),
+                PathSegment::IndexNumber(n, _) => s += &format!("[{n}]"),
+                PathSegment::IndexName(id) => s += &format!("[{}]", id.text),
+                PathSegment::IndexLabel(l, _) => s += &format!("[\"{l}\"]"),
+            }
+        }
+        s
+    }
+}
+
 /// `modes.2.shape[1][m2]`: a root word, then fields and indices.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Path {
@@ -234,6 +252,56 @@ pub enum ExprKind {
     List(Vec<Expr>),
     /// A point of a body inside an expression (`P@0.2 m` in a `constrain`).
     Port(Port),
+    /// A requirement of a design, `PATH OP EXPR [for NAME in RANGE]`: only a block's pair
+    /// value holds one (alone, or as an item of a list).
+    Condition(Box<Condition>),
+}
+
+/// The comparison of a requirement.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Compare {
+    AtMost,
+    AtLeast,
+    Below,
+    Above,
+    Equal,
+}
+
+impl Compare {
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Compare::AtMost => "<=",
+            Compare::AtLeast => ">=",
+            Compare::Below => "<",
+            Compare::Above => ">",
+            Compare::Equal => "=",
+        }
+    }
+}
+
+/// `harmonic.amplitude[m1] <= 2 mm for w in 35 rad/s .. 65 rad/s`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Condition {
+    pub path: Path,
+    pub compare: Compare,
+    pub value: Expr,
+    pub range: Option<ForClause>,
+}
+
+/// `for NAME in A .. B` or `for NAME in [A, B, ...]`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ForClause {
+    pub name: Ident,
+    pub values: ForValues,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "over", rename_all = "snake_case")]
+pub enum ForValues {
+    Range { from: Box<Expr>, to: Box<Expr> },
+    List { items: Vec<Expr> },
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]

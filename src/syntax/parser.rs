@@ -345,7 +345,12 @@ impl Builder<'_> {
         for pair in p.into_inner() {
             let mut it = pair.into_inner();
             let key = self.ident(&it.next()?);
-            let value = self.expr(it.next()?)?;
+            let v = it.next()?;
+            let value = if v.as_rule() == Rule::conditions {
+                self.conditions(v)?
+            } else {
+                self.expr(v)?
+            };
             pairs.push(Pair { key, value });
         }
         Some(Block {
@@ -421,6 +426,77 @@ impl Builder<'_> {
         Some(PortAccess::At {
             position: Box::new(position?),
             negative,
+        })
+    }
+
+    /// One condition, or a bracketed list of them (an `ExprKind::List` of conditions).
+    fn conditions(&mut self, p: P) -> Option<Expr> {
+        let span = self.span(&p);
+        let bracketed = p.as_str().starts_with('[');
+        let mut items = Vec::new();
+        for c in p.into_inner() {
+            items.push(self.condition(c)?);
+        }
+        if !bracketed && items.len() == 1 {
+            return items.pop();
+        }
+        Some(Expr {
+            kind: ExprKind::List(items),
+            span,
+        })
+    }
+
+    fn condition(&mut self, p: P) -> Option<Expr> {
+        let span = self.span(&p);
+        let mut it = p.into_inner();
+        let path = self.path(it.next()?)?;
+        let compare = match it.next()?.as_str() {
+            "<=" => Compare::AtMost,
+            ">=" => Compare::AtLeast,
+            "<" => Compare::Below,
+            ">" => Compare::Above,
+            _ => Compare::Equal,
+        };
+        let value = self.expr(it.next()?)?;
+        let range = match it.next() {
+            None => None,
+            Some(f) => {
+                let fspan = self.span(&f);
+                let mut fi = f.into_inner();
+                fi.next()?; // `for`
+                let name = self.ident(&fi.next()?);
+                fi.next()?; // `in`
+                let over = fi.next()?;
+                let values = if over.as_rule() == Rule::for_range {
+                    let mut r = over.into_inner();
+                    let from = self.expr(r.next()?)?;
+                    let to = self.expr(r.next()?)?;
+                    ForValues::Range {
+                        from: Box::new(from),
+                        to: Box::new(to),
+                    }
+                } else {
+                    let mut items = Vec::new();
+                    for e in over.into_inner() {
+                        items.push(self.expr(e)?);
+                    }
+                    ForValues::List { items }
+                };
+                Some(ForClause {
+                    name,
+                    values,
+                    span: fspan,
+                })
+            }
+        };
+        Some(Expr {
+            kind: ExprKind::Condition(Box::new(Condition {
+                path,
+                compare,
+                value,
+                range,
+            })),
+            span,
         })
     }
 

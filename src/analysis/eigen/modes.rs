@@ -9,6 +9,7 @@ use crate::analysis::registry::{Analysis, Needs, Solved, EXPRESSION, NAME};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
 use crate::assembly::{Assembled, Dynamic};
+use crate::eval::Takes;
 use crate::eval::{AnalysisDef, AnalysisKey, OptionValue, Value, ZetaSpec};
 use crate::model::CoordKind;
 use crate::numerics::dense::{generalized_symmetric, residuals, state_space_eigenvalues};
@@ -570,6 +571,12 @@ pub(crate) fn read_normalization(
                 normalization = Normalization::Coordinate(w.text.clone());
             }
             OptionValue::Port(_) => {}
+            // `normalize` is a `Takes::Name` key, which holds none of the others.
+            OptionValue::Lets(_)
+            | OptionValue::Values(_)
+            | OptionValue::Conditions(_)
+            | OptionValue::Items(_)
+            | OptionValue::Analyses(_) => {}
             OptionValue::Value(v) => {
                 return Err(AnalysisError::Option {
                     span: v.span,
@@ -652,10 +659,10 @@ impl Analysis for Modes {
         &[
             ("count", EXPRESSION),
             ("normalize", NAME),
-            ("method", Some(METHOD_WORDS)),
+            ("method", Takes::Words(METHOD_WORDS)),
             ("mode", EXPRESSION),
             ("start", EXPRESSION),
-            ("trace", Some(Flag::WORDS)),
+            ("trace", Takes::Words(Flag::WORDS)),
             ("from", EXPRESSION),
             ("to", EXPRESSION),
             ("points", EXPRESSION),
@@ -727,9 +734,9 @@ pub fn run_dense(
                     help: None,
                 })
             }
-            OptionValue::Word(w) => {
+            other => {
                 return Err(AnalysisError::Option {
-                    span: w.span,
+                    span: other.span().unwrap_or(def.span),
                     message: "`count` is a whole number".into(),
                     label: "a word".into(),
                     help: None,

@@ -98,11 +98,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     }
     // A `count` that is not a whole number is an error, never read as the default.
     if let (Some(opt), None) = (def.option("count"), read_count(def)) {
-        let span = match opt {
-            OptionValue::Value(v) => v.span,
-            OptionValue::Port(p) => p.span,
-            OptionValue::Word(w) => w.span,
-        };
+        let span = opt.span().unwrap_or(def.span);
         return Err(AnalysisError::Option {
             span,
             message: "`count` is a whole number of modes".into(),

@@ -16,6 +16,7 @@ use crate::analysis::registry::{Analysis, Solved, EXPRESSION, NAME};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
 use crate::assembly::TargetR;
+use crate::eval::Takes;
 use crate::eval::{AnalysisDef, AnalysisKey};
 use crate::model::{CoordKind, PortKind};
 use crate::numerics::dense::solve_complex;
@@ -238,10 +239,10 @@ impl Analysis for Frf {
             ("from", EXPRESSION),
             ("to", EXPRESSION),
             ("points", EXPRESSION),
-            ("method", Some(FrfMethod::WORDS)),
+            ("method", Takes::Words(FrfMethod::WORDS)),
             ("modes", EXPRESSION),
-            ("quantity", Some(FrfQuantity::WORDS)),
-            ("spacing", Some(Spacing::WORDS)),
+            ("quantity", Takes::Words(FrfQuantity::WORDS)),
+            ("spacing", Takes::Words(Spacing::WORDS)),
         ]
     }
 

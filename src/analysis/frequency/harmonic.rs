@@ -10,6 +10,7 @@ use crate::analysis::registry::{Analysis, Needs, Solved, EXPRESSION};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
 use crate::assembly::{Assembled, Dynamic};
+use crate::eval::Takes;
 use crate::eval::{AnalysisDef, AnalysisKey, OptionValue, Signal, Value};
 use crate::model::CoordKind;
 use crate::units::{format_sig, Dim};
@@ -142,7 +143,10 @@ impl Analysis for Harmonic {
         &[
             ("frequency", EXPRESSION),
             ("times", EXPRESSION),
-            ("solver", Some(crate::analysis::sparse_routes::SOLVER_WORDS)),
+            (
+                "solver",
+                Takes::Words(crate::analysis::sparse_routes::SOLVER_WORDS),
+            ),
         ]
     }
 

@@ -6,6 +6,7 @@ use crate::analysis::registry::{Analysis, Needs, Solved};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
 use crate::assembly::Assembled;
+use crate::eval::Takes;
 use crate::eval::{AnalysisDef, AnalysisKey};
 use crate::model::CoordKind;
 use crate::numerics::dense::solve_real;
@@ -34,7 +35,10 @@ impl Analysis for Static {
     }
 
     fn keys(&self) -> &'static [AnalysisKey] {
-        &[("solver", Some(crate::analysis::sparse_routes::SOLVER_WORDS))]
+        &[(
+            "solver",
+            Takes::Words(crate::analysis::sparse_routes::SOLVER_WORDS),
+        )]
     }
 
     fn needs(&self, _assembled: &Assembled, _def: &AnalysisDef) -> Needs {

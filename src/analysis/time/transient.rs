@@ -20,6 +20,7 @@ use crate::analysis::results::{Node, Quantities};
 use crate::analysis::sparse_routes::{self, SOLVER_WORDS};
 use crate::analysis::Context;
 use crate::assembly::Assembled;
+use crate::eval::Takes;
 use crate::eval::{AnalysisDef, AnalysisKey, Signal};
 use crate::model::CoordKind;
 use crate::numerics::dense::state_space;
@@ -201,12 +202,12 @@ impl Analysis for Transient {
         &[
             ("until", EXPRESSION),
             ("step", EXPRESSION),
-            ("method", Some(Method::WORDS)),
-            ("hold", Some(Hold::WORDS)),
+            ("method", Takes::Words(Method::WORDS)),
+            ("hold", Takes::Words(Hold::WORDS)),
             ("times", EXPRESSION),
-            ("trace", Some(Flag::WORDS)),
-            ("check", Some(Flag::WORDS)),
-            ("solver", Some(SOLVER_WORDS)),
+            ("trace", Takes::Words(Flag::WORDS)),
+            ("check", Takes::Words(Flag::WORDS)),
+            ("solver", Takes::Words(SOLVER_WORDS)),
         ]
     }
 
