@@ -66,7 +66,7 @@ fn tuned_absorber_smallest_mass_is_f0_over_limit_w2() {
         );
         let out = run(&src);
         let d = design(&out);
-        let got = d.value.expect("an admissible mass");
+        let got = d.value.as_ref().expect("an admissible mass")[0];
         assert!(rel(got, want) < 1e-8, "case {case}: {got} vs {want}");
         assert!(d.verification.iter().all(|c| c.holds), "case {case}");
         assert!(out.runs.iter().all(|r| r.untrusted.is_empty()));
@@ -95,7 +95,7 @@ fn isolator_largest_stiffness_under_a_transmitted_force() {
         );
         let d_out = run(&src);
         let d = design(&d_out);
-        let got = d.value.expect("an admissible stiffness");
+        let got = d.value.as_ref().expect("an admissible stiffness")[0];
         assert!(rel(got, want) < 1e-8, "case {case}: {got} vs {want}");
         assert_eq!(d.intervals.len(), 1);
         assert!(
@@ -131,8 +131,8 @@ fn solve_puts_a_natural_frequency_at_its_target() {
         let d = design(&out);
         assert_eq!(d.solutions.len(), 1, "case {case}");
         assert!(
-            rel(d.solutions[0], want) < 1e-8,
-            "case {case}: {} vs {want}",
+            rel(d.solutions[0][0], want) < 1e-8,
+            "case {case}: {:?} vs {want}",
             d.solutions[0]
         );
         assert_eq!(out.failed_expects(), 0);
@@ -216,7 +216,7 @@ fn least_damping_over_a_speed_range() {
         );
         let out = run(&src);
         let d = design(&out);
-        let got = d.value.expect("a damping");
+        let got = d.value.as_ref().expect("a damping")[0];
         // The scan's grid of 20,001 speeds bounds the reference's own error.
         assert!(rel(got, hi) < 1e-5, "case {case}: {got} vs {hi}");
     }
@@ -253,7 +253,7 @@ fn a_design_leaves_the_files_own_analyses_alone() {
         expect harmonic.transmitted_force = 1999 N within 0.1 %\n";
     let out = run(src);
     assert_eq!(out.failed_expects(), 0);
-    assert!(design(&out).value.unwrap() < 3e5);
+    assert!(design(&out).value.as_ref().expect("a stiffness")[0] < 3e5);
 }
 
 fn codes(src: &str) -> Vec<String> {
@@ -292,4 +292,48 @@ fn design_mistakes_are_diagnostics() {
         .iter()
         .any(|i| i.code == "vib::analysis::no_solution"));
     assert_eq!(out.failed_expects(), 0);
+}
+
+#[test]
+fn two_parameter_solve_identifies_both_springs_from_two_frequencies() {
+    // Ground - k1 - m1 - k2 - m2: w1, w2 from the 2x2 eigenproblem of the true springs;
+    // the design must find the true pair among its solutions, and every solution must
+    // reproduce both frequencies.
+    let mut rng = Rng(0x5eed_0005);
+    for case in 0..3 {
+        let (m1, m2) = (rng.range(1.0, 5.0), rng.range(1.0, 5.0));
+        let (k1, k2) = (rng.range(200.0, 800.0), rng.range(200.0, 800.0));
+        // det([k1 + k2 - m1 s, -k2; -k2, k2 - m2 s]) = 0.
+        let (a, b, c) = (m1 * m2, -(m1 * k2 + m2 * (k1 + k2)), k1 * k2);
+        let disc = (b * b - 4.0 * a * c).sqrt();
+        let (s1, s2) = ((-b - disc) / (2.0 * a), (-b + disc) / (2.0 * a));
+        let (w1, w2) = (s1.sqrt(), s2.sqrt());
+        let src = format!(
+            "let k1 = 100 N/m\nlet k2 = 100 N/m\nmass a = {m1} kg\nmass b = {m2} kg\n\
+             spring s1 = k1 between ground and a\nspring s2 = k2 between a and b\nanalysis modes\n\
+             analysis design {{ vary = [k1, k2], from = [100 N/m, 100 N/m], to = [1000 N/m, 1000 N/m],\n\
+               require = [modes.frequency[1] = {w1} rad/s, modes.frequency[2] = {w2} rad/s], goal = solve }}\n"
+        );
+        let out = run(&src);
+        let d = design(&out);
+        assert!(!d.solutions.is_empty(), "case {case}");
+        assert!(
+            d.solutions
+                .iter()
+                .any(|s| rel(s[0], k1) < 1e-7 && rel(s[1], k2) < 1e-7),
+            "case {case}: {:?} vs {k1}, {k2}",
+            d.solutions
+        );
+        assert!(d.verification.iter().all(|c| c.holds), "case {case}");
+    }
+}
+
+#[test]
+fn two_parameter_minimize_takes_the_best_second_parameter() {
+    // s = a + b >= 10 with b <= 4: the least a is 6, where b = 4.
+    let src = "let a = 1\nlet b = 1\nlet s = a + b\nmass m = 1 kg\nspring k = 1 N/m between ground and m\nanalysis modes\n\
+        analysis design { vary = [a, b], from = [0, 0], to = [20, 4], require = [s >= 10], goal = minimize }\n\
+        expect design.value[a] = 6 within 1e-5\nexpect design.value[b] = 4 within 1e-5\n";
+    let out = run(src);
+    assert_eq!(out.failed_expects(), 0, "{:?}", design(&out).value);
 }

@@ -1310,18 +1310,43 @@ fn spectrum(s: &mut String, r: &crate::analysis::time::spectrum::SpectrumResult)
 
 fn design(s: &mut String, r: &crate::analysis::study::design::DesignResult) {
     use crate::analysis::study::design::Goal;
-    let p = &r.parameter;
-    let pq = |x: f64| q(x, p.dim);
-    let _ = writeln!(
-        s,
-        "  vary {} from {} to {} ({} points, {}; goal {})",
-        p.name,
-        pq(p.from),
-        pq(p.to),
-        r.points,
-        if r.log { "log-spaced" } else { "evenly spaced" },
-        r.goal.word()
-    );
+    let ps = &r.parameters;
+    // `k = 5.2e5 N/m, c = 120 N*s/m`
+    let point = |xs: &[f64]| {
+        ps.iter()
+            .zip(xs)
+            .map(|(p, x)| format!("{} = {}", p.name, q(*x, p.dim)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if let [p] = ps.as_slice() {
+        let _ = writeln!(
+            s,
+            "  vary {} from {} to {} ({} points, {}; goal {})",
+            p.name,
+            q(p.from, p.dim),
+            q(p.to, p.dim),
+            r.points,
+            if r.log { "log-spaced" } else { "evenly spaced" },
+            r.goal.word()
+        );
+    } else {
+        for p in ps {
+            let _ = writeln!(
+                s,
+                "  vary {} from {} to {}",
+                p.name,
+                q(p.from, p.dim),
+                q(p.to, p.dim)
+            );
+        }
+        let _ = writeln!(
+            s,
+            "  {} points per parameter; goal {}",
+            r.points,
+            r.goal.word()
+        );
+    }
     for c in &r.requirements {
         let _ = writeln!(s, "  require {c}");
     }
@@ -1332,10 +1357,11 @@ fn design(s: &mut String, r: &crate::analysis::study::design::DesignResult) {
                 let _ = writeln!(s, "  no solution at resolution {}", r.resolution);
             }
             for (j, x) in r.solutions.iter().enumerate() {
-                let _ = writeln!(s, "  solution {}: {} = {}", j + 1, p.name, pq(*x));
+                let _ = writeln!(s, "  solution {}: {}", j + 1, point(x));
             }
         }
-        _ => {
+        _ if ps.len() == 1 => {
+            let p = &ps[0];
             if r.intervals.is_empty() {
                 let _ = writeln!(s, "  no admissible value at resolution {}", r.resolution);
             }
@@ -1344,30 +1370,37 @@ fn design(s: &mut String, r: &crate::analysis::study::design::DesignResult) {
                     s,
                     "  admissible: {} from {}{} to {}{}",
                     p.name,
-                    pq(iv.lower),
+                    q(iv.lower, p.dim),
                     bound(iv.lower_bound),
-                    pq(iv.upper),
+                    q(iv.upper, p.dim),
                     bound(iv.upper_bound)
                 );
             }
         }
+        _ => {
+            if r.value.is_none() {
+                let _ = writeln!(s, "  no admissible value at resolution {}", r.resolution);
+            }
+        }
     }
-    if let Some(v) = r.value {
-        let what = match r.goal {
-            Goal::Minimize => "the smallest admissible value",
-            Goal::Maximize => "the largest admissible value",
-            _ => "the first solution",
+    if let Some(v) = &r.value {
+        let what = match (r.goal, ps.len()) {
+            (Goal::Minimize, 1) => "the smallest admissible value".to_string(),
+            (Goal::Maximize, 1) => "the largest admissible value".to_string(),
+            (Goal::Minimize, _) => format!(
+                "the smallest admissible {}, with the best {} there",
+                ps[0].name, ps[1].name
+            ),
+            (Goal::Maximize, _) => format!(
+                "the largest admissible {}, with the best {} there",
+                ps[0].name, ps[1].name
+            ),
+            _ => "the first solution".to_string(),
         };
-        let _ = writeln!(s, "  design: {} = {} ({what})", p.name, pq(v));
+        let _ = writeln!(s, "  design: {} ({what})", point(v));
     }
-    if !r.verification.is_empty() {
-        let at = r.value.or_else(|| r.intervals.first().map(|i| i.lower));
-        let _ = writeln!(
-            s,
-            "  verified by a run at {} = {}:",
-            p.name,
-            at.map_or_else(|| "-".into(), pq)
-        );
+    if let (Some(at), false) = (&r.verified_at, r.verification.is_empty()) {
+        let _ = writeln!(s, "  verified by a run at {}:", point(at));
         for c in &r.verification {
             let at = match &c.worst_at {
                 Some((n, w)) => format!(" (worst at {n} = {})", format_quantity(*w)),
@@ -1393,8 +1426,9 @@ fn design(s: &mut String, r: &crate::analysis::study::design::DesignResult) {
     }
     let _ = writeln!(
         s,
-        "  resolution: {}; an admissible interval narrower than that may be missed",
-        r.resolution
+        "  resolution: {}; an admissible {} narrower than that may be missed",
+        r.resolution,
+        if ps.len() == 1 { "interval" } else { "region" }
     );
     let failures = if r.failures.is_empty() {
         String::new()

@@ -138,16 +138,22 @@ pub struct Interval {
 
 #[derive(Clone, Debug)]
 pub struct DesignResult {
-    pub parameter: Parameter,
+    /// One or two varied parameters.
+    pub parameters: Vec<Parameter>,
     pub goal: Goal,
     pub points: usize,
     pub log: bool,
     /// "a step of 4.95 kg" or "a ratio of 1.035 between points".
     pub resolution: String,
+    /// Admissible intervals of the (one) parameter.
     pub intervals: Vec<Interval>,
-    pub solutions: Vec<f64>,
-    /// The optimum (minimize/maximize) or the first solution.
-    pub value: Option<f64>,
+    /// Each solution: one value per parameter.
+    pub solutions: Vec<Vec<f64>>,
+    /// The optimum (minimize/maximize: with two parameters, the best second one there) or
+    /// the first solution, one value per parameter.
+    pub value: Option<Vec<f64>>,
+    /// Where the verification run was made.
+    pub verified_at: Option<Vec<f64>>,
     pub verification: Vec<Checked>,
     pub shown: Vec<(String, super::Reading)>,
     pub trials: usize,
@@ -167,20 +173,20 @@ impl DesignResult {
     }
 }
 
-/// What a trial says of the requirements at one parameter value.
-#[derive(Clone, Copy, Debug)]
-struct Measure {
+/// What a trial says of the requirements at one point of the parameters.
+#[derive(Clone, Debug)]
+pub(super) struct Measure {
     /// The largest normalized violation of the inequalities (and of `=` outside `solve`):
     /// admissible when <= 0; infinite when a trial failed or a path has no value.
-    violation: f64,
-    /// The `=` condition's normalized residual (`solve`), NaN when it has no value.
-    residual: f64,
+    pub violation: f64,
+    /// The `=` conditions' normalized residuals (`solve`), in order; NaN without a value.
+    pub residuals: Vec<f64>,
 }
 
-struct Search<'a> {
+pub(super) struct Search<'a> {
     trials: &'a dyn Trials,
     span: Span,
-    p: &'a Parameter,
+    params: &'a [Parameter],
     keep: Vec<Span>,
     conditions: Vec<ConditionDef>,
     goal: Goal,
@@ -205,9 +211,14 @@ fn violation(compare: Compare, lhs: f64, rhs: f64) -> f64 {
 }
 
 impl Search<'_> {
-    fn trial(&self, x: f64, extra: Option<(&str, Value)>) -> Trial {
+    fn trial(&self, xs: &[f64], extra: Option<(&str, Value)>) -> Trial {
         self.count.set(self.count.get() + 1);
-        let mut values = vec![(self.p.name.clone(), self.p.value(x))];
+        let mut values: Vec<(String, Value)> = self
+            .params
+            .iter()
+            .zip(xs)
+            .map(|(p, &x)| (p.name.clone(), p.value(x)))
+            .collect();
         if let Some((n, v)) = extra {
             values.push((n.to_string(), v));
         }
@@ -279,13 +290,13 @@ impl Search<'_> {
 
     /// The worst violation of condition `k` over its range at parameter value `x`, with
     /// where it is (rule 5: the grid, then golden section around each interior maximum).
-    fn over_range(&self, x: f64, base: &Trial, k: usize) -> (f64, Option<(String, Quantity)>) {
+    fn over_range(&self, xs: &[f64], base: &Trial, k: usize) -> (f64, Option<(String, Quantity)>) {
         let Ok((name, dim, ws, continuous)) = self.range_values(base, k) else {
             return (f64::INFINITY, None);
         };
         let compare = self.conditions[k].compare;
         let at = |w: f64| -> f64 {
-            let t = self.trial(x, Some((&name, Value::Quantity(Quantity::new(w, dim)))));
+            let t = self.trial(xs, Some((&name, Value::Quantity(Quantity::new(w, dim)))));
             match self.sides(&t, k) {
                 Ok((l, r, _)) => violation(compare, l, r),
                 Err(_) => f64::INFINITY,
@@ -311,44 +322,53 @@ impl Search<'_> {
         (worst.0, Some((name, Quantity::new(worst.1, dim))))
     }
 
-    fn measure(&self, x: f64) -> Measure {
-        let base = self.trial(x, None);
+    pub(super) fn measure(&self, xs: &[f64]) -> Measure {
+        let base = self.trial(xs, None);
         let mut m = Measure {
             violation: f64::NEG_INFINITY,
-            residual: f64::NAN,
+            residuals: Vec::new(),
         };
         for (k, c) in self.conditions.iter().enumerate() {
+            let equation = c.compare == Compare::Equal && self.goal == Goal::Solve;
             if c.range.is_some() {
-                let (v, _) = self.over_range(x, &base, k);
+                let (v, _) = self.over_range(xs, &base, k);
                 m.violation = m.violation.max(v);
                 continue;
             }
             match self.sides(&base, k) {
-                Ok((l, r, _)) if c.compare == Compare::Equal && self.goal == Goal::Solve => {
+                Ok((l, r, _)) if equation => {
                     let scale = if r != 0.0 { r.abs() } else { 1.0 };
-                    m.residual = (l - r) / scale;
+                    m.residuals.push((l - r) / scale);
                 }
                 Ok((l, r, _)) => m.violation = m.violation.max(violation(c.compare, l, r)),
-                Err(_) => {
-                    m.violation = f64::INFINITY;
-                }
+                Err(_) if equation => m.residuals.push(f64::NAN),
+                Err(_) => m.violation = f64::INFINITY,
             }
         }
         m
     }
 
+    /// The first equation's residual (one-parameter `solve`).
+    fn residual(&self, x: f64) -> f64 {
+        self.measure(&[x])
+            .residuals
+            .first()
+            .copied()
+            .unwrap_or(f64::NAN)
+    }
+
     /// Every requirement at `x`, for the report.
-    fn verify(&self, x: f64) -> (Vec<Checked>, Trial) {
-        let base = self.trial(x, None);
+    pub(super) fn verify(&self, xs: &[f64]) -> (Vec<Checked>, Trial) {
+        let base = self.trial(xs, None);
         let mut out = Vec::new();
         for (k, c) in self.conditions.iter().enumerate() {
             let text = condition_text(c);
             if c.range.is_some() {
-                let (v, worst_at) = self.over_range(x, &base, k);
+                let (v, worst_at) = self.over_range(xs, &base, k);
                 let (lhs, rhs, dim) = worst_at
                     .as_ref()
                     .and_then(|(name, w)| {
-                        let t = self.trial(x, Some((name, Value::Quantity(*w))));
+                        let t = self.trial(xs, Some((name, Value::Quantity(*w))));
                         self.sides(&t, k).ok()
                     })
                     .unwrap_or((f64::NAN, f64::NAN, Dim::NONE));
@@ -437,18 +457,22 @@ fn run(
         });
     }
     let goal = options::choice(def, "goal", Goal::All)?;
-    if params.len() != 1 {
+    if params.len() > 2 {
         return Err(AnalysisError::Design {
-            span: params.get(1).map_or(def.span, |p| p.span),
-            message: "a design varies one parameter in this version of vib".into(),
-            label: "a second parameter".into(),
-            help: Some(
-                "vary one `let` and hold the other, or sweep the other with `analysis sweep`"
-                    .into(),
-            ),
+            span: params[2].span,
+            message: "a design varies one or two parameters".into(),
+            label: "a third parameter".into(),
+            help: Some("hold the others, or sweep one with `analysis sweep`".into()),
         });
     }
-    let p = &params[0];
+    if params.len() == 2 && goal == Goal::All {
+        return Err(AnalysisError::Design {
+            span: options::span(def, "goal").unwrap_or(def.span),
+            message: "`goal = all` takes one varied parameter".into(),
+            label: "two parameters".into(),
+            help: Some("with two, ask for `minimize`, `maximize` or `solve`".into()),
+        });
+    }
     let Some(OptionValue::Conditions(conditions)) = def.option("require") else {
         return Err(AnalysisError::Design {
             span: def.span,
@@ -459,10 +483,10 @@ fn run(
     };
     for c in conditions {
         if let Some(r) = &c.range {
-            if r.name.text == p.name {
+            if params.iter().any(|p| p.name == r.name.text) {
                 return Err(AnalysisError::Design {
                     span: r.name.span,
-                    message: format!("`{}` is the varied parameter", r.name.text),
+                    message: format!("`{}` is a varied parameter", r.name.text),
                     label: "varied and ranged".into(),
                     help: Some("a `for` range runs over another `let`".into()),
                 });
@@ -485,45 +509,54 @@ fn run(
         });
     }
     let keep = selected(program, def)?;
-    let points = options::count_from(def, "points", 2)?.map_or(201, |(n, _)| n);
+    let two = params.len() == 2;
+    let default_points = if two { 41 } else { 201 };
+    let points = options::count_from(def, "points", 2)?.map_or(default_points, |(n, _)| n);
     let for_points = options::count_from(def, "for_points", 2)?.map_or(41, |(n, _)| n);
     let ranged = conditions.iter().filter(|c| c.range.is_some()).count();
     let per_point = 1 + ranged * (for_points + 60);
-    if points.saturating_mul(per_point) > crate::limits::MAX_TRIALS {
+    // Two parameters: a grid of points x points (solve), or points (p1) x (points + 40)
+    // (the inner search over p2) with the bisection of p1.
+    let grid_size = if two {
+        points.saturating_mul(points + 40)
+    } else {
+        points
+    };
+    let estimate = grid_size.saturating_mul(per_point);
+    if estimate > crate::limits::MAX_TRIALS {
         return Err(AnalysisError::Design {
             span: options::span(def, "points").unwrap_or(def.span),
             message: format!(
-                "this design would make about {} trial runs (limit {})",
-                points.saturating_mul(per_point),
+                "this design would make about {estimate} trial runs (limit {})",
                 crate::limits::MAX_TRIALS
             ),
             label: "too many trials".into(),
             help: Some("lower `points` or `for_points`".into()),
         });
     }
-    let auto_log = p.from > 0.0 && p.to / p.from >= 100.0;
-    let spacing = options::choice(
-        def,
-        "spacing",
-        if auto_log {
-            Spacing::Log
-        } else {
-            Spacing::Linear
-        },
-    )?;
-    let log = spacing == Spacing::Log;
-    if log && p.from <= 0.0 {
+    let p = &params[0];
+    let log_of = |p: &Parameter| p.from > 0.0 && p.to / p.from >= 100.0;
+    let given = match def.option("spacing") {
+        Some(OptionValue::Word(_)) => Some(options::choice(def, "spacing", Spacing::Linear)?),
+        _ => None,
+    };
+    let logs: Vec<bool> = params
+        .iter()
+        .map(|p| given.map_or(log_of(p), |s| s == Spacing::Log))
+        .collect();
+    if let Some(bad) = params.iter().zip(&logs).find(|(p, &l)| l && p.from <= 0.0) {
         return Err(AnalysisError::Design {
-            span: options::span(def, "spacing").unwrap_or(def.span),
+            span: options::span(def, "spacing").unwrap_or(bad.0.span),
             message: "a log spacing needs a range above 0".into(),
             label: "log from a value <= 0".into(),
             help: Some("start `from` above 0, or use `spacing = linear`".into()),
         });
     }
+    let log = logs[0];
     let search = Search {
         trials,
         span: def.span,
-        p,
+        params: &params,
         keep,
         conditions: conditions.clone(),
         goal,
@@ -531,96 +564,123 @@ fn run(
         count: Cell::new(0),
         failures: RefCell::new(BTreeMap::new()),
     };
-    let xs = grid::points(p.from, p.to, points, log);
-    let mut bar = ctx.progress("design", xs.len());
-    let ms: Vec<Measure> = xs
+    let resolution = params
         .iter()
-        .enumerate()
-        .map(|(i, &x)| {
-            bar.tick(i);
-            search.measure(x)
+        .zip(&logs)
+        .map(|(p, &log)| {
+            let n = (points - 1) as f64;
+            let step = if log {
+                format!(
+                    "a ratio of {} between grid points",
+                    crate::units::format_sig((p.to / p.from).powf(1.0 / n), 4)
+                )
+            } else {
+                format!(
+                    "a step of {}",
+                    format_quantity(p.quantity((p.to - p.from) / n))
+                )
+            };
+            if two {
+                format!("{step} in {}", p.name)
+            } else {
+                step
+            }
         })
-        .collect();
-    drop(bar);
-    let resolution = if log {
-        format!(
-            "a ratio of {} between grid points",
-            crate::units::format_sig((p.to / p.from).powf(1.0 / (points - 1) as f64), 4)
-        )
-    } else {
-        format!(
-            "a step of {}",
-            format_quantity(p.quantity((p.to - p.from) / (points - 1) as f64))
-        )
-    };
-    let admissible = |x: f64| search.measure(x).violation <= 0.0;
+        .collect::<Vec<_>>()
+        .join(", ");
     let mut intervals = Vec::new();
-    let mut solutions = Vec::new();
-    if goal == Goal::Solve {
-        for i in 0..xs.len() {
-            let (ri, mi) = (ms[i].residual, ms[i].violation);
-            if ri == 0.0 && mi <= 0.0 {
-                solutions.push(xs[i]);
-                continue;
-            }
-            let Some(next) = ms.get(i + 1) else { break };
-            let rn = next.residual;
-            if ri.is_nan() || rn.is_nan() || rn == 0.0 || (ri < 0.0) == (rn < 0.0) {
-                continue;
-            }
-            let x = grid::root(xs[i], xs[i + 1], ri, log, BISECT_REL, |x| {
-                search.measure(x).residual
-            });
-            let m = search.measure(x);
-            // A sign change through a pole, or a root where an inequality fails, is no
-            // solution.
-            if m.residual.abs() <= EQUAL_REL && m.violation <= 0.0 {
-                solutions.push(x);
-            }
-        }
-        solutions.dedup_by(|a, b| (*a - *b).abs() <= EQUAL_REL * a.abs().max(b.abs()));
+    let mut solutions: Vec<Vec<f64>> = Vec::new();
+    let value: Option<Vec<f64>>;
+    if two {
+        let found = super::pair::search(ctx, &search, &params, &logs, points, goal);
+        value = found.value;
+        solutions = found.solutions;
     } else {
-        let mut i = 0;
-        while i < xs.len() {
-            if ms[i].violation > 0.0 {
-                i += 1;
-                continue;
+        let xs = grid::points(p.from, p.to, points, log);
+        let mut bar = ctx.progress("design", xs.len());
+        let ms: Vec<Measure> = xs
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| {
+                bar.tick(i);
+                search.measure(&[x])
+            })
+            .collect();
+        drop(bar);
+        let admissible = |x: f64| search.measure(&[x]).violation <= 0.0;
+        if goal == Goal::Solve {
+            let r = |i: usize| ms[i].residuals.first().copied().unwrap_or(f64::NAN);
+            for i in 0..xs.len() {
+                let (ri, mi) = (r(i), ms[i].violation);
+                if ri == 0.0 && mi <= 0.0 {
+                    solutions.push(vec![xs[i]]);
+                    continue;
+                }
+                if i + 1 == xs.len() {
+                    break;
+                }
+                let rn = r(i + 1);
+                if ri.is_nan() || rn.is_nan() || rn == 0.0 || (ri < 0.0) == (rn < 0.0) {
+                    continue;
+                }
+                let x = grid::root(xs[i], xs[i + 1], ri, log, BISECT_REL, |x| {
+                    search.residual(x)
+                });
+                let m = search.measure(&[x]);
+                let res = m.residuals.first().copied().unwrap_or(f64::NAN);
+                // A sign change through a pole, or a root where an inequality fails, is
+                // no solution.
+                if res.abs() <= EQUAL_REL && m.violation <= 0.0 {
+                    solutions.push(vec![x]);
+                }
             }
-            let lower_bound = i == 0;
-            let lower = if lower_bound {
-                xs[0]
-            } else {
-                grid::boundary(xs[i], xs[i - 1], log, BISECT_REL, admissible)
-            };
-            let mut j = i;
-            while j + 1 < xs.len() && ms[j + 1].violation <= 0.0 {
-                j += 1;
+            solutions
+                .dedup_by(|a, b| (a[0] - b[0]).abs() <= EQUAL_REL * a[0].abs().max(b[0].abs()));
+        } else {
+            let mut i = 0;
+            while i < xs.len() {
+                if ms[i].violation > 0.0 {
+                    i += 1;
+                    continue;
+                }
+                let lower_bound = i == 0;
+                let lower = if lower_bound {
+                    xs[0]
+                } else {
+                    grid::boundary(xs[i], xs[i - 1], log, BISECT_REL, admissible)
+                };
+                let mut j = i;
+                while j + 1 < xs.len() && ms[j + 1].violation <= 0.0 {
+                    j += 1;
+                }
+                let upper_bound = j + 1 == xs.len();
+                let upper = if upper_bound {
+                    xs[j]
+                } else {
+                    grid::boundary(xs[j], xs[j + 1], log, BISECT_REL, admissible)
+                };
+                intervals.push(Interval {
+                    lower,
+                    upper,
+                    lower_bound,
+                    upper_bound,
+                });
+                i = j + 1;
             }
-            let upper_bound = j + 1 == xs.len();
-            let upper = if upper_bound {
-                xs[j]
-            } else {
-                grid::boundary(xs[j], xs[j + 1], log, BISECT_REL, admissible)
-            };
-            intervals.push(Interval {
-                lower,
-                upper,
-                lower_bound,
-                upper_bound,
-            });
-            i = j + 1;
         }
+        value = match goal {
+            Goal::Minimize => intervals.first().map(|iv| vec![iv.lower]),
+            Goal::Maximize => intervals.last().map(|iv| vec![iv.upper]),
+            Goal::Solve => solutions.first().cloned(),
+            Goal::All => None,
+        };
     }
-    let value = match goal {
-        Goal::Minimize => intervals.first().map(|iv| iv.lower),
-        Goal::Maximize => intervals.last().map(|iv| iv.upper),
-        Goal::Solve => solutions.first().copied(),
-        Goal::All => None,
-    };
-    let at = value.or_else(|| intervals.first().map(|iv| iv.lower));
-    let (verification, shown_values) = match at {
-        Some(x) => {
-            let (checks, trial) = search.verify(x);
+    let verified_at = value
+        .clone()
+        .or_else(|| intervals.first().map(|iv| vec![iv.lower]));
+    let (verification, shown_values) = match &verified_at {
+        Some(xs) => {
+            let (checks, trial) = search.verify(xs);
             let texts = show_texts(def);
             let shown_values = texts
                 .iter()
@@ -633,7 +693,7 @@ fn run(
     };
     let failures: Vec<(String, usize)> = search.failures.borrow().clone().into_iter().collect();
     Ok(DesignResult {
-        parameter: p.clone(),
+        parameters: params.clone(),
         goal,
         points,
         log,
@@ -641,6 +701,7 @@ fn run(
         intervals,
         solutions,
         value,
+        verified_at,
         verification,
         shown: shown_values,
         trials: search.count.get(),
@@ -650,19 +711,26 @@ fn run(
 }
 
 fn quantities(r: &DesignResult) -> Quantities {
-    let p = &r.parameter;
+    let p = &r.parameters[0];
     let mut q = Quantities::default();
     q.push("count", Node::value(r.found() as f64, Dim::NONE));
-    let values: Vec<f64> = match r.goal {
+    let found: Vec<Vec<f64>> = match r.goal {
         Goal::Solve => r.solutions.clone(),
-        _ => r.value.into_iter().collect(),
+        _ => r.value.clone().into_iter().collect(),
     };
-    if !values.is_empty() {
+    if !found.is_empty() {
         q.push(
             "value",
             Node::labelled(
-                vec![p.name.clone()],
-                vec![Node::Solutions { values, dim: p.dim }],
+                r.parameters.iter().map(|p| p.name.clone()).collect(),
+                r.parameters
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| Node::Solutions {
+                        values: found.iter().map(|s| s[i]).collect(),
+                        dim: p.dim,
+                    })
+                    .collect(),
             ),
         );
     }

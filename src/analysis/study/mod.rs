@@ -6,6 +6,7 @@
 
 pub mod design;
 pub mod grid;
+mod pair;
 pub mod sweep;
 
 use crate::analysis::error::AnalysisError;
