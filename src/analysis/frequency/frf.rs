@@ -791,8 +791,20 @@ pub fn quantities(r: &FrfResult) -> Quantities {
             r.h_dim,
         ),
     );
-    if let Some(a) = &r.input_amplitude {
-        let _ = a;
+    // The largest |H| in the range (a refined peak, or an end point): what a requirement
+    // on a whole frequency band reads (design rules, `frf.max`).
+    let largest = r
+        .omegas
+        .iter()
+        .zip(r.h.iter().map(|h| h.norm()))
+        .chain(r.peaks.iter().map(|p| (&p.omega, p.magnitude)))
+        .fold(None::<(f64, f64)>, |best, (&w, m)| match best {
+            Some((_, bm)) if bm >= m || m.is_nan() => best,
+            _ => Some((w, m)),
+        });
+    if let Some((wmax, hmax)) = largest {
+        q.push("max", Node::value(hmax, r.h_dim));
+        q.push("max_frequency", Node::value(wmax, w));
     }
     q.push(
         "bandwidth",
