@@ -337,3 +337,40 @@ fn two_parameter_minimize_takes_the_best_second_parameter() {
     let out = run(src);
     assert_eq!(out.failed_expects(), 0, "{:?}", design(&out).value);
 }
+
+#[test]
+fn min_max_design_finds_den_hartogs_optimal_absorber_damping() {
+    // Minimize the bound L with the damping c free: the smallest L some c keeps frf.max
+    // under is the min-max peak, and the best c there the optimal damping. With the
+    // absorber tuned to f = 1/(1 + mu), Den Hartog's fixed points bound the peak below by
+    // sqrt(1 + 2/mu)/k1 (the optimum sits within 1 % above it) and his optimal damping is
+    // zeta = c/(2 m2 w_p) = sqrt(3 mu / (8 (1 + mu)^3)) (an approximation, within 5 %).
+    for mu in [0.25f64] {
+        let (m1, k1) = (100.0f64, 1e5f64);
+        let src = format!(
+            "let mu = {mu}\nlet m1 = {m1} kg\nlet k1 = {k1} N/m\nlet wa = sqrt(k1 / m1) / (1 + mu)\n\
+             let c = 100 N*s/m\nlet L = 1e-4 m/N\nmass machine = m1\nmass absorber = mu * m1\n\
+             spring s1 = k1 between ground and machine\nspring s2 = mu * m1 * wa^2 between machine and absorber\n\
+             damper d2 = c between machine and absorber\n\
+             force F = harmonic(amplitude = 1 N, frequency = 30 rad/s) on machine\n\
+             analysis frf {{ input = F, output = machine, from = 20 rad/s, to = 45 rad/s, points = 15 }}\n\
+             analysis design {{ vary = [L, c], from = [1e-5 m/N, 10 N*s/m], to = [2e-4 m/N, 2000 N*s/m], points = 7,\n\
+               require = [frf.max <= L], goal = minimize, show = [c / (2 * mu * m1 * sqrt(k1 / m1))] }}\n"
+        );
+        let out = run(&src);
+        let d = design(&out);
+        let v = d.value.as_ref().expect("an optimum");
+        let floor = (1.0 + 2.0 / mu).sqrt() / k1;
+        assert!(
+            v[0] >= floor * (1.0 - 1e-6) && v[0] <= floor * 1.01,
+            "mu {mu}: peak {} vs {floor}",
+            v[0]
+        );
+        let zeta = d.shown[0].1.clone().expect("zeta").0;
+        let den_hartog = (3.0 * mu / (8.0 * (1.0 + mu).powi(3))).sqrt();
+        assert!(
+            rel(zeta, den_hartog) < 0.05,
+            "mu {mu}: zeta {zeta} vs {den_hartog}"
+        );
+    }
+}

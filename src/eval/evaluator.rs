@@ -2908,22 +2908,43 @@ pub fn expr_text(e: &Expr) -> String {
         ExprKind::Str(s) => format!("\"{s}\""),
         ExprKind::Neg(a) => format!("-{}", expr_text(a)),
         ExprKind::Binary { op, lhs, rhs } => {
-            let wrap = |x: &Expr| match x.kind {
-                ExprKind::Binary { .. } => format!("({})", expr_text(x)),
-                // `(50 rad/s)^2`, not `50 rad/s^2`: a unit run would swallow the power.
-                ExprKind::Number { unit: Some(_), .. } | ExprKind::Neg(_)
-                    if *op == BinaryOp::Pow =>
-                {
+            // Parentheses only where precedence needs them: `c/(2*mu*m1*wa)`.
+            let prec = |op: BinaryOp| match op {
+                BinaryOp::Add | BinaryOp::Sub => 1,
+                BinaryOp::Mul | BinaryOp::Div => 2,
+                BinaryOp::Pow => 3,
+            };
+            let wrap = |x: &Expr, right: bool| {
+                let needs = match &x.kind {
+                    ExprKind::Binary { op: inner, .. } => {
+                        let (pi, po) = (prec(*inner), prec(*op));
+                        pi < po
+                            || (pi == po && right && matches!(op, BinaryOp::Sub | BinaryOp::Div))
+                            || (pi == po && !right && *op == BinaryOp::Pow)
+                    }
+                    // `(50 rad/s)^2`, not `50 rad/s^2`: a unit run would swallow the power.
+                    ExprKind::Number { unit: Some(_), .. } | ExprKind::Neg(_) => {
+                        *op == BinaryOp::Pow && !right
+                    }
+                    _ => false,
+                };
+                if needs {
                     format!("({})", expr_text(x))
+                } else {
+                    expr_text(x)
                 }
-                _ => expr_text(x),
             };
             let sep = if matches!(op, BinaryOp::Add | BinaryOp::Sub) {
                 " "
             } else {
                 ""
             };
-            format!("{}{sep}{}{sep}{}", wrap(lhs), op.symbol(), wrap(rhs))
+            format!(
+                "{}{sep}{}{sep}{}",
+                wrap(lhs, false),
+                op.symbol(),
+                wrap(rhs, true)
+            )
         }
         ExprKind::Call { function, args } => format!(
             "{}({})",
