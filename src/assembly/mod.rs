@@ -11,8 +11,11 @@ pub mod error;
 
 pub use error::AssemblyError;
 
-use crate::eval::{ModalDampingDef, RayleighDef, TypedSignal};
-use crate::model::{CoordId, CoordKind, Lin, Model};
+use crate::eval::{ModalDampingDef, RayleighDef};
+use crate::model::{
+    BeamSpring, CoordId, CoordKind, Friction, Index, InertiaStamp, Lin, Link, Load, Model, Support,
+    Target,
+};
 use crate::syntax::Span;
 use crate::units::{Dim, Quantity};
 use faer::Mat;
@@ -24,6 +27,12 @@ pub struct Dof(pub u32);
 
 impl Dof {
     pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+impl Index for Dof {
+    fn index(self) -> usize {
         self.0 as usize
     }
 }
@@ -102,154 +111,21 @@ impl Triplets {
     }
 }
 
-/// A reduced linear combination: sum of coefficient * dof, plus coefficient * support.
-#[derive(Clone, Debug, PartialEq, Default, Serialize)]
-pub struct RLin {
-    pub terms: Vec<(Dof, f64)>,
-    pub support: Option<(usize, f64)>,
-}
-
-impl RLin {
-    pub fn dot(&self, x: &[f64]) -> f64 {
-        self.terms.iter().map(|(d, k)| k * x[d.index()]).sum()
-    }
-    pub fn dense(&self, n: usize) -> Vec<f64> {
-        let mut v = vec![0.0; n];
-        for (d, k) in &self.terms {
-            v[d.index()] += k;
-        }
-        v
-    }
-}
-
-/// A spring or damper on the reduced coordinates.
+/// What a support's motion y drives in the reduced system: F = k y + c y' + m y'', through
+/// the springs and dampers it deflects and through the inertia of bodies it carries (a
+/// pendulum hung from it: T = 1/2 m (a.q' + s y')^2 gives the force -m s a y''). One dense
+/// column each over the reduced coordinates.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct LinkR {
-    pub element: String,
-    pub span: Span,
-    pub value: f64,
-    pub kind: CoordKind,
-    pub delta: RLin,
-    pub loss: f64,
-    pub from: String,
-    pub to: String,
+pub struct Columns {
+    pub k: Vec<f64>,
+    pub c: Vec<f64>,
+    pub m: Vec<f64>,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct InertiaR {
-    pub element: String,
-    pub value: f64,
-    pub kind: CoordKind,
-    pub lin: RLin,
-    pub derivation: Option<String>,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct LoadR {
-    pub element: String,
-    pub span: Span,
-    pub signal: TypedSignal,
-    pub kind: CoordKind,
-    pub on: RLin,
-    pub port: String,
-}
-
-/// A Coulomb friction element on the reduced coordinates.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct FrictionR {
-    pub element: String,
-    pub span: Span,
-    pub delta: RLin,
-    pub kinetic: f64,
-    pub static_force: f64,
-    pub normal_note: Option<String>,
-}
-
-/// A `beam_spring` on the reduced coordinates: K += sum_ij K_e[i][j] a_i a_j^T.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct BeamSpringR {
-    pub element: String,
-    pub span: Span,
-    /// Each point's text and displacement.
-    pub points: Vec<(String, RLin)>,
-    /// K_e, row-major (N/m).
-    pub stiffness: Vec<f64>,
-    /// A = K_e^-1, row-major (m/N), and the positions along the beam (m).
-    pub flexibility: Vec<f64>,
-    pub positions: Vec<f64>,
-    pub description: String,
-}
-
-impl BeamSpringR {
-    /// The beam's total support reaction per unit displacement of one coordinate: the sum
-    /// of its point loads, sum_i (K_e f)_i, f_j the coordinate's factor in point j.
-    pub fn reaction_per_unit(&self, dof: usize) -> f64 {
-        let n = self.points.len();
-        let f: Vec<f64> = self
-            .points
-            .iter()
-            .map(|(_, l)| {
-                l.terms
-                    .iter()
-                    .filter(|(d, _)| d.index() == dof)
-                    .map(|(_, k)| *k)
-                    .sum()
-            })
-            .collect();
-        (0..n * n).map(|ij| self.stiffness[ij] * f[ij % n]).sum()
-    }
-
-    /// Each point's load on the beam, (K_e u)_i, as a row over the reduced coordinates:
-    /// sum_j K_ij a_j.
-    pub fn load_rows(&self, nred: usize) -> Vec<Vec<f64>> {
-        let n = self.points.len();
-        (0..n)
-            .map(|i| {
-                let mut row = vec![0.0; nred];
-                for j in 0..n {
-                    for (d, a) in &self.points[j].1.terms {
-                        row[d.index()] += self.stiffness[i * n + j] * a;
-                    }
-                }
-                row
-            })
-            .collect()
-    }
-
-    /// For the reduced displacement x, each point's deflection u_i = a_i . x and the load it
-    /// puts on the beam, (K_e u)_i (N, positive along the point's direction).
-    pub fn point_loads(&self, x: &[f64]) -> (Vec<f64>, Vec<f64>) {
-        let n = self.points.len();
-        let u: Vec<f64> = self.points.iter().map(|(_, a)| a.dot(x)).collect();
-        let loads = (0..n)
-            .map(|i| {
-                (0..n)
-                    .map(|j| self.stiffness[i * n + j] * u[j])
-                    .sum::<f64>()
-            })
-            .collect();
-        (u, loads)
-    }
-}
-
-/// Support motion y(t) enters as F = k_col y + c_col y' + m_col y'': through the springs
-/// and dampers it deflects, and through the inertia of bodies it carries (a pendulum hung
-/// from it: T = 1/2 m (a.q' + s y')^2 gives the force -m s a y'').
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct SupportR {
-    pub name: String,
-    pub span: Span,
-    pub signal: TypedSignal,
-    pub kind: CoordKind,
-    pub k_col: Vec<f64>,
-    pub c_col: Vec<f64>,
-    pub m_col: Vec<f64>,
-}
-
-impl SupportR {
+impl Support<Columns> {
     /// Whether the support's acceleration drives the model through an inertia.
     pub fn has_inertia(&self) -> bool {
-        self.m_col.iter().any(|x| *x != 0.0)
+        self.columns.m.iter().any(|x| *x != 0.0)
     }
 }
 
@@ -270,38 +146,21 @@ pub struct Transformation {
     pub eliminated_ids: std::collections::BTreeSet<usize>,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub enum TargetR {
-    /// A port's displacement on the reduced coordinates, and its kind.
-    Port(RLin, crate::model::PortKind),
-    Load(usize),
-    Support(usize),
-    Spring(usize),
-    Damper(usize),
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Target {
-    pub span: Span,
-    pub text: String,
-    pub kind: TargetR,
-}
-
 pub struct Assembled {
     pub dofs: Vec<DofInfo>,
     /// Ports and elements named by analysis options, by the option's span.
-    pub targets: Vec<Target>,
+    pub targets: Vec<Target<Dof>>,
     pub m: Triplets,
     pub c: Triplets,
     pub k: Triplets,
     /// Imaginary part of the hysteretic stiffness: sum of loss * k a a^T.
     pub k_loss: Triplets,
-    pub inertias: Vec<InertiaR>,
-    pub springs: Vec<LinkR>,
-    pub beam_springs: Vec<BeamSpringR>,
-    pub dampers: Vec<LinkR>,
-    pub loads: Vec<LoadR>,
-    pub supports: Vec<SupportR>,
+    pub inertias: Vec<InertiaStamp<Dof>>,
+    pub springs: Vec<Link<Dof>>,
+    pub beam_springs: Vec<BeamSpring<Dof>>,
+    pub dampers: Vec<Link<Dof>>,
+    pub loads: Vec<Load<Dof>>,
+    pub supports: Vec<Support<Columns>>,
     /// Generalized gravity load, when `gravity along` names coordinates.
     pub gravity: Option<Vec<f64>>,
     pub g: f64,
@@ -310,7 +169,7 @@ pub struct Assembled {
     pub rayleigh: Option<RayleighDef>,
     pub has_friction: bool,
     pub friction_names: Vec<(String, Span)>,
-    pub frictions: Vec<FrictionR>,
+    pub frictions: Vec<Friction<Dof>>,
     pub initial: Vec<(Dof, f64, f64)>,
 }
 
@@ -322,7 +181,7 @@ pub fn assemble(
     let nfull = model.coordinates.len();
     let t = transformation(model);
     let n = t.reduced.len();
-    let reduce = |lin: &Lin| -> RLin {
+    let reduce = |lin: &Lin| -> Lin<Dof> {
         let mut acc: Vec<(Dof, f64)> = Vec::new();
         for &(c, k) in &lin.terms {
             for &(d, tk) in &t.rows[c.index()] {
@@ -333,7 +192,7 @@ pub fn assemble(
             }
         }
         acc.retain(|(_, k)| *k != 0.0);
-        RLin {
+        Lin {
             terms: acc,
             support: lin.support,
         }
@@ -357,92 +216,65 @@ pub fn assemble(
     let mut inertias = Vec::new();
     let mut m_cols = vec![vec![0.0; n]; nsup];
     for s in &model.inertias {
-        let lin = reduce(&s.lin);
-        m.add_outer(&lin.terms, s.value);
+        let s = s.map(reduce);
+        m.add_outer(&s.lin.terms, s.value);
         // u = a.q + s y: T = 1/2 m (a.q' + s y')^2 gives the force -m s a y''.
-        if let Some((i, sy)) = lin.support {
-            for (d, a) in &lin.terms {
+        if let Some((i, sy)) = s.lin.support {
+            for (d, a) in &s.lin.terms {
                 m_cols[i][d.index()] -= s.value * sy * a;
             }
         }
-        inertias.push(InertiaR {
-            element: s.element.clone(),
-            value: s.value,
-            kind: s.kind,
-            lin,
-            derivation: s.derivation.clone(),
-        });
+        inertias.push(s);
     }
     let mut k_cols = vec![vec![0.0; n]; nsup];
     let mut c_cols = vec![vec![0.0; n]; nsup];
-    let link = |l: &crate::model::Link,
+    let link = |l: &Link,
                 mat: &mut Triplets,
                 loss: Option<&mut Triplets>,
                 cols: &mut Vec<Vec<f64>>|
-     -> LinkR {
-        let delta = reduce(&l.delta);
-        mat.add_outer(&delta.terms, l.value);
+     -> Link<Dof> {
+        let l = l.map(reduce);
+        mat.add_outer(&l.delta.terms, l.value);
         if let Some(kl) = loss {
             if l.loss != 0.0 {
-                kl.add_outer(&delta.terms, l.value * l.loss);
+                kl.add_outer(&l.delta.terms, l.value * l.loss);
             }
         }
         // delta = a.q + s y: V = 1/2 k (a.q + s y)^2 gives the force -k s a y.
-        if let Some((i, s)) = delta.support {
-            for (d, a) in &delta.terms {
+        if let Some((i, s)) = l.delta.support {
+            for (d, a) in &l.delta.terms {
                 cols[i][d.index()] -= l.value * s * a;
             }
         }
-        LinkR {
-            element: l.element.clone(),
-            span: l.span,
-            value: l.value,
-            kind: l.kind,
-            delta,
-            loss: l.loss,
-            from: l.from.clone(),
-            to: l.to.clone(),
-        }
+        l
     };
     let mut k = Triplets::new(n);
     let mut k_loss = Triplets::new(n);
-    let springs: Vec<LinkR> = model
+    let springs: Vec<Link<Dof>> = model
         .springs
         .iter()
         .map(|l| link(l, &mut k, Some(&mut k_loss), &mut k_cols))
         .collect();
-    let beam_springs: Vec<BeamSpringR> = model
+    let beam_springs: Vec<BeamSpring<Dof>> = model
         .beam_springs
         .iter()
         .map(|b| {
-            let points: Vec<(String, RLin)> = b
-                .points
-                .iter()
-                .map(|(t, l)| (t.clone(), reduce(l)))
-                .collect();
-            let np = points.len();
+            let b = b.map(reduce);
+            let np = b.points.len();
             for i in 0..np {
                 for j in 0..np {
                     k.add_cross(
-                        &points[i].1.terms,
-                        &points[j].1.terms,
+                        &b.points[i].1.terms,
+                        &b.points[j].1.terms,
                         b.stiffness[i * np + j],
                     );
                 }
             }
-            BeamSpringR {
-                element: b.element.clone(),
-                span: b.span,
-                points,
-                stiffness: b.stiffness.clone(),
-                flexibility: b.flexibility.clone(),
-                positions: b.positions.clone(),
-                description: b.description.clone(),
-            }
+            b
         })
         .collect();
     let mut c = Triplets::new(n);
-    let dampers: Vec<LinkR> = model
+    let dampers: Vec<Link<Dof>> = model
         .dampers
         .iter()
         .map(|l| link(l, &mut c, None, &mut c_cols))
@@ -456,30 +288,17 @@ pub fn assemble(
             c.entries.push((i, j, r.beta * v));
         }
     }
-    let loads = model
-        .loads
-        .iter()
-        .map(|l| LoadR {
-            element: l.element.clone(),
-            span: l.span,
-            signal: l.signal.clone(),
-            kind: l.kind,
-            on: reduce(&l.on),
-            port: l.port.clone(),
-        })
-        .collect();
+    let loads = model.loads.iter().map(|l| l.map(reduce)).collect();
     let supports = model
         .supports
         .iter()
         .enumerate()
-        .map(|(i, s)| SupportR {
-            name: s.name.clone(),
-            span: s.span,
-            signal: s.signal.clone(),
-            kind: s.kind,
-            k_col: k_cols[i].clone(),
-            c_col: c_cols[i].clone(),
-            m_col: m_cols[i].clone(),
+        .map(|(i, s)| {
+            s.driving(Columns {
+                k: k_cols[i].clone(),
+                c: c_cols[i].clone(),
+                m: m_cols[i].clone(),
+            })
         })
         .collect();
     // Gravity: each weight m g acts downwards at its centre of mass, so it does work
@@ -507,33 +326,8 @@ pub fn assemble(
             }
         })
         .collect();
-    let frictions = model
-        .frictions
-        .iter()
-        .map(|f| FrictionR {
-            element: f.name.clone(),
-            span: f.span,
-            delta: reduce(&f.delta),
-            kinetic: f.kinetic,
-            static_force: f.static_force,
-            normal_note: f.normal_note.clone(),
-        })
-        .collect();
-    let targets = model
-        .targets
-        .iter()
-        .map(|x| Target {
-            span: x.span,
-            text: x.text.clone(),
-            kind: match &x.kind {
-                crate::model::TargetKind::Port(p) => TargetR::Port(reduce(&p.lin), p.kind),
-                crate::model::TargetKind::Load(i) => TargetR::Load(*i),
-                crate::model::TargetKind::Support(i) => TargetR::Support(*i),
-                crate::model::TargetKind::Spring(i) => TargetR::Spring(*i),
-                crate::model::TargetKind::Damper(i) => TargetR::Damper(*i),
-            },
-        })
-        .collect();
+    let frictions = model.frictions.iter().map(|f| f.map(reduce)).collect();
+    let targets = model.targets.iter().map(|x| x.map(reduce)).collect();
     let transformation = if t.eliminated.is_empty() {
         None
     } else {
@@ -563,7 +357,7 @@ pub fn assemble(
         friction_names: model
             .frictions
             .iter()
-            .map(|f| (f.name.clone(), f.span))
+            .map(|f| (f.element.clone(), f.span))
             .collect(),
         initial,
     }
@@ -699,7 +493,7 @@ impl Dynamic {
 
     /// A reduced linear combination on the kept coordinates, nonzeros only: G^T a. Without
     /// condensation this is a selection, done without an n-vector.
-    pub fn project_lin(&self, a: &RLin) -> Vec<(usize, f64)> {
+    pub fn project_lin(&self, a: &Lin<Dof>) -> Vec<(usize, f64)> {
         if self.condensed.is_empty() {
             // `keep` is every reduced coordinate in order, so position = index.
             let mut out: Vec<(usize, f64)> = a

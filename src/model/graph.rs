@@ -29,6 +29,21 @@ impl CoordId {
     }
 }
 
+/// What a linear combination is written in: the model's coordinates (`CoordId`), or after
+/// the constraint transformation the reduced ones (`assembly::Dof`). The element families
+/// (`Lin`, `Link`, `Load`, ...) are generic over it, so assembly maps the model's values
+/// through T into the same types instead of mirroring each family; the two index types stay
+/// distinct, so a full and a reduced index cannot be confused.
+pub trait Index: Copy + Eq + Ord + std::hash::Hash + std::fmt::Debug {
+    fn index(self) -> usize;
+}
+
+impl Index for CoordId {
+    fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CoordKind {
@@ -63,27 +78,49 @@ pub struct Coordinate {
 }
 
 /// A displacement: sum of coefficient * coordinate, plus coefficient * support motion.
-#[derive(Clone, Debug, PartialEq, Default, Serialize)]
-pub struct Lin {
-    pub terms: Vec<(CoordId, f64)>,
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Lin<I = CoordId> {
+    pub terms: Vec<(I, f64)>,
     pub support: Option<(usize, f64)>,
 }
 
-impl Lin {
-    pub fn coord(c: CoordId) -> Lin {
+// Not derived: a derive would ask `I: Default`, and no index has a meaningful default.
+impl<I> Default for Lin<I> {
+    fn default() -> Self {
+        Lin {
+            terms: Vec::new(),
+            support: None,
+        }
+    }
+}
+
+impl<I: Index> Lin<I> {
+    pub fn coord(c: I) -> Lin<I> {
         Lin {
             terms: vec![(c, 1.0)],
             support: None,
         }
     }
-    pub fn scaled(&self, s: f64) -> Lin {
+    pub fn scaled(&self, s: f64) -> Lin<I> {
         Lin {
             terms: self.terms.iter().map(|&(c, k)| (c, k * s)).collect(),
             support: self.support.map(|(i, k)| (i, k * s)),
         }
     }
+    /// The combination's value for the displacements x (one per index), support left out.
+    pub fn dot(&self, x: &[f64]) -> f64 {
+        self.terms.iter().map(|(d, k)| k * x[d.index()]).sum()
+    }
+    /// The combination as a dense row of n entries.
+    pub fn dense(&self, n: usize) -> Vec<f64> {
+        let mut v = vec![0.0; n];
+        for (d, k) in &self.terms {
+            v[d.index()] += k;
+        }
+        v
+    }
     /// self + s * other
-    pub fn add_scaled(&self, other: &Lin, s: f64) -> Lin {
+    pub fn add_scaled(&self, other: &Lin<I>, s: f64) -> Lin<I> {
         let mut out = self.clone();
         for &(c, k) in &other.terms {
             match out.terms.iter_mut().find(|(d, _)| *d == c) {
@@ -133,8 +170,8 @@ impl PortKind {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Port {
-    pub lin: Lin,
+pub struct Port<I = CoordId> {
+    pub lin: Lin<I>,
     pub kind: PortKind,
     pub text: String,
     pub span: Span,
@@ -142,26 +179,26 @@ pub struct Port {
 
 /// M += value * lin lin^T
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct InertiaStamp {
+pub struct InertiaStamp<I = CoordId> {
     pub element: String,
     pub span: Span,
     pub value: f64,
     /// kg for a translation, kg*m^2 for a rotation
     pub kind: CoordKind,
-    pub lin: Lin,
+    pub lin: Lin<I>,
     /// How the value was made, for reports (e.g. "10 kg * (2 m)^2 / 12 + ...").
     pub derivation: Option<String>,
 }
 
 /// An element acting along a deflection: a spring (K += k a a^T) or a damper (C += c a a^T).
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Link {
+pub struct Link<I = CoordId> {
     pub element: String,
     pub span: Span,
     pub value: f64,
     pub kind: CoordKind,
     /// delta = u(to) - u(from)
-    pub delta: Lin,
+    pub delta: Lin<I>,
     /// Hysteretic loss factor (springs).
     pub loss: f64,
     pub from: String,
@@ -169,29 +206,46 @@ pub struct Link {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Load {
+pub struct Load<I = CoordId> {
     pub element: String,
     pub span: Span,
     pub signal: TypedSignal,
     pub kind: CoordKind,
     /// The generalized force is signal * lin (virtual work).
-    pub on: Lin,
+    pub on: Lin<I>,
     pub port: String,
 }
 
+/// A support's prescribed motion y(t). `D` is what it drives: nothing in the model (`()`);
+/// after assembly, the columns through which y enters the reduced equations
+/// (`assembly::Columns`), which only the reduced system defines.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Support {
+pub struct Support<D = ()> {
     pub name: String,
     pub span: Span,
     pub signal: TypedSignal,
     pub kind: CoordKind,
+    pub columns: D,
+}
+
+impl Support {
+    /// The same support with what it drives in the reduced system.
+    pub fn driving<D>(&self, columns: D) -> Support<D> {
+        Support {
+            name: self.name.clone(),
+            span: self.span,
+            signal: self.signal.clone(),
+            kind: self.kind,
+            columns,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Friction {
-    pub name: String,
+pub struct Friction<I = CoordId> {
+    pub element: String,
     pub span: Span,
-    pub delta: Lin,
+    pub delta: Lin<I>,
     /// Kinetic friction force (N), and the static one (N): mu N, mu_s N, or a given force.
     pub kinetic: f64,
     pub static_force: f64,
@@ -211,11 +265,11 @@ pub struct Constraint {
 /// A massless beam used as a spring at several points (`beam_spring`): it adds
 /// K_e = A^-1 on the points' displacements, A its flexibility matrix from beam theory.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct BeamSpring {
+pub struct BeamSpring<I = CoordId> {
     pub element: String,
     pub span: Span,
     /// The ports the beam carries (their text) and their displacements.
-    pub points: Vec<(String, Lin)>,
+    pub points: Vec<(String, Lin<I>)>,
     /// Each point's position along the beam (m, from end A).
     pub positions: Vec<f64>,
     /// Influence coefficients, row-major n x n (m/N).
@@ -274,8 +328,8 @@ pub struct Model {
 
 /// What an analysis option such as `frf`'s `input` or `output` names.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub enum TargetKind {
-    Port(Port),
+pub enum TargetKind<I = CoordId> {
+    Port(Port<I>),
     /// Index into `Model::loads`.
     Load(usize),
     /// Index into `Model::supports`.
@@ -286,11 +340,154 @@ pub enum TargetKind {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Target {
+pub struct Target<I = CoordId> {
     /// The option's span (analyses find their targets by it).
     pub span: Span,
     pub text: String,
-    pub kind: TargetKind,
+    pub kind: TargetKind<I>,
+}
+
+/// Each family in other coordinates: `f` maps every displacement (assembly passes the
+/// constraint transformation, q = T q'), everything else is carried over as it is.
+impl<I> InertiaStamp<I> {
+    pub fn map<J>(&self, f: impl Fn(&Lin<I>) -> Lin<J>) -> InertiaStamp<J> {
+        InertiaStamp {
+            element: self.element.clone(),
+            span: self.span,
+            value: self.value,
+            kind: self.kind,
+            lin: f(&self.lin),
+            derivation: self.derivation.clone(),
+        }
+    }
+}
+
+impl<I> Link<I> {
+    pub fn map<J>(&self, f: impl Fn(&Lin<I>) -> Lin<J>) -> Link<J> {
+        Link {
+            element: self.element.clone(),
+            span: self.span,
+            value: self.value,
+            kind: self.kind,
+            delta: f(&self.delta),
+            loss: self.loss,
+            from: self.from.clone(),
+            to: self.to.clone(),
+        }
+    }
+}
+
+impl<I> Load<I> {
+    pub fn map<J>(&self, f: impl Fn(&Lin<I>) -> Lin<J>) -> Load<J> {
+        Load {
+            element: self.element.clone(),
+            span: self.span,
+            signal: self.signal.clone(),
+            kind: self.kind,
+            on: f(&self.on),
+            port: self.port.clone(),
+        }
+    }
+}
+
+impl<I> Friction<I> {
+    pub fn map<J>(&self, f: impl Fn(&Lin<I>) -> Lin<J>) -> Friction<J> {
+        Friction {
+            element: self.element.clone(),
+            span: self.span,
+            delta: f(&self.delta),
+            kinetic: self.kinetic,
+            static_force: self.static_force,
+            normal_note: self.normal_note.clone(),
+        }
+    }
+}
+
+impl<I> BeamSpring<I> {
+    pub fn map<J>(&self, f: impl Fn(&Lin<I>) -> Lin<J>) -> BeamSpring<J> {
+        BeamSpring {
+            element: self.element.clone(),
+            span: self.span,
+            points: self.points.iter().map(|(t, l)| (t.clone(), f(l))).collect(),
+            positions: self.positions.clone(),
+            flexibility: self.flexibility.clone(),
+            stiffness: self.stiffness.clone(),
+            description: self.description.clone(),
+        }
+    }
+}
+
+impl<I: Index> BeamSpring<I> {
+    /// The beam's total support reaction per unit displacement of one coordinate: the sum
+    /// of its point loads, sum_i (K_e f)_i, f_j the coordinate's factor in point j.
+    pub fn reaction_per_unit(&self, coord: usize) -> f64 {
+        let n = self.points.len();
+        let f: Vec<f64> = self
+            .points
+            .iter()
+            .map(|(_, l)| {
+                l.terms
+                    .iter()
+                    .filter(|(d, _)| d.index() == coord)
+                    .map(|(_, k)| *k)
+                    .sum()
+            })
+            .collect();
+        (0..n * n).map(|ij| self.stiffness[ij] * f[ij % n]).sum()
+    }
+
+    /// Each point's load on the beam, (K_e u)_i, as a row over the n coordinates:
+    /// sum_j K_ij a_j.
+    pub fn load_rows(&self, ncoords: usize) -> Vec<Vec<f64>> {
+        let n = self.points.len();
+        (0..n)
+            .map(|i| {
+                let mut row = vec![0.0; ncoords];
+                for j in 0..n {
+                    for (d, a) in &self.points[j].1.terms {
+                        row[d.index()] += self.stiffness[i * n + j] * a;
+                    }
+                }
+                row
+            })
+            .collect()
+    }
+
+    /// For the displacement x, each point's deflection u_i = a_i . x and the load it puts
+    /// on the beam, (K_e u)_i (N, positive along the point's direction).
+    pub fn point_loads(&self, x: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let n = self.points.len();
+        let u: Vec<f64> = self.points.iter().map(|(_, a)| a.dot(x)).collect();
+        let loads = (0..n)
+            .map(|i| {
+                (0..n)
+                    .map(|j| self.stiffness[i * n + j] * u[j])
+                    .sum::<f64>()
+            })
+            .collect();
+        (u, loads)
+    }
+}
+
+impl<I> Target<I> {
+    pub fn map<J>(&self, f: impl Fn(&Lin<I>) -> Lin<J>) -> Target<J> {
+        Target {
+            span: self.span,
+            text: self.text.clone(),
+            kind: match &self.kind {
+                TargetKind::Port(p) => TargetKind::Port(Port {
+                    lin: f(&p.lin),
+                    kind: p.kind,
+                    text: p.text.clone(),
+                    span: p.span,
+                }),
+                TargetKind::Load(i) => TargetKind::Load(*i),
+                TargetKind::Support(i) => TargetKind::Support(*i),
+                TargetKind::Spring(i) => TargetKind::Spring(*i),
+                TargetKind::Damper(i) => TargetKind::Damper(*i),
+            },
+        }
+    }
 }
 
 /// One edge of the graph, for `vib graph`.
@@ -644,6 +841,7 @@ impl Builder<'_> {
                                         span: e.name.span,
                                         signal: s,
                                         kind,
+                                        columns: (),
                                     });
                                 }
                                 (s, _) => {
@@ -1682,7 +1880,7 @@ impl Builder<'_> {
                                     last.label = format!("{name} (friction)");
                                 }
                                 self.model.frictions.push(Friction {
-                                    name: name.clone(),
+                                    element: name.clone(),
                                     span: e.name.span,
                                     delta,
                                     kinetic,
@@ -2082,7 +2280,7 @@ impl Builder<'_> {
                     ));
                 }
                 _ => {
-                    let (name, span) = (f.name.clone(), f.span);
+                    let (name, span) = (f.element.clone(), f.span);
                     self.errors.push(ModelError::Missing {
                         span,
                         message: format!("friction `{name}` touches {} masses: its normal force is not the weight of one", masses.len()),

@@ -15,8 +15,8 @@ use crate::analysis::options::Words;
 use crate::analysis::registry::{Analysis, Solved, EXPRESSION, NAME};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
-use crate::assembly::TargetR;
 use crate::eval::{AnalysisDef, AnalysisKey};
+use crate::model::TargetKind;
 use crate::model::{CoordKind, PortKind};
 use crate::numerics::dense::solve_complex;
 use crate::units::{format_sig, Dim};
@@ -260,7 +260,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
         label: format!("no `{key}`"),
         help: Some(example.into()),
     };
-    let target = |key: &str| -> Result<&crate::assembly::Target, AnalysisError> {
+    let target = |key: &str| -> Result<&crate::model::Target<crate::assembly::Dof>, AnalysisError> {
         let span = options::span(def, key).ok_or_else(|| missing(key, "e.g. `analysis frf { input = F, output = m2, from = 1 rad/s, to = 100 rad/s, points = 400 }`"))?;
         a.targets
             .iter()
@@ -279,7 +279,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     // Input: f(w) = f0 + i w f1 - w^2 f2 on the reduced coordinates, and its declared
     // amplitude.
     let (f0, f1, f2, in_dim, declared, input_kind): InputParts = match &input.kind {
-        TargetR::Load(i) => {
+        TargetKind::Load(i) => {
             let l = &a.loads[*i];
             let sig = l.signal.signal.clone();
             let declared: Option<Box<dyn Fn(f64) -> f64>> = if sig.is_frequency_domain() {
@@ -298,7 +298,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
                 None,
             )
         }
-        TargetR::Support(i) => {
+        TargetKind::Support(i) => {
             let s = &a.supports[*i];
             let sig = s.signal.signal.clone();
             let declared: Option<Box<dyn Fn(f64) -> f64>> = if sig.is_frequency_domain() {
@@ -308,12 +308,12 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             } else {
                 None
             };
-            // F = k_col y + c_col y' + m_col y'' (assembly::SupportR): a pendulum hung
+            // F = k_col y + c_col y' + m_col y'' (assembly::Columns): a pendulum hung
             // from the support is driven by its acceleration alone.
             (
-                s.k_col.clone(),
-                s.c_col.clone(),
-                s.m_col.clone(),
+                s.columns.k.clone(),
+                s.columns.c.clone(),
+                s.columns.m.clone(),
                 s.kind.dim(),
                 declared,
                 Some(*i),
@@ -336,8 +336,9 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
     let mut d0 = 0.0;
     let mut d1 = 0.0;
     let (o0, o1, base_out_dim) = match (&output.kind, quantity) {
-        (TargetR::Port(lin, kind), q) if q != FrfQuantity::Force => {
-            let kind = match kind {
+        (TargetKind::Port(port), q) if q != FrfQuantity::Force => {
+            let lin = &port.lin;
+            let kind = match port.kind {
                 PortKind::Rotation => CoordKind::Rotation,
                 _ => CoordKind::Translation,
             };
@@ -348,8 +349,8 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             }
             (lin.dense(nred), vec![0.0; nred], kind.dim())
         }
-        (TargetR::Spring(i) | TargetR::Damper(i), q) => {
-            let link = if matches!(output.kind, TargetR::Spring(_)) {
+        (TargetKind::Spring(i) | TargetKind::Damper(i), q) => {
+            let link = if matches!(output.kind, TargetKind::Spring(_)) {
                 &a.springs[*i]
             } else {
                 &a.dampers[*i]
@@ -361,7 +362,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
             };
             if q == FrfQuantity::Force {
                 // F = (k + i w c)(delta . x + s Y)
-                let (kk, cc) = if matches!(output.kind, TargetR::Spring(_)) {
+                let (kk, cc) = if matches!(output.kind, TargetKind::Spring(_)) {
                     (link.value, 0.0)
                 } else {
                     (0.0, link.value)

@@ -398,9 +398,9 @@ pub fn single(
             Some((yr, yi)) => {
                 // F = k_col Y + c_col (i w Y) + m_col (-w^2 Y)
                 for j in 0..nred {
-                    let kw = s.k_col[j] - w * w * s.m_col[j];
-                    fr[j] += kw * yr - s.c_col[j] * w * yi;
-                    fi[j] += kw * yi + s.c_col[j] * w * yr;
+                    let kw = s.columns.k[j] - w * w * s.columns.m[j];
+                    fr[j] += kw * yr - s.columns.c[j] * w * yi;
+                    fi[j] += kw * yi + s.columns.c[j] * w * yr;
                 }
                 inputs.push(s.name.clone());
                 forms.push(InputForm::Support);
@@ -605,7 +605,7 @@ pub fn single(
             ft.1 += s * x[dof].1;
         }
         // (kr + i ki): a spring's k (1 + i loss), a damper's i w c.
-        let mut tie = |kr: f64, ki: f64, lin: &crate::assembly::RLin| {
+        let mut tie = |kr: f64, ki: f64, lin: &crate::model::Lin<crate::assembly::Dof>| {
             let grounded = lin.support.is_some() || lin.terms.len() == 1;
             if !grounded {
                 return;

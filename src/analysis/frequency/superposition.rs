@@ -269,14 +269,18 @@ pub fn spectrum(ctx: &Context, def: &AnalysisDef) -> Result<Spectrum, AnalysisEr
         for (amp, w, ph) in comps {
             let (yr, yi) = (amp * ph.cos(), amp * ph.sin());
             // F = (k_col - w^2 m_col) Y + i w c_col Y
-            let kw = |j: usize| s.k_col[j] - w * w * s.m_col[j];
-            let fr: Vec<f64> = (0..n).map(|j| kw(j) * yr - s.c_col[j] * w * yi).collect();
-            let fi: Vec<f64> = (0..n).map(|j| kw(j) * yi + s.c_col[j] * w * yr).collect();
+            let kw = |j: usize| s.columns.k[j] - w * w * s.columns.m[j];
+            let fr: Vec<f64> = (0..n)
+                .map(|j| kw(j) * yr - s.columns.c[j] * w * yi)
+                .collect();
+            let fi: Vec<f64> = (0..n)
+                .map(|j| kw(j) * yi + s.columns.c[j] * w * yr)
+                .collect();
             add_line(w, fr, fi, &s.name, &mut lines);
         }
         if s0 != 0.0 {
             has_static = true;
-            for (st, kc) in stat.iter_mut().zip(&s.k_col) {
+            for (st, kc) in stat.iter_mut().zip(&s.columns.k) {
                 *st += kc * s0;
             }
         }
@@ -447,7 +451,7 @@ pub fn run(
             let w = line.omega;
             let mut ft = (0.0, 0.0);
             let dof = dynamic.keep[0].index();
-            let mut tie = |kr: f64, ki: f64, lin: &crate::assembly::RLin| {
+            let mut tie = |kr: f64, ki: f64, lin: &crate::model::Lin<crate::assembly::Dof>| {
                 if !(lin.support.is_some() || lin.terms.len() == 1) {
                     return;
                 }
@@ -479,7 +483,7 @@ pub fn run(
             }
             // A beam on the one coordinate acts as a spring to ground of its reaction per
             // unit displacement.
-            let on_dof = crate::assembly::RLin {
+            let on_dof = crate::model::Lin {
                 terms: vec![(crate::assembly::Dof(dof as u32), 1.0)],
                 support: None,
             };
@@ -606,8 +610,9 @@ pub fn run(
     // The mean load's share of the transmitted force: every grounded spring's static force.
     let static_ft = match (&static_x, one_dof) {
         (Some(sx), true) => {
-            let grounded =
-                |lin: &crate::assembly::RLin| lin.support.is_some() || lin.terms.len() == 1;
+            let grounded = |lin: &crate::model::Lin<crate::assembly::Dof>| {
+                lin.support.is_some() || lin.terms.len() == 1
+            };
             a.springs
                 .iter()
                 .filter(|s| grounded(&s.delta))

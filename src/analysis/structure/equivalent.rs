@@ -6,9 +6,10 @@ use crate::analysis::error::AnalysisError;
 use crate::analysis::registry::{Analysis, Solved};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
-use crate::assembly::RLin;
+use crate::assembly::Dof;
 use crate::eval::{AnalysisDef, AnalysisKey, ZetaSpec};
 use crate::model::CoordKind;
+use crate::model::Lin;
 use crate::units::Dim;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -54,7 +55,7 @@ impl EquivalentResult {
     }
 }
 
-fn factor_of(lin: &RLin, dof: usize) -> f64 {
+fn factor_of(lin: &Lin<Dof>, dof: usize) -> f64 {
     lin.terms
         .iter()
         .filter(|(d, _)| d.index() == dof)
@@ -112,7 +113,7 @@ pub fn run(
     let contribution = |element: &str,
                         value: f64,
                         ekind: CoordKind,
-                        lin: &RLin,
+                        lin: &Lin<Dof>,
                         which: Dim,
                         derivation: Option<String>| {
         let f = factor_of(lin, dof);
@@ -289,7 +290,11 @@ pub fn quantities(r: &EquivalentResult) -> Quantities {
 
 /// A beam_spring on the one coordinate: k = f^T K_e f, f_i the coordinate's factor in
 /// point i's displacement (for one point on the coordinate itself, k = 1 / a_11).
-fn beam_contribution(b: &crate::assembly::BeamSpringR, dof: usize, kd: Dim) -> Contribution {
+fn beam_contribution(
+    b: &crate::model::BeamSpring<crate::assembly::Dof>,
+    dof: usize,
+    kd: Dim,
+) -> Contribution {
     let n = b.points.len();
     let f: Vec<f64> = b.points.iter().map(|(_, l)| factor_of(l, dof)).collect();
     let total: f64 = (0..n)

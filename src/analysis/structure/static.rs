@@ -69,7 +69,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
     for (i, s) in a.supports.iter().enumerate() {
         if let Some(v) = s.signal.signal.static_value() {
             y[i] = v;
-            for (fj, kc) in f.iter_mut().zip(&s.k_col) {
+            for (fj, kc) in f.iter_mut().zip(&s.columns.k) {
                 *fj += kc * v;
             }
             if v != 0.0 {

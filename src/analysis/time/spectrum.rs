@@ -9,8 +9,8 @@ use crate::analysis::error::AnalysisError;
 use crate::analysis::registry::{Analysis, Solved, EXPRESSION, NAME};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
-use crate::assembly::TargetR;
 use crate::eval::{AnalysisDef, AnalysisKey, OptionValue, Signal, Value};
+use crate::model::TargetKind;
 use crate::numerics::expm::expm;
 use crate::units::Dim;
 use faer::Mat;
@@ -237,7 +237,7 @@ pub fn run(
     };
     let target = a.targets.iter().find(|t| t.span == span);
     let load = match target.map(|t| &t.kind) {
-        Some(TargetR::Load(i)) => &a.loads[*i],
+        Some(TargetKind::Load(i)) => &a.loads[*i],
         _ => {
             return Err(AnalysisError::Option {
                 span,

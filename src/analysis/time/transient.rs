@@ -356,16 +356,16 @@ pub fn run(
     // Each support's columns through its dampers and carried inertias, for its jumps.
     let mut support_jump_cols = Vec::new();
     for (s, bps) in a.supports.iter().zip(support_breaks) {
-        cols.push(dynamic.project(&s.k_col));
+        cols.push(dynamic.project(&s.columns.k));
         signals.push((s.signal.signal.clone(), false));
         input_names.push(s.name.clone());
-        let c_col = dynamic.project(&s.c_col);
+        let c_col = dynamic.project(&s.columns.c);
         if c_col.iter().any(|x| *x != 0.0) {
             cols.push(c_col.clone());
             signals.push((s.signal.signal.clone(), true));
             input_names.push(format!("{}'", s.name));
         }
-        let m_col = dynamic.project(&s.m_col);
+        let m_col = dynamic.project(&s.columns.m);
         if m_col.iter().any(|x| *x != 0.0) {
             cols.push(m_col.clone());
             input_names.push(format!("{}''", s.name));

@@ -61,7 +61,7 @@ pub(super) struct Probe {
 pub(super) fn element_probes(
     a: &crate::assembly::Assembled,
     nred: usize,
-    on_coords: impl Fn(&crate::assembly::RLin) -> Vec<(usize, f64)>,
+    on_coords: impl Fn(&crate::model::Lin<crate::assembly::Dof>) -> Vec<(usize, f64)>,
     row_on_coords: impl Fn(&[f64]) -> Vec<(usize, f64)>,
 ) -> Vec<Probe> {
     let support_names: Vec<&str> = a.supports.iter().map(|s| s.name.as_str()).collect();

@@ -80,7 +80,7 @@ fn blocker(ctx: &Context, method: Method) -> Option<String> {
 
 /// A sparse reduced combination's nonzeros, sorted by coordinate (what `project_lin` gives
 /// when nothing is condensed).
-fn lin_terms(l: &crate::assembly::RLin) -> Vec<(usize, f64)> {
+fn lin_terms(l: &crate::model::Lin<crate::assembly::Dof>) -> Vec<(usize, f64)> {
     let mut out: Vec<(usize, f64)> = l
         .terms
         .iter()
@@ -181,16 +181,16 @@ pub(super) fn run(
     }
     let mut support_jump_cols = Vec::new();
     for (s, bps) in a.supports.iter().zip(support_breaks) {
-        cols.push(s.k_col.clone());
+        cols.push(s.columns.k.clone());
         signals.push((s.signal.signal.clone(), false));
         input_names.push(s.name.clone());
-        if s.c_col.iter().any(|x| *x != 0.0) {
-            cols.push(s.c_col.clone());
+        if s.columns.c.iter().any(|x| *x != 0.0) {
+            cols.push(s.columns.c.clone());
             signals.push((s.signal.signal.clone(), true));
             input_names.push(format!("{}'", s.name));
         }
-        if s.m_col.iter().any(|x| *x != 0.0) {
-            cols.push(s.m_col.clone());
+        if s.columns.m.iter().any(|x| *x != 0.0) {
+            cols.push(s.columns.m.clone());
             input_names.push(format!("{}''", s.name));
             signals.push((
                 Signal::Derivative {
@@ -200,10 +200,10 @@ pub(super) fn run(
                 false,
             ));
         }
-        if s.c_col.iter().chain(&s.m_col).any(|x| *x != 0.0) {
+        if s.columns.c.iter().chain(&s.columns.m).any(|x| *x != 0.0) {
             let mut at = bps.clone();
             at.push(0.0);
-            support_jump_cols.push((&s.signal.signal, &s.c_col, &s.m_col, at));
+            support_jump_cols.push((&s.signal.signal, &s.columns.c, &s.columns.m, at));
         }
         breakpoints.extend(bps);
         names.push(s.name.clone());
