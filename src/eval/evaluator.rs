@@ -4,6 +4,7 @@
 //! references for free; a name met again while it is being evaluated is a cycle, reported
 //! with its chain.
 
+use super::elements::ElementKind;
 use super::error::{EvalError, EvalWarning};
 use super::program::*;
 use super::signal::{BinaryOpS, Func, PulseShape, Signal, TimeExpr, TypedSignal};
@@ -1046,26 +1047,11 @@ impl<'a> Evaluator<'a> {
         if let Some(v) = param(self, &field.text) {
             return v;
         }
-        if kind == ElementKind::Bar {
-            match field.text.as_str() {
-                "cg" => {
-                    if let Some(l) = param(self, "length") {
-                        if let Value::Quantity(l) = l? {
-                            return Ok(Value::Quantity(l.mul(Quantity::number(0.5))));
-                        }
-                    }
-                }
-                "inertia" => {
-                    if let (Some(m), Some(l)) = (param(self, "mass"), param(self, "length")) {
-                        if let (Value::Quantity(m), Value::Quantity(l)) = (m?, l?) {
-                            return Ok(Value::Quantity(
-                                m.mul(l).mul(l).mul(Quantity::number(1.0 / 12.0)),
-                            ));
-                        }
-                    }
-                }
-                _ => {}
-            }
+        if let Some(v) = kind
+            .schema()
+            .derived(&field.text, &mut |key| param(self, key))
+        {
+            return v;
         }
         let mut known: Vec<&str> = kind.keys().to_vec();
         known.push("value");

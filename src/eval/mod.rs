@@ -1,12 +1,14 @@
 //! Stage 2: AST -> Program. Parameters and element keys evaluated with units, names and keys
 //! checked, forward references resolved, cycles reported.
 
+pub mod elements;
 pub mod error;
 pub mod evaluator;
 pub mod library;
 pub mod program;
 pub mod signal;
 
+pub use elements::{ElementKind, ElementType, ELEMENTS};
 pub use error::{EvalError, EvalWarning};
 pub use evaluator::{
     evaluate, expr_text, unit_label, Binding, EvalOptions, Evaluation, Files, NoFiles, DEFAULT_G,

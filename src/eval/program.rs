@@ -1,6 +1,7 @@
 //! What evaluation hands to the model stage: every statement with its expressions reduced to
 //! values with units, names checked, keys checked, spans kept.
 
+use super::elements::ElementKind;
 use super::signal::TypedSignal;
 use crate::syntax::{Ident, Path, Span};
 use crate::units::{Dim, Quantity};
@@ -54,110 +55,6 @@ pub struct Spanned<T> {
     pub span: Span,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum ElementKind {
-    Mass,
-    Disk,
-    Bar,
-    Pendulum,
-    Node,
-    Spring,
-    Damper,
-    Friction,
-    Force,
-    Moment,
-    Support,
-    Pin,
-    Cable,
-    Gear,
-    BeamSpring,
-}
-
-impl ElementKind {
-    pub fn from_word(w: &str) -> Option<ElementKind> {
-        Some(match w {
-            "mass" => ElementKind::Mass,
-            "disk" => ElementKind::Disk,
-            "bar" => ElementKind::Bar,
-            "pendulum" => ElementKind::Pendulum,
-            "node" => ElementKind::Node,
-            "spring" => ElementKind::Spring,
-            "damper" => ElementKind::Damper,
-            "friction" => ElementKind::Friction,
-            "force" => ElementKind::Force,
-            "moment" => ElementKind::Moment,
-            "support" => ElementKind::Support,
-            "pin" => ElementKind::Pin,
-            "cable" => ElementKind::Cable,
-            "gear" => ElementKind::Gear,
-            "beam_spring" => ElementKind::BeamSpring,
-            _ => return None,
-        })
-    }
-
-    pub fn word(self) -> &'static str {
-        match self {
-            ElementKind::Mass => "mass",
-            ElementKind::Disk => "disk",
-            ElementKind::Bar => "bar",
-            ElementKind::Pendulum => "pendulum",
-            ElementKind::Node => "node",
-            ElementKind::Spring => "spring",
-            ElementKind::Damper => "damper",
-            ElementKind::Friction => "friction",
-            ElementKind::Force => "force",
-            ElementKind::Moment => "moment",
-            ElementKind::Support => "support",
-            ElementKind::Pin => "pin",
-            ElementKind::Cable => "cable",
-            ElementKind::Gear => "gear",
-            ElementKind::BeamSpring => "beam_spring",
-        }
-    }
-
-    /// The keys a block of this kind may hold.
-    pub fn keys(self) -> &'static [&'static str] {
-        match self {
-            ElementKind::Mass => &["weight"],
-            ElementKind::Disk => &["radius", "mass", "motion", "surface"],
-            ElementKind::Bar => &["mass", "length", "pivot", "inertia", "cg"],
-            ElementKind::Pendulum => &["mass", "length", "cg", "inertia"],
-            ElementKind::Spring => &["loss"],
-            ElementKind::Friction => &["force", "mu", "static", "normal"],
-            ElementKind::Gear => &["ratio", "teeth", "sense"],
-            ElementKind::BeamSpring => &["E", "I", "EI", "length", "ends", "points", "at"],
-            _ => &[],
-        }
-    }
-
-    /// Keys whose value is a word from a fixed list, not an expression.
-    pub fn word_keys(self) -> &'static [(&'static str, &'static [&'static str])] {
-        match self {
-            ElementKind::Disk => &[("motion", &["turning", "free", "rolling"])],
-            ElementKind::Gear => &[("sense", &["opposite", "same"])],
-            ElementKind::BeamSpring => &[(
-                "ends",
-                &[
-                    "cantilever",
-                    "simply_supported",
-                    "fixed_fixed",
-                    "fixed_pinned",
-                ],
-            )],
-            _ => &[],
-        }
-    }
-
-    /// Keys whose value is a port, or a list of ports, not an expression.
-    pub fn port_keys(self) -> &'static [&'static str] {
-        match self {
-            ElementKind::Disk => &["surface"],
-            ElementKind::BeamSpring => &["points"],
-            _ => &[],
-        }
-    }
-}
-
 /// A port with its position evaluated.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PortRef {
@@ -199,9 +96,9 @@ pub struct ElementDef {
     pub name: Ident,
     pub value: Option<Spanned<Value>>,
     pub params: Vec<(Ident, Spanned<Value>)>,
-    /// Keys of `ElementKind::word_keys`, with the word given.
+    /// Keys of `ElementType::word_keys`, with the word given.
     pub words: Vec<(Ident, Ident)>,
-    /// Keys of `ElementKind::port_keys`: the ports named (one, or a list), and the span of
+    /// Keys of `ElementType::port_keys`: the ports named (one, or a list), and the span of
     /// the whole value.
     pub ports: Vec<(Ident, Spanned<Vec<PortRef>>)>,
     pub connection: Option<ConnectionRef>,
