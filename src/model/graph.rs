@@ -15,8 +15,15 @@ use crate::syntax::Span;
 use crate::units::{format_quantity, format_sig, unit_string, Dim, Quantity};
 use serde::Serialize;
 
+mod bar;
 mod beam_spring;
 mod disks;
+mod friction;
+mod links;
+mod loads;
+mod mass;
+mod pendulum;
+mod support;
 mod ties;
 
 /// Index of a coordinate of the full (unconstrained) model. Not a bare usize across stages.
@@ -25,6 +32,21 @@ pub struct CoordId(pub u32);
 
 impl CoordId {
     pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// What a linear combination is written in: the model's coordinates (`CoordId`), or after
+/// the constraint transformation the reduced ones (`assembly::Dof`). The element families
+/// (`Lin`, `Link`, `Load`, ...) are generic over it, so assembly maps the model's values
+/// through T into the same types instead of mirroring each family; the two index types stay
+/// distinct, so a full and a reduced index cannot be confused.
+pub trait Index: Copy + Eq + Ord + std::hash::Hash + std::fmt::Debug {
+    fn index(self) -> usize;
+}
+
+impl Index for CoordId {
+    fn index(self) -> usize {
         self.0 as usize
     }
 }
@@ -63,27 +85,49 @@ pub struct Coordinate {
 }
 
 /// A displacement: sum of coefficient * coordinate, plus coefficient * support motion.
-#[derive(Clone, Debug, PartialEq, Default, Serialize)]
-pub struct Lin {
-    pub terms: Vec<(CoordId, f64)>,
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Lin<I = CoordId> {
+    pub terms: Vec<(I, f64)>,
     pub support: Option<(usize, f64)>,
 }
 
-impl Lin {
-    pub fn coord(c: CoordId) -> Lin {
+// Not derived: a derive would ask `I: Default`, and no index has a meaningful default.
+impl<I> Default for Lin<I> {
+    fn default() -> Self {
+        Lin {
+            terms: Vec::new(),
+            support: None,
+        }
+    }
+}
+
+impl<I: Index> Lin<I> {
+    pub fn coord(c: I) -> Lin<I> {
         Lin {
             terms: vec![(c, 1.0)],
             support: None,
         }
     }
-    pub fn scaled(&self, s: f64) -> Lin {
+    pub fn scaled(&self, s: f64) -> Lin<I> {
         Lin {
             terms: self.terms.iter().map(|&(c, k)| (c, k * s)).collect(),
             support: self.support.map(|(i, k)| (i, k * s)),
         }
     }
+    /// The combination's value for the displacements x (one per index), support left out.
+    pub fn dot(&self, x: &[f64]) -> f64 {
+        self.terms.iter().map(|(d, k)| k * x[d.index()]).sum()
+    }
+    /// The combination as a dense row of n entries.
+    pub fn dense(&self, n: usize) -> Vec<f64> {
+        let mut v = vec![0.0; n];
+        for (d, k) in &self.terms {
+            v[d.index()] += k;
+        }
+        v
+    }
     /// self + s * other
-    pub fn add_scaled(&self, other: &Lin, s: f64) -> Lin {
+    pub fn add_scaled(&self, other: &Lin<I>, s: f64) -> Lin<I> {
         let mut out = self.clone();
         for &(c, k) in &other.terms {
             match out.terms.iter_mut().find(|(d, _)| *d == c) {
@@ -133,8 +177,8 @@ impl PortKind {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Port {
-    pub lin: Lin,
+pub struct Port<I = CoordId> {
+    pub lin: Lin<I>,
     pub kind: PortKind,
     pub text: String,
     pub span: Span,
@@ -142,26 +186,26 @@ pub struct Port {
 
 /// M += value * lin lin^T
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct InertiaStamp {
+pub struct InertiaStamp<I = CoordId> {
     pub element: String,
     pub span: Span,
     pub value: f64,
     /// kg for a translation, kg*m^2 for a rotation
     pub kind: CoordKind,
-    pub lin: Lin,
+    pub lin: Lin<I>,
     /// How the value was made, for reports (e.g. "10 kg * (2 m)^2 / 12 + ...").
     pub derivation: Option<String>,
 }
 
 /// An element acting along a deflection: a spring (K += k a a^T) or a damper (C += c a a^T).
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Link {
+pub struct Link<I = CoordId> {
     pub element: String,
     pub span: Span,
     pub value: f64,
     pub kind: CoordKind,
     /// delta = u(to) - u(from)
-    pub delta: Lin,
+    pub delta: Lin<I>,
     /// Hysteretic loss factor (springs).
     pub loss: f64,
     pub from: String,
@@ -169,29 +213,46 @@ pub struct Link {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Load {
+pub struct Load<I = CoordId> {
     pub element: String,
     pub span: Span,
     pub signal: TypedSignal,
     pub kind: CoordKind,
     /// The generalized force is signal * lin (virtual work).
-    pub on: Lin,
+    pub on: Lin<I>,
     pub port: String,
 }
 
+/// A support's prescribed motion y(t). `D` is what it drives: nothing in the model (`()`);
+/// after assembly, the columns through which y enters the reduced equations
+/// (`assembly::Columns`), which only the reduced system defines.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Support {
+pub struct Support<D = ()> {
     pub name: String,
     pub span: Span,
     pub signal: TypedSignal,
     pub kind: CoordKind,
+    pub columns: D,
+}
+
+impl Support {
+    /// The same support with what it drives in the reduced system.
+    pub fn driving<D>(&self, columns: D) -> Support<D> {
+        Support {
+            name: self.name.clone(),
+            span: self.span,
+            signal: self.signal.clone(),
+            kind: self.kind,
+            columns,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Friction {
-    pub name: String,
+pub struct Friction<I = CoordId> {
+    pub element: String,
     pub span: Span,
-    pub delta: Lin,
+    pub delta: Lin<I>,
     /// Kinetic friction force (N), and the static one (N): mu N, mu_s N, or a given force.
     pub kinetic: f64,
     pub static_force: f64,
@@ -211,11 +272,11 @@ pub struct Constraint {
 /// A massless beam used as a spring at several points (`beam_spring`): it adds
 /// K_e = A^-1 on the points' displacements, A its flexibility matrix from beam theory.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct BeamSpring {
+pub struct BeamSpring<I = CoordId> {
     pub element: String,
     pub span: Span,
     /// The ports the beam carries (their text) and their displacements.
-    pub points: Vec<(String, Lin)>,
+    pub points: Vec<(String, Lin<I>)>,
     /// Each point's position along the beam (m, from end A).
     pub positions: Vec<f64>,
     /// Influence coefficients, row-major n x n (m/N).
@@ -274,8 +335,8 @@ pub struct Model {
 
 /// What an analysis option such as `frf`'s `input` or `output` names.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub enum TargetKind {
-    Port(Port),
+pub enum TargetKind<I = CoordId> {
+    Port(Port<I>),
     /// Index into `Model::loads`.
     Load(usize),
     /// Index into `Model::supports`.
@@ -286,11 +347,154 @@ pub enum TargetKind {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Target {
+pub struct Target<I = CoordId> {
     /// The option's span (analyses find their targets by it).
     pub span: Span,
     pub text: String,
-    pub kind: TargetKind,
+    pub kind: TargetKind<I>,
+}
+
+/// Each family in other coordinates: `f` maps every displacement (assembly passes the
+/// constraint transformation, q = T q'), everything else is carried over as it is.
+impl<I> InertiaStamp<I> {
+    pub fn map<J>(&self, f: impl Fn(&Lin<I>) -> Lin<J>) -> InertiaStamp<J> {
+        InertiaStamp {
+            element: self.element.clone(),
+            span: self.span,
+            value: self.value,
+            kind: self.kind,
+            lin: f(&self.lin),
+            derivation: self.derivation.clone(),
+        }
+    }
+}
+
+impl<I> Link<I> {
+    pub fn map<J>(&self, f: impl Fn(&Lin<I>) -> Lin<J>) -> Link<J> {
+        Link {
+            element: self.element.clone(),
+            span: self.span,
+            value: self.value,
+            kind: self.kind,
+            delta: f(&self.delta),
+            loss: self.loss,
+            from: self.from.clone(),
+            to: self.to.clone(),
+        }
+    }
+}
+
+impl<I> Load<I> {
+    pub fn map<J>(&self, f: impl Fn(&Lin<I>) -> Lin<J>) -> Load<J> {
+        Load {
+            element: self.element.clone(),
+            span: self.span,
+            signal: self.signal.clone(),
+            kind: self.kind,
+            on: f(&self.on),
+            port: self.port.clone(),
+        }
+    }
+}
+
+impl<I> Friction<I> {
+    pub fn map<J>(&self, f: impl Fn(&Lin<I>) -> Lin<J>) -> Friction<J> {
+        Friction {
+            element: self.element.clone(),
+            span: self.span,
+            delta: f(&self.delta),
+            kinetic: self.kinetic,
+            static_force: self.static_force,
+            normal_note: self.normal_note.clone(),
+        }
+    }
+}
+
+impl<I> BeamSpring<I> {
+    pub fn map<J>(&self, f: impl Fn(&Lin<I>) -> Lin<J>) -> BeamSpring<J> {
+        BeamSpring {
+            element: self.element.clone(),
+            span: self.span,
+            points: self.points.iter().map(|(t, l)| (t.clone(), f(l))).collect(),
+            positions: self.positions.clone(),
+            flexibility: self.flexibility.clone(),
+            stiffness: self.stiffness.clone(),
+            description: self.description.clone(),
+        }
+    }
+}
+
+impl<I: Index> BeamSpring<I> {
+    /// The beam's total support reaction per unit displacement of one coordinate: the sum
+    /// of its point loads, sum_i (K_e f)_i, f_j the coordinate's factor in point j.
+    pub fn reaction_per_unit(&self, coord: usize) -> f64 {
+        let n = self.points.len();
+        let f: Vec<f64> = self
+            .points
+            .iter()
+            .map(|(_, l)| {
+                l.terms
+                    .iter()
+                    .filter(|(d, _)| d.index() == coord)
+                    .map(|(_, k)| *k)
+                    .sum()
+            })
+            .collect();
+        (0..n * n).map(|ij| self.stiffness[ij] * f[ij % n]).sum()
+    }
+
+    /// Each point's load on the beam, (K_e u)_i, as a row over the n coordinates:
+    /// sum_j K_ij a_j.
+    pub fn load_rows(&self, ncoords: usize) -> Vec<Vec<f64>> {
+        let n = self.points.len();
+        (0..n)
+            .map(|i| {
+                let mut row = vec![0.0; ncoords];
+                for j in 0..n {
+                    for (d, a) in &self.points[j].1.terms {
+                        row[d.index()] += self.stiffness[i * n + j] * a;
+                    }
+                }
+                row
+            })
+            .collect()
+    }
+
+    /// For the displacement x, each point's deflection u_i = a_i . x and the load it puts
+    /// on the beam, (K_e u)_i (N, positive along the point's direction).
+    pub fn point_loads(&self, x: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let n = self.points.len();
+        let u: Vec<f64> = self.points.iter().map(|(_, a)| a.dot(x)).collect();
+        let loads = (0..n)
+            .map(|i| {
+                (0..n)
+                    .map(|j| self.stiffness[i * n + j] * u[j])
+                    .sum::<f64>()
+            })
+            .collect();
+        (u, loads)
+    }
+}
+
+impl<I> Target<I> {
+    pub fn map<J>(&self, f: impl Fn(&Lin<I>) -> Lin<J>) -> Target<J> {
+        Target {
+            span: self.span,
+            text: self.text.clone(),
+            kind: match &self.kind {
+                TargetKind::Port(p) => TargetKind::Port(Port {
+                    lin: f(&p.lin),
+                    kind: p.kind,
+                    text: p.text.clone(),
+                    span: p.span,
+                }),
+                TargetKind::Load(i) => TargetKind::Load(*i),
+                TargetKind::Support(i) => TargetKind::Support(*i),
+                TargetKind::Spring(i) => TargetKind::Spring(*i),
+                TargetKind::Damper(i) => TargetKind::Damper(*i),
+            },
+        }
+    }
 }
 
 /// One edge of the graph, for `vib graph`.
@@ -543,20 +747,7 @@ impl Builder<'_> {
         for e in &program.elements {
             let name = &e.name.text;
             let owner = match e.kind {
-                ElementKind::Mass => {
-                    if matches!(e.connection, Some(ConnectionRef::At(_))) {
-                        Owner::CarriedMass
-                    } else {
-                        let c = self.new_coord(
-                            name.clone(),
-                            CoordKind::Translation,
-                            name,
-                            e.name.span,
-                            false,
-                        );
-                        Owner::Mass(c)
-                    }
-                }
+                ElementKind::Mass => self.mass_coordinate(e),
                 ElementKind::Disk => match e.word("motion").map(|w| w.text.as_str()) {
                     Some("free") | Some("rolling") => match self.moving_disk(e) {
                         Ok(o) => o,
@@ -568,36 +759,7 @@ impl Builder<'_> {
                     Ok(o) => o,
                     Err(()) => Owner::Broken,
                 },
-                ElementKind::Pendulum => {
-                    let c =
-                        self.new_coord(name.clone(), CoordKind::Rotation, name, e.name.span, false);
-                    match e
-                        .param("length")
-                        .map(|l| self.bind(l, Dim::LENGTH, "a pendulum's length"))
-                    {
-                        Some(Ok(l)) if l > 0.0 => Owner::Pendulum {
-                            angle: c,
-                            length: l,
-                        },
-                        Some(Ok(l)) => {
-                            let span = e.param("length").map_or(e.name.span, |v| v.span);
-                            let _ = self.positive(l, span, "a pendulum's length", Dim::LENGTH);
-                            Owner::Broken
-                        }
-                        Some(Err(())) => Owner::Broken,
-                        None => {
-                            self.errors.push(ModelError::Missing {
-                                span: e.name.span,
-                                message: format!("`pendulum {name}` needs `length`"),
-                                label: "no `length`".into(),
-                                help: Some(
-                                    "e.g. `pendulum P { mass = 1 kg, length = 0.5 m }`".into(),
-                                ),
-                            });
-                            Owner::Broken
-                        }
-                    }
-                }
+                ElementKind::Pendulum => self.pendulum(e),
                 ElementKind::Node => {
                     // Kind settled once connections are known; translation until then.
                     let c = self.new_coord(
@@ -609,193 +771,10 @@ impl Builder<'_> {
                     );
                     Owner::Node(c)
                 }
-                ElementKind::Support => {
-                    let i = self.model.supports.len();
-                    match &e.value {
-                        Some(v) => {
-                            let sig = match &v.value {
-                                Value::Signal(s) => Some(s.clone()),
-                                Value::Quantity(q) => Some(TypedSignal {
-                                    signal: crate::eval::Signal::Constant { value: q.value },
-                                    dim: q.dim,
-                                }),
-                                _ => None,
-                            };
-                            let kind = sig.as_ref().and_then(|s| {
-                                let one = Quantity::new(1.0, s.dim);
-                                if one.bind(Dim::LENGTH).is_ok() && !s.dim.without_angles().is_none() {
-                                    Some(CoordKind::Translation)
-                                } else if one.bind(Dim::RADIAN).is_ok() {
-                                    Some(CoordKind::Rotation)
-                                } else {
-                                    None
-                                }
-                            });
-                            match (sig, kind) {
-                                (Some(mut s), Some(kind)) => {
-                                    // Bring a rotation in cycles or degrees to radians.
-                                    let f = Quantity::new(1.0, s.dim).bind(kind.dim()).unwrap_or(1.0);
-                                    if f != 1.0 {
-                                        s.signal = crate::eval::Signal::Scaled { factor: f, signal: Box::new(s.signal) };
-                                    }
-                                    s.dim = kind.dim();
-                                    self.model.supports.push(Support {
-                                        name: name.clone(),
-                                        span: e.name.span,
-                                        signal: s,
-                                        kind,
-                                    });
-                                }
-                                (s, _) => {
-                                    self.errors.push(ModelError::Mismatch {
-                                        span: v.span,
-                                        context: "a support's motion".into(),
-                                        expected: "a displacement (`m`) or a rotation (`rad`)".into(),
-                                        found: s.map_or("not a time function".into(), |s| crate::eval::unit_label(s.dim)),
-                                        help: Some("e.g. `support base = harmonic(amplitude = 2 mm, frequency = 10 Hz)`".into()),
-                                    });
-                                }
-                            }
-                        }
-                        None => self.errors.push(ModelError::Missing {
-                            span: e.name.span,
-                            message: format!("support `{name}` needs its motion"),
-                            label: "no value".into(),
-                            help: Some(format!("e.g. `support {name} = harmonic(amplitude = 1 mm, frequency = 5 Hz)`")),
-                        }),
-                    }
-                    if self.model.supports.len() > i {
-                        Owner::Support(i)
-                    } else {
-                        Owner::Broken
-                    }
-                }
+                ElementKind::Support => self.support(e),
                 _ => Owner::Other,
             };
             self.owners.insert(&e.name.text, (owner, e.kind));
-        }
-    }
-
-    fn bar(&mut self, e: &ElementDef) -> R<Owner> {
-        let name = e.name.text.clone();
-        let help = "e.g. `bar AB { mass = 10 kg, length = 2 m, pivot = 0.5 m }`";
-        let mv = self.need(e, "mass", help)?;
-        let m = self.bind(mv, Dim::MASS, "a bar's mass")?;
-        if m < 0.0 {
-            self.errors.push(ModelError::NonPositiveMass {
-                span: mv.span,
-                what: "a bar's mass".into(),
-                value: format_quantity(Quantity::new(m, Dim::MASS)),
-            });
-            return Err(());
-        }
-        let lv = self.need(e, "length", help)?;
-        let l = self.bind(lv, Dim::LENGTH, "a bar's length")?;
-        self.positive(l, lv.span, "a bar's length", Dim::LENGTH)?;
-        let cg = match e.param("cg") {
-            Some(v) => {
-                let x = self.bind(v, Dim::LENGTH, "a bar's centre of mass")?;
-                self.within_bar(x, v.span, &name, l)?;
-                x
-            }
-            None => l / 2.0,
-        };
-        let (i_cg, i_text) = match e.param("inertia") {
-            Some(v) => {
-                let i = self.bind(v, KG_M2, "a bar's moment of inertia")?;
-                if i < 0.0 {
-                    self.positive(i, v.span, "a bar's moment of inertia", KG_M2)?;
-                }
-                (i, format_quantity(Quantity::new(i, KG_M2)))
-            }
-            None => (
-                m * l * l / 12.0,
-                format!(
-                    "{} * ({})^2 / 12",
-                    format_quantity(Quantity::new(m, Dim::MASS)),
-                    format_quantity(Quantity::new(l, Dim::LENGTH))
-                ),
-            ),
-        };
-        let massless = m == 0.0 && i_cg == 0.0;
-        match e.param("pivot") {
-            Some(pv) => {
-                let pivot = self.bind(pv, Dim::LENGTH, "a bar's pivot position")?;
-                self.within_bar(pivot, pv.span, &name, l)?;
-                let angle = self.new_coord(
-                    name.clone(),
-                    CoordKind::Rotation,
-                    &name,
-                    e.name.span,
-                    massless,
-                );
-                let arm = cg - pivot;
-                // Parallel-axis theorem: I_pivot = I_cg + m d^2.
-                let i_pivot = i_cg + m * arm * arm;
-                if i_pivot > 0.0 {
-                    let derivation = if arm != 0.0 {
-                        format!(
-                            "{i_text} + {} * ({})^2",
-                            format_quantity(Quantity::new(m, Dim::MASS)),
-                            format_quantity(Quantity::new(arm.abs(), Dim::LENGTH))
-                        )
-                    } else {
-                        i_text
-                    };
-                    self.model.inertias.push(InertiaStamp {
-                        element: name.clone(),
-                        span: e.name.span,
-                        value: i_pivot,
-                        kind: CoordKind::Rotation,
-                        lin: Lin::coord(angle),
-                        derivation: Some(derivation),
-                    });
-                }
-                if m > 0.0 {
-                    self.model.weights.push(Weight {
-                        element: name.clone(),
-                        mass: m,
-                        lin: Lin {
-                            terms: vec![(angle, arm)],
-                            support: None,
-                        },
-                        up: Lin::default(),
-                    });
-                }
-                Ok(Owner::PivotBar {
-                    angle,
-                    pivot,
-                    length: l,
-                })
-            }
-            None => {
-                let x = self.new_coord(
-                    format!("{name}.x"),
-                    CoordKind::Translation,
-                    &name,
-                    e.name.span,
-                    m == 0.0,
-                );
-                let angle = self.new_coord(
-                    format!("{name}.angle"),
-                    CoordKind::Rotation,
-                    &name,
-                    e.name.span,
-                    i_cg == 0.0,
-                );
-                if m > 0.0 {
-                    self.centre_mass(&name, e.name.span, m, x);
-                }
-                if i_cg > 0.0 {
-                    self.rotary_inertia(&name, e.name.span, i_cg, Lin::coord(angle), Some(i_text));
-                }
-                Ok(Owner::FreeBar {
-                    x,
-                    angle,
-                    cg,
-                    length: l,
-                })
-            }
         }
     }
 
@@ -884,19 +863,6 @@ impl Builder<'_> {
         });
     }
 
-    fn within_bar(&mut self, x: f64, span: Span, name: &str, l: f64) -> R<()> {
-        if x < -1e-12 * l || x > l * (1.0 + 1e-12) {
-            self.errors.push(ModelError::OutsideBar {
-                span,
-                name: name.into(),
-                value: format_quantity(Quantity::new(x, Dim::LENGTH)),
-                length: format_quantity(Quantity::new(l, Dim::LENGTH)),
-            });
-            return Err(());
-        }
-        Ok(())
-    }
-
     /// A node's kind comes from what connects to it.
     fn infer_node_kinds(&mut self) {
         let program = self.program;
@@ -973,246 +939,6 @@ impl Builder<'_> {
             (Owner::Pendulum { .. }, PortAccessRef::At(_)) => Some(CoordKind::Translation),
             (Owner::Pendulum { .. }, _) => Some(CoordKind::Rotation),
             _ => None,
-        }
-    }
-
-    /// Pendulums: a bob (or a body with its centre of mass `cg` from the pivot and its own
-    /// `inertia`) hanging under gravity. T = 1/2 m (u_pivot' + cg theta')^2 + 1/2 I theta'^2;
-    /// V = m g cg (1 - cos theta) ~ 1/2 m g cg theta^2, linearized about the hanging
-    /// equilibrium: a torsional stiffness m g cg on the angle.
-    fn pendulums(&mut self) {
-        let program = self.program;
-        // A pendulum hung `at` another pendulum needs that one's pivot first, whatever
-        // the order they are written in: place each after the pendulum it hangs from
-        // (a cycle, which the graph checks report, keeps the written order).
-        let all: Vec<_> = program
-            .elements
-            .iter()
-            .filter(|e| e.kind == ElementKind::Pendulum)
-            .collect();
-        let hangs_from = |e: &crate::eval::ElementDef| -> Option<String> {
-            match &e.connection {
-                Some(ConnectionRef::At(p)) => p
-                    .base
-                    .as_ref()
-                    .map(|b| b.text.clone())
-                    .filter(|t| all.iter().any(|o| o.name.text == *t)),
-                _ => None,
-            }
-        };
-        let mut order = Vec::with_capacity(all.len());
-        let mut placed = crate::numerics::hash::FastSet::default();
-        loop {
-            let before = order.len();
-            for e in &all {
-                if !placed.contains(&e.name.text)
-                    && hangs_from(e).is_none_or(|d| placed.contains(&d))
-                {
-                    placed.insert(e.name.text.clone());
-                    order.push(*e);
-                }
-            }
-            if order.len() == before {
-                break;
-            }
-        }
-        // What is left hangs in a cycle (itself included: `pendulum p at p@0.3 m`), or from
-        // one: its pivot would be a point of a pendulum whose pivot is not known, which
-        // reads as a fixed pivot. Each cycle is an error once, at the first of its
-        // pendulums in the file; the pendulums left are broken, so nothing more is said.
-        let unplaced: Vec<&crate::eval::ElementDef> = all
-            .iter()
-            .copied()
-            .filter(|e| !placed.contains(&e.name.text))
-            .collect();
-        let mut reported: crate::numerics::hash::FastSet<String> =
-            crate::numerics::hash::FastSet::default();
-        for e in &unplaced {
-            // Walk up from e until a pendulum repeats: the part from its first visit on
-            // is the cycle (bounded: every step moves to an unplaced pendulum).
-            let mut path: Vec<String> = vec![e.name.text.clone()];
-            let mut at = *e;
-            let cycle = loop {
-                let Some(up) = hangs_from(at) else { break None };
-                if let Some(i) = path.iter().position(|n| *n == up) {
-                    break Some(path[i..].to_vec());
-                }
-                let Some(next) = unplaced.iter().find(|o| o.name.text == up) else {
-                    break None;
-                };
-                path.push(up);
-                at = next;
-            };
-            let Some(cycle) = cycle else { continue };
-            if cycle.iter().any(|n| reported.contains(n)) {
-                continue;
-            }
-            // Report at the member written first.
-            let first = unplaced
-                .iter()
-                .find(|o| cycle.contains(&o.name.text))
-                .copied()
-                .unwrap_or(*e);
-            let k = cycle
-                .iter()
-                .position(|n| *n == first.name.text)
-                .unwrap_or(0);
-            let mut chain: Vec<String> = cycle[k..]
-                .iter()
-                .chain(cycle[..k].iter())
-                .map(|n| format!("`{n}`"))
-                .collect();
-            chain.push(chain[0].clone());
-            let span = match &first.connection {
-                Some(ConnectionRef::At(p)) => p.span,
-                _ => first.connection_span.unwrap_or(first.name.span),
-            };
-            self.errors.push(ModelError::PendulumCycle {
-                span,
-                from: chain.get(1).cloned().unwrap_or_default(),
-                chain: chain.join(" -> "),
-            });
-            reported.extend(cycle);
-        }
-        for e in &unplaced {
-            if let Some(entry) = self.owners.get_mut(e.name.text.as_str()) {
-                entry.0 = Owner::Broken;
-            }
-        }
-        for e in order {
-            let name = e.name.text.clone();
-            let Some(&(Owner::Pendulum { angle, length }, _)) = self.owners.get(name.as_str())
-            else {
-                continue;
-            };
-            let pivot = match &e.connection {
-                Some(ConnectionRef::At(p)) => match self.port_motion(p) {
-                    Ok(port) if port.kind != PortKind::Rotation => port.lin,
-                    Ok(_) => {
-                        self.errors.push(ModelError::BadPort {
-                            span: p.span,
-                            message: "a pendulum hangs from a point that translates".into(),
-                            label: "a rotation".into(),
-                            help: Some(
-                                "hang it from a mass, a point of a body (`AB@d`) or a support"
-                                    .into(),
-                            ),
-                        });
-                        continue;
-                    }
-                    Err(()) => continue,
-                },
-                None => Lin::default(),
-                Some(_) => {
-                    self.errors.push(ModelError::BadPort {
-                        span: e.connection_span.unwrap_or(e.name.span),
-                        message: "a pendulum hangs `at` a point, or from a fixed pivot".into(),
-                        label: "not allowed here".into(),
-                        help: Some(format!("write `pendulum {name} {{ ... }} at block`")),
-                    });
-                    continue;
-                }
-            };
-            let mass = match e.param("mass") {
-                Some(v) => match self.bind(v, Dim::MASS, "a pendulum's mass") {
-                    Ok(m) if m >= 0.0 => m,
-                    Ok(m) => {
-                        let _ = self.positive(m, v.span, "a pendulum's mass", Dim::MASS);
-                        continue;
-                    }
-                    Err(()) => continue,
-                },
-                None => 0.0,
-            };
-            let cg = match e.param("cg") {
-                Some(v) => match self.bind(v, Dim::LENGTH, "a pendulum's centre of mass") {
-                    Ok(x) => {
-                        if self.within_bar(x, v.span, &name, length).is_err() {
-                            continue;
-                        }
-                        x
-                    }
-                    Err(()) => continue,
-                },
-                None => length,
-            };
-            let inertia = match e.param("inertia") {
-                Some(v) => match self.bind(v, KG_M2, "a pendulum's moment of inertia") {
-                    Ok(i) => i,
-                    Err(()) => continue,
-                },
-                None => 0.0,
-            };
-            if let Some(ConnectionRef::At(p)) = &e.connection {
-                if let (Some(b), PortAccessRef::At(q)) = (&p.base, &p.access) {
-                    if let (Some(&(Owner::Pendulum { angle: up, .. }, _)), Ok(d)) =
-                        (self.owners.get(b.text.as_str()), q.value.bind(Dim::LENGTH))
-                    {
-                        self.hung_from.insert(name.clone(), (b.text.clone(), up, d));
-                    }
-                }
-            }
-            let cg_lin = pivot.add_scaled(&Lin::coord(angle), cg);
-            if mass > 0.0 {
-                self.point_mass(&name, e.name.span, mass, &cg_lin);
-                // Its weight loads what it hangs from (the vertical terms of the pivot);
-                // on the angle it acts through the gravity stiffness below instead.
-                self.model.weights.push(Weight {
-                    element: name.clone(),
-                    mass,
-                    lin: cg_lin,
-                    up: Lin::default(),
-                });
-                self.gravity_link(&name, e.name.span, mass, &name, cg, angle);
-            }
-            if inertia > 0.0 {
-                self.model.inertias.push(InertiaStamp {
-                    element: name.clone(),
-                    span: e.name.span,
-                    value: inertia,
-                    kind: CoordKind::Rotation,
-                    lin: Lin::coord(angle),
-                    derivation: None,
-                });
-            }
-            self.pivots.insert(name, pivot);
-        }
-    }
-
-    /// The gravity stiffness m g d of a mass hanging d below a pendulum's pivot.
-    /// The gravity stiffness of a weight hanging under pendulum `pendulum`, d below its
-    /// pivot: m g d on that pendulum's angle, and, when the pendulum itself hangs from
-    /// another one, m g d' on each pendulum up the chain (V = m g sum_j d_j (1 - cos
-    /// theta_j) for the weight's height under a chain of absolute angles theta_j).
-    fn gravity_link(
-        &mut self,
-        name: &str,
-        span: Span,
-        mass: f64,
-        pendulum: &str,
-        d: f64,
-        angle: CoordId,
-    ) {
-        let g = self.model.g;
-        let (mut at, mut d, mut angle) = (pendulum.to_string(), d, angle);
-        // Bounded by the number of pendulums: a cycle of pendulums is refused elsewhere.
-        for _ in 0..=self.hung_from.len() {
-            self.model.springs.push(Link {
-                element: format!("{name} (gravity)"),
-                span,
-                value: mass * g * d,
-                kind: CoordKind::Rotation,
-                delta: Lin::coord(angle),
-                loss: 0.0,
-                from: "ground".into(),
-                to: name.to_string(),
-            });
-            match self.hung_from.get(&at) {
-                Some((up, up_angle, up_d)) => {
-                    (at, d, angle) = (up.clone(), *up_d, *up_angle);
-                }
-                None => break,
-            }
         }
     }
 
@@ -1556,360 +1282,12 @@ impl Builder<'_> {
     fn connections(&mut self) {
         let program = self.program;
         for e in &program.elements {
-            let name = e.name.text.clone();
             match e.kind {
                 ElementKind::Spring | ElementKind::Damper | ElementKind::Friction => {
-                    let Some(ConnectionRef::Between(a, b)) = &e.connection else {
-                        self.errors.push(ModelError::Missing {
-                            span: e.name.span,
-                            message: format!("{} `{name}` needs its two ends", e.kind.word()),
-                            label: "no `between P and Q`".into(),
-                            help: Some(format!(
-                                "e.g. `{} {name} = ... between ground and m1`",
-                                e.kind.word()
-                            )),
-                        });
-                        continue;
-                    };
-                    let (Ok(pa), Ok(pb)) = (self.port(a), self.port(b)) else {
-                        continue;
-                    };
-                    if let (Some((i, _)), Some((j, _))) = (pa.lin.support, pb.lin.support) {
-                        if i != j {
-                            self.errors.push(ModelError::BadPort {
-                                span: e.connection_span.unwrap_or(e.name.span),
-                                message: "an element between two supports moves nothing".into(),
-                                label: "both ends prescribed".into(),
-                                help: None,
-                            });
-                            continue;
-                        }
-                    }
-                    let Ok(kind) = self.joined_kind(e, &pa, &pb) else {
-                        continue;
-                    };
-                    let ck = if kind == PortKind::Rotation {
-                        CoordKind::Rotation
-                    } else {
-                        CoordKind::Translation
-                    };
-                    let delta = pb.lin.add_scaled(&pa.lin, -1.0);
-                    self.model.edges.push(Edge {
-                        element: name.clone(),
-                        kind: e.kind.word().into(),
-                        from: Self::coords_of(&pa.lin),
-                        to: Self::coords_of(&pb.lin),
-                        label: String::new(),
-                        value: None,
-                    });
-                    match e.kind {
-                        ElementKind::Spring => {
-                            let slot = match ck {
-                                CoordKind::Translation => Dim::new(1, 0, -2, 0),
-                                CoordKind::Rotation => Dim::new(1, 2, -2, -1),
-                            };
-                            let Some(v) = &e.value else {
-                                self.missing_value(e, "stiffness", "2 kN/m");
-                                continue;
-                            };
-                            let Ok(k) = self.bind(v, slot, spring_what(ck)) else {
-                                continue;
-                            };
-                            if k <= 0.0 {
-                                self.warnings.push(ModelWarning::NonPositiveStiffness {
-                                    span: v.span,
-                                    name: name.clone(),
-                                    value: format_quantity(Quantity::new(k, slot)),
-                                });
-                            }
-                            let loss = match e.param("loss") {
-                                Some(l) => match self.bind(l, Dim::NONE, "a loss factor") {
-                                    Ok(x) => x,
-                                    Err(()) => continue,
-                                },
-                                None => 0.0,
-                            };
-                            if let Some(last) = self.model.edges.last_mut() {
-                                last.value = Some((k, slot));
-                            }
-                            self.model.springs.push(Link {
-                                element: name.clone(),
-                                span: v.span,
-                                value: k,
-                                kind: ck,
-                                delta,
-                                loss,
-                                from: pa.text,
-                                to: pb.text,
-                            });
-                        }
-                        ElementKind::Damper => {
-                            let slot = match ck {
-                                CoordKind::Translation => Dim::new(1, 0, -1, 0),
-                                CoordKind::Rotation => Dim::new(1, 2, -1, -1),
-                            };
-                            let Some(v) = &e.value else {
-                                self.missing_value(e, "coefficient", "50 N*s/m");
-                                continue;
-                            };
-                            let Ok(c) = self.bind(v, slot, damper_what(ck)) else {
-                                continue;
-                            };
-                            if c < 0.0 {
-                                self.warnings.push(ModelWarning::NegativeDamping {
-                                    span: v.span,
-                                    name: name.clone(),
-                                    value: format_quantity(Quantity::new(c, slot)),
-                                });
-                            }
-                            if let Some(last) = self.model.edges.last_mut() {
-                                last.value = Some((c, slot));
-                            }
-                            self.model.dampers.push(Link {
-                                element: name.clone(),
-                                span: v.span,
-                                value: c,
-                                kind: ck,
-                                delta,
-                                loss: 0.0,
-                                from: pa.text,
-                                to: pb.text,
-                            });
-                        }
-                        _ => {
-                            if let Ok((kinetic, static_force, normal)) = self.friction_params(e) {
-                                if let Some(last) = self.model.edges.last_mut() {
-                                    last.label = format!("{name} (friction)");
-                                }
-                                self.model.frictions.push(Friction {
-                                    name: name.clone(),
-                                    span: e.name.span,
-                                    delta,
-                                    kinetic,
-                                    static_force,
-                                    normal_note: None,
-                                });
-                                if normal.is_none() {
-                                    self.pending_normal.push(self.model.frictions.len() - 1);
-                                }
-                            }
-                        }
-                    }
+                    self.two_ended(e)
                 }
-                ElementKind::Force | ElementKind::Moment => {
-                    let Some(ConnectionRef::On(p)) = &e.connection else {
-                        self.errors.push(ModelError::Missing {
-                            span: e.name.span,
-                            message: format!(
-                                "{} `{name}` needs the port it acts on",
-                                e.kind.word()
-                            ),
-                            label: "no `on PORT`".into(),
-                            help: Some(format!("e.g. `{} {name} = ... on m1`", e.kind.word())),
-                        });
-                        continue;
-                    };
-                    let Ok(port) = self.port(p) else { continue };
-                    let want = if e.kind == ElementKind::Force {
-                        PortKind::Translation
-                    } else {
-                        PortKind::Rotation
-                    };
-                    if port.kind != want {
-                        self.errors.push(ModelError::BadPort {
-                            span: p.span,
-                            message: format!("a {} acts on a {}", e.kind.word(), want.word()),
-                            label: format!("this port is a {}", port.kind.word()),
-                            help: Some(if e.kind == ElementKind::Force {
-                                "use `moment` on a rotation, or a point of the body (`AB@d`, `J1@r`)".into()
-                            } else {
-                                "use `force` on a translation".into()
-                            }),
-                        });
-                        continue;
-                    }
-                    if port.lin.support.is_some() {
-                        self.errors.push(ModelError::BadPort {
-                            span: p.span,
-                            message: "a load on a support does nothing: its motion is prescribed"
-                                .into(),
-                            label: "a support".into(),
-                            help: None,
-                        });
-                        continue;
-                    }
-                    let Some(v) = &e.value else {
-                        self.missing_value(
-                            e,
-                            "time function",
-                            "harmonic(amplitude = 100 N, frequency = 10 Hz)",
-                        );
-                        continue;
-                    };
-                    let slot = if e.kind == ElementKind::Force {
-                        Dim::FORCE
-                    } else {
-                        Dim::new(1, 2, -2, 0)
-                    };
-                    let signal = match &v.value {
-                        Value::Signal(s) => s.clone(),
-                        Value::Quantity(q) => TypedSignal {
-                            signal: crate::eval::Signal::Constant { value: q.value },
-                            dim: q.dim,
-                        },
-                        other => {
-                            self.errors.push(ModelError::Mismatch {
-                                span: v.span,
-                                context: format!("a {}", e.kind.word()),
-                                expected: crate::eval::unit_label(slot),
-                                found: other.describe(),
-                                help: None,
-                            });
-                            continue;
-                        }
-                    };
-                    let Ok(f) = Quantity::new(1.0, signal.dim).bind(slot) else {
-                        self.errors.push(slot_err(
-                            v.span,
-                            &format!("a {}", e.kind.word()),
-                            slot,
-                            signal.dim,
-                        ));
-                        continue;
-                    };
-                    let mut signal = signal;
-                    if f != 1.0 {
-                        signal.signal = crate::eval::Signal::Scaled {
-                            factor: f,
-                            signal: Box::new(signal.signal),
-                        };
-                    }
-                    signal.dim = slot;
-                    self.model.edges.push(Edge {
-                        element: name.clone(),
-                        kind: e.kind.word().into(),
-                        from: Vec::new(),
-                        to: Self::coords_of(&port.lin),
-                        label: format!("{name} ({})", signal.signal.form()),
-                        value: None,
-                    });
-                    self.model.loads.push(Load {
-                        element: name.clone(),
-                        span: v.span,
-                        signal,
-                        kind: if e.kind == ElementKind::Force {
-                            CoordKind::Translation
-                        } else {
-                            CoordKind::Rotation
-                        },
-                        on: port.lin,
-                        port: port.text,
-                    });
-                }
-                ElementKind::Mass => {
-                    let m = match (&e.value, e.param("weight")) {
-                        (Some(v), None) => {
-                            let Ok(m) = self.bind(v, Dim::MASS, "a mass") else {
-                                continue;
-                            };
-                            let Ok(m) = self.positive(m, v.span, "a mass", Dim::MASS) else {
-                                continue;
-                            };
-                            m
-                        }
-                        (None, Some(w)) => {
-                            let Ok(wv) = self.bind(w, Dim::FORCE, "a weight") else {
-                                continue;
-                            };
-                            let Ok(wv) = self.positive(wv, w.span, "a weight", Dim::FORCE) else {
-                                continue;
-                            };
-                            self.model.from_weight.push((name.clone(), wv));
-                            wv / self.model.g
-                        }
-                        (Some(v), Some(_)) => {
-                            self.errors.push(ModelError::BadPort {
-                                span: v.span,
-                                message: "a mass is given by value or by weight, not both".into(),
-                                label: "value".into(),
-                                help: Some("keep one".into()),
-                            });
-                            continue;
-                        }
-                        (None, None) => {
-                            self.missing_value(e, "mass", "2 kg");
-                            continue;
-                        }
-                    };
-                    let lin = match (&e.connection, self.owners.get(name.as_str()).map(|o| o.0)) {
-                        (Some(ConnectionRef::At(p)), _) => {
-                            let Ok(port) = self.port_motion(p) else {
-                                continue;
-                            };
-                            if port.kind != PortKind::Translation || port.lin.support.is_some() {
-                                self.errors.push(ModelError::BadPort {
-                                    span: p.span,
-                                    message: "a carried mass rides on a point of a body".into(),
-                                    label: format!(
-                                        "this is a {}",
-                                        if port.lin.support.is_some() {
-                                            "support"
-                                        } else {
-                                            port.kind.word()
-                                        }
-                                    ),
-                                    help: Some("e.g. `mass m = 2 kg at AB@0.3 m`".into()),
-                                });
-                                continue;
-                            }
-                            if let (Some(b), PortAccessRef::At(q)) = (&p.base, &p.access) {
-                                if let Some(&(Owner::Pendulum { angle, .. }, _)) =
-                                    self.owners.get(b.text.as_str())
-                                {
-                                    if let Ok(d) = q.value.bind(Dim::LENGTH) {
-                                        self.gravity_link(&name, e.name.span, m, &b.text, d, angle);
-                                    }
-                                }
-                            }
-                            self.model.edges.push(Edge {
-                                element: name.clone(),
-                                kind: "carried mass".into(),
-                                from: Vec::new(),
-                                to: Self::coords_of(&port.lin),
-                                label: name.clone(),
-                                value: None,
-                            });
-                            port.lin
-                        }
-                        (None, Some(Owner::Mass(c))) => Lin::coord(c),
-                        (Some(c), _) => {
-                            let span = match c {
-                                ConnectionRef::Between(p, _)
-                                | ConnectionRef::On(p)
-                                | ConnectionRef::At(p) => p.span,
-                            };
-                            self.errors.push(ModelError::BadPort {
-                                span,
-                                message: "a mass is free (its own coordinate) or `at` a point"
-                                    .into(),
-                                label: "not allowed here".into(),
-                                help: Some(format!(
-                                    "write `mass {name} = ...` or `mass {name} = ... at AB@d`"
-                                )),
-                            });
-                            continue;
-                        }
-                        _ => continue,
-                    };
-                    self.model.weights.push(Weight {
-                        element: name.clone(),
-                        mass: m,
-                        lin: lin.clone(),
-                        up: Lin::default(),
-                    });
-                    let span = e.value.as_ref().map_or(e.name.span, |v| v.span);
-                    self.point_mass(&name, span, m, &lin);
-                }
+                ElementKind::Force | ElementKind::Moment => self.load(e),
+                ElementKind::Mass => self.mass(e),
                 ElementKind::Pendulum
                 | ElementKind::Pin
                 | ElementKind::Cable
@@ -1946,152 +1324,6 @@ impl Builder<'_> {
                 e.name.text
             )),
         });
-    }
-
-    /// (kinetic, static, normal given): a `force`, or `mu` (and `static`) times `normal`.
-    /// Without `normal`, the coefficients are kept per newton and the weight of the mass
-    /// the element touches is applied once the masses are known (`friction_normals`).
-    fn friction_params(&mut self, e: &ElementDef) -> R<(f64, f64, Option<f64>)> {
-        let (fk, fs, normal) = self.friction_values(e)?;
-        // Static below sliding friction would break away and re-stick without end.
-        if let Some(s) = e.param("static").filter(|_| fs < fk * (1.0 - 1e-12)) {
-            let (shown_s, shown_k) = if e.param("force").is_some() {
-                (
-                    format_quantity(Quantity::new(fs, Dim::FORCE)),
-                    format_quantity(Quantity::new(fk, Dim::FORCE)),
-                )
-            } else {
-                // The coefficients as written (times `normal` when it is given).
-                let per = normal.unwrap_or(1.0).max(f64::MIN_POSITIVE);
-                (
-                    format!("mu_s = {}", format_sig(fs / per, 4)),
-                    format!("mu = {}", format_sig(fk / per, 4)),
-                )
-            };
-            self.errors.push(ModelError::StaticBelowKinetic {
-                span: s.span,
-                name: e.name.text.clone(),
-                fs: shown_s,
-                fk: shown_k,
-            });
-            return Err(());
-        }
-        Ok((fk, fs, normal))
-    }
-
-    fn friction_values(&mut self, e: &ElementDef) -> R<(f64, f64, Option<f64>)> {
-        match (e.param("force"), e.param("mu")) {
-            (Some(fv), None) => {
-                let f = self.bind(fv, Dim::FORCE, "a friction force")?;
-                let f = self.friction_magnitude(e, fv, f, "`force`", Dim::FORCE)?;
-                // With a given force, `static` is the static friction force.
-                let fs = match e.param("static") {
-                    Some(s) => {
-                        let x = self.bind(s, Dim::FORCE, "a static friction force")?;
-                        self.friction_magnitude(e, s, x, "`static`", Dim::FORCE)?
-                    }
-                    None => f,
-                };
-                Ok((f, fs, Some(f)))
-            }
-            (None, Some(mv)) => {
-                let mu = self.bind(mv, Dim::NONE, "a friction coefficient")?;
-                let mu = self.friction_magnitude(e, mv, mu, "`mu`", Dim::NONE)?;
-                let mu_s = match e.param("static") {
-                    Some(s) => {
-                        let x = self.bind(s, Dim::NONE, "a static friction coefficient")?;
-                        self.friction_magnitude(e, s, x, "`static`", Dim::NONE)?
-                    }
-                    None => mu,
-                };
-                match e.param("normal") {
-                    Some(nv) => {
-                        let n = self.bind(nv, Dim::FORCE, "a normal force")?;
-                        let n = self.friction_magnitude(e, nv, n, "`normal`", Dim::FORCE)?;
-                        Ok((mu * n, mu_s * n, Some(n)))
-                    }
-                    None => Ok((mu, mu_s, None)),
-                }
-            }
-            _ => {
-                self.errors.push(ModelError::Missing {
-                    span: e.name.span,
-                    message: format!("friction `{}` needs `force` or `mu`", e.name.text),
-                    label: "one of them".into(),
-                    help: Some("e.g. `friction f { mu = 0.1 } between ground and m` or `{ force = 9.81 N }`".into()),
-                });
-                Err(())
-            }
-        }
-    }
-
-    /// A friction force, coefficient or normal force is a magnitude: Coulomb friction
-    /// F = mu N opposes the sliding velocity, so a negative value would push along it and
-    /// feed energy in (a free "decay" that grows), and a non-finite one has no meaning.
-    /// Zero is allowed (no friction).
-    fn friction_magnitude(
-        &mut self,
-        e: &ElementDef,
-        v: &Spanned<Value>,
-        x: f64,
-        key: &str,
-        dim: Dim,
-    ) -> R<f64> {
-        if x >= 0.0 && x.is_finite() {
-            return Ok(x);
-        }
-        self.errors.push(ModelError::NegativeFriction {
-            span: v.span,
-            name: e.name.text.clone(),
-            key: key.into(),
-            value: if dim == Dim::NONE {
-                format_sig(x, 4)
-            } else {
-                format_quantity(Quantity::new(x, dim))
-            },
-        });
-        Err(())
-    }
-
-    /// `normal` defaults to the weight of the one mass a friction element touches.
-    fn friction_normals(&mut self) {
-        for i in std::mem::take(&mut self.pending_normal) {
-            let f = &self.model.frictions[i];
-            let coords: Vec<CoordId> = f.delta.terms.iter().map(|(c, _)| *c).collect();
-            let masses: Vec<(String, f64)> = self
-                .model
-                .inertias
-                .iter()
-                .filter(|s| {
-                    s.kind == CoordKind::Translation
-                        && s.lin.terms.len() == 1
-                        && coords.contains(&s.lin.terms[0].0)
-                })
-                .map(|s| (s.element.clone(), s.value))
-                .collect();
-            match masses.as_slice() {
-                [(name, m)] => {
-                    let n = m * self.model.g;
-                    let f = &mut self.model.frictions[i];
-                    f.kinetic *= n;
-                    f.static_force *= n;
-                    f.normal_note = Some(format!(
-                        "normal force = weight of {name} = {} (g = {})",
-                        format_quantity(Quantity::new(n, Dim::FORCE)),
-                        format_quantity(Quantity::new(self.model.g, Dim::new(0, 1, -2, 0)))
-                    ));
-                }
-                _ => {
-                    let (name, span) = (f.name.clone(), f.span);
-                    self.errors.push(ModelError::Missing {
-                        span,
-                        message: format!("friction `{name}` touches {} masses: its normal force is not the weight of one", masses.len()),
-                        label: "no `normal`".into(),
-                        help: Some(format!("give it: `friction {name} {{ mu = ..., normal = 100 N }}`")),
-                    });
-                }
-            }
-        }
     }
 
     fn single_coord(&mut self, p: &PortRef, what: &str) -> R<CoordId> {
