@@ -32,3 +32,117 @@ pub const DENSE_LIMIT: usize = 6000;
 /// The most steps a transient run takes (its self-check at half the step takes twice as
 /// many).
 pub const MAX_STEPS: usize = 5_000_000;
+
+/// The work limits one run is held to, beyond the constants above: how large a count
+/// (`points`, `count`, a `mode` number), how many Fourier terms of a `periodic` input, how
+/// many transient steps. A run has the production values unless its caller asks for less
+/// (`driver::Options::limits`): the fuzzer (`fuzz/`) runs every input under
+/// `Limits::small()`, so each analysis it reaches does bounded, small work and a slow
+/// input is a hang in vib, not a large request honoured. Never larger than production.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// The largest count an analysis option takes (`points`, `count`, `mode`).
+    pub max_count: usize,
+    /// The most Fourier terms of a `periodic(shape, period, harmonics)` input.
+    pub max_harmonics: usize,
+    /// The most steps of a transient run (its half-step self-check takes twice as many).
+    pub max_steps: usize,
+}
+
+impl Limits {
+    /// What every run has unless its caller asks for less.
+    pub const PRODUCTION: Limits = Limits {
+        max_count: 1_000_000,
+        max_harmonics: 100_000,
+        max_steps: MAX_STEPS,
+    };
+
+    /// Small limits for the fuzzer: a few hundred points or terms, 20,000 steps.
+    pub const fn small() -> Limits {
+        Limits {
+            max_count: 200,
+            max_harmonics: 64,
+            max_steps: 20_000,
+        }
+    }
+
+    /// Each limit the smaller of the two: a caller can lower a limit, never raise it.
+    pub fn at_most_production(self) -> Limits {
+        let p = Limits::PRODUCTION;
+        Limits {
+            max_count: self.max_count.min(p.max_count),
+            max_harmonics: self.max_harmonics.min(p.max_harmonics),
+            max_steps: self.max_steps.min(p.max_steps),
+        }
+    }
+}
+
+impl Default for Limits {
+    fn default() -> Limits {
+        Limits::PRODUCTION
+    }
+}
+
+thread_local! {
+    /// The limits of the run on this thread. The pipeline runs on a thread of its own
+    /// (`driver::Session::run`), so the limits are the run's, not the process's: a test
+    /// or a library caller running other models beside the fuzzer is not affected.
+    static ACTIVE: std::cell::Cell<Limits> = const { std::cell::Cell::new(Limits::PRODUCTION) };
+}
+
+/// The limits of the run on this thread (production unless `with` set others).
+pub fn active() -> Limits {
+    ACTIVE.with(|a| a.get())
+}
+
+/// Run `f` under `limits` (capped at production) on this thread, restoring the previous
+/// limits afterwards, even if `f` panics.
+pub fn with<R>(limits: Limits, f: impl FnOnce() -> R) -> R {
+    struct Restore(Limits);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            ACTIVE.with(|a| a.set(self.0));
+        }
+    }
+    let _restore = Restore(ACTIVE.with(|a| a.replace(limits.at_most_production())));
+    f()
+}
+
+/// A count as the messages show it: 1000000 as 1,000,000.
+pub fn grouped(n: usize) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn limits_are_per_thread_and_never_above_production() {
+        assert_eq!(active(), Limits::PRODUCTION);
+        let big = Limits {
+            max_count: usize::MAX,
+            max_harmonics: 1,
+            max_steps: usize::MAX,
+        };
+        with(big, || {
+            assert_eq!(active().max_count, Limits::PRODUCTION.max_count);
+            assert_eq!(active().max_harmonics, 1);
+            // Another thread keeps production.
+            let other = std::thread::spawn(active).join().unwrap();
+            assert_eq!(other, Limits::PRODUCTION);
+        });
+        assert_eq!(active(), Limits::PRODUCTION);
+        assert_eq!(grouped(1_000_000), "1,000,000");
+        assert_eq!(grouped(200), "200");
+        assert_eq!(grouped(20_000), "20,000");
+    }
+}

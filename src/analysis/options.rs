@@ -7,8 +7,9 @@ use crate::eval::{AnalysisDef, OptionValue, Value};
 use crate::syntax::Span;
 use crate::units::Dim;
 
-/// Counts above this are refused: a scan or an iteration of 10^12 would not end.
-pub const MAX_COUNT: f64 = 1e6;
+/// Counts above this are refused: a scan or an iteration of 10^12 would not end. A run
+/// may be held to fewer (`limits::active().max_count`, the fuzzer's small limits).
+pub const MAX_COUNT: f64 = crate::limits::Limits::PRODUCTION.max_count as f64;
 
 /// A quantity bound to `slot` (`what` names it in messages: "a time", "a frequency"),
 /// with its span; `unit_help` is the help line for a value of the wrong unit.
@@ -92,6 +93,8 @@ pub fn count_from(
 
 /// A whole number from 1 to `MAX_COUNT`, with its span.
 pub fn count(def: &AnalysisDef, key: &str) -> Result<Option<(usize, Span)>, AnalysisError> {
+    let most = crate::limits::active().max_count;
+    let max = most as f64;
     match def.option(key) {
         None => Ok(None),
         Some(OptionValue::Value(v)) => match &v.value {
@@ -99,21 +102,22 @@ pub fn count(def: &AnalysisDef, key: &str) -> Result<Option<(usize, Span)>, Anal
                 if q.dim.is_none()
                     && q.value >= 1.0
                     && q.value.fract() == 0.0
-                    && q.value <= MAX_COUNT =>
+                    && q.value <= max =>
             {
                 Ok(Some((q.value as usize, v.span)))
             }
-            Value::Quantity(q) if q.dim.is_none() && q.value > MAX_COUNT => {
-                Err(AnalysisError::Option {
-                    span: v.span,
-                    message: format!("`{key}` is at most 1,000,000"),
-                    label: "too many".into(),
-                    help: None,
-                })
-            }
+            Value::Quantity(q) if q.dim.is_none() && q.value > max => Err(AnalysisError::Option {
+                span: v.span,
+                message: format!("`{key}` is at most {}", crate::limits::grouped(most)),
+                label: "too many".into(),
+                help: None,
+            }),
             _ => Err(AnalysisError::Option {
                 span: v.span,
-                message: format!("`{key}` is a whole number from 1 to 1,000,000"),
+                message: format!(
+                    "`{key}` is a whole number from 1 to {}",
+                    crate::limits::grouped(most)
+                ),
                 label: "not a count".into(),
                 help: None,
             }),

@@ -149,6 +149,9 @@ pub struct Options {
     pub extra_analysis: Option<String>,
     /// Where long analyses report progress; none shown when `None`.
     pub progress: Option<Arc<dyn crate::progress::Sink>>,
+    /// The work limits of this run (`limits::Limits`): production by default; the fuzzer
+    /// asks for `Limits::small()`. A limit can be lowered here, never raised.
+    pub limits: crate::limits::Limits,
 }
 
 pub fn run_file(path: &Path, opts: &Options) -> std::io::Result<Outcome> {

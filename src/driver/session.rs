@@ -39,9 +39,9 @@ impl Session {
     /// Run the pipeline with these options. The pipeline recurses on nested input (bounded
     /// by `limits`), so it runs on a thread with a stack of its own
     /// (`limits::PIPELINE_STACK`): a caller's thread, however small its stack, never
-    /// overflows.
+    /// overflows. `opts.limits` hold on that thread for the run only.
     pub fn run(&self, opts: &Options) -> Outcome {
-        on_pipeline_stack(|| self.run_here(opts, None))
+        on_pipeline_stack(|| crate::limits::with(opts.limits, || self.run_here(opts, None)))
     }
 
     /// Run once, the session's last run (the command line's): the parse is handed to the
@@ -61,7 +61,7 @@ impl Session {
         let this = &self;
         on_pipeline_stack(|| {
             let file = slot.lock().unwrap_or_else(|e| e.into_inner()).take();
-            this.run_here(opts, file)
+            crate::limits::with(opts.limits, || this.run_here(opts, file))
         })
     }
 

@@ -2048,10 +2048,19 @@ impl<'a> Evaluator<'a> {
                         label: "not positive".into(),
                     });
                 }
-                if !h.dim.is_none() || h.value < 1.0 || h.value.fract() != 0.0 || h.value > 1e5 {
+                // 100,000 in production; a run may be held to fewer (the fuzzer's limits).
+                let most = crate::limits::active().max_harmonics;
+                if !h.dim.is_none()
+                    || h.value < 1.0
+                    || h.value.fract() != 0.0
+                    || h.value > most as f64
+                {
                     return self.err(EvalError::Argument {
                         span: a[2].map_or(e.span, |x| x.span),
-                        message: "`harmonics` is a whole number of terms, 1 to 100,000".into(),
+                        message: format!(
+                            "`harmonics` is a whole number of terms, 1 to {}",
+                            crate::limits::grouped(most)
+                        ),
                         label: "not a count".into(),
                         help: Some("e.g. `harmonics = 15`".into()),
                     });

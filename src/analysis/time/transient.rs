@@ -436,7 +436,7 @@ pub fn run(
     }
 
     let (step, step_reason) = choose_step(step_option, wmax, &inputs, &input_names, until)?;
-    let max_steps = MAX_STEPS;
+    let max_steps = crate::limits::active().max_steps;
     if until / step > max_steps as f64 {
         return Err(AnalysisError::Option {
             span: until_span,
@@ -756,7 +756,7 @@ pub fn run(
             );
             Vec::new()
         };
-        if rerun && grid2.len() <= 2 * MAX_STEPS {
+        if rerun && grid2.len() <= 2 * crate::limits::active().max_steps {
             let banded2 = if banded_used {
                 BandedExact::prepare(&dynamic.m, &c, &dynamic.k, half, bands).and_then(|b| {
                     let h_max = grid2.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
@@ -1114,9 +1114,6 @@ fn choose_step(
         }
     })
 }
-
-// The most steps a run takes (the self-check at half the step takes twice as many).
-use crate::limits::MAX_STEPS;
 
 /// The extremum of the cubic Hermite interpolant of (f, f') between two samples, when f'
 /// changes sign there: (time, |value|).

@@ -227,11 +227,12 @@ pub(super) fn run(
         v0[dof.index()] = *v;
     }
     let (step, step_reason) = choose_step(step_option, wmax, &inputs, &input_names, until)?;
-    if until / step > MAX_STEPS as f64 {
+    let max_steps = crate::limits::active().max_steps;
+    if until / step > max_steps as f64 {
         return Err(AnalysisError::Option {
             span: until_span,
             message: format!(
-                "{} steps is more than {MAX_STEPS}",
+                "{} steps is more than {max_steps}",
                 format_sig(until / step, 3)
             ),
             label: "too long for the step".into(),
@@ -328,7 +329,7 @@ pub(super) fn run(
     if check {
         let half = 0.5 * step;
         let grid2 = time_grid(half, until, &inputs.breakpoints, &times);
-        if grid2.len() <= 2 * MAX_STEPS {
+        if grid2.len() <= 2 * crate::limits::active().max_steps {
             let mut rec2 = Recorder::new(n, &grid2, &times, false);
             integrate(&grid2, &mut rec2)?;
             let diff = step_difference(&rec, &rec2, &kinds);
