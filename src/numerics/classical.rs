@@ -883,6 +883,25 @@ pub fn flexibility(k: &Mat<f64>) -> Result<Mat<f64>, Vec<f64>> {
     Ok(a)
 }
 
+/// K^-1 for a K its caller knows to be nonsingular from its structure (every stiffness
+/// positive and no motion left free by the elements' deflection rows), so no threshold on
+/// the ratio of its eigenvalues applies: that ratio is the stiffness ratio (1e12 for a stiff
+/// support beside a soft spring), not a sign of singularity. A non-finite inverse still
+/// comes back as Err with K's null-most vector.
+pub fn flexibility_of_held(k: &Mat<f64>) -> Result<Mat<f64>, Vec<f64>> {
+    let n = k.nrows();
+    if n == 0 || k.ncols() != n {
+        return Err(Vec::new());
+    }
+    let a = k.partial_piv_lu().solve(Mat::<f64>::identity(n, n));
+    if (0..n).any(|i| (0..n).any(|j| !a[(i, j)].is_finite())) {
+        return Err(relative_smallest(k)
+            .map(|(_, null)| normalize_largest(null))
+            .unwrap_or_default());
+    }
+    Ok(a)
+}
+
 /// The orthogonality products phi_i^T M phi_j and phi_i^T K phi_j for all pairs (Kelly ch. 5:
 /// zero off the diagonal for distinct modes; the diagonals are the modal masses and
 /// stiffnesses). Shapes shorter than K's order count their missing components as 0; extra

@@ -214,6 +214,22 @@ pub fn rigid_body_count(assembled: &Assembled, dynamic: &Dynamic, eig: &Eigen) -
         *c = n;
         n += 1;
     }
+    row_nullity(assembled, &col, n)
+}
+
+/// The nullity of K on all the reduced coordinates, from the structure alone (as
+/// `rigid_body_count`: the nullity of the elastic elements' deflection rows). With no
+/// negative stiffness it is exactly the nullity of K, however far apart the stiffnesses
+/// are; with one it is a lower bound.
+pub fn stiffness_nullity(assembled: &Assembled) -> usize {
+    let n = assembled.dofs.len();
+    let col: Vec<Option<usize>> = (0..n).map(Some).collect();
+    row_nullity(assembled, &col, n)
+}
+
+/// The nullity of the stacked deflection rows on the columns `col` (a reduced coordinate's
+/// column, or `None` for one left out), `n` of them.
+fn row_nullity(assembled: &Assembled, col: &[Option<usize>], n: usize) -> usize {
     if n == 0 {
         return 0;
     }

@@ -53,7 +53,17 @@ pub fn run(
     let (coordinates, kinds) = ctx.kept_coordinates(dynamic);
     let n = dynamic.n();
     let det_k = dynamic.k.determinant();
-    let (flex, rigid) = match classical::flexibility(&dynamic.k) {
+    // With every stiffness positive, K is singular exactly when the elements leave a motion
+    // free (`stiffness_nullity`, which the condensation keeps: see `rigid_body_count`);
+    // then no threshold on K's eigenvalue ratio (the stiffness ratio) is asked.
+    let held = !ctx.assembled.springs.iter().any(|s| s.value < 0.0)
+        && crate::analysis::eigen::modes::stiffness_nullity(ctx.assembled) == 0;
+    let inverse = if held {
+        classical::flexibility_of_held(&dynamic.k)
+    } else {
+        classical::flexibility(&dynamic.k)
+    };
+    let (flex, rigid) = match inverse {
         Ok(f) => (Some(f), None),
         Err(mode) => {
             let parts: Vec<String> = coordinates

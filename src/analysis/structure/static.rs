@@ -184,26 +184,40 @@ fn dense_solve(
         })?;
     let s = evd.S();
     let kmax = (0..n).fold(0.0f64, |m, i| m.max(s[i].abs()));
-    for i in 0..n {
-        if s[i].abs() <= 1e-10 * kmax || kmax == 0.0 {
-            let u = evd.U();
-            let largest = (0..n).fold(0.0f64, |m, r| m.max(u[(r, i)].abs()));
-            let parts: Vec<String> = (0..n)
-                .filter(|&r| u[(r, i)].abs() > 1e-6 * largest)
-                .map(|r| {
-                    format!(
-                        "{} = {}",
-                        a.dofs[r].name,
-                        format_sig(u[(r, i)] / largest, 4)
-                    )
-                })
-                .collect();
-            return Err(AnalysisError::SingularStiffness {
-                span: def.span,
-                mode: format!("nothing holds the motion {}", parts.join(", ")),
-                help: "the model is unrestrained (a rigid-body mode), so the flexibility K^-1 does not exist; hold it with a spring to ground".into(),
-            });
-        }
+    // Whether K is singular. With no negative stiffness, x^T K x = sum k_e (a_e . x)^2, so
+    // K is singular exactly when the elements' deflection rows leave a motion free: decided
+    // from the structure (`stiffness_nullity`), not from the ratio of K's eigenvalues, which
+    // is the stiffness ratio (1e12 for a bolt beside a soft spring, a well-posed model that
+    // a threshold of 1e-10 refused as unrestrained). The free motion is then the
+    // eigenvector of the smallest eigenvalue. With a negative stiffness (a cancellation can
+    // make K singular) the threshold on the eigenvalues stays.
+    let negative = a.springs.iter().any(|sp| sp.value < 0.0);
+    let smallest = (0..n).min_by(|&i, &j| s[i].abs().total_cmp(&s[j].abs()));
+    let singular_at = if negative || kmax == 0.0 {
+        (0..n).find(|&i| s[i].abs() <= 1e-10 * kmax || kmax == 0.0)
+    } else if crate::analysis::eigen::modes::stiffness_nullity(a) > 0 {
+        smallest
+    } else {
+        None
+    };
+    if let Some(i) = singular_at {
+        let u = evd.U();
+        let largest = (0..n).fold(0.0f64, |m, r| m.max(u[(r, i)].abs()));
+        let parts: Vec<String> = (0..n)
+            .filter(|&r| u[(r, i)].abs() > 1e-6 * largest)
+            .map(|r| {
+                format!(
+                    "{} = {}",
+                    a.dofs[r].name,
+                    format_sig(u[(r, i)] / largest, 4)
+                )
+            })
+            .collect();
+        return Err(AnalysisError::SingularStiffness {
+            span: def.span,
+            mode: format!("nothing holds the motion {}", parts.join(", ")),
+            help: "the model is unrestrained (a rigid-body mode), so the flexibility K^-1 does not exist; hold it with a spring to ground".into(),
+        });
     }
     Ok(solve_real(&k, f))
 }
