@@ -47,6 +47,8 @@ pub struct Limits {
     pub max_harmonics: usize,
     /// The most steps of a transient run (its half-step self-check takes twice as many).
     pub max_steps: usize,
+    /// The most trial runs of one `design` or `sweep` (`MAX_TRIALS` in production).
+    pub max_trials: usize,
 }
 
 impl Limits {
@@ -55,14 +57,17 @@ impl Limits {
         max_count: 1_000_000,
         max_harmonics: 100_000,
         max_steps: MAX_STEPS,
+        max_trials: MAX_TRIALS,
     };
 
-    /// Small limits for the fuzzer: a few hundred points or terms, 20,000 steps.
+    /// Small limits for the fuzzer: a few hundred points or terms, 20,000 steps, 50 trial
+    /// runs of a study.
     pub const fn small() -> Limits {
         Limits {
             max_count: 200,
             max_harmonics: 64,
             max_steps: 20_000,
+            max_trials: 50,
         }
     }
 
@@ -73,6 +78,7 @@ impl Limits {
             max_count: self.max_count.min(p.max_count),
             max_harmonics: self.max_harmonics.min(p.max_harmonics),
             max_steps: self.max_steps.min(p.max_steps),
+            max_trials: self.max_trials.min(p.max_trials),
         }
     }
 }
@@ -132,6 +138,7 @@ mod tests {
             max_count: usize::MAX,
             max_harmonics: 1,
             max_steps: usize::MAX,
+            max_trials: usize::MAX,
         };
         with(big, || {
             assert_eq!(active().max_count, Limits::PRODUCTION.max_count);
@@ -146,3 +153,7 @@ mod tests {
         assert_eq!(grouped(20_000), "20,000");
     }
 }
+
+/// Trial runs one design or sweep may make: each re-runs the file's analyses, so this
+/// bounds a study's work (201 points x 41 range points is about 8,000).
+pub const MAX_TRIALS: usize = 1_000_000;

@@ -10,6 +10,8 @@ use crate::analysis::structure::equivalent::{Contribution, EquivalentResult};
 use crate::analysis::structure::flexibility::FlexibilityResult;
 use crate::analysis::structure::matrices::{entry_dim, MatricesResult};
 use crate::analysis::structure::r#static::StaticResult;
+use crate::analysis::study::design::DesignResult;
+use crate::analysis::study::sweep::SweepResult;
 use crate::analysis::time::spectrum::SpectrumResult;
 use crate::analysis::time::transient::TransientResult;
 use crate::driver::Outcome;
@@ -43,6 +45,8 @@ fn render_result(s: &mut String, result: &dyn Any) -> bool {
         TransientResult => transient,
         FlexibilityResult => flexibility,
         SpectrumResult => spectrum,
+        DesignResult => design,
+        SweepResult => sweep,
     }
     false
 }
@@ -1302,4 +1306,157 @@ fn spectrum(s: &mut String, r: &crate::analysis::time::spectrum::SpectrumResult)
         let _ = writeln!(s, "  this model: t0/Tn = {}, zeta = {}: k x_max/F0 = {}, x_max = {}; F_T,max/F0 = {}, F_T,max = {}",
             num(ratio), num(z), num(sd), q(xmax, Dim::LENGTH), num(sf), q(fmax, Dim::FORCE));
     }
+}
+
+fn design(s: &mut String, r: &crate::analysis::study::design::DesignResult) {
+    use crate::analysis::study::design::Goal;
+    let ps = &r.parameters;
+    // `k = 5.2e5 N/m, c = 120 N*s/m`
+    let point = |xs: &[f64]| {
+        ps.iter()
+            .zip(xs)
+            .map(|(p, x)| format!("{} = {}", p.name, q(*x, p.dim)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if let [p] = ps.as_slice() {
+        let _ = writeln!(
+            s,
+            "  vary {} from {} to {} ({} points, {}; goal {})",
+            p.name,
+            q(p.from, p.dim),
+            q(p.to, p.dim),
+            r.points,
+            if r.log { "log-spaced" } else { "evenly spaced" },
+            r.goal.word()
+        );
+    } else {
+        for p in ps {
+            let _ = writeln!(
+                s,
+                "  vary {} from {} to {}",
+                p.name,
+                q(p.from, p.dim),
+                q(p.to, p.dim)
+            );
+        }
+        let _ = writeln!(
+            s,
+            "  {} points per parameter; goal {}",
+            r.points,
+            r.goal.word()
+        );
+    }
+    for c in &r.requirements {
+        let _ = writeln!(s, "  require {c}");
+    }
+    let bound = |b: bool| if b { " (range bound)" } else { "" };
+    match r.goal {
+        Goal::Solve => {
+            if r.solutions.is_empty() {
+                let _ = writeln!(s, "  no solution at resolution {}", r.resolution);
+            }
+            for (j, x) in r.solutions.iter().enumerate() {
+                let _ = writeln!(s, "  solution {}: {}", j + 1, point(x));
+            }
+        }
+        _ if ps.len() == 1 => {
+            let p = &ps[0];
+            if r.intervals.is_empty() {
+                let _ = writeln!(s, "  no admissible value at resolution {}", r.resolution);
+            }
+            for iv in &r.intervals {
+                let _ = writeln!(
+                    s,
+                    "  admissible: {} from {}{} to {}{}",
+                    p.name,
+                    q(iv.lower, p.dim),
+                    bound(iv.lower_bound),
+                    q(iv.upper, p.dim),
+                    bound(iv.upper_bound)
+                );
+            }
+        }
+        _ => {
+            if r.value.is_none() {
+                let _ = writeln!(s, "  no admissible value at resolution {}", r.resolution);
+            }
+        }
+    }
+    if let Some(v) = &r.value {
+        let what = match (r.goal, ps.len()) {
+            (Goal::Minimize, 1) => "the smallest admissible value".to_string(),
+            (Goal::Maximize, 1) => "the largest admissible value".to_string(),
+            (Goal::Minimize, _) => format!(
+                "the smallest admissible {}, with the best {} there",
+                ps[0].name, ps[1].name
+            ),
+            (Goal::Maximize, _) => format!(
+                "the largest admissible {}, with the best {} there",
+                ps[0].name, ps[1].name
+            ),
+            _ => "the first solution".to_string(),
+        };
+        let _ = writeln!(s, "  design: {} ({what})", point(v));
+    }
+    if let (Some(at), false) = (&r.verified_at, r.verification.is_empty()) {
+        let _ = writeln!(s, "  verified by a run at {}:", point(at));
+        for c in &r.verification {
+            let at = match &c.worst_at {
+                Some((n, w)) => format!(" (worst at {n} = {})", format_quantity(*w)),
+                None => String::new(),
+            };
+            let _ = writeln!(
+                s,
+                "    {} {}: {} {} {}{at}",
+                if c.holds { "holds" } else { "FAILS" },
+                c.text.split(' ').next().unwrap_or(""),
+                q(c.lhs, c.dim),
+                c.compare.symbol(),
+                q(c.rhs, c.dim),
+            );
+        }
+    }
+    for (text, v) in &r.shown {
+        let v = match v {
+            Ok((x, d)) => q(*x, *d),
+            Err(why) => format!("failed ({why})"),
+        };
+        let _ = writeln!(s, "  show {text} = {v}");
+    }
+    let _ = writeln!(
+        s,
+        "  resolution: {}; an admissible {} narrower than that may be missed",
+        r.resolution,
+        if ps.len() == 1 { "interval" } else { "region" }
+    );
+    let failures = if r.failures.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "; failed trials: {}",
+            r.failures
+                .iter()
+                .map(|(c, n)| format!("{n} x {c}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    let _ = writeln!(s, "  {} trial runs{failures}", r.trials);
+}
+
+fn sweep(s: &mut String, r: &crate::analysis::study::sweep::SweepResult) {
+    let p = &r.parameter;
+    let mut header = vec![format!("{} [{}]", p.name, crate::units::unit_string(p.dim))];
+    header.extend(r.items.iter().cloned());
+    let mut t = Table::new(vec![header]);
+    for (x, row) in r.values.iter().zip(&r.rows) {
+        let mut cells = vec![num(*x)];
+        cells.extend(row.iter().map(|v| match v {
+            Ok((x, d)) => q(*x, *d),
+            Err(why) => format!("failed ({why})"),
+        }));
+        t.row(cells);
+    }
+    s.push_str(&t.render("  "));
 }
