@@ -33,6 +33,10 @@ pub const DENSE_LIMIT: usize = 6000;
 /// many).
 pub const MAX_STEPS: usize = 5_000_000;
 
+/// Trial runs one design or sweep may make: each re-runs the file's analyses, so this
+/// bounds a study's work (201 points x 41 range points is about 8,000).
+pub const MAX_TRIALS: usize = 1_000_000;
+
 /// The work limits one run is held to, beyond the constants above: how large a count
 /// (`points`, `count`, a `mode` number), how many Fourier terms of a `periodic` input, how
 /// many transient steps. A run has the production values unless its caller asks for less
@@ -118,8 +122,10 @@ pub fn with<R>(limits: Limits, f: impl FnOnce() -> R) -> R {
 pub fn grouped(n: usize) -> String {
     let digits = n.to_string();
     let mut out = String::new();
+    // A comma before each digit with a multiple of three digits after it.
+    let lead = digits.len() % 3;
     for (i, c) in digits.chars().enumerate() {
-        if i > 0 && (digits.len() - i) % 3 == 0 {
+        if i > 0 && i % 3 == lead {
             out.push(',');
         }
         out.push(c);
@@ -153,7 +159,3 @@ mod tests {
         assert_eq!(grouped(20_000), "20,000");
     }
 }
-
-/// Trial runs one design or sweep may make: each re-runs the file's analyses, so this
-/// bounds a study's work (201 points x 41 range points is about 8,000).
-pub const MAX_TRIALS: usize = 1_000_000;

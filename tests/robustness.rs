@@ -109,9 +109,9 @@ fn check_orthonormal(m: &DMatrix<f64>, k: &DMatrix<f64>, phi: &DMatrix<f64>, w2:
     let n = phi.ncols();
     let orth = phi.transpose() * m * phi - DMatrix::identity(n, n);
     assert!(orth.amax() <= 1e-10, "Phi^T M Phi - I = {orth}");
-    for r in 0..n {
+    for (r, lambda) in w2.iter().enumerate().take(n) {
         let p = phi.column(r);
-        let res = k * p - m * p * w2[r];
+        let res = k * p - m * p * *lambda;
         assert!(res.norm() <= 1e-10 * k.norm() * p.norm(), "mode {r}: {res}");
     }
 }
@@ -235,8 +235,8 @@ fn stiffness_ratio_of_1e12() {
     assert!(rel(small, 0.2) <= 1e-11);
 }
 
-/// Metres and radians mixed through a lever arm of 1,000 m: a light pinned bar (J = 1e-3 kg
-/// * (2000 m)^2 / 12 about its centre) with a spring from its end to a mass. K has entries
+/// Metres and radians mixed through a lever arm of 1,000 m: a light pinned bar (J = 1e-3
+/// kg times (2000 m)^2 / 12 about its centre) with a spring from its end to a mass. K has entries
 /// of 1 N/m, 1,000 N and 1e6 N*m/rad; the frequencies and a static deflection must not
 /// depend on that spread.
 #[test]

@@ -134,3 +134,25 @@ fn progress_goes_to_the_callers_sink() {
     assert_eq!(sink.bars.load(Ordering::Relaxed), 1);
     assert!(sink.ticks.load(Ordering::Relaxed) > 0);
 }
+
+/// A run's limits are its own (`Options::limits`): the fuzzer's small limits refuse 300 FRF
+/// points that production takes, and a run after it, on the same session and thread, has
+/// production limits again.
+#[test]
+fn small_limits_hold_for_their_run_only() {
+    let text = "mass m = 1 kg\nspring k = 100 N/m between ground and m\n\
+                damper c = 1 N*s/m between ground and m\n\
+                force F = 1 N on m\n\
+                analysis frf { input = F, output = m, points = 300 }\n";
+    let session = Session::new("m.vib", text, None);
+    let small = Options {
+        limits: vib::limits::Limits::small(),
+        ..Options::default()
+    };
+    let out = session.run(&small);
+    assert!(out.errors() > 0, "the small limits took it");
+    assert!(!out.internal());
+    let out = session.run(&Options::default());
+    assert_eq!(out.errors(), 0, "production refused it");
+    assert_eq!(vib::limits::active(), vib::limits::Limits::PRODUCTION);
+}
