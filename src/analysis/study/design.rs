@@ -523,12 +523,12 @@ fn run(
         points
     };
     let estimate = grid_size.saturating_mul(per_point);
-    if estimate > crate::limits::MAX_TRIALS {
+    if estimate > crate::limits::active().max_trials {
         return Err(AnalysisError::Design {
             span: options::span(def, "points").unwrap_or(def.span),
             message: format!(
                 "this design would make about {estimate} trial runs (limit {})",
-                crate::limits::MAX_TRIALS
+                crate::limits::active().max_trials
             ),
             label: "too many trials".into(),
             help: Some("lower `points` or `for_points`".into()),

@@ -127,12 +127,12 @@ fn run(
             }
         }
     }
-    if points > crate::limits::MAX_TRIALS {
+    if points > crate::limits::active().max_trials {
         return Err(AnalysisError::Design {
             span: options::span(def, "points").unwrap_or(def.span),
             message: format!(
                 "a sweep makes at most {} trial runs",
-                crate::limits::MAX_TRIALS
+                crate::limits::active().max_trials
             ),
             label: "too many points".into(),
             help: None,
