@@ -34,8 +34,9 @@ pub const DENSE_LIMIT: usize = 6000;
 pub const MAX_STEPS: usize = 5_000_000;
 
 /// Trial runs one design or sweep may make: each re-runs the file's analyses, so this
-/// bounds a study's work (201 points x 41 range points is about 8,000).
-pub const MAX_TRIALS: usize = 1_000_000;
+/// bounds a study's work (201 points x 41 range points is about 8,000; 200,000 trials of
+/// a small model take about 8 s).
+pub const MAX_TRIALS: usize = 200_000;
 
 /// The work limits one run is held to, beyond the constants above: how large a count
 /// (`points`, `count`, a `mode` number), how many Fourier terms of a `periodic` input, how

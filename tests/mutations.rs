@@ -128,8 +128,15 @@ fn mutated_models_never_panic() {
             if k % 3 == 2 {
                 m = mutate(&m, &mut rng);
             }
+            // A design re-runs its analyses hundreds of times: a mutant of one that asks
+            // for more than 60 trials is refused with a diagnostic (what this test looks
+            // at), so the test's time stays that of the models' own analyses.
             let opts = Options {
                 check_only: k % 2 != 0,
+                limits: vib::limits::Limits {
+                    max_trials: 60,
+                    ..vib::limits::Limits::PRODUCTION
+                },
                 ..Options::default()
             };
             let src = m.clone();
