@@ -23,7 +23,7 @@ pub const MAX_EVAL_DEPTH: usize = 20_000;
 
 /// The stack the pipeline runs on (a thread of its own, so a library caller's thread size
 /// does not matter): MAX_EVAL_DEPTH levels of evaluation fit in it in a debug build
-/// (tests/limits.rs). Reserved address space, touched only as deep as a run goes.
+/// (tests/suite/limits.rs). Reserved address space, touched only as deep as a run goes.
 pub const PIPELINE_STACK: usize = 512 * 1024 * 1024;
 
 /// The largest system the dense routes build (n x n matrices).

@@ -2,9 +2,7 @@
 //! LDL^T of K - sigma M, checked by a Sturm count, against the closed form of a uniform
 //! chain and against the dense route on a varied one.
 
-mod common;
-
-use common::{chain, get, run};
+use crate::common::{chain, get, run};
 use vib::driver::{run_source, Options};
 
 /// A fixed-seed LCG in [0, 1).

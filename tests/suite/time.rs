@@ -1,9 +1,7 @@
 //! Time-domain results against closed forms (capabilities §2.2, §2.9) and against each other:
 //! every method converges to the exact solution at its own order.
 
-mod common;
-
-use common::{chain, get, run};
+use crate::common::{chain, get, run};
 
 // m = 2 kg, k = 800 N/m (w_n = 20 rad/s), c = 4 N*s/m (zeta = 0.05).
 const SDOF: &str = "mass m = 2 kg\nspring k = 800 N/m between ground and m\ndamper c = 4 N*s/m between ground and m\n";

@@ -1,8 +1,6 @@
 //! Helpers shared by the integration tests: run a model through the real pipeline and
 //! read a number out of a run's quantity tree.
 
-#![allow(dead_code)] // each test crate uses its own subset
-
 use vib::analysis::Node;
 use vib::driver::{run_source, Options, Outcome};
 

@@ -2,8 +2,8 @@
 //! commit made here, through the real binary (`vib run FILE`). Each must end with a
 //! diagnostic and an exit code, never a panic, within 10 s; a run that prints numbers it
 //! cannot stand behind must say so (exit 3 and an `untrusted` note). The snapshot of each
-//! (`bad_inputs__NAME.snap`) holds the exit code and the rendered diagnostics, and is an
-//! assertion that the message is right and helpful.
+//! (`tests/suite/snapshots/suite__bad_inputs__NAME.snap`) holds the exit code and the
+//! rendered diagnostics, and is an assertion that the message is right and helpful.
 
 use std::io::Read;
 use std::path::{Path, PathBuf};

@@ -2,9 +2,7 @@
 //! a moving centre and rolling disks, and the multi-point beam spring. Each is checked
 //! against a closed form or a second route that does not use the new element.
 
-mod common;
-
-use common::{get, run};
+use crate::common::{get, run};
 
 fn freqs(src: &str, n: usize) -> Vec<f64> {
     let out = run(src);

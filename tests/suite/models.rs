@@ -2,7 +2,7 @@
 //! (the numbers are asserted against textbook and closed-form values written in the files),
 //! and its parsed AST and its report are snapshots, so a change in any stage shows in review.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

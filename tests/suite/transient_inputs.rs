@@ -5,9 +5,7 @@
 //! independent adaptive integration (scipy DOP853 at rtol 1e-12 of the state (x, P = m x' - c y),
 //! in which only y(t) appears, so a jump of y is exact); tolerances are stated per assert.
 
-mod common;
-
-use common::{get, run};
+use crate::common::{get, run};
 use vib::driver::{run_source, Options};
 
 fn rel(a: f64, b: f64) -> f64 {

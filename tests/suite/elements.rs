@@ -1,9 +1,7 @@
 //! The element library through the real pipeline: springs from geometry, inertias,
 //! pendulums with gravity stiffness, each checked against a closed form or a second route.
 
-mod common;
-
-use common::run;
+use crate::common::run;
 use vib::analysis::Node;
 use vib::driver::Outcome;
 

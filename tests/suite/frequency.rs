@@ -1,9 +1,9 @@
 //! Frequency-domain results against closed forms (capabilities §0, §2.3-2.7) and against
 //! each other (direct vs modal FRF; the superposition's peak against brute-force sampling).
 
-mod common;
+use crate::common;
 
-use common::{get, run};
+use crate::common::{get, run};
 use vib::analysis::Node;
 use vib::driver::Outcome;
 

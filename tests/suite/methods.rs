@@ -1,9 +1,7 @@
 //! The classical methods through the real pipeline, against Kelly's tables (SP 5.26, 5.52,
 //! 5.44) and the flexibility analysis (SP 5.21, 5.23).
 
-mod common;
-
-use common::{get, run};
+use crate::common::{get, run};
 
 const SP526: &str =
     "mass m1 = 2 kg\nmass m2 = 2 kg\nmass m3 = 1 kg\nspring k1 = 2 N/m between ground and m1\n\

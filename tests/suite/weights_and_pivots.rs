@@ -4,9 +4,7 @@
 //! direct or modal solve of the same equations), looser only where the closed form itself
 //! is rounded.
 
-mod common;
-
-use common::{get, run};
+use crate::common::{get, run};
 use std::f64::consts::PI;
 
 const G: f64 = 9.81;

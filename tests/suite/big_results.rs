@@ -4,7 +4,7 @@
 //!
 //! 800 masses keep the debug test short (the 2,000-mass figures are in benches/README.md).
 
-mod common;
+use crate::common;
 
 use vib::driver::{run_source, Options};
 

@@ -4,9 +4,7 @@
 //! reported number against the dense route's to 1e-9 of the largest of its quantity; above
 //! the dense limit against closed forms; and the refusals' diagnostics.
 
-mod common;
-
-use common::{chain, get, run};
+use crate::common::{chain, get, run};
 use vib::analysis::Node;
 use vib::driver::{run_source, Options, Outcome};
 

@@ -2,9 +2,7 @@
 //! deflection rows), not from a threshold on w: a soft mode beside a very stiff element is
 //! reported as computed, a free model still has its rigid-body modes (issue 17).
 
-mod common;
-
-use common::{get, run};
+use crate::common::{get, run};
 use vib::analysis::eigen::modes::ModesResult;
 use vib::driver::Outcome;
 
