@@ -11,6 +11,7 @@ mod common;
 mod bad_inputs;
 mod big_results;
 mod crosscheck;
+mod design;
 mod diagnostics;
 mod elements;
 mod frequency;
