@@ -213,6 +213,15 @@ fn violation(compare: Compare, lhs: f64, rhs: f64) -> f64 {
 impl Search<'_> {
     fn trial(&self, xs: &[f64], extra: Option<(&str, Value)>) -> Trial {
         self.count.set(self.count.get() + 1);
+        // The estimate made before the search leaves out the bisections: past the limit
+        // every further trial fails at once, and the design says it stopped.
+        if self.count.get() > crate::limits::active().max_trials {
+            return Trial {
+                program: None,
+                runs: Vec::new(),
+                errors: vec!["vib::design::setup".into()],
+            };
+        }
         let mut values: Vec<(String, Value)> = self
             .params
             .iter()
@@ -691,6 +700,17 @@ fn run(
         }
         None => (Vec::new(), Vec::new()),
     };
+    if search.count.get() > crate::limits::active().max_trials {
+        return Err(AnalysisError::Design {
+            span: def.span,
+            message: format!(
+                "this design stopped after {} trial runs (the limit)",
+                crate::limits::active().max_trials
+            ),
+            label: "too many trials".into(),
+            help: Some("lower `points` or `for_points`, or narrow the range".into()),
+        });
+    }
     let failures: Vec<(String, usize)> = search.failures.borrow().clone().into_iter().collect();
     Ok(DesignResult {
         parameters: params.clone(),
