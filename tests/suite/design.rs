@@ -345,6 +345,8 @@ fn min_max_design_finds_den_hartogs_optimal_absorber_damping() {
     // absorber tuned to f = 1/(1 + mu), Den Hartog's fixed points bound the peak below by
     // sqrt(1 + 2/mu)/k1 (the optimum sits within 1 % above it) and his optimal damping is
     // zeta = c/(2 m2 w_p) = sqrt(3 mu / (8 (1 + mu)^3)) (an approximation, within 5 %).
+    // One mass ratio keeps the debug-build test short; the bound holds for any.
+    #[allow(clippy::single_element_loop)]
     for mu in [0.25f64] {
         let (m1, k1) = (100.0f64, 1e5f64);
         let src = format!(
