@@ -85,12 +85,7 @@ impl Analysis for Design {
     }
 
     fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
-        let Some(trials) = ctx.trials() else {
-            return Err(AnalysisError::Internal {
-                span: def.kind_span,
-                message: "a design ran without a session to re-run the file".into(),
-            });
-        };
+        let trials = super::trials_of(ctx, def)?;
         let r = run(ctx, trials, def)?;
         if r.found() == 0 {
             ctx.warn(AnalysisWarning::NoSolution {
@@ -554,12 +549,7 @@ fn run(
         .map(|p| given.map_or(log_of(p), |s| s == Spacing::Log))
         .collect();
     if let Some(bad) = params.iter().zip(&logs).find(|(p, &l)| l && p.from <= 0.0) {
-        return Err(AnalysisError::Design {
-            span: options::span(def, "spacing").unwrap_or(bad.0.span),
-            message: "a log spacing needs a range above 0".into(),
-            label: "log from a value <= 0".into(),
-            help: Some("start `from` above 0, or use `spacing = linear`".into()),
-        });
+        return Err(super::log_needs_positive(def, bad.0));
     }
     let log = logs[0];
     let search = Search {

@@ -119,6 +119,30 @@ pub fn selected(ctx_program: &Program, def: &AnalysisDef) -> Result<Vec<Span>, A
     Ok(keep)
 }
 
+/// The caller's trials: a study run without a session to re-run the file is vib's bug.
+pub fn trials_of<'a>(
+    ctx: &crate::analysis::Context<'a>,
+    def: &AnalysisDef,
+) -> Result<&'a dyn Trials, AnalysisError> {
+    ctx.trials().ok_or_else(|| AnalysisError::Internal {
+        span: def.kind_span,
+        message: format!(
+            "`analysis {}` ran without a session to re-run the file",
+            def.kind.word()
+        ),
+    })
+}
+
+/// A log spacing over a range that does not stay above 0 is refused.
+pub fn log_needs_positive(def: &AnalysisDef, p: &Parameter) -> AnalysisError {
+    AnalysisError::Design {
+        span: crate::analysis::options::span(def, "spacing").unwrap_or(p.span),
+        message: "a log spacing needs a range above 0".into(),
+        label: "log from a value <= 0".into(),
+        help: Some("start `from` above 0, or use `spacing = linear`".into()),
+    }
+}
+
 /// A varied parameter: its `let`, the unit its file value is written in (trial values are
 /// given in it, so a speed in rpm stays one), and the range.
 #[derive(Clone, Debug)]

@@ -52,12 +52,7 @@ impl Analysis for Sweep {
     }
 
     fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {
-        let Some(trials) = ctx.trials() else {
-            return Err(AnalysisError::Internal {
-                span: def.kind_span,
-                message: "a sweep ran without a session to re-run the file".into(),
-            });
-        };
+        let trials = super::trials_of(ctx, def)?;
         let r = run(ctx, trials, def)?;
         let mut q = Quantities::default();
         q.push("value", Node::values(&r.values, r.parameter.dim));
@@ -159,12 +154,7 @@ fn run(
     let spacing = options::choice(def, "spacing", Spacing::Linear)?;
     let log = spacing == Spacing::Log;
     if log && p.from <= 0.0 {
-        return Err(AnalysisError::Design {
-            span: options::span(def, "spacing").unwrap_or(def.span),
-            message: "a log spacing needs a range above 0".into(),
-            label: "log from a value <= 0".into(),
-            help: Some("start `from` above 0, or use `spacing = linear`".into()),
-        });
+        return Err(super::log_needs_positive(def, &p));
     }
     let values = grid::points(p.from, p.to, points, log);
     let texts = show_texts(def);
