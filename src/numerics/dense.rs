@@ -37,6 +37,17 @@ pub fn generalized_symmetric(
         }
         return Ok((lambdas, u));
     }
+    // Scale to a unit diagonal of M first (x = S y, S = diag(m_ii)^-1/2): consistent mass
+    // matrices mix translations and rotations whose inertias differ by h^2 (1e-6 on a
+    // fine beam mesh), and the Cholesky reduction of the unscaled pencil loses that
+    // factor in every eigenvalue (a beam of 80 Hermite elements lost its first mode). The
+    // scaled M is well conditioned, and the eigenvalues are unchanged.
+    if (0..n).any(|i| m[(i, i)].is_nan() || m[(i, i)] <= 0.0) {
+        return Err(LinalgError::MassNotDefinite);
+    }
+    let sc: Vec<f64> = (0..n).map(|i| 1.0 / m[(i, i)].sqrt()).collect();
+    let m = Mat::<f64>::from_fn(n, n, |i, j| m[(i, j)] * sc[i] * sc[j]);
+    let k = Mat::<f64>::from_fn(n, n, |i, j| k[(i, j)] * sc[i] * sc[j]);
     let llt = m
         .llt(Side::Lower)
         .map_err(|_| LinalgError::MassNotDefinite)?;
@@ -52,6 +63,11 @@ pub fn generalized_symmetric(
     let a = (&a + &at) * faer::Scale(0.5);
     let (lambdas, mut phi) = symmetric_eigen(&a)?;
     l.transpose().solve_upper_triangular_in_place(phi.as_mut());
+    for j in 0..n {
+        for (i, s) in sc.iter().enumerate() {
+            phi[(i, j)] *= s;
+        }
+    }
     Ok((lambdas, phi))
 }
 
@@ -86,13 +102,79 @@ pub fn symmetric_eigen(a: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>), LinalgError
         )
         .map_err(|_| LinalgError::EigenFailed)?;
         let sc = s.column_vector();
-        return Ok(((0..n).map(|i| sc[i]).collect(), u));
+        let lambdas: Vec<f64> = (0..n).map(|i| sc[i]).collect();
+        if backward_stable(a, &lambdas, &u, true) {
+            return Ok((lambdas, u));
+        }
+        return reference_eigen(a);
     }
     let evd = a
         .self_adjoint_eigen(Side::Lower)
         .map_err(|_| LinalgError::EigenFailed)?;
     let s = evd.S();
-    Ok(((0..n).map(|i| s[i]).collect(), evd.U().to_owned()))
+    let lambdas: Vec<f64> = (0..n).map(|i| s[i]).collect();
+    let u = evd.U().to_owned();
+    if backward_stable(a, &lambdas, &u, false) {
+        return Ok((lambdas, u));
+    }
+    reference_eigen(a)
+}
+
+/// Whether every pair has a residual |A u - lambda u| within 1000 n eps |A|_F, which a
+/// backward-stable solver meets with room to spare. faer 0.24's dense solver misses it by
+/// ten orders on some graded matrices (a beam of 80 Hermite elements, entries from 1e7 to
+/// 1e16: residual 1e13, its first eigenvalue negative), so its answer is checked, not
+/// trusted. The check is one matrix product, a fraction of the decomposition's cost. An
+/// answer that is not finite (an overflowing model) is passed on for the caller to name.
+fn backward_stable(a: &Mat<f64>, lambdas: &[f64], u: &Mat<f64>, tridiagonal: bool) -> bool {
+    if !lambdas.iter().all(|l| l.is_finite()) {
+        return true;
+    }
+    let n = a.nrows();
+    let limit = 1e3 * n as f64 * f64::EPSILON * a.norm_l2();
+    // A tridiagonal A (a chain) is applied by its three diagonals, O(n^2) for all pairs.
+    let au = if tridiagonal {
+        Mat::<f64>::from_fn(n, n, |i, j| {
+            let mut v = a[(i, i)] * u[(i, j)];
+            if i > 0 {
+                v += a[(i, i - 1)] * u[(i - 1, j)];
+            }
+            if i + 1 < n {
+                v += a[(i, i + 1)] * u[(i + 1, j)];
+            }
+            v
+        })
+    } else {
+        a * u
+    };
+    (0..n).all(|j| {
+        let r2: f64 = (0..n)
+            .map(|i| {
+                let d = au[(i, j)] - lambdas[j] * u[(i, j)];
+                d * d
+            })
+            .sum();
+        r2.sqrt() <= limit
+    })
+}
+
+/// The symmetric eigen-decomposition by nalgebra's implicit QR on the tridiagonal form
+/// (slower than faer's, backward stable), ascending: the fallback when faer's answer
+/// fails [`backward_stable`].
+fn reference_eigen(a: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>), LinalgError> {
+    let n = a.nrows();
+    let na = nalgebra::DMatrix::<f64>::from_fn(n, n, |i, j| 0.5 * (a[(i, j)] + a[(j, i)]));
+    let e = nalgebra::linalg::SymmetricEigen::try_new(na, f64::EPSILON, 0)
+        .ok_or(LinalgError::EigenFailed)?;
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| e.eigenvalues[i].total_cmp(&e.eigenvalues[j]));
+    let lambdas: Vec<f64> = order.iter().map(|&i| e.eigenvalues[i]).collect();
+    let u = Mat::<f64>::from_fn(n, n, |i, j| e.eigenvectors[(i, order[j])]);
+    if lambdas.iter().all(|l| l.is_finite()) {
+        Ok((lambdas, u))
+    } else {
+        Err(LinalgError::EigenFailed)
+    }
 }
 
 /// Eigen-residual of each pair, relative to the size of the problem:
@@ -306,6 +388,38 @@ pub fn state_space_eigenvalues(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_fine_hermite_beam_mesh_keeps_its_first_mode() {
+        // Cantilever, EI = mu = L = 1, 160 consistent Hermite elements: entries of the
+        // reduced pencil span 1e7 to 1e16 when scaled, where faer 0.24's dense solver alone
+        // returned a negative first eigenvalue. lambda_1 = 1.875104^4 (FE error ~1e-12).
+        use crate::numerics::members::{fe_mass, fe_stiffness, MassMatrix, MemberKind, Uniform};
+        let ne = 160;
+        let h = 1.0 / ne as f64;
+        let beam = Uniform::new(MemberKind::Bending, 1.0, 1.0, 1.0).unwrap();
+        let ke = fe_stiffness(&beam, h).unwrap();
+        let me = fe_mass(&beam, h, MassMatrix::Consistent).unwrap();
+        let n = 2 * ne;
+        let mut k = Mat::<f64>::zeros(n, n);
+        let mut m = Mat::<f64>::zeros(n, n);
+        for e in 0..ne {
+            for a in 0..4 {
+                for b in 0..4 {
+                    // Global DOF 2 e + a - 2: the clamped node's two DOFs dropped.
+                    let (i, j) = (2 * e + a, 2 * e + b);
+                    if i < 2 || j < 2 {
+                        continue;
+                    }
+                    k[(i - 2, j - 2)] += ke.get(a, b);
+                    m[(i - 2, j - 2)] += me.get(a, b);
+                }
+            }
+        }
+        let (l, _) = generalized_symmetric(&k, &m).unwrap();
+        let want = 1.875_104_068_711_961f64.powi(4);
+        assert!((l[0] - want).abs() < 1e-6 * want, "{} vs {want}", l[0]);
+    }
 
     #[test]
     fn two_dof_chain() {
