@@ -326,6 +326,7 @@ fn pick(
 fn seg_span(s: &PathSegment) -> Option<Span> {
     match s {
         PathSegment::Field(f) | PathSegment::IndexName(f) => Some(f.span),
+        PathSegment::IndexPort(p, _) => Some(p.span),
         PathSegment::Number(_, s)
         | PathSegment::Label(_, s)
         | PathSegment::IndexNumber(_, s)

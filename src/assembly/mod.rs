@@ -12,6 +12,7 @@ pub mod error;
 pub use error::AssemblyError;
 
 use crate::eval::{ModalDampingDef, RayleighDef};
+use crate::model::member::MemberElement;
 use crate::model::{
     BeamSpring, CoordId, CoordKind, Friction, Index, InertiaStamp, Lin, Link, Load, Model, Support,
     Target,
@@ -158,6 +159,12 @@ pub struct Assembled {
     pub inertias: Vec<InertiaStamp<Dof>>,
     pub springs: Vec<Link<Dof>>,
     pub beam_springs: Vec<BeamSpring<Dof>>,
+    /// The members' finite elements on the reduced coordinates. Their K and M are in `k`
+    /// and `m`, after every lumped element's entries (`lumped_entries`), so an analysis
+    /// that replaces them by the exact dynamic stiffness can read the lumped part alone.
+    pub member_elements: Vec<MemberElement<Dof>>,
+    /// How many entries of `m` and `k` the lumped elements made (the members' follow).
+    pub lumped_entries: (usize, usize),
     pub dampers: Vec<Link<Dof>>,
     pub loads: Vec<Load<Dof>>,
     pub supports: Vec<Support<Columns>>,
@@ -273,6 +280,24 @@ pub fn assemble(
             b
         })
         .collect();
+    // The members' elements last, so `m` and `k` hold the lumped part first.
+    let lumped_entries = (m.entries.len(), k.entries.len());
+    let member_elements: Vec<MemberElement<Dof>> = model
+        .member_elements
+        .iter()
+        .map(|el| {
+            let el = el.map(reduce);
+            let nd = el.dofs.len();
+            for i in 0..nd {
+                for j in 0..nd {
+                    let (a, b) = (&el.dofs[i].terms, &el.dofs[j].terms);
+                    k.add_cross(a, b, el.stiffness[i * nd + j]);
+                    m.add_cross(a, b, el.mass[i * nd + j]);
+                }
+            }
+            el
+        })
+        .collect();
     let mut c = Triplets::new(n);
     let dampers: Vec<Link<Dof>> = model
         .dampers
@@ -344,6 +369,8 @@ pub fn assemble(
         inertias,
         springs,
         beam_springs,
+        member_elements,
+        lumped_entries,
         dampers,
         loads,
         supports,
@@ -478,6 +505,69 @@ pub struct Dynamic {
     /// the triplets when nothing is condensed (the kept coordinates are then the reduced
     /// ones in order), so banded solvers need not scan the dense n x n matrices for them.
     pub bands: Option<Bands>,
+    /// The members' pieces on the kept coordinates, when none of their coordinates was
+    /// condensed: what `member_correction` turns into the exact dynamic stiffness.
+    pub pieces: Vec<Piece>,
+}
+
+/// One finite element of a member on the dynamic system's coordinates (positions in
+/// `keep`), with the K and M it stamped, so a frequency-domain analysis can put the exact
+/// dynamic stiffness in their place.
+#[derive(Clone, Debug)]
+pub struct Piece {
+    pub uniform: crate::numerics::members::Uniform,
+    pub dofs: Vec<Vec<(usize, f64)>>,
+    pub k: Vec<f64>,
+    pub m: Vec<f64>,
+}
+
+impl Dynamic {
+    /// D(w) - (K - w^2 M) of the members' elements: added to K - w^2 M, it makes the
+    /// impedance exact along every member (no discretization error). `None` without
+    /// members. At a piece's own clamped frequency (a pole of its D) w is moved by 1e-10
+    /// relative, far inside any frequency resolution a report shows.
+    pub fn member_correction(&self, w: f64) -> Option<Mat<f64>> {
+        member_correction(&self.pieces, self.n(), w)
+    }
+}
+
+/// `Dynamic::member_correction` of the pieces on n coordinates.
+pub fn member_correction(pieces: &[Piece], n: usize, w: f64) -> Option<Mat<f64>> {
+    {
+        if pieces.is_empty() {
+            return None;
+        }
+        let mut out = Mat::<f64>::zeros(n, n);
+        for p in pieces {
+            let mut d = None;
+            let mut wt = w;
+            for _ in 0..8 {
+                match crate::numerics::members::dynamic_stiffness(&p.uniform, wt) {
+                    Ok(x) => {
+                        d = Some(x);
+                        break;
+                    }
+                    Err(_) => wt = wt * (1.0 + 1e-10) + 1e-300,
+                }
+            }
+            let Some(d) = d else { continue };
+            let nd = p.dofs.len();
+            for i in 0..nd {
+                for j in 0..nd {
+                    let v = d.get(i, j) - p.k[i * nd + j] + w * w * p.m[i * nd + j];
+                    if v == 0.0 {
+                        continue;
+                    }
+                    for &(a, ka) in &p.dofs[i] {
+                        for &(b, kb) in &p.dofs[j] {
+                            out[(a, b)] += v * ka * kb;
+                        }
+                    }
+                }
+            }
+        }
+        Some(out)
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -643,7 +733,29 @@ pub fn dynamic(a: &Assembled) -> Result<Dynamic, AssemblyError> {
             .max(a.c.bandwidth())
             .max(a.k_loss.bandwidth()),
     });
+    // Without condensation the kept coordinates are the reduced ones in order.
+    let pieces = if cond.is_empty() {
+        a.member_elements
+            .iter()
+            .map(|e| Piece {
+                uniform: crate::numerics::members::Uniform {
+                    length: e.length,
+                    ..e.uniform
+                },
+                dofs: e
+                    .dofs
+                    .iter()
+                    .map(|d| d.terms.iter().map(|&(i, k)| (i.index(), k)).collect())
+                    .collect(),
+                k: e.stiffness.clone(),
+                m: e.mass.clone(),
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     Ok(Dynamic {
+        pieces,
         bands,
         keep,
         condensed: cond.iter().map(|&i| a.dofs[i].name.clone()).collect(),

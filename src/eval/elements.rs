@@ -27,6 +27,10 @@ pub trait ElementType: Sync {
     fn word_keys(&self) -> &'static [WordKey] {
         &[]
     }
+    /// Keys whose value is a list of words from a fixed list (`ends = [fixed, free]`).
+    fn word_list_keys(&self) -> &'static [WordKey] {
+        &[]
+    }
     /// Keys whose value is a port, or a list of ports, not an expression.
     fn port_keys(&self) -> &'static [&'static str] {
         &[]
@@ -57,6 +61,11 @@ pub enum ElementKind {
     Cable,
     Gear,
     BeamSpring,
+    String,
+    Rod,
+    Shaft,
+    Beam,
+    Weld,
 }
 
 /// Every element kind, one line each, in the order the syntax stage lists them
@@ -77,6 +86,11 @@ pub static ELEMENTS: &[&dyn ElementType] = &[
     &Cable,
     &Gear,
     &BeamSpring,
+    &String,
+    &Rod,
+    &Shaft,
+    &Beam,
+    &Weld,
 ];
 
 impl ElementKind {
@@ -108,6 +122,90 @@ impl ElementKind {
 
     pub fn port_keys(self) -> &'static [&'static str] {
         self.schema().port_keys()
+    }
+
+    pub fn word_list_keys(self) -> &'static [WordKey] {
+        self.schema().word_list_keys()
+    }
+
+    /// A continuous member (string, rod, shaft, beam).
+    pub fn is_member(self) -> bool {
+        matches!(
+            self,
+            ElementKind::String | ElementKind::Rod | ElementKind::Shaft | ElementKind::Beam
+        )
+    }
+}
+
+/// The end words of a member; `pinned` and `sliding` are a beam's only (the model stage says
+/// so), `clamped` is `fixed`.
+pub const END_WORDS: &[&str] = &["fixed", "clamped", "free", "pinned", "sliding"];
+
+/// A member's property that its block leaves out but its other keys give (`B.A` from its
+/// `section`, `B.EI` from `E` and `I`): the same rule the model stage builds with (a key
+/// given beside a section overrides the section's value).
+fn member_derived(key: &str, given: &mut Given) -> Option<Result<Value, Reported>> {
+    let q = |v: f64, dim: crate::units::Dim| Some(Ok(Value::Quantity(Quantity::new(v, dim))));
+    let mut read = |k: &str| -> Option<Result<f64, Reported>> {
+        match given(k)? {
+            Ok(Value::Quantity(x)) => Some(Ok(x.value)),
+            Ok(_) => None,
+            Err(e) => Some(Err(e)),
+        }
+    };
+    let section =
+        |given: &mut Given, pick: fn(&super::program::Section) -> Option<f64>| match given(
+            "section",
+        )? {
+            Ok(Value::Section(s)) => pick(&s).map(Ok),
+            Ok(_) => None,
+            Err(e) => Some(Err(e)),
+        };
+    use crate::units::Dim;
+    let l2 = Dim::new(0, 2, 0, 0);
+    let l4 = Dim::new(0, 4, 0, 0);
+    macro_rules! get {
+        ($e:expr) => {
+            match $e {
+                Some(Ok(v)) => v,
+                Some(Err(e)) => return Some(Err(e)),
+                None => return None,
+            }
+        };
+    }
+    match key {
+        "A" => {
+            let a = get!(section(given, |s| Some(s.area)));
+            q(a, l2)
+        }
+        "I" => {
+            let i = get!(section(given, |s| Some(s.second_moment)));
+            q(i, l4)
+        }
+        "J" => {
+            let j = get!(section(given, |s| s.polar));
+            q(j, l4)
+        }
+        "EI" | "EA" | "GJ" | "mass_per_length" | "inertia_per_length" => {
+            let (modulus, prop, dim) = match key {
+                "EI" => ("E", "I", Dim::new(1, 3, -2, 0)),
+                "EA" => ("E", "A", Dim::FORCE),
+                "GJ" => ("G", "J", Dim::new(1, 3, -2, 0)),
+                "mass_per_length" => ("density", "A", Dim::new(1, -1, 0, 0)),
+                _ => ("density", "J", Dim::new(1, 1, 0, 0)),
+            };
+            let m = get!(read(modulus));
+            let p = match read(prop) {
+                Some(Ok(p)) => p,
+                Some(Err(e)) => return Some(Err(e)),
+                None => get!(member_derived(prop, given).map(|r| r.map(|v| match v {
+                    Value::Quantity(x) => x.value,
+                    _ => f64::NAN,
+                }))),
+            };
+            q(m * p, dim)
+        }
+        _ => None,
     }
 }
 
@@ -243,6 +341,85 @@ element!(
     }
 );
 
+element!(
+    String,
+    "string",
+    fn keys(&self) -> &'static [&'static str] {
+        &["tension", "mass_per_length", "length", "ends"]
+    },
+    fn word_list_keys(&self) -> &'static [WordKey] {
+        &[("ends", END_WORDS)]
+    }
+);
+element!(
+    Rod,
+    "rod",
+    fn keys(&self) -> &'static [&'static str] {
+        &[
+            "E",
+            "density",
+            "A",
+            "section",
+            "EA",
+            "mass_per_length",
+            "length",
+            "ends",
+        ]
+    },
+    fn word_list_keys(&self) -> &'static [WordKey] {
+        &[("ends", END_WORDS)]
+    },
+    fn derived(&self, key: &str, given: &mut Given) -> Option<Result<Value, Reported>> {
+        member_derived(key, given)
+    }
+);
+element!(
+    Shaft,
+    "shaft",
+    fn keys(&self) -> &'static [&'static str] {
+        &[
+            "G",
+            "density",
+            "J",
+            "section",
+            "GJ",
+            "inertia_per_length",
+            "length",
+            "ends",
+        ]
+    },
+    fn word_list_keys(&self) -> &'static [WordKey] {
+        &[("ends", END_WORDS)]
+    },
+    fn derived(&self, key: &str, given: &mut Given) -> Option<Result<Value, Reported>> {
+        member_derived(key, given)
+    }
+);
+element!(
+    Beam,
+    "beam",
+    fn keys(&self) -> &'static [&'static str] {
+        &[
+            "E",
+            "density",
+            "A",
+            "I",
+            "section",
+            "EI",
+            "mass_per_length",
+            "length",
+            "ends",
+        ]
+    },
+    fn word_list_keys(&self) -> &'static [WordKey] {
+        &[("ends", END_WORDS)]
+    },
+    fn derived(&self, key: &str, given: &mut Given) -> Option<Result<Value, Reported>> {
+        member_derived(key, given)
+    }
+);
+element!(Weld, "weld");
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -256,6 +433,13 @@ mod tests {
             assert_eq!(ElementKind::from_word(e.word()), Some(e.kind()));
             for (k, _) in e.word_keys() {
                 assert!(e.keys().contains(k), "{}: word key {k} not a key", e.word());
+            }
+            for (k, _) in e.word_list_keys() {
+                assert!(
+                    e.keys().contains(k),
+                    "{}: word list key {k} not a key",
+                    e.word()
+                );
             }
             for k in e.port_keys() {
                 assert!(e.keys().contains(k), "{}: port key {k} not a key", e.word());

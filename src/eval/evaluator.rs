@@ -744,12 +744,46 @@ impl<'a> Evaluator<'a> {
                                 span: e.span,
                             }))
                         }
+                        // `B.slope.end`: a beam's slope at an end.
+                        ExprKind::Field {
+                            base: inner,
+                            field: sub,
+                        } => match &inner.kind {
+                            ExprKind::Name(id)
+                                if self.element_index.contains_key(id.text.as_str()) =>
+                            {
+                                Some(Ok(PortRef {
+                                    base: Some(id.clone()),
+                                    access: PortAccessRef::SubField(field.clone(), sub.clone()),
+                                    span: e.span,
+                                }))
+                            }
+                            _ => None,
+                        },
                         _ => None,
                     },
                     _ => None,
                 };
                 match port {
                     Some(Ok(p)) => {
+                        // A point of a member is named as the model names its coordinate
+                        // (`B.end` of a 1 m beam is `B@1 m`), so the analyses find it.
+                        // (The model resolves the `TARGET_KEYS` as ports itself.)
+                        let point = if crate::eval::TARGET_KEYS.contains(&key.text.as_str()) {
+                            None
+                        } else {
+                            let Ok(point) = self.member_point_of(&p) else {
+                                continue;
+                            };
+                            point
+                        };
+                        if let Some(text) = point {
+                            out.push((
+                                key.clone(),
+                                OptionValue::Word(Ident { text, span: p.span }),
+                            ));
+                            continue;
+                        }
                         out.push((key.clone(), OptionValue::Port(p)));
                         continue;
                     }
@@ -880,7 +914,7 @@ impl<'a> Evaluator<'a> {
                 }
             };
             out.push(ConditionDef {
-                path: c.path.clone(),
+                path: self.member_path(&c.path)?,
                 compare: c.compare,
                 value,
                 range,
@@ -928,6 +962,163 @@ impl<'a> Evaluator<'a> {
             });
         }
         Ok(out)
+    }
+
+    /// A path whose indices name points of members (`[B@0.5 m]`, `[B.end]`,
+    /// `[B.slope@(L/2)]`), with each such index replaced by the name the model gives that
+    /// point's coordinate (`B@0.5 m`), so two ways of writing one point read one value.
+    fn member_path(&mut self, path: &ast::Path) -> R<ast::Path> {
+        let mut out = path.clone();
+        for seg in out.segments.iter_mut() {
+            let (base, slope, at, span) = match &*seg {
+                ast::PathSegment::IndexPort(p, _) => {
+                    let ast::PortBase::Named(base) = &p.base else {
+                        continue;
+                    };
+                    match &p.access {
+                        ast::PortAccess::At { position, negative } => (
+                            base.clone(),
+                            false,
+                            Some((position.clone(), *negative)),
+                            p.span,
+                        ),
+                        ast::PortAccess::FieldAt {
+                            field,
+                            position,
+                            negative,
+                        } if field.text == "slope" => (
+                            base.clone(),
+                            true,
+                            Some((position.clone(), *negative)),
+                            p.span,
+                        ),
+                        ast::PortAccess::SubField { field, sub } if field.text == "slope" => {
+                            let end = ast::Expr {
+                                kind: ExprKind::Name(sub.clone()),
+                                span: sub.span,
+                            };
+                            (base.clone(), true, Some((Box::new(end), false)), p.span)
+                        }
+                        _ => continue,
+                    }
+                }
+                ast::PathSegment::IndexName(id) => match id.text.split_once('.') {
+                    Some((b, end @ ("start" | "end"))) => {
+                        let end = Ident {
+                            text: end.into(),
+                            span: id.span,
+                        };
+                        let base = Ident {
+                            text: b.into(),
+                            span: id.span,
+                        };
+                        let e = ast::Expr {
+                            kind: ExprKind::Name(end),
+                            span: id.span,
+                        };
+                        (base, false, Some((Box::new(e), false)), id.span)
+                    }
+                    _ => continue,
+                },
+                _ => continue,
+            };
+            let Some(&i) = self.element_index.get(base.text.as_str()) else {
+                continue;
+            };
+            let is_member =
+                ElementKind::from_word(&self.elements[i].kind.text).is_some_and(|k| k.is_member());
+            if !is_member {
+                continue;
+            }
+            let Some((position, negative)) = at else {
+                continue;
+            };
+            // `start` and `end` are the ends; anything else is a position.
+            let x = match &position.kind {
+                ExprKind::Name(w) if w.text == "start" => 0.0,
+                ExprKind::Name(w) if w.text == "end" => {
+                    let length = Ident {
+                        text: "length".into(),
+                        span,
+                    };
+                    match self.element_property(i, &length)? {
+                        Value::Quantity(q) => q.value,
+                        _ => return Err(Reported),
+                    }
+                }
+                _ => {
+                    let q = self.port_position(&position, negative)?;
+                    match q.value.bind(Dim::LENGTH) {
+                        Ok(x) => x,
+                        Err(_) => {
+                            return self.err(EvalError::Argument {
+                                span: q.span,
+                                message: "a position along a member is a length".into(),
+                                label: format!("this is {}", Value::Quantity(q.value).describe()),
+                                help: None,
+                            })
+                        }
+                    }
+                }
+            };
+            *seg = ast::PathSegment::IndexName(Ident {
+                text: member_point_name(&base.text, slope, x),
+                span,
+            });
+        }
+        Ok(out)
+    }
+
+    /// The canonical name of a member's point a port names (`B.end`, `B@0.5 m`,
+    /// `B.slope@(L/2)`, `B.slope.start`), or None when the port is not on a member.
+    fn member_point_of(&mut self, p: &PortRef) -> R<Option<String>> {
+        let Some(base) = &p.base else {
+            return Ok(None);
+        };
+        let Some(&i) = self.element_index.get(base.text.as_str()) else {
+            return Ok(None);
+        };
+        if !ElementKind::from_word(&self.elements[i].kind.text).is_some_and(|k| k.is_member()) {
+            return Ok(None);
+        }
+        let (slope, at) = match &p.access {
+            PortAccessRef::Field(f) if f.text == "start" || f.text == "end" => (false, f),
+            PortAccessRef::SubField(f, sub)
+                if f.text == "slope" && (sub.text == "start" || sub.text == "end") =>
+            {
+                (true, sub)
+            }
+            PortAccessRef::At(q) => {
+                return Ok(self
+                    .member_distance(q)
+                    .map(|x| member_point_name(&base.text, false, x)))
+            }
+            PortAccessRef::FieldAt(f, q) if f.text == "slope" => {
+                return Ok(self
+                    .member_distance(q)
+                    .map(|x| member_point_name(&base.text, true, x)))
+            }
+            _ => return Ok(None),
+        };
+        let x = if at.text == "start" {
+            0.0
+        } else {
+            let length = Ident {
+                text: "length".into(),
+                span: at.span,
+            };
+            match self.element_property(i, &length)? {
+                Value::Quantity(q) => q.value,
+                _ => return Ok(None),
+            }
+        };
+        Ok(Some(member_point_name(&base.text, slope, x)))
+    }
+
+    /// A distance along a member in metres (None when it is not a length: the model's
+    /// port check reports that).
+    fn member_distance(&self, q: &Spanned<Quantity>) -> Option<f64> {
+        q.value.bind(Dim::LENGTH).ok()
     }
 
     /// `harmonic.amplitude[m1]` written as an expression, read as the result path it is.
@@ -1053,7 +1244,7 @@ impl<'a> Evaluator<'a> {
             }
         };
         Ok(ExpectDef {
-            path: path.clone(),
+            path: self.member_path(path)?,
             expected: Spanned {
                 value: expected,
                 span: value.span,
@@ -1133,8 +1324,40 @@ impl<'a> Evaluator<'a> {
         };
         let mut params = Vec::new();
         let mut words = Vec::new();
+        let mut word_lists = Vec::new();
         let mut ports = Vec::new();
         for (k, expr) in keys {
+            if let Some((_, allowed)) = kind.word_list_keys().iter().find(|(w, _)| *w == k.text) {
+                let ExprKind::List(items) = &expr.kind else {
+                    let example = if kind == ElementKind::Beam {
+                        "[fixed, free]"
+                    } else {
+                        "[fixed, fixed]"
+                    };
+                    return self.err(EvalError::Argument {
+                        span: expr.span,
+                        message: format!("`{}` takes a list of words, one per end", k.text),
+                        label: "not a list".into(),
+                        help: Some(format!(
+                            "write `{} = {example}` (end A at x = 0 first); the words are {}",
+                            k.text,
+                            allowed.join(", ")
+                        )),
+                    });
+                };
+                let mut list = Vec::new();
+                for item in items {
+                    list.push(self.element_word(k, item, allowed)?);
+                }
+                word_lists.push((
+                    k.clone(),
+                    Spanned {
+                        value: list,
+                        span: expr.span,
+                    },
+                ));
+                continue;
+            }
             if let Some((_, allowed)) = kind.word_keys().iter().find(|(w, _)| *w == k.text) {
                 words.push((k.clone(), self.element_word(k, expr, allowed)?));
                 continue;
@@ -1187,6 +1410,7 @@ impl<'a> Evaluator<'a> {
             value,
             params,
             words,
+            word_lists,
             ports,
             connection,
             connection_span,
@@ -1301,6 +1525,7 @@ impl<'a> Evaluator<'a> {
             });
         }
         let word_or_port = kind.word_keys().iter().any(|(k, _)| *k == field.text)
+            || kind.word_list_keys().iter().any(|(k, _)| *k == field.text)
             || kind.port_keys().contains(&field.text.as_str());
         if word_or_port {
             return self.err(EvalError::NotAValue {
@@ -1412,28 +1637,41 @@ impl<'a> Evaluator<'a> {
             ast::PortAccess::Whole => PortAccessRef::Whole,
             ast::PortAccess::Field { field } => PortAccessRef::Field(field.clone()),
             ast::PortAccess::At { position, negative } => {
-                let v = self.expr(position)?;
-                let Value::Quantity(mut q) = v else {
-                    return self.err(EvalError::Argument {
-                        span: position.span,
-                        message: "a position is a length".into(),
-                        label: format!("this is {}", v.describe()),
-                        help: None,
-                    });
-                };
-                if *negative {
-                    q = q.neg();
-                }
-                PortAccessRef::At(Spanned {
-                    value: q,
-                    span: position.span,
-                })
+                PortAccessRef::At(self.port_position(position, *negative)?)
+            }
+            ast::PortAccess::FieldAt {
+                field,
+                position,
+                negative,
+            } => PortAccessRef::FieldAt(field.clone(), self.port_position(position, *negative)?),
+            ast::PortAccess::SubField { field, sub } => {
+                PortAccessRef::SubField(field.clone(), sub.clone())
             }
         };
         Ok(PortRef {
             base,
             access,
             span: p.span,
+        })
+    }
+
+    /// The position of `P@d`, signed (`P@-d`), in its own units.
+    fn port_position(&mut self, position: &Expr, negative: bool) -> R<Spanned<Quantity>> {
+        let v = self.expr(position)?;
+        let Value::Quantity(mut q) = v else {
+            return self.err(EvalError::Argument {
+                span: position.span,
+                message: "a position is a length".into(),
+                label: format!("this is {}", v.describe()),
+                help: None,
+            });
+        };
+        if negative {
+            q = q.neg();
+        }
+        Ok(Spanned {
+            value: q,
+            span: position.span,
         })
     }
 
@@ -2215,6 +2453,7 @@ impl<'a> Evaluator<'a> {
             return self.library_call(e, f, args);
         }
         match function.text.as_str() {
+            "rect" | "circle" | "tube" => self.section(e, function, args),
             "harmonic" => self.harmonic(e, args),
             "unbalance" => self.unbalance(e, args),
             "impulse" => {
@@ -2484,6 +2723,76 @@ impl<'a> Evaluator<'a> {
             }
         }
         Ok(out)
+    }
+
+    /// `rect(b, h)`, `circle(d)`, `tube(d, d_inner)`: a member's section. A rectangle bends
+    /// about the axis across `h` (I = b h^3 / 12); round sections also have the polar J.
+    fn section(&mut self, e: &Expr, function: &Ident, args: &[ast::Arg]) -> R<Value> {
+        let names: &[&str] = match function.text.as_str() {
+            "rect" => &["b", "h"],
+            "circle" => &["d"],
+            _ => &["d", "d_inner"],
+        };
+        let a = self.args(e, &function.text, args, names, names.len())?;
+        let mut v = Vec::new();
+        for (i, n) in names.iter().enumerate() {
+            let q = self.arg_value(&a, i)?;
+            let span = a[i].map_or(e.span, |x| x.span);
+            let x = match q.bind(Dim::LENGTH) {
+                Ok(x) => x,
+                Err(_) => {
+                    return self.err(EvalError::Argument {
+                        span,
+                        message: format!("`{n}` of `{}` is a length", function.text),
+                        label: format!("this is {}", Value::Quantity(q).describe()),
+                        help: None,
+                    })
+                }
+            };
+            let inner_may_be_zero = *n == "d_inner";
+            if !(x > 0.0 || (inner_may_be_zero && x == 0.0)) {
+                return self.err(EvalError::Domain {
+                    span,
+                    message: format!("`{n}` of `{}` must be positive", function.text),
+                    label: format!("{n} = {}", format_quantity(q)),
+                });
+            }
+            v.push(x);
+        }
+        let pi = std::f64::consts::PI;
+        let mm = |x: f64| format_quantity(Quantity::new(x, Dim::LENGTH));
+        let sec = match function.text.as_str() {
+            "rect" => Section {
+                text: format!("rect(b = {}, h = {})", mm(v[0]), mm(v[1])),
+                area: v[0] * v[1],
+                second_moment: v[0] * v[1].powi(3) / 12.0,
+                polar: None,
+            },
+            "circle" => Section {
+                text: format!("circle(d = {})", mm(v[0])),
+                area: pi * v[0] * v[0] / 4.0,
+                second_moment: pi * v[0].powi(4) / 64.0,
+                polar: Some(pi * v[0].powi(4) / 32.0),
+            },
+            _ => {
+                if v[1] >= v[0] {
+                    let span = a[1].map_or(e.span, |x| x.span);
+                    return self.err(EvalError::Domain {
+                        span,
+                        message: "a tube's `d_inner` must be less than its `d`".into(),
+                        label: format!("d_inner = {}, d = {}", mm(v[1]), mm(v[0])),
+                    });
+                }
+                let (d4, i4) = (v[0].powi(4), v[1].powi(4));
+                Section {
+                    text: format!("tube(d = {}, d_inner = {})", mm(v[0]), mm(v[1])),
+                    area: pi * (v[0] * v[0] - v[1] * v[1]) / 4.0,
+                    second_moment: pi * (d4 - i4) / 64.0,
+                    polar: Some(pi * (d4 - i4) / 32.0),
+                }
+            }
+        };
+        Ok(Value::Section(sec))
     }
 
     fn arg_value(&mut self, a: &[Option<&Expr>], i: usize) -> R<Quantity> {

@@ -14,6 +14,20 @@ pub enum Value {
     /// A list whose elements share one dimension.
     List(Vec<Quantity>),
     Str(String),
+    /// A cross-section (`rect`, `circle`, `tube`), for a member's `section`.
+    Section(Section),
+}
+
+/// A member's cross-section: its area, its second moment of area about the bending axis and,
+/// for round sections, its polar moment (m^2, m^4, m^4).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Section {
+    /// As written, evaluated: `rect(b = 20 mm, h = 20 mm)`.
+    pub text: String,
+    pub area: f64,
+    pub second_moment: f64,
+    /// `None` for a rectangle, whose torsion constant is not its polar moment.
+    pub polar: Option<f64>,
 }
 
 impl Value {
@@ -36,6 +50,7 @@ impl Value {
             },
             Value::List(items) => format!("a list of {}", items.len()),
             Value::Str(_) => "a string".into(),
+            Value::Section(sec) => format!("a section, {}", sec.text),
         }
     }
 
@@ -44,8 +59,26 @@ impl Value {
             Value::Quantity(q) => Some(q.dim),
             Value::Signal(s) => Some(s.dim),
             Value::List(items) => items.first().map(|q| q.dim),
-            Value::Str(_) => None,
+            Value::Str(_) | Value::Section(_) => None,
         }
+    }
+}
+
+/// The name of a member's point, the coordinate the model gives its node and the text an
+/// `expect` index naming that point resolves to: `B@0.5 m`, `B.slope@0.5 m`. The position
+/// is kept to 9 significant figures, so two ways of writing one point give one name.
+/// The analysis keys whose port the model resolves to a target (a load, a support, an
+/// element or a port's combination of coordinates); every other key that names a point of
+/// a member gets that point's coordinate name.
+pub const TARGET_KEYS: &[&str] = &["input", "output", "pulse"];
+
+pub fn member_point_name(member: &str, slope: bool, position: f64) -> String {
+    let x: f64 = format!("{position:.8e}").parse().unwrap_or(position);
+    let x = if x == 0.0 { 0.0 } else { x };
+    if slope {
+        format!("{member}.slope@{x} m")
+    } else {
+        format!("{member}@{x} m")
     }
 }
 
@@ -70,6 +103,10 @@ pub enum PortAccessRef {
     Field(Ident),
     /// Signed position (the `-` of `P@-0.1 m` already applied), in its own units.
     At(Spanned<Quantity>),
+    /// A member's field at a point: `B.slope@0.5 m`.
+    FieldAt(Ident, Spanned<Quantity>),
+    /// A member's field at an end: `B.slope.end`.
+    SubField(Ident, Ident),
 }
 
 impl PortRef {
@@ -79,6 +116,12 @@ impl PortRef {
             PortAccessRef::Whole => base.to_string(),
             PortAccessRef::Field(f) => format!("{base}.{}", f.text),
             PortAccessRef::At(q) => format!("{base}@{}", crate::units::format_quantity(q.value)),
+            PortAccessRef::FieldAt(f, q) => format!(
+                "{base}.{}@{}",
+                f.text,
+                crate::units::format_quantity(q.value)
+            ),
+            PortAccessRef::SubField(f, g) => format!("{base}.{}.{}", f.text, g.text),
         }
     }
 }
@@ -98,6 +141,9 @@ pub struct ElementDef {
     pub params: Vec<(Ident, Spanned<Value>)>,
     /// Keys of `ElementType::word_keys`, with the word given.
     pub words: Vec<(Ident, Ident)>,
+    /// Keys of `ElementType::word_list_keys`, with the words given in order, and the span
+    /// of the list.
+    pub word_lists: Vec<(Ident, Spanned<Vec<Ident>>)>,
     /// Keys of `ElementType::port_keys`: the ports named (one, or a list), and the span of
     /// the whole value.
     pub ports: Vec<(Ident, Spanned<Vec<PortRef>>)>,
@@ -116,6 +162,13 @@ impl ElementDef {
 
     pub fn word(&self, key: &str) -> Option<&Ident> {
         self.words
+            .iter()
+            .find(|(k, _)| k.text == key)
+            .map(|(_, w)| w)
+    }
+
+    pub fn word_list(&self, key: &str) -> Option<&Spanned<Vec<Ident>>> {
+        self.word_lists
             .iter()
             .find(|(k, _)| k.text == key)
             .map(|(_, w)| w)

@@ -142,6 +142,30 @@ pub enum ModelError {
     },
 
     #[error("{message}")]
+    #[diagnostic(code(vib::model::member))]
+    Member {
+        #[label("{label}")]
+        span: Span,
+        message: String,
+        label: String,
+        #[help]
+        help: Option<String>,
+    },
+
+    #[error("position {value} is outside the member `{name}` (0 to {length})")]
+    #[diagnostic(
+        code(vib::model::outside_member),
+        help("positions along a member are measured from end A (x = 0) to end B (x = length)")
+    )]
+    OutsideMember {
+        #[label("here")]
+        span: Span,
+        name: String,
+        value: String,
+        length: String,
+    },
+
+    #[error("{message}")]
     #[diagnostic(code(vib::model::missing))]
     Missing {
         #[label("{label}")]
@@ -304,6 +328,31 @@ pub enum ModelWarning {
         span: Span,
         name: String,
         value: String,
+    },
+
+    #[error("`{name}` gives `{key}` beside its `section`: the given value is used")]
+    #[diagnostic(
+        code(vib::model::section_override),
+        severity(Warning),
+        help("a property given beside a section overrides the section's; leave one out to silence this")
+    )]
+    SectionOverride {
+        #[label("overrides the section's {key}")]
+        span: Span,
+        name: String,
+        key: String,
+    },
+
+    #[error("`{port}` is held by the member's `ends`: what acts there moves nothing")]
+    #[diagnostic(
+        code(vib::model::fixed_end),
+        severity(Warning),
+        help("an element at a fixed end moves nothing; attach it elsewhere, or free that end")
+    )]
+    FixedEnd {
+        #[label("a fixed end")]
+        span: Span,
+        port: String,
     },
 
     #[error("`{name}` ties nothing new: the coordinates already satisfy {relation}")]

@@ -22,6 +22,7 @@ mod friction;
 mod links;
 mod loads;
 mod mass;
+pub mod member;
 mod pendulum;
 mod support;
 mod ties;
@@ -328,6 +329,11 @@ pub struct Model {
     /// Masses given by weight (name, weight N), for the report's statement of g.
     pub from_weight: Vec<(String, f64)>,
     pub initials: Vec<Initial>,
+    /// Continuous members, meshed, and their finite elements.
+    pub members: Vec<member::Member>,
+    pub member_elements: Vec<member::MemberElement>,
+    /// The mesh the members were cut into.
+    pub mesh: member::Mesh,
     /// Connection count per coordinate (for the dangling-node check and `vib graph`).
     pub edges: Vec<Edge>,
     pub targets: Vec<Target>,
@@ -546,6 +552,8 @@ enum Owner {
     },
     Node(CoordId),
     Support(usize),
+    /// A continuous member: index into `Model::members`.
+    Member(usize),
     /// A pendulum hanging from a pivot (ground or a moving point): its angle, its length.
     Pendulum {
         angle: CoordId,
@@ -581,6 +589,9 @@ struct Builder<'p> {
     /// Per coordinate: does a positive value move the points that depend on it vertically?
     /// Resolved from `gravity along` before the pendulums, which need it (`moves_up`).
     up: Vec<bool>,
+    /// Where each member is cut (m from end A), from the ports that name its points.
+    cuts: HashMap<String, Vec<f64>>,
+    mesh: member::Mesh,
 }
 
 type R<T> = Result<T, ()>;
@@ -606,6 +617,9 @@ pub fn build(program: &Program) -> Built {
             initials: Vec::new(),
             edges: Vec::new(),
             targets: Vec::new(),
+            members: Vec::new(),
+            member_elements: Vec::new(),
+            mesh: member::Mesh::default(),
         },
         owners: HashMap::default(),
         errors: Vec::new(),
@@ -617,7 +631,11 @@ pub fn build(program: &Program) -> Built {
         surfaces: HashMap::default(),
         rolling_inertia: HashMap::default(),
         up: Vec::new(),
+        cuts: HashMap::default(),
+        mesh: member::Mesh::default(),
     };
+    b.mesh_options();
+    b.member_cuts();
     b.bodies();
     b.infer_node_kinds();
     b.rolling_surfaces();
@@ -630,6 +648,7 @@ pub fn build(program: &Program) -> Built {
     b.initials();
     b.targets();
     b.checks();
+    b.model.mesh = b.mesh;
     Built {
         model: b.model,
         errors: b.errors,
@@ -748,6 +767,9 @@ impl Builder<'_> {
             let name = &e.name.text;
             let owner = match e.kind {
                 ElementKind::Mass => self.mass_coordinate(e),
+                ElementKind::Disk if matches!(e.connection, Some(ConnectionRef::At(_))) => {
+                    Owner::CarriedMass
+                }
                 ElementKind::Disk => match e.word("motion").map(|w| w.text.as_str()) {
                     Some("free") | Some("rolling") => match self.moving_disk(e) {
                         Ok(o) => o,
@@ -772,6 +794,10 @@ impl Builder<'_> {
                     Owner::Node(c)
                 }
                 ElementKind::Support => self.support(e),
+                k if k.is_member() => match self.member(e) {
+                    Ok(o) => o,
+                    Err(()) => Owner::Broken,
+                },
                 _ => Owner::Other,
             };
             self.owners.insert(&e.name.text, (owner, e.kind));
@@ -1025,6 +1051,23 @@ impl Builder<'_> {
                 help: Some(allowed.into()),
             });
         };
+        if let PortAccessRef::FieldAt(f, _) | PortAccessRef::SubField(f, _) = &p.access {
+            if !matches!(owner, Owner::Member(_)) {
+                self.errors.push(ModelError::BadPort {
+                    span: f.span,
+                    message: format!("`{}.{}` is a member's port", base.text, f.text),
+                    label: "not a member".into(),
+                    help: Some(format!(
+                        "`.{}@d` and `.{}.end` are ports of a beam; `{}` is a {}",
+                        f.text,
+                        f.text,
+                        base.text,
+                        ekind.word()
+                    )),
+                });
+                return Err(());
+            }
+        }
         // Called once, on whichever arm resolves the port: it takes the text.
         let port = |lin: Lin, kind: PortKind| Port {
             lin,
@@ -1034,6 +1077,8 @@ impl Builder<'_> {
         };
         match owner {
             Owner::Mass(c) => match &p.access {
+                // Refused (and reported) before the owner is looked at.
+                PortAccessRef::FieldAt(..) | PortAccessRef::SubField(..) => Err(()),
                 PortAccessRef::Whole => Ok(port(Lin::coord(c), PortKind::Translation)),
                 PortAccessRef::Field(f) => {
                     bad_field(
@@ -1054,6 +1099,8 @@ impl Builder<'_> {
                 }
             },
             Owner::Disk(c, radius) => match &p.access {
+                // Refused (and reported) before the owner is looked at.
+                PortAccessRef::FieldAt(..) | PortAccessRef::SubField(..) => Err(()),
                 PortAccessRef::Whole => Ok(port(Lin::coord(c), PortKind::Rotation)),
                 PortAccessRef::At(q) => {
                     let r = self.position(q)?;
@@ -1103,6 +1150,8 @@ impl Builder<'_> {
                 pivot,
                 length,
             } => match &p.access {
+                // Refused (and reported) before the owner is looked at.
+                PortAccessRef::FieldAt(..) | PortAccessRef::SubField(..) => Err(()),
                 PortAccessRef::Whole => Ok(port(Lin::coord(angle), PortKind::Rotation)),
                 PortAccessRef::Field(f) if f.text == "angle" => {
                     Ok(port(Lin::coord(angle), PortKind::Rotation))
@@ -1129,6 +1178,8 @@ impl Builder<'_> {
                 cg,
                 length,
             } => match &p.access {
+                // Refused (and reported) before the owner is looked at.
+                PortAccessRef::FieldAt(..) | PortAccessRef::SubField(..) => Err(()),
                 PortAccessRef::Whole => {
                     self.errors.push(ModelError::BadPort {
                         span: p.span,
@@ -1196,6 +1247,8 @@ impl Builder<'_> {
                 ))
             }
             Owner::Pendulum { angle, length } => match &p.access {
+                // Refused (and reported) before the owner is looked at.
+                PortAccessRef::FieldAt(..) | PortAccessRef::SubField(..) => Err(()),
                 PortAccessRef::Whole => Ok(port(Lin::coord(angle), PortKind::Rotation)),
                 PortAccessRef::Field(f) if f.text == "angle" => {
                     Ok(port(Lin::coord(angle), PortKind::Rotation))
@@ -1217,14 +1270,18 @@ impl Builder<'_> {
             Owner::FreeDisk { .. } | Owner::RollingDisk { .. } => {
                 self.moving_disk_port(p, owner, port)
             }
+            Owner::Member(i) => {
+                let (lin, kind) = self.member_port(i, p)?;
+                Ok(port(lin, kind))
+            }
             Owner::Broken => Err(()),
             Owner::CarriedMass | Owner::Other => {
                 self.errors.push(ModelError::NotAPort {
                     span: base.span,
                     name: base.text.clone(),
-                    kind: if matches!(owner, Owner::CarriedMass) { "carried mass".into() } else { ekind.word().into() },
+                    kind: if matches!(owner, Owner::CarriedMass) { format!("carried {}", ekind.word()) } else { ekind.word().into() },
                     help: Some(if matches!(owner, Owner::CarriedMass) {
-                        "a carried mass moves with the point it is `at`; connect to that point".into()
+                        format!("a carried {} moves with the point it is `at`; connect to that point", ekind.word())
                     } else {
                         "ports are `ground`, masses, disks, bars (and their points), nodes and supports".into()
                     }),
@@ -1288,10 +1345,15 @@ impl Builder<'_> {
                 }
                 ElementKind::Force | ElementKind::Moment => self.load(e),
                 ElementKind::Mass => self.mass(e),
+                ElementKind::Disk if matches!(e.connection, Some(ConnectionRef::At(_))) => {
+                    self.carried_disk(e)
+                }
                 ElementKind::Pendulum
                 | ElementKind::Pin
                 | ElementKind::Cable
-                | ElementKind::Gear => {}
+                | ElementKind::Gear
+                | ElementKind::Weld => {}
+                k if k.is_member() => {}
                 ElementKind::BeamSpring => {
                     let _ = self.beam_spring(e);
                 }
@@ -1691,7 +1753,7 @@ impl Builder<'_> {
         let program = self.program;
         for a in &program.analyses {
             for (key, v) in &a.options {
-                if !matches!(key.text.as_str(), "input" | "output" | "pulse") {
+                if !crate::eval::TARGET_KEYS.contains(&key.text.as_str()) {
                     continue;
                 }
                 let (pref, span) = match v {
@@ -1788,12 +1850,13 @@ impl Builder<'_> {
                 });
             }
         }
-        let any_inertia = !self.model.inertias.is_empty();
+        let any_inertia = !self.model.inertias.is_empty() || !self.model.member_elements.is_empty();
+        // A member is a body too: one that failed has said why already.
         let any_body = self.program.elements.iter().any(|e| {
             matches!(
                 e.kind,
                 ElementKind::Mass | ElementKind::Disk | ElementKind::Bar | ElementKind::Pendulum
-            )
+            ) || e.kind.is_member()
         });
         if !any_inertia
             && !self.program.elements.is_empty()

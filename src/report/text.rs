@@ -666,6 +666,9 @@ fn equivalent(s: &mut String, r: &EquivalentResult) {
 }
 
 fn harmonic(s: &mut String, r: &HarmonicResult) {
+    if let Some(route) = &r.route {
+        let _ = writeln!(s, "  {route}");
+    }
     if r.own_frequency {
         let _ = writeln!(
             s,

@@ -149,8 +149,24 @@ pub enum PortBase {
 #[serde(tag = "access", rename_all = "snake_case")]
 pub enum PortAccess {
     Whole,
-    Field { field: Ident },
-    At { position: Box<Expr>, negative: bool },
+    Field {
+        field: Ident,
+    },
+    At {
+        position: Box<Expr>,
+        negative: bool,
+    },
+    /// A field at a point of a member: `B.slope@0.5 m`.
+    FieldAt {
+        field: Ident,
+        position: Box<Expr>,
+        negative: bool,
+    },
+    /// A field of a field: `B.slope.end`.
+    SubField {
+        field: Ident,
+        sub: Ident,
+    },
 }
 
 impl Path {
@@ -165,6 +181,7 @@ impl Path {
                 PathSegment::IndexNumber(n, _) => s += &format!("[{n}]"),
                 PathSegment::IndexName(id) => s += &format!("[{}]", id.text),
                 PathSegment::IndexLabel(l, _) => s += &format!("[\"{l}\"]"),
+                PathSegment::IndexPort(_, text) => s += &format!("[{text}]"),
             }
         }
         s
@@ -188,6 +205,8 @@ pub enum PathSegment {
     IndexNumber(u32, Span),
     IndexName(Ident),
     IndexLabel(String, Span),
+    /// A member's port as an index (`[B@0.5 m]`, `[B.slope.end]`), with its text as written.
+    IndexPort(Port, String),
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]

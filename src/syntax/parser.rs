@@ -33,10 +33,12 @@ pub const ELEMENT_KINDS: &[&str] = &[
     "cable",
     "gear",
     "beam_spring",
+    "string",
+    "rod",
+    "shaft",
+    "beam",
+    "weld",
 ];
-
-/// Words kept for the continuous members of a later version.
-pub const FUTURE_KINDS: &[&str] = &["rod", "shaft", "beam", "string"];
 
 const STATEMENT_WORDS: &[&str] = &[
     "model",
@@ -270,12 +272,7 @@ impl Builder<'_> {
         let kind = self.ident(&it.next()?);
         let known = ELEMENT_KINDS.contains(&kind.text.as_str());
         if !known {
-            let help = if FUTURE_KINDS.contains(&kind.text.as_str()) {
-                Some(format!(
-                    "`{}` is kept for continuous members, which this version does not have yet; model it with masses and springs",
-                    kind.text
-                ))
-            } else {
+            let help = {
                 let all: Vec<&str> = ELEMENT_KINDS
                     .iter()
                     .chain(STATEMENT_WORDS.iter())
@@ -370,11 +367,25 @@ impl Builder<'_> {
         let mut access = PortAccess::Whole;
         for p in it {
             match p.as_rule() {
-                Rule::port_at => access = self.port_at(p)?,
+                Rule::port_at => {
+                    let at = self.port_at(p)?;
+                    access = match (access, at) {
+                        (PortAccess::Field { field }, PortAccess::At { position, negative }) => {
+                            PortAccess::FieldAt {
+                                field,
+                                position,
+                                negative,
+                            }
+                        }
+                        (_, at) => at,
+                    };
+                }
                 Rule::port_field => {
                     let f = p.into_inner().next()?;
-                    access = PortAccess::Field {
-                        field: self.ident(&f),
+                    let id = self.ident(&f);
+                    access = match access {
+                        PortAccess::Field { field } => PortAccess::SubField { field, sub: id },
+                        _ => PortAccess::Field { field: id },
                     };
                 }
                 Rule::port_trailing => {
@@ -384,6 +395,32 @@ impl Builder<'_> {
                 _ => {}
             }
         }
+        Some(Port { base, access, span })
+    }
+
+    /// A member port written as a path index: `B@0.5 m`, `B.slope@d`, `B.slope.end`.
+    fn index_port(&mut self, p: P, span: Span) -> Option<Port> {
+        let mut names = Vec::new();
+        let mut at = None;
+        for q in p.into_inner() {
+            match q.as_rule() {
+                Rule::ident => names.push(self.ident(&q)),
+                Rule::port_at => at = Some(self.port_at(q)?),
+                _ => {}
+            }
+        }
+        let mut names = names.into_iter();
+        let base = PortBase::Named(names.next()?);
+        let access = match (names.next(), names.next(), at) {
+            (None, _, Some(at)) => at,
+            (Some(field), _, Some(PortAccess::At { position, negative })) => PortAccess::FieldAt {
+                field,
+                position,
+                negative,
+            },
+            (Some(field), Some(sub), None) => PortAccess::SubField { field, sub },
+            _ => return None,
+        };
         Some(Port { base, access, span })
     }
 
@@ -523,6 +560,10 @@ impl Builder<'_> {
                     } else {
                         PathSegment::IndexNumber(n, ispan)
                     }
+                }
+                Rule::index_port => {
+                    let text = inner.as_str().to_string();
+                    PathSegment::IndexPort(self.index_port(inner, ispan)?, text)
                 }
                 Rule::string => {
                     let text = unescape(inner.into_inner().next()?.as_str());

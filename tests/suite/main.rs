@@ -18,6 +18,7 @@ mod frequency;
 mod large_modes;
 mod limits;
 mod mechanisms;
+mod members;
 mod methods;
 mod models;
 mod mutations;

@@ -233,6 +233,17 @@ fn port(p: &Port) -> String {
                 expr(position)
             )
         }
+        PortAccess::FieldAt {
+            field,
+            position,
+            negative,
+        } => format!(
+            "{base}.{}@{}{}",
+            field.text,
+            if *negative { "-" } else { "" },
+            expr(position)
+        ),
+        PortAccess::SubField { field, sub } => format!("{base}.{}.{}", field.text, sub.text),
     }
 }
 
@@ -246,6 +257,7 @@ fn path_text(p: &vib::syntax::Path) -> String {
             PathSegment::IndexNumber(n, _) => format!("[{n}]"),
             PathSegment::IndexName(i) => format!("[{}]", i.text),
             PathSegment::IndexLabel(l, _) => format!("[{l:?}]"),
+            PathSegment::IndexPort(p, _) => format!("[{}]", port(p)),
         };
     }
     s

@@ -258,6 +258,22 @@ fn row_nullity(assembled: &Assembled, col: &[Option<usize>], n: usize) -> usize 
             }
         }
     }
+    // A member's element: its strains, whose null space is exactly its rigid motion
+    // (u2 - u1; a beam's a = theta2 - theta1 and s = (theta1 + theta2)/2 - (w2 - w1)/l).
+    for e in &assembled.member_elements {
+        let d = &e.dofs;
+        if d.len() == 2 {
+            push(&d[1].add_scaled(&d[0], -1.0).terms);
+        } else {
+            push(&d[3].add_scaled(&d[1], -1.0).terms);
+            let s = d[1]
+                .scaled(0.5)
+                .add_scaled(&d[3], 0.5)
+                .add_scaled(&d[2], -1.0 / e.length)
+                .add_scaled(&d[0], 1.0 / e.length);
+            push(&s.terms);
+        }
+    }
     // Scale: each column to a largest entry of 1 (a coordinate's unit, m or rad, and a
     // lever arm's size do not change the rank), then each row likewise, so S = sum r r^T
     // has entries of order 1 and its eigenvalues are comparable with one tolerance. (The
@@ -478,7 +494,7 @@ pub(crate) fn energies(assembled: &Assembled, x: &[f64]) -> (f64, f64, f64) {
             }
         }
     }
-    let t: f64 = assembled
+    let mut t: f64 = assembled
         .inertias
         .iter()
         .map(|s| {
@@ -486,6 +502,26 @@ pub(crate) fn energies(assembled: &Assembled, x: &[f64]) -> (f64, f64, f64) {
             s.value * d * d
         })
         .sum();
+    // Members: 2 U in strain form (exact zero on rigid motion), and x^T M_e x.
+    for e in &assembled.member_elements {
+        let mut u = [0.0; 4];
+        for (i, d) in e.dofs.iter().enumerate() {
+            u[i] = d.dot(x);
+        }
+        let uniform = crate::numerics::members::Uniform {
+            length: e.length,
+            ..e.uniform
+        };
+        let w = 2.0 * crate::numerics::members::strain_energy(&uniform, e.length, &u);
+        v += w;
+        size += w.abs();
+        let nd = e.dofs.len();
+        for i in 0..nd {
+            for k in 0..nd {
+                t += e.mass[i * nd + k] * u[i] * u[k];
+            }
+        }
+    }
     (v, size, t)
 }
 
@@ -664,7 +700,12 @@ pub const METHOD_WORDS: &[&str] = &[
     "dunkerley",
     "rayleigh",
     "lanczos",
+    "exact",
+    "fem",
 ];
+
+/// `mass_matrix = ...` of an analysis on a model with members.
+pub const MASS_MATRIX_WORDS: &[&str] = &["consistent", "lumped"];
 
 impl Analysis for Modes {
     fn word(&self) -> &'static str {
@@ -682,10 +723,16 @@ impl Analysis for Modes {
             ("from", EXPRESSION),
             ("to", EXPRESSION),
             ("points", EXPRESSION),
+            ("elements", EXPRESSION),
+            ("element_length", EXPRESSION),
+            ("mass_matrix", Takes::Words(MASS_MATRIX_WORDS)),
         ]
     }
 
     fn needs(&self, assembled: &Assembled, def: &AnalysisDef) -> Needs {
+        if crate::analysis::eigen::exact::wanted(assembled, def) {
+            return Needs::Triplets;
+        }
         if crate::analysis::eigen::sparse::takes(assembled, def) {
             Needs::Triplets
         } else {
@@ -708,6 +755,9 @@ impl Analysis for Modes {
 }
 
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities), AnalysisError> {
+    if crate::analysis::eigen::exact::wanted(ctx.assembled, def) {
+        return crate::analysis::eigen::exact::run(ctx, def);
+    }
     if crate::analysis::eigen::sparse::wanted(ctx.assembled, def) {
         return crate::analysis::eigen::sparse::run(ctx, def);
     }
@@ -983,13 +1033,13 @@ pub fn run_dense(
         total_dofs: dynamic.n(),
         max_residual,
         method: None,
-        route: None,
+        route: ctx.model.mesh_description(),
         untrusted: Vec::new(),
     };
     let mut result = result;
     let mut extra = None;
     if let Some(OptionValue::Word(w)) = def.option("method") {
-        if w.text != "eigen" {
+        if w.text != "eigen" && w.text != "fem" {
             let exact: Vec<f64> = lambdas.iter().map(|l| l.max(0.0).sqrt()).collect();
             let (report, q) = crate::analysis::eigen::methods::run(
                 ctx,

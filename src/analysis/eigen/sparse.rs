@@ -312,7 +312,10 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         total_dofs: n,
         max_residual,
         method: None,
-        route: Some(route),
+        route: Some(match ctx.model.mesh_description() {
+            Some(mesh) => format!("{mesh}; {route}"),
+            None => route,
+        }),
         untrusted: notes,
     };
     ctx.warn_all(warnings);

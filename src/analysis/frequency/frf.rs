@@ -84,6 +84,8 @@ enum Evaluator {
         kl: Mat<f64>,
         /// Z(w)'s half-bandwidth when it is narrow: solved banded then.
         band: Option<usize>,
+        /// Members' elements, replaced at each w by their exact dynamic stiffness.
+        pieces: Vec<crate::assembly::Piece>,
     },
     Modal {
         w2: Vec<f64>,
@@ -120,7 +122,15 @@ impl Evaluator {
     fn h(&self, io: &Io, w: f64) -> c64 {
         let iw = c64::new(0.0, w);
         let base = match self {
-            Evaluator::Direct { k, m, c, kl, band } => {
+            Evaluator::Direct {
+                k,
+                m,
+                c,
+                kl,
+                band,
+                pieces,
+            } => {
+                let exact = crate::assembly::member_correction(pieces, k.nrows(), w);
                 let fr: Vec<f64> = io
                     .f0
                     .iter()
@@ -132,12 +142,21 @@ impl Evaluator {
                     Some(b) => crate::numerics::banded::solve_complex_banded(
                         k.nrows(),
                         *b,
-                        |i, j| c64::new(k[(i, j)] - w * w * m[(i, j)], w * c[(i, j)] + kl[(i, j)]),
+                        |i, j| {
+                            c64::new(
+                                k[(i, j)] - w * w * m[(i, j)]
+                                    + exact.as_ref().map_or(0.0, |d| d[(i, j)]),
+                                w * c[(i, j)] + kl[(i, j)],
+                            )
+                        },
                         &fr,
                         &fi,
                     ),
                     None => {
-                        let re = k - m * faer::Scale(w * w);
+                        let mut re = k - m * faer::Scale(w * w);
+                        if let Some(d) = &exact {
+                            re += d;
+                        }
                         let im = c * faer::Scale(w) + kl;
                         solve_complex(&re, &im, &fr, &fi)
                     }
@@ -243,6 +262,12 @@ impl Analysis for Frf {
             ("modes", EXPRESSION),
             ("quantity", Takes::Words(FrfQuantity::WORDS)),
             ("spacing", Takes::Words(Spacing::WORDS)),
+            ("elements", EXPRESSION),
+            ("element_length", EXPRESSION),
+            (
+                "mass_matrix",
+                Takes::Words(crate::analysis::eigen::modes::MASS_MATRIX_WORDS),
+            ),
         ]
     }
 
@@ -437,7 +462,11 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
         }
     }
     let proportional = off <= 1e-9 * diag_max.max(f64::MIN_POSITIVE);
-    let modal_ok = proportional && dynamic.first_order.is_empty() && dynamic.k_loss.is_none();
+    // Members are exact only through their dynamic stiffness: the FE modes are not.
+    let modal_ok = proportional
+        && dynamic.first_order.is_empty()
+        && dynamic.k_loss.is_none()
+        && dynamic.pieces.is_empty();
     let want = match def.option("method") {
         Some(_) => Some(options::choice(def, "method", FrfMethod::Direct)?),
         None => None,
@@ -512,8 +541,14 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
                     .k_loss
                     .clone()
                     .unwrap_or_else(|| Mat::zeros(dynamic.n(), dynamic.n())),
+                pieces: dynamic.pieces.clone(),
             },
-            "direct solve of Z(w) X = F".to_string(),
+            if dynamic.pieces.is_empty() {
+                "direct solve of Z(w) X = F".to_string()
+            } else {
+                "direct solve of Z(w) X = F, the members by their exact dynamic stiffness"
+                    .to_string()
+            },
             None,
         )
     };

@@ -87,6 +87,9 @@ pub struct HarmonicResult {
     /// drives a point that moves opposite to it): its name. The lag is measured from that
     /// generalized force.
     pub reversed_input: Option<String>,
+    /// How members entered, when the model has them: exactly through their dynamic
+    /// stiffness, or by their finite elements.
+    pub route: Option<String>,
 }
 
 impl HarmonicResult {
@@ -146,6 +149,12 @@ impl Analysis for Harmonic {
             (
                 "solver",
                 Takes::Words(crate::analysis::sparse_routes::SOLVER_WORDS),
+            ),
+            ("elements", EXPRESSION),
+            ("element_length", EXPRESSION),
+            (
+                "mass_matrix",
+                Takes::Words(crate::analysis::eigen::modes::MASS_MATRIX_WORDS),
             ),
         ]
     }
@@ -705,8 +714,26 @@ pub fn single(
         untrusted,
         reference_phase,
         reversed_input,
+        route: members_route(ctx, dynamic),
     };
     Ok(r)
+}
+
+/// How the members of the model enter the steady state: exactly when the dense solve
+/// carries their dynamic stiffness (nothing condensed), else by their finite elements.
+pub fn members_route(ctx: &Context, dynamic: Option<&crate::assembly::Dynamic>) -> Option<String> {
+    let mesh = ctx.model.mesh_description()?;
+    match dynamic {
+        Some(d) if !d.pieces.is_empty() => Some(format!(
+            "exact: the dynamic stiffness of {} uniform piece{} of the members with the lumped elements (no modal truncation)",
+            d.pieces.len(),
+            if d.pieces.len() == 1 { "" } else { "s" }
+        )),
+        Some(_) => Some(format!(
+            "{mesh} (not exact: massless coordinates are condensed, so the members enter by their elements)"
+        )),
+        None => Some(format!("{mesh} (the sparse route solves on the elements)")),
+    }
 }
 
 fn strip(s: &Signal) -> &Signal {

@@ -44,6 +44,9 @@ pub fn solve_at(
     fr: &[f64],
     fi: &[f64],
 ) -> (Vec<c64>, f64) {
+    // Members: their exact dynamic stiffness in place of their elements' K - w^2 M (it
+    // couples only what the elements couple, so the band is unchanged).
+    let exact = dynamic.member_correction(w);
     // A narrow band is solved banded, O(n b^2), reading Z only within the band.
     if let Some(band) = direct_band(dynamic, c) {
         let (k, m, kl) = (&dynamic.k, &dynamic.m, dynamic.k_loss.as_ref());
@@ -52,7 +55,7 @@ pub fn solve_at(
             band,
             |i, j| {
                 c64::new(
-                    k[(i, j)] - w * w * m[(i, j)],
+                    k[(i, j)] - w * w * m[(i, j)] + exact.as_ref().map_or(0.0, |d| d[(i, j)]),
                     w * c[(i, j)] + kl.map_or(0.0, |l| l[(i, j)]),
                 )
             },
@@ -60,7 +63,10 @@ pub fn solve_at(
             fi,
         );
     }
-    let re = &dynamic.k - &dynamic.m * faer::Scale(w * w);
+    let mut re = &dynamic.k - &dynamic.m * faer::Scale(w * w);
+    if let Some(d) = &exact {
+        re += d;
+    }
     let mut im = c * faer::Scale(w);
     if let Some(kl) = &dynamic.k_loss {
         im += kl;

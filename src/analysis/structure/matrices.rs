@@ -2,11 +2,12 @@
 //! constraint transformation T.
 
 use crate::analysis::error::AnalysisError;
+use crate::analysis::registry::EXPRESSION;
 use crate::analysis::registry::{Analysis, Needs, Solved};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
 use crate::assembly::Assembled;
-use crate::eval::{AnalysisDef, AnalysisKey};
+use crate::eval::{AnalysisDef, AnalysisKey, Takes};
 use crate::model::CoordKind;
 use crate::units::{Dim, Ratio};
 use faer::Mat;
@@ -59,7 +60,15 @@ impl Analysis for Matrices {
     }
 
     fn keys(&self) -> &'static [AnalysisKey] {
-        &[]
+        &[
+            ("method", Takes::Words(&["fem"])),
+            ("elements", EXPRESSION),
+            ("element_length", EXPRESSION),
+            (
+                "mass_matrix",
+                Takes::Words(crate::analysis::eigen::modes::MASS_MATRIX_WORDS),
+            ),
+        ]
     }
 
     fn needs(&self, _assembled: &Assembled, _def: &AnalysisDef) -> Needs {

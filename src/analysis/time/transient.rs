@@ -208,6 +208,12 @@ impl Analysis for Transient {
             ("trace", Takes::Words(Flag::WORDS)),
             ("check", Takes::Words(Flag::WORDS)),
             ("solver", Takes::Words(SOLVER_WORDS)),
+            ("elements", EXPRESSION),
+            ("element_length", EXPRESSION),
+            (
+                "mass_matrix",
+                Takes::Words(crate::analysis::eigen::modes::MASS_MATRIX_WORDS),
+            ),
         ]
     }
 

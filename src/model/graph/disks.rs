@@ -52,6 +52,64 @@ impl Builder<'_> {
         Owner::Disk(c, radius)
     }
 
+    /// `disk NAME = J at PORT`: a rotary inertia carried by a rotation port (a shaft's
+    /// point, a beam's slope, a bar's angle); it owns no coordinate.
+    pub(super) fn carried_disk(&mut self, e: &ElementDef) {
+        let name = e.name.text.clone();
+        let Some(ConnectionRef::At(p)) = &e.connection else {
+            return;
+        };
+        let Some(v) = &e.value else {
+            self.errors.push(ModelError::Missing {
+                span: e.name.span,
+                message: format!("disk `{name}` needs its moment of inertia"),
+                label: "no value".into(),
+                help: Some(format!("e.g. `disk {name} = 0.5 kg*m^2 at S.end`")),
+            });
+            return;
+        };
+        let Ok(j) = self.bind(v, KG_M2, "a disk's moment of inertia") else {
+            return;
+        };
+        if self
+            .positive(j, v.span, "a disk's moment of inertia", KG_M2)
+            .is_err()
+        {
+            return;
+        }
+        let Ok(port) = self.port_motion(p) else {
+            return;
+        };
+        if port.kind != PortKind::Rotation || port.lin.support.is_some() {
+            self.errors.push(ModelError::BadPort {
+                span: p.span,
+                message: "a carried disk turns with a rotation of a body".into(),
+                label: format!(
+                    "this is a {}",
+                    if port.lin.support.is_some() {
+                        "support"
+                    } else {
+                        port.kind.word()
+                    }
+                ),
+                help: Some(
+                    "e.g. `disk D = 0.2 kg*m^2 at S.end` on a shaft, or `at B.slope.end` on a beam"
+                        .into(),
+                ),
+            });
+            return;
+        }
+        self.model.edges.push(Edge {
+            element: name.clone(),
+            kind: "carried disk".into(),
+            from: Vec::new(),
+            to: Self::coords_of(&port.lin),
+            label: name.clone(),
+            value: None,
+        });
+        self.rotary_inertia(&name, v.span, j, port.lin, None);
+    }
+
     /// `disk NAME [= J] { mass, radius, motion = free | rolling }`. The centre's mass and
     /// the inertia about the centre (default m r^2 / 2, a uniform disk) are separate terms
     /// of the kinetic energy: 1/2 m x'^2 + 1/2 J angle'^2.
@@ -252,6 +310,8 @@ impl Builder<'_> {
             format!("a free disk's ports are `{base}.x` (the centre), `{base}.angle`, `{base}.rim` and `{base}@d` (d across the line of motion)")
         };
         match &p.access {
+            // Refused (and reported) before the owner is looked at.
+            PortAccessRef::FieldAt(..) | PortAccessRef::SubField(..) => Err(()),
             PortAccessRef::Whole if rolling => Ok(port(Lin::coord(x), PortKind::Translation)),
             PortAccessRef::Whole => {
                 self.errors.push(ModelError::BadPort {

@@ -16,11 +16,13 @@ impl Builder<'_> {
         for e in &program.elements {
             if !matches!(
                 e.kind,
-                ElementKind::Pin | ElementKind::Cable | ElementKind::Gear
+                ElementKind::Pin | ElementKind::Cable | ElementKind::Gear | ElementKind::Weld
             ) {
                 continue;
             }
-            let _ = self.tie(e);
+            if self.tie(e).is_ok() && e.kind == ElementKind::Weld {
+                let _ = self.weld_slopes(e);
+            }
         }
     }
 
@@ -56,6 +58,58 @@ impl Builder<'_> {
             });
             return Err(());
         }
+        self.tie_ports(e, a, b)
+    }
+
+    /// A `weld` also makes two beam points' slopes equal (a rigid joint); between points that
+    /// are not both on beams (or ground) it is a `pin`.
+    fn weld_slopes(&mut self, e: &ElementDef) -> R<()> {
+        let Some(ConnectionRef::Between(a, b)) = &e.connection else {
+            return Ok(());
+        };
+        let slope_of = |s: &Self, p: &PortRef| -> Option<Option<PortRef>> {
+            let Some(base) = &p.base else {
+                return Some(None);
+            };
+            let beam = s
+                .program
+                .elements
+                .iter()
+                .any(|x| x.kind == ElementKind::Beam && x.name.text == base.text);
+            if !beam {
+                return None;
+            }
+            let slope = crate::syntax::Ident {
+                text: "slope".into(),
+                span: p.span,
+            };
+            let access = match &p.access {
+                PortAccessRef::At(q) => PortAccessRef::FieldAt(slope, q.clone()),
+                PortAccessRef::Field(f) => PortAccessRef::SubField(slope, f.clone()),
+                _ => return None,
+            };
+            Some(Some(PortRef {
+                base: p.base.clone(),
+                access,
+                span: p.span,
+            }))
+        };
+        let (Some(sa), Some(sb)) = (slope_of(self, a), slope_of(self, b)) else {
+            return Ok(());
+        };
+        let ground = |p: &PortRef| PortRef {
+            base: None,
+            access: PortAccessRef::Whole,
+            span: p.span,
+        };
+        let sa = sa.unwrap_or_else(|| ground(a));
+        let sb = sb.unwrap_or_else(|| ground(b));
+        self.tie_ports(e, &sa, &sb)
+    }
+
+    fn tie_ports(&mut self, e: &ElementDef, a: &PortRef, b: &PortRef) -> R<()> {
+        let name = e.name.text.clone();
+        let kind = e.kind.word();
         let pa = self.port(a)?;
         let pb = self.port(b)?;
         // Both ends on one body: the relation is between that body's own coordinates (a

@@ -1,0 +1,342 @@
+//! `modes { method = exact }` on a model with members: the natural frequencies of the
+//! lumped elements together with the members' exact dynamic stiffness, with no
+//! discretization error (Williams & Wittrick 1971).
+//!
+//! The dynamic stiffness D(w) = K_l - w^2 M_l + sum_e A_e^T D_e(w) A_e assembles the lumped
+//! part (every triplet before `Assembled::lumped_entries`) with the closed-form end stiffness
+//! D_e of each uniform piece of a member (each finite element of the run's mesh: splitting a
+//! uniform member and joining the pieces' exact stiffnesses is exact). The number of natural
+//! frequencies below w is J(w) = sum_e J0_e(w) + s(D(w)), J0_e the piece's own natural
+//! frequencies with both ends clamped and s the number of negative eigenvalues of D(w)
+//! (from a pivoted LDL^T), so a bisection on J finds every frequency and misses none.
+//! Shapes are null vectors of D(w_i) on the coordinates; along a member the exact field
+//! between nodes; mass normalization integrates mu u(x)^2 along every piece.
+
+use crate::analysis::eigen::modes::{quantities, DampingForm, Mode, ModesResult, Normalization};
+use crate::analysis::error::AnalysisError;
+use crate::analysis::results::{Node, Quantities};
+use crate::analysis::Context;
+use crate::assembly::{Assembled, Dof};
+use crate::eval::{AnalysisDef, OptionValue, Value};
+use crate::model::member::MemberElement;
+use crate::numerics::dense::symmetric_eigen;
+use crate::numerics::members::{self as num, MemberError, Uniform};
+use crate::units::{format_sig, Dim};
+use faer::Mat;
+
+/// Above this many coordinates the dense D(w) of every bisection step costs too much.
+const EXACT_LIMIT: usize = 3000;
+
+/// Modes counted by default on a model with members (sketch rule 15).
+pub const DEFAULT_COUNT: usize = 5;
+
+/// Whether `modes` takes the exact route: the model has members and the method is
+/// `exact` or not given.
+pub fn wanted(assembled: &Assembled, def: &AnalysisDef) -> bool {
+    if assembled.member_elements.is_empty() {
+        return false;
+    }
+    match def.option("method") {
+        None => true,
+        Some(OptionValue::Word(w)) => w.text == "exact",
+        Some(_) => false,
+    }
+}
+
+/// D(w) on the reduced coordinates, and the pieces' clamped count J0.
+struct Pencil<'a> {
+    n: usize,
+    k: Mat<f64>,
+    m: Mat<f64>,
+    pieces: Vec<(&'a MemberElement<Dof>, Uniform)>,
+}
+
+impl<'a> Pencil<'a> {
+    fn new(a: &'a Assembled) -> Pencil<'a> {
+        let n = a.dofs.len();
+        let dense = |t: &crate::assembly::Triplets, upto: usize| {
+            let mut x = Mat::<f64>::zeros(n, n);
+            for &(i, j, v) in &t.entries[..upto.min(t.entries.len())] {
+                x[(i as usize, j as usize)] += v;
+            }
+            x
+        };
+        let pieces = a
+            .member_elements
+            .iter()
+            .map(|e| {
+                let u = Uniform {
+                    length: e.length,
+                    ..e.uniform
+                };
+                (e, u)
+            })
+            .collect();
+        Pencil {
+            n,
+            m: dense(&a.m, a.lumped_entries.0),
+            k: dense(&a.k, a.lumped_entries.1),
+            pieces,
+        }
+    }
+
+    fn matrix(&self, w: f64) -> Result<Mat<f64>, MemberError> {
+        let w2 = w * w;
+        let mut d =
+            Mat::<f64>::from_fn(self.n, self.n, |i, j| self.k[(i, j)] - w2 * self.m[(i, j)]);
+        for (e, u) in &self.pieces {
+            let de = num::dynamic_stiffness(u, w)?;
+            let nd = e.dofs.len();
+            for i in 0..nd {
+                for j in 0..nd {
+                    let v = de.get(i, j);
+                    if v == 0.0 {
+                        continue;
+                    }
+                    for &(a, ka) in &e.dofs[i].terms {
+                        for &(b, kb) in &e.dofs[j].terms {
+                            d[(a.index(), b.index())] += v * ka * kb;
+                        }
+                    }
+                }
+            }
+        }
+        Ok(d)
+    }
+
+    /// J(w), nudging w off a piece's clamped frequency (where D has a pole).
+    fn count(&self, w: f64) -> Result<usize, String> {
+        let mut w = w;
+        for _ in 0..8 {
+            match self.count_at(w) {
+                Ok(j) => return Ok(j),
+                Err(MemberError::ClampedResonance(_)) => w *= 1.0 + 1e-10,
+                Err(e) => return Err(e.to_string()),
+            }
+        }
+        Err(format!(
+            "the count could not be evaluated near {} rad/s",
+            format_sig(w, 6)
+        ))
+    }
+
+    fn count_at(&self, w: f64) -> Result<usize, MemberError> {
+        let mut j0 = 0;
+        for (_, u) in &self.pieces {
+            j0 += num::clamped_count(u, w)?;
+        }
+        let d = self.matrix(w)?;
+        let (neg, _, _) = num::symmetric_inertia(&d).map_err(|_| MemberError::Overflow)?;
+        Ok(j0 + neg)
+    }
+
+    /// sum over the pieces of the integral of mu u(x)^2 for the shape x at w, plus x^T M_l x.
+    fn modal_mass(&self, w: f64, x: &[f64]) -> Result<f64, MemberError> {
+        let mut mass = 0.0;
+        for i in 0..self.n {
+            for j in 0..self.n {
+                mass += x[i] * self.m[(i, j)] * x[j];
+            }
+        }
+        // Gauss-Legendre, 8 points: the field of one short piece is smooth.
+        const G: [(f64, f64); 8] = [
+            (-0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+            (-0.796_666_477_413_626_7, 0.222_381_034_453_374_48),
+            (-0.525_532_409_916_329, 0.313_706_645_877_887_3),
+            (-0.183_434_642_495_649_8, 0.362_683_783_378_362),
+            (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+            (0.525_532_409_916_329, 0.313_706_645_877_887_3),
+            (0.796_666_477_413_626_7, 0.222_381_034_453_374_48),
+            (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+        ];
+        for (e, u) in &self.pieces {
+            let ends: Vec<f64> = e.dofs.iter().map(|d| d.dot(x)).collect();
+            let l = u.length;
+            let mut s = 0.0;
+            for (xi, wt) in G {
+                let (v, _) = num::field(u, w, &ends, 0.5 * l * (1.0 + xi))?;
+                s += wt * v * v;
+            }
+            mass += u.inertia * 0.5 * l * s;
+        }
+        Ok(mass)
+    }
+}
+
+pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities), AnalysisError> {
+    let a = ctx.assembled;
+    let n = a.dofs.len();
+    if n > EXACT_LIMIT {
+        return Err(AnalysisError::Option {
+            span: def.kind_span,
+            message: format!(
+                "the exact route solves a dense {n} x {n} dynamic stiffness at every step; its limit is {EXACT_LIMIT}"
+            ),
+            label: "too many coordinates".into(),
+            help: Some("use `method = fem` for a model this large".into()),
+        });
+    }
+    let count = match def.option("count") {
+        Some(OptionValue::Value(v)) => match &v.value {
+            Value::Quantity(q)
+                if q.dim == Dim::NONE
+                    && q.value >= 1.0
+                    && q.value.fract() == 0.0
+                    && q.value <= 1e4 =>
+            {
+                q.value as usize
+            }
+            _ => {
+                return Err(AnalysisError::Option {
+                    span: v.span,
+                    message: "`count` is a whole number of modes".into(),
+                    label: "not a count".into(),
+                    help: Some("e.g. `count = 5`".into()),
+                })
+            }
+        },
+        _ => DEFAULT_COUNT,
+    };
+    let pencil = Pencil::new(a);
+    let failed = |message: String| AnalysisError::Failed {
+        span: def.span,
+        message,
+    };
+    let mut evaluations = 0usize;
+    let roots = num::wittrick_williams_roots(
+        |w| {
+            evaluations += 1;
+            pencil.count(w)
+        },
+        count,
+        1.0,
+        num::DEFAULT_REL_TOL,
+    )
+    .map_err(|e| failed(format!("the exact natural frequencies: {e}")))?;
+    let top = roots.last().copied().unwrap_or(0.0);
+    // The count just above the highest frequency returned: the report states it.
+    let above = top * (1.0 + 1e-9) + f64::MIN_POSITIVE;
+    let j_above = pencil.count(above).map_err(failed)?;
+
+    let mut modes = Vec::with_capacity(roots.len());
+    let mut untrusted = Vec::new();
+    let mut max_residual: f64 = 0.0;
+    let mut i = 0;
+    while i < roots.len() {
+        let rigid = roots[i] <= 1e-9 * top.max(1e-300);
+        let w = if rigid { 0.0 } else { roots[i] };
+        // Roots equal to round-off are one frequency of that multiplicity.
+        let mut mult = 1;
+        while i + mult < roots.len()
+            && ((roots[i + mult] - roots[i]).abs() <= 1e-9 * roots[i + mult]
+                || (rigid && roots[i + mult] <= 1e-9 * top))
+        {
+            mult += 1;
+        }
+        let d = pencil.matrix(w).map_err(|e| failed(e.to_string()))?;
+        let (vals, vecs) = symmetric_eigen(&d).map_err(|e| failed(format!("{e:?}")))?;
+        let mut order: Vec<usize> = (0..vals.len()).collect();
+        order.sort_by(|&p, &q| vals[p].abs().total_cmp(&vals[q].abs()));
+        let dnorm = d.norm_l2().max(f64::MIN_POSITIVE);
+        for (k, &col) in order.iter().take(mult).enumerate() {
+            let mut x: Vec<f64> = (0..n).map(|r| vecs[(r, col)]).collect();
+            // A null vector of D(w): |lambda| tiny beside ||D||. Otherwise the mode lives
+            // between the nodes (every piece clamped at the same frequency).
+            let rel = vals[col].abs() / dnorm;
+            if rel > 1e-6 {
+                untrusted.push(format!(
+                    "mode {}: its shape lies between the nodes (no null vector of D(w) on the coordinates, {}); refine the mesh to see it",
+                    i + k + 1,
+                    format_sig(rel, 2)
+                ));
+            }
+            let mm = pencil
+                .modal_mass(w, &x)
+                .map_err(|e| failed(e.to_string()))?;
+            let scale = if mm > 0.0 { 1.0 / mm.sqrt() } else { 1.0 };
+            // The sign rule: the largest component positive.
+            let big = x
+                .iter()
+                .copied()
+                .max_by(|p, q| p.abs().total_cmp(&q.abs()))
+                .unwrap_or(1.0);
+            let sign = if big < 0.0 { -1.0 } else { 1.0 };
+            for v in x.iter_mut() {
+                *v *= scale * sign;
+            }
+            let dx: Vec<f64> = (0..n)
+                .map(|r| (0..n).map(|c| d[(r, c)] * x[c]).sum::<f64>())
+                .collect();
+            let xn = x
+                .iter()
+                .map(|v| v * v)
+                .sum::<f64>()
+                .sqrt()
+                .max(f64::MIN_POSITIVE);
+            let residual = dx.iter().map(|v| v * v).sum::<f64>().sqrt() / (dnorm * xn);
+            max_residual = max_residual.max(residual);
+            modes.push(Mode {
+                omega2: w * w,
+                omega: w,
+                rigid,
+                growth: None,
+                shape: x.clone(),
+                mass_shape: x,
+                tied_shape: Vec::new(),
+                residual,
+                zeta: None,
+                damped: None,
+            });
+        }
+        i += mult;
+    }
+    let route = format!(
+        "exact: the dynamic stiffness of {} uniform piece{} of {} member{} with the lumped elements; Wittrick-Williams count J = {} below {} rad/s ({} evaluations), so no frequency below it is missed",
+        pencil.pieces.len(),
+        if pencil.pieces.len() == 1 { "" } else { "s" },
+        ctx.model.members.len(),
+        if ctx.model.members.len() == 1 { "" } else { "s" },
+        j_above,
+        format_sig(above, 6),
+        evaluations
+    );
+    let result = ModesResult {
+        coordinates: a.dofs.iter().map(|d| d.name.clone()).collect(),
+        tied: Vec::new(),
+        kinds: a.dofs.iter().map(|d| d.kind).collect(),
+        normalization: Normalization::Mass,
+        modes,
+        damping: DampingForm::None,
+        damped: Vec::new(),
+        real_roots: Vec::new(),
+        loss_factors: None,
+        condensed: Vec::new(),
+        first_order: Vec::new(),
+        total_dofs: n,
+        max_residual,
+        method: None,
+        route: Some(route),
+        untrusted,
+    };
+    let mut q = quantities(&result);
+    if let Some(beta) = beta(ctx, &result) {
+        q.push("beta", Node::values(&beta, Dim::NONE));
+    }
+    q.push("count_below", Node::values(&[j_above as f64], Dim::NONE));
+    Ok((result, q))
+}
+
+/// `modes.beta[i]` of a model with one member: beta_i L = L (mu w_i^2 / EI)^(1/4) for a beam,
+/// w_i L / c for a string, rod or shaft (sketch rule 15).
+fn beta(ctx: &Context, r: &ModesResult) -> Option<Vec<f64>> {
+    let [m] = ctx.model.members.as_slice() else {
+        return None;
+    };
+    let u = &m.uniform;
+    Some(
+        r.modes
+            .iter()
+            .map(|mode| u.frequency_parameter(mode.omega).unwrap_or(f64::NAN))
+            .collect(),
+    )
+}

@@ -1,0 +1,378 @@
+//! Continuous members (issue 11): strings, rods, shafts and beams solved exactly (dynamic
+//! stiffness with the Wittrick-Williams count) and by finite elements, checked against
+//! closed forms computed here and against each other.
+//!
+//! **References.** Each closed form is the root of a frequency equation solved in this file
+//! by bisection on a sign change (no code shared with vib): the classical roots (cantilever
+//! beta L = 1.87510, 4.69409, 7.85476; fixed-free rod (2n - 1) pi/2; pinned beam n pi), the
+//! end mass (beta tan beta = mu L / M), the end spring (tan beta = -EA beta / (k L)), the
+//! cantilever with a tip mass (1 + cos b cosh b + r b (cos b sinh b - sin b cosh b) = 0) and
+//! the stepped rod (A1 cos(k L1) cos(k L2) = A2 sin(k L1) sin(k L2)).
+//!
+//! **Tolerances.** Exact: 1e-6 relative (the roots are bracketed to working precision, so
+//! anything above that is a wrong formula). FE against exact on random members: 1e-4 for
+//! Hermite beam elements and 3e-3 for 2-node elements at 80 elements a member (their
+//! errors are O(h^4) and O(h^2): for the fourth mode of a rod, (k h)^2 / 24 is about 1e-3).
+
+use crate::common::{get, run};
+
+fn bisect(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    let mut fa = f(a);
+    assert!(fa * f(b) <= 0.0, "no sign change in [{a}, {b}]");
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        let fm = f(m);
+        if fa * fm <= 0.0 {
+            b = m;
+        } else {
+            a = m;
+            fa = fm;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// The first `n` roots of `f` above `from`, found by scanning in steps of `step`.
+fn roots(f: impl Fn(f64) -> f64, from: f64, step: f64, n: usize) -> Vec<f64> {
+    let mut out = Vec::new();
+    let mut a = from;
+    while out.len() < n {
+        let b = a + step;
+        if f(a) * f(b) <= 0.0 {
+            out.push(bisect(&f, a, b));
+        }
+        a = b;
+        assert!(a < 1e3, "too few roots");
+    }
+    out
+}
+
+fn close(got: f64, want: f64, tol: f64, what: &str) {
+    let err = ((got - want) / want).abs();
+    assert!(
+        err <= tol,
+        "{what}: got {got}, want {want} (error {err:e} > {tol:e})"
+    );
+}
+
+fn frequencies(out: &vib::driver::Outcome, n: usize) -> Vec<f64> {
+    (1..=n)
+        .map(|i| get(out, 0, "frequency", &[&i.to_string()]))
+        .collect()
+}
+
+#[test]
+fn cantilever_beam_reproduces_the_classical_roots() {
+    let (ei, mu, l): (f64, f64, f64) = (833.3, 3.9, 1.3);
+    let out = run(&format!(
+        "beam B {{ EI = {ei} N*m^2, mass_per_length = {mu} kg/m, length = {l} m, ends = [fixed, free] }}\nanalysis modes {{ method = exact, count = 3 }}\n"
+    ));
+    for (i, bl) in [1.875_104_07, 4.694_091_13, 7.854_757_44]
+        .iter()
+        .enumerate()
+    {
+        let beta = get(&out, 0, "beta", &[&(i + 1).to_string()]);
+        close(beta, *bl, 1e-6, "cantilever beta L");
+        let w = get(&out, 0, "frequency", &[&(i + 1).to_string()]);
+        close(
+            w,
+            bl * bl / (l * l) * (ei / mu).sqrt(),
+            1e-6,
+            "cantilever w",
+        );
+    }
+}
+
+#[test]
+fn rods_shafts_strings_and_pinned_beams_reproduce_their_roots() {
+    use std::f64::consts::PI;
+    // Fixed-free rod: beta = (2n - 1) pi / 2.
+    let out = run("rod R { E = 200 GPa, density = 7800 kg/m^3, A = 3e-6 m^2, length = 2 m, ends = [fixed, free] }\nanalysis modes { count = 4 }\n");
+    for n in 1..=4 {
+        let b = get(&out, 0, "beta", &[&n.to_string()]);
+        close(b, (2 * n - 1) as f64 * PI / 2.0, 1e-6, "fixed-free rod");
+    }
+    // Fixed-fixed shaft: n pi; w = n pi / L sqrt(GJ / (rho J)).
+    let out = run("shaft S { GJ = 2000 N*m^2/rad, inertia_per_length = 0.01 kg*m^2/m, length = 0.8 m, ends = [fixed, fixed] }\nanalysis modes { count = 3 }\n");
+    for n in 1..=3 {
+        let w = get(&out, 0, "frequency", &[&n.to_string()]);
+        close(
+            w,
+            n as f64 * PI / 0.8 * (2000.0f64 / 0.01).sqrt(),
+            1e-6,
+            "fixed-fixed shaft",
+        );
+    }
+    // Fixed-fixed string: w = n pi / L sqrt(T / mu).
+    let out = run("string S { tension = 500 N, mass_per_length = 0.02 kg/m, length = 0.65 m, ends = [fixed, fixed] }\nanalysis modes { count = 3 }\n");
+    for n in 1..=3 {
+        let w = get(&out, 0, "frequency", &[&n.to_string()]);
+        close(
+            w,
+            n as f64 * PI / 0.65 * (500.0f64 / 0.02).sqrt(),
+            1e-6,
+            "string",
+        );
+    }
+    // Pinned-pinned beam: beta L = n pi.
+    let out = run("beam B { E = 70 GPa, density = 2700 kg/m^3, section = circle(d = 3 cm), length = 1.5 m, ends = [pinned, pinned] }\nanalysis modes { count = 4 }\n");
+    for n in 1..=4 {
+        let b = get(&out, 0, "beta", &[&n.to_string()]);
+        close(b, n as f64 * PI, 1e-6, "pinned-pinned beam");
+    }
+}
+
+#[test]
+fn end_masses_springs_and_disks_match_their_frequency_equations() {
+    // Rod with an end mass M: beta tan beta = mu L / M.
+    let (mu_l, m) = (7800.0 * 3e-6 * 2.0, 0.03);
+    let want = roots(|b: f64| b * b.sin() - mu_l / m * b.cos(), 0.01, 0.01, 3);
+    let out = run("rod R { E = 200 GPa, density = 7800 kg/m^3, A = 3e-6 m^2, length = 2 m, ends = [fixed, free] }\nmass tip = 0.03 kg at R.end\nanalysis modes { count = 3 }\n");
+    for (i, b) in want.iter().enumerate() {
+        close(
+            get(&out, 0, "beta", &[&(i + 1).to_string()]),
+            *b,
+            1e-6,
+            "rod end mass",
+        );
+    }
+    // Rod with an end spring k: tan beta = -EA beta / (k L) (SP 7.10: EA / (k L) = 1.5).
+    let ratio = 200e9 * 3e-6 / (2e5 * 2.0);
+    let want = roots(|b: f64| b.sin() + ratio * b * b.cos(), 0.01, 0.01, 3);
+    let out = run("rod R { E = 200 GPa, density = 7800 kg/m^3, A = 3e-6 m^2, length = 2 m, ends = [fixed, free] }\nspring k = 2e5 N/m between R.end and ground\nanalysis modes { count = 3 }\n");
+    for (i, b) in want.iter().enumerate() {
+        close(
+            get(&out, 0, "beta", &[&(i + 1).to_string()]),
+            *b,
+            1e-6,
+            "rod end spring",
+        );
+    }
+    // Shaft with an end disk J_d: beta tan beta = rho J L / J_d.
+    let (rj_l, jd) = (0.01 * 0.8, 0.004);
+    let want = roots(|b: f64| b * b.sin() - rj_l / jd * b.cos(), 0.01, 0.01, 3);
+    let out = run("shaft S { GJ = 2000 N*m^2/rad, inertia_per_length = 0.01 kg*m^2/m, length = 0.8 m, ends = [fixed, free] }\ndisk D = 0.004 kg*m^2 at S.end\nanalysis modes { count = 3 }\n");
+    for (i, b) in want.iter().enumerate() {
+        close(
+            get(&out, 0, "beta", &[&(i + 1).to_string()]),
+            *b,
+            1e-6,
+            "shaft end disk",
+        );
+    }
+    // Cantilever with a tip mass, r = M / (mu L).
+    let r = 10.0 / (7800.0 * 2.6e-3 * 1.0);
+    let want = roots(
+        |b: f64| 1.0 + b.cos() * b.cosh() + r * b * (b.cos() * b.sinh() - b.sin() * b.cosh()),
+        0.01,
+        0.01,
+        3,
+    );
+    let out = run("beam B { E = 200e9 N/m^2, density = 7800 kg/m^3, A = 2.6e-3 m^2, I = 4.7e-6 m^4, length = 1 m, ends = [fixed, free] }\nmass machine = 10 kg at B.end\nanalysis modes { count = 3 }\n");
+    for (i, b) in want.iter().enumerate() {
+        close(
+            get(&out, 0, "beta", &[&(i + 1).to_string()]),
+            *b,
+            1e-6,
+            "cantilever tip mass",
+        );
+    }
+}
+
+#[test]
+fn a_stepped_rod_joined_by_a_pin_matches_its_frequency_equation() {
+    // Fixed at 0, free at L1 + L2, one material: A1 cos(k L1) cos(k L2) = A2 sin(k L1) sin(k L2).
+    let (a1, a2, l1, l2) = (4e-4, 1e-4, 0.7, 0.5);
+    let want = roots(
+        |k: f64| a1 * (k * l1).cos() * (k * l2).cos() - a2 * (k * l1).sin() * (k * l2).sin(),
+        0.001,
+        0.001,
+        3,
+    );
+    let c = (200e9f64 / 7800.0).sqrt();
+    let src = format!(
+        "rod R1 {{ E = 200 GPa, density = 7800 kg/m^3, A = {a1} m^2, length = {l1} m, ends = [fixed, free] }}\n\
+         rod R2 {{ E = 200 GPa, density = 7800 kg/m^3, A = {a2} m^2, length = {l2} m }}\n\
+         pin j between R1.end and R2.start\n\
+         analysis modes {{ count = 3 }}\n"
+    );
+    let out = run(&src);
+    for (i, k) in want.iter().enumerate() {
+        close(frequencies(&out, 3)[i], k * c, 1e-6, "stepped rod");
+    }
+}
+
+#[test]
+fn harmonic_response_of_a_rod_is_its_closed_form() {
+    // Fixed-free rod, tip force F sin(w t): u(L) = F tan(k L) / (EA k), k = w / c.
+    let (ea, c, l, f, w) = (200e9 * 3e-6, (200e9f64 / 7800.0).sqrt(), 2.0, 100.0, 3000.0);
+    let k = w / c;
+    let want = (f * (k * l).tan() / (ea * k)).abs();
+    let out = run(&format!(
+        "rod R {{ E = 200 GPa, density = 7800 kg/m^3, A = 3e-6 m^2, length = {l} m, ends = [fixed, free] }}\n\
+         force F = harmonic(amplitude = {f} N, frequency = {w} rad/s) on R.end\nanalysis harmonic\n"
+    ));
+    close(
+        get(&out, 0, "amplitude", &["R@2 m"]),
+        want,
+        1e-9,
+        "rod tip amplitude",
+    );
+}
+
+/// A small deterministic generator (xorshift64*), so a failing case can be rerun.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.next()
+    }
+    fn pick<'a>(&mut self, from: &[&'a str]) -> &'a str {
+        from[((self.next() * from.len() as f64) as usize).min(from.len() - 1)]
+    }
+}
+
+#[test]
+fn exact_and_finite_elements_agree_on_random_members() {
+    let mut rng = Rng(0x11_bea_u64 * 7919);
+    let mut failures = Vec::new();
+    for case in 0..24 {
+        let beam = case % 2 == 0;
+        let l = (rng.range(0.5, 3.0) * 100.0).round() / 100.0;
+        let ends = if beam {
+            let a = rng.pick(&["fixed", "pinned", "sliding"]);
+            let b = rng.pick(&["fixed", "pinned", "free"]);
+            format!("[{a}, {b}]")
+        } else {
+            format!("[fixed, {}]", rng.pick(&["fixed", "free"]))
+        };
+        let mut src = if beam {
+            format!(
+                "beam B {{ EI = {:.4e} N*m^2, mass_per_length = {:.4} kg/m, length = {l} m, ends = {ends} }}\n",
+                rng.range(1e3, 1e6),
+                rng.range(1.0, 50.0)
+            )
+        } else {
+            format!(
+                "rod B {{ EA = {:.4e} N, mass_per_length = {:.4} kg/m, length = {l} m, ends = {ends} }}\n",
+                rng.range(1e6, 1e9),
+                rng.range(1.0, 50.0)
+            )
+        };
+        // One carried mass and one spring to ground at random points along it.
+        let at = |rng: &mut Rng| ((rng.range(0.1, 0.9) * l) * 100.0).round() / 100.0;
+        src += &format!(
+            "mass p = {:.3} kg at B@{} m\n",
+            rng.range(0.5, 20.0),
+            at(&mut rng)
+        );
+        src += &format!(
+            "spring s = {:.3e} N/m between ground and B@{} m\n",
+            rng.range(1e3, 1e6),
+            at(&mut rng)
+        );
+        let exact = run(&format!(
+            "{src}analysis modes {{ method = exact, count = 4 }}\n"
+        ));
+        let fem = run(&format!(
+            "{src}analysis modes {{ method = fem, count = 4, elements = 80 }}\n"
+        ));
+        let tol = if beam { 1e-4 } else { 3e-3 };
+        let (we, wf) = (frequencies(&exact, 4), frequencies(&fem, 4));
+        for i in 0..4 {
+            let err = ((wf[i] - we[i]) / we[i]).abs();
+            // FE frequencies bound the exact ones from above (consistent mass).
+            if err > tol || wf[i] < we[i] * (1.0 - 1e-9) {
+                failures.push(format!(
+                    "case {case}, mode {}: exact {} fem {} (error {err:e})\n{src}",
+                    i + 1,
+                    we[i],
+                    wf[i]
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn member_ports_name_one_coordinate_however_they_are_written() {
+    let model =
+        "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 2 m, ends = [fixed, free] }\n\
+                 let L = 2 m\n\
+                 mass p = 1 kg at B@(L/2)\n\
+                 analysis modes { count = 2 }\n";
+    let out = run(model);
+    let v = |c: &str| get(&out, 0, "shape", &["1", c]);
+    let checks = format!(
+        "expect modes.shape[1][B@(L/2)] = {} within 1e-9\n\
+         expect modes.shape[1][B.end] = {} within 1e-9\n\
+         expect modes.shape[1][B.slope.end] = {} within 1e-9\n\
+         expect modes.shape[1][B.slope@(L/5)] = {} within 1e-9\n",
+        v("B@1 m"),
+        v("B@2 m"),
+        v("B.slope@2 m"),
+        v("B.slope@0.4 m")
+    );
+    let out = run(&format!("{model}{checks}"));
+    assert_eq!(out.expects.len(), 4);
+    assert!(out.expects.iter().all(|e| e.passed), "{:?}", out.expects);
+}
+
+// ------------------------------------------------------------------ diagnostics
+
+fn diagnose(src: &str) -> (Vec<String>, String, i32) {
+    let out = vib::driver::run_source("model.vib", src, None, &vib::driver::Options::default());
+    let codes = out.items.iter().map(|i| i.code.clone()).collect();
+    let text =
+        vib::report::diagnostics::render_all(&out, &vib::report::diagnostics::Style::plain());
+    (codes, text, vib::cli::code(&out, false, false))
+}
+
+#[test]
+fn member_mistakes_are_diagnostics_that_point_at_the_text() {
+    let cases = [
+        (
+            "beam_end_word_on_a_rod",
+            "rod R { EA = 1e6 N, mass_per_length = 1 kg/m, length = 1 m, ends = [pinned, free] }\nanalysis modes\n",
+            "vib::model::member",
+        ),
+        (
+            "two_sources_of_one_rigidity",
+            "beam B { EI = 1 N*m^2, E = 200 GPa, I = 1e-8 m^4, mass_per_length = 1 kg/m, length = 1 m, ends = [fixed, free] }\nanalysis modes\n",
+            "vib::model::member",
+        ),
+        (
+            "a_port_outside_the_member",
+            "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m, ends = [fixed, free] }\nmass m = 1 kg at B@1.2 m\nanalysis modes\n",
+            "vib::model::outside_member",
+        ),
+        (
+            "a_rectangle_on_a_shaft",
+            "shaft S { G = 80 GPa, density = 7850 kg/m^3, section = rect(b = 1 cm, h = 2 cm), length = 1 m, ends = [fixed, free] }\nanalysis modes\n",
+            "vib::model::member",
+        ),
+        (
+            "ends_not_a_list",
+            "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m, ends = fixed }\nanalysis modes\n",
+            "vib::eval::argument",
+        ),
+        (
+            "two_meshes_in_one_run",
+            "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m, ends = [fixed, free] }\nanalysis modes { elements = 4 }\nanalysis matrices { elements = 8 }\n",
+            "vib::model::member",
+        ),
+    ];
+    for (name, src, code) in cases {
+        let (codes, text, exit) = diagnose(src);
+        assert_eq!(codes, [code], "{name}: {text}");
+        assert_eq!(exit, 1, "{name}");
+        insta::assert_snapshot!(name, text);
+    }
+}
