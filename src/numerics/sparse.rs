@@ -155,6 +155,11 @@ impl Pencil {
         }
     }
 
+    /// y = A x for the symmetric matrix with these values on the pattern.
+    pub fn values_mul(&self, vals: &[f64], x: &[f64], y: &mut [f64]) {
+        self.spmv(vals, x, y)
+    }
+
     /// y = K x
     pub fn k_mul(&self, x: &[f64], y: &mut [f64]) {
         self.spmv(&self.k, x, y)
@@ -197,6 +202,85 @@ impl Pencil {
             }
         }
         (dk, dm)
+    }
+
+    /// Where entry (i, j) sits in the pattern's values, if it is in the pattern.
+    pub fn position(&self, i: usize, j: usize) -> Option<usize> {
+        let (a, b) = (self.col_ptr[j], self.col_ptr[j + 1]);
+        self.row_idx[a..b].binary_search(&i).ok().map(|p| a + p)
+    }
+
+    /// The values of K - sigma M on the pattern (to be changed further by the caller and
+    /// handed to [`Pencil::negative_count`]).
+    pub fn combined(&self, sigma: f64) -> Vec<f64> {
+        self.k
+            .iter()
+            .zip(&self.m)
+            .map(|(k, m)| k - sigma * m)
+            .collect()
+    }
+
+    /// The LDL^T of the symmetric matrix with these values on the pattern (both
+    /// triangles): its negative pivots count its negative eigenvalues (Sylvester's law),
+    /// and it solves. A zero or non-finite pivot is an error: the caller moves off the
+    /// singular point.
+    pub fn factor_values(&self, vals: &[f64]) -> Result<Factor<'_>, SparseError> {
+        let sym = SymbolicSparseColMatRef::new_checked(
+            self.n,
+            self.n,
+            &self.col_ptr,
+            None,
+            &self.row_idx,
+        );
+        let a = SparseColMatRef::new(sym, vals);
+        let mut values = vec![0.0; self.symbolic.len_val()];
+        let par = Par::Seq;
+        let mut mem = MemBuffer::try_new(
+            self.symbolic
+                .factorize_numeric_ldlt_scratch::<f64>(par, Default::default()),
+        )
+        .map_err(|_| SparseError::Symbolic("out of memory".into()))?;
+        self.symbolic
+            .factorize_numeric_ldlt(
+                &mut values,
+                a,
+                Side::Lower,
+                LdltRegularization::default(),
+                par,
+                MemStack::new(&mut mem),
+                Default::default(),
+            )
+            .map_err(|e| match e {
+                faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index } => {
+                    SparseError::ZeroPivot { index }
+                }
+            })?;
+        let SymbolicCholeskyRaw::Simplicial(simp) = self.symbolic.raw() else {
+            return Err(SparseError::Symbolic(
+                "the factorization is not simplicial".into(),
+            ));
+        };
+        let lp = simp.col_ptr();
+        let mut negative = 0;
+        let mut smallest = f64::INFINITY;
+        let fwd: Option<Vec<usize>> = self.symbolic.perm().map(|p| p.arrays().0.to_vec());
+        for j in 0..self.n {
+            let d = values[lp[j]];
+            if !d.is_finite() || d == 0.0 {
+                return Err(SparseError::ZeroPivot { index: j });
+            }
+            negative += usize::from(d < 0.0);
+            let orig = fwd.as_ref().map_or(j, |f| f[j]);
+            let a = self.position(orig, orig).map_or(0.0, |p| vals[p].abs());
+            smallest = smallest.min(if a > 0.0 { d.abs() / a } else { f64::INFINITY });
+        }
+        Ok(Factor {
+            pencil: self,
+            sigma: f64::NAN,
+            values,
+            negative,
+            smallest_pivot_ratio: smallest,
+        })
     }
 
     /// Factors K - sigma M = P^T L D L^T P.

@@ -376,3 +376,56 @@ fn member_mistakes_are_diagnostics_that_point_at_the_text() {
         insta::assert_snapshot!(name, text);
     }
 }
+
+#[test]
+fn the_sparse_exact_route_gives_the_dense_one() {
+    // Exact results do not depend on the mesh: 10 pieces go through the dense D(w), 200
+    // (400 coordinates) through its sparse factor and inverse iteration for the shapes.
+    // Short pieces make D ill-conditioned (entries ~ EI/h^3 beside w^2 m): at 200 pieces
+    // the roots move by ~1e-8 (the dense route at 150 pieces by ~2e-9), hence 1e-7.
+    let model = "beam B { EI = 2.5e3 N*m^2, mass_per_length = 4 kg/m, length = 2 m, ends = [fixed, pinned] }\n\
+                 mass p = 3 kg at B@1.5 m\n\
+                 spring s = 4e4 N/m between ground and B@0.5 m\n";
+    let dense = run(&format!(
+        "{model}analysis modes {{ count = 4, elements = 10 }}\n"
+    ));
+    let sparse = run(&format!(
+        "{model}analysis modes {{ count = 4, elements = 200 }}\n"
+    ));
+    for i in 1..=4 {
+        let s = i.to_string();
+        close(
+            get(&sparse, 0, "frequency", &[&s]),
+            get(&dense, 0, "frequency", &[&s]),
+            1e-7,
+            "frequency",
+        );
+        for c in ["B@1.5 m", "B@0.5 m", "B.slope@2 m", "B.slope@0.5 m"] {
+            let (a, b) = (
+                get(&sparse, 0, "shape", &[&s, c]),
+                get(&dense, 0, "shape", &[&s, c]),
+            );
+            assert!(
+                (a - b).abs() <= 1e-5 * b.abs().max(1e-3),
+                "mode {i} at {c}: {a} vs {b}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_pin_to_ground_is_an_intermediate_support() {
+    // Two equal spans, pinned at both ends and in the middle: the first mode is one span's
+    // pinned-pinned (beta l = pi), the second its pinned-clamped (beta l = 3.926602).
+    let out = run("beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 2 m, ends = [pinned, pinned] }\n\
+                   pin mid between ground and B@1 m\n\
+                   analysis modes { count = 2 }\n");
+    let w = frequencies(&out, 2);
+    close(
+        w[0],
+        std::f64::consts::PI.powi(2),
+        1e-6,
+        "two spans, mode 1",
+    );
+    close(w[1], 3.926_602_312_f64.powi(2), 1e-6, "two spans, mode 2");
+}

@@ -24,8 +24,9 @@ use crate::numerics::members::{self as num, MemberError, Uniform};
 use crate::units::{format_sig, Dim};
 use faer::Mat;
 
-/// Above this many coordinates the dense D(w) of every bisection step costs too much.
-const EXACT_LIMIT: usize = 3000;
+/// Above this many coordinates the exact route is refused: every bisection step factors
+/// D(w) (sparse from `SPARSE_FROM` on), a few hundred factorizations for a few modes.
+const EXACT_LIMIT: usize = 200_000;
 
 /// Modes counted by default on a model with members (sketch rule 15).
 pub const DEFAULT_COUNT: usize = 5;
@@ -43,12 +44,61 @@ pub fn wanted(assembled: &Assembled, def: &AnalysisDef) -> bool {
     }
 }
 
+/// From this many coordinates on, D(w) is factored sparse (its pattern is that of the
+/// assembled K and M) for the count and the shapes, not formed dense.
+const SPARSE_FROM: usize = 100;
+
 /// D(w) on the reduced coordinates, and the pieces' clamped count J0.
 struct Pencil<'a> {
     n: usize,
     k: Mat<f64>,
     m: Mat<f64>,
     pieces: Vec<(&'a MemberElement<Dof>, Uniform)>,
+    sparse: Option<SparseD>,
+}
+
+/// Null vectors of D(w), their Rayleigh quotients, and the norm of D(w).
+type NullVectors = (Vec<Vec<f64>>, Vec<f64>, f64);
+
+/// D(w) on a sparse pattern: the lumped K - w^2 M as a pencil whose pattern also holds
+/// every member element's entries (at zero), and where each piece's D_e scatters.
+struct SparseD {
+    pattern: crate::numerics::sparse::Pencil,
+    /// Per piece: (position in the values, row and column in D_e, weight).
+    scatter: Vec<Vec<(usize, usize, usize, f64)>>,
+}
+
+impl SparseD {
+    fn new(a: &Assembled, pieces: &[(&MemberElement<Dof>, Uniform)]) -> Option<SparseD> {
+        let n = a.dofs.len();
+        // The member entries of the triplets (after `lumped_entries`) at zero: pattern only.
+        let pattern_of = |t: &crate::assembly::Triplets, upto: usize| -> Vec<(u32, u32, f64)> {
+            t.entries
+                .iter()
+                .enumerate()
+                .map(|(p, &(i, j, v))| (i, j, if p < upto { v } else { 0.0 }))
+                .collect()
+        };
+        let k = pattern_of(&a.k, a.lumped_entries.1);
+        let m = pattern_of(&a.m, a.lumped_entries.0);
+        let pattern = crate::numerics::sparse::Pencil::new(n, &k, &m).ok()?;
+        let mut scatter = Vec::with_capacity(pieces.len());
+        for (e, _) in pieces {
+            let nd = e.dofs.len();
+            let mut s = Vec::new();
+            for i in 0..nd {
+                for j in 0..nd {
+                    for &(r, kr) in &e.dofs[i].terms {
+                        for &(c, kc) in &e.dofs[j].terms {
+                            s.push((pattern.position(r.index(), c.index())?, i, j, kr * kc));
+                        }
+                    }
+                }
+            }
+            scatter.push(s);
+        }
+        Some(SparseD { pattern, scatter })
+    }
 }
 
 impl<'a> Pencil<'a> {
@@ -72,12 +122,114 @@ impl<'a> Pencil<'a> {
                 (e, u)
             })
             .collect();
+        let pieces: Vec<(&MemberElement<Dof>, Uniform)> = pieces;
+        let sparse = if n >= SPARSE_FROM {
+            SparseD::new(a, &pieces)
+        } else {
+            None
+        };
+        let (k, m) = if sparse.is_some() {
+            (Mat::zeros(0, 0), Mat::zeros(0, 0))
+        } else {
+            (
+                dense(&a.k, a.lumped_entries.1),
+                dense(&a.m, a.lumped_entries.0),
+            )
+        };
         Pencil {
             n,
-            m: dense(&a.m, a.lumped_entries.0),
-            k: dense(&a.k, a.lumped_entries.1),
+            m,
+            k,
             pieces,
+            sparse,
         }
+    }
+
+    /// D(w) as values on the sparse pattern.
+    fn sparse_values(&self, s: &SparseD, w: f64) -> Result<Vec<f64>, MemberError> {
+        let mut vals = s.pattern.combined(w * w);
+        for ((_, u), sc) in self.pieces.iter().zip(&s.scatter) {
+            let de = num::dynamic_stiffness(u, w)?;
+            for &(p, i, j, wt) in sc {
+                vals[p] += wt * de.get(i, j);
+            }
+        }
+        Ok(vals)
+    }
+
+    /// The null vectors (`mult` of them) of D(w) by inverse iteration on the sparse
+    /// factor of D just off w, with their Rayleigh quotients x^T D(w) x / x^T x.
+    fn sparse_null(
+        &self,
+        s: &SparseD,
+        w: f64,
+        top: f64,
+        mult: usize,
+    ) -> Result<NullVectors, String> {
+        let n = self.n;
+        let at = self.sparse_values(s, w).map_err(|e| e.to_string())?;
+        let norm = at
+            .iter()
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt()
+            .max(f64::MIN_POSITIVE);
+        let mut shift = if w > 0.0 {
+            w * 1e-7
+        } else {
+            top.max(1.0) * 1e-6
+        };
+        let mut factor = None;
+        for _ in 0..8 {
+            let vals = self
+                .sparse_values(s, w + shift)
+                .map_err(|e| e.to_string())?;
+            if let Ok(f) = s.pattern.factor_values(&vals) {
+                factor = Some(f);
+                break;
+            }
+            shift *= 3.0;
+        }
+        let factor = factor.ok_or("D(w) could not be factored near the root")?;
+        // A block of `mult` vectors from a fixed, generic start.
+        let mut block: Vec<Vec<f64>> = (0..mult)
+            .map(|k| {
+                (0..n)
+                    .map(|i| ((i * 7919 + k * 104_729 + 13) % 1000) as f64 / 1000.0 - 0.5)
+                    .collect()
+            })
+            .collect();
+        for _ in 0..4 {
+            for x in block.iter_mut() {
+                factor.solve(x);
+            }
+            // Gram-Schmidt, twice for round-off.
+            for _ in 0..2 {
+                for k in 0..block.len() {
+                    for l in 0..k {
+                        let (done, rest) = block.split_at_mut(k);
+                        let (xl, xk) = (&done[l], &mut rest[0]);
+                        let d: f64 = xk.iter().zip(xl).map(|(a, b)| a * b).sum();
+                        for (a, b) in xk.iter_mut().zip(xl) {
+                            *a -= d * b;
+                        }
+                    }
+                    let nk = block[k].iter().map(|v| v * v).sum::<f64>().sqrt();
+                    if nk > 0.0 {
+                        block[k].iter_mut().for_each(|v| *v /= nk);
+                    }
+                }
+            }
+        }
+        let mut y = vec![0.0; n];
+        let quotients = block
+            .iter()
+            .map(|x| {
+                s.pattern.values_mul(&at, x, &mut y);
+                x.iter().zip(&y).map(|(a, b)| a * b).sum::<f64>()
+            })
+            .collect();
+        Ok((block, quotients, norm))
     }
 
     fn matrix(&self, w: f64) -> Result<Mat<f64>, MemberError> {
@@ -125,6 +277,15 @@ impl<'a> Pencil<'a> {
         for (_, u) in &self.pieces {
             j0 += num::clamped_count(u, w)?;
         }
+        if let Some(s) = &self.sparse {
+            let vals = self.sparse_values(s, w)?;
+            // A zero pivot is a singular D: w is a root; move off it as at a pole.
+            let f = s
+                .pattern
+                .factor_values(&vals)
+                .map_err(|_| MemberError::ClampedResonance(w))?;
+            return Ok(j0 + f.negative);
+        }
         let d = self.matrix(w)?;
         let (neg, _, _) = num::symmetric_inertia(&d).map_err(|_| MemberError::Overflow)?;
         Ok(j0 + neg)
@@ -133,9 +294,16 @@ impl<'a> Pencil<'a> {
     /// sum over the pieces of the integral of mu u(x)^2 for the shape x at w, plus x^T M_l x.
     fn modal_mass(&self, w: f64, x: &[f64]) -> Result<f64, MemberError> {
         let mut mass = 0.0;
-        for i in 0..self.n {
-            for j in 0..self.n {
-                mass += x[i] * self.m[(i, j)] * x[j];
+        if let Some(s) = &self.sparse {
+            // The pattern's M holds the lumped entries only (the members' at zero).
+            let mut y = vec![0.0; self.n];
+            s.pattern.m_mul(x, &mut y);
+            mass = x.iter().zip(&y).map(|(a, b)| a * b).sum();
+        } else {
+            for i in 0..self.n {
+                for j in 0..self.n {
+                    mass += x[i] * self.m[(i, j)] * x[j];
+                }
             }
         }
         // Gauss-Legendre, 8 points: the field of one short piece is smooth.
@@ -170,7 +338,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         return Err(AnalysisError::Option {
             span: def.kind_span,
             message: format!(
-                "the exact route solves a dense {n} x {n} dynamic stiffness at every step; its limit is {EXACT_LIMIT}"
+                "the exact route factors the {n} x {n} dynamic stiffness at every bisection step; its limit is {EXACT_LIMIT} coordinates"
             ),
             label: "too many coordinates".into(),
             help: Some("use `method = fem` for a model this large".into()),
@@ -233,16 +401,39 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         {
             mult += 1;
         }
-        let d = pencil.matrix(w).map_err(|e| failed(e.to_string()))?;
-        let (vals, vecs) = symmetric_eigen(&d).map_err(|e| failed(format!("{e:?}")))?;
-        let mut order: Vec<usize> = (0..vals.len()).collect();
-        order.sort_by(|&p, &q| vals[p].abs().total_cmp(&vals[q].abs()));
-        let dnorm = d.norm_l2().max(f64::MIN_POSITIVE);
-        for (k, &col) in order.iter().take(mult).enumerate() {
-            let mut x: Vec<f64> = (0..n).map(|r| vecs[(r, col)]).collect();
+        // The null vectors of D(w): dense, or by inverse iteration on the sparse factor.
+        let (vectors, quotients, dnorm, d) = match &pencil.sparse {
+            Some(s) => {
+                let (v, q, norm) = pencil.sparse_null(s, w, top, mult).map_err(failed)?;
+                (v, q, norm, None)
+            }
+            None => {
+                let d = pencil.matrix(w).map_err(|e| failed(e.to_string()))?;
+                let (vals, vecs) = symmetric_eigen(&d).map_err(|e| failed(format!("{e:?}")))?;
+                let mut order: Vec<usize> = (0..vals.len()).collect();
+                order.sort_by(|&p, &q| vals[p].abs().total_cmp(&vals[q].abs()));
+                let v: Vec<Vec<f64>> = order
+                    .iter()
+                    .take(mult)
+                    .map(|&col| (0..n).map(|r| vecs[(r, col)]).collect())
+                    .collect();
+                let q = order.iter().take(mult).map(|&col| vals[col]).collect();
+                let norm = d.norm_l2().max(f64::MIN_POSITIVE);
+                (v, q, norm, Some(d))
+            }
+        };
+        let d_values = match &pencil.sparse {
+            Some(s) => Some(
+                pencil
+                    .sparse_values(s, w)
+                    .map_err(|e| failed(e.to_string()))?,
+            ),
+            None => None,
+        };
+        for (k, (mut x, lambda)) in vectors.into_iter().zip(quotients).enumerate() {
             // A null vector of D(w): |lambda| tiny beside ||D||. Otherwise the mode lives
             // between the nodes (every piece clamped at the same frequency).
-            let rel = vals[col].abs() / dnorm;
+            let rel = lambda.abs() / dnorm;
             if rel > 1e-6 {
                 untrusted.push(format!(
                     "mode {}: its shape lies between the nodes (no null vector of D(w) on the coordinates, {}); refine the mesh to see it",
@@ -264,9 +455,17 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
             for v in x.iter_mut() {
                 *v *= scale * sign;
             }
-            let dx: Vec<f64> = (0..n)
-                .map(|r| (0..n).map(|c| d[(r, c)] * x[c]).sum::<f64>())
-                .collect();
+            let dx: Vec<f64> = match (&d, &d_values, &pencil.sparse) {
+                (Some(d), _, _) => (0..n)
+                    .map(|r| (0..n).map(|c| d[(r, c)] * x[c]).sum::<f64>())
+                    .collect(),
+                (None, Some(vals), Some(s)) => {
+                    let mut y = vec![0.0; n];
+                    s.pattern.values_mul(vals, &x, &mut y);
+                    y
+                }
+                _ => vec![0.0; n],
+            };
             let xn = x
                 .iter()
                 .map(|v| v * v)

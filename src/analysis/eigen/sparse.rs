@@ -147,15 +147,28 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         ));
     }
     if f0.negative > 0 {
-        return Err(failed(
-            def,
+        // A model whose every stiffness is positive has no negative eigenvalue: on a
+        // member mesh they are round-off (cond K grows as (L/h)^4 for beam elements,
+        // (L/h)^2 for the others), not instability.
+        let all_positive = a.springs.iter().all(|s| s.value > 0.0);
+        let message = if !a.member_elements.is_empty() && all_positive {
+            format!(
+                "K of the finite-element mesh is not positive definite in double precision \
+                 ({} negative pivot{}): its elements are too short for their member (the \
+                 condition of K grows as (L/h)^4 for beams); use fewer `elements`, or \
+                 `method = exact`, which needs no mesh",
+                f0.negative,
+                if f0.negative == 1 { "" } else { "s" }
+            )
+        } else {
             format!(
                 "K has {} negative eigenvalue{} (unstable modes), which the sparse route does \
                  not take; use the dense route (at most {DENSE_LIMIT} coordinates)",
                 f0.negative,
                 if f0.negative == 1 { "" } else { "s" }
-            ),
-        ));
+            )
+        };
+        return Err(failed(def, message));
     }
     // The Krylov space grows until `count` pairs converge; its basis costs n per vector.
     let max_dim = (20 * count + 100).min(n);

@@ -216,6 +216,34 @@ impl Builder<'_> {
         // constraints before it (b = 2 a with a pin b = a: a = b = 0), it locks the system
         // rather than joining two motions, and every coordinate a chain of such relations
         // eliminates would be reported as "0 coordinates" with nothing to say why.
+        // Except a pin from ground to a point of a member: that is an intermediate
+        // support (sketch-2, Members), and holds the point's field at zero.
+        let on_member = |b: &Self, p: &PortRef| {
+            p.base
+                .as_ref()
+                .and_then(|n| b.owners.get(n.text.as_str()))
+                .is_some_and(|o| matches!(o.0, Owner::Member(_)))
+        };
+        let grounded = |p: &PortRef| p.base.is_none();
+        let support_pin = kind == "pin"
+            && ((grounded(a) && on_member(self, b)) || (grounded(b) && on_member(self, a)));
+        if live.len() == 1 && support_pin {
+            self.model.edges.push(Edge {
+                element: name.clone(),
+                kind: "support pin".into(),
+                from: Vec::new(),
+                to: vec![left],
+                label: format!("pin {name}"),
+                value: None,
+            });
+            self.model.constraints.push(Constraint {
+                coordinate: left,
+                terms: Vec::new(),
+                span: e.name.span,
+                by: format!("pin {name} (a support)"),
+            });
+            return Ok(());
+        }
         if live.len() == 1 {
             self.locked(
                 e.name.span,

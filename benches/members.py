@@ -1,0 +1,104 @@
+#!/usr/bin/env python3
+"""Times `vib run` on a continuous beam over equal spans (steel, 20 x 50 mm... see SPAN),
+meshed by `method = fem` (500 Hermite elements per span: 100 spans are 100,000 DOF) and
+solved `method = exact` (no mesh error), with wall time and peak memory from
+/usr/bin/time. Checks the lowest frequency against the closed form (equal spans on pinned
+supports: the first mode is one span's pinned-pinned, w1 = pi^2 / l^2 sqrt(EI / mu)), and,
+when scipy is importable, times scipy.sparse.linalg.eigsh(K, 10, M, sigma=0) on the same
+FE matrices assembled here (independently of vib) in the same run.
+
+NOT part of CI. Needs the release binary: `cargo build --release`, then
+`python3 benches/members.py` (from the repository root). Figures: benches/README.md.
+"""
+
+import math
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+VIB = os.path.join(HERE, "..", "target", "release", "vib")
+E, RHO, B, H, SPAN = 200e9, 7800.0, 0.05, 0.01, 1.0
+EI = E * B * H**3 / 12
+MU = RHO * B * H
+PER = 500
+SPANS = (10, 100)
+
+
+def source(spans, method):
+    lines = [f"beam B{i} {{ E = 200 GPa, density = 7800 kg/m^3, section = rect(b = 5 cm, h = 1 cm), length = {SPAN} m }}"
+             for i in range(1, spans + 1)]
+    lines += [f"weld w{i} between B{i}.end and B{i + 1}.start" for i in range(1, spans)]
+    lines += [f"pin s{i} between ground and B{i}.start" for i in range(1, spans + 1)]
+    lines.append(f"pin s{spans + 1} between ground and B{spans}.end")
+    opts = f"method = fem, elements = {PER}" if method == "fem" else "method = exact"
+    lines.append(f"analysis modes {{ {opts}, count = 10 }}")
+    return "\n".join(lines) + "\n"
+
+
+def vib(spans, method, tmp):
+    path = os.path.join(tmp, f"spans{spans}-{method}.vib")
+    with open(path, "w") as f:
+        f.write(source(spans, method))
+    p = subprocess.run(["/usr/bin/time", "-f", "%e %M", VIB, "run", path],
+                       capture_output=True, text=True)
+    secs, kb = p.stderr.strip().split("\n")[-1].split()
+    coords = re.search(r"^(\d+) coordinates", p.stdout, re.M)
+    # Untimed: the JSON, for the full-precision frequency (the text prints 4 figures).
+    import json
+    j = subprocess.run([VIB, "run", "--format", "json", path], capture_output=True, text=True)
+    q = json.loads(j.stdout)["analyses"][0]["quantities"]["frequency"]
+    return float(secs), int(kb) / 1024, q[0]["value"], int(coords.group(1)) if coords else 0
+
+
+def scipy_fe(spans):
+    try:
+        import numpy as np
+        import scipy.sparse as sp
+        import scipy.sparse.linalg as sla
+    except ImportError:
+        return None
+    ne = spans * PER
+    h = spans * SPAN / ne
+    ke = EI / h**3 * np.array([[12, 6*h, -12, 6*h], [6*h, 4*h*h, -6*h, 2*h*h],
+                               [-12, -6*h, 12, -6*h], [6*h, 2*h*h, -6*h, 4*h*h]])
+    me = MU * h / 420 * np.array([[156, 22*h, 54, -13*h], [22*h, 4*h*h, 13*h, -3*h*h],
+                                  [54, 13*h, 156, -22*h], [-13*h, -3*h*h, -22*h, 4*h*h]])
+    rows, cols, kv, mv = [], [], [], []
+    for e in range(ne):
+        idx = [2*e, 2*e+1, 2*e+2, 2*e+3]
+        for a in range(4):
+            for b in range(4):
+                rows.append(idx[a]); cols.append(idx[b]); kv.append(ke[a, b]); mv.append(me[a, b])
+    n = 2 * (ne + 1)
+    K = sp.csc_matrix((kv, (rows, cols)), shape=(n, n))
+    M = sp.csc_matrix((mv, (rows, cols)), shape=(n, n))
+    fixed = {2 * (s * PER) for s in range(spans + 1)}  # w = 0 at every support
+    keep = np.array([i for i in range(n) if i not in fixed])
+    K, M = K[keep][:, keep], M[keep][:, keep]
+    t = time.perf_counter()
+    w2 = sla.eigsh(K.tocsc(), 10, M.tocsc(), sigma=0, which="LM", return_eigenvectors=False)
+    return time.perf_counter() - t, math.sqrt(min(w2)), len(keep)
+
+
+def main():
+    if not os.path.exists(VIB):
+        sys.exit("build first: cargo build --release")
+    w1 = math.pi**2 / SPAN**2 * math.sqrt(EI / MU)
+    print(f"closed form w1 = {w1:.6g} rad/s")
+    with tempfile.TemporaryDirectory() as tmp:
+        for spans in SPANS:
+            for method in ("fem", "exact"):
+                secs, mb, w, n = vib(spans, method, tmp)
+                print(f"{spans:4d} spans, {method:5s}: {n:7d} coordinates, {secs:7.2f} s, "
+                      f"{mb:7.1f} MB, w1 = {w:.6g} ({abs(w - w1) / w1:.1e} from the closed form)")
+            s = scipy_fe(spans)
+            if s:
+                print(f"{spans:4d} spans, scipy eigsh: {s[2]:7d} DOF, {s[0]:7.2f} s, w1 = {s[1]:.6g}")
+
+
+if __name__ == "__main__":
+    main()
