@@ -429,3 +429,24 @@ fn a_pin_to_ground_is_an_intermediate_support() {
     );
     close(w[1], 3.926_602_312_f64.powi(2), 1e-6, "two spans, mode 2");
 }
+
+#[test]
+fn free_members_have_their_rigid_body_modes_at_zero() {
+    // Free-free beam: two rigid-body modes, then beta L = 4.730041, 7.853205; free-free
+    // rod: one, then n pi. The count finds rigid roots only to ~sqrt(eps) of the scale;
+    // they must come out as 0 and named rigid (the structure says how many there are).
+    let out = run("beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m }\nanalysis modes { count = 4 }\n");
+    let w = frequencies(&out, 4);
+    assert_eq!((w[0], w[1]), (0.0, 0.0), "{w:?}");
+    close(w[2], 4.730_040_745_f64.powi(2), 1e-6, "free-free beam 1");
+    close(w[3], 7.853_204_624_f64.powi(2), 1e-6, "free-free beam 2");
+    let out = run("rod R { EA = 1e6 N, mass_per_length = 2 kg/m, length = 1 m }\nanalysis modes { count = 2 }\n");
+    let w = frequencies(&out, 2);
+    assert_eq!(w[0], 0.0, "{w:?}");
+    close(
+        w[1],
+        std::f64::consts::PI * (1e6f64 / 2.0).sqrt(),
+        1e-6,
+        "free-free rod",
+    );
+}

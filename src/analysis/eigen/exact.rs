@@ -386,18 +386,22 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     let above = top * (1.0 + 1e-9) + f64::MIN_POSITIVE;
     let j_above = pencil.count(above).map_err(failed)?;
 
+    let rigid_count = crate::analysis::eigen::modes::stiffness_nullity(a);
     let mut modes = Vec::with_capacity(roots.len());
     let mut untrusted = Vec::new();
     let mut max_residual: f64 = 0.0;
     let mut i = 0;
     while i < roots.len() {
-        let rigid = roots[i] <= 1e-9 * top.max(1e-300);
+        // Rigid-body roots come out of the count at about sqrt(eps) of the scale (D(w) ~
+        // K - w^2 M, K's null space known to round-off only): the structure says how
+        // many there are (the nullity of the elastic rows, members in strain form).
+        let rigid = i < rigid_count && roots[i] <= 1e-4 * top.max(1e-300);
         let w = if rigid { 0.0 } else { roots[i] };
         // Roots equal to round-off are one frequency of that multiplicity.
         let mut mult = 1;
         while i + mult < roots.len()
             && ((roots[i + mult] - roots[i]).abs() <= 1e-9 * roots[i + mult]
-                || (rigid && roots[i + mult] <= 1e-9 * top))
+                || (rigid && i + mult < rigid_count && roots[i + mult] <= 1e-4 * top))
         {
             mult += 1;
         }
