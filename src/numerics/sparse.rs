@@ -285,77 +285,9 @@ impl Pencil {
 
     /// Factors K - sigma M = P^T L D L^T P.
     pub fn factor(&self, sigma: f64) -> Result<Factor<'_>, SparseError> {
-        let vals: Vec<f64> = self
-            .k
-            .iter()
-            .zip(&self.m)
-            .map(|(k, m)| k - sigma * m)
-            .collect();
-        let sym = SymbolicSparseColMatRef::new_checked(
-            self.n,
-            self.n,
-            &self.col_ptr,
-            None,
-            &self.row_idx,
-        );
-        let a = SparseColMatRef::new(sym, &vals);
-        let mut values = vec![0.0; self.symbolic.len_val()];
-        let par = Par::Seq;
-        let mut mem = MemBuffer::try_new(
-            self.symbolic
-                .factorize_numeric_ldlt_scratch::<f64>(par, Default::default()),
-        )
-        .map_err(|_| SparseError::Symbolic("out of memory".into()))?;
-        self.symbolic
-            .factorize_numeric_ldlt(
-                &mut values,
-                a,
-                Side::Lower,
-                LdltRegularization::default(),
-                par,
-                MemStack::new(&mut mem),
-                Default::default(),
-            )
-            .map_err(|e| match e {
-                faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index } => {
-                    SparseError::ZeroPivot { index }
-                }
-            })?;
-        // D: in the simplicial layout, the first stored entry of column j of L is D_j.
-        let SymbolicCholeskyRaw::Simplicial(simp) = self.symbolic.raw() else {
-            return Err(SparseError::Symbolic(
-                "the factorization is not simplicial".into(),
-            ));
-        };
-        let lp = simp.col_ptr();
-        // The diagonal of the permuted matrix, for the pivots' relative size.
-        let diag: Vec<f64> = {
-            let (dk, dm) = self.diagonals();
-            dk.iter().zip(&dm).map(|(k, m)| k - sigma * m).collect()
-        };
-        let fwd: Option<Vec<usize>> = self.symbolic.perm().map(|p| p.arrays().0.to_vec());
-        let mut negative = 0;
-        let mut smallest = f64::INFINITY;
-        for j in 0..self.n {
-            let d = values[lp[j]];
-            if !d.is_finite() || d == 0.0 {
-                return Err(SparseError::ZeroPivot { index: j });
-            }
-            if d < 0.0 {
-                negative += 1;
-            }
-            let orig = fwd.as_ref().map_or(j, |f| f[j]);
-            let a = diag[orig].abs();
-            let r = if a > 0.0 { d.abs() / a } else { f64::INFINITY };
-            smallest = smallest.min(r);
-        }
-        Ok(Factor {
-            pencil: self,
-            sigma,
-            values,
-            negative,
-            smallest_pivot_ratio: smallest,
-        })
+        let mut f = self.factor_values(&self.combined(sigma))?;
+        f.sigma = sigma;
+        Ok(f)
     }
 }
 

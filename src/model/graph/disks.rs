@@ -77,28 +77,14 @@ impl Builder<'_> {
         {
             return;
         }
-        let Ok(port) = self.port_motion(p) else {
+        let Ok(port) = self.carried_port(
+            p,
+            PortKind::Rotation,
+            "a carried disk turns with a rotation of a body",
+            "e.g. `disk D = 0.2 kg*m^2 at S.end` on a shaft, or `at B.slope.end` on a beam",
+        ) else {
             return;
         };
-        if port.kind != PortKind::Rotation || port.lin.support.is_some() {
-            self.errors.push(ModelError::BadPort {
-                span: p.span,
-                message: "a carried disk turns with a rotation of a body".into(),
-                label: format!(
-                    "this is a {}",
-                    if port.lin.support.is_some() {
-                        "support"
-                    } else {
-                        port.kind.word()
-                    }
-                ),
-                help: Some(
-                    "e.g. `disk D = 0.2 kg*m^2 at S.end` on a shaft, or `at B.slope.end` on a beam"
-                        .into(),
-                ),
-            });
-            return;
-        }
         self.model.edges.push(Edge {
             element: name.clone(),
             kind: "carried disk".into(),

@@ -3,6 +3,35 @@
 use super::*;
 
 impl Builder<'_> {
+    /// The port a carried inertia rides on, of the kind it needs (a translation for a
+    /// mass, a rotation for a disk) and not a support; otherwise an error saying so.
+    pub(super) fn carried_port(
+        &mut self,
+        p: &PortRef,
+        kind: PortKind,
+        message: &str,
+        help: &str,
+    ) -> R<Port> {
+        let port = self.port_motion(p)?;
+        if port.kind != kind || port.lin.support.is_some() {
+            self.errors.push(ModelError::BadPort {
+                span: p.span,
+                message: message.into(),
+                label: format!(
+                    "this is a {}",
+                    if port.lin.support.is_some() {
+                        "support"
+                    } else {
+                        port.kind.word()
+                    }
+                ),
+                help: Some(help.into()),
+            });
+            return Err(());
+        }
+        Ok(port)
+    }
+
     /// A `mass` owns one translation, unless it is carried `at` a point of another body.
     pub(super) fn mass_coordinate(&mut self, e: &ElementDef) -> Owner {
         let name = &e.name.text;
@@ -60,25 +89,14 @@ impl Builder<'_> {
         };
         let lin = match (&e.connection, self.owners.get(name.as_str()).map(|o| o.0)) {
             (Some(ConnectionRef::At(p)), _) => {
-                let Ok(port) = self.port_motion(p) else {
+                let Ok(port) = self.carried_port(
+                    p,
+                    PortKind::Translation,
+                    "a carried mass rides on a point of a body",
+                    "e.g. `mass m = 2 kg at AB@0.3 m`",
+                ) else {
                     return;
                 };
-                if port.kind != PortKind::Translation || port.lin.support.is_some() {
-                    self.errors.push(ModelError::BadPort {
-                        span: p.span,
-                        message: "a carried mass rides on a point of a body".into(),
-                        label: format!(
-                            "this is a {}",
-                            if port.lin.support.is_some() {
-                                "support"
-                            } else {
-                                port.kind.word()
-                            }
-                        ),
-                        help: Some("e.g. `mass m = 2 kg at AB@0.3 m`".into()),
-                    });
-                    return;
-                }
                 if let (Some(b), PortAccessRef::At(q)) = (&p.base, &p.access) {
                     if let Some(&(Owner::Pendulum { angle, .. }, _)) =
                         self.owners.get(b.text.as_str())
