@@ -450,3 +450,20 @@ fn free_members_have_their_rigid_body_modes_at_zero() {
         "free-free rod",
     );
 }
+
+#[test]
+fn rayleigh_on_a_member_is_the_static_deflection_quotient() {
+    // Pinned-pinned beam, trial = deflection under its own (uniform) weight: the classical
+    // quotient is sqrt(3024/31)/L^2 sqrt(EI/mu) = 9.87666, an upper bound on pi^2. vib takes
+    // it on the finite-element system (the load M r is the consistent uniform load, so the
+    // nodal deflections are exact; between nodes the trial is the Hermite interpolant,
+    // within 2e-4 of the quartic's quotient at 10 elements). By default 5 modes are listed.
+    let out = run("beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m, ends = [pinned, pinned] }\n\
+                   analysis modes { method = rayleigh }\n");
+    let est = get(&out, 0, "estimate", &[]);
+    close(est, (3024.0f64 / 31.0).sqrt(), 2e-4, "Rayleigh quotient");
+    assert!(est > std::f64::consts::PI.powi(2), "{est}");
+    assert!(out.runs[0].quantities.get("frequency").is_some());
+    let w = frequencies(&out, 5);
+    close(w[0], std::f64::consts::PI.powi(2), 1e-5, "FE mode 1");
+}

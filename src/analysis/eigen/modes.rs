@@ -788,7 +788,13 @@ pub fn run_dense(
         .unzip();
 
     // Options.
-    let mut count = n_modes;
+    // A mesh has as many modes as it has nodes, most of them the mesh's own: a model with
+    // members lists 5 by default (sketch-2 rule 15), as the exact route does.
+    let mut count = if ctx.model.members.is_empty() {
+        n_modes
+    } else {
+        n_modes.min(crate::analysis::eigen::exact::DEFAULT_COUNT)
+    };
     if let Some(opt) = def.option("count") {
         let (v, span) = match opt {
             OptionValue::Value(v) => (&v.value, v.span),
