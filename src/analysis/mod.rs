@@ -222,9 +222,8 @@ pub fn run_all(ctx: &Context) -> Outcome {
     for def in &ctx.program.analyses {
         let title = def.title(kinds_count(def.kind) > 1);
         let r = match registry::find(def.kind.word()) {
-            Some(analysis) => {
-                options::check_words(def, analysis.keys()).and_then(|()| analysis.run(ctx, def))
-            }
+            Some(analysis) => options::check_words(def, &registry::all_keys(analysis))
+                .and_then(|()| analysis.run(ctx, def)),
             None => Err(AnalysisError::Internal {
                 span: def.kind_span,
                 message: format!("no analysis is registered as `{}`", def.kind.word()),

@@ -69,6 +69,10 @@ pub trait Analysis: Sync {
     fn word(&self) -> &'static str;
     /// The keys of its block and the words each takes.
     fn keys(&self) -> &'static [AnalysisKey];
+    /// Whether it takes the mesh keys of a model with members (`MESH_KEYS`).
+    fn takes_mesh(&self) -> bool {
+        false
+    }
     /// Whether Coulomb friction enters it (otherwise a warning says it is left out).
     fn takes_friction(&self) -> bool {
         false
@@ -78,6 +82,26 @@ pub trait Analysis: Sync {
         Needs::Dense
     }
     fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError>;
+}
+
+/// The keys that set the members' mesh (one per run, `model::member::Mesh`), taken by
+/// every analysis that solves a model with members.
+pub const MESH_KEYS: &[AnalysisKey] = &[
+    ("elements", EXPRESSION),
+    ("element_length", EXPRESSION),
+    (
+        "mass_matrix",
+        Takes::Words(super::eigen::modes::MASS_MATRIX_WORDS),
+    ),
+];
+
+/// The keys of an analysis's block: its own and, if it takes them, the mesh keys.
+pub fn all_keys(a: &dyn Analysis) -> Vec<AnalysisKey> {
+    let mut keys = a.keys().to_vec();
+    if a.takes_mesh() {
+        keys.extend_from_slice(MESH_KEYS);
+    }
+    keys
 }
 
 /// Every analysis kind, in the order the language reference lists them.
@@ -106,7 +130,7 @@ pub fn schemas() -> Vec<AnalysisSchema> {
         .iter()
         .map(|a| AnalysisSchema {
             word: a.word(),
-            keys: a.keys(),
+            keys: all_keys(*a),
         })
         .collect()
 }
@@ -132,7 +156,7 @@ mod tests {
         words.dedup();
         assert_eq!(words.len(), n, "two analyses share a word");
         for a in ANALYSES {
-            let mut keys: Vec<&str> = a.keys().iter().map(|(k, _)| *k).collect();
+            let mut keys: Vec<&str> = all_keys(*a).iter().map(|(k, _)| *k).collect();
             keys.sort_unstable();
             let n = keys.len();
             keys.dedup();

@@ -505,69 +505,56 @@ pub struct Dynamic {
     /// the triplets when nothing is condensed (the kept coordinates are then the reduced
     /// ones in order), so banded solvers need not scan the dense n x n matrices for them.
     pub bands: Option<Bands>,
-    /// The members' pieces on the kept coordinates, when none of their coordinates was
-    /// condensed: what `member_correction` turns into the exact dynamic stiffness.
-    pub pieces: Vec<Piece>,
-}
-
-/// One finite element of a member on the dynamic system's coordinates (positions in
-/// `keep`), with the K and M it stamped, so a frequency-domain analysis can put the exact
-/// dynamic stiffness in their place.
-#[derive(Clone, Debug)]
-pub struct Piece {
-    pub uniform: crate::numerics::members::Uniform,
-    pub dofs: Vec<Vec<(usize, f64)>>,
-    pub k: Vec<f64>,
-    pub m: Vec<f64>,
+    /// The members' elements, when none of their coordinates was condensed (the kept
+    /// coordinates are then the reduced ones in order): what `member_correction` turns
+    /// into the exact dynamic stiffness.
+    pub pieces: Vec<MemberElement<Dof>>,
 }
 
 impl Dynamic {
-    /// D(w) - (K - w^2 M) of the members' elements: added to K - w^2 M, it makes the
-    /// impedance exact along every member (no discretization error). `None` without
-    /// members. At a piece's own clamped frequency (a pole of its D) w is moved by 1e-10
-    /// relative, far inside any frequency resolution a report shows.
-    pub fn member_correction(&self, w: f64) -> Option<Mat<f64>> {
-        member_correction(&self.pieces, self.n(), w)
+    /// `member_correction` of this system's pieces.
+    pub fn member_correction(&self, w: f64) -> Vec<(usize, usize, f64)> {
+        member_correction(&self.pieces, w)
     }
 }
 
-/// `Dynamic::member_correction` of the pieces on n coordinates.
-pub fn member_correction(pieces: &[Piece], n: usize, w: f64) -> Option<Mat<f64>> {
-    {
-        if pieces.is_empty() {
-            return None;
-        }
-        let mut out = Mat::<f64>::zeros(n, n);
-        for p in pieces {
-            let mut d = None;
-            let mut wt = w;
-            for _ in 0..8 {
-                match crate::numerics::members::dynamic_stiffness(&p.uniform, wt) {
-                    Ok(x) => {
-                        d = Some(x);
-                        break;
-                    }
-                    Err(_) => wt = wt * (1.0 + 1e-10) + 1e-300,
+/// D_e(w) - (K_e - w^2 M_e) of each member element, as entries (row, column, value; to be
+/// summed) on the coordinates its DOFs name: added to K - w^2 M, they make the impedance
+/// exact along every member (no discretization error). Empty without members. At a
+/// piece's own clamped frequency (a pole of its D) w is moved by 1e-10 relative, far
+/// inside any frequency resolution a report shows. Only the entries the element stamps
+/// are touched, so a frequency point costs O(elements), not a dense n x n matrix.
+pub fn member_correction(pieces: &[MemberElement<Dof>], w: f64) -> Vec<(usize, usize, f64)> {
+    let mut out = Vec::new();
+    for p in pieces {
+        let mut d = None;
+        let mut wt = w;
+        for _ in 0..8 {
+            match crate::numerics::members::dynamic_stiffness(&p.uniform, wt) {
+                Ok(x) => {
+                    d = Some(x);
+                    break;
                 }
-            }
-            let Some(d) = d else { continue };
-            let nd = p.dofs.len();
-            for i in 0..nd {
-                for j in 0..nd {
-                    let v = d.get(i, j) - p.k[i * nd + j] + w * w * p.m[i * nd + j];
-                    if v == 0.0 {
-                        continue;
-                    }
-                    for &(a, ka) in &p.dofs[i] {
-                        for &(b, kb) in &p.dofs[j] {
-                            out[(a, b)] += v * ka * kb;
-                        }
-                    }
-                }
+                Err(_) => wt = wt * (1.0 + 1e-10) + 1e-300,
             }
         }
-        Some(out)
+        let Some(d) = d else { continue };
+        let nd = p.dofs.len();
+        for i in 0..nd {
+            for j in 0..nd {
+                let v = d.get(i, j) - p.stiffness[i * nd + j] + w * w * p.mass[i * nd + j];
+                if v == 0.0 {
+                    continue;
+                }
+                for &(a, ka) in &p.dofs[i].terms {
+                    for &(b, kb) in &p.dofs[j].terms {
+                        out.push((a.index(), b.index(), v * ka * kb));
+                    }
+                }
+            }
+        }
     }
+    out
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -733,24 +720,8 @@ pub fn dynamic(a: &Assembled) -> Result<Dynamic, AssemblyError> {
             .max(a.c.bandwidth())
             .max(a.k_loss.bandwidth()),
     });
-    // Without condensation the kept coordinates are the reduced ones in order.
     let pieces = if cond.is_empty() {
-        a.member_elements
-            .iter()
-            .map(|e| Piece {
-                uniform: crate::numerics::members::Uniform {
-                    length: e.length,
-                    ..e.uniform
-                },
-                dofs: e
-                    .dofs
-                    .iter()
-                    .map(|d| d.terms.iter().map(|&(i, k)| (i.index(), k)).collect())
-                    .collect(),
-                k: e.stiffness.clone(),
-                m: e.mass.clone(),
-            })
-            .collect()
+        a.member_elements.clone()
     } else {
         Vec::new()
     };

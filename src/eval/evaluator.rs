@@ -650,7 +650,7 @@ impl<'a> Evaluator<'a> {
         kind: &AnalysisSchema,
         block: &'a ast::Block,
     ) -> Vec<(Ident, OptionValue)> {
-        let schema = kind.keys;
+        let schema = &kind.keys;
         let names: Vec<&str> = schema.iter().map(|(k, _)| *k).collect();
         let owner = format!("`analysis {}`", kind.word);
         let Ok(pairs) = self.check_keys(block, &names, &owner) else {
@@ -772,7 +772,7 @@ impl<'a> Evaluator<'a> {
                         let point = if crate::eval::TARGET_KEYS.contains(&key.text.as_str()) {
                             None
                         } else {
-                            let Ok(point) = self.member_point_of(&p) else {
+                            let Ok(point) = self.member_point_of(&p, false) else {
                                 continue;
                             };
                             point
@@ -970,155 +970,107 @@ impl<'a> Evaluator<'a> {
     fn member_path(&mut self, path: &ast::Path) -> R<ast::Path> {
         let mut out = path.clone();
         for seg in out.segments.iter_mut() {
-            let (base, slope, at, span) = match &*seg {
+            let (port, span) = match &*seg {
                 ast::PathSegment::IndexPort(p, _) => {
                     let ast::PortBase::Named(base) = &p.base else {
                         continue;
                     };
-                    match &p.access {
-                        ast::PortAccess::At { position, negative } => (
-                            base.clone(),
-                            false,
-                            Some((position.clone(), *negative)),
-                            p.span,
-                        ),
-                        ast::PortAccess::FieldAt {
-                            field,
-                            position,
-                            negative,
-                        } if field.text == "slope" => (
-                            base.clone(),
-                            true,
-                            Some((position.clone(), *negative)),
-                            p.span,
-                        ),
-                        ast::PortAccess::SubField { field, sub } if field.text == "slope" => {
-                            let end = ast::Expr {
-                                kind: ExprKind::Name(sub.clone()),
-                                span: sub.span,
-                            };
-                            (base.clone(), true, Some((Box::new(end), false)), p.span)
-                        }
-                        _ => continue,
+                    if !self.is_member(&base.text) {
+                        continue;
                     }
+                    (self.port(p)?, p.span)
                 }
                 ast::PathSegment::IndexName(id) => match id.text.split_once('.') {
                     Some((b, end @ ("start" | "end"))) => {
-                        let end = Ident {
-                            text: end.into(),
+                        let ident = |text: &str| Ident {
+                            text: text.into(),
                             span: id.span,
                         };
-                        let base = Ident {
-                            text: b.into(),
+                        let port = PortRef {
+                            base: Some(ident(b)),
+                            access: PortAccessRef::Field(ident(end)),
                             span: id.span,
                         };
-                        let e = ast::Expr {
-                            kind: ExprKind::Name(end),
-                            span: id.span,
-                        };
-                        (base, false, Some((Box::new(e), false)), id.span)
+                        (port, id.span)
                     }
                     _ => continue,
                 },
                 _ => continue,
             };
-            let Some(&i) = self.element_index.get(base.text.as_str()) else {
-                continue;
-            };
-            let is_member =
-                ElementKind::from_word(&self.elements[i].kind.text).is_some_and(|k| k.is_member());
-            if !is_member {
-                continue;
+            if let Some(text) = self.member_point_of(&port, true)? {
+                *seg = ast::PathSegment::IndexName(Ident { text, span });
             }
-            let Some((position, negative)) = at else {
-                continue;
-            };
-            // `start` and `end` are the ends; anything else is a position.
-            let x = match &position.kind {
-                ExprKind::Name(w) if w.text == "start" => 0.0,
-                ExprKind::Name(w) if w.text == "end" => {
-                    let length = Ident {
-                        text: "length".into(),
-                        span,
-                    };
-                    match self.element_property(i, &length)? {
-                        Value::Quantity(q) => q.value,
-                        _ => return Err(Reported),
-                    }
-                }
-                _ => {
-                    let q = self.port_position(&position, negative)?;
-                    match q.value.bind(Dim::LENGTH) {
-                        Ok(x) => x,
-                        Err(_) => {
-                            return self.err(EvalError::Argument {
-                                span: q.span,
-                                message: "a position along a member is a length".into(),
-                                label: format!("this is {}", Value::Quantity(q.value).describe()),
-                                help: None,
-                            })
-                        }
-                    }
-                }
-            };
-            *seg = ast::PathSegment::IndexName(Ident {
-                text: member_point_name(&base.text, slope, x),
-                span,
-            });
         }
         Ok(out)
     }
 
+    /// Whether `name` is a continuous member of the file.
+    fn is_member(&self, name: &str) -> bool {
+        self.element_index.get(name).is_some_and(|&i| {
+            ElementKind::from_word(&self.elements[i].kind.text).is_some_and(|k| k.is_member())
+        })
+    }
+
     /// The canonical name of a member's point a port names (`B.end`, `B@0.5 m`,
-    /// `B.slope@(L/2)`, `B.slope.start`), or None when the port is not on a member.
-    fn member_point_of(&mut self, p: &PortRef) -> R<Option<String>> {
+    /// `B.slope@(L/2)`, `B.slope.start`), or None when the port is not on a member. A
+    /// position that is not a length is an error when `strict` (an `expect` path), and
+    /// None otherwise (an analysis option: the model's port check reports it).
+    fn member_point_of(&mut self, p: &PortRef, strict: bool) -> R<Option<String>> {
         let Some(base) = &p.base else {
             return Ok(None);
         };
         let Some(&i) = self.element_index.get(base.text.as_str()) else {
             return Ok(None);
         };
-        if !ElementKind::from_word(&self.elements[i].kind.text).is_some_and(|k| k.is_member()) {
+        if !self.is_member(&base.text) {
             return Ok(None);
         }
-        let (slope, at) = match &p.access {
-            PortAccessRef::Field(f) if f.text == "start" || f.text == "end" => (false, f),
+        let (slope, x) = match &p.access {
+            PortAccessRef::Field(f) if f.text == "start" || f.text == "end" => {
+                (false, self.member_end(i, f)?)
+            }
             PortAccessRef::SubField(f, sub)
                 if f.text == "slope" && (sub.text == "start" || sub.text == "end") =>
             {
-                (true, sub)
+                (true, self.member_end(i, sub)?)
             }
-            PortAccessRef::At(q) => {
-                return Ok(self
-                    .member_distance(q)
-                    .map(|x| member_point_name(&base.text, false, x)))
-            }
+            PortAccessRef::At(q) => (false, self.member_distance(q, strict)?),
             PortAccessRef::FieldAt(f, q) if f.text == "slope" => {
-                return Ok(self
-                    .member_distance(q)
-                    .map(|x| member_point_name(&base.text, true, x)))
+                (true, self.member_distance(q, strict)?)
             }
             _ => return Ok(None),
         };
-        let x = if at.text == "start" {
-            0.0
-        } else {
-            let length = Ident {
-                text: "length".into(),
-                span: at.span,
-            };
-            match self.element_property(i, &length)? {
-                Value::Quantity(q) => q.value,
-                _ => return Ok(None),
-            }
-        };
-        Ok(Some(member_point_name(&base.text, slope, x)))
+        Ok(x.map(|x| member_point_name(&base.text, slope, x)))
     }
 
-    /// A distance along a member in metres (None when it is not a length: the model's
-    /// port check reports that).
-    fn member_distance(&self, q: &Spanned<Quantity>) -> Option<f64> {
-        q.value.bind(Dim::LENGTH).ok()
+    /// Where `start` (0) or `end` (the length) of member `i` lies, in metres.
+    fn member_end(&mut self, i: usize, end: &Ident) -> R<Option<f64>> {
+        if end.text == "start" {
+            return Ok(Some(0.0));
+        }
+        let length = Ident {
+            text: "length".into(),
+            span: end.span,
+        };
+        Ok(match self.element_property(i, &length)? {
+            Value::Quantity(q) => Some(q.value),
+            _ => None,
+        })
+    }
+
+    /// A distance along a member in metres; one that is not a length is an error when
+    /// `strict`, else None (the model's port check reports it).
+    fn member_distance(&mut self, q: &Spanned<Quantity>, strict: bool) -> R<Option<f64>> {
+        match q.value.bind(Dim::LENGTH) {
+            Ok(x) => Ok(Some(x)),
+            Err(_) if strict => self.err(EvalError::Argument {
+                span: q.span,
+                message: "a position along a member is a length".into(),
+                label: format!("this is {}", Value::Quantity(q.value).describe()),
+                help: None,
+            }),
+            Err(_) => Ok(None),
+        }
     }
 
     /// `harmonic.amplitude[m1]` written as an expression, read as the result path it is.

@@ -64,14 +64,14 @@ impl Value {
     }
 }
 
-/// The name of a member's point, the coordinate the model gives its node and the text an
-/// `expect` index naming that point resolves to: `B@0.5 m`, `B.slope@0.5 m`. The position
-/// is kept to 9 significant figures, so two ways of writing one point give one name.
 /// The analysis keys whose port the model resolves to a target (a load, a support, an
 /// element or a port's combination of coordinates); every other key that names a point of
 /// a member gets that point's coordinate name.
 pub const TARGET_KEYS: &[&str] = &["input", "output", "pulse"];
 
+/// The name of a member's point, the coordinate the model gives its node and the text an
+/// `expect` index naming that point resolves to: `B@0.5 m`, `B.slope@0.5 m`. The position
+/// is kept to 9 significant figures, so two ways of writing one point give one name.
 pub fn member_point_name(member: &str, slope: bool, position: f64) -> String {
     let x: f64 = format!("{position:.8e}").parse().unwrap_or(position);
     let x = if x == 0.0 { 0.0 } else { x };
@@ -258,10 +258,10 @@ pub type AnalysisKey = (&'static str, Takes);
 /// What evaluation needs to know of an analysis kind: its word and the keys of its block.
 /// The analyses own these (`analysis::registry`); the driver hands them in through
 /// `EvalOptions`, so this stage names no analysis.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct AnalysisSchema {
     pub word: &'static str,
-    pub keys: &'static [AnalysisKey],
+    pub keys: Vec<AnalysisKey>,
 }
 
 /// An analysis kind, by the word after `analysis` (one of the schemas evaluation was given).

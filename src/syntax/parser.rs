@@ -272,14 +272,12 @@ impl Builder<'_> {
         let kind = self.ident(&it.next()?);
         let known = ELEMENT_KINDS.contains(&kind.text.as_str());
         if !known {
-            let help = {
-                let all: Vec<&str> = ELEMENT_KINDS
-                    .iter()
-                    .chain(STATEMENT_WORDS.iter())
-                    .copied()
-                    .collect();
-                closest(&kind.text, &all).map(|s| format!("did you mean `{s}`?"))
-            };
+            let all: Vec<&str> = ELEMENT_KINDS
+                .iter()
+                .chain(STATEMENT_WORDS.iter())
+                .copied()
+                .collect();
+            let help = closest(&kind.text, &all).map(|s| format!("did you mean `{s}`?"));
             self.errors.push(SyntaxError::UnknownKind {
                 span: kind.span,
                 kind: kind.text.clone(),

@@ -17,7 +17,7 @@ use crate::analysis::error::AnalysisError;
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
 use crate::assembly::{Assembled, Dof};
-use crate::eval::{AnalysisDef, OptionValue, Value};
+use crate::eval::{AnalysisDef, OptionValue};
 use crate::model::member::MemberElement;
 use crate::numerics::dense::symmetric_eigen;
 use crate::numerics::members::{self as num, MemberError, Uniform};
@@ -111,18 +111,8 @@ impl<'a> Pencil<'a> {
             }
             x
         };
-        let pieces = a
-            .member_elements
-            .iter()
-            .map(|e| {
-                let u = Uniform {
-                    length: e.length,
-                    ..e.uniform
-                };
-                (e, u)
-            })
-            .collect();
-        let pieces: Vec<(&MemberElement<Dof>, Uniform)> = pieces;
+        let pieces: Vec<(&MemberElement<Dof>, Uniform)> =
+            a.member_elements.iter().map(|e| (e, e.uniform)).collect();
         let sparse = if n >= SPARSE_FROM {
             SparseD::new(a, &pieces)
         } else {
@@ -344,27 +334,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
             help: Some("use `method = fem` for a model this large".into()),
         });
     }
-    let count = match def.option("count") {
-        Some(OptionValue::Value(v)) => match &v.value {
-            Value::Quantity(q)
-                if q.dim == Dim::NONE
-                    && q.value >= 1.0
-                    && q.value.fract() == 0.0
-                    && q.value <= 1e4 =>
-            {
-                q.value as usize
-            }
-            _ => {
-                return Err(AnalysisError::Option {
-                    span: v.span,
-                    message: "`count` is a whole number of modes".into(),
-                    label: "not a count".into(),
-                    help: Some("e.g. `count = 5`".into()),
-                })
-            }
-        },
-        _ => DEFAULT_COUNT,
-    };
+    let count = crate::analysis::options::count(def, "count")?.map_or(DEFAULT_COUNT, |(n, _)| n);
     let pencil = Pencil::new(a);
     let failed = |message: String| AnalysisError::Failed {
         span: def.span,

@@ -508,11 +508,7 @@ pub(crate) fn energies(assembled: &Assembled, x: &[f64]) -> (f64, f64, f64) {
         for (i, d) in e.dofs.iter().enumerate() {
             u[i] = d.dot(x);
         }
-        let uniform = crate::numerics::members::Uniform {
-            length: e.length,
-            ..e.uniform
-        };
-        let w = 2.0 * crate::numerics::members::strain_energy(&uniform, e.length, &u);
+        let w = 2.0 * crate::numerics::members::strain_energy(&e.uniform, e.length, &u);
         v += w;
         size += w.abs();
         let nd = e.dofs.len();
@@ -712,6 +708,10 @@ impl Analysis for Modes {
         "modes"
     }
 
+    fn takes_mesh(&self) -> bool {
+        true
+    }
+
     fn keys(&self) -> &'static [AnalysisKey] {
         &[
             ("count", EXPRESSION),
@@ -723,9 +723,6 @@ impl Analysis for Modes {
             ("from", EXPRESSION),
             ("to", EXPRESSION),
             ("points", EXPRESSION),
-            ("elements", EXPRESSION),
-            ("element_length", EXPRESSION),
-            ("mass_matrix", Takes::Words(MASS_MATRIX_WORDS)),
         ]
     }
 

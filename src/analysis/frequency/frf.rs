@@ -85,7 +85,7 @@ enum Evaluator {
         /// Z(w)'s half-bandwidth when it is narrow: solved banded then.
         band: Option<usize>,
         /// Members' elements, replaced at each w by their exact dynamic stiffness.
-        pieces: Vec<crate::assembly::Piece>,
+        pieces: Vec<crate::model::member::MemberElement<crate::assembly::Dof>>,
     },
     Modal {
         w2: Vec<f64>,
@@ -130,7 +130,7 @@ impl Evaluator {
                 band,
                 pieces,
             } => {
-                let exact = crate::assembly::member_correction(pieces, k.nrows(), w);
+                let exact = crate::assembly::member_correction(pieces, w);
                 let fr: Vec<f64> = io
                     .f0
                     .iter()
@@ -139,24 +139,24 @@ impl Evaluator {
                     .collect();
                 let fi: Vec<f64> = io.f1.iter().map(|x| x * w).collect();
                 let (x, _) = match band {
-                    Some(b) => crate::numerics::banded::solve_complex_banded(
-                        k.nrows(),
-                        *b,
-                        |i, j| {
-                            c64::new(
-                                k[(i, j)] - w * w * m[(i, j)]
-                                    + exact.as_ref().map_or(0.0, |d| d[(i, j)]),
-                                w * c[(i, j)] + kl[(i, j)],
-                            )
-                        },
-                        &fr,
-                        &fi,
-                    ),
+                    Some(b) => {
+                        let corr = super::kernel::BandCorrection::new(&exact, k.nrows(), *b);
+                        crate::numerics::banded::solve_complex_banded(
+                            k.nrows(),
+                            *b,
+                            |i, j| {
+                                c64::new(
+                                    k[(i, j)] - w * w * m[(i, j)] + corr.get(i, j),
+                                    w * c[(i, j)] + kl[(i, j)],
+                                )
+                            },
+                            &fr,
+                            &fi,
+                        )
+                    }
                     None => {
                         let mut re = k - m * faer::Scale(w * w);
-                        if let Some(d) = &exact {
-                            re += d;
-                        }
+                        super::kernel::add_correction(&mut re, &exact);
                         let im = c * faer::Scale(w) + kl;
                         solve_complex(&re, &im, &fr, &fi)
                     }
@@ -251,6 +251,10 @@ impl Analysis for Frf {
         "frf"
     }
 
+    fn takes_mesh(&self) -> bool {
+        true
+    }
+
     fn keys(&self) -> &'static [AnalysisKey] {
         &[
             ("input", NAME),
@@ -262,12 +266,6 @@ impl Analysis for Frf {
             ("modes", EXPRESSION),
             ("quantity", Takes::Words(FrfQuantity::WORDS)),
             ("spacing", Takes::Words(Spacing::WORDS)),
-            ("elements", EXPRESSION),
-            ("element_length", EXPRESSION),
-            (
-                "mass_matrix",
-                Takes::Words(crate::analysis::eigen::modes::MASS_MATRIX_WORDS),
-            ),
         ]
     }
 

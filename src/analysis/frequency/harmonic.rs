@@ -142,6 +142,10 @@ impl Analysis for Harmonic {
         "harmonic"
     }
 
+    fn takes_mesh(&self) -> bool {
+        true
+    }
+
     fn keys(&self) -> &'static [AnalysisKey] {
         &[
             ("frequency", EXPRESSION),
@@ -149,12 +153,6 @@ impl Analysis for Harmonic {
             (
                 "solver",
                 Takes::Words(crate::analysis::sparse_routes::SOLVER_WORDS),
-            ),
-            ("elements", EXPRESSION),
-            ("element_length", EXPRESSION),
-            (
-                "mass_matrix",
-                Takes::Words(crate::analysis::eigen::modes::MASS_MATRIX_WORDS),
             ),
         ]
     }

@@ -50,12 +50,13 @@ pub fn solve_at(
     // A narrow band is solved banded, O(n b^2), reading Z only within the band.
     if let Some(band) = direct_band(dynamic, c) {
         let (k, m, kl) = (&dynamic.k, &dynamic.m, dynamic.k_loss.as_ref());
+        let corr = BandCorrection::new(&exact, dynamic.n(), band);
         return crate::numerics::banded::solve_complex_banded(
             dynamic.n(),
             band,
             |i, j| {
                 c64::new(
-                    k[(i, j)] - w * w * m[(i, j)] + exact.as_ref().map_or(0.0, |d| d[(i, j)]),
+                    k[(i, j)] - w * w * m[(i, j)] + corr.get(i, j),
                     w * c[(i, j)] + kl.map_or(0.0, |l| l[(i, j)]),
                 )
             },
@@ -64,14 +65,50 @@ pub fn solve_at(
         );
     }
     let mut re = &dynamic.k - &dynamic.m * faer::Scale(w * w);
-    if let Some(d) = &exact {
-        re += d;
-    }
+    add_correction(&mut re, &exact);
     let mut im = c * faer::Scale(w);
     if let Some(kl) = &dynamic.k_loss {
         im += kl;
     }
     solve_complex(&re, &im, fr, fi)
+}
+
+/// Adds the members' correction entries (`assembly::member_correction`) to a dense Z.
+pub fn add_correction(re: &mut Mat<f64>, entries: &[(usize, usize, f64)]) {
+    for &(i, j, v) in entries {
+        re[(i, j)] += v;
+    }
+}
+
+/// The members' correction entries stored on a band of half-width b (row i, column j at
+/// i (2b + 1) + j + b - i), for the banded solve that reads Z entry by entry. Every entry
+/// lies in the band: it is where the element's own K stamps, which set the band.
+pub struct BandCorrection {
+    b: usize,
+    values: Vec<f64>,
+}
+
+impl BandCorrection {
+    pub fn new(entries: &[(usize, usize, f64)], n: usize, b: usize) -> BandCorrection {
+        let mut values = if entries.is_empty() {
+            Vec::new()
+        } else {
+            vec![0.0; n * (2 * b + 1)]
+        };
+        for &(i, j, v) in entries {
+            if i.abs_diff(j) <= b {
+                values[i * (2 * b + 1) + j + b - i] += v;
+            }
+        }
+        BandCorrection { b, values }
+    }
+
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        if self.values.is_empty() || i.abs_diff(j) > self.b {
+            return 0.0;
+        }
+        self.values[i * (2 * self.b + 1) + j + self.b - i]
+    }
 }
 
 /// The half-bandwidth of Z(w) when the banded solve pays: the assembly's bands of M, K and

@@ -4,12 +4,11 @@
 //! flexibility: the report says so and names the rigid-body mode (Kelly SP 5.23).
 
 use crate::analysis::error::{AnalysisError, AnalysisWarning};
-use crate::analysis::registry::EXPRESSION;
 use crate::analysis::registry::{Analysis, Solved};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::structure::matrices::entry_dim;
 use crate::analysis::Context;
-use crate::eval::{AnalysisDef, AnalysisKey, Takes};
+use crate::eval::{AnalysisDef, AnalysisKey};
 use crate::model::CoordKind;
 use crate::numerics::classical;
 use crate::units::{format_sig, Dim};
@@ -36,15 +35,12 @@ impl Analysis for Flexibility {
         "flexibility"
     }
 
+    fn takes_mesh(&self) -> bool {
+        true
+    }
+
     fn keys(&self) -> &'static [AnalysisKey] {
-        &[
-            ("elements", EXPRESSION),
-            ("element_length", EXPRESSION),
-            (
-                "mass_matrix",
-                Takes::Words(crate::analysis::eigen::modes::MASS_MATRIX_WORDS),
-            ),
-        ]
+        &[]
     }
 
     fn run(&self, ctx: &Context, def: &AnalysisDef) -> Result<Solved, AnalysisError> {

@@ -2,7 +2,6 @@
 //! constraint transformation T.
 
 use crate::analysis::error::AnalysisError;
-use crate::analysis::registry::EXPRESSION;
 use crate::analysis::registry::{Analysis, Needs, Solved};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
@@ -59,16 +58,12 @@ impl Analysis for Matrices {
         "matrices"
     }
 
+    fn takes_mesh(&self) -> bool {
+        true
+    }
+
     fn keys(&self) -> &'static [AnalysisKey] {
-        &[
-            ("method", Takes::Words(&["fem"])),
-            ("elements", EXPRESSION),
-            ("element_length", EXPRESSION),
-            (
-                "mass_matrix",
-                Takes::Words(crate::analysis::eigen::modes::MASS_MATRIX_WORDS),
-            ),
-        ]
+        &[("method", Takes::Words(&["fem"]))]
     }
 
     fn needs(&self, _assembled: &Assembled, _def: &AnalysisDef) -> Needs {

@@ -2,7 +2,6 @@
 //! values, gravity, a support's constant offset), and the force in every spring.
 
 use crate::analysis::error::AnalysisError;
-use crate::analysis::registry::EXPRESSION;
 use crate::analysis::registry::{Analysis, Needs, Solved};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
@@ -35,19 +34,15 @@ impl Analysis for Static {
         "static"
     }
 
+    fn takes_mesh(&self) -> bool {
+        true
+    }
+
     fn keys(&self) -> &'static [AnalysisKey] {
-        &[
-            (
-                "solver",
-                Takes::Words(crate::analysis::sparse_routes::SOLVER_WORDS),
-            ),
-            ("elements", EXPRESSION),
-            ("element_length", EXPRESSION),
-            (
-                "mass_matrix",
-                Takes::Words(crate::analysis::eigen::modes::MASS_MATRIX_WORDS),
-            ),
-        ]
+        &[(
+            "solver",
+            Takes::Words(crate::analysis::sparse_routes::SOLVER_WORDS),
+        )]
     }
 
     fn needs(&self, _assembled: &Assembled, _def: &AnalysisDef) -> Needs {

@@ -198,6 +198,10 @@ impl Analysis for Transient {
         "transient"
     }
 
+    fn takes_mesh(&self) -> bool {
+        true
+    }
+
     fn keys(&self) -> &'static [AnalysisKey] {
         &[
             ("until", EXPRESSION),
@@ -208,12 +212,6 @@ impl Analysis for Transient {
             ("trace", Takes::Words(Flag::WORDS)),
             ("check", Takes::Words(Flag::WORDS)),
             ("solver", Takes::Words(SOLVER_WORDS)),
-            ("elements", EXPRESSION),
-            ("element_length", EXPRESSION),
-            (
-                "mass_matrix",
-                Takes::Words(crate::analysis::eigen::modes::MASS_MATRIX_WORDS),
-            ),
         ]
     }
 

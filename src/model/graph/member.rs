@@ -114,6 +114,8 @@ pub struct MemberElement<I = CoordId> {
     /// Where it starts along the member (m), and its length.
     pub start: f64,
     pub length: f64,
+    /// The piece's own uniform properties (its `length` is the element's), for the
+    /// analyses that put its exact dynamic stiffness in place of K and M.
     #[serde(skip)]
     pub uniform: Uniform,
     pub dofs: Vec<Lin<I>>,
@@ -281,13 +283,14 @@ impl Builder<'_> {
     /// Before any body: where each member is cut, from every port that names a point of it.
     pub(super) fn member_cuts(&mut self) {
         let program = self.program;
-        let is_member = |name: &str| {
-            program
-                .elements
-                .iter()
-                .any(|e| e.kind.is_member() && e.name.text == name)
-        };
-        if !program.elements.iter().any(|e| e.kind.is_member()) {
+        // A set, not a scan of the elements per port: a large model has many of both.
+        let members: std::collections::HashSet<&str> = program
+            .elements
+            .iter()
+            .filter(|e| e.kind.is_member())
+            .map(|e| e.name.text.as_str())
+            .collect();
+        if members.is_empty() {
             return;
         }
         let mut ports: Vec<&PortRef> = Vec::new();
@@ -310,7 +313,7 @@ impl Builder<'_> {
         }
         for p in ports {
             let Some(base) = &p.base else { continue };
-            if !is_member(&base.text) {
+            if !members.contains(base.text.as_str()) {
                 continue;
             }
             let q = match &p.access {
@@ -499,7 +502,10 @@ impl Builder<'_> {
                 member: index,
                 start: w[0].position,
                 length: l,
-                uniform,
+                uniform: Uniform {
+                    length: l,
+                    ..uniform
+                },
                 dofs,
                 stiffness: flat(&k),
                 mass: flat(&m),
@@ -641,7 +647,7 @@ impl Builder<'_> {
             e.param(modulus)
         };
         match (given_direct, given_modulus) {
-            (Some(d), Some(m)) => {
+            (Some(_), Some(m)) => {
                 self.errors.push(ModelError::Member {
                     span: m.span,
                     message: format!("`{name}` gives both `{direct}` and `{modulus}`"),
@@ -650,7 +656,6 @@ impl Builder<'_> {
                         "give `{direct}` alone, or `{modulus}` with `{prop}` (or a `section`)"
                     )),
                 });
-                let _ = d;
                 Err(())
             }
             (Some(d), None) => {
@@ -756,6 +761,15 @@ impl Builder<'_> {
             "end" => Some(length),
             _ => None,
         };
+        let no_port = |b: &mut Self, f: &crate::syntax::Ident| {
+            b.errors.push(ModelError::BadPort {
+                span: f.span,
+                message: format!("`{name}` has no port `.{}`", f.text),
+                label: "unknown port".into(),
+                help: Some(ends_help()),
+            });
+            Err(())
+        };
         let (slope, at, span) = match &p.access {
             PortAccessRef::Whole => {
                 self.errors.push(ModelError::BadPort {
@@ -768,15 +782,7 @@ impl Builder<'_> {
             }
             PortAccessRef::Field(f) => match end_of(&f.text) {
                 Some(x) => (false, x, f.span),
-                None => {
-                    self.errors.push(ModelError::BadPort {
-                        span: f.span,
-                        message: format!("`{name}` has no port `.{}`", f.text),
-                        label: "unknown port".into(),
-                        help: Some(ends_help()),
-                    });
-                    return Err(());
-                }
+                None => return no_port(self, f),
             },
             PortAccessRef::At(q) => (false, self.position(q)?, q.span),
             PortAccessRef::FieldAt(f, q) if f.text == "slope" => (true, self.position(q)?, q.span),
@@ -784,13 +790,7 @@ impl Builder<'_> {
                 (true, end_of(&g.text).unwrap_or(0.0), g.span)
             }
             PortAccessRef::FieldAt(f, _) | PortAccessRef::SubField(f, _) => {
-                self.errors.push(ModelError::BadPort {
-                    span: f.span,
-                    message: format!("`{name}` has no port `.{}`", f.text),
-                    label: "unknown port".into(),
-                    help: Some(ends_help()),
-                });
-                return Err(());
+                return no_port(self, f)
             }
         };
         if slope && form != MemberForm::Beam {

@@ -71,11 +71,10 @@ impl Builder<'_> {
             let Some(base) = &p.base else {
                 return Some(None);
             };
-            let beam = s
-                .program
-                .elements
-                .iter()
-                .any(|x| x.kind == ElementKind::Beam && x.name.text == base.text);
+            let beam = matches!(
+                s.owners.get(base.text.as_str()),
+                Some(&(Owner::Member(i), _)) if s.model.members[i].form == super::member::MemberForm::Beam
+            );
             if !beam {
                 return None;
             }
@@ -227,24 +226,7 @@ impl Builder<'_> {
         let grounded = |p: &PortRef| p.base.is_none();
         let support_pin = kind == "pin"
             && ((grounded(a) && on_member(self, b)) || (grounded(b) && on_member(self, a)));
-        if live.len() == 1 && support_pin {
-            self.model.edges.push(Edge {
-                element: name.clone(),
-                kind: "support pin".into(),
-                from: Vec::new(),
-                to: vec![left],
-                label: format!("pin {name}"),
-                value: None,
-            });
-            self.model.constraints.push(Constraint {
-                coordinate: left,
-                terms: Vec::new(),
-                span: e.name.span,
-                by: format!("pin {name} (a support)"),
-            });
-            return Ok(());
-        }
-        if live.len() == 1 {
+        if live.len() == 1 && !support_pin {
             self.locked(
                 e.name.span,
                 &format!("{kind} `{name}`"),
@@ -271,7 +253,10 @@ impl Builder<'_> {
             coordinate: left,
             terms,
             span: e.name.span,
-            by: if note.is_empty() {
+            by: if live.len() == 1 {
+                // The support pin: `left` = 0.
+                format!("{kind} {name} (a support)")
+            } else if note.is_empty() {
                 format!("{kind} {name}")
             } else {
                 format!("{kind} {name}, {note}")
