@@ -7,6 +7,12 @@ supports: the first mode is one span's pinned-pinned, w1 = pi^2 / l^2 sqrt(EI / 
 when scipy is importable, times scipy.sparse.linalg.eigsh(K, 10, M, sigma=0) on the same
 FE matrices assembled here (independently of vib) in the same run.
 
+Second part (issue 11, item 6): the lowest 10 modes of a clamped-free steel cantilever
+(1 m, 20 x 20 mm, E = 210 GPa, 7850 kg/m^3; f1 = 16.7103 Hz) meshed with 10,000 and
+50,000 Hermite elements (20,000 and 100,000 DOF), the first frequency against the closed
+form (beta L = 1.875104068711961; the mesh error is below 1e-15 there), beside scipy's
+eigsh(K, 10, M, sigma=0) on the same matrices, which inverts the assembled K and so drifts.
+
 NOT part of CI. Needs the release binary: `cargo build --release`, then
 `python3 benches/members.py` (from the repository root). Figures: benches/README.md.
 """
@@ -84,6 +90,72 @@ def scipy_fe(spans):
     return time.perf_counter() - t, math.sqrt(min(w2)), len(keep)
 
 
+CANT_E, CANT_RHO, CANT_B, CANT_H = 210e9, 7850.0, 0.02, 0.02
+CANT_ELEMENTS = (10_000, 50_000)
+
+
+def cantilever_source(elements):
+    return ("beam B { E = 210 GPa, density = 7850 kg/m^3, section = rect(b = 20 mm, h = 20 mm),\n"
+            "         length = 1 m, ends = [fixed, free] }\n"
+            f"analysis modes {{ method = fem, elements = {elements}, count = 10 }}\n")
+
+
+def cantilever_scipy(ne):
+    try:
+        import numpy as np
+        import scipy.sparse as sp
+        import scipy.sparse.linalg as sla
+    except ImportError:
+        return None
+    ei = CANT_E * CANT_B * CANT_H**3 / 12
+    mu = CANT_RHO * CANT_B * CANT_H
+    h = 1.0 / ne
+    ke = ei / h**3 * np.array([[12, 6*h, -12, 6*h], [6*h, 4*h*h, -6*h, 2*h*h],
+                               [-12, -6*h, 12, -6*h], [6*h, 2*h*h, -6*h, 4*h*h]])
+    me = mu * h / 420 * np.array([[156, 22*h, 54, -13*h], [22*h, 4*h*h, 13*h, -3*h*h],
+                                  [54, 13*h, 156, -22*h], [-13*h, -3*h*h, -22*h, 4*h*h]])
+    idx = 2 * np.arange(ne)[:, None] + np.arange(4)[None, :]
+    rows = np.repeat(idx, 4, axis=1).ravel()
+    cols = np.tile(idx, (1, 4)).ravel()
+    n = 2 * (ne + 1)
+    K = sp.csc_matrix((np.tile(ke.ravel(), ne), (rows, cols)), shape=(n, n))[2:, 2:]
+    M = sp.csc_matrix((np.tile(me.ravel(), ne), (rows, cols)), shape=(n, n))[2:, 2:]
+    t = time.perf_counter()
+    try:
+        w2 = sla.eigsh(K.tocsc(), 10, M.tocsc(), sigma=0, which="LM", return_eigenvectors=False)
+        f1 = math.sqrt(min(abs(w2))) / (2 * math.pi)
+    except Exception as e:  # an indefinite K may stop ARPACK
+        f1 = float("nan")
+        print(f"  scipy: {e}")
+    return time.perf_counter() - t, f1, n - 2
+
+
+def cantilever(tmp):
+    ei = CANT_E * CANT_B * CANT_H**3 / 12
+    mu = CANT_RHO * CANT_B * CANT_H
+    f1 = 1.875104068711961**2 / (2 * math.pi) * math.sqrt(ei / mu)
+    print(f"cantilever: closed form f1 = {f1:.9g} Hz")
+    import json
+    for ne in CANT_ELEMENTS:
+        path = os.path.join(tmp, f"cantilever{ne}.vib")
+        with open(path, "w") as f:
+            f.write(cantilever_source(ne))
+        p = subprocess.run(["/usr/bin/time", "-f", "%e %M", VIB, "run", path],
+                           capture_output=True, text=True)
+        secs, kb = p.stderr.strip().split("\n")[-1].split()
+        route = next((l.strip() for l in p.stdout.splitlines() if "finite elements:" in l), "")
+        j = subprocess.run([VIB, "run", "--format", "json", path], capture_output=True, text=True)
+        w = json.loads(j.stdout)["analyses"][0]["quantities"]["frequency"][0]["value"]
+        f = w / (2 * math.pi)
+        print(f"{ne:6d} elements, vib: {float(secs):6.2f} s, {int(kb) / 1024:7.1f} MB, "
+              f"f1 = {f:.12g} Hz ({abs(f - f1) / f1:.1e} from the closed form)")
+        print(f"    {route}")
+        s = cantilever_scipy(ne)
+        if s:
+            print(f"{ne:6d} elements, scipy eigsh: {s[2]:7d} DOF, {s[0]:6.2f} s, "
+                  f"f1 = {s[1]:.9g} Hz ({abs(s[1] - f1) / f1:.1e} from the closed form)")
+
+
 def main():
     if not os.path.exists(VIB):
         sys.exit("build first: cargo build --release")
@@ -98,6 +170,7 @@ def main():
             s = scipy_fe(spans)
             if s:
                 print(f"{spans:4d} spans, scipy eigsh: {s[2]:7d} DOF, {s[0]:7.2f} s, w1 = {s[1]:.6g}")
+        cantilever(tmp)
 
 
 if __name__ == "__main__":

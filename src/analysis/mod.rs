@@ -150,7 +150,7 @@ impl<'a> Context<'a> {
     }
 
     /// Rigid-body and unstable modes are reported once per run of the model.
-    fn modes_warnings(&self, def: &AnalysisDef, r: &modes::ModesResult) {
+    pub(crate) fn modes_warnings(&self, def: &AnalysisDef, r: &modes::ModesResult) {
         if *self.rigid_warned.borrow() {
             return;
         }
@@ -158,13 +158,22 @@ impl<'a> Context<'a> {
         for (i, m) in r.modes.iter().enumerate() {
             if m.rigid {
                 let largest = m.mass_shape.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-                let parts: Vec<String> = r
+                let mut parts: Vec<String> = r
                     .coordinates
                     .iter()
                     .zip(&m.mass_shape)
                     .filter(|(_, x)| x.abs() > 1e-9 * largest)
                     .map(|(c, x)| format!("{c} = {}", crate::units::format_sig(x / largest, 4)))
                     .collect();
+                // A member mesh moves thousands of coordinates: the first and last few say
+                // which motion it is (the full shape is in the report and the CSV).
+                if parts.len() > 8 {
+                    let more = parts.len() - 6;
+                    let tail = parts.split_off(parts.len() - 2);
+                    parts.truncate(4);
+                    parts.push(format!("... ({more} more) ..."));
+                    parts.extend(tail);
+                }
                 let idx = m
                     .mass_shape
                     .iter()

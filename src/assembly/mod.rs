@@ -8,6 +8,7 @@
 //! use, condensing massless spring-only coordinates statically on the way.
 
 pub mod error;
+pub mod strain;
 
 pub use error::AssemblyError;
 

@@ -7,6 +7,7 @@ pub mod dense;
 pub mod expm;
 pub mod hash;
 pub mod lanczos;
+pub mod lobpcg;
 pub mod members;
 pub mod roots;
 pub mod sparse;

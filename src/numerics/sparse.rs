@@ -70,11 +70,30 @@ impl Pencil {
         k: &[(u32, u32, f64)],
         m: &[(u32, u32, f64)],
     ) -> Result<Pencil, SparseError> {
-        // (column, row, value in K, value in M), sorted and merged.
-        let mut all: Vec<(u32, u32, f64, f64)> = Vec::with_capacity(k.len() + m.len());
-        all.extend(k.iter().map(|&(i, j, v)| (j, i, v, 0.0)));
-        all.extend(m.iter().map(|&(i, j, v)| (j, i, 0.0, v)));
-        all.sort_unstable_by_key(|e| (e.0, e.1));
+        // (column, row, value in K, value in M), sorted and merged: bucketed by column
+        // (a counting sort, linear in the entries), then each column's few rows sorted,
+        // since one sort of all of them is most of the time of a 10^5-coordinate mesh.
+        let mut start = vec![0usize; n + 1];
+        for &(_, j, _) in k.iter().chain(m) {
+            start[j as usize + 1] += 1;
+        }
+        for j in 0..n {
+            start[j + 1] += start[j];
+        }
+        let mut all: Vec<(u32, u32, f64, f64)> = vec![(0, 0, 0.0, 0.0); k.len() + m.len()];
+        let mut next = start.clone();
+        for (&(i, j, v), is_k) in k
+            .iter()
+            .map(|e| (e, true))
+            .chain(m.iter().map(|e| (e, false)))
+        {
+            let slot = &mut next[j as usize];
+            all[*slot] = if is_k { (j, i, v, 0.0) } else { (j, i, 0.0, v) };
+            *slot += 1;
+        }
+        for j in 0..n {
+            all[start[j]..start[j + 1]].sort_unstable_by_key(|e| e.1);
+        }
         let mut col_ptr = vec![0usize; n + 1];
         let mut row_idx = Vec::with_capacity(all.len());
         let mut kv = Vec::with_capacity(all.len());
@@ -189,6 +208,29 @@ impl Pencil {
         self.inf_norm(&self.m)
     }
 
+    /// How far rounding the entries of K can move its eigenvalues (in lambda units): an
+    /// entrywise relative error eps moves lambda by at most eps || |D K D| || / lambda_min(D M D),
+    /// D = diag(M)^-1/2; this takes the row sums of |D K D| (a bound of the 2-norm) and
+    /// lambda_min(D M D) as 1/4 (a consistent mass has about 1/3 in its scaled form, a
+    /// lumped one 1). For a mesh of n Hermite elements this is about eps n^4 of the lowest
+    /// eigenvalue: the resolution of anything computed from the assembled K, a Sturm count
+    /// included.
+    pub fn k_rounding(&self) -> f64 {
+        let (_, dm) = self.diagonals();
+        let d: Vec<f64> = dm
+            .iter()
+            .map(|m| if *m > 0.0 { 1.0 / m.sqrt() } else { 0.0 })
+            .collect();
+        let worst = (0..self.n)
+            .map(|j| {
+                (self.col_ptr[j]..self.col_ptr[j + 1])
+                    .map(|p| self.k[p].abs() * d[self.row_idx[p]] * d[j])
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max);
+        4.0 * f64::EPSILON * worst
+    }
+
     /// The diagonals of K and M.
     pub fn diagonals(&self) -> (Vec<f64>, Vec<f64>) {
         let mut dk = vec![0.0; self.n];
@@ -292,18 +334,23 @@ impl Pencil {
 }
 
 impl Factor<'_> {
-    /// Solves (K - sigma M) x = b in place.
-    pub fn solve(&self, b: &mut [f64]) {
-        let n = self.pencil.n;
+    /// Solves (K - sigma M) X = B in place for every column of B at once (one pass over
+    /// the factor for the block).
+    pub fn solve_block(&self, b: MatMut<'_, f64>) {
         let ldlt =
             faer::sparse::linalg::cholesky::LdltRef::new(&self.pencil.symbolic, &self.values);
         let mut mem = MemBuffer::new(
             self.pencil
                 .symbolic
-                .solve_in_place_scratch::<f64>(1, Par::Seq),
+                .solve_in_place_scratch::<f64>(b.ncols(), Par::Seq),
         );
-        let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
-        ldlt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut mem));
+        ldlt.solve_in_place_with_conj(Conj::No, b, Par::Seq, MemStack::new(&mut mem));
+    }
+
+    /// Solves (K - sigma M) x = b in place.
+    pub fn solve(&self, b: &mut [f64]) {
+        let n = self.pencil.n;
+        self.solve_block(MatMut::from_column_major_slice_mut(b, n, 1));
     }
 }
 

@@ -238,45 +238,52 @@ impl Rng {
     }
 }
 
+/// A random beam (ends drawn from fixed, pinned, sliding at the start and fixed, pinned,
+/// free at the end) or rod (fixed at the start, the end drawn from `rod_ends`), with one
+/// carried mass and one spring to ground at random points along it.
+fn random_member(rng: &mut Rng, beam: bool, rod_ends: &[&str]) -> String {
+    let l = (rng.range(0.5, 3.0) * 100.0).round() / 100.0;
+    let ends = if beam {
+        let a = rng.pick(&["fixed", "pinned", "sliding"]);
+        let b = rng.pick(&["fixed", "pinned", "free"]);
+        format!("[{a}, {b}]")
+    } else {
+        format!("[fixed, {}]", rng.pick(rod_ends))
+    };
+    let mut src = if beam {
+        format!(
+            "beam B {{ EI = {:.4e} N*m^2, mass_per_length = {:.4} kg/m, length = {l} m, ends = {ends} }}\n",
+            rng.range(1e3, 1e6),
+            rng.range(1.0, 50.0)
+        )
+    } else {
+        format!(
+            "rod B {{ EA = {:.4e} N, mass_per_length = {:.4} kg/m, length = {l} m, ends = {ends} }}\n",
+            rng.range(1e6, 1e9),
+            rng.range(1.0, 50.0)
+        )
+    };
+    let at = |rng: &mut Rng| ((rng.range(0.1, 0.9) * l) * 100.0).round() / 100.0;
+    src += &format!(
+        "mass p = {:.3} kg at B@{} m\n",
+        rng.range(0.5, 20.0),
+        at(rng)
+    );
+    src += &format!(
+        "spring s = {:.3e} N/m between ground and B@{} m\n",
+        rng.range(1e3, 1e6),
+        at(rng)
+    );
+    src
+}
+
 #[test]
 fn exact_and_finite_elements_agree_on_random_members() {
     let mut rng = Rng(0x11_bea_u64 * 7919);
     let mut failures = Vec::new();
     for case in 0..24 {
         let beam = case % 2 == 0;
-        let l = (rng.range(0.5, 3.0) * 100.0).round() / 100.0;
-        let ends = if beam {
-            let a = rng.pick(&["fixed", "pinned", "sliding"]);
-            let b = rng.pick(&["fixed", "pinned", "free"]);
-            format!("[{a}, {b}]")
-        } else {
-            format!("[fixed, {}]", rng.pick(&["fixed", "free"]))
-        };
-        let mut src = if beam {
-            format!(
-                "beam B {{ EI = {:.4e} N*m^2, mass_per_length = {:.4} kg/m, length = {l} m, ends = {ends} }}\n",
-                rng.range(1e3, 1e6),
-                rng.range(1.0, 50.0)
-            )
-        } else {
-            format!(
-                "rod B {{ EA = {:.4e} N, mass_per_length = {:.4} kg/m, length = {l} m, ends = {ends} }}\n",
-                rng.range(1e6, 1e9),
-                rng.range(1.0, 50.0)
-            )
-        };
-        // One carried mass and one spring to ground at random points along it.
-        let at = |rng: &mut Rng| ((rng.range(0.1, 0.9) * l) * 100.0).round() / 100.0;
-        src += &format!(
-            "mass p = {:.3} kg at B@{} m\n",
-            rng.range(0.5, 20.0),
-            at(&mut rng)
-        );
-        src += &format!(
-            "spring s = {:.3e} N/m between ground and B@{} m\n",
-            rng.range(1e3, 1e6),
-            at(&mut rng)
-        );
+        let src = random_member(&mut rng, beam, &["fixed", "free"]);
         let exact = run(&format!(
             "{src}analysis modes {{ method = exact, count = 4 }}\n"
         ));
@@ -466,4 +473,172 @@ fn rayleigh_on_a_member_is_the_static_deflection_quotient() {
     assert!(out.runs[0].quantities.get("frequency").is_some());
     let w = frequencies(&out, 5);
     close(w[0], std::f64::consts::PI.powi(2), 1e-5, "FE mode 1");
+}
+
+/// The route line of the first analysis's report.
+fn route(out: &vib::driver::Outcome) -> String {
+    let text = vib::report::text::render(out);
+    text.lines()
+        .find(|l| l.contains("finite elements:"))
+        .unwrap_or_default()
+        .to_string()
+}
+
+/// A fine mesh (item 6 of issue 11): the assembled K of 5,000 Hermite elements is exact
+/// only to about eps n^4 = 1e-2 of its lowest eigenvalue, so shift-invert on it drifts; the
+/// LOBPCG route applies K in strain form and must give the closed form (the mesh's own
+/// error is (h/L)^4, 1e-15) to 1e-10, every pair checked by a Sturm count.
+#[test]
+fn a_fine_beam_mesh_keeps_the_closed_form() {
+    let out = run(
+        "beam B { E = 210 GPa, density = 7850 kg/m^3, section = rect(b = 20 mm, h = 20 mm),\n\
+                   length = 1 m, ends = [fixed, free] }\n\
+                   analysis modes { method = fem, elements = 5000, count = 4 }\n",
+    );
+    let ei = 210e9 * 0.02f64.powi(4) / 12.0;
+    let mu = 7850.0 * 0.02 * 0.02;
+    let w = frequencies(&out, 4);
+    for (i, b) in [
+        1.875_104_068_711_961,
+        4.694_091_132_974_175,
+        7.854_757_438_237_613,
+        10.995_540_734_875_467,
+    ]
+    .iter()
+    .enumerate()
+    {
+        close(
+            w[i],
+            b * b * (ei / mu).sqrt(),
+            1e-10,
+            &format!("mode {}", i + 1),
+        );
+    }
+    let r = route(&out);
+    assert!(
+        r.contains("LOBPCG") && r.contains("Sturm count 4 below"),
+        "{r}"
+    );
+    assert!(
+        out.runs[0].untrusted.is_empty(),
+        "{:?}",
+        out.runs[0].untrusted
+    );
+}
+
+/// Random members with carried masses and springs, meshed finely enough for the sparse
+/// route, against the exact route: Hermite elements at 1,200 a member are exact to
+/// (h/L)^4 ~ 1e-12 on the first modes, 2-node elements to (k h)^2 / 24 ~ 1e-6. The exact
+/// route's own floor is about 1e-9 here: its D(w) at low beta l is K - w^2 M to within
+/// terms of w^4, and the count's sign change moves by eps times the ratio of the pieces'
+/// clamped frequencies to w (a transfer-matrix solution of case 1 in scipy, 9.464160376729755
+/// rad/s, sides with the mesh: exact 9.464160385, mesh 9.4641603767). So: 2e-9, and FE
+/// above exact to that floor.
+#[test]
+fn the_mesh_route_agrees_with_the_exact_route_on_random_members() {
+    let mut rng = Rng(0x10b_9c6_u64 * 104_729);
+    let mut failures = Vec::new();
+    for case in 0..8 {
+        let beam = case % 4 != 3;
+        let src = random_member(&mut rng, beam, &["free"]);
+        let elements = if beam { 1200 } else { 2400 };
+        let exact = run(&format!(
+            "{src}analysis modes {{ method = exact, count = 4 }}\n"
+        ));
+        let fem = run(&format!(
+            "{src}analysis modes {{ method = fem, count = 4, elements = {elements} }}\n"
+        ));
+        // Lanczos on the assembled K where it resolves the spectrum, LOBPCG where not:
+        // either way with its Sturm count.
+        let r = route(&fem);
+        if !(r.contains("LOBPCG") || r.contains("Lanczos")) || !r.contains("Sturm count 4 below") {
+            failures.push(format!("case {case}: route {r}"));
+        }
+        let tol = if beam { 2e-9 } else { 2e-5 };
+        let (we, wf) = (frequencies(&exact, 4), frequencies(&fem, 4));
+        for i in 0..4 {
+            let err = ((wf[i] - we[i]) / we[i]).abs();
+            if err > tol || wf[i] < we[i] * (1.0 - 2e-9) {
+                failures.push(format!(
+                    "case {case}, mode {}: exact {} fem {} (error {err:e})\n{src}",
+                    i + 1,
+                    we[i],
+                    wf[i]
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// A free-free beam meshed for the sparse route: its factor needs a shift (K is singular),
+/// and its two rigid-body modes come out as zero, then beta L = 4.730041, 7.853205.
+#[test]
+fn a_free_mesh_on_the_sparse_route_has_its_rigid_modes_at_zero() {
+    let out = run(
+        "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m }\n\
+                   analysis modes { method = fem, elements = 1500, count = 4 }\n",
+    );
+    let w = frequencies(&out, 4);
+    assert_eq!((w[0], w[1]), (0.0, 0.0), "{w:?}");
+    close(
+        w[2],
+        4.730_040_744_862_704_f64.powi(2),
+        1e-10,
+        "free-free beam 1",
+    );
+    close(
+        w[3],
+        7.853_204_624_095_838_f64.powi(2),
+        1e-10,
+        "free-free beam 2",
+    );
+    assert!(route(&out).contains("LOBPCG"), "{}", route(&out));
+    // A coarser one, whose preconditioner shift is tiny beside the elastic modes: the
+    // smoothed start collapses onto the two rigid modes, and the block starts unsmoothed.
+    let out = run(
+        "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m }\n\
+                   analysis modes { method = fem, elements = 150, count = 4 }\n",
+    );
+    let w = frequencies(&out, 4);
+    assert_eq!((w[0], w[1]), (0.0, 0.0), "{w:?}");
+    close(
+        w[2],
+        4.730_040_744_862_704_f64.powi(2),
+        1e-9,
+        "free-free beam 1, 150 elements",
+    );
+    let warned = out.items.iter().filter(|i| i.warning).count();
+    assert!(warned >= 1, "the rigid-body modes are named");
+}
+
+/// Equal pinned spans welded over their supports: the lowest 10 modes crowd in the band
+/// between one span's pinned-pinned and clamped-clamped frequencies (pi^2 and 22.373 times
+/// sqrt(EI/mu)/l^2), which LOBPCG converges slowly; a mesh whose assembled K resolves its spectrum takes shift-invert Lanczos, and
+/// the first frequency must still be the closed form, to the mesh's own error (100 Hermite
+/// elements a span: about (pi h/l)^4 / 1440 = 7e-10 in w, from above).
+#[test]
+fn crowded_modes_of_equal_spans_take_lanczos_and_keep_the_closed_form() {
+    let spans = 10;
+    let mut src = String::new();
+    for i in 1..=spans {
+        src += &format!("beam B{i} {{ EI = 1e4 N*m^2, mass_per_length = 4 kg/m, length = 1 m }}\n");
+        src += &format!("pin s{i} between ground and B{i}.start\n");
+        if i < spans {
+            src += &format!("weld w{i} between B{i}.end and B{}.start\n", i + 1);
+        }
+    }
+    src += &format!("pin s{} between ground and B{spans}.end\n", spans + 1);
+    src += "analysis modes { method = fem, elements = 100, count = 10 }\n";
+    let out = run(&src);
+    let w = frequencies(&out, 10);
+    let w1 = std::f64::consts::PI.powi(2) * (1e4f64 / 4.0).sqrt();
+    close(w[0], w1, 1e-9, "first span mode");
+    assert!(w[0] >= w1, "{} below the closed form {w1}", w[0]);
+    assert!(w[9] < 22.373 / 9.8696 * w1 && w[9] > w[0], "{w:?}");
+    let r = route(&out);
+    assert!(
+        r.contains("Lanczos") && r.contains("Sturm count 10 below"),
+        "{r}"
+    );
 }

@@ -356,7 +356,14 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     let above = top * (1.0 + 1e-9) + f64::MIN_POSITIVE;
     let j_above = pencil.count(above).map_err(failed)?;
 
-    let rigid_count = crate::analysis::eigen::modes::stiffness_nullity(a);
+    // The structure's nullity (a dense eigenvalue count of its unit-stiffness rows, O(n^3):
+    // 1.5 s at 1,900 coordinates) is needed only when a root is near zero.
+    let near_zero = roots.first().is_some_and(|r| *r <= 1e-4 * top.max(1e-300));
+    let rigid_count = if near_zero {
+        crate::analysis::eigen::modes::stiffness_nullity(a)
+    } else {
+        0
+    };
     let mut modes = Vec::with_capacity(roots.len());
     let mut untrusted = Vec::new();
     let mut max_residual: f64 = 0.0;

@@ -24,6 +24,9 @@ use faer::{Mat, Side};
 /// apart on a bar of length L. So lines of action dependent to within about 3e-6
 /// (sqrt(1e-11)) count as dependent.
 const STRUCTURE_TOL: f64 = 1e-11;
+/// A structural rigid-body candidate of a member mesh whose strain-form w^2 is above this
+/// fraction of the first elastic one's is elastic (see `run_dense`).
+const MESH_RIGID_RATIO: f64 = 1e-6;
 /// Eigen-residuals above this make the result untrusted.
 pub const RESIDUAL_LIMIT: f64 = 1e-8;
 
@@ -847,9 +850,23 @@ pub fn run_dense(
 
     // The r modes of smallest |w^2| are the rigid-body ones, r from the structure; every
     // other mode is reported as computed, however small its w.
-    let n_rigid = rigid_body_count(ctx.assembled, dynamic, eig).min(n_modes);
+    let mut n_rigid = rigid_body_count(ctx.assembled, dynamic, eig).min(n_modes);
     let mut by_size: Vec<usize> = (0..n_modes).collect();
     by_size.sort_by(|&i, &j| lambdas[i].abs().total_cmp(&lambdas[j].abs()));
+    // On a member mesh the structural count can overcount: the unit-stiffness matrix of a
+    // mesh of N elements has its smallest nonzero eigenvalue near N^-4 (1e-12 at 800
+    // elements), below STRUCTURE_TOL, so a beam held by one soft spring looks free. The
+    // strain-form quotient of a candidate settles it: a rigid mode's is round-off (about
+    // 1e-8 of the first elastic mode's at the dense limit), an elastic one's is its w^2.
+    if !ctx.assembled.member_elements.is_empty() {
+        while n_rigid > 0
+            && n_rigid < n_modes
+            && lambdas[by_size[n_rigid - 1]].abs()
+                > MESH_RIGID_RATIO * lambdas[by_size[n_rigid]].abs()
+        {
+            n_rigid -= 1;
+        }
+    }
     let mut is_rigid = vec![false; n_modes];
     for &j in &by_size[..n_rigid] {
         is_rigid[j] = true;

@@ -1,0 +1,595 @@
+//! The lowest eigenpairs of K x = lambda M x by LOBPCG, the locally optimal block
+//! preconditioned conjugate gradient (Knyazev, SIAM J. Sci. Comput. 23(2), 2001), with the
+//! basis kept M-orthonormal block by block as Hetmaniuk & Lehoucq advise (Basis selection
+//! in LOBPCG, J. Comput. Phys. 218, 2006): W against X and P, P against X through the small
+//! Rayleigh-Ritz coefficients.
+//!
+//! Why this and not shift-invert Lanczos for a fine beam mesh: shift-invert needs
+//! (K - sigma M)^-1 applied exactly, and the assembled K of a mesh of n Hermite elements
+//! is exact only to about eps n^4 of its lowest eigenvalue (each element's rigid-body null
+//! space is lost when its entries are rounded and summed), so at 10^5 coordinates it is not
+//! even positive definite. LOBPCG needs K only as a product, which the caller computes
+//! element by element in strain form (accurate to about eps n), and uses the factorization
+//! only as a preconditioner T ~ K^-1, where an error on a few low modes costs iterations,
+//! not accuracy: the Rayleigh-Ritz step over [X, W, P] takes care of them.
+//!
+//! Only closures reach the matrices, so this module knows no storage and no model.
+
+use crate::numerics::dense;
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatMut, MatRef, Par};
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum LobpcgError {
+    /// Fewer than the pairs asked for met the tolerance within the iterations allowed.
+    NotConverged {
+        converged: usize,
+        iterations: usize,
+        worst: f64,
+    },
+    /// A block lost its rank beyond repair, or a product stopped being finite.
+    Breakdown(String),
+}
+
+impl std::fmt::Display for LobpcgError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LobpcgError::NotConverged {
+                converged,
+                iterations,
+                worst,
+            } => write!(
+                f,
+                "only {converged} eigenpairs converged in {iterations} LOBPCG iterations \
+                 (largest relative residual {worst:.1e})"
+            ),
+            LobpcgError::Breakdown(s) => write!(f, "the LOBPCG iteration broke down: {s}"),
+        }
+    }
+}
+
+/// What the iteration is asked for.
+#[derive(Clone, Copy, Debug)]
+pub struct Settings {
+    /// The pairs wanted, lowest first.
+    pub count: usize,
+    /// Extra vectors carried in the block: they speed the last wanted pairs and give the
+    /// next eigenvalue above them (`Pairs::next`).
+    pub guard: usize,
+    /// A pair is converged when r^T T r <= tol^2 (|lambda| + floor) x^T M x, r = K x -
+    /// lambda M x, floor a millionth of the block's largest lambda (so that a rigid-body
+    /// mode, lambda = 0, has a scale): the relative error of lambda is then about tol^2.
+    pub tol: f64,
+    pub max_iter: usize,
+}
+
+pub struct Pairs {
+    /// Rayleigh-Ritz values, ascending, `count` of them.
+    pub lambdas: Vec<f64>,
+    /// M-orthonormal vectors, parallel to `lambdas`.
+    pub vectors: Vec<Vec<f64>>,
+    /// The first guard pair: its Ritz value (an upper bound of eigenvalue count + 1) and
+    /// its relative residual. None when the block has no guard.
+    pub next: Option<(f64, f64)>,
+    pub iterations: usize,
+}
+
+/// A guard pair is close enough to bound the next eigenvalue when its residual is below
+/// this (its Ritz value is then within about its square of the eigenvalue, relatively).
+const GUARD_TOL: f64 = 1e-3;
+/// A residual that has not halved in `STALL` iterations is at the noise of the products;
+/// below `STALL_TOL` its pair is accepted there.
+const STALL: usize = 3;
+const STALL_TOL: f64 = 1e-5;
+/// The block has diverged when its worst wanted residual grows this much past its best.
+const DIVERGED: f64 = 1e3;
+
+fn apply(f: &impl Fn(&[f64], &mut [f64]), x: &Mat<f64>) -> Mat<f64> {
+    let mut y = Mat::zeros(x.nrows(), x.ncols());
+    for j in 0..x.ncols() {
+        f(x.col_as_slice(j), y.col_as_slice_mut(j));
+    }
+    y
+}
+
+fn finite(x: &Mat<f64>) -> bool {
+    (0..x.ncols()).all(|j| x.col_as_slice(j).iter().all(|v| v.is_finite()))
+}
+
+/// a^T b.
+fn inner(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
+    let mut c = Mat::zeros(a.ncols(), b.ncols());
+    if a.nrows() > 0 && a.ncols() > 0 && b.ncols() > 0 {
+        matmul(
+            c.as_mut(),
+            Accum::Replace,
+            a.transpose(),
+            b.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+    }
+    c
+}
+
+/// dst += alpha a c.
+fn add_product(dst: &mut Mat<f64>, a: &Mat<f64>, c: MatRef<'_, f64>, alpha: f64) {
+    if a.ncols() > 0 && dst.ncols() > 0 {
+        matmul(dst.as_mut(), Accum::Add, a.as_ref(), c, alpha, Par::Seq);
+    }
+}
+
+/// A block of vectors with its K and M products, kept together so that every linear
+/// combination is applied to all three (no product is recomputed).
+struct Block {
+    v: Mat<f64>,
+    k: Mat<f64>,
+    m: Mat<f64>,
+}
+
+impl Block {
+    fn empty(n: usize) -> Block {
+        Block {
+            v: Mat::zeros(n, 0),
+            k: Mat::zeros(n, 0),
+            m: Mat::zeros(n, 0),
+        }
+    }
+
+    fn cols(&self) -> usize {
+        self.v.ncols()
+    }
+}
+
+/// The transformation Q that makes the columns of X orthonormal in the Gram matrix
+/// G = X^T M X (singular value QR, Stathopoulos & Wu, SIAM J. Sci. Comput. 23(6), 2002):
+/// with D = diag(G)^-1/2 and D G D = V Theta V^T, Q = D V Theta^-1/2, dropping the
+/// directions whose Theta is below `drop` of the largest (a block that lost rank).
+fn svqb(g: &Mat<f64>, drop: f64) -> Result<Mat<f64>, LobpcgError> {
+    let s = g.nrows();
+    if s == 0 {
+        return Ok(Mat::zeros(0, 0));
+    }
+    let d: Vec<f64> = (0..s)
+        .map(|i| {
+            let v = g[(i, i)];
+            if v > 0.0 && v.is_finite() {
+                1.0 / v.sqrt()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let scaled = Mat::from_fn(s, s, |i, j| 0.5 * (g[(i, j)] + g[(j, i)]) * d[i] * d[j]);
+    let (theta, v) = dense::symmetric_eigen(&scaled)
+        .map_err(|_| LobpcgError::Breakdown("the Gram matrix has no eigen-decomposition".into()))?;
+    let top = theta.iter().fold(0.0f64, |m, t| m.max(*t));
+    let keep: Vec<usize> = (0..s).filter(|&k| theta[k] > drop * top).collect();
+    Ok(Mat::from_fn(s, keep.len(), |i, j| {
+        d[i] * v[(i, keep[j])] / theta[keep[j]].sqrt()
+    }))
+}
+
+/// Removes from W (vectors and M products) its M-components along the M-orthonormal
+/// blocks `bases`.
+fn project_out(w: &mut Mat<f64>, mw: &mut Mat<f64>, bases: &[&Block]) {
+    for b in bases {
+        if b.cols() == 0 || w.ncols() == 0 {
+            continue;
+        }
+        let c = inner(&b.m, w);
+        add_product(w, &b.v, c.as_ref(), -1.0);
+        add_product(mw, &b.m, c.as_ref(), -1.0);
+    }
+}
+
+/// One pass: W made M-orthogonal to `bases`, then M-orthonormal (SVQB, dropping what lost
+/// rank), its M product carried along.
+fn orthonormalize_against(
+    w: &mut Mat<f64>,
+    mw: &mut Mat<f64>,
+    bases: &[&Block],
+) -> Result<(), LobpcgError> {
+    project_out(w, mw, bases);
+    let q = svqb(&inner(w, mw), 1e-12)?;
+    *w = &*w * &q;
+    *mw = &*mw * &q;
+    Ok(())
+}
+
+/// The `settings.count` lowest eigenpairs of K x = lambda M x, M positive definite, K
+/// symmetric positive semidefinite as applied by `k_mul`; `precond` applies T ~ K^-1 (any
+/// symmetric positive definite approximation) in place to every column of a block.
+pub fn smallest(
+    n: usize,
+    settings: Settings,
+    k_mul: impl Fn(&[f64], &mut [f64]),
+    m_mul: impl Fn(&[f64], &mut [f64]),
+    precond: impl Fn(MatMut<'_, f64>),
+) -> Result<Pairs, LobpcgError> {
+    let count = settings.count.min(n);
+    let m = (count + settings.guard).min(n);
+    if count == 0 {
+        return Ok(Pairs {
+            lambdas: Vec::new(),
+            vectors: Vec::new(),
+            next: None,
+            iterations: 0,
+        });
+    }
+    // A deterministic start, every component nonzero (a fixed-seed LCG), smoothed once by
+    // T M so that the block starts near the low modes.
+    let mut state = 0x2545_F491_4F6C_DD1Du64;
+    let raw = Mat::from_fn(n, m, |_, _| {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    });
+    let mut v = apply(&m_mul, &raw);
+    precond(v.as_mut());
+    // The smoothed columns are nearly parallel: orthonormalize before K is applied, since
+    // K of a combination with large cancelling coefficients loses the accuracy of K x.
+    let mut mv = apply(&m_mul, &v);
+    let mut q = svqb(&inner(&v, &mv), 1e-14)?;
+    if q.ncols() < m {
+        // A preconditioner dominated by a few directions (a free structure's rigid-body
+        // modes under a tiny shift) collapses the block onto them: start unsmoothed.
+        v = raw;
+        mv = apply(&m_mul, &v);
+        q = svqb(&inner(&v, &mv), 1e-14)?;
+        if q.ncols() < m {
+            return Err(LobpcgError::Breakdown(
+                "the starting block is rank-deficient".into(),
+            ));
+        }
+    }
+    let v = &v * &q;
+    let mv = &mv * &q;
+    let kv = apply(&k_mul, &v);
+    let start = Block { v, k: kv, m: mv };
+    let (mut lambda, z, _) = ritz(&[&start], m)?;
+    let mut x = span(&[&start], &z, true);
+    let mut p = Block::empty(n);
+
+    let mut best = f64::INFINITY;
+    let mut iterations = 0;
+    let mut history: Vec<Vec<f64>> = Vec::new();
+    loop {
+        // Residuals R = K X - M X Lambda, measured in the norm of the preconditioner:
+        // rho^2 = r^T T r / ((|lambda| + floor) x^T M x). T ~ K^-1 weighs a residual as
+        // the energy of the correction it asks for, so the round-off of a stored vector
+        // (which K amplifies by up to its largest eigenvalue: of order 1 in the 2-norm for a
+        // beam mesh of 10^4 elements) does not count, and rho^2 bounds the relative error
+        // of lambda.
+        let floor = 1e-6 * lambda.iter().fold(0.0f64, |s, l| s.max(l.abs()));
+        let mut r = x.k.clone();
+        for (j, l) in lambda.iter().enumerate() {
+            let (rj, mj) = (r.col_as_slice_mut(j), x.m.col_as_slice(j));
+            for (a, b) in rj.iter_mut().zip(mj) {
+                *a -= l * b;
+            }
+        }
+        let mut tr = r.clone();
+        precond(tr.as_mut());
+        let rho: Vec<f64> = (0..m)
+            .map(|j| {
+                let rtr: f64 = r
+                    .col_as_slice(j)
+                    .iter()
+                    .zip(tr.col_as_slice(j))
+                    .map(|(a, b)| a * b)
+                    .sum();
+                let xmx: f64 =
+                    x.v.col_as_slice(j)
+                        .iter()
+                        .zip(x.m.col_as_slice(j))
+                        .map(|(a, b)| a * b)
+                        .sum();
+                let scale = (lambda[j].abs() + floor) * xmx;
+                if scale > 0.0 && rtr.is_finite() {
+                    (rtr.abs() / scale).sqrt()
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect();
+        drop(r);
+        history.push(rho.clone());
+        let stalled = |j: usize| {
+            history.len() > STALL
+                && rho[j] <= STALL_TOL
+                && rho[j] > 0.5 * history[history.len() - 1 - STALL][j]
+        };
+        let done: Vec<bool> = (0..m)
+            .map(|j| rho[j] <= settings.tol || stalled(j))
+            .collect();
+        let worst = rho[..count].iter().fold(0.0f64, |s, r| s.max(*r));
+        best = best.min(worst);
+        if worst > DIVERGED * best {
+            return Err(LobpcgError::Breakdown(format!(
+                "the residuals grew from {best:.1e} to {worst:.1e}"
+            )));
+        }
+        let wanted_done = done[..count].iter().all(|d| *d);
+        let guard_done = m == count || rho[count] <= GUARD_TOL;
+        if wanted_done && guard_done {
+            let next = (m > count).then(|| (lambda[count], rho[count]));
+            return Ok(Pairs {
+                lambdas: lambda[..count].to_vec(),
+                vectors: (0..count).map(|j| x.v.col_as_slice(j).to_vec()).collect(),
+                next,
+                iterations,
+            });
+        }
+        if iterations >= settings.max_iter {
+            return Err(LobpcgError::NotConverged {
+                converged: done[..count].iter().filter(|d| **d).count(),
+                iterations,
+                worst,
+            });
+        }
+        iterations += 1;
+
+        // W = T R on the columns still moving (soft locking: the others stay in X, and
+        // take part in the Rayleigh-Ritz step, but get no new direction).
+        let active: Vec<usize> = (0..m)
+            .filter(|&j| !done[j] || (j >= count && rho[j] > GUARD_TOL))
+            .collect();
+        let mut w = Mat::from_fn(n, active.len(), |i, j| tr[(i, active[j])]);
+        drop(tr);
+        let mut mw = apply(&m_mul, &w);
+        // Project, orthonormalize, and project again only where the first pass left
+        // components above round-off (twice is enough: Parlett, sec. 6.9; checking costs
+        // one product of the three a pass takes).
+        orthonormalize_against(&mut w, &mut mw, &[&x, &p])?;
+        let left = [&x, &p]
+            .iter()
+            .filter(|b| b.cols() > 0 && w.ncols() > 0)
+            .map(|b| inner(&b.m, &w).norm_max())
+            .fold(0.0f64, f64::max);
+        if left > 1e-12 {
+            orthonormalize_against(&mut w, &mut mw, &[&x, &p])?;
+        }
+        let kw = apply(&k_mul, &w);
+        if !finite(&kw) || !finite(&mw) {
+            return Err(LobpcgError::Breakdown("a product is not finite".into()));
+        }
+        let w = Block { v: w, k: kw, m: mw };
+
+        // Rayleigh-Ritz over S = [X | W | P], nearly M-orthonormal: the small generalized
+        // problem takes the Gram matrix as computed, so round-off in S costs nothing. P
+        // dependent on [X | W] (its Gram not definite) is dropped: a restart.
+        let (theta, z, g) = match ritz(&[&x, &w, &p], m) {
+            Ok(v) => v,
+            Err(_) if p.cols() > 0 => {
+                p = Block::empty(n);
+                ritz(&[&x, &w, &p], m)?
+            }
+            Err(e) => return Err(e),
+        };
+        // P: the new X without its old-X part (those rows of Z zeroed), made orthonormal
+        // to the new X in the Gram of S.
+        let nx = x.cols();
+        let mut y = Mat::from_fn(z.nrows(), m, |i, j| if i < nx { 0.0 } else { z[(i, j)] });
+        let gz = &g * &z;
+        let c = gz.transpose() * &y;
+        y -= &z * &c;
+        let qy = svqb(&(y.transpose() * &g * &y), 1e-12)?;
+        let y = &y * &qy;
+        let mut new_x = span(&[&x, &w, &p], &z, false);
+        p = span(&[&x, &w, &p], &y, true);
+        // K X afresh rather than combined: the residuals, and so the convergence test,
+        // are then those of the vectors themselves, free of the cancellation a
+        // combination of large K W columns leaves (and the product costs less than the
+        // combination would).
+        new_x.k = apply(&k_mul, &new_x.v);
+        x = new_x;
+        lambda = theta;
+    }
+}
+
+/// Ritz values, their coefficients in S, and the Gram matrix S^T M S.
+type Ritz = (Vec<f64>, Mat<f64>, Mat<f64>);
+
+/// The lowest `m` Ritz pairs of (S^T K S, S^T M S), S the blocks side by side: their
+/// values, the coefficients Z (S^T M S-orthonormal), and S^T M S.
+fn ritz(blocks: &[&Block], m: usize) -> Result<Ritz, LobpcgError> {
+    let sizes: Vec<usize> = blocks.iter().map(|b| b.cols()).collect();
+    let k: usize = sizes.iter().sum();
+    let mut h = Mat::zeros(k, k);
+    let mut g = Mat::zeros(k, k);
+    let mut oi = 0;
+    for (i, bi) in blocks.iter().enumerate() {
+        let mut oj = oi;
+        for bj in &blocks[i..] {
+            let hij = inner(&bi.v, &bj.k);
+            let gij = inner(&bi.v, &bj.m);
+            for a in 0..bi.cols() {
+                for b in 0..bj.cols() {
+                    h[(oi + a, oj + b)] = hij[(a, b)];
+                    g[(oi + a, oj + b)] = gij[(a, b)];
+                }
+            }
+            oj += bj.cols();
+        }
+        oi += sizes[i];
+    }
+    // The blocks on and above the diagonal were computed: mirror them, averaging the two
+    // triangles of a diagonal block.
+    let block_of: Vec<usize> = sizes
+        .iter()
+        .enumerate()
+        .flat_map(|(b, s)| std::iter::repeat_n(b, *s))
+        .collect();
+    let mirror = |x: &Mat<f64>| {
+        Mat::from_fn(k, k, |i, j| {
+            let (a, b) = (i.min(j), i.max(j));
+            if block_of[a] == block_of[b] {
+                0.5 * (x[(a, b)] + x[(b, a)])
+            } else {
+                x[(a, b)]
+            }
+        })
+    };
+    let (h, g) = (mirror(&h), mirror(&g));
+    let (theta, z) = dense::generalized_symmetric(&h, &g)
+        .map_err(|_| LobpcgError::Breakdown("the Gram matrix is not positive definite".into()))?;
+    if theta.len() < m || theta.iter().any(|t| !t.is_finite()) {
+        return Err(LobpcgError::Breakdown(
+            "the Rayleigh-Ritz problem failed".into(),
+        ));
+    }
+    let zm = Mat::from_fn(k, m, |i, j| z[(i, j)]);
+    Ok((theta[..m].to_vec(), zm, g))
+}
+
+/// S C for S the blocks side by side, without forming S: each block times its rows of
+/// the coefficients, summed; K S C too when `with_k` (else left empty for the caller).
+fn span(blocks: &[&Block], c: &Mat<f64>, with_k: bool) -> Block {
+    let n = blocks[0].v.nrows();
+    let mut out = Block {
+        v: Mat::zeros(n, c.ncols()),
+        k: Mat::zeros(n, if with_k { c.ncols() } else { 0 }),
+        m: Mat::zeros(n, c.ncols()),
+    };
+    let mut at = 0;
+    for b in blocks {
+        let rows = c.as_ref().subrows(at, b.cols());
+        add_product(&mut out.v, &b.v, rows, 1.0);
+        if with_k {
+            add_product(&mut out.k, &b.k, rows, 1.0);
+        }
+        add_product(&mut out.m, &b.m, rows, 1.0);
+        at += b.cols();
+    }
+    out
+}
+
+/// A block preconditioner from one that works a column at a time (for the tests).
+#[cfg(test)]
+fn columnwise(f: impl Fn(&mut [f64])) -> impl Fn(MatMut<'_, f64>) {
+    move |mut b: MatMut<'_, f64>| {
+        for j in 0..b.ncols() {
+            let mut col: Vec<f64> = (0..b.nrows()).map(|i| b[(i, j)]).collect();
+            f(&mut col);
+            for (i, v) in col.into_iter().enumerate() {
+                b[(i, j)] = v;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fixed-fixed chain of n unit masses on unit springs: lambda_k = 4 sin^2(k pi / (2(n+1))).
+    #[test]
+    fn chain_lowest_modes_match_the_closed_form() {
+        let n = 400;
+        let k_mul = |x: &[f64], y: &mut [f64]| {
+            for i in 0..n {
+                let l = if i > 0 { x[i - 1] } else { 0.0 };
+                let r = if i + 1 < n { x[i + 1] } else { 0.0 };
+                y[i] = 2.0 * x[i] - l - r;
+            }
+        };
+        let m_mul = |x: &[f64], y: &mut [f64]| y.copy_from_slice(x);
+        // An imperfect preconditioner: the inverse of K + a shift, by the Thomas algorithm.
+        let shift = 1e-3;
+        let precond_one = |b: &mut [f64]| {
+            let mut c = vec![0.0; n];
+            let mut d = b.to_vec();
+            let diag = 2.0 + shift;
+            c[0] = -1.0 / diag;
+            d[0] /= diag;
+            for i in 1..n {
+                let den = diag + c[i - 1];
+                c[i] = -1.0 / den;
+                d[i] = (d[i] + d[i - 1]) / den;
+            }
+            for i in (0..n - 1).rev() {
+                d[i] -= c[i] * d[i + 1];
+            }
+            b.copy_from_slice(&d);
+        };
+        let precond = columnwise(precond_one);
+        let settings = Settings {
+            count: 6,
+            guard: 4,
+            tol: 1e-10,
+            max_iter: 200,
+        };
+        let pairs = smallest(n, settings, k_mul, m_mul, precond).unwrap();
+        for (k, l) in pairs.lambdas.iter().enumerate() {
+            let s = ((k + 1) as f64 * std::f64::consts::PI / (2.0 * (n + 1) as f64)).sin();
+            let exact = 4.0 * s * s;
+            assert!(
+                (l - exact).abs() <= 1e-10 * exact,
+                "mode {k}: {l} vs {exact}"
+            );
+        }
+        let (next, _) = pairs.next.unwrap();
+        let s = (7.0 * std::f64::consts::PI / (2.0 * (n + 1) as f64)).sin();
+        assert!(next >= 4.0 * s * s * (1.0 - 1e-9));
+        // M-orthonormal vectors.
+        for a in 0..6 {
+            for b in 0..6 {
+                let d: f64 = pairs.vectors[a]
+                    .iter()
+                    .zip(&pairs.vectors[b])
+                    .map(|(p, q)| p * q)
+                    .sum();
+                let want = if a == b { 1.0 } else { 0.0 };
+                assert!((d - want).abs() < 1e-9, "{a} {b}: {d}");
+            }
+        }
+    }
+
+    /// A banded K and a non-diagonal M against the dense generalized solver.
+    #[test]
+    fn banded_pencil_matches_the_dense_solver() {
+        let n = 300;
+        let kd = |i: usize| 2.0 + (i % 5) as f64 * 0.3;
+        let md = |i: usize| 1.0 + (i % 3) as f64;
+        let mut k = Mat::<f64>::zeros(n, n);
+        let mut mm = Mat::<f64>::zeros(n, n);
+        for i in 0..n {
+            k[(i, i)] = kd(i) + if i > 0 { kd(i - 1) } else { 1.0 };
+            mm[(i, i)] = md(i);
+            if i + 1 < n {
+                k[(i, i + 1)] = -kd(i);
+                k[(i + 1, i)] = -kd(i);
+                mm[(i, i + 1)] = 0.1;
+                mm[(i + 1, i)] = 0.1;
+            }
+        }
+        let (want, _) = dense::generalized_symmetric(&k, &mm).unwrap();
+        let mul = |a: &Mat<f64>| {
+            let a = a.clone();
+            move |x: &[f64], y: &mut [f64]| {
+                for i in 0..n {
+                    y[i] = (0..n).map(|j| a[(i, j)] * x[j]).sum();
+                }
+            }
+        };
+        let kinv = crate::numerics::dense::inverse(&k).unwrap();
+        let precond = columnwise(|b: &mut [f64]| {
+            let x: Vec<f64> = (0..n)
+                .map(|i| (0..n).map(|j| kinv[(i, j)] * b[j]).sum())
+                .collect();
+            b.copy_from_slice(&x);
+        });
+        let settings = Settings {
+            count: 5,
+            guard: 3,
+            tol: 1e-10,
+            max_iter: 100,
+        };
+        let pairs = smallest(n, settings, mul(&k), mul(&mm), precond).unwrap();
+        for (l, w) in pairs.lambdas.iter().zip(&want) {
+            assert!((l - w).abs() <= 1e-9 * w, "{l} vs {w}");
+        }
+    }
+}
