@@ -197,18 +197,105 @@ fn orthonormalize_against(
     Ok(())
 }
 
+/// Eigenpairs already known (a free structure's rigid-body modes): M-orthonormal vectors
+/// `v`, their M products `m`, and their Rayleigh quotients. The iteration works in the
+/// M-orthogonal complement of `v`.
+pub struct Deflation {
+    pub v: Mat<f64>,
+    pub m: Mat<f64>,
+    pub lambdas: Vec<f64>,
+}
+
+impl Deflation {
+    pub fn cols(&self) -> usize {
+        self.v.ncols()
+    }
+}
+
+/// A deterministic block, every component nonzero (a fixed-seed LCG).
+fn random_block(n: usize, m: usize, seed: u64) -> Mat<f64> {
+    let mut state = seed;
+    Mat::from_fn(n, m, |_, _| {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    })
+}
+
+/// The eigenpairs with lambda <= `below` of a pencil whose preconditioner is T = (K +
+/// tau M)^-1 with `below` far under tau (a singular K made definite by a small shift): T M
+/// amplifies them by 1/tau against at most 1/lambda_elastic for the rest, so two steps of
+/// T M on a random block of `width` columns leave them to about (tau/lambda_elastic)^2,
+/// and a Rayleigh-Ritz step with the accurate K separates them. The caller widens the
+/// block when every column comes back (the space may be larger).
+pub fn near_null_space(
+    n: usize,
+    width: usize,
+    below: f64,
+    k_mul: impl Fn(&[f64], &mut [f64]),
+    m_mul: impl Fn(&[f64], &mut [f64]),
+    precond: impl Fn(MatMut<'_, f64>),
+) -> Result<Deflation, LobpcgError> {
+    let width = width.min(n);
+    let mut v = random_block(n, width, 0x9E37_79B9_7F4A_7C15);
+    for _ in 0..2 {
+        let mut mv = apply(&m_mul, &v);
+        precond(mv.as_mut());
+        v = mv;
+        // Keep the columns' scales apart from the solve's growth (1/tau per step).
+        let mv = apply(&m_mul, &v);
+        let q = svqb(&inner(&v, &mv), 1e-14)?;
+        v = &v * &q;
+    }
+    let mv = apply(&m_mul, &v);
+    let kv = apply(&k_mul, &v);
+    let block = Block { v, k: kv, m: mv };
+    let cols = block.cols();
+    let (theta, z, _) = ritz(&[&block], cols)?;
+    let keep: Vec<usize> = (0..cols).filter(|&j| theta[j] <= below).collect();
+    let zk = Mat::from_fn(cols, keep.len(), |i, j| z[(i, keep[j])]);
+    let found = span(&[&block], &zk, false);
+    Ok(Deflation {
+        v: found.v,
+        m: found.m,
+        lambdas: keep.iter().map(|&j| theta[j]).collect(),
+    })
+}
+
 /// The `settings.count` lowest eigenpairs of K x = lambda M x, M positive definite, K
 /// symmetric positive semidefinite as applied by `k_mul`; `precond` applies T ~ K^-1 (any
 /// symmetric positive definite approximation) in place to every column of a block.
+/// With `deflation`, the pairs are those of the M-orthogonal complement of its vectors
+/// (residuals and new directions are projected onto it, so T's large weight on those
+/// directions, 1/tau for a free structure's rigid-body modes, never enters).
 pub fn smallest(
     n: usize,
     settings: Settings,
+    deflation: Option<&Deflation>,
     k_mul: impl Fn(&[f64], &mut [f64]),
     m_mul: impl Fn(&[f64], &mut [f64]),
     precond: impl Fn(MatMut<'_, f64>),
 ) -> Result<Pairs, LobpcgError> {
-    let count = settings.count.min(n);
-    let m = (count + settings.guard).min(n);
+    let locked = match deflation {
+        Some(d) => Block {
+            v: d.v.clone(),
+            k: Mat::zeros(n, 0),
+            m: d.m.clone(),
+        },
+        None => Block::empty(n),
+    };
+    // r - M Y (Y^T r): the part of a residual in the complement (in exact arithmetic all
+    // of it; in floating point the rest is noise that T would amplify).
+    let project_residual = |r: &mut Mat<f64>| {
+        if locked.cols() > 0 && r.ncols() > 0 {
+            let c = inner(&locked.v, r);
+            add_product(r, &locked.m, c.as_ref(), -1.0);
+        }
+    };
+    let n_free = n.saturating_sub(locked.cols());
+    let count = settings.count.min(n_free);
+    let m = (count + settings.guard).min(n_free);
     if count == 0 {
         return Ok(Pairs {
             lambdas: Vec::new(),
@@ -217,26 +304,25 @@ pub fn smallest(
             iterations: 0,
         });
     }
-    // A deterministic start, every component nonzero (a fixed-seed LCG), smoothed once by
-    // T M so that the block starts near the low modes.
-    let mut state = 0x2545_F491_4F6C_DD1Du64;
-    let raw = Mat::from_fn(n, m, |_, _| {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    });
-    let mut v = apply(&m_mul, &raw);
+    // A deterministic start, smoothed once by T M so that the block starts near the low
+    // modes, in the complement of the deflated vectors.
+    let mut raw = random_block(n, m, 0x2545_F491_4F6C_DD1D);
+    let mut mraw = apply(&m_mul, &raw);
+    project_out(&mut raw, &mut mraw, &[&locked]);
+    let mut v = mraw.clone();
+    project_residual(&mut v);
     precond(v.as_mut());
     // The smoothed columns are nearly parallel: orthonormalize before K is applied, since
     // K of a combination with large cancelling coefficients loses the accuracy of K x.
     let mut mv = apply(&m_mul, &v);
+    project_out(&mut v, &mut mv, &[&locked]);
     let mut q = svqb(&inner(&v, &mv), 1e-14)?;
     if q.ncols() < m {
         // A preconditioner dominated by a few directions (a free structure's rigid-body
-        // modes under a tiny shift) collapses the block onto them: start unsmoothed.
+        // modes under a tiny shift, when not deflated) collapses the block onto them:
+        // start unsmoothed.
         v = raw;
-        mv = apply(&m_mul, &v);
+        mv = mraw;
         q = svqb(&inner(&v, &mv), 1e-14)?;
         if q.ncols() < m {
             return Err(LobpcgError::Breakdown(
@@ -252,9 +338,12 @@ pub fn smallest(
     let mut x = span(&[&start], &z, true);
     let mut p = Block::empty(n);
 
-    let mut best = f64::INFINITY;
     let mut iterations = 0;
-    let mut history: Vec<Vec<f64>> = Vec::new();
+    // Per iteration and pair: (r^T T r / x^T M x, |lambda|). The floor shrinks as the
+    // block's largest Ritz value falls (every Ritz value only decreases), which alone
+    // would raise a rigid-body pair's rho; the stall and divergence tests therefore read
+    // the history at the current floor, never residuals measured against older ones.
+    let mut history: Vec<Vec<(f64, f64)>> = Vec::new();
     loop {
         // Residuals R = K X - M X Lambda, measured in the norm of the preconditioner:
         // rho^2 = r^T T r / ((|lambda| + floor) x^T M x). T ~ K^-1 weighs a residual as
@@ -270,9 +359,10 @@ pub fn smallest(
                 *a -= l * b;
             }
         }
+        project_residual(&mut r);
         let mut tr = r.clone();
         precond(tr.as_mut());
-        let rho: Vec<f64> = (0..m)
+        let raw: Vec<(f64, f64)> = (0..m)
             .map(|j| {
                 let rtr: f64 = r
                     .col_as_slice(j)
@@ -286,26 +376,35 @@ pub fn smallest(
                         .zip(x.m.col_as_slice(j))
                         .map(|(a, b)| a * b)
                         .sum();
-                let scale = (lambda[j].abs() + floor) * xmx;
-                if scale > 0.0 && rtr.is_finite() {
-                    (rtr.abs() / scale).sqrt()
+                let ratio = if xmx > 0.0 && rtr.is_finite() {
+                    rtr.abs() / xmx
                 } else {
                     f64::INFINITY
-                }
+                };
+                (ratio, lambda[j].abs())
             })
             .collect();
         drop(r);
-        history.push(rho.clone());
-        let stalled = |j: usize| {
-            history.len() > STALL
-                && rho[j] <= STALL_TOL
-                && rho[j] > 0.5 * history[history.len() - 1 - STALL][j]
+        history.push(raw);
+        let rho_at = |k: usize, j: usize| {
+            let (ratio, l) = history[k][j];
+            let scale = l + floor;
+            if scale > 0.0 {
+                (ratio / scale).sqrt()
+            } else {
+                f64::INFINITY
+            }
         };
+        let now = history.len() - 1;
+        let rho: Vec<f64> = (0..m).map(|j| rho_at(now, j)).collect();
+        let stalled =
+            |j: usize| now >= STALL && rho[j] <= STALL_TOL && rho[j] > 0.5 * rho_at(now - STALL, j);
         let done: Vec<bool> = (0..m)
             .map(|j| rho[j] <= settings.tol || stalled(j))
             .collect();
-        let worst = rho[..count].iter().fold(0.0f64, |s, r| s.max(*r));
-        best = best.min(worst);
+        let worst_at = |k: usize| (0..count).fold(0.0f64, |s, j| s.max(rho_at(k, j)));
+        let worst = worst_at(now);
+        let best = (0..=now).map(worst_at).fold(f64::INFINITY, f64::min);
         if worst > DIVERGED * best {
             return Err(LobpcgError::Breakdown(format!(
                 "the residuals grew from {best:.1e} to {worst:.1e}"
@@ -342,14 +441,14 @@ pub fn smallest(
         // Project, orthonormalize, and project again only where the first pass left
         // components above round-off (twice is enough: Parlett, sec. 6.9; checking costs
         // one product of the three a pass takes).
-        orthonormalize_against(&mut w, &mut mw, &[&x, &p])?;
-        let left = [&x, &p]
+        orthonormalize_against(&mut w, &mut mw, &[&locked, &x, &p])?;
+        let left = [&locked, &x, &p]
             .iter()
             .filter(|b| b.cols() > 0 && w.ncols() > 0)
             .map(|b| inner(&b.m, &w).norm_max())
             .fold(0.0f64, f64::max);
         if left > 1e-12 {
-            orthonormalize_against(&mut w, &mut mw, &[&x, &p])?;
+            orthonormalize_against(&mut w, &mut mw, &[&locked, &x, &p])?;
         }
         let kw = apply(&k_mul, &w);
         if !finite(&kw) || !finite(&mw) {
@@ -521,7 +620,7 @@ mod tests {
             tol: 1e-10,
             max_iter: 200,
         };
-        let pairs = smallest(n, settings, k_mul, m_mul, precond).unwrap();
+        let pairs = smallest(n, settings, None, k_mul, m_mul, precond).unwrap();
         for (k, l) in pairs.lambdas.iter().enumerate() {
             let s = ((k + 1) as f64 * std::f64::consts::PI / (2.0 * (n + 1) as f64)).sin();
             let exact = 4.0 * s * s;
@@ -544,6 +643,71 @@ mod tests {
                 let want = if a == b { 1.0 } else { 0.0 };
                 assert!((d - want).abs() < 1e-9, "{a} {b}: {d}");
             }
+        }
+    }
+
+    /// A free-free chain of n unit masses (K singular): lambda_k = 4 sin^2(k pi / (2n)),
+    /// k = 0..n-1. Preconditioned by (K + tau I)^-1 with tau far below lambda_1, as the
+    /// mesh route does for a free structure: the rigid mode is found by `near_null_space`
+    /// and deflated, and the elastic ones converge in its complement.
+    #[test]
+    fn a_deflated_free_chain_matches_the_closed_form() {
+        let n = 300;
+        let tau = 1e-9;
+        let k_mul = move |x: &[f64], y: &mut [f64]| {
+            for i in 0..n {
+                let mut v = 0.0;
+                if i > 0 {
+                    v += x[i] - x[i - 1];
+                }
+                if i + 1 < n {
+                    v += x[i] - x[i + 1];
+                }
+                y[i] = v;
+            }
+        };
+        let m_mul = |x: &[f64], y: &mut [f64]| y.copy_from_slice(x);
+        let precond_one = move |b: &mut [f64]| {
+            // Thomas algorithm on K + tau I (diagonal 1 + tau at the ends, 2 + tau inside).
+            let diag = |i: usize| {
+                if i == 0 || i + 1 == n {
+                    1.0 + tau
+                } else {
+                    2.0 + tau
+                }
+            };
+            let mut c = vec![0.0; n];
+            let mut d = b.to_vec();
+            c[0] = -1.0 / diag(0);
+            d[0] /= diag(0);
+            for i in 1..n {
+                let den = diag(i) + c[i - 1];
+                c[i] = -1.0 / den;
+                d[i] = (d[i] + d[i - 1]) / den;
+            }
+            for i in (0..n - 1).rev() {
+                d[i] -= c[i] * d[i + 1];
+            }
+            b.copy_from_slice(&d);
+        };
+        let d = near_null_space(n, 8, 1e-6 * tau, k_mul, m_mul, columnwise(precond_one)).unwrap();
+        assert_eq!(d.cols(), 1, "one rigid mode: {:?}", d.lambdas);
+        assert!(d.lambdas[0].abs() < 1e-14, "{:?}", d.lambdas);
+        let settings = Settings {
+            count: 5,
+            guard: 3,
+            tol: 1e-9,
+            max_iter: 300,
+        };
+        let pairs = smallest(n, settings, Some(&d), k_mul, m_mul, columnwise(precond_one)).unwrap();
+        for (k, l) in pairs.lambdas.iter().enumerate() {
+            let s = ((k + 1) as f64 * std::f64::consts::PI / (2.0 * n as f64)).sin();
+            let exact = 4.0 * s * s;
+            assert!(
+                (l - exact).abs() <= 1e-9 * exact,
+                "mode {}: {l} vs {exact}",
+                k + 1
+            );
         }
     }
 
@@ -587,7 +751,7 @@ mod tests {
             tol: 1e-10,
             max_iter: 100,
         };
-        let pairs = smallest(n, settings, mul(&k), mul(&mm), precond).unwrap();
+        let pairs = smallest(n, settings, None, mul(&k), mul(&mm), precond).unwrap();
         for (l, w) in pairs.lambdas.iter().zip(&want) {
             assert!((l - w).abs() <= 1e-9 * w, "{l} vs {w}");
         }

@@ -594,8 +594,8 @@ fn a_free_mesh_on_the_sparse_route_has_its_rigid_modes_at_zero() {
         "free-free beam 2",
     );
     assert!(route(&out).contains("LOBPCG"), "{}", route(&out));
-    // A coarser one, whose preconditioner shift is tiny beside the elastic modes: the
-    // smoothed start collapses onto the two rigid modes, and the block starts unsmoothed.
+    // A coarser one, whose preconditioner shift is tiny beside the elastic modes: the two
+    // rigid modes are found first and deflated.
     let out = run(
         "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m }\n\
                    analysis modes { method = fem, elements = 150, count = 4 }\n",
@@ -610,6 +610,75 @@ fn a_free_mesh_on_the_sparse_route_has_its_rigid_modes_at_zero() {
     );
     let warned = out.items.iter().filter(|i| i.warning).count();
     assert!(warned >= 1, "the rigid-body modes are named");
+}
+
+/// A free-free mesh at every count from 1 to 8, with and without a carried mass (found by
+/// `analysis convergence`, which asks a free beam for two or four modes: the rigid-body
+/// directions, weighted 1/tau by the preconditioner, stalled the elastic residuals and the
+/// block broke down). Plain: the two rigid modes at 0, then cos b cosh b = 1 solved here,
+/// to the mesh's own error (beta h)^4 / 1440 in w, doubled, and from above; with a mass at
+/// 0.3 m: against the exact route to the same bound.
+#[test]
+fn a_free_mesh_gives_every_count_of_modes() {
+    let betas = roots(|b: f64| b.cos() - 1.0 / b.cosh(), 1.0, 0.05, 6);
+    let beam = "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m }\n";
+    for count in 1..=8 {
+        let out = run(&format!(
+            "{beam}analysis modes {{ method = fem, elements = 300, count = {count} }}\n"
+        ));
+        assert!(route(&out).contains("LOBPCG"), "{}", route(&out));
+        let w = frequencies(&out, count);
+        for (i, wi) in w.iter().enumerate() {
+            if i < 2 {
+                assert_eq!(*wi, 0.0, "count {count}, mode {}: {w:?}", i + 1);
+            } else {
+                let b = betas[i - 2];
+                let mesh = (b / 300.0).powi(4) / 720.0 + 1e-11;
+                close(*wi, b * b, mesh, &format!("count {count}, mode {}", i + 1));
+                assert!(*wi >= b * b * (1.0 - 1e-12), "from above: {wi} < {}", b * b);
+            }
+        }
+    }
+    let carried = format!("{beam}mass m = 0.2 kg at B@0.3 m\n");
+    let exact = run(&format!(
+        "{carried}analysis modes {{ method = exact, count = 8 }}\n"
+    ));
+    let want = frequencies(&exact, 8);
+    for count in [1, 2, 3, 6, 8] {
+        let out = run(&format!(
+            "{carried}analysis modes {{ method = fem, elements = 300, count = {count} }}\n"
+        ));
+        let w = frequencies(&out, count);
+        for (i, wi) in w.iter().enumerate() {
+            if i < 2 {
+                assert_eq!((*wi, want[i]), (0.0, 0.0), "count {count}, mode {}", i + 1);
+            } else {
+                // w = (beta L)^2 here (EI = mu = L = 1): the mesh's error as above.
+                let mesh = (want[i].sqrt() / 300.0).powi(4) / 720.0 + 1e-11;
+                close(
+                    *wi,
+                    want[i],
+                    mesh,
+                    &format!("carried mass, count {count}, mode {}", i + 1),
+                );
+            }
+        }
+    }
+}
+
+/// The exact route asked only for a free beam's rigid-body modes: every root asked for is
+/// at the round-off of the count (about 1e-4 rad/s here), so "near zero" cannot be judged
+/// against the highest root asked for; they must still come out as 0 and rigid.
+#[test]
+fn the_exact_route_names_rigid_modes_when_they_are_all_that_is_asked() {
+    for count in [1, 2] {
+        let out = run(&format!(
+            "beam B {{ E = 210 GPa, density = 7850 kg/m^3, section = rect(b = 20 mm, h = 20 mm), length = 1 m }}\n\
+             analysis modes {{ method = exact, count = {count} }}\n"
+        ));
+        let w = frequencies(&out, count);
+        assert!(w.iter().all(|w| *w == 0.0), "count {count}: {w:?}");
+    }
 }
 
 /// Equal pinned spans welded over their supports: the lowest 10 modes crowd in the band

@@ -321,6 +321,29 @@ impl<'a> Pencil<'a> {
     }
 }
 
+/// sqrt(max K_ii / M_ii) over the coordinates with mass: about the highest natural
+/// frequency of the assembled system, a scale that does not depend on the roots asked for.
+fn diagonal_scale(a: &Assembled) -> f64 {
+    let diag = |t: &crate::assembly::Triplets| {
+        let mut d = vec![0.0; a.dofs.len()];
+        for &(i, j, v) in &t.entries {
+            if i == j {
+                if let Some(x) = d.get_mut(i as usize) {
+                    *x += v;
+                }
+            }
+        }
+        d
+    };
+    let (k, m) = (diag(&a.k), diag(&a.m));
+    k.iter()
+        .zip(&m)
+        .filter(|(_, m)| **m > 0.0)
+        .map(|(k, m)| (k / m).max(0.0))
+        .fold(0.0f64, f64::max)
+        .sqrt()
+}
+
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities), AnalysisError> {
     let a = ctx.assembled;
     let n = a.dofs.len();
@@ -357,8 +380,14 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     let j_above = pencil.count(above).map_err(failed)?;
 
     // The structure's nullity (a dense eigenvalue count of its unit-stiffness rows, O(n^3):
-    // 1.5 s at 1,900 coordinates) is needed only when a root is near zero.
-    let near_zero = roots.first().is_some_and(|r| *r <= 1e-4 * top.max(1e-300));
+    // 1.5 s at 1,900 coordinates) is needed only when a root is near zero: against the
+    // highest root asked for, or, when every root asked for may be rigid (a free beam's
+    // two lowest), against the mesh's own scale sqrt(max K_ii/M_ii) (a rigid root comes out
+    // about 1e-9 of it, the first elastic one above 1e-6 of it for meshes of hundreds of
+    // elements).
+    let w_diag = diagonal_scale(a);
+    let zero_like = |r: f64| r <= 1e-4 * top.max(1e-300) || r <= 1e-6 * w_diag;
+    let near_zero = roots.first().is_some_and(|r| zero_like(*r));
     let rigid_count = if near_zero {
         crate::analysis::eigen::modes::stiffness_nullity(a)
     } else {
@@ -372,7 +401,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         // Rigid-body roots come out of the count at about sqrt(eps) of the scale (D(w) ~
         // K - w^2 M, K's null space known to round-off only): the structure says how
         // many there are (the nullity of the elastic rows, members in strain form).
-        let rigid = i < rigid_count && roots[i] <= 1e-4 * top.max(1e-300);
+        let rigid = i < rigid_count && zero_like(roots[i]);
         let w = if rigid { 0.0 } else { roots[i] };
         // Roots equal to round-off are one frequency of that multiplicity.
         let mut mult = 1;

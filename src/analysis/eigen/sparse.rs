@@ -188,11 +188,14 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     let rigid_below = found.rigid_below;
     let mut notes = Vec::new();
     let rounding = mesh.as_ref().map_or(0.0, |(_, r)| *r);
-    let route = format!(
-        "{}; {}",
-        found.route,
+    // Only rigid-body modes asked for: a count at 0 (where they all are, to round-off)
+    // resolves nothing.
+    let sturm = if lambda_max <= rigid_below {
+        "no Sturm count: every mode asked for is a rigid-body mode".to_string()
+    } else {
         sturm_count(&pencil, count, lambda_max, found.next, rounding, &mut notes)
-    );
+    };
+    let route = format!("{}; {sturm}", found.route);
 
     let norm_idx = match &normalization {
         crate::analysis::eigen::modes::Normalization::Coordinate(c) => {
@@ -448,8 +451,33 @@ fn mesh_pairs<'p>(
                 .into(),
         ));
     };
+    // A singular K (a free structure, a mechanism) needed a shift: its near-null space is
+    // found first and deflated. Left in the block, T's weight 1/tau on those directions
+    // would swamp the residuals of the elastic pairs with round-off (a free beam of 300
+    // elements stalled there and broke down).
+    let deflation = if tau > 0.0 {
+        let mut width = (count + MESH_GUARD + 3).max(6);
+        loop {
+            let d = lobpcg::near_null_space(
+                n,
+                width,
+                1e-6 * tau,
+                |x, y| strain.mul(x, y),
+                |x, y| pencil.m_mul(x, y),
+                |b| factor.solve_block(b),
+            )
+            .map_err(|e| failed(def, e.to_string()))?;
+            if d.cols() < width || width >= n {
+                break Some(d);
+            }
+            width = (2 * width).min(n);
+        }
+    } else {
+        None
+    };
+    let rigid = deflation.as_ref().map_or(0, |d| d.cols());
     let settings = lobpcg::Settings {
-        count,
+        count: count.saturating_sub(rigid).max(1),
         guard: MESH_GUARD,
         tol: MESH_TOL,
         max_iter: MESH_MAX_ITER,
@@ -457,15 +485,37 @@ fn mesh_pairs<'p>(
     let pairs = lobpcg::smallest(
         n,
         settings,
+        deflation.as_ref(),
         |x, y| strain.mul(x, y),
         |x, y| pencil.m_mul(x, y),
         |b| factor.solve_block(b),
     )
     .map_err(|e| failed(def, e.to_string()))?;
-    let top = pairs
-        .lambdas
+    let iterations = pairs.iterations;
+    // The deflated pairs first (their lambdas are about 0), then the iteration's, `count`
+    // in all; the bound on the next eigenvalue is the guard's, or the iteration's first
+    // pair when the deflated ones were all that was asked.
+    let mut lambdas: Vec<f64> = Vec::with_capacity(count);
+    let mut vectors: Vec<Vec<f64>> = Vec::with_capacity(count);
+    if let Some(d) = &deflation {
+        for j in 0..rigid.min(count) {
+            lambdas.push(d.lambdas[j]);
+            vectors.push(d.v.col_as_slice(j).to_vec());
+        }
+    }
+    let from_iteration = count - lambdas.len();
+    let next = if rigid > count {
+        None
+    } else if from_iteration == 0 {
+        pairs.lambdas.first().map(|l| (*l, 0.0))
+    } else {
+        pairs.next
+    };
+    lambdas.extend(pairs.lambdas.iter().take(from_iteration));
+    vectors.extend(pairs.vectors.into_iter().take(from_iteration));
+    let top = lambdas
         .iter()
-        .chain(pairs.next.iter().map(|(l, _)| l))
+        .chain(next.iter().map(|(l, _)| l))
         .fold(0.0f64, |m, l| m.max(l.abs()));
     let preconditioner = if tau == 0.0 {
         "the sparse LDL^T of K".to_string()
@@ -475,20 +525,29 @@ fn mesh_pairs<'p>(
             crate::units::format_sig(tau, 2)
         )
     };
+    let deflated = if rigid > 0 {
+        format!(
+            "; {rigid} near-null direction{} of K found first and deflated",
+            if rigid == 1 { "" } else { "s" }
+        )
+    } else {
+        String::new()
+    };
     Ok(Found {
-        lambdas: pairs.lambdas,
-        vectors: pairs.vectors,
+        lambdas,
+        vectors,
         route: format!(
             "lowest {count} mode{} by LOBPCG (K applied element by element in strain form, \
-             {preconditioner} as preconditioner; {} iterations)",
+             {preconditioner} as preconditioner{deflated}; {iterations} iterations)",
             if count == 1 { "" } else { "s" },
-            pairs.iterations
         ),
-        next: pairs
-            .next
-            .filter(|(_, r)| *r <= 1e-3)
-            .map(|(lambda, _)| lambda),
-        rigid_below: 1e-10 * top,
+        next: next.filter(|(_, r)| *r <= 1e-3).map(|(lambda, _)| lambda),
+        // Every deflated pair is rigid (its lambda is below a millionth of the shift).
+        rigid_below: if rigid > 0 {
+            (1e-10 * top).max(1e-6 * tau)
+        } else {
+            1e-10 * top
+        },
     })
 }
 
