@@ -107,6 +107,7 @@ pub fn all_keys(a: &dyn Analysis) -> Vec<AnalysisKey> {
 /// Every analysis kind, in the order the language reference lists them.
 pub static ANALYSES: &[&dyn Analysis] = &[
     &super::eigen::modes::Modes,
+    &super::eigen::convergence::Convergence,
     &super::structure::matrices::Matrices,
     &super::structure::r#static::Static,
     &super::structure::equivalent::Equivalent,
@@ -131,6 +132,7 @@ pub fn schemas() -> Vec<AnalysisSchema> {
         .map(|a| AnalysisSchema {
             word: a.word(),
             keys: all_keys(*a),
+            sets_mesh: a.takes_mesh(),
         })
         .collect()
 }

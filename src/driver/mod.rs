@@ -224,12 +224,13 @@ pub(crate) fn run_parsed(
         },
     );
     // The program owns what later stages need: a parse handed over (`Session::run_once`)
-    // is freed here, not held to the end of the run, unless a study will re-run it.
+    // is freed here, not held to the end of the run, unless a study will re-run it (or a
+    // convergence, whose meshes the same session builds).
     let has_study = ev
         .program
         .analyses
         .iter()
-        .any(|a| matches!(a.kind.word(), "design" | "sweep"));
+        .any(|a| matches!(a.kind.word(), "design" | "sweep" | "convergence"));
     let file = if has_study {
         Some(file)
     } else {

@@ -5,8 +5,9 @@ use super::Session;
 use crate::analysis::study::{Trial, Trials};
 use crate::analysis::{self, Context};
 use crate::assembly;
-use crate::eval::{self, Binding, EvalOptions, Value};
+use crate::eval::{self, AnalysisDef, Binding, EvalOptions, Program, Value};
 use crate::model;
+use crate::model::member::Mesh;
 use crate::syntax::{self, Span};
 use miette::Diagnostic;
 
@@ -53,30 +54,58 @@ impl Trials for SessionTrials<'_> {
         run.analyses.retain(|a| keep.contains(&a.span));
         run.expects.clear();
         let built = model::build(&run);
-        if !built.errors.is_empty() {
-            return Trial {
-                program: Some(program),
-                runs: Vec::new(),
-                errors: codes(built.errors),
-            };
-        }
-        let assembled = assembly::assemble(
-            &built.model,
-            run.modal_damping.as_ref(),
-            run.rayleigh.as_ref(),
-        );
-        let dynamic = if analysis::registry::needs_dense(&assembled, &run.analyses) {
-            assembly::dynamic(&assembled)
-        } else {
-            Err(assembly::AssemblyError::TooLarge { n: 0, limit: 0 })
-        };
-        let silent = crate::progress::Silent;
-        let ctx = Context::new(&run, &built.model, &assembled, &dynamic, &silent);
-        let result = analysis::run_all(&ctx);
-        Trial {
+        finish(program, run, built, None)
+    }
+
+    fn meshed(
+        &self,
+        program: &Program,
+        mesh: Mesh,
+        analyses: &dyn Fn(usize) -> Vec<AnalysisDef>,
+    ) -> Trial {
+        let mut run = program.clone();
+        run.expects.clear();
+        // Built with none of the file's analyses: their ports would cut the mesh.
+        run.analyses.clear();
+        let built = model::build_meshed(&run, mesh);
+        finish(program.clone(), run, built, Some(analyses))
+    }
+}
+
+/// Assemble and run a trial's model (the analyses `analyses` gives for its coordinate
+/// count, when given); `program` is what the trial hands back.
+fn finish(
+    program: Program,
+    mut run: Program,
+    built: model::Built,
+    analyses: Option<&dyn Fn(usize) -> Vec<AnalysisDef>>,
+) -> Trial {
+    if !built.errors.is_empty() {
+        return Trial {
             program: Some(program),
-            runs: result.runs,
-            errors: codes(result.errors),
-        }
+            runs: Vec::new(),
+            errors: codes(built.errors),
+        };
+    }
+    let assembled = assembly::assemble(
+        &built.model,
+        run.modal_damping.as_ref(),
+        run.rayleigh.as_ref(),
+    );
+    if let Some(f) = analyses {
+        run.analyses = f(assembled.dofs.len());
+    }
+    let dynamic = if analysis::registry::needs_dense(&assembled, &run.analyses) {
+        assembly::dynamic(&assembled)
+    } else {
+        Err(assembly::AssemblyError::TooLarge { n: 0, limit: 0 })
+    };
+    let silent = crate::progress::Silent;
+    let ctx = Context::new(&run, &built.model, &assembled, &dynamic, &silent);
+    let result = analysis::run_all(&ctx);
+    Trial {
+        program: Some(program),
+        runs: result.runs,
+        errors: codes(result.errors),
     }
 }

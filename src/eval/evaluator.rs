@@ -444,6 +444,7 @@ impl<'a> Evaluator<'a> {
                         number,
                         options,
                         span: st.span,
+                        sets_mesh: schema.sets_mesh,
                     });
                 }
                 StatementKind::Expect {

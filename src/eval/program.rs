@@ -262,6 +262,9 @@ pub type AnalysisKey = (&'static str, Takes);
 pub struct AnalysisSchema {
     pub word: &'static str,
     pub keys: Vec<AnalysisKey>,
+    /// Whether its `elements`, `element_length` and `mass_matrix` set the run's member
+    /// mesh (`analysis convergence` has an `elements` list of its own).
+    pub sets_mesh: bool,
 }
 
 /// An analysis kind, by the word after `analysis` (one of the schemas evaluation was given).
@@ -365,6 +368,8 @@ pub struct AnalysisDef {
     pub number: usize,
     pub options: Vec<(Ident, OptionValue)>,
     pub span: Span,
+    /// Its schema's `sets_mesh`: the model stage reads the mesh keys of these only.
+    pub sets_mesh: bool,
 }
 
 impl AnalysisDef {

@@ -597,6 +597,16 @@ struct Builder<'p> {
 type R<T> = Result<T, ()>;
 
 pub fn build(program: &Program) -> Built {
+    build_with(program, None)
+}
+
+/// The model with this member mesh rather than the one its analyses give (`analysis
+/// convergence` builds one per element count).
+pub fn build_meshed(program: &Program, mesh: member::Mesh) -> Built {
+    build_with(program, Some(mesh))
+}
+
+fn build_with(program: &Program, mesh: Option<member::Mesh>) -> Built {
     let mut b = Builder {
         program,
         model: Model {
@@ -634,7 +644,10 @@ pub fn build(program: &Program) -> Built {
         cuts: HashMap::default(),
         mesh: member::Mesh::default(),
     };
-    b.mesh_options();
+    match mesh {
+        Some(m) => b.mesh = m,
+        None => b.mesh_options(),
+    }
     b.member_cuts();
     b.bodies();
     b.infer_node_kinds();

@@ -2,6 +2,7 @@
 //! on every mode table, residuals as bounds.
 
 use super::table::Table;
+use crate::analysis::eigen::convergence::ConvergenceResult;
 use crate::analysis::eigen::modes::{DampingForm, ModesResult};
 use crate::analysis::frequency::frf::FrfResult;
 use crate::analysis::frequency::harmonic::HarmonicResult;
@@ -36,6 +37,7 @@ fn render_result(s: &mut String, result: &dyn Any) -> bool {
     }
     renderers! {
         ModesResult => modes,
+        ConvergenceResult => convergence,
         MatricesResult => matrices,
         StaticResult => statics,
         EquivalentResult => equivalent,
@@ -1446,6 +1448,57 @@ fn design(s: &mut String, r: &crate::analysis::study::design::DesignResult) {
         )
     };
     let _ = writeln!(s, "  {} trial runs{failures}", r.trials);
+}
+
+fn convergence(s: &mut String, r: &ConvergenceResult) {
+    let mass = if r.lumped { "lumped" } else { "consistent" };
+    let _ = writeln!(
+        s,
+        "  finite elements ({mass} mass) at {} meshes beside the exact frequencies; error = (FE - exact)/exact, order = ln(e_prev/e)/ln(N/N_prev)",
+        r.elements.len()
+    );
+    if let Some(route) = &r.exact_route {
+        let _ = writeln!(s, "  {route}");
+    }
+    if r.rigid > 0 {
+        let _ = writeln!(
+            s,
+            "  {} rigid-body mode{} (0 Hz in both) left out: mode 1 is the first elastic one",
+            r.rigid,
+            if r.rigid == 1 { "" } else { "s" }
+        );
+    }
+    let hz = |w: f64| q(w / (2.0 * std::f64::consts::PI), HZ);
+    for (i, &we) in r.exact.iter().enumerate() {
+        let _ = writeln!(s, "  mode {} (exact {})", i + 1, hz(we));
+        let mut t = Table::new(vec![vec![
+            "elements".into(),
+            "coordinates".into(),
+            "frequency".into(),
+            "error".into(),
+            "order".into(),
+        ]]);
+        for (j, n) in r.elements.iter().enumerate() {
+            let dash = || "-".to_string();
+            t.row(vec![
+                n.to_string(),
+                r.coordinates[j].to_string(),
+                r.fe[i][j].map_or_else(dash, hz),
+                r.error[i][j].map_or_else(dash, |e| format!("{e:.2e}")),
+                r.order[i][j].map_or_else(dash, |p| format!("{p:.2}")),
+            ]);
+        }
+        s.push_str(&t.render("    "));
+    }
+    // The finest mesh's route says what the elements are and how its modes were found;
+    // a coarser one only where it took another route than the dense solver.
+    let last = r.routes.len().saturating_sub(1);
+    for (j, (n, route)) in r.elements.iter().zip(&r.routes).enumerate() {
+        let Some(route) = route else { continue };
+        if j == last || route.contains("LOBPCG") || route.contains("Lanczos") {
+            let _ = writeln!(s, "  {n} per member: {route}");
+        }
+    }
 }
 
 fn sweep(s: &mut String, r: &crate::analysis::study::sweep::SweepResult) {

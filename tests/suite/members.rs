@@ -711,3 +711,56 @@ fn crowded_modes_of_equal_spans_take_lanczos_and_keep_the_closed_form() {
         "{r}"
     );
 }
+
+/// `analysis convergence` on a free-free beam: the two rigid-body modes are left out (mode
+/// 1 is the first elastic one, beta L = 4.730041), every mesh's error is positive (Hermite
+/// elements with consistent mass converge from above) and the finest pair of meshes shows
+/// order 4; with lumped mass a rod's errors are negative and of order 2. The one-element
+/// cantilever is the 2 x 2 problem (12 - 6; -6 4) against (156 -22; -22 4)/420 solved here.
+#[test]
+fn convergence_leaves_out_rigid_modes_and_shows_the_order() {
+    let out = run(
+        "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m }\n\
+                   analysis convergence { count = 2, elements = [4, 8, 16, 32] }\n",
+    );
+    let two_pi = 2.0 * std::f64::consts::PI;
+    close(
+        get(&out, 0, "exact", &["1"]) * two_pi,
+        4.730_040_745_f64.powi(2),
+        1e-6,
+        "first elastic mode",
+    );
+    for j in 1..=4 {
+        let e = get(&out, 0, "error", &["1", &j.to_string()]);
+        assert!(e > 0.0, "mesh {j}: error {e}");
+    }
+    let p = get(&out, 0, "order", &["1", "4"]);
+    assert!((p - 4.0).abs() < 0.05, "order {p}");
+    let out = run(
+        "rod R { EA = 1 N, mass_per_length = 1 kg/m, length = 1 m, ends = [fixed, free] }\n\
+                   analysis convergence { count = 1, elements = [8, 16], mass_matrix = lumped }\n",
+    );
+    assert!(get(&out, 0, "error", &["1", "2"]) < 0.0);
+    let p = get(&out, 0, "order", &["1", "2"]);
+    assert!((p - 2.0).abs() < 0.02, "order {p}");
+    // One cantilever element: det(K - lambda M) = 0 with K = (12, -6; -6, 4) and
+    // M = (156, -22; -22, 4)/420 (EI = mu = L = 1), lowest root.
+    let (k, m): ([f64; 3], [f64; 3]) = (
+        [12.0, -6.0, 4.0],
+        [156.0 / 420.0, -22.0 / 420.0, 4.0 / 420.0],
+    );
+    let a = m[0] * m[2] - m[1] * m[1];
+    let b = -(k[0] * m[2] + k[2] * m[0] - 2.0 * k[1] * m[1]);
+    let c = k[0] * k[2] - k[1] * k[1];
+    let lambda = (-b - (b * b - 4.0 * a * c).sqrt()) / (2.0 * a);
+    let out = run(
+        "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m, ends = [fixed, free] }\n\
+                   analysis convergence { count = 1, elements = [1] }\n",
+    );
+    close(
+        get(&out, 0, "frequency", &["1", "1"]) * two_pi,
+        lambda.sqrt(),
+        1e-12,
+        "one element",
+    );
+}

@@ -2,6 +2,7 @@
 //! pair or sparse for the lowest few of a large model, and the classical approximate
 //! methods beside them (`modes { method = ... }`).
 
+pub mod convergence;
 pub mod exact;
 pub mod methods;
 pub mod modes;

@@ -20,6 +20,15 @@ use crate::units::{Dim, Quantity};
 /// `let`s (after any `--set`), running only the analyses whose statements are at `keep`.
 pub trait Trials: Sync {
     fn run(&self, values: &[(String, Value)], keep: &[Span]) -> Trial;
+    /// `program` (already evaluated: nothing is re-evaluated) built with this member mesh,
+    /// then the analyses `analyses` gives for its number of coordinates run on it, no
+    /// expect checked: `analysis convergence`'s finite-element runs.
+    fn meshed(
+        &self,
+        program: &Program,
+        mesh: crate::model::member::Mesh,
+        analyses: &dyn Fn(usize) -> Vec<AnalysisDef>,
+    ) -> Trial;
 }
 
 /// A value read at a trial (its number and unit), or why there is none.
@@ -48,7 +57,9 @@ impl Trial {
 /// The spans of the analyses a study re-runs: those named by `analysis = KIND | "label" |
 /// [...]`, by default every analysis of the file that is not a study (design rule 4).
 pub fn selected(ctx_program: &Program, def: &AnalysisDef) -> Result<Vec<Span>, AnalysisError> {
-    let is_study = |a: &AnalysisDef| matches!(a.kind.word(), "design" | "sweep");
+    // `convergence` re-runs the model at each of its meshes through the same session: it is
+    // not re-run by a study (inside a trial there is no session to ask).
+    let is_study = |a: &AnalysisDef| matches!(a.kind.word(), "design" | "sweep" | "convergence");
     let Some(OptionValue::Analyses(refs)) = def.option("analysis") else {
         let keep: Vec<Span> = ctx_program
             .analyses
@@ -106,7 +117,7 @@ pub fn selected(ctx_program: &Program, def: &AnalysisDef) -> Result<Vec<Span>, A
             if is_study(a) {
                 return Err(AnalysisError::Design {
                     span,
-                    message: "a study never re-runs a design or a sweep".into(),
+                    message: "a study never re-runs a design, a sweep or a convergence".into(),
                     label: "a study".into(),
                     help: None,
                 });

@@ -207,7 +207,7 @@ impl Builder<'_> {
     pub(super) fn mesh_options(&mut self) {
         let program = self.program;
         let mut seen: [Option<(String, Span)>; 3] = [None, None, None];
-        for a in &program.analyses {
+        for a in program.analyses.iter().filter(|a| a.sets_mesh) {
             for (i, key) in ["elements", "element_length", "mass_matrix"]
                 .iter()
                 .enumerate()
