@@ -278,6 +278,17 @@ pub enum EvalError {
 /// Evaluation warnings: the file means something, possibly not what was meant.
 #[derive(Debug, Clone, PartialEq, Error, Diagnostic)]
 pub enum EvalWarning {
+    #[error("inside `trial`, `x` is the position along the member")]
+    #[diagnostic(
+        code(vib::eval::trial_shadows),
+        severity(Warning),
+        help("the parameter or element `x` is not read here; rename it to read it in a trial")
+    )]
+    TrialShadows {
+        #[label("the position, not the parameter")]
+        span: Span,
+    },
+
     #[error("`2*pi` times a value in cycles counts 2 pi twice")]
     #[diagnostic(
         code(vib::units::two_pi_hz),

@@ -132,6 +132,9 @@ pub struct Evaluator<'a> {
     too_deep: bool,
     /// Expressions being evaluated one inside another right now (across `let`s).
     eval_depth: usize,
+    /// Inside a `trial` option: `x` is the position along the member (sketch-2 rule 20),
+    /// a function of x as a signal in its one variable, and `t` is refused.
+    in_trial: bool,
 }
 
 const BUILTINS: &[&str] = &["pi", "g"];
@@ -150,6 +153,7 @@ pub fn evaluate<'a>(file: &'a ast::File, opts: &'a EvalOptions<'a>) -> Evaluatio
         unit_cache: HashMap::default(),
         too_deep: false,
         eval_depth: 0,
+        in_trial: false,
     };
     let program = ev.run(file);
     Evaluation {
@@ -683,6 +687,10 @@ impl<'a> Evaluator<'a> {
                 Takes::Conditions => Some(self.conditions_option(e).map(OptionValue::Conditions)),
                 Takes::Items => Some(self.items_option(e).map(OptionValue::Items)),
                 Takes::Analyses => Some(self.analyses_option(e).map(OptionValue::Analyses)),
+                Takes::Shapes => match e.as_word() {
+                    Some(w) if w.text == "static" => None,
+                    _ => Some(self.shapes_option(e)),
+                },
                 _ => None,
             };
             match special {
@@ -1533,7 +1541,41 @@ impl<'a> Evaluator<'a> {
     fn let_value(&mut self, i: usize) -> R<Value> {
         let d = &self.lets[i];
         let (name, expr) = (d.name, d.value);
-        self.memo_eval(Key::Let(i), &name.text, expr)
+        // A `let` is evaluated in its own scope: the `x` of a trial it is read from does not
+        // reach into it.
+        let in_trial = std::mem::replace(&mut self.in_trial, false);
+        let r = self.memo_eval(Key::Let(i), &name.text, expr);
+        self.in_trial = in_trial;
+        r
+    }
+
+    /// A `trial` option (`Takes::Shapes`): one expression in `x` or a list of them, each a
+    /// shape along a member (x in m from its end A): `x` is bound as the one variable of a
+    /// signal of dimension length.
+    fn shapes_option(&mut self, e: &Expr) -> R<OptionValue> {
+        let items: Vec<&Expr> = match &e.kind {
+            ExprKind::List(items) => items.iter().collect(),
+            _ => vec![e],
+        };
+        let was = std::mem::replace(&mut self.in_trial, true);
+        let values: R<Vec<Spanned<Value>>> = items
+            .into_iter()
+            .map(|it| {
+                self.expr(it).map(|value| Spanned {
+                    value,
+                    span: it.span,
+                })
+            })
+            .collect();
+        self.in_trial = was;
+        let values = values?;
+        Ok(match &e.kind {
+            ExprKind::List(_) => OptionValue::Values(values),
+            _ => match values.into_iter().next() {
+                Some(v) => OptionValue::Value(v),
+                None => OptionValue::Values(Vec::new()),
+            },
+        })
     }
 
     fn memo_eval(&mut self, key: Key, name: &'a str, expr: &Expr) -> R<Value> {
@@ -1836,7 +1878,23 @@ impl<'a> Evaluator<'a> {
                     )))
                 }
             },
+            ExprKind::Name(id) if self.in_trial && id.text == "x" => {
+                if self.let_index.contains_key("x") || self.element_index.contains_key("x") {
+                    self.warnings
+                        .push(EvalWarning::TrialShadows { span: id.span });
+                }
+                Ok(Value::Signal(TypedSignal {
+                    signal: Signal::Expr(Box::new(TimeExpr::Time)),
+                    dim: Dim::LENGTH,
+                }))
+            }
             ExprKind::Name(id) => self.name(id),
+            ExprKind::Time if self.in_trial => self.err(EvalError::Argument {
+                span: e.span,
+                message: "a trial shape is a function of the position `x`, not of time".into(),
+                label: "time".into(),
+                help: Some("e.g. `trial = x^2 * (3 - x / B.length)`".into()),
+            }),
             ExprKind::Time => Ok(Value::Signal(TypedSignal {
                 signal: Signal::Expr(Box::new(TimeExpr::Time)),
                 dim: Dim::TIME,

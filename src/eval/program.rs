@@ -240,6 +240,9 @@ pub enum Takes {
     Items,
     /// Analyses by kind or by label, one or a list (a design's `analysis`).
     Analyses,
+    /// `static`, or shapes along a member: one expression in the position `x`, or a list
+    /// (a Rayleigh or Ritz `trial`).
+    Shapes,
 }
 
 impl Takes {

@@ -389,6 +389,43 @@ fn method_report(s: &mut String, m: &crate::analysis::eigen::methods::MethodRepo
         "rayleigh" => "Rayleigh's quotient x^T K x / x^T M x (an upper bound)",
         other => other,
     };
+    if let Some(rz) = &m.ritz {
+        let title = if m.method == "rayleigh" {
+            "Rayleigh's quotient of a trial shape (an upper bound)"
+        } else {
+            "Rayleigh-Ritz (upper bounds, mode by mode)"
+        };
+        let extra = if rz.extra > 0 {
+            format!(
+                ", with the {} coordinate{} off it",
+                rz.extra,
+                if rz.extra == 1 { "" } else { "s" }
+            )
+        } else {
+            String::new()
+        };
+        let _ = writeln!(s, "  {title}: {} along `{}`{extra}", rz.basis, rz.member);
+        let mut t = Table::new(vec![vec![
+            "mode".into(),
+            "estimate".into(),
+            "exact".into(),
+            "error".into(),
+        ]]);
+        for (i, (e, x)) in rz.estimates.iter().zip(&rz.exacts).enumerate() {
+            t.row(vec![
+                format!("{}", i + 1),
+                q(*e, w),
+                q(*x, w),
+                if *x > 0.0 {
+                    format!("{:.3e}", (e - x) / x)
+                } else {
+                    "-".into()
+                },
+            ]);
+        }
+        s.push_str(&t.render("  "));
+        return;
+    }
     let _ = writeln!(s, "  {name}:");
     if let Some(it) = &m.iteration {
         if let Some(d) = &m.iterated {

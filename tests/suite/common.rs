@@ -36,6 +36,11 @@ pub fn get(out: &Outcome, run: usize, name: &str, idx: &[&str]) -> f64 {
             .unwrap_or_else(|| panic!("no {col}"));
         return node.row(i - 1).expect("row")[j];
     }
+    if let Node::Solutions { values, .. } = node {
+        // Read as its first unless indexed (`estimate`, `estimate[2]`).
+        let i: usize = idx.first().map_or(1, |i| i.parse().expect("index"));
+        return values[i - 1];
+    }
     for i in idx {
         node = match node {
             Node::List { items, labels } => match labels {

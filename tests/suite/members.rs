@@ -764,3 +764,125 @@ fn convergence_leaves_out_rigid_modes_and_shows_the_order() {
         "one element",
     );
 }
+
+/// The lowest root of det(K - lambda M) = 0 for one Hermite cantilever element with
+/// EI = mu = L = 1: K = (12, -6; -6, 4), M = (156, -22; -22, 4)/420 on the tip's (w, theta).
+fn one_element_cantilever() -> (f64, f64) {
+    let (k, m): ([f64; 3], [f64; 3]) = (
+        [12.0, -6.0, 4.0],
+        [156.0 / 420.0, -22.0 / 420.0, 4.0 / 420.0],
+    );
+    let a = m[0] * m[2] - m[1] * m[1];
+    let b = -(k[0] * m[2] + k[2] * m[0] - 2.0 * k[1] * m[1]);
+    let c = k[0] * k[2] - k[1] * k[1];
+    let d = (b * b - 4.0 * a * c).sqrt();
+    (((-b - d) / (2.0 * a)).sqrt(), ((-b + d) / (2.0 * a)).sqrt())
+}
+
+/// Rayleigh's quotient of a trial shape (SP 11.12): a pinned beam carrying m at midspan,
+/// the uniform-load deflection x (L^3 - 2 L x^2 + x^3) as the shape, gives
+/// 96 sqrt(42 EI / (3968 mu L^4 + 7875 m L^3)) (a polynomial: the quadrature is exact, so
+/// to round-off). Ritz with `terms = 2` on a cantilever spans the cubics with w = w' = 0 at
+/// the root, the same space as one Hermite element: 3.533 and 34.81, solved here.
+/// Ritz with the exact modes sin(k pi x / L) of a pinned beam gives them back.
+#[test]
+fn rayleigh_and_ritz_trial_shapes_match_their_closed_forms() {
+    for r in [0.0, 0.5, 1.0, 2.0] {
+        let mass = if r > 0.0 {
+            format!("mass m = {r} kg at B@0.5 m\n")
+        } else {
+            String::new()
+        };
+        let out = run(&format!(
+            "beam B {{ EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m, ends = [pinned, pinned] }}\n{mass}\
+             analysis modes {{ method = rayleigh, trial = x * (1 m^3 - 2 m * x^2 + x^3) }}\n"
+        ));
+        let want = 96.0 * (42.0f64 / (3968.0 + 7875.0 * r)).sqrt();
+        close(
+            get(&out, 0, "estimate", &[]),
+            want,
+            1e-12,
+            &format!("SP 11.12, m = {r}"),
+        );
+        assert!(get(&out, 0, "estimate", &[]) >= get(&out, 0, "exact", &[]));
+    }
+    let out = run(
+        "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m, ends = [fixed, free] }\n\
+                   analysis modes { method = ritz, terms = 2, count = 2 }\n",
+    );
+    let (w1, w2) = one_element_cantilever();
+    close(
+        get(&out, 0, "estimate", &["1"]),
+        w1,
+        1e-11,
+        "Ritz 2 terms, mode 1",
+    );
+    close(
+        get(&out, 0, "estimate", &["2"]),
+        w2,
+        1e-11,
+        "Ritz 2 terms, mode 2",
+    );
+    let out = run("beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 2 m, ends = [pinned, pinned] }\n\
+                   analysis modes { method = ritz, count = 2, trial = [sin(pi * x / B.length), sin(2 * pi * x / B.length)] }\n");
+    for k in 1..=2 {
+        let want = (k as f64 * std::f64::consts::PI / 2.0).powi(2);
+        close(
+            get(&out, 0, "estimate", &[&k.to_string()]),
+            want,
+            1e-10,
+            "exact modes as trials",
+        );
+    }
+}
+
+/// Rayleigh-Ritz on random members (each with a carried mass and a spring to ground, the
+/// generator of the exact-against-FE test): every estimate is an upper bound on the exact
+/// frequency of the same order, and adding terms never raises one (the spaces are nested).
+/// A machine on a spring off a pinned beam is a coordinate of the Ritz space.
+#[test]
+fn ritz_estimates_are_upper_bounds_that_fall_with_more_terms() {
+    let mut rng = Rng(0x5eed_u64 * 104_729);
+    let mut failures = Vec::new();
+    for case in 0..16 {
+        let beam = case % 2 == 0;
+        let src = random_member(&mut rng, beam, &["free", "fixed"]);
+        let est = |terms: usize| {
+            let out = run(&format!(
+                "{src}analysis modes {{ method = ritz, terms = {terms}, count = 3 }}\n"
+            ));
+            (1..=3)
+                .map(|i| {
+                    (
+                        get(&out, 0, "estimate", &[&i.to_string()]),
+                        get(&out, 0, "exact", &[&i.to_string()]),
+                    )
+                })
+                .collect::<Vec<_>>()
+        };
+        let (a, b) = (est(5), est(8));
+        for i in 0..3 {
+            let ((e5, x), (e8, _)) = (a[i], b[i]);
+            if e5 < x * (1.0 - 1e-9) || e8 < x * (1.0 - 1e-9) || e8 > e5 * (1.0 + 1e-9) {
+                failures.push(format!(
+                    "case {case} mode {}: 5 terms {e5}, 8 terms {e8}, exact {x}\n{src}",
+                    i + 1
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    let machine = "beam B { EI = 2e5 N*m^2, mass_per_length = 20 kg/m, length = 3 m, ends = [pinned, pinned] }\n\
+                   mass machine = 50 kg\n\
+                   spring mount = 4e5 N/m between B@1.5 m and machine\n";
+    let out = run(&format!(
+        "{machine}analysis modes {{ method = ritz, terms = 6, count = 2 }}\n"
+    ));
+    for i in ["1", "2"] {
+        let (e, x) = (get(&out, 0, "estimate", &[i]), get(&out, 0, "exact", &[i]));
+        assert!(
+            e >= x * (1.0 - 1e-12) && e <= x * 1.01,
+            "mode {i}: {e} vs {x}"
+        );
+    }
+}

@@ -27,6 +27,20 @@ pub struct MethodReport {
     /// For the second mode: the book's sweeping matrix (the constraint X1^T M u = 0 solved
     /// for u_1, Kelly SP 5.50) and the swept matrix D S it gives.
     pub book_sweep: Option<(Mat<f64>, Mat<f64>)>,
+    /// Rayleigh-Ritz on a member (`eigen::ritz`): every estimate beside its exact value.
+    pub ritz: Option<RitzReport>,
+}
+
+#[derive(Clone, Debug)]
+pub struct RitzReport {
+    pub member: String,
+    /// The trial shapes in words.
+    pub basis: String,
+    /// Coordinates off the member in the Ritz space.
+    pub extra: usize,
+    /// w, rad/s, lowest first, and the exact w of the same mode.
+    pub estimates: Vec<f64>,
+    pub exacts: Vec<f64>,
 }
 
 pub fn run(
@@ -83,6 +97,7 @@ pub fn run(
         mode: 1,
         trace,
         book_sweep: None,
+        ritz: None,
     };
     let positive: Vec<f64> = exact.iter().copied().filter(|w| *w > 0.0).collect();
     match method {
@@ -185,6 +200,16 @@ pub fn run(
             report.estimate = w;
             report.exact = positive.first().copied().unwrap_or(f64::NAN);
         }
+        "ritz" => return Err(AnalysisError::Option {
+            span: def.span,
+            message: "`method = ritz` takes trial shapes along a member, and the model has none"
+                .into(),
+            label: "no member".into(),
+            help: Some(
+                "on a lumped model, `method = rayleigh` takes a trial vector with `start = [...]`"
+                    .into(),
+            ),
+        }),
         _ => {}
     }
     let q = quantities(&report);
@@ -194,6 +219,37 @@ pub fn run(
 pub fn quantities(r: &MethodReport) -> Quantities {
     let mut q = Quantities::default();
     let w = Dim::new(0, 0, -1, 1);
+    if let Some(rz) = &r.ritz {
+        // `estimate` is the first, `estimate[i]` the i-th (sketch-2 rule 15).
+        let errors: Vec<f64> = rz
+            .estimates
+            .iter()
+            .zip(&rz.exacts)
+            .map(|(e, x)| if *x > 0.0 { (e - x) / x } else { f64::NAN })
+            .collect();
+        q.push(
+            "estimate",
+            Node::Solutions {
+                values: rz.estimates.clone(),
+                dim: w,
+            },
+        );
+        q.push(
+            "exact",
+            Node::Solutions {
+                values: rz.exacts.clone(),
+                dim: w,
+            },
+        );
+        q.push(
+            "estimate_error",
+            Node::Solutions {
+                values: errors,
+                dim: Dim::NONE,
+            },
+        );
+        return q;
+    }
     q.push("estimate", Node::value(r.estimate, w));
     q.push("exact", Node::value(r.exact, w));
     q.push(

@@ -6,4 +6,5 @@ pub mod convergence;
 pub mod exact;
 pub mod methods;
 pub mod modes;
+pub mod ritz;
 pub mod sparse;

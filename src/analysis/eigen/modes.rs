@@ -698,6 +698,7 @@ pub const METHOD_WORDS: &[&str] = &[
     "holzer",
     "dunkerley",
     "rayleigh",
+    "ritz",
     "lanczos",
     "exact",
     "fem",
@@ -726,11 +727,16 @@ impl Analysis for Modes {
             ("from", EXPRESSION),
             ("to", EXPRESSION),
             ("points", EXPRESSION),
+            ("trial", Takes::Shapes),
+            ("terms", EXPRESSION),
+            ("member", NAME),
         ]
     }
 
     fn needs(&self, assembled: &Assembled, def: &AnalysisDef) -> Needs {
-        if crate::analysis::eigen::exact::wanted(assembled, def) {
+        if crate::analysis::eigen::ritz::wanted(assembled, def)
+            || crate::analysis::eigen::exact::wanted(assembled, def)
+        {
             return Needs::Triplets;
         }
         if crate::analysis::eigen::sparse::takes(assembled, def) {
@@ -755,6 +761,9 @@ impl Analysis for Modes {
 }
 
 pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities), AnalysisError> {
+    if crate::analysis::eigen::ritz::wanted(ctx.assembled, def) {
+        return crate::analysis::eigen::ritz::run(ctx, def);
+    }
     if crate::analysis::eigen::exact::wanted(ctx.assembled, def) {
         return crate::analysis::eigen::exact::run(ctx, def);
     }
