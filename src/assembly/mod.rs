@@ -721,7 +721,9 @@ pub fn dynamic(a: &Assembled) -> Result<Dynamic, AssemblyError> {
             .max(a.c.bandwidth())
             .max(a.k_loss.bandwidth()),
     });
-    let pieces = if cond.is_empty() {
+    // A distributed load enters as its consistent nodal loads, which are the finite
+    // elements' own: with it, the elements are not replaced by their exact stiffness.
+    let pieces = if cond.is_empty() && !a.loads.iter().any(|l| l.distributed) {
         a.member_elements.clone()
     } else {
         Vec::new()

@@ -1351,6 +1351,42 @@ impl<'a> Evaluator<'a> {
                 },
             ));
         }
+        let over = match &e.connection {
+            Some(ast::Connection::On { range: Some(r), .. }) => {
+                let mut end = |x: &Expr| -> R<Spanned<f64>> {
+                    let v = self.expr(x)?;
+                    match &v {
+                        Value::Quantity(q) => match q.bind(Dim::LENGTH) {
+                            Ok(d) if d.is_finite() => Ok(Spanned {
+                                value: d,
+                                span: x.span,
+                            }),
+                            _ => self.err(EvalError::Argument {
+                                span: x.span,
+                                message:
+                                    "the ends of a distributed load are positions along the member"
+                                        .into(),
+                                label: format!("this is {}", v.describe()),
+                                help: Some("e.g. `on B from 0.2 m to 0.6 m`".into()),
+                            }),
+                        },
+                        other => {
+                            let d = other.describe();
+                            self.err(EvalError::Argument {
+                                span: x.span,
+                                message:
+                                    "the ends of a distributed load are positions along the member"
+                                        .into(),
+                                label: format!("this is {d}"),
+                                help: Some("e.g. `on B from 0.2 m to 0.6 m`".into()),
+                            })
+                        }
+                    }
+                };
+                Some((end(&r.0)?, end(&r.1)?))
+            }
+            _ => None,
+        };
         let (connection, connection_span) = match &e.connection {
             None => (None, None),
             Some(c) => {
@@ -1375,6 +1411,7 @@ impl<'a> Evaluator<'a> {
             ports,
             connection,
             connection_span,
+            over,
             span: e.name.span.join(e.kind.span),
         })
     }

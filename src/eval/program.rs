@@ -149,6 +149,9 @@ pub struct ElementDef {
     pub ports: Vec<(Ident, Spanned<Vec<PortRef>>)>,
     pub connection: Option<ConnectionRef>,
     pub connection_span: Option<Span>,
+    /// `on B from D1 to D2`: the part of a member a distributed load covers (m from its
+    /// end A), each end with its span.
+    pub over: Option<(Spanned<f64>, Spanned<f64>)>,
     pub span: Span,
 }
 

@@ -222,6 +222,9 @@ pub struct Load<I = CoordId> {
     /// The generalized force is signal * lin (virtual work).
     pub on: Lin<I>,
     pub port: String,
+    /// A load per unit length over a member (its `on` is the consistent vector of the
+    /// elements it covers; the exact dynamic stiffness route does not take it).
+    pub distributed: bool,
 }
 
 /// A support's prescribed motion y(t). `D` is what it drives: nothing in the model (`()`);
@@ -399,6 +402,7 @@ impl<I> Load<I> {
             kind: self.kind,
             on: f(&self.on),
             port: self.port.clone(),
+            distributed: self.distributed,
         }
     }
 }

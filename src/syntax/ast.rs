@@ -102,9 +102,21 @@ pub struct Element {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "form", rename_all = "snake_case")]
 pub enum Connection {
-    Between { from: Port, to: Port, span: Span },
-    On { port: Port, span: Span },
-    At { port: Port, span: Span },
+    Between {
+        from: Port,
+        to: Port,
+        span: Span,
+    },
+    /// `on PORT [from D1 to D2]`: the range is a distributed load's part of a member.
+    On {
+        port: Port,
+        range: Option<Box<(Expr, Expr)>>,
+        span: Span,
+    },
+    At {
+        port: Port,
+        span: Span,
+    },
 }
 
 impl Connection {

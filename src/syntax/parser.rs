@@ -316,8 +316,19 @@ impl Builder<'_> {
                     let mut c = p.into_inner();
                     c.next();
                     let port = self.port(c.next()?)?;
+                    let range = match c.next() {
+                        Some(r) if r.as_rule() == Rule::on_range => {
+                            let mut r = r.into_inner();
+                            r.next();
+                            let from = self.expr(r.next()?)?;
+                            r.next();
+                            let to = self.expr(r.next()?)?;
+                            Some(Box::new((from, to)))
+                        }
+                        _ => None,
+                    };
                     connection = Some(if on {
-                        Connection::On { port, span }
+                        Connection::On { port, range, span }
                     } else {
                         Connection::At { port, span }
                     });
@@ -960,6 +971,9 @@ fn describe(rule: Rule) -> Option<&'static str> {
         pair | arg_name => "`KEY = VALUE`",
         between_conn => "`between`",
         on_conn => "`on`",
+        on_range => "`from D1 to D2`",
+        kw_from => "`from`",
+        kw_to => "`to`",
         at_conn => "`at`",
         kw_model => "`model`",
         kw_let => "`let`",

@@ -216,6 +216,7 @@ pub fn element(text: &str, offset: usize) -> Option<Statement> {
                 }
                 "on" => Connection::On {
                     port: s.port()?,
+                    range: None,
                     span: s.span(kw.0, s.i),
                 },
                 "at" => Connection::At {

@@ -886,3 +886,119 @@ fn ritz_estimates_are_upper_bounds_that_fall_with_more_terms() {
         );
     }
 }
+
+/// The deflection at x of a pinned-pinned beam (length l, EI) under a unit load at a
+/// (the classical influence function), integrated over [a, b] by composite Simpson.
+fn pinned_beam_partial_load(l: f64, ei: f64, q: f64, a: f64, b: f64, x: f64) -> f64 {
+    let g = |s: f64| {
+        let (p, r) = (s, l - s);
+        if x <= p {
+            r * x * (l * l - r * r - x * x) / (6.0 * ei * l)
+        } else {
+            p * (l - x) * (l * l - p * p - (l - x).powi(2)) / (6.0 * ei * l)
+        }
+    };
+    // The kink of g at s = x: integrate on each side of it.
+    let simpson = |lo: f64, hi: f64| {
+        if hi <= lo {
+            return 0.0;
+        }
+        let n = 2000;
+        let h = (hi - lo) / n as f64;
+        let mut sum = g(lo) + g(hi);
+        for i in 1..n {
+            sum += g(lo + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        sum * h / 3.0
+    };
+    let mid = x.clamp(a, b);
+    q * (simpson(a, mid) + simpson(mid, b))
+}
+
+/// Distributed loads (sketch-2 rule 17): the consistent nodal loads of Hermite and 2-node
+/// elements make the static nodal deflections exact, so each is checked to round-off
+/// against a closed form: a cantilever under a uniform load (tip q L^4 / 8EI, slope
+/// q L^3 / 6EI), random partial loads on pinned beams against the influence function
+/// integrated here, a rod (q L^2 / 2EA) and a shaft with a torque over half its length.
+/// The harmonic steady state of a pinned beam under a uniform harmonic load against
+/// w(L/2) = -q/(mu w^2) (1 - 1/(2 cos(beta L/2)) - 1/(2 cosh(beta L/2))): on its elements
+/// (the exact route does not take a distributed load, and the report says so).
+#[test]
+fn distributed_loads_match_closed_forms() {
+    let out = run(
+        "beam B { EI = 2 N*m^2, mass_per_length = 1 kg/m, length = 1.5 m, ends = [fixed, free] }\n\
+                   force q = 3 N/m on B\nanalysis static\n",
+    );
+    close(
+        get(&out, 0, "displacement", &["B@1.5 m"]),
+        3.0 * 1.5f64.powi(4) / 16.0,
+        1e-12,
+        "cantilever tip",
+    );
+    close(
+        get(&out, 0, "displacement", &["B.slope@1.5 m"]),
+        3.0 * 1.5f64.powi(3) / 12.0,
+        1e-12,
+        "cantilever slope",
+    );
+    let mut rng = Rng(0xd157_u64 * 6151);
+    for case in 0..12 {
+        let l = (rng.range(1.0, 4.0) * 100.0).round() / 100.0;
+        // Rounded as written in the file, so the reference sees the same numbers.
+        let ei: f64 = format!("{:.6e}", rng.range(1e3, 1e5)).parse().unwrap();
+        let q: f64 = format!("{:.6}", rng.range(-500.0, 500.0)).parse().unwrap();
+        let a = (rng.range(0.0, 0.5) * l * 100.0).round() / 100.0;
+        let b = (rng.range(0.55, 1.0) * l * 100.0).round() / 100.0;
+        let out = run(&format!(
+            "beam B {{ EI = {ei:e} N*m^2, mass_per_length = 3 kg/m, length = {l} m, ends = [pinned, pinned] }}\n\
+             force q = {q} N/m on B from {a} m to {b} m\nanalysis static\n"
+        ));
+        for x in [a, b] {
+            if x <= 0.0 || x >= l {
+                continue;
+            }
+            let want = pinned_beam_partial_load(l, ei, q, a, b, x);
+            let got = get(&out, 0, "displacement", &[&format!("B@{x} m")]);
+            assert!(
+                (got - want).abs() <= 1e-9 * want.abs().max(1e-12),
+                "case {case} at {x}: {got} vs {want}"
+            );
+        }
+    }
+    let out = run("rod R { EA = 4 N, mass_per_length = 1 kg/m, length = 2 m, ends = [fixed, free] }\n\
+                   force q = 3 N/m on R\n\
+                   shaft S { GJ = 2 N*m^2, inertia_per_length = 1 kg*m, length = 1 m, ends = [fixed, free] }\n\
+                   moment tq = 6 N*m/m on S from 0.5 m to 1 m\nanalysis static\n");
+    close(
+        get(&out, 0, "displacement", &["R@2 m"]),
+        1.5,
+        1e-12,
+        "rod tip",
+    );
+    close(
+        get(&out, 0, "displacement", &["S@0.5 m"]),
+        0.75,
+        1e-12,
+        "shaft at 0.5 m",
+    );
+    close(
+        get(&out, 0, "displacement", &["S@1 m"]),
+        1.125,
+        1e-12,
+        "shaft tip",
+    );
+    let out = run("beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m, ends = [pinned, pinned] }\n\
+                   force q = harmonic(amplitude = 2 N/m, frequency = 5 rad/s) on B\n\
+                   analysis harmonic { elements = 100 }\n");
+    let beta = 5f64.sqrt();
+    let want =
+        -2.0 / 25.0 * (1.0 - 1.0 / (2.0 * (beta / 2.0).cos()) - 1.0 / (2.0 * (beta / 2.0).cosh()));
+    close(
+        get(&out, 0, "amplitude", &["B@0.5 m"]),
+        want,
+        1e-8,
+        "harmonic midspan",
+    );
+    let text = vib::report::text::render(&out);
+    assert!(text.contains("not exact: a distributed load"), "{text}");
+}

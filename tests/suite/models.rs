@@ -156,7 +156,21 @@ fn statement(s: &Statement, src: &str) -> String {
                     Connection::Between { from, to, .. } => {
                         format!(" (between {} {})", port(from), port(to))
                     }
-                    Connection::On { port: p, .. } => format!(" (on {})", port(p)),
+                    Connection::On {
+                        port: p,
+                        range: None,
+                        ..
+                    } => format!(" (on {})", port(p)),
+                    Connection::On {
+                        port: p,
+                        range: Some(r),
+                        ..
+                    } => format!(
+                        " (on {} (from {}) (to {}))",
+                        port(p),
+                        expr(&r.0),
+                        expr(&r.1)
+                    ),
                     Connection::At { port: p, .. } => format!(" (at {})", port(p)),
                 };
             }

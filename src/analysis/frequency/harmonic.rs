@@ -727,6 +727,9 @@ pub fn members_route(ctx: &Context, dynamic: Option<&crate::assembly::Dynamic>) 
             d.pieces.len(),
             if d.pieces.len() == 1 { "" } else { "s" }
         )),
+        Some(d) if d.condensed.is_empty() => Some(format!(
+            "{mesh} (not exact: a distributed load enters by its elements' consistent nodal loads, so the members enter by their elements)"
+        )),
         Some(_) => Some(format!(
             "{mesh} (not exact: massless coordinates are condensed, so the members enter by their elements)"
         )),

@@ -311,6 +311,20 @@ impl Builder<'_> {
                 }
             }
         }
+        // The ends of a distributed load's part of a member.
+        for e in &program.elements {
+            if let (Some(ConnectionRef::On(p)), Some((a, z))) = (&e.connection, &e.over) {
+                if let Some(base) = p
+                    .base
+                    .as_ref()
+                    .filter(|b| members.contains(b.text.as_str()))
+                {
+                    let cuts = self.cuts.entry(base.text.clone()).or_default();
+                    cuts.push(a.value);
+                    cuts.push(z.value);
+                }
+            }
+        }
         for p in ports {
             let Some(base) = &p.base else { continue };
             if !members.contains(base.text.as_str()) {
