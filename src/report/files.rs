@@ -1,6 +1,7 @@
 //! `--out DIR`: every table as CSV (units in the header, `name [unit]`) and every curve as
 //! SVG. Nothing is written without `--out`.
 
+use super::member_plots;
 use super::svg::{self, Plot, Scale, Series};
 use crate::analysis::eigen::modes::ModesResult;
 use crate::analysis::frequency::frf::FrfResult;
@@ -15,6 +16,9 @@ use crate::driver::Outcome;
 use crate::units::unit_string;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
+
+/// Modes drawn in a member's shape plot (more crowd it).
+const MEMBER_PLOT_MODES: usize = 5;
 
 fn stem(run: &Run, several: bool) -> String {
     let base = run.def.kind.word().to_string();
@@ -100,6 +104,39 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 s.push('\n');
             }
             put(format!("{stem}.csv"), s)?;
+            // On a model with members: the first modes' shapes along each member.
+            if let Some(model) = out.model.as_ref().filter(|m| !m.members.is_empty()) {
+                let curves: Vec<member_plots::Curve> = r
+                    .modes
+                    .iter()
+                    .take(MEMBER_PLOT_MODES)
+                    .enumerate()
+                    .map(|(i, m)| member_plots::Curve {
+                        name: format!(
+                            "mode {} ({} Hz)",
+                            i + 1,
+                            crate::units::format_sig(m.omega / (2.0 * std::f64::consts::PI), 4)
+                        ),
+                        values: r
+                            .coordinates
+                            .iter()
+                            .map(String::as_str)
+                            .zip(m.shape.iter().copied())
+                            .chain(
+                                r.tied
+                                    .iter()
+                                    .map(String::as_str)
+                                    .zip(m.tied_shape.iter().copied()),
+                            )
+                            .collect(),
+                    })
+                    .collect();
+                for (member, plot) in
+                    member_plots::plots(model, &curves, "mode shapes", "shape (largest 1)", true)
+                {
+                    put(format!("{stem}-{member}-shapes.svg"), svg::render(&plot))?;
+                }
+            }
         } else if let Some(r) = run.result::<MatricesResult>() {
             for (name, m) in [("M", &r.m), ("C", &r.c), ("K", &r.k)] {
                 let mut s = format!("{name},{}\n", r.coordinates.join(","));
@@ -229,6 +266,27 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 );
             }
             put(format!("{stem}.csv"), s)?;
+            // On a model with members: the deflected shape along each member.
+            if let Some(model) = out.model.as_ref().filter(|m| !m.members.is_empty()) {
+                let curves = [member_plots::Curve {
+                    name: "static deflection".into(),
+                    values: r
+                        .coordinates
+                        .iter()
+                        .map(String::as_str)
+                        .zip(r.displacement.iter().copied())
+                        .collect(),
+                }];
+                for (member, plot) in member_plots::plots(
+                    model,
+                    &curves,
+                    "static deflection",
+                    "field (m, or rad for a shaft)",
+                    false,
+                ) {
+                    put(format!("{stem}-{member}.svg"), svg::render(&plot))?;
+                }
+            }
         } else if let Some(h) = run
             .result::<HarmonicResult>()
             .filter(|h| h.one_dof.is_some())

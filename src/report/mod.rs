@@ -5,6 +5,7 @@ pub mod diagnostics;
 pub mod dot;
 pub mod files;
 pub mod json;
+pub mod member_plots;
 pub mod svg;
 pub mod table;
 pub mod text;

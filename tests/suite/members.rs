@@ -1002,3 +1002,58 @@ fn distributed_loads_match_closed_forms() {
     let text = vib::report::text::render(&out);
     assert!(text.contains("not exact: a distributed load"), "{text}");
 }
+
+/// Shapes along members (`--out`): a pinned beam's first mode drawn from its nodes (the
+/// Hermite cubic of values and slopes between them) is sin(pi x / L) to the mesh's
+/// interpolation error, pinned ends at 0; `files::write` names one plot per member and
+/// analysis; a static deflected shape is drawn as computed (the pinned beam under a
+/// uniform load: 5 q L^4 / 384 EI at midspan).
+#[test]
+fn member_shapes_are_drawn_along_each_member() {
+    let src = "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 2 m, ends = [pinned, pinned] }\n\
+               force q = 3 N/m on B\nanalysis modes { method = fem, elements = 20, count = 2 }\nanalysis static\n";
+    let out = run(src);
+    let model = out.model.as_ref().unwrap();
+    let r = out.runs[0]
+        .result::<vib::analysis::eigen::modes::ModesResult>()
+        .unwrap();
+    let curve = vib::report::member_plots::Curve {
+        name: "mode 1".into(),
+        values: r
+            .coordinates
+            .iter()
+            .map(String::as_str)
+            .zip(r.modes[0].shape.iter().copied())
+            .collect(),
+    };
+    let plots = vib::report::member_plots::plots(model, &[curve], "modes", "shape", true);
+    assert_eq!(plots.len(), 1);
+    let points = &plots[0].1.series[0].points;
+    assert!(points.len() > 100, "{}", points.len());
+    let sign = points[points.len() / 2].1.signum();
+    for (x, y) in points {
+        let want = (std::f64::consts::PI * x / 2.0).sin();
+        assert!((sign * y - want).abs() < 1e-4, "at {x}: {y} vs {want}");
+    }
+    let dir = std::env::temp_dir().join(format!("vib-member-plots-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let files = vib::report::files::write(&out, &dir).expect("write");
+    let names: Vec<String> = files
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().to_string())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "modes.csv",
+            "modes-B-shapes.svg",
+            "static.csv",
+            "static-B.svg"
+        ]
+    );
+    let svg = std::fs::read_to_string(dir.join("static-B.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("<polyline"));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mid = get(&out, 1, "displacement", &["B@1 m"]);
+    close(mid, 5.0 * 3.0 * 16.0 / 384.0, 1e-12, "midspan deflection");
+}
