@@ -625,8 +625,42 @@ impl<'a> Evaluator<'a> {
             coordinate,
             displacement: None,
             velocity: None,
+            shape: None,
             span,
         };
+        // On a bare member the values are shapes along it: `x` is the position there, as
+        // in a Rayleigh trial.
+        let on_member = matches!(def.coordinate.access, PortAccessRef::Whole)
+            && def.coordinate.base.as_ref().is_some_and(|b| {
+                self.element_index.get(b.text.as_str()).is_some_and(|&i| {
+                    matches!(
+                        self.elements[i].kind.text.as_str(),
+                        "string" | "rod" | "shaft" | "beam"
+                    )
+                })
+            });
+        if on_member {
+            let mut shape = InitialShape {
+                displacement: None,
+                velocity: None,
+            };
+            for (k, e) in pairs {
+                let was = std::mem::replace(&mut self.in_trial, true);
+                let v = self.expr(e);
+                self.in_trial = was;
+                let s = Some(Spanned {
+                    value: v?,
+                    span: e.span,
+                });
+                if k.text == "displacement" {
+                    shape.displacement = s;
+                } else {
+                    shape.velocity = s;
+                }
+            }
+            def.shape = Some(shape);
+            return Ok(def);
+        }
         for (k, e) in pairs {
             let v = self.expr(e)?;
             let Value::Quantity(q) = v else {

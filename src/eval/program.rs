@@ -219,7 +219,16 @@ pub struct InitialDef {
     pub coordinate: PortRef,
     pub displacement: Option<Spanned<Quantity>>,
     pub velocity: Option<Spanned<Quantity>>,
+    /// `initial B { ... }` on a bare member: the initial field and its rate along it, each
+    /// a function of the position `x` (a signal in x) or a constant.
+    pub shape: Option<InitialShape>,
     pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct InitialShape {
+    pub displacement: Option<Spanned<Value>>,
+    pub velocity: Option<Spanned<Value>>,
 }
 
 /// What the value of one key of an analysis block may be.

@@ -1652,6 +1652,10 @@ impl Builder<'_> {
         // silently winning (or, as before, a later statement dropping an earlier key).
         let mut given: HashMap<CoordId, (usize, Option<Span>, Option<Span>)> = HashMap::default();
         for i in &program.initials {
+            if let Some(shape) = &i.shape {
+                self.member_initial(i, shape, &mut given);
+                continue;
+            }
             let Ok(c) = self.single_coord(&i.coordinate, "`initial`") else {
                 continue;
             };
@@ -1762,6 +1766,180 @@ impl Builder<'_> {
                 merged.velocity = v0;
             }
             given.insert(c, (at, d_first.or(d_span), v_first.or(v_span)));
+        }
+    }
+
+    /// `initial B { displacement = EXPR, velocity = EXPR }` on a member: each shape (a
+    /// function of the position x, or a constant) sampled at the member's nodes, its value
+    /// on the field coordinates and, on a beam, its derivative on the slopes. A node the
+    /// model holds at 0 (a fixed end, a support) must have a shape of 0 there; a node tied
+    /// to another port takes that port's value (not set here).
+    fn member_initial(
+        &mut self,
+        i: &crate::eval::InitialDef,
+        shape: &crate::eval::InitialShape,
+        given: &mut HashMap<CoordId, (usize, Option<Span>, Option<Span>)>,
+    ) {
+        let Some(b) = i
+            .coordinate
+            .base
+            .as_ref()
+            .and_then(|n| self.model.members.iter().position(|m| m.name == n.text))
+        else {
+            return;
+        };
+        let member = self.model.members[b].clone();
+        let field_kind = if member.form == member::MemberForm::Shaft {
+            CoordKind::Rotation
+        } else {
+            CoordKind::Translation
+        };
+        // Each shape as (value and slope at x, in SI), after its dimension is checked.
+        type Sampled = Box<dyn Fn(f64) -> (f64, f64)>;
+        let mut sample = |v: &Option<Spanned<Value>>,
+                          slot: Dim,
+                          what: &str|
+         -> Result<Option<(Sampled, Span)>, ()> {
+            let Some(v) = v else { return Ok(None) };
+            let (dim, f): (Dim, Sampled) = match &v.value {
+                Value::Signal(s) => {
+                    let sig = s.signal.clone();
+                    (
+                        s.dim,
+                        Box::new(move |x| {
+                            let j = sig.jet(x);
+                            (j.value(), j.derivative(1))
+                        }),
+                    )
+                }
+                Value::Quantity(q) => {
+                    let c = q.value;
+                    (q.dim, Box::new(move |_| (c, 0.0)))
+                }
+                other => {
+                    self.errors.push(ModelError::Mismatch {
+                        span: v.span,
+                        context: what.into(),
+                        expected: crate::eval::unit_label(slot),
+                        found: other.describe(),
+                        help: Some("a function of the position `x` along the member, e.g. `1 cm * sin(pi * x / B.length)`".into()),
+                    });
+                    return Err(());
+                }
+            };
+            let Ok(scale) = Quantity::new(1.0, dim).bind(slot) else {
+                self.errors.push(slot_err(v.span, what, slot, dim));
+                return Err(());
+            };
+            Ok(Some((
+                Box::new(move |x| {
+                    let (a, d) = f(x);
+                    (a * scale, d * scale)
+                }) as Sampled,
+                v.span,
+            )))
+        };
+        let Ok(disp) = sample(&shape.displacement, field_kind.dim(), "an initial shape") else {
+            return;
+        };
+        let Ok(vel) = sample(
+            &shape.velocity,
+            field_kind.dim().div(Dim::TIME),
+            "an initial velocity shape",
+        ) else {
+            return;
+        };
+        let d_span = disp.as_ref().map(|(_, s)| *s);
+        let v_span = vel.as_ref().map(|(_, s)| *s);
+        let at = |f: &Option<(Sampled, Span)>, x: f64| f.as_ref().map_or((0.0, 0.0), |(g, _)| g(x));
+        let scale = member
+            .nodes
+            .iter()
+            .map(|n| {
+                at(&disp, n.position)
+                    .0
+                    .abs()
+                    .max(at(&vel, n.position).0.abs())
+            })
+            .fold(0.0f64, f64::max);
+        for node in &member.nodes {
+            let (w, dw) = at(&disp, node.position);
+            let (v, dv) = at(&vel, node.position);
+            let slots = [(node.field, w, v, false), (node.slope, dw, dv, true)];
+            for (coord, x0, v0, is_slope) in slots {
+                if is_slope && member.form != member::MemberForm::Beam {
+                    continue;
+                }
+                let Some(c) = coord else {
+                    // Held by `ends`: the shape must vanish there.
+                    let size = if is_slope { member.uniform.length } else { 1.0 };
+                    if !is_slope && ((x0.abs().max(v0.abs())) * size > 1e-9 * scale.max(1e-300)) {
+                        self.errors.push(ModelError::Member {
+                            span: d_span.or(v_span).unwrap_or(i.span),
+                            message: format!(
+                                "the initial shape of `{}` is not 0 at {} m, where its end is held",
+                                member.name, node.position
+                            ),
+                            label: "not admissible".into(),
+                            help: Some("an initial shape meets the member's ends: e.g. `sin(pi * x / B.length)` on a pinned beam".into()),
+                        });
+                        return;
+                    }
+                    continue;
+                };
+                if let Some(con) = self.model.constraints.iter().find(|x| x.coordinate == c) {
+                    if con.terms.is_empty()
+                        && !is_slope
+                        && x0.abs().max(v0.abs()) > 1e-9 * scale.max(1e-300)
+                    {
+                        self.errors.push(ModelError::Member {
+                            span: d_span.or(v_span).unwrap_or(i.span),
+                            message: format!(
+                                "the initial shape of `{}` is not 0 at {} m, where a support holds it",
+                                member.name, node.position
+                            ),
+                            label: "not admissible".into(),
+                            help: None,
+                        });
+                        return;
+                    }
+                    continue;
+                }
+                if let Some(&(at, d_first, v_first)) = given.get(&c) {
+                    let name = self.model.coordinates[c.index()].name.clone();
+                    for (key, now, first) in [
+                        ("displacement", d_span, d_first),
+                        ("velocity", v_span, v_first),
+                    ] {
+                        if let (Some(span), Some(first)) = (now, first) {
+                            self.errors.push(ModelError::DuplicateInitial {
+                                span,
+                                first,
+                                name: name.clone(),
+                                key: key.into(),
+                            });
+                            return;
+                        }
+                    }
+                    // The other key came from another statement: merge.
+                    let merged = &mut self.model.initials[at];
+                    if d_span.is_some() {
+                        merged.displacement = x0;
+                    }
+                    if v_span.is_some() {
+                        merged.velocity = v0;
+                    }
+                    given.insert(c, (at, d_first.or(d_span), v_first.or(v_span)));
+                    continue;
+                }
+                given.insert(c, (self.model.initials.len(), d_span, v_span));
+                self.model.initials.push(Initial {
+                    coordinate: c,
+                    displacement: x0,
+                    velocity: v0,
+                    span: i.span,
+                });
+            }
         }
     }
 

@@ -1057,3 +1057,60 @@ fn member_shapes_are_drawn_along_each_member() {
     let mid = get(&out, 1, "displacement", &["B@1 m"]);
     close(mid, 5.0 * 3.0 * 16.0 / 384.0, 1e-12, "midspan deflection");
 }
+
+/// Free response from an initial shape (issue 11, item 5): a pinned beam (EI = mu = L = 1)
+/// released from rest in its deflected shape under a uniform load, w0 = x - 2 x^3 + x^4
+/// (midspan 0.3125 m), follows w(x, t) = sum b_n sin(n pi x) cos((n pi)^2 t), the b_n =
+/// 2 int w0 sin(n pi x) dx found here by Simpson's rule (they fall as 1/n^5). 80 Hermite
+/// elements interpolate w0 to (h/L)^4 and their low frequencies are the beam's to
+/// (n pi h)^4 / 1440; the exact integrator takes steps of 10 ms without error. So the
+/// midspan response agrees to 1e-6 of the initial midspan deflection.
+#[test]
+fn a_member_released_from_an_initial_shape_follows_its_modal_expansion() {
+    let out = run("beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m, ends = [pinned, pinned] }\n\
+                   initial B { displacement = x * (1 m^3 - 2 m * x^2 + x^3) / (1 m^3) }\n\
+                   analysis transient { until = 0.4 s, step = 0.01 s, times = [0 s, 0.05 s, 0.13 s, 0.4 s], elements = 80 }\n");
+    let pi = std::f64::consts::PI;
+    let w0 = |x: f64| x - 2.0 * x.powi(3) + x.powi(4);
+    let b: Vec<f64> = (1..=41)
+        .map(|n| {
+            let k = 4000;
+            let h = 1.0 / k as f64;
+            let f = |x: f64| 2.0 * w0(x) * (n as f64 * pi * x).sin();
+            let mut sum = f(0.0) + f(1.0);
+            for i in 1..k {
+                sum += f(i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+            }
+            sum * h / 3.0
+        })
+        .collect();
+    let series = |x: f64, t: f64| -> f64 {
+        b.iter()
+            .enumerate()
+            .map(|(i, bn)| {
+                let n = (i + 1) as f64;
+                bn * (n * pi * x).sin() * ((n * pi).powi(2) * t).cos()
+            })
+            .sum()
+    };
+    for (j, t) in [0.0, 0.05, 0.13, 0.4].iter().enumerate() {
+        let got = get(&out, 0, "displacement", &[&(j + 1).to_string(), "B@0.5 m"]);
+        let want = series(0.5, *t);
+        assert!(
+            (got - want).abs() < 1e-6 * 0.3125,
+            "t = {t}: {got} vs {want}"
+        );
+    }
+    // Not admissible: a shape that is not 0 at a pinned end.
+    let out = vib::driver::run_source(
+        "t.vib",
+        "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m, ends = [pinned, pinned] }\n\
+         initial B { displacement = 1 cm }\nanalysis transient { until = 0.1 s }\n",
+        None,
+        &vib::driver::Options::default(),
+    );
+    assert!(out.runs.is_empty());
+    assert!(out.items.iter().any(
+        |i| i.code == "vib::model::member" && i.report.to_string().contains("is not 0 at 0 m")
+    ));
+}
