@@ -600,6 +600,10 @@ struct Builder<'p> {
 
 type R<T> = Result<T, ()>;
 
+/// Per coordinate given an initial condition: its place in `Model::initials` and the spans
+/// of the displacement and velocity given so far.
+type InitialsGiven = HashMap<CoordId, (usize, Option<Span>, Option<Span>)>;
+
 pub fn build(program: &Program) -> Built {
     build_with(program, None)
 }
@@ -1650,7 +1654,7 @@ impl Builder<'_> {
         // displacement, another the velocity); the spans of the keys given so far, per
         // coordinate, find a key given twice, which is an error rather than the last one
         // silently winning (or, as before, a later statement dropping an earlier key).
-        let mut given: HashMap<CoordId, (usize, Option<Span>, Option<Span>)> = HashMap::default();
+        let mut given: InitialsGiven = HashMap::default();
         for i in &program.initials {
             if let Some(shape) = &i.shape {
                 self.member_initial(i, shape, &mut given);
@@ -1729,44 +1733,59 @@ impl Builder<'_> {
             }
             let d_span = i.displacement.as_ref().map(|d| d.span);
             let v_span = i.velocity.as_ref().map(|v| v.span);
-            let Some(&(at, d_first, v_first)) = given.get(&c) else {
-                given.insert(c, (self.model.initials.len(), d_span, v_span));
-                self.model.initials.push(Initial {
-                    coordinate: c,
-                    displacement: x0,
-                    velocity: v0,
-                    span: i.span,
-                });
-                continue;
-            };
-            let name = self.model.coordinates[c.index()].name.clone();
-            let mut twice = false;
-            for (key, now, first) in [
-                ("displacement", d_span, d_first),
-                ("velocity", v_span, v_first),
-            ] {
-                if let (Some(span), Some(first)) = (now, first) {
-                    self.errors.push(ModelError::DuplicateInitial {
-                        span,
-                        first,
-                        name: name.clone(),
-                        key: key.into(),
-                    });
-                    twice = true;
-                }
-            }
-            if twice {
-                continue;
-            }
-            let merged = &mut self.model.initials[at];
-            if d_span.is_some() {
-                merged.displacement = x0;
-            }
-            if v_span.is_some() {
-                merged.velocity = v0;
-            }
-            given.insert(c, (at, d_first.or(d_span), v_first.or(v_span)));
+            self.record_initial(c, (x0, d_span), (v0, v_span), i.span, &mut given);
         }
+    }
+
+    /// One coordinate's initial displacement and velocity, each with the span of the key
+    /// that gave it (None: not given here). Several statements on one coordinate merge;
+    /// a key given twice is `vib::model::duplicate_initial` at both (false).
+    fn record_initial(
+        &mut self,
+        c: CoordId,
+        (x0, d_span): (f64, Option<Span>),
+        (v0, v_span): (f64, Option<Span>),
+        span: Span,
+        given: &mut InitialsGiven,
+    ) -> bool {
+        let Some(&(at, d_first, v_first)) = given.get(&c) else {
+            given.insert(c, (self.model.initials.len(), d_span, v_span));
+            self.model.initials.push(Initial {
+                coordinate: c,
+                displacement: x0,
+                velocity: v0,
+                span,
+            });
+            return true;
+        };
+        let name = self.model.coordinates[c.index()].name.clone();
+        let mut twice = false;
+        for (key, now, first) in [
+            ("displacement", d_span, d_first),
+            ("velocity", v_span, v_first),
+        ] {
+            if let (Some(span), Some(first)) = (now, first) {
+                self.errors.push(ModelError::DuplicateInitial {
+                    span,
+                    first,
+                    name: name.clone(),
+                    key: key.into(),
+                });
+                twice = true;
+            }
+        }
+        if twice {
+            return false;
+        }
+        let merged = &mut self.model.initials[at];
+        if d_span.is_some() {
+            merged.displacement = x0;
+        }
+        if v_span.is_some() {
+            merged.velocity = v0;
+        }
+        given.insert(c, (at, d_first.or(d_span), v_first.or(v_span)));
+        true
     }
 
     /// `initial B { displacement = EXPR, velocity = EXPR }` on a member: each shape (a
@@ -1778,7 +1797,7 @@ impl Builder<'_> {
         &mut self,
         i: &crate::eval::InitialDef,
         shape: &crate::eval::InitialShape,
-        given: &mut HashMap<CoordId, (usize, Option<Span>, Option<Span>)>,
+        given: &mut InitialsGiven,
     ) {
         let Some(b) = i
             .coordinate
@@ -1870,75 +1889,39 @@ impl Builder<'_> {
                 if is_slope && member.form != member::MemberForm::Beam {
                     continue;
                 }
-                let Some(c) = coord else {
-                    // Held by `ends`: the shape must vanish there.
-                    let size = if is_slope { member.uniform.length } else { 1.0 };
-                    if !is_slope && ((x0.abs().max(v0.abs())) * size > 1e-9 * scale.max(1e-300)) {
-                        self.errors.push(ModelError::Member {
-                            span: d_span.or(v_span).unwrap_or(i.span),
-                            message: format!(
-                                "the initial shape of `{}` is not 0 at {} m, where its end is held",
-                                member.name, node.position
-                            ),
-                            label: "not admissible".into(),
-                            help: Some("an initial shape meets the member's ends: e.g. `sin(pi * x / B.length)` on a pinned beam".into()),
-                        });
-                        return;
-                    }
-                    continue;
+                // Held at 0 by `ends` (no coordinate) or by a support (eliminated with no
+                // terms): the shape, or on a slope its derivative, must vanish there; a
+                // node tied to another port takes that port's value.
+                let held = match coord {
+                    None => Some("its end holds it"),
+                    Some(c) => match self.model.constraints.iter().find(|x| x.coordinate == c) {
+                        Some(con) if con.terms.is_empty() => Some("a support holds it"),
+                        Some(_) => continue,
+                        None => None,
+                    },
                 };
-                if let Some(con) = self.model.constraints.iter().find(|x| x.coordinate == c) {
-                    if con.terms.is_empty()
-                        && !is_slope
-                        && x0.abs().max(v0.abs()) > 1e-9 * scale.max(1e-300)
-                    {
+                if let Some(why) = held {
+                    let size = if is_slope { member.uniform.length } else { 1.0 };
+                    if x0.abs().max(v0.abs()) * size > 1e-9 * scale.max(1e-300) {
                         self.errors.push(ModelError::Member {
                             span: d_span.or(v_span).unwrap_or(i.span),
                             message: format!(
-                                "the initial shape of `{}` is not 0 at {} m, where a support holds it",
-                                member.name, node.position
+                                "the initial shape of `{}` is not 0 at {} m{}, where {why}",
+                                member.name,
+                                node.position,
+                                if is_slope { " in slope" } else { "" }
                             ),
                             label: "not admissible".into(),
-                            help: None,
+                            help: Some("an initial shape meets the member's ends and supports: e.g. `sin(pi * x / B.length)` on a pinned beam".into()),
                         });
                         return;
                     }
                     continue;
                 }
-                if let Some(&(at, d_first, v_first)) = given.get(&c) {
-                    let name = self.model.coordinates[c.index()].name.clone();
-                    for (key, now, first) in [
-                        ("displacement", d_span, d_first),
-                        ("velocity", v_span, v_first),
-                    ] {
-                        if let (Some(span), Some(first)) = (now, first) {
-                            self.errors.push(ModelError::DuplicateInitial {
-                                span,
-                                first,
-                                name: name.clone(),
-                                key: key.into(),
-                            });
-                            return;
-                        }
-                    }
-                    // The other key came from another statement: merge.
-                    let merged = &mut self.model.initials[at];
-                    if d_span.is_some() {
-                        merged.displacement = x0;
-                    }
-                    if v_span.is_some() {
-                        merged.velocity = v0;
-                    }
-                    given.insert(c, (at, d_first.or(d_span), v_first.or(v_span)));
-                    continue;
+                let Some(c) = coord else { continue };
+                if !self.record_initial(c, (x0, d_span), (v0, v_span), i.span, given) {
+                    return;
                 }
-                given.insert(c, (self.model.initials.len(), d_span, v_span));
-                self.model.initials.push(Initial {
-                    coordinate: c,
-                    displacement: x0,
-                    velocity: v0,
-                    span: i.span,
-                });
             }
         }
     }

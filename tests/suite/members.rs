@@ -291,21 +291,35 @@ fn exact_and_finite_elements_agree_on_random_members() {
             "{src}analysis modes {{ method = fem, count = 4, elements = 80 }}\n"
         ));
         let tol = if beam { 1e-4 } else { 3e-3 };
-        let (we, wf) = (frequencies(&exact, 4), frequencies(&fem, 4));
-        for i in 0..4 {
-            let err = ((wf[i] - we[i]) / we[i]).abs();
-            // FE frequencies bound the exact ones from above (consistent mass).
-            if err > tol || wf[i] < we[i] * (1.0 - 1e-9) {
-                failures.push(format!(
-                    "case {case}, mode {}: exact {} fem {} (error {err:e})\n{src}",
-                    i + 1,
-                    we[i],
-                    wf[i]
-                ));
-            }
-        }
+        // FE frequencies bound the exact ones from above (consistent mass).
+        fe_against_exact(&mut failures, case, &src, &exact, &fem, tol, 1e-9);
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The first four FE frequencies within `tol` of the exact ones and not below them by
+/// more than `below` (relative); each miss is pushed with the model.
+fn fe_against_exact(
+    failures: &mut Vec<String>,
+    case: usize,
+    src: &str,
+    exact: &vib::driver::Outcome,
+    fem: &vib::driver::Outcome,
+    tol: f64,
+    below: f64,
+) {
+    let (we, wf) = (frequencies(exact, 4), frequencies(fem, 4));
+    for i in 0..4 {
+        let err = ((wf[i] - we[i]) / we[i]).abs();
+        if err > tol || wf[i] < we[i] * (1.0 - below) {
+            failures.push(format!(
+                "case {case}, mode {}: exact {} fem {} (error {err:e})\n{src}",
+                i + 1,
+                we[i],
+                wf[i]
+            ));
+        }
+    }
 }
 
 #[test]
@@ -555,18 +569,7 @@ fn the_mesh_route_agrees_with_the_exact_route_on_random_members() {
             failures.push(format!("case {case}: route {r}"));
         }
         let tol = if beam { 2e-9 } else { 2e-5 };
-        let (we, wf) = (frequencies(&exact, 4), frequencies(&fem, 4));
-        for i in 0..4 {
-            let err = ((wf[i] - we[i]) / we[i]).abs();
-            if err > tol || wf[i] < we[i] * (1.0 - 2e-9) {
-                failures.push(format!(
-                    "case {case}, mode {}: exact {} fem {} (error {err:e})\n{src}",
-                    i + 1,
-                    we[i],
-                    wf[i]
-                ));
-            }
-        }
+        fe_against_exact(&mut failures, case, &src, &exact, &fem, tol, 2e-9);
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
@@ -1113,4 +1116,17 @@ fn a_member_released_from_an_initial_shape_follows_its_modal_expansion() {
     assert!(out.items.iter().any(
         |i| i.code == "vib::model::member" && i.report.to_string().contains("is not 0 at 0 m")
     ));
+    // Nor one whose slope is not 0 at a clamped end (the mesh has no slope there to hold it).
+    let out = vib::driver::run_source(
+        "t.vib",
+        "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m, ends = [fixed, free] }\n\
+         initial B { displacement = x * (1 cm) / (1 m) }\nanalysis transient { until = 0.1 s }\n",
+        None,
+        &vib::driver::Options::default(),
+    );
+    assert!(out.runs.is_empty());
+    assert!(out
+        .items
+        .iter()
+        .any(|i| i.report.to_string().contains("in slope")));
 }

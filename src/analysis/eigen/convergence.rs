@@ -16,9 +16,9 @@ use crate::analysis::registry::{Analysis, Needs, Solved, EXPRESSION};
 use crate::analysis::results::{Node, Quantities};
 use crate::analysis::Context;
 use crate::assembly::Assembled;
-use crate::eval::{AnalysisDef, AnalysisKey, AnalysisKind, OptionValue, Spanned, Takes, Value};
+use crate::eval::{AnalysisDef, AnalysisKey, OptionValue, Takes, Value};
 use crate::model::member::Mesh;
-use crate::syntax::{ast::Ident, Span};
+use crate::syntax::Span;
 use crate::units::{Dim, Quantity};
 
 pub struct Convergence;
@@ -155,34 +155,6 @@ fn elements(def: &AnalysisDef) -> Result<Vec<usize>, AnalysisError> {
     Ok(out)
 }
 
-/// A `modes` statement made here (never written in the file) for the exact and the
-/// finite-element runs; it carries the convergence statement's span, so whatever fails
-/// points at it.
-fn modes_def(def: &AnalysisDef, method: &str, count: usize) -> AnalysisDef {
-    let key = |text: &str| Ident {
-        text: text.into(),
-        span: def.span,
-    };
-    AnalysisDef {
-        kind: AnalysisKind::new("modes"),
-        kind_span: def.kind_span,
-        label: None,
-        number: 1,
-        options: vec![
-            (key("method"), OptionValue::Word(key(method))),
-            (
-                key("count"),
-                OptionValue::Value(Spanned {
-                    value: Value::Quantity(Quantity::new(count as f64, Dim::NONE)),
-                    span: def.span,
-                }),
-            ),
-        ],
-        span: def.span,
-        sets_mesh: false,
-    }
-}
-
 /// Elastic frequencies (rad/s), lowest first, and the number of rigid-body modes.
 fn elastic(r: &ModesResult) -> (Vec<f64>, usize) {
     let rigid = r.modes.iter().filter(|m| m.rigid).count();
@@ -221,7 +193,8 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<Output, AnalysisError> {
     // dynamic stiffness is exact), asked for more modes when some are rigid.
     let mut ask = count;
     let (exact, rigid, exact_route) = loop {
-        let (r, _) = crate::analysis::eigen::exact::run(ctx, &modes_def(def, "exact", ask))?;
+        let (r, _) =
+            crate::analysis::eigen::exact::run(ctx, &super::modes_statement(def, "exact", ask))?;
         untrusted.extend(r.untrusted.iter().cloned());
         let (w, rigid) = elastic(&r);
         if w.len() >= count || ask >= count + rigid {
@@ -235,7 +208,13 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<Output, AnalysisError> {
     };
 
     // A coarse mesh has fewer modes than asked: it is asked for what it has.
-    let fe_modes = |n: usize| vec![modes_def(def, "fem", (count + rigid).min(n.max(1)))];
+    let fe_modes = |n: usize| {
+        vec![super::modes_statement(
+            def,
+            "fem",
+            (count + rigid).min(n.max(1)),
+        )]
+    };
     let mut fe = vec![vec![None; meshes.len()]; exact.len()];
     let mut coordinates = Vec::with_capacity(meshes.len());
     let mut routes = Vec::with_capacity(meshes.len());

@@ -26,14 +26,13 @@ use crate::analysis::error::AnalysisError;
 use crate::analysis::results::Quantities;
 use crate::analysis::Context;
 use crate::assembly::{Assembled, Dof};
-use crate::eval::{AnalysisDef, AnalysisKind, OptionValue, Spanned, Value};
+use crate::eval::{AnalysisDef, OptionValue, Spanned, Value};
 use crate::model::member::MemberElement;
 use crate::model::Lin;
 use crate::numerics::dense;
 use crate::numerics::members::MemberKind;
 use crate::numerics::taylor::Jet;
-use crate::syntax::{ast::Ident, Span};
-use crate::units::{Dim, Quantity};
+use crate::syntax::Span;
 use faer::Mat;
 
 /// Terms when `method = ritz` gives neither `terms` nor `trial`.
@@ -308,32 +307,6 @@ fn shapes(
     Ok((shapes, what, Vec::new()))
 }
 
-/// A `modes { method = exact }` statement made here, with this statement's span.
-fn exact_def(def: &AnalysisDef, count: usize) -> AnalysisDef {
-    let key = |text: &str| Ident {
-        text: text.into(),
-        span: def.span,
-    };
-    AnalysisDef {
-        kind: AnalysisKind::new("modes"),
-        kind_span: def.kind_span,
-        label: None,
-        number: 1,
-        options: vec![
-            (key("method"), OptionValue::Word(key("exact"))),
-            (
-                key("count"),
-                OptionValue::Value(Spanned {
-                    value: Value::Quantity(Quantity::new(count as f64, Dim::NONE)),
-                    span: def.span,
-                }),
-            ),
-        ],
-        span: def.span,
-        sets_mesh: false,
-    }
-}
-
 /// y += A x for the lumped triplets (the first `upto` entries) and every element of the
 /// other members, on the coordinate block `x` (columns).
 fn apply_rest(a: &Assembled, mass: bool, member: usize, x: &Mat<f64>) -> Mat<f64> {
@@ -507,7 +480,8 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
         count.min(lambdas.len())
     };
     let estimates: Vec<f64> = lambdas[..shown].iter().map(|l| l.max(0.0).sqrt()).collect();
-    let (mut result, _) = crate::analysis::eigen::exact::run(ctx, &exact_def(def, count))?;
+    let (mut result, _) =
+        crate::analysis::eigen::exact::run(ctx, &super::modes_statement(def, "exact", count))?;
     let exacts: Vec<f64> = (0..shown)
         .map(|i| result.modes.get(i).map_or(f64::NAN, |m| m.omega))
         .collect();

@@ -82,40 +82,9 @@ impl Builder<'_> {
         } else {
             Dim::new(1, 2, -2, 0)
         };
-        let signal = match &v.value {
-            Value::Signal(s) => s.clone(),
-            Value::Quantity(q) => TypedSignal {
-                signal: crate::eval::Signal::Constant { value: q.value },
-                dim: q.dim,
-            },
-            other => {
-                self.errors.push(ModelError::Mismatch {
-                    span: v.span,
-                    context: format!("a {}", e.kind.word()),
-                    expected: crate::eval::unit_label(slot),
-                    found: other.describe(),
-                    help: None,
-                });
-                return;
-            }
-        };
-        let Ok(f) = Quantity::new(1.0, signal.dim).bind(slot) else {
-            self.errors.push(slot_err(
-                v.span,
-                &format!("a {}", e.kind.word()),
-                slot,
-                signal.dim,
-            ));
+        let Some(signal) = self.load_signal(v, slot, &format!("a {}", e.kind.word())) else {
             return;
         };
-        let mut signal = signal;
-        if f != 1.0 {
-            signal.signal = crate::eval::Signal::Scaled {
-                factor: f,
-                signal: Box::new(signal.signal),
-            };
-        }
-        signal.dim = slot;
         self.model.edges.push(Edge {
             element: name.clone(),
             kind: e.kind.word().into(),
@@ -150,7 +119,7 @@ impl Builder<'_> {
     fn distributed_load(&mut self, e: &ElementDef, p: &PortRef, b: usize) {
         let name = e.name.text.clone();
         let member = &self.model.members[b];
-        let (form, length) = (member.form, member.uniform.length);
+        let (form, length, member_name) = (member.form, member.uniform.length, member.name.clone());
         let force = e.kind == ElementKind::Force;
         let fits = match form {
             MemberForm::String | MemberForm::Rod => force,
@@ -185,7 +154,7 @@ impl Builder<'_> {
                 span,
                 message: format!(
                     "a distributed load covers 0 <= D1 < D2 <= {length} m of `{}`; this is from {from} m to {to} m",
-                    member.name,
+                    member_name,
                 ),
                 label: "outside the member".into(),
                 help: None,
@@ -203,35 +172,9 @@ impl Builder<'_> {
             Dim::FORCE
         };
         let what = format!("a distributed {}", e.kind.word());
-        let signal = match &v.value {
-            Value::Signal(s) => s.clone(),
-            Value::Quantity(q) => TypedSignal {
-                signal: crate::eval::Signal::Constant { value: q.value },
-                dim: q.dim,
-            },
-            other => {
-                self.errors.push(ModelError::Mismatch {
-                    span: v.span,
-                    context: what,
-                    expected: crate::eval::unit_label(slot),
-                    found: other.describe(),
-                    help: None,
-                });
-                return;
-            }
-        };
-        let Ok(f) = Quantity::new(1.0, signal.dim).bind(slot) else {
-            self.errors.push(slot_err(v.span, &what, slot, signal.dim));
+        let Some(signal) = self.load_signal(v, slot, &what) else {
             return;
         };
-        let mut signal = signal;
-        if f != 1.0 {
-            signal.signal = crate::eval::Signal::Scaled {
-                factor: f,
-                signal: Box::new(signal.signal),
-            };
-        }
-        signal.dim = slot;
         let bending = form == MemberForm::Beam;
         let mut acc: std::collections::BTreeMap<CoordId, f64> = Default::default();
         for el in self
@@ -260,11 +203,11 @@ impl Builder<'_> {
         let range = match &e.over {
             Some(_) => format!(
                 "{}@{}..{} m",
-                member.name,
+                member_name,
                 crate::units::format_sig(from, 6),
                 crate::units::format_sig(to, 6)
             ),
-            None => member.name.clone(),
+            None => member_name.clone(),
         };
         self.model.edges.push(Edge {
             element: name.clone(),
@@ -287,5 +230,40 @@ impl Builder<'_> {
             port: range,
             distributed: true,
         });
+    }
+
+    /// A load's value as a time function in the SI unit of `slot` (a constant is one), or
+    /// the diagnostic why not.
+    fn load_signal(&mut self, v: &Spanned<Value>, slot: Dim, what: &str) -> Option<TypedSignal> {
+        let signal = match &v.value {
+            Value::Signal(s) => s.clone(),
+            Value::Quantity(q) => TypedSignal {
+                signal: crate::eval::Signal::Constant { value: q.value },
+                dim: q.dim,
+            },
+            other => {
+                self.errors.push(ModelError::Mismatch {
+                    span: v.span,
+                    context: what.into(),
+                    expected: crate::eval::unit_label(slot),
+                    found: other.describe(),
+                    help: None,
+                });
+                return None;
+            }
+        };
+        let Ok(f) = Quantity::new(1.0, signal.dim).bind(slot) else {
+            self.errors.push(slot_err(v.span, what, slot, signal.dim));
+            return None;
+        };
+        let mut signal = signal;
+        if f != 1.0 {
+            signal.signal = crate::eval::Signal::Scaled {
+                factor: f,
+                signal: Box::new(signal.signal),
+            };
+        }
+        signal.dim = slot;
+        Some(signal)
     }
 }
