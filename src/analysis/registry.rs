@@ -73,6 +73,12 @@ pub trait Analysis: Sync {
     fn takes_mesh(&self) -> bool {
         false
     }
+    /// Whether it runs the model again through the caller's session (`study::Trials`): a
+    /// design, a sweep, a convergence. The driver then keeps the parse for it, and no study
+    /// re-runs it (inside a trial there is no session).
+    fn uses_session(&self) -> bool {
+        false
+    }
     /// Whether Coulomb friction enters it (otherwise a warning says it is left out).
     fn takes_friction(&self) -> bool {
         false
@@ -123,6 +129,11 @@ pub static ANALYSES: &[&dyn Analysis] = &[
 /// The analysis of that word.
 pub fn find(word: &str) -> Option<&'static dyn Analysis> {
     ANALYSES.iter().copied().find(|a| a.word() == word)
+}
+
+/// Whether this statement's analysis runs the model again through the session.
+pub fn uses_session(def: &AnalysisDef) -> bool {
+    find(def.kind.word()).is_some_and(|a| a.uses_session())
 }
 
 /// The schemas evaluation checks analysis blocks against.

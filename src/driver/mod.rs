@@ -230,7 +230,7 @@ pub(crate) fn run_parsed(
         .program
         .analyses
         .iter()
-        .any(|a| matches!(a.kind.word(), "design" | "sweep" | "convergence"));
+        .any(analysis::registry::uses_session);
     let file = if has_study {
         Some(file)
     } else {

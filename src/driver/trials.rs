@@ -54,7 +54,7 @@ impl Trials for SessionTrials<'_> {
         run.analyses.retain(|a| keep.contains(&a.span));
         run.expects.clear();
         let built = model::build(&run);
-        finish(program, run, built, None)
+        finish(Some(program), run, built, None)
     }
 
     fn meshed(
@@ -68,21 +68,22 @@ impl Trials for SessionTrials<'_> {
         // Built with none of the file's analyses: their ports would cut the mesh.
         run.analyses.clear();
         let built = model::build_meshed(&run, mesh);
-        finish(program.clone(), run, built, Some(analyses))
+        // The caller holds the program: no copy of it comes back.
+        finish(None, run, built, Some(analyses))
     }
 }
 
 /// Assemble and run a trial's model (the analyses `analyses` gives for its coordinate
 /// count, when given); `program` is what the trial hands back.
 fn finish(
-    program: Program,
+    program: Option<Program>,
     mut run: Program,
     built: model::Built,
     analyses: Option<&dyn Fn(usize) -> Vec<AnalysisDef>>,
 ) -> Trial {
     if !built.errors.is_empty() {
         return Trial {
-            program: Some(program),
+            program,
             runs: Vec::new(),
             errors: codes(built.errors),
         };
@@ -104,7 +105,7 @@ fn finish(
     let ctx = Context::new(&run, &built.model, &assembled, &dynamic, &silent);
     let result = analysis::run_all(&ctx);
     Trial {
-        program: Some(program),
+        program,
         runs: result.runs,
         errors: codes(result.errors),
     }

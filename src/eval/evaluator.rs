@@ -132,9 +132,10 @@ pub struct Evaluator<'a> {
     too_deep: bool,
     /// Expressions being evaluated one inside another right now (across `let`s).
     eval_depth: usize,
-    /// Inside a `trial` option: `x` is the position along the member (sketch-2 rule 20),
-    /// a function of x as a signal in its one variable, and `t` is refused.
-    in_trial: bool,
+    /// Inside a `trial` option or a member's `initial`: `x` is the position along the
+    /// member (sketch-2 rule 20), a function of x a signal in its one variable, and `t` is
+    /// refused.
+    x_is_position: bool,
 }
 
 const BUILTINS: &[&str] = &["pi", "g"];
@@ -153,7 +154,7 @@ pub fn evaluate<'a>(file: &'a ast::File, opts: &'a EvalOptions<'a>) -> Evaluatio
         unit_cache: HashMap::default(),
         too_deep: false,
         eval_depth: 0,
-        in_trial: false,
+        x_is_position: false,
     };
     let program = ev.run(file);
     Evaluation {
@@ -633,10 +634,8 @@ impl<'a> Evaluator<'a> {
         let on_member = matches!(def.coordinate.access, PortAccessRef::Whole)
             && def.coordinate.base.as_ref().is_some_and(|b| {
                 self.element_index.get(b.text.as_str()).is_some_and(|&i| {
-                    matches!(
-                        self.elements[i].kind.text.as_str(),
-                        "string" | "rod" | "shaft" | "beam"
-                    )
+                    ElementKind::from_word(&self.elements[i].kind.text)
+                        .is_some_and(ElementKind::is_member)
                 })
             });
         if on_member {
@@ -645,11 +644,8 @@ impl<'a> Evaluator<'a> {
                 velocity: None,
             };
             for (k, e) in pairs {
-                let was = std::mem::replace(&mut self.in_trial, true);
-                let v = self.expr(e);
-                self.in_trial = was;
                 let s = Some(Spanned {
-                    value: v?,
+                    value: self.with_position(true, |ev| ev.expr(e))?,
                     span: e.span,
                 });
                 if k.text == "displacement" {
@@ -1389,32 +1385,23 @@ impl<'a> Evaluator<'a> {
             Some(ast::Connection::On { range: Some(r), .. }) => {
                 let mut end = |x: &Expr| -> R<Spanned<f64>> {
                     let v = self.expr(x)?;
-                    match &v {
-                        Value::Quantity(q) => match q.bind(Dim::LENGTH) {
-                            Ok(d) if d.is_finite() => Ok(Spanned {
-                                value: d,
-                                span: x.span,
-                            }),
-                            _ => self.err(EvalError::Argument {
-                                span: x.span,
-                                message:
-                                    "the ends of a distributed load are positions along the member"
-                                        .into(),
-                                label: format!("this is {}", v.describe()),
-                                help: Some("e.g. `on B from 0.2 m to 0.6 m`".into()),
-                            }),
-                        },
-                        other => {
-                            let d = other.describe();
-                            self.err(EvalError::Argument {
-                                span: x.span,
-                                message:
-                                    "the ends of a distributed load are positions along the member"
-                                        .into(),
-                                label: format!("this is {d}"),
-                                help: Some("e.g. `on B from 0.2 m to 0.6 m`".into()),
-                            })
-                        }
+                    let length = match &v {
+                        Value::Quantity(q) => q.bind(Dim::LENGTH).ok().filter(|d| d.is_finite()),
+                        _ => None,
+                    };
+                    match length {
+                        Some(d) => Ok(Spanned {
+                            value: d,
+                            span: x.span,
+                        }),
+                        None => self.err(EvalError::Argument {
+                            span: x.span,
+                            message:
+                                "the ends of a distributed load are positions along the member"
+                                    .into(),
+                            label: format!("this is {}", v.describe()),
+                            help: Some("e.g. `on B from 0.2 m to 0.6 m`".into()),
+                        }),
                     }
                 };
                 Some((end(&r.0)?, end(&r.1)?))
@@ -1614,9 +1601,15 @@ impl<'a> Evaluator<'a> {
         let (name, expr) = (d.name, d.value);
         // A `let` is evaluated in its own scope: the `x` of a trial it is read from does not
         // reach into it.
-        let in_trial = std::mem::replace(&mut self.in_trial, false);
-        let r = self.memo_eval(Key::Let(i), &name.text, expr);
-        self.in_trial = in_trial;
+        self.with_position(false, |ev| ev.memo_eval(Key::Let(i), &name.text, expr))
+    }
+
+    /// `f` with `x` bound to the position along a member (`on`), or not; the binding before
+    /// is restored after.
+    fn with_position<T>(&mut self, on: bool, f: impl FnOnce(&mut Self) -> T) -> T {
+        let was = std::mem::replace(&mut self.x_is_position, on);
+        let r = f(self);
+        self.x_is_position = was;
         r
     }
 
@@ -1628,18 +1621,17 @@ impl<'a> Evaluator<'a> {
             ExprKind::List(items) => items.iter().collect(),
             _ => vec![e],
         };
-        let was = std::mem::replace(&mut self.in_trial, true);
-        let values: R<Vec<Spanned<Value>>> = items
-            .into_iter()
-            .map(|it| {
-                self.expr(it).map(|value| Spanned {
-                    value,
-                    span: it.span,
+        let values: Vec<Spanned<Value>> = self.with_position(true, |ev| {
+            items
+                .into_iter()
+                .map(|it| {
+                    ev.expr(it).map(|value| Spanned {
+                        value,
+                        span: it.span,
+                    })
                 })
-            })
-            .collect();
-        self.in_trial = was;
-        let values = values?;
+                .collect::<R<_>>()
+        })?;
         Ok(match &e.kind {
             ExprKind::List(_) => OptionValue::Values(values),
             _ => match values.into_iter().next() {
@@ -1949,7 +1941,7 @@ impl<'a> Evaluator<'a> {
                     )))
                 }
             },
-            ExprKind::Name(id) if self.in_trial && id.text == "x" => {
+            ExprKind::Name(id) if self.x_is_position && id.text == "x" => {
                 if self.let_index.contains_key("x") || self.element_index.contains_key("x") {
                     self.warnings
                         .push(EvalWarning::TrialShadows { span: id.span });
@@ -1960,7 +1952,7 @@ impl<'a> Evaluator<'a> {
                 }))
             }
             ExprKind::Name(id) => self.name(id),
-            ExprKind::Time if self.in_trial => self.err(EvalError::Argument {
+            ExprKind::Time if self.x_is_position => self.err(EvalError::Argument {
                 span: e.span,
                 message: "a trial shape is a function of the position `x`, not of time".into(),
                 label: "time".into(),

@@ -54,6 +54,20 @@ impl Value {
         }
     }
 
+    /// As a function of one variable (time, or a position along a member in a `trial` or
+    /// an `initial` shape): a signal as it is, a quantity as a constant; None for a value
+    /// that is neither.
+    pub fn as_signal(&self) -> Option<TypedSignal> {
+        match self {
+            Value::Signal(s) => Some(s.clone()),
+            Value::Quantity(q) => Some(TypedSignal {
+                signal: super::signal::Signal::Constant { value: q.value },
+                dim: q.dim,
+            }),
+            _ => None,
+        }
+    }
+
     pub fn dim(&self) -> Option<Dim> {
         match self {
             Value::Quantity(q) => Some(q.dim),

@@ -1814,49 +1814,18 @@ impl Builder<'_> {
             CoordKind::Translation
         };
         // Each shape as (value and slope at x, in SI), after its dimension is checked.
-        type Sampled = Box<dyn Fn(f64) -> (f64, f64)>;
+        // (the shape in SI, the span of its key).
+        type Shape = (crate::eval::Signal, Span);
         let mut sample = |v: &Option<Spanned<Value>>,
                           slot: Dim,
                           what: &str|
-         -> Result<Option<(Sampled, Span)>, ()> {
+         -> Result<Option<Shape>, ()> {
             let Some(v) = v else { return Ok(None) };
-            let (dim, f): (Dim, Sampled) = match &v.value {
-                Value::Signal(s) => {
-                    let sig = s.signal.clone();
-                    (
-                        s.dim,
-                        Box::new(move |x| {
-                            let j = sig.jet(x);
-                            (j.value(), j.derivative(1))
-                        }),
-                    )
-                }
-                Value::Quantity(q) => {
-                    let c = q.value;
-                    (q.dim, Box::new(move |_| (c, 0.0)))
-                }
-                other => {
-                    self.errors.push(ModelError::Mismatch {
-                        span: v.span,
-                        context: what.into(),
-                        expected: crate::eval::unit_label(slot),
-                        found: other.describe(),
-                        help: Some("a function of the position `x` along the member, e.g. `1 cm * sin(pi * x / B.length)`".into()),
-                    });
-                    return Err(());
-                }
-            };
-            let Ok(scale) = Quantity::new(1.0, dim).bind(slot) else {
-                self.errors.push(slot_err(v.span, what, slot, dim));
-                return Err(());
-            };
-            Ok(Some((
-                Box::new(move |x| {
-                    let (a, d) = f(x);
-                    (a * scale, d * scale)
-                }) as Sampled,
-                v.span,
-            )))
+            let help = "a function of the position `x` along the member, e.g. `1 cm * sin(pi * x / B.length)`";
+            match self.signal_in(v, slot, what, Some(help)) {
+                Some(s) => Ok(Some((s.signal, v.span))),
+                None => Err(()),
+            }
         };
         let Ok(disp) = sample(&shape.displacement, field_kind.dim(), "an initial shape") else {
             return;
@@ -1870,7 +1839,13 @@ impl Builder<'_> {
         };
         let d_span = disp.as_ref().map(|(_, s)| *s);
         let v_span = vel.as_ref().map(|(_, s)| *s);
-        let at = |f: &Option<(Sampled, Span)>, x: f64| f.as_ref().map_or((0.0, 0.0), |(g, _)| g(x));
+        // The value and the slope at x.
+        let at = |f: &Option<Shape>, x: f64| {
+            f.as_ref().map_or((0.0, 0.0), |(sig, _)| {
+                let j = sig.jet(x);
+                (j.value(), j.derivative(1))
+            })
+        };
         let scale = member
             .nodes
             .iter()

@@ -22,7 +22,7 @@ use std::any::Any;
 use std::fmt::Write;
 
 const SIG: usize = 4;
-const HZ: Dim = Dim::with_cycle(0, 0, -1, 0, 1);
+const HZ: Dim = Dim::HERTZ;
 
 /// The text renderer of each result type, one line each: a new analysis's result adds its
 /// line here.
@@ -411,15 +411,21 @@ fn method_report(s: &mut String, m: &crate::analysis::eigen::methods::MethodRepo
             "exact".into(),
             "error".into(),
         ]]);
-        for (i, (e, x)) in rz.estimates.iter().zip(&rz.exacts).enumerate() {
+        for (i, ((e, x), err)) in rz
+            .estimates
+            .iter()
+            .zip(&rz.exacts)
+            .zip(rz.errors())
+            .enumerate()
+        {
             t.row(vec![
                 format!("{}", i + 1),
                 q(*e, w),
                 q(*x, w),
-                if *x > 0.0 {
-                    format!("{:.3e}", (e - x) / x)
-                } else {
+                if err.is_nan() {
                     "-".into()
+                } else {
+                    format!("{err:.3e}")
                 },
             ]);
         }

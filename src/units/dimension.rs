@@ -40,6 +40,8 @@ impl Dim {
     pub const TIME: Dim = dim5(0, 0, 1, 0, 0);
     pub const RADIAN: Dim = dim5(0, 0, 0, 1, 0);
     pub const CYCLE: Dim = dim5(0, 0, 0, 0, 1);
+    /// Cycles per second.
+    pub const HERTZ: Dim = dim5(0, 0, -1, 0, 1);
     /// kg m s^-2
     pub const FORCE: Dim = dim5(1, 1, -2, 0, 0);
 

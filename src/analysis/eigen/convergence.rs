@@ -31,8 +31,6 @@ const DEFAULT_COUNT: usize = 3;
 /// it (a ratio of two round-off errors says nothing of the elements).
 const ROUND_OFF: f64 = 1e-11;
 
-const HZ: Dim = Dim::with_cycle(0, 0, -1, 0, 1);
-
 #[derive(Debug)]
 pub struct ConvergenceResult {
     /// Elements per member, one mesh each, in the order given.
@@ -61,6 +59,10 @@ pub struct ConvergenceResult {
 impl Analysis for Convergence {
     fn word(&self) -> &'static str {
         "convergence"
+    }
+
+    fn uses_session(&self) -> bool {
+        true
     }
 
     fn keys(&self) -> &'static [AnalysisKey] {
@@ -288,9 +290,12 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<Output, AnalysisError> {
     let mut q = Quantities::default();
     q.push(
         "exact",
-        Node::values(&exact.iter().map(|w| hz(*w)).collect::<Vec<_>>(), HZ),
+        Node::values(
+            &exact.iter().map(|w| hz(*w)).collect::<Vec<_>>(),
+            Dim::HERTZ,
+        ),
     );
-    q.push("frequency", grid(&fe, &hz, HZ));
+    q.push("frequency", grid(&fe, &hz, Dim::HERTZ));
     q.push("error", grid(&error, &|x| x, Dim::NONE));
     q.push("order", grid(&order, &|x| x, Dim::NONE));
     q.push(

@@ -324,18 +324,7 @@ impl<'a> Pencil<'a> {
 /// sqrt(max K_ii / M_ii) over the coordinates with mass: about the highest natural
 /// frequency of the assembled system, a scale that does not depend on the roots asked for.
 fn diagonal_scale(a: &Assembled) -> f64 {
-    let diag = |t: &crate::assembly::Triplets| {
-        let mut d = vec![0.0; a.dofs.len()];
-        for &(i, j, v) in &t.entries {
-            if i == j {
-                if let Some(x) = d.get_mut(i as usize) {
-                    *x += v;
-                }
-            }
-        }
-        d
-    };
-    let (k, m) = (diag(&a.k), diag(&a.m));
+    let (k, m) = (a.k.diagonal(), a.m.diagonal());
     k.iter()
         .zip(&m)
         .filter(|(_, m)| **m > 0.0)

@@ -43,6 +43,17 @@ pub struct RitzReport {
     pub exacts: Vec<f64>,
 }
 
+impl RitzReport {
+    /// (estimate - exact) / exact per mode; NaN where the exact frequency is 0.
+    pub fn errors(&self) -> Vec<f64> {
+        self.estimates
+            .iter()
+            .zip(&self.exacts)
+            .map(|(e, x)| if *x > 0.0 { (e - x) / x } else { f64::NAN })
+            .collect()
+    }
+}
+
 pub fn run(
     ctx: &Context,
     def: &AnalysisDef,
@@ -221,12 +232,7 @@ pub fn quantities(r: &MethodReport) -> Quantities {
     let w = Dim::new(0, 0, -1, 1);
     if let Some(rz) = &r.ritz {
         // `estimate` is the first, `estimate[i]` the i-th (sketch-2 rule 15).
-        let errors: Vec<f64> = rz
-            .estimates
-            .iter()
-            .zip(&rz.exacts)
-            .map(|(e, x)| if *x > 0.0 { (e - x) / x } else { f64::NAN })
-            .collect();
+        let errors = rz.errors();
         q.push(
             "estimate",
             Node::Solutions {

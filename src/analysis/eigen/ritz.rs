@@ -70,11 +70,10 @@ pub fn wanted(assembled: &Assembled, def: &AnalysisDef) -> bool {
 }
 
 /// A shape along the member: a polynomial in x/L (coefficients, lowest first) or a user's
-/// expression.
+/// expression (a constant is a constant signal).
 enum Shape {
     Polynomial(Vec<f64>),
     Given(crate::eval::signal::Signal),
-    Constant(f64),
 }
 
 impl Shape {
@@ -96,7 +95,6 @@ impl Shape {
                 let j: Jet = s.jet(x);
                 [j.value(), j.derivative(1), j.derivative(2)]
             }
-            Shape::Constant(v) => [*v, 0.0, 0.0],
         }
     }
 }
@@ -257,22 +255,18 @@ fn shapes(
         let mut out = Vec::new();
         let mut spans = Vec::new();
         for v in given {
-            let shape = match &v.value {
-                Value::Signal(s) => Shape::Given(s.signal.clone()),
-                Value::Quantity(q) => Shape::Constant(q.value),
-                other => {
-                    return Err(option_error(
-                        v.span,
-                        format!(
-                            "a trial shape is an expression in `x`, found {}",
-                            other.describe()
-                        ),
-                        "not a shape",
-                        Some("e.g. `trial = x^2`".into()),
-                    ))
-                }
+            let Some(s) = v.value.as_signal() else {
+                return Err(option_error(
+                    v.span,
+                    format!(
+                        "a trial shape is an expression in `x`, found {}",
+                        v.value.describe()
+                    ),
+                    "not a shape",
+                    Some("e.g. `trial = x^2`".into()),
+                ));
             };
-            out.push(shape);
+            out.push(Shape::Given(s.signal));
             spans.push(v.span);
         }
         let what = format!(
@@ -355,83 +349,80 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     let nt = shapes.len();
     let n = a.dofs.len();
 
-    // The coordinate values each shape gives: every coordinate a member DOF names alone
-    // (one term) takes the shape's value there over its weight.
-    let mut on_member = vec![false; n];
-    let mut q = Mat::<f64>::zeros(n, nt);
-    for e in &elements {
-        for (p, lin) in e.dofs.iter().enumerate() {
+    // Every DOF of the member's elements: its combination of coordinates, where it is,
+    // and each shape's value there (a slope for a beam's rotation DOFs), computed once.
+    let nodal: Vec<(&Lin<Dof>, f64, usize, Vec<f64>)> = elements
+        .iter()
+        .flat_map(|e| e.dofs.iter().enumerate().map(move |(p, lin)| (e, p, lin)))
+        .map(|(e, p, lin)| {
             let (x, order) = dof_position(e, p, bending);
-            for (s, shape) in shapes.iter().enumerate() {
-                let v = shape.at(x, length)[order];
-                if let [(d, w)] = lin.terms.as_slice() {
-                    q[(d.index(), s)] = v / w;
-                }
+            let values = shapes.iter().map(|s| s.at(x, length)[order]).collect();
+            (lin, x, order, values)
+        })
+        .collect();
+    // The Ritz basis in coordinates: the shapes first (every coordinate a member DOF names
+    // alone takes the shape's value there over its weight), then a unit vector per
+    // coordinate off the member.
+    let mut on_member = vec![false; n];
+    let mut shape_cols = Mat::<f64>::zeros(n, nt);
+    for (lin, _, _, values) in &nodal {
+        if let [(d, w)] = lin.terms.as_slice() {
+            for (s, v) in values.iter().enumerate() {
+                shape_cols[(d.index(), s)] = v / w;
             }
-            for (d, _) in &lin.terms {
-                on_member[d.index()] = true;
-            }
+        }
+        for (d, _) in &lin.terms {
+            on_member[d.index()] = true;
         }
     }
     // Every DOF of the member must then hold the shape's value: a shape that is not 0
     // where the model holds the field (or slope) at 0, or that breaks a tie between two of
     // its points, is not admissible.
-    for (s, shape) in shapes.iter().enumerate() {
-        let scale = elements
+    let size = |order: usize| if order == 1 { length } else { 1.0 };
+    for s in 0..nt {
+        let scale = nodal
             .iter()
-            .flat_map(|e| (0..e.dofs.len()).map(move |p| (e, p)))
-            .map(|(e, p)| {
-                let (x, order) = dof_position(e, p, bending);
-                let v = shape.at(x, length)[order];
-                if order == 1 {
-                    v.abs() * length
-                } else {
-                    v.abs()
-                }
-            })
+            .map(|(_, _, order, values)| values[s].abs() * size(*order))
             .fold(0.0f64, f64::max);
-        for e in &elements {
-            for (p, lin) in e.dofs.iter().enumerate() {
-                let (x, order) = dof_position(e, p, bending);
-                let want = shape.at(x, length)[order];
-                let got: f64 = lin.terms.iter().map(|(d, w)| w * q[(d.index(), s)]).sum();
-                let size = if order == 1 { length } else { 1.0 };
-                if !want.is_finite() || ((want - got) * size).abs() > 1e-8 * scale.max(1e-300) {
-                    let what = if order == 1 { "slope" } else { "value" };
-                    return Err(option_error(
-                        spans.get(s).copied().unwrap_or(def.span),
-                        format!(
-                            "trial shape {} is not admissible: its {what} at {} m is {} where the model {}",
-                            s + 1,
-                            crate::units::format_sig(x, 6),
-                            crate::units::format_sig(want, 4),
-                            if lin.terms.is_empty() {
-                                format!("holds `{}`'s {what} at 0 (a fixed end or a support)", member.name)
-                            } else {
-                                "ties it to another point".to_string()
-                            }
-                        ),
-                        "not admissible",
-                        Some("a Rayleigh-Ritz shape meets every geometric condition: `terms = N` builds polynomials that do".into()),
-                    ));
-                }
+        for (lin, x, order, values) in &nodal {
+            let want = values[s];
+            let got: f64 = lin
+                .terms
+                .iter()
+                .map(|(d, w)| w * shape_cols[(d.index(), s)])
+                .sum();
+            if !want.is_finite() || ((want - got) * size(*order)).abs() > 1e-8 * scale.max(1e-300) {
+                let what = if *order == 1 { "slope" } else { "value" };
+                return Err(option_error(
+                    spans.get(s).copied().unwrap_or(def.span),
+                    format!(
+                        "trial shape {} is not admissible: its {what} at {} m is {} where the model {}",
+                        s + 1,
+                        crate::units::format_sig(*x, 6),
+                        crate::units::format_sig(want, 4),
+                        if lin.terms.is_empty() {
+                            format!("holds `{}`'s {what} at 0 (a fixed end or a support)", member.name)
+                        } else {
+                            "ties it to another point".to_string()
+                        }
+                    ),
+                    "not admissible",
+                    Some("a Rayleigh-Ritz shape meets every geometric condition: `terms = N` builds polynomials that do".into()),
+                ));
             }
         }
     }
-
-    // The Ritz basis in coordinates: the shapes, then a unit vector per coordinate off
-    // the member.
     let off: Vec<usize> = (0..n).filter(|&i| !on_member[i]).collect();
     let nr = nt + off.len();
-    let mut v = Mat::<f64>::zeros(n, nr);
-    for s in 0..nt {
-        for i in 0..n {
-            v[(i, s)] = q[(i, s)];
+    let v = Mat::<f64>::from_fn(n, nr, |i, c| {
+        if c < nt {
+            shape_cols[(i, c)]
+        } else if off[c - nt] == i {
+            1.0
+        } else {
+            0.0
         }
-    }
-    for (c, &i) in off.iter().enumerate() {
-        v[(i, nt + c)] = 1.0;
-    }
+    });
     let kv = apply_rest(a, false, b, &v);
     let mv = apply_rest(a, true, b, &v);
     let mut kr = v.transpose() * &kv;

@@ -60,6 +60,10 @@ impl Analysis for Design {
         "design"
     }
 
+    fn uses_session(&self) -> bool {
+        true
+    }
+
     fn keys(&self) -> &'static [AnalysisKey] {
         &[
             ("vary", Takes::Lets),

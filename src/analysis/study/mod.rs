@@ -34,7 +34,8 @@ pub trait Trials: Sync {
 /// A value read at a trial (its number and unit), or why there is none.
 pub type Reading = Result<(f64, Dim), String>;
 
-/// One trial run: the re-evaluated program (none when evaluation failed), the runs of the
+/// One trial run: the re-evaluated program (none when evaluation failed, and for a
+/// `Trials::meshed` run, whose caller holds the program), the runs of the
 /// kept analyses, and the codes of the errors that stopped any stage or analysis.
 pub struct Trial {
     pub program: Option<Program>,
@@ -57,9 +58,9 @@ impl Trial {
 /// The spans of the analyses a study re-runs: those named by `analysis = KIND | "label" |
 /// [...]`, by default every analysis of the file that is not a study (design rule 4).
 pub fn selected(ctx_program: &Program, def: &AnalysisDef) -> Result<Vec<Span>, AnalysisError> {
-    // `convergence` re-runs the model at each of its meshes through the same session: it is
-    // not re-run by a study (inside a trial there is no session to ask).
-    let is_study = |a: &AnalysisDef| matches!(a.kind.word(), "design" | "sweep" | "convergence");
+    // What runs the model again itself (a study, a convergence) is never re-run by a study:
+    // inside a trial there is no session to ask.
+    let is_study = crate::analysis::registry::uses_session;
     let Some(OptionValue::Analyses(refs)) = def.option("analysis") else {
         let keep: Vec<Span> = ctx_program
             .analyses

@@ -31,6 +31,10 @@ impl Analysis for Sweep {
         "sweep"
     }
 
+    fn uses_session(&self) -> bool {
+        true
+    }
+
     fn keys(&self) -> &'static [AnalysisKey] {
         &[
             ("vary", Takes::Lets),

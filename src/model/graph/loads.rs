@@ -82,7 +82,7 @@ impl Builder<'_> {
         } else {
             Dim::new(1, 2, -2, 0)
         };
-        let Some(signal) = self.load_signal(v, slot, &format!("a {}", e.kind.word())) else {
+        let Some(signal) = self.signal_in(v, slot, &format!("a {}", e.kind.word()), None) else {
             return;
         };
         self.model.edges.push(Edge {
@@ -172,7 +172,7 @@ impl Builder<'_> {
             Dim::FORCE
         };
         let what = format!("a distributed {}", e.kind.word());
-        let Some(signal) = self.load_signal(v, slot, &what) else {
+        let Some(signal) = self.signal_in(v, slot, &what, None) else {
             return;
         };
         let bending = form == MemberForm::Beam;
@@ -185,10 +185,11 @@ impl Builder<'_> {
             .filter(|el| el.start >= from - tol && el.start + el.length <= to + tol)
         {
             let l = el.length;
-            let weights: Vec<f64> = match (bending, force) {
-                (true, true) => vec![l / 2.0, l * l / 12.0, l / 2.0, -l * l / 12.0],
-                (true, false) => vec![-1.0, 0.0, 1.0, 0.0],
-                (false, _) => vec![l / 2.0, l / 2.0],
+            // A 2-node element has two DOFs: the zip stops there.
+            let weights: [f64; 4] = match (bending, force) {
+                (true, true) => [l / 2.0, l * l / 12.0, l / 2.0, -l * l / 12.0],
+                (true, false) => [-1.0, 0.0, 1.0, 0.0],
+                (false, _) => [l / 2.0, l / 2.0, 0.0, 0.0],
             };
             for (lin, wgt) in el.dofs.iter().zip(&weights) {
                 for &(c, k) in &lin.terms {
@@ -207,7 +208,7 @@ impl Builder<'_> {
                 crate::units::format_sig(from, 6),
                 crate::units::format_sig(to, 6)
             ),
-            None => member_name.clone(),
+            None => member_name,
         };
         self.model.edges.push(Edge {
             element: name.clone(),
@@ -221,7 +222,8 @@ impl Builder<'_> {
             element: name,
             span: v.span,
             signal,
-            kind: if force && !matches!(form, MemberForm::Shaft) {
+            // (A force on a shaft was refused above.)
+            kind: if force {
                 CoordKind::Translation
             } else {
                 CoordKind::Rotation
@@ -232,25 +234,25 @@ impl Builder<'_> {
         });
     }
 
-    /// A load's value as a time function in the SI unit of `slot` (a constant is one), or
-    /// the diagnostic why not.
-    fn load_signal(&mut self, v: &Spanned<Value>, slot: Dim, what: &str) -> Option<TypedSignal> {
-        let signal = match &v.value {
-            Value::Signal(s) => s.clone(),
-            Value::Quantity(q) => TypedSignal {
-                signal: crate::eval::Signal::Constant { value: q.value },
-                dim: q.dim,
-            },
-            other => {
-                self.errors.push(ModelError::Mismatch {
-                    span: v.span,
-                    context: what.into(),
-                    expected: crate::eval::unit_label(slot),
-                    found: other.describe(),
-                    help: None,
-                });
-                return None;
-            }
+    /// A value as a function of its one variable in the SI unit of `slot` (a constant is
+    /// one; the unit's factor folded in): a load's time function, a member's initial shape
+    /// in x. Otherwise the diagnostic, with `help` if given.
+    pub(super) fn signal_in(
+        &mut self,
+        v: &Spanned<Value>,
+        slot: Dim,
+        what: &str,
+        help: Option<&str>,
+    ) -> Option<TypedSignal> {
+        let Some(signal) = v.value.as_signal() else {
+            self.errors.push(ModelError::Mismatch {
+                span: v.span,
+                context: what.into(),
+                expected: crate::eval::unit_label(slot),
+                found: v.value.describe(),
+                help: help.map(String::from),
+            });
+            return None;
         };
         let Ok(f) = Quantity::new(1.0, signal.dim).bind(slot) else {
             self.errors.push(slot_err(v.span, what, slot, signal.dim));

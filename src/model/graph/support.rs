@@ -10,14 +10,7 @@ impl Builder<'_> {
         let i = self.model.supports.len();
         match &e.value {
             Some(v) => {
-                let sig = match &v.value {
-                    Value::Signal(s) => Some(s.clone()),
-                    Value::Quantity(q) => Some(TypedSignal {
-                        signal: crate::eval::Signal::Constant { value: q.value },
-                        dim: q.dim,
-                    }),
-                    _ => None,
-                };
+                let sig = v.value.as_signal();
                 let kind = sig.as_ref().and_then(|s| {
                     let one = Quantity::new(1.0, s.dim);
                     if one.bind(Dim::LENGTH).is_ok() && !s.dim.without_angles().is_none() {
