@@ -111,6 +111,21 @@ impl Triplets {
         }
         d
     }
+
+    /// The first coordinate whose diagonal entry is not positive against its own row: of
+    /// M, a coordinate with no inertia. Against the row, not the whole matrix: one scale
+    /// for all of M would compare kilograms with kilogram square metres, and the slope
+    /// inertia of a fine mesh (rho A l^3 / 105 an element) with a heavy carried mass.
+    pub fn first_null_diagonal(&self) -> Option<usize> {
+        let d = self.diagonal();
+        let mut row = vec![0.0f64; self.n];
+        for &(i, j, v) in &self.entries {
+            if i != j {
+                row[i as usize] = row[i as usize].max(v.abs());
+            }
+        }
+        (0..self.n).find(|&i| d[i] <= 0.0 || d[i] <= 1e-14 * row[i])
+    }
 }
 
 /// What a support's motion y drives in the reduced system: F = k y + c y' + m y'', through

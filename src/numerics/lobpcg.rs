@@ -17,6 +17,7 @@
 
 use crate::numerics::dense;
 use faer::linalg::matmul::matmul;
+use faer::prelude::{Reborrow, ReborrowMut};
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 #[derive(Clone, Debug, PartialEq)]
@@ -84,38 +85,175 @@ const STALL_TOL: f64 = 1e-5;
 /// The block has diverged when its worst wanted residual grows this much past its best.
 const DIVERGED: f64 = 1e3;
 
-fn apply(f: &impl Fn(&[f64], &mut [f64]), x: &Mat<f64>) -> Mat<f64> {
+/// F applied to every column of a block (in parallel: the columns are independent).
+fn apply(f: &(impl Fn(&[f64], &mut [f64]) + Sync), x: &Mat<f64>) -> Mat<f64> {
     let mut y = Mat::zeros(x.nrows(), x.ncols());
-    for j in 0..x.ncols() {
-        f(x.col_as_slice(j), y.col_as_slice_mut(j));
-    }
+    apply_cols(f, x.as_ref(), y.as_mut());
     y
 }
 
-fn finite(x: &Mat<f64>) -> bool {
-    (0..x.ncols()).all(|j| x.col_as_slice(j).iter().all(|v| v.is_finite()))
+/// y_j = F(x_j) for every column j, in parallel.
+fn apply_cols(f: &(impl Fn(&[f64], &mut [f64]) + Sync), x: MatRef<'_, f64>, y: MatMut<'_, f64>) {
+    use rayon::prelude::*;
+    y.par_col_iter_mut().enumerate().for_each(|(j, mut yj)| {
+        let xj = x.col(j);
+        // Every buffer here is a faer matrix or a band of its columns, so each column is
+        // contiguous; a strided one would be copied.
+        let xs: std::borrow::Cow<'_, [f64]> = match xj.try_as_col_major() {
+            Some(c) => std::borrow::Cow::Borrowed(c.as_slice()),
+            None => std::borrow::Cow::Owned(xj.iter().copied().collect()),
+        };
+        match yj.rb_mut().try_as_col_major_mut() {
+            Some(c) => f(&xs, c.as_slice_mut()),
+            None => {
+                let mut out = vec![0.0; xs.len()];
+                f(&xs, &mut out);
+                for (d, v) in yj.iter_mut().zip(out) {
+                    *d = v;
+                }
+            }
+        }
+    });
 }
 
-/// a^T b.
-fn inner(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
-    let mut c = Mat::zeros(a.ncols(), b.ncols());
-    if a.nrows() > 0 && a.ncols() > 0 && b.ncols() > 0 {
-        matmul(
-            c.as_mut(),
-            Accum::Replace,
-            a.transpose(),
-            b.as_ref(),
-            1.0,
-            Par::Seq,
-        );
+fn finite(x: MatRef<'_, f64>) -> bool {
+    (0..x.ncols()).all(|j| x.col(j).iter().all(|v| v.is_finite()))
+}
+
+/// Rows per piece of a block where the work is split by rows.
+const ROW_PIECE: usize = 2048;
+
+/// A^T B, the rows split among the threads (a product of two tall, narrow blocks has
+/// too small an output for the matrix product to share out) and the pieces summed.
+fn gram(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    use rayon::prelude::*;
+    let (n, p, q) = (a.nrows(), a.ncols(), b.ncols());
+    let mut c = Mat::zeros(p, q);
+    if n == 0 || p == 0 || q == 0 {
+        return c;
+    }
+    let pieces = rayon::current_num_threads()
+        .min(n.div_ceil(ROW_PIECE))
+        .max(1);
+    let partial = |(a, b): (MatRef<'_, f64>, MatRef<'_, f64>)| {
+        let mut c = Mat::zeros(p, q);
+        matmul(c.as_mut(), Accum::Replace, a.transpose(), b, 1.0, Par::Seq);
+        c
+    };
+    if pieces == 1 {
+        return partial((a, b));
+    }
+    let sums: Vec<Mat<f64>> = a
+        .par_row_partition(pieces)
+        .zip(b.par_row_partition(pieces))
+        .map(partial)
+        .collect();
+    for part in &sums {
+        c += part;
     }
     c
 }
 
+/// A^T B for A^T B symmetric in exact arithmetic (a Gram matrix of a basis and its K or
+/// M product): the upper triangle computed, as `gram` splits the rows, and mirrored.
+fn gram_symmetric(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
+    use rayon::prelude::*;
+    let (n, p) = (a.nrows(), a.ncols());
+    let mut c = Mat::zeros(p, p);
+    if n == 0 || p == 0 {
+        return c;
+    }
+    let pieces = rayon::current_num_threads()
+        .min(n.div_ceil(ROW_PIECE))
+        .max(1);
+    let partial = |(a, b): (MatRef<'_, f64>, MatRef<'_, f64>)| {
+        let mut c = Mat::zeros(p, p);
+        tri_matmul(
+            c.as_mut(),
+            BlockStructure::TriangularUpper,
+            Accum::Replace,
+            a.transpose(),
+            BlockStructure::Rectangular,
+            b,
+            BlockStructure::Rectangular,
+            1.0,
+            Par::Seq,
+        );
+        c
+    };
+    if pieces == 1 {
+        c = partial((a, b));
+    } else {
+        let sums: Vec<Mat<f64>> = a
+            .par_row_partition(pieces)
+            .zip(b.par_row_partition(pieces))
+            .map(partial)
+            .collect();
+        for part in &sums {
+            c += part;
+        }
+    }
+    Mat::from_fn(p, p, |i, j| c[(i.min(j), i.max(j))])
+}
+
+/// The columns `at ..` of `buf` set to buf[:, from .. from + c.nrows()] C, in place: each
+/// row of the result needs only the same row of `buf`, so the rows are done a piece at a
+/// time (in parallel), each piece's product made in a small buffer before it is written
+/// back. The result may overlap the columns it is made from.
+fn recombine(buf: MatMut<'_, f64>, from: usize, c: MatRef<'_, f64>, at: usize) {
+    let used = c.nrows();
+    use rayon::prelude::*;
+    let out = c.ncols();
+    if out == 0 {
+        return;
+    }
+    buf.par_row_chunks_mut(ROW_PIECE).for_each_init(
+        || Mat::<f64>::zeros(ROW_PIECE, out),
+        |tmp, rows| {
+            let k = rows.nrows();
+            let mut t = tmp.as_mut().subrows_mut(0, k);
+            if used == 0 {
+                t.fill(0.0);
+            } else {
+                matmul(
+                    t.rb_mut(),
+                    Accum::Replace,
+                    rows.rb().subcols(from, used),
+                    c,
+                    1.0,
+                    Par::Seq,
+                );
+            }
+            rows.subcols_mut(at, out).copy_from(t.rb());
+        },
+    );
+}
+
+/// dst = alpha a c (`Accum::Replace`) or dst += alpha a c (`Accum::Add`), in parallel.
+fn combine(dst: MatMut<'_, f64>, a: MatRef<'_, f64>, c: MatRef<'_, f64>, alpha: f64, accum: Accum) {
+    if dst.ncols() == 0 {
+        return;
+    }
+    if a.ncols() == 0 {
+        if matches!(accum, Accum::Replace) {
+            let mut dst = dst;
+            dst.fill(0.0);
+        }
+        return;
+    }
+    matmul(dst, accum, a, c, alpha, Par::rayon(0));
+}
+
+/// a^T b.
+fn inner(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
+    gram(a.as_ref(), b.as_ref())
+}
+
 /// dst += alpha a c.
 fn add_product(dst: &mut Mat<f64>, a: &Mat<f64>, c: MatRef<'_, f64>, alpha: f64) {
-    if a.ncols() > 0 && dst.ncols() > 0 {
-        matmul(dst.as_mut(), Accum::Add, a.as_ref(), c, alpha, Par::Seq);
+    if a.ncols() > 0 {
+        combine(dst.as_mut(), a.as_ref(), c, alpha, Accum::Add);
     }
 }
 
@@ -170,33 +308,6 @@ fn svqb(g: &Mat<f64>, drop: f64) -> Result<Mat<f64>, LobpcgError> {
     }))
 }
 
-/// Removes from W (vectors and M products) its M-components along the M-orthonormal
-/// blocks `bases`.
-fn project_out(w: &mut Mat<f64>, mw: &mut Mat<f64>, bases: &[&Block]) {
-    for b in bases {
-        if b.cols() == 0 || w.ncols() == 0 {
-            continue;
-        }
-        let c = inner(&b.m, w);
-        add_product(w, &b.v, c.as_ref(), -1.0);
-        add_product(mw, &b.m, c.as_ref(), -1.0);
-    }
-}
-
-/// One pass: W made M-orthogonal to `bases`, then M-orthonormal (SVQB, dropping what lost
-/// rank), its M product carried along.
-fn orthonormalize_against(
-    w: &mut Mat<f64>,
-    mw: &mut Mat<f64>,
-    bases: &[&Block],
-) -> Result<(), LobpcgError> {
-    project_out(w, mw, bases);
-    let q = svqb(&inner(w, mw), 1e-12)?;
-    *w = &*w * &q;
-    *mw = &*mw * &q;
-    Ok(())
-}
-
 /// Eigenpairs already known (a free structure's rigid-body modes): M-orthonormal vectors
 /// `v`, their M products `m`, and their Rayleigh quotients. The iteration works in the
 /// M-orthogonal complement of `v`.
@@ -214,13 +325,21 @@ impl Deflation {
 
 /// A deterministic block, every component nonzero (a fixed-seed LCG).
 fn random_block(n: usize, m: usize, seed: u64) -> Mat<f64> {
+    let mut x = Mat::zeros(n, m);
+    fill_random(x.as_mut(), seed);
+    x
+}
+
+fn fill_random(mut x: MatMut<'_, f64>, seed: u64) {
     let mut state = seed;
-    Mat::from_fn(n, m, |_, _| {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    })
+    for j in 0..x.ncols() {
+        for v in x.rb_mut().col_mut(j).iter_mut() {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            *v = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        }
+    }
 }
 
 /// The eigenpairs with lambda <= `below` of a pencil whose preconditioner is T = (K +
@@ -233,8 +352,8 @@ pub fn near_null_space(
     n: usize,
     width: usize,
     below: f64,
-    k_mul: impl Fn(&[f64], &mut [f64]),
-    m_mul: impl Fn(&[f64], &mut [f64]),
+    k_mul: impl Fn(&[f64], &mut [f64]) + Sync,
+    m_mul: impl Fn(&[f64], &mut [f64]) + Sync,
     precond: impl Fn(MatMut<'_, f64>),
 ) -> Result<Deflation, LobpcgError> {
     let width = width.min(n);
@@ -269,12 +388,13 @@ pub fn near_null_space(
 /// With `deflation`, the pairs are those of the M-orthogonal complement of its vectors
 /// (residuals and new directions are projected onto it, so T's large weight on those
 /// directions, 1/tau for a free structure's rigid-body modes, never enters).
+/// `k_mul` and `m_mul` are applied to the columns of a block in parallel.
 pub fn smallest(
     n: usize,
     settings: Settings,
     deflation: Option<&Deflation>,
-    k_mul: impl Fn(&[f64], &mut [f64]),
-    m_mul: impl Fn(&[f64], &mut [f64]),
+    k_mul: impl Fn(&[f64], &mut [f64]) + Sync,
+    m_mul: impl Fn(&[f64], &mut [f64]) + Sync,
     precond: impl Fn(MatMut<'_, f64>),
 ) -> Result<Pairs, LobpcgError> {
     let locked = match deflation {
@@ -284,14 +404,6 @@ pub fn smallest(
             m: d.m.clone(),
         },
         None => Block::empty(n),
-    };
-    // r - M Y (Y^T r): the part of a residual in the complement (in exact arithmetic all
-    // of it; in floating point the rest is noise that T would amplify).
-    let project_residual = |r: &mut Mat<f64>| {
-        if locked.cols() > 0 && r.ncols() > 0 {
-            let c = inner(&locked.v, r);
-            add_product(r, &locked.m, c.as_ref(), -1.0);
-        }
     };
     let n_free = n.saturating_sub(locked.cols());
     let count = settings.count.min(n_free);
@@ -304,39 +416,15 @@ pub fn smallest(
             iterations: 0,
         });
     }
-    // A deterministic start, smoothed once by T M so that the block starts near the low
-    // modes, in the complement of the deflated vectors.
-    let mut raw = random_block(n, m, 0x2545_F491_4F6C_DD1D);
-    let mut mraw = apply(&m_mul, &raw);
-    project_out(&mut raw, &mut mraw, &[&locked]);
-    let mut v = mraw.clone();
-    project_residual(&mut v);
-    precond(v.as_mut());
-    // The smoothed columns are nearly parallel: orthonormalize before K is applied, since
-    // K of a combination with large cancelling coefficients loses the accuracy of K x.
-    let mut mv = apply(&m_mul, &v);
-    project_out(&mut v, &mut mv, &[&locked]);
-    let mut q = svqb(&inner(&v, &mv), 1e-14)?;
-    if q.ncols() < m {
-        // A preconditioner dominated by a few directions (a free structure's rigid-body
-        // modes under a tiny shift, when not deflated) collapses the block onto them:
-        // start unsmoothed.
-        v = raw;
-        mv = mraw;
-        q = svqb(&inner(&v, &mv), 1e-14)?;
-        if q.ncols() < m {
-            return Err(LobpcgError::Breakdown(
-                "the starting block is rank-deficient".into(),
-            ));
-        }
-    }
-    let v = &v * &q;
-    let mv = &mv * &q;
-    let kv = apply(&k_mul, &v);
-    let start = Block { v, k: kv, m: mv };
-    let (mut lambda, z, _) = ritz(&[&start], m)?;
-    let mut x = span(&[&start], &z, true);
-    let mut p = Block::empty(n);
+    // Every block of the iteration lives in these, allocated once: the basis S = [X | P |
+    // W] with its K and M products, 3 m columns each, and two blocks of m columns for the
+    // residuals. Combinations are made in place (`recombine`), so no iteration allocates
+    // a block (at 10^5 coordinates a fresh block costs more in page faults than the
+    // products made in it).
+    let mut s = Basis::new(n, 3 * m);
+    let mut r = Mat::<f64>::zeros(n, m);
+    let mut tr = Mat::<f64>::zeros(n, m);
+    let mut lambda = s.start(&locked, &k_mul, &m_mul, &precond, &mut r, &mut tr)?;
 
     let mut iterations = 0;
     // Per iteration and pair: (r^T T r / x^T M x, |lambda|). The floor shrinks as the
@@ -352,30 +440,23 @@ pub fn smallest(
         // beam mesh of 10^4 elements) does not count, and rho^2 bounds the relative error
         // of lambda.
         let floor = 1e-6 * lambda.iter().fold(0.0f64, |s, l| s.max(l.abs()));
-        let mut r = x.k.clone();
+        r.copy_from(s.k.as_ref().subcols(0, m));
         for (j, l) in lambda.iter().enumerate() {
-            let (rj, mj) = (r.col_as_slice_mut(j), x.m.col_as_slice(j));
+            let (rj, mj) = (r.col_as_slice_mut(j), s.m.col_as_slice(j));
             for (a, b) in rj.iter_mut().zip(mj) {
                 *a -= l * b;
             }
         }
-        project_residual(&mut r);
-        let mut tr = r.clone();
+        // R - M Y (Y^T R): the part of a residual in the complement of the deflated
+        // vectors (in exact arithmetic all of it; in floating point the rest is noise
+        // that T would amplify).
+        project_along(r.as_mut(), None, &locked);
+        tr.copy_from(&r);
         precond(tr.as_mut());
         let raw: Vec<(f64, f64)> = (0..m)
             .map(|j| {
-                let rtr: f64 = r
-                    .col_as_slice(j)
-                    .iter()
-                    .zip(tr.col_as_slice(j))
-                    .map(|(a, b)| a * b)
-                    .sum();
-                let xmx: f64 =
-                    x.v.col_as_slice(j)
-                        .iter()
-                        .zip(x.m.col_as_slice(j))
-                        .map(|(a, b)| a * b)
-                        .sum();
+                let rtr = dot(r.col_as_slice(j), tr.col_as_slice(j));
+                let xmx = dot(s.v.col_as_slice(j), s.m.col_as_slice(j));
                 let ratio = if xmx > 0.0 && rtr.is_finite() {
                     rtr.abs() / xmx
                 } else {
@@ -384,7 +465,6 @@ pub fn smallest(
                 (ratio, lambda[j].abs())
             })
             .collect();
-        drop(r);
         history.push(raw);
         let rho_at = |k: usize, j: usize| {
             let (ratio, l) = history[k][j];
@@ -416,7 +496,7 @@ pub fn smallest(
             let next = (m > count).then(|| (lambda[count], rho[count]));
             return Ok(Pairs {
                 lambdas: lambda[..count].to_vec(),
-                vectors: (0..count).map(|j| x.v.col_as_slice(j).to_vec()).collect(),
+                vectors: (0..count).map(|j| s.v.col_as_slice(j).to_vec()).collect(),
                 next,
                 iterations,
             });
@@ -435,57 +515,333 @@ pub fn smallest(
         let active: Vec<usize> = (0..m)
             .filter(|&j| !done[j] || (j >= count && rho[j] > GUARD_TOL))
             .collect();
-        let mut w = Mat::from_fn(n, active.len(), |i, j| tr[(i, active[j])]);
-        drop(tr);
-        let mut mw = apply(&m_mul, &w);
+        let at = s.x + s.p;
+        for (c, &j) in active.iter().enumerate() {
+            s.v.col_as_slice_mut(at + c)
+                .copy_from_slice(tr.col_as_slice(j));
+        }
+        s.w = active.len();
+        s.m_of_w(&m_mul);
         // Project, orthonormalize, and project again only where the first pass left
-        // components above round-off (twice is enough: Parlett, sec. 6.9; checking costs
-        // one product of the three a pass takes).
-        orthonormalize_against(&mut w, &mut mw, &[&locked, &x, &p])?;
-        let left = [&locked, &x, &p]
-            .iter()
-            .filter(|b| b.cols() > 0 && w.ncols() > 0)
-            .map(|b| inner(&b.m, &w).norm_max())
-            .fold(0.0f64, f64::max);
-        if left > 1e-12 {
-            orthonormalize_against(&mut w, &mut mw, &[&locked, &x, &p])?;
+        // components above round-off (twice is enough: Parlett, sec. 6.9).
+        s.orthonormalize_w(&locked)?;
+        if s.w_left(&locked) > 1e-12 {
+            s.orthonormalize_w(&locked)?;
         }
-        let kw = apply(&k_mul, &w);
-        if !finite(&kw) || !finite(&mw) {
-            return Err(LobpcgError::Breakdown("a product is not finite".into()));
-        }
-        let w = Block { v: w, k: kw, m: mw };
+        s.k_of_w(&k_mul)?;
 
-        // Rayleigh-Ritz over S = [X | W | P], nearly M-orthonormal: the small generalized
-        // problem takes the Gram matrix as computed, so round-off in S costs nothing. P
-        // dependent on [X | W] (its Gram not definite) is dropped: a restart.
-        let (theta, z, g) = match ritz(&[&x, &w, &p], m) {
+        // Rayleigh-Ritz over S, nearly M-orthonormal: the small generalized problem takes
+        // the Gram matrix as computed, so round-off in S costs nothing. P dependent on
+        // [X | W] (its Gram not definite) is dropped: a restart.
+        let (h, g) = s.grams();
+        let used = s.used();
+        let (theta, z) = match small_ritz(&h, &g, m) {
             Ok(v) => v,
-            Err(_) if p.cols() > 0 => {
-                p = Block::empty(n);
-                ritz(&[&x, &w, &p], m)?
+            Err(_) if s.p > 0 => {
+                // Without P: the rows and columns of X and W only, Z zero on P's rows.
+                let keep: Vec<usize> = (0..s.x).chain(s.x + s.p..used).collect();
+                let sub = |a: &Mat<f64>| {
+                    Mat::from_fn(keep.len(), keep.len(), |i, j| a[(keep[i], keep[j])])
+                };
+                let (theta, zk) = small_ritz(&sub(&h), &sub(&g), m)?;
+                let mut z = Mat::zeros(used, m);
+                for (a, &i) in keep.iter().enumerate() {
+                    for j in 0..m {
+                        z[(i, j)] = zk[(a, j)];
+                    }
+                }
+                (theta, z)
             }
             Err(e) => return Err(e),
         };
         // P: the new X without its old-X part (those rows of Z zeroed), made orthonormal
         // to the new X in the Gram of S.
-        let nx = x.cols();
-        let mut y = Mat::from_fn(z.nrows(), m, |i, j| if i < nx { 0.0 } else { z[(i, j)] });
+        let nx = s.x;
+        let mut y = Mat::from_fn(used, m, |i, j| if i < nx { 0.0 } else { z[(i, j)] });
         let gz = &g * &z;
         let c = gz.transpose() * &y;
         y -= &z * &c;
         let qy = svqb(&(y.transpose() * &g * &y), 1e-12)?;
         let y = &y * &qy;
-        let mut new_x = span(&[&x, &w, &p], &z, false);
-        p = span(&[&x, &w, &p], &y, true);
-        // K X afresh rather than combined: the residuals, and so the convergence test,
-        // are then those of the vectors themselves, free of the cancellation a
-        // combination of large K W columns leaves (and the product costs less than the
-        // combination would).
-        new_x.k = apply(&k_mul, &new_x.v);
-        x = new_x;
+        let np = y.ncols();
+        // [X' | P'] = S [Z | Y], and K P' = (K S) Y; K X' afresh rather than combined:
+        // the residuals, and so the convergence test, are then those of the vectors
+        // themselves, free of the cancellation a combination of large K W columns leaves
+        // (and the product costs less than the combination would).
+        let zy = Mat::from_fn(
+            used,
+            m + np,
+            |i, j| {
+                if j < m {
+                    z[(i, j)]
+                } else {
+                    y[(i, j - m)]
+                }
+            },
+        );
+        recombine(s.v.as_mut(), 0, zy.as_ref(), 0);
+        recombine(s.m.as_mut(), 0, zy.as_ref(), 0);
+        apply_cols(
+            &k_mul,
+            s.v.as_ref().subcols(0, m + np),
+            s.k.as_mut().subcols_mut(0, m + np),
+        );
+        s.x = m;
+        s.p = np;
+        s.w = 0;
         lambda = theta;
     }
+}
+
+/// The basis S = [X | P | W] of the iteration, with its K and M products, each in one
+/// buffer: the Gram matrices and the update are then one product each over the whole
+/// basis.
+struct Basis {
+    v: Mat<f64>,
+    k: Mat<f64>,
+    m: Mat<f64>,
+    /// Columns of X (from 0), P (after X) and W (after P).
+    x: usize,
+    p: usize,
+    w: usize,
+}
+
+impl Basis {
+    fn new(n: usize, cap: usize) -> Basis {
+        Basis {
+            v: Mat::zeros(n, cap),
+            k: Mat::zeros(n, cap),
+            m: Mat::zeros(n, cap),
+            x: 0,
+            p: 0,
+            w: 0,
+        }
+    }
+
+    fn used(&self) -> usize {
+        self.x + self.p + self.w
+    }
+
+    /// The first X: a deterministic random block smoothed once by T M, so that it
+    /// starts near the low modes, in the complement of the deflated vectors, and its
+    /// Ritz values. `raw` and `m_raw` are workspace of m columns.
+    fn start(
+        &mut self,
+        locked: &Block,
+        k_mul: &(impl Fn(&[f64], &mut [f64]) + Sync),
+        m_mul: &(impl Fn(&[f64], &mut [f64]) + Sync),
+        precond: &impl Fn(MatMut<'_, f64>),
+        raw: &mut Mat<f64>,
+        m_raw: &mut Mat<f64>,
+    ) -> Result<Vec<f64>, LobpcgError> {
+        let m = raw.ncols();
+        fill_random(raw.as_mut(), 0x2545_F491_4F6C_DD1D);
+        apply_cols(m_mul, raw.as_ref(), m_raw.as_mut());
+        project_along(raw.as_mut(), Some(m_raw.as_mut()), locked);
+        // T M raw, in W's place with X and P empty.
+        self.x = 0;
+        self.p = 0;
+        self.w = m;
+        let mut v = self.v.as_mut().subcols_mut(0, m);
+        v.copy_from(&*m_raw);
+        project_along(v.rb_mut(), None, locked);
+        precond(v);
+        self.m_of_w(m_mul);
+        // The smoothed columns are nearly parallel: orthonormalize before K is applied,
+        // since K of a combination with large cancelling coefficients loses the accuracy
+        // of K x.
+        self.orthonormalize_w(locked)?;
+        if self.w < m {
+            // A preconditioner dominated by a few directions (a free structure's
+            // rigid-body modes under a tiny shift, when not deflated) collapses the block
+            // onto them: start unsmoothed.
+            self.v.as_mut().subcols_mut(0, m).copy_from(&*raw);
+            self.m.as_mut().subcols_mut(0, m).copy_from(&*m_raw);
+            self.w = m;
+            self.orthonormalize_w(locked)?;
+            if self.w < m {
+                return Err(LobpcgError::Breakdown(
+                    "the starting block is rank-deficient".into(),
+                ));
+            }
+        }
+        self.k_of_w(k_mul)?;
+        let (h, g) = self.grams();
+        let (lambda, z) = small_ritz(&h, &g, m)?;
+        for buf in [&mut self.v, &mut self.k, &mut self.m] {
+            recombine(buf.as_mut(), 0, z.as_ref(), 0);
+        }
+        self.x = m;
+        self.w = 0;
+        Ok(lambda)
+    }
+
+    /// M W into W's columns of the M products.
+    fn m_of_w(&mut self, m_mul: &(impl Fn(&[f64], &mut [f64]) + Sync)) {
+        let (at, w) = (self.x + self.p, self.w);
+        apply_cols(
+            m_mul,
+            self.v.as_ref().subcols(at, w),
+            self.m.as_mut().subcols_mut(at, w),
+        );
+    }
+
+    /// K W into W's columns of the K products; W's products must be finite.
+    fn k_of_w(&mut self, k_mul: &(impl Fn(&[f64], &mut [f64]) + Sync)) -> Result<(), LobpcgError> {
+        let (at, w) = (self.x + self.p, self.w);
+        apply_cols(
+            k_mul,
+            self.v.as_ref().subcols(at, w),
+            self.k.as_mut().subcols_mut(at, w),
+        );
+        if !finite(self.k.as_ref().subcols(at, w)) || !finite(self.m.as_ref().subcols(at, w)) {
+            return Err(LobpcgError::Breakdown("a product is not finite".into()));
+        }
+        Ok(())
+    }
+
+    /// One pass: W made M-orthogonal to the locked vectors and to [X | P], then
+    /// M-orthonormal (SVQB, dropping what lost rank), its M product carried along.
+    fn orthonormalize_w(&mut self, locked: &Block) -> Result<(), LobpcgError> {
+        let (xp, w) = (self.x + self.p, self.w);
+        if w == 0 {
+            return Ok(());
+        }
+        project_along(
+            self.v.as_mut().subcols_mut(xp, w),
+            Some(self.m.as_mut().subcols_mut(xp, w)),
+            locked,
+        );
+        if xp > 0 {
+            let c = gram(
+                self.m.as_ref().subcols(0, xp),
+                self.v.as_ref().subcols(xp, w),
+            );
+            for buf in [&mut self.v, &mut self.m] {
+                let (done, rest) = buf.as_mut().split_at_col_mut(xp);
+                combine(
+                    rest.subcols_mut(0, w),
+                    done.rb(),
+                    c.as_ref(),
+                    -1.0,
+                    Accum::Add,
+                );
+            }
+        }
+        let q = svqb(
+            &gram(
+                self.v.as_ref().subcols(xp, w),
+                self.m.as_ref().subcols(xp, w),
+            ),
+            1e-12,
+        )?;
+        // W Q in place.
+        for buf in [&mut self.v, &mut self.m] {
+            recombine(buf.as_mut(), xp, q.as_ref(), xp);
+        }
+        self.w = q.ncols();
+        Ok(())
+    }
+
+    /// The largest M-component of W left along the locked vectors and [X | P].
+    fn w_left(&self, locked: &Block) -> f64 {
+        let (xp, w) = (self.x + self.p, self.w);
+        if w == 0 {
+            return 0.0;
+        }
+        let wv = self.v.as_ref().subcols(xp, w);
+        let mut left = 0.0f64;
+        if locked.cols() > 0 {
+            left = left.max(gram(locked.m.as_ref(), wv).norm_max());
+        }
+        if xp > 0 {
+            left = left.max(gram(self.m.as_ref().subcols(0, xp), wv).norm_max());
+        }
+        left
+    }
+
+    /// S^T K S and S^T M S over the columns in use.
+    fn grams(&self) -> (Mat<f64>, Mat<f64>) {
+        let used = self.used();
+        let v = self.v.as_ref().subcols(0, used);
+        (
+            gram_symmetric(v, self.k.as_ref().subcols(0, used)),
+            gram_symmetric(v, self.m.as_ref().subcols(0, used)),
+        )
+    }
+}
+
+/// Removes from `v` (and from its M product `mv`, when given) the M-components along the
+/// M-orthonormal vectors of `along`: v - Y (Y^T M v), with M Y stored, as (M Y)^T v.
+fn project_along(v: MatMut<'_, f64>, mv: Option<MatMut<'_, f64>>, along: &Block) {
+    if along.cols() == 0 || v.ncols() == 0 {
+        return;
+    }
+    match mv {
+        Some(mv) => {
+            let c = gram(along.m.as_ref(), v.rb());
+            combine(v, along.v.as_ref(), c.as_ref(), -1.0, Accum::Add);
+            combine(mv, along.m.as_ref(), c.as_ref(), -1.0, Accum::Add);
+        }
+        // A residual: r - M Y (Y^T r).
+        None => {
+            let c = gram(along.v.as_ref(), v.rb());
+            combine(v, along.m.as_ref(), c.as_ref(), -1.0, Accum::Add);
+        }
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// The lowest `m` pairs of the small pencil (h, g): values and g-orthonormal vectors.
+///
+/// The eigenvalues of (h, g) carry errors of about eps times its largest Rayleigh
+/// quotient, those of (g, h) (mu = 1/lambda) of about eps over its smallest. The columns'
+/// own quotients q = h_ii / g_ii bound the two: a column far up the spectrum (T R on a
+/// coordinate with almost no inertia, the slope of a fine mesh beside a heavy carried
+/// mass, has q = 10^20 against 10^3 wanted) swamps the lowest lambda of (h, g), and a
+/// near-null column (a rigid-body mode in the block) swamps the mu of (g, h). So the
+/// form whose error is smaller at the m-th lowest quotient is solved: (h, g) when
+/// eps q_max < eps q_m^2 / q_min, else (g, h) scaled to a unit diagonal of h.
+fn small_ritz(h: &Mat<f64>, g: &Mat<f64>, m: usize) -> Result<(Vec<f64>, Mat<f64>), LobpcgError> {
+    let k = h.nrows();
+    let d: Vec<f64> = (0..k).map(|i| h[(i, i)]).collect();
+    let mut q: Vec<f64> = (0..k).map(|i| h[(i, i)] / g[(i, i)]).collect();
+    q.sort_by(f64::total_cmp);
+    let inverse = k >= m
+        && m > 0
+        && q.iter().all(|x| *x > 0.0 && x.is_finite())
+        && q[m - 1] * (q[m - 1] / q[0]) < q[k - 1];
+    if inverse && d.iter().all(|x| *x > 0.0 && x.is_finite()) {
+        let d: Vec<f64> = d.iter().map(|x| 1.0 / x.sqrt()).collect();
+        let hs = Mat::from_fn(k, k, |i, j| h[(i, j)] * d[i] * d[j]);
+        let gs = Mat::from_fn(k, k, |i, j| g[(i, j)] * d[i] * d[j]);
+        if let Ok((mu, y)) = dense::generalized_symmetric(&gs, &hs) {
+            // mu ascending: the largest m, largest first, are the lowest lambda = 1/mu.
+            let top: Vec<usize> = (0..k).rev().take(m).collect();
+            if top.len() == m && top.iter().all(|&j| mu[j] > 0.0 && mu[j].is_finite()) {
+                let lambdas: Vec<f64> = top.iter().map(|&j| 1.0 / mu[j]).collect();
+                // y^T hs y = 1, so y^T gs y = mu: z = D y / sqrt(mu) has z^T g z = 1.
+                let z = Mat::from_fn(k, m, |i, c| d[i] * y[(i, top[c])] / mu[top[c]].sqrt());
+                if lambdas.iter().all(|l| l.is_finite()) {
+                    return Ok((lambdas, z));
+                }
+            }
+        }
+    }
+    let (theta, z) = dense::generalized_symmetric(h, g)
+        .map_err(|_| LobpcgError::Breakdown("the Gram matrix is not positive definite".into()))?;
+    if theta.len() < m || theta.iter().any(|t| !t.is_finite()) {
+        return Err(LobpcgError::Breakdown(
+            "the Rayleigh-Ritz problem failed".into(),
+        ));
+    }
+    Ok((
+        theta[..m].to_vec(),
+        Mat::from_fn(z.nrows(), m, |i, j| z[(i, j)]),
+    ))
 }
 
 /// Ritz values, their coefficients in S, and the Gram matrix S^T M S.
@@ -708,6 +1064,78 @@ mod tests {
                 "mode {}: {l} vs {exact}",
                 k + 1
             );
+        }
+    }
+
+    /// A graded pencil: a chain whose masses alternate between 500 and 1e-16 (a heavy
+    /// carried mass beside the slope inertias of a fine mesh, in one matrix), its Rayleigh
+    /// quotients spread over 23 orders (the dense solver of the same pencil gives -1110
+    /// for the lowest: its error is eps times the largest). The light coordinates are
+    /// massless to 1e-19, so the lowest modes are those of the chain they condense to: 100
+    /// masses of 500 kg on 500 N/m springs (two 1000 N/m in series), 1000 N/m to ground
+    /// at the first, 500 at the last. (The beam of this case, where the grading did swamp
+    /// the Rayleigh-Ritz step, is `a_fine_mesh_beside_a_heavy_mass_keeps_the_exact_frequencies`
+    /// in the suite.)
+    #[test]
+    fn a_graded_pencil_keeps_its_lowest_eigenvalues() {
+        let n = 200;
+        let mass = |i: usize| if i.is_multiple_of(2) { 500.0 } else { 1e-16 };
+        let mut k = Mat::<f64>::zeros(n, n);
+        for i in 0..n {
+            k[(i, i)] = 2e3;
+            if i + 1 < n {
+                k[(i, i + 1)] = -1e3;
+                k[(i + 1, i)] = -1e3;
+            }
+        }
+        let nc = n / 2;
+        let mut kc = Mat::<f64>::zeros(nc, nc);
+        for i in 0..nc {
+            kc[(i, i)] = if i == 0 { 1500.0 } else { 1000.0 };
+            if i + 1 < nc {
+                kc[(i, i + 1)] = -500.0;
+                kc[(i + 1, i)] = -500.0;
+            }
+        }
+        let mc = Mat::<f64>::from_fn(nc, nc, |i, j| if i == j { 500.0 } else { 0.0 });
+        let (want, _) = dense::generalized_symmetric(&kc, &mc).unwrap();
+        let kk = k.clone();
+        let k_mul = move |x: &[f64], y: &mut [f64]| {
+            for i in 0..n {
+                y[i] = (0..n).map(|j| kk[(i, j)] * x[j]).sum();
+            }
+        };
+        let m_mul = move |x: &[f64], y: &mut [f64]| {
+            for i in 0..n {
+                y[i] = mass(i) * x[i];
+            }
+        };
+        // The inverse of a K perturbed as rounding perturbs an assembled one: T R then
+        // has components on the light coordinates, whose Rayleigh quotients are 1e19.
+        let perturbed = Mat::<f64>::from_fn(n, n, |i, j| {
+            k[(i, j)]
+                * if i == j {
+                    1.0 + 1e-9 * (i % 7) as f64
+                } else {
+                    1.0
+                }
+        });
+        let kinv = crate::numerics::dense::inverse(&perturbed).unwrap();
+        let precond = columnwise(|b: &mut [f64]| {
+            let x: Vec<f64> = (0..n)
+                .map(|i| (0..n).map(|j| kinv[(i, j)] * b[j]).sum())
+                .collect();
+            b.copy_from_slice(&x);
+        });
+        let settings = Settings {
+            count: 4,
+            guard: 3,
+            tol: 1e-8,
+            max_iter: 100,
+        };
+        let pairs = smallest(n, settings, None, k_mul, m_mul, precond).unwrap();
+        for (l, w) in pairs.lambdas.iter().zip(&want) {
+            assert!((l - w).abs() <= 1e-9 * w, "{l} vs {w}");
         }
     }
 

@@ -1,5 +1,6 @@
 //! Sparse symmetric pencils K - sigma M and their LDL^T factorization (faer's sparse
-//! simplicial LDL^T under an AMD ordering), with the inertia of D: the Sturm count.
+//! simplicial LDL^T, in the natural order for a narrow band and under AMD otherwise), with
+//! the inertia of D: the Sturm count.
 //!
 //! The factorization is LDL^T without pivoting, D diagonal (1 x 1 pivots only). By
 //! Sylvester's law of inertia, P (K - sigma M) P^T = L D L^T has as many negative
@@ -60,6 +61,49 @@ pub struct Factor<'a> {
     pub negative: usize,
     /// The smallest |D_j| / |(K - sigma M)_jj| over the pivots: how close to singular.
     pub smallest_pivot_ratio: f64,
+}
+
+/// Up to this half-bandwidth the LDL^T keeps the natural order (see `symbolic_ldlt`).
+pub const NATURAL_BAND: usize = 32;
+
+/// The symbolic simplicial LDL^T of a symmetric pattern (both triangles, compressed
+/// columns). A narrow band (a chain, a beam mesh, a tree numbered along its branches)
+/// keeps its own order: its fill stays inside the band (George & Liu, Computer Solution of
+/// Large Sparse Positive Definite Systems, sec. 4.2), the solves stream through memory and
+/// no permutation is applied; anything wider is ordered by AMD. Simplicial: D is then one
+/// entry per column, read directly for the inertia (and such patterns have small
+/// supernodes anyway).
+pub fn symbolic_ldlt(
+    n: usize,
+    col_ptr: &[usize],
+    row_idx: &[usize],
+) -> Result<SymbolicCholesky<usize>, SparseError> {
+    let band = (0..n)
+        .flat_map(|j| {
+            row_idx[col_ptr[j]..col_ptr[j + 1]]
+                .iter()
+                .map(move |i| i.abs_diff(j))
+        })
+        .max()
+        .unwrap_or(0);
+    // The natural order as an explicit permutation: faer's `Identity` reads the pattern
+    // as one triangle, and this one holds both.
+    let ident: Vec<usize> = (0..n).collect();
+    let ordering = if band <= NATURAL_BAND {
+        SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&ident, &ident, n))
+    } else {
+        SymmetricOrdering::Amd
+    };
+    factorize_symbolic_cholesky(
+        SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx),
+        Side::Lower,
+        ordering,
+        CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+            ..Default::default()
+        },
+    )
+    .map_err(|e| SparseError::Symbolic(format!("{e:?}")))
 }
 
 impl Pencil {
@@ -140,19 +184,7 @@ impl Pencil {
         for j in 0..n {
             col_ptr[j + 1] += col_ptr[j];
         }
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
-        let symbolic = factorize_symbolic_cholesky(
-            sym,
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams {
-                // Simplicial: D is then one entry per column, read directly for the
-                // inertia (and a banded or tree-like model has small supernodes anyway).
-                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
-                ..Default::default()
-            },
-        )
-        .map_err(|e| SparseError::Symbolic(format!("{e:?}")))?;
+        let symbolic = symbolic_ldlt(n, &col_ptr, &row_idx)?;
         Ok(Pencil {
             n,
             col_ptr,
@@ -337,6 +369,19 @@ impl Factor<'_> {
     /// Solves (K - sigma M) X = B in place for every column of B at once (one pass over
     /// the factor for the block).
     pub fn solve_block(&self, b: MatMut<'_, f64>) {
+        // The simplicial solve is sequential: a block of several columns is split into
+        // one band of columns per thread.
+        let threads = rayon::current_num_threads().min(b.ncols()).max(1);
+        if threads == 1 {
+            self.solve_band(b);
+            return;
+        }
+        use rayon::prelude::*;
+        b.par_col_partition_mut(threads)
+            .for_each(|band| self.solve_band(band));
+    }
+
+    fn solve_band(&self, b: MatMut<'_, f64>) {
         let ldlt =
             faer::sparse::linalg::cholesky::LdltRef::new(&self.pencil.symbolic, &self.values);
         let mut mem = MemBuffer::new(

@@ -3,7 +3,8 @@
 //! values and one symbolic analysis serves every combination; with the factorizations the
 //! direct routes need:
 //!
-//! - `Ldlt`: faer's simplicial sparse LDL^T under an AMD ordering of a real combination
+//! - `Ldlt`: faer's simplicial sparse LDL^T (natural order for a narrow band, AMD
+//!   otherwise: `sparse::symbolic_ldlt`) of a real combination
 //!   (K for a static solve, K + gamma/(beta h) C + 1/(beta h^2) M for a Newmark step, M for
 //!   an acceleration), without pivoting, D diagonal. By Sylvester's law of inertia the
 //!   signs of D are those of the matrix's eigenvalues; a zero or non-finite pivot is an
@@ -17,18 +18,13 @@
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, SymbolicCholesky,
-    SymbolicCholeskyRaw, SymmetricOrdering,
-};
-use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::linalg::cholesky::{LdltRef, SymbolicCholesky, SymbolicCholeskyRaw};
 use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{c64, Conj, MatMut, Par, Side};
 
 pub use super::sparse::SparseError;
 
-/// Up to this half-bandwidth the LDL^T keeps the natural order (see `SymSystem::ldlt`).
-pub const NATURAL_BAND: usize = 32;
+pub use super::sparse::NATURAL_BAND;
 
 /// Matrices on one pattern: both triangles, compressed columns, rows sorted, duplicates
 /// summed, every diagonal entry present (explicitly zero where no matrix has one).
@@ -245,42 +241,7 @@ impl SymSystem {
 
     fn symbolic(&self) -> Result<&SymbolicCholesky<usize>, SparseError> {
         self.symbolic
-            .get_or_init(|| {
-                // A narrow band (a chain, a beam, a tree numbered along its branches) keeps
-                // its own order: its fill stays inside the band (George & Liu, Computer
-                // Solution of Large Sparse Positive Definite Systems, sec. 4.2) and the
-                // solves then stream through memory; anything wider is ordered by AMD.
-                let band = (0..self.n)
-                    .flat_map(|j| {
-                        self.row_idx[self.col_ptr[j]..self.col_ptr[j + 1]]
-                            .iter()
-                            .map(move |i| i.abs_diff(j))
-                    })
-                    .max()
-                    .unwrap_or(0);
-                // The natural order as an explicit permutation: faer's `Identity` reads the
-                // pattern as one triangle, and this one holds both.
-                let ident: Vec<usize> = (0..self.n).collect();
-                let ordering = if band <= NATURAL_BAND {
-                    SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(
-                        &ident, &ident, self.n,
-                    ))
-                } else {
-                    SymmetricOrdering::Amd
-                };
-                factorize_symbolic_cholesky(
-                    self.symbolic_ref(),
-                    Side::Lower,
-                    ordering,
-                    CholeskySymbolicParams {
-                        // Simplicial: D is one entry per column, read directly for the
-                        // inertia; chains, trees and narrow bands have small supernodes.
-                        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
-                        ..Default::default()
-                    },
-                )
-                .map_err(|e| SparseError::Symbolic(format!("{e:?}")))
-            })
+            .get_or_init(|| super::sparse::symbolic_ldlt(self.n, &self.col_ptr, &self.row_idx))
             .as_ref()
             .map_err(|e| e.clone())
     }

@@ -540,6 +540,39 @@ fn a_fine_beam_mesh_keeps_the_closed_form() {
     );
 }
 
+/// A fine mesh beside a heavy carried mass: the slope inertia of an element (rho A l^3 /
+/// 105, 1e-16 kg m^2 at 20,000 elements) is 1e-19 of the 500 kg mass, which (1) a scale of
+/// the whole M took for "carries no inertia", refusing the sparse route, and (2) gave the
+/// Rayleigh-Ritz step columns whose quotients (1e20) swamped the lowest eigenvalue (600
+/// rad^2/s^2) in (h, g): mode 2 drifted 0.3 % below its value and the block never
+/// converged. Against the exact route, which has no mesh: the FE error at this mesh is
+/// below 1e-12.
+#[test]
+fn a_fine_mesh_beside_a_heavy_mass_keeps_the_exact_frequencies() {
+    for (ends, mass, elements) in [("fixed, free", 500.0, 20000), ("free, free", 50.0, 5000)] {
+        let src = format!(
+            "beam B {{ E = 210 GPa, density = 7850 kg/m^3, section = rect(b = 20 mm, h = 20 mm),\n\
+                   length = 1 m, ends = [{ends}] }}\n\
+             mass T = {mass} kg at B@0.3 m\n"
+        );
+        let exact = run(&format!(
+            "{src}analysis modes {{ method = exact, count = 6 }}\n"
+        ));
+        let fem = run(&format!(
+            "{src}analysis modes {{ method = fem, elements = {elements}, count = 6 }}\n"
+        ));
+        assert!(route(&fem).contains("LOBPCG"), "{}", route(&fem));
+        let (want, got) = (frequencies(&exact, 6), frequencies(&fem, 6));
+        for i in 0..6 {
+            if want[i] == 0.0 {
+                assert_eq!(got[i], 0.0, "{ends}, mode {}: {got:?}", i + 1);
+            } else {
+                close(got[i], want[i], 1e-10, &format!("{ends}, mode {}", i + 1));
+            }
+        }
+    }
+}
+
 /// Random members with carried masses and springs, meshed finely enough for the sparse
 /// route, against the exact route: Hermite elements at 1,200 a member are exact to
 /// (h/L)^4 ~ 1e-12 on the first modes, 2-node elements to (k h)^2 / 24 ~ 1e-6. The exact

@@ -70,12 +70,7 @@ pub fn takes(assembled: &Assembled, def: &AnalysisDef) -> bool {
 
 /// What keeps the model off the sparse route, if anything.
 fn blocker(a: &Assembled) -> Option<String> {
-    let dm = a.m.diagonal();
-    let scale = dm.iter().fold(0.0f64, |s, x| s.max(x.abs()));
-    if let Some(i) = dm
-        .iter()
-        .position(|x| *x <= 1e-14 * scale.max(f64::MIN_POSITIVE))
-    {
+    if let Some(i) = a.m.first_null_diagonal() {
         return Some(format!(
             "`{}` carries no inertia (massless coordinates are condensed densely)",
             a.dofs[i].name
@@ -161,27 +156,34 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(ModesResult, Quantities)
     // residual ||K phi - lambda M phi|| / ((||K|| + |lambda| ||M||) ||phi||) with K phi in
     // strain form and the infinity norms (upper bounds of the 2-norms the dense route uses).
     let (nk, nm) = (pencil.k_norm(), pencil.m_norm());
-    let mut lambdas = Vec::with_capacity(count);
-    let mut residuals = Vec::with_capacity(count);
-    let mut kp = vec![0.0; n];
-    let mut mp = vec![0.0; n];
-    for (l, phi) in found.lambdas.iter().zip(&found.vectors) {
-        let (v, _, t) = energies(a, phi);
-        let q = v / t;
-        let lambda = if q.is_finite() && t > 0.0 { q } else { *l };
-        k_mul(phi, &mut kp);
-        pencil.m_mul(phi, &mut mp);
-        let r: f64 = kp
-            .iter()
-            .zip(&mp)
-            .map(|(k, m)| (k - lambda * m).powi(2))
-            .sum::<f64>()
-            .sqrt();
-        let p: f64 = phi.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let den = (nk + lambda.abs() * nm) * p;
-        residuals.push(if den > 0.0 { r / den } else { 0.0 });
-        lambdas.push(lambda);
-    }
+    // Each mode on its own: the modes in parallel.
+    let pairs: Vec<(f64, f64)> = {
+        use rayon::prelude::*;
+        found
+            .lambdas
+            .par_iter()
+            .zip(&found.vectors)
+            .map(|(l, phi)| {
+                let (v, _, t) = energies(a, phi);
+                let q = v / t;
+                let lambda = if q.is_finite() && t > 0.0 { q } else { *l };
+                let mut kp = vec![0.0; n];
+                let mut mp = vec![0.0; n];
+                k_mul(phi, &mut kp);
+                pencil.m_mul(phi, &mut mp);
+                let r: f64 = kp
+                    .iter()
+                    .zip(&mp)
+                    .map(|(k, m)| (k - lambda * m).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                let p: f64 = phi.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let den = (nk + lambda.abs() * nm) * p;
+                (lambda, if den > 0.0 { r / den } else { 0.0 })
+            })
+            .collect()
+    };
+    let (lambdas, residuals): (Vec<f64>, Vec<f64>) = pairs.into_iter().unzip();
     let lambda_max = lambdas.iter().fold(0.0f64, |m, x| m.max(*x));
     // A rigid-body mode of a mesh (the LOBPCG route takes free structures) is a zero
     // eigenvalue to the round-off of the strains: reported as 0.

@@ -62,12 +62,7 @@ fn blocker(ctx: &Context, method: Method) -> Option<String> {
                 .into(),
         );
     }
-    let dm = a.m.diagonal();
-    let scale = dm.iter().fold(0.0f64, |s, x| s.max(x.abs()));
-    if let Some(i) = dm
-        .iter()
-        .position(|x| *x <= 1e-14 * scale.max(f64::MIN_POSITIVE))
-    {
+    if let Some(i) = a.m.first_null_diagonal() {
         return Some(format!(
             "`{}` carries no inertia: Newmark needs inertia on every coordinate (the dense \
              route condenses massless coordinates, or keeps damper-held ones as first-order \
