@@ -85,35 +85,58 @@ const STALL_TOL: f64 = 1e-5;
 /// The block has diverged when its worst wanted residual grows this much past its best.
 const DIVERGED: f64 = 1e3;
 
-/// F applied to every column of a block (in parallel: the columns are independent).
-fn apply(f: &(impl Fn(&[f64], &mut [f64]) + Sync), x: &Mat<f64>) -> Mat<f64> {
+/// A block operator, y_c = A x_c for every column c: the caller's K and M. One call
+/// takes a band of columns, so that one pass over the operator's data serves them all.
+pub trait BlockOp: Fn(&[&[f64]], &mut [&mut [f64]]) + Sync {}
+impl<F: Fn(&[&[f64]], &mut [&mut [f64]]) + Sync> BlockOp for F {}
+
+/// A block operator from one that works a column at a time.
+pub fn columns(f: impl Fn(&[f64], &mut [f64]) + Sync) -> impl BlockOp {
+    move |x: &[&[f64]], y: &mut [&mut [f64]]| {
+        for (xc, yc) in x.iter().zip(y.iter_mut()) {
+            f(xc, yc);
+        }
+    }
+}
+
+/// F applied to every column of a block.
+fn apply(f: &impl BlockOp, x: &Mat<f64>) -> Mat<f64> {
     let mut y = Mat::zeros(x.nrows(), x.ncols());
     apply_cols(f, x.as_ref(), y.as_mut());
     y
 }
 
-/// y_j = F(x_j) for every column j, in parallel.
-fn apply_cols(f: &(impl Fn(&[f64], &mut [f64]) + Sync), x: MatRef<'_, f64>, y: MatMut<'_, f64>) {
+/// y = F x, the columns shared out among the threads a band each.
+fn apply_cols(f: &impl BlockOp, x: MatRef<'_, f64>, y: MatMut<'_, f64>) {
     use rayon::prelude::*;
-    y.par_col_iter_mut().enumerate().for_each(|(j, mut yj)| {
-        let xj = x.col(j);
-        // Every buffer here is a faer matrix or a band of its columns, so each column is
-        // contiguous; a strided one would be copied.
-        let xs: std::borrow::Cow<'_, [f64]> = match xj.try_as_col_major() {
-            Some(c) => std::borrow::Cow::Borrowed(c.as_slice()),
-            None => std::borrow::Cow::Owned(xj.iter().copied().collect()),
-        };
-        match yj.rb_mut().try_as_col_major_mut() {
-            Some(c) => f(&xs, c.as_slice_mut()),
-            None => {
-                let mut out = vec![0.0; xs.len()];
-                f(&xs, &mut out);
-                for (d, v) in yj.iter_mut().zip(out) {
-                    *d = v;
-                }
-            }
-        }
-    });
+    let threads = rayon::current_num_threads().min(y.ncols()).max(1);
+    if threads == 1 {
+        apply_band(f, x, y);
+        return;
+    }
+    x.par_col_partition(threads)
+        .zip(y.par_col_partition_mut(threads))
+        .for_each(|(xb, yb)| apply_band(f, xb, yb));
+}
+
+fn apply_band(f: &impl BlockOp, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>) {
+    // Every block here is a faer matrix or a band of its columns, so each column is
+    // contiguous; a strided view would be copied.
+    if x.row_stride() != 1 || y.row_stride() != 1 {
+        let xo = x.to_owned();
+        let mut yo = Mat::zeros(y.nrows(), y.ncols());
+        apply_band(f, xo.as_ref(), yo.as_mut());
+        y.copy_from(&yo);
+        return;
+    }
+    let xs: Vec<&[f64]> = (0..x.ncols())
+        .filter_map(|j| x.col(j).try_as_col_major().map(|c| c.as_slice()))
+        .collect();
+    let mut ys: Vec<&mut [f64]> = y
+        .col_iter_mut()
+        .filter_map(|c| c.try_as_col_major_mut().map(|c| c.as_slice_mut()))
+        .collect();
+    f(&xs, &mut ys);
 }
 
 fn finite(x: MatRef<'_, f64>) -> bool {
@@ -352,8 +375,8 @@ pub fn near_null_space(
     n: usize,
     width: usize,
     below: f64,
-    k_mul: impl Fn(&[f64], &mut [f64]) + Sync,
-    m_mul: impl Fn(&[f64], &mut [f64]) + Sync,
+    k_mul: impl BlockOp,
+    m_mul: impl BlockOp,
     precond: impl Fn(MatMut<'_, f64>),
 ) -> Result<Deflation, LobpcgError> {
     let width = width.min(n);
@@ -393,8 +416,8 @@ pub fn smallest(
     n: usize,
     settings: Settings,
     deflation: Option<&Deflation>,
-    k_mul: impl Fn(&[f64], &mut [f64]) + Sync,
-    m_mul: impl Fn(&[f64], &mut [f64]) + Sync,
+    k_mul: impl BlockOp,
+    m_mul: impl BlockOp,
     precond: impl Fn(MatMut<'_, f64>),
 ) -> Result<Pairs, LobpcgError> {
     let locked = match deflation {
@@ -417,14 +440,12 @@ pub fn smallest(
         });
     }
     // Every block of the iteration lives in these, allocated once: the basis S = [X | P |
-    // W] with its K and M products, 3 m columns each, and two blocks of m columns for the
-    // residuals. Combinations are made in place (`recombine`), so no iteration allocates
-    // a block (at 10^5 coordinates a fresh block costs more in page faults than the
-    // products made in it).
+    // W] with its K and M products, 3 m columns each. The residuals R and T R are made
+    // where W and M W will be (those columns are free until then), and combinations in
+    // place (`recombine`), so no iteration allocates a block (at 10^5 coordinates a fresh
+    // block costs more in page faults than the products made in it).
     let mut s = Basis::new(n, 3 * m);
-    let mut r = Mat::<f64>::zeros(n, m);
-    let mut tr = Mat::<f64>::zeros(n, m);
-    let mut lambda = s.start(&locked, &k_mul, &m_mul, &precond, &mut r, &mut tr)?;
+    let mut lambda = s.start(&locked, &k_mul, &m_mul, &precond)?;
 
     let mut iterations = 0;
     // Per iteration and pair: (r^T T r / x^T M x, |lambda|). The floor shrinks as the
@@ -440,31 +461,36 @@ pub fn smallest(
         // beam mesh of 10^4 elements) does not count, and rho^2 bounds the relative error
         // of lambda.
         let floor = 1e-6 * lambda.iter().fold(0.0f64, |s, l| s.max(l.abs()));
-        r.copy_from(s.k.as_ref().subcols(0, m));
-        for (j, l) in lambda.iter().enumerate() {
-            let (rj, mj) = (r.col_as_slice_mut(j), s.m.col_as_slice(j));
-            for (a, b) in rj.iter_mut().zip(mj) {
-                *a -= l * b;
+        let at = s.x + s.p;
+        let raw: Vec<(f64, f64)> = {
+            let (vx, vw) = s.v.as_mut().split_at_col_mut(at);
+            let (mx, mw) = s.m.as_mut().split_at_col_mut(at);
+            let (mut r, mut tr) = (mw.subcols_mut(0, m), vw.subcols_mut(0, m));
+            r.copy_from(s.k.as_ref().subcols(0, m));
+            for (j, l) in lambda.iter().enumerate() {
+                for i in 0..n {
+                    r[(i, j)] -= l * mx[(i, j)];
+                }
             }
-        }
-        // R - M Y (Y^T R): the part of a residual in the complement of the deflated
-        // vectors (in exact arithmetic all of it; in floating point the rest is noise
-        // that T would amplify).
-        project_along(r.as_mut(), None, &locked);
-        tr.copy_from(&r);
-        precond(tr.as_mut());
-        let raw: Vec<(f64, f64)> = (0..m)
-            .map(|j| {
-                let rtr = dot(r.col_as_slice(j), tr.col_as_slice(j));
-                let xmx = dot(s.v.col_as_slice(j), s.m.col_as_slice(j));
-                let ratio = if xmx > 0.0 && rtr.is_finite() {
-                    rtr.abs() / xmx
-                } else {
-                    f64::INFINITY
-                };
-                (ratio, lambda[j].abs())
-            })
-            .collect();
+            // R - M Y (Y^T R): the part of a residual in the complement of the deflated
+            // vectors (in exact arithmetic all of it; in floating point the rest is noise
+            // that T would amplify).
+            project_along(r.rb_mut(), None, &locked);
+            tr.copy_from(r.rb());
+            precond(tr.rb_mut());
+            (0..m)
+                .map(|j| {
+                    let rtr: f64 = r.rb().col(j).transpose() * tr.rb().col(j);
+                    let xmx: f64 = vx.rb().col(j).transpose() * mx.rb().col(j);
+                    let ratio = if xmx > 0.0 && rtr.is_finite() {
+                        rtr.abs() / xmx
+                    } else {
+                        f64::INFINITY
+                    };
+                    (ratio, lambda[j].abs())
+                })
+                .collect()
+        };
         history.push(raw);
         let rho_at = |k: usize, j: usize| {
             let (ratio, l) = history[k][j];
@@ -515,10 +541,13 @@ pub fn smallest(
         let active: Vec<usize> = (0..m)
             .filter(|&j| !done[j] || (j >= count && rho[j] > GUARD_TOL))
             .collect();
-        let at = s.x + s.p;
+        // W: the active columns of T R, moved left within W's columns (in order, so a
+        // column is read before it is written over).
         for (c, &j) in active.iter().enumerate() {
-            s.v.col_as_slice_mut(at + c)
-                .copy_from_slice(tr.col_as_slice(j));
+            if c != j {
+                let (left, right) = s.v.as_mut().split_at_col_mut(at + j);
+                left.col_mut(at + c).copy_from(right.col(0));
+            }
         }
         s.w = active.len();
         s.m_of_w(&m_mul);
@@ -622,30 +651,42 @@ impl Basis {
         self.x + self.p + self.w
     }
 
-    /// The first X: a deterministic random block smoothed once by T M, so that it
-    /// starts near the low modes, in the complement of the deflated vectors, and its
-    /// Ritz values. `raw` and `m_raw` are workspace of m columns.
+    /// The first X (m columns): a deterministic random block smoothed once by T M, so
+    /// that it starts near the low modes, in the complement of the deflated vectors, and
+    /// its Ritz values. The raw block waits in P's columns, empty until the first update.
     fn start(
         &mut self,
         locked: &Block,
-        k_mul: &(impl Fn(&[f64], &mut [f64]) + Sync),
-        m_mul: &(impl Fn(&[f64], &mut [f64]) + Sync),
+        k_mul: &impl BlockOp,
+        m_mul: &impl BlockOp,
         precond: &impl Fn(MatMut<'_, f64>),
-        raw: &mut Mat<f64>,
-        m_raw: &mut Mat<f64>,
     ) -> Result<Vec<f64>, LobpcgError> {
-        let m = raw.ncols();
-        fill_random(raw.as_mut(), 0x2545_F491_4F6C_DD1D);
-        apply_cols(m_mul, raw.as_ref(), m_raw.as_mut());
-        project_along(raw.as_mut(), Some(m_raw.as_mut()), locked);
+        let m = self.v.ncols() / 3;
+        {
+            let raw = self.v.as_mut().subcols_mut(m, m);
+            fill_random(raw, 0x2545_F491_4F6C_DD1D);
+            apply_cols(
+                m_mul,
+                self.v.as_ref().subcols(m, m),
+                self.m.as_mut().subcols_mut(m, m),
+            );
+            project_along(
+                self.v.as_mut().subcols_mut(m, m),
+                Some(self.m.as_mut().subcols_mut(m, m)),
+                locked,
+            );
+        }
         // T M raw, in W's place with X and P empty.
         self.x = 0;
         self.p = 0;
         self.w = m;
-        let mut v = self.v.as_mut().subcols_mut(0, m);
-        v.copy_from(&*m_raw);
-        project_along(v.rb_mut(), None, locked);
-        precond(v);
+        {
+            let (v, _) = self.v.as_mut().split_at_col_mut(m);
+            let mut v = v;
+            v.copy_from(self.m.as_ref().subcols(m, m));
+            project_along(v.rb_mut(), None, locked);
+            precond(v);
+        }
         self.m_of_w(m_mul);
         // The smoothed columns are nearly parallel: orthonormalize before K is applied,
         // since K of a combination with large cancelling coefficients loses the accuracy
@@ -655,8 +696,12 @@ impl Basis {
             // A preconditioner dominated by a few directions (a free structure's
             // rigid-body modes under a tiny shift, when not deflated) collapses the block
             // onto them: start unsmoothed.
-            self.v.as_mut().subcols_mut(0, m).copy_from(&*raw);
-            self.m.as_mut().subcols_mut(0, m).copy_from(&*m_raw);
+            let (v, raw) = self.v.as_mut().split_at_col_mut(m);
+            let mut v = v;
+            v.copy_from(raw.rb().subcols(0, m));
+            let (mv, m_raw) = self.m.as_mut().split_at_col_mut(m);
+            let mut mv = mv;
+            mv.copy_from(m_raw.rb().subcols(0, m));
             self.w = m;
             self.orthonormalize_w(locked)?;
             if self.w < m {
@@ -677,7 +722,7 @@ impl Basis {
     }
 
     /// M W into W's columns of the M products.
-    fn m_of_w(&mut self, m_mul: &(impl Fn(&[f64], &mut [f64]) + Sync)) {
+    fn m_of_w(&mut self, m_mul: &impl BlockOp) {
         let (at, w) = (self.x + self.p, self.w);
         apply_cols(
             m_mul,
@@ -687,7 +732,7 @@ impl Basis {
     }
 
     /// K W into W's columns of the K products; W's products must be finite.
-    fn k_of_w(&mut self, k_mul: &(impl Fn(&[f64], &mut [f64]) + Sync)) -> Result<(), LobpcgError> {
+    fn k_of_w(&mut self, k_mul: &impl BlockOp) -> Result<(), LobpcgError> {
         let (at, w) = (self.x + self.p, self.w);
         apply_cols(
             k_mul,
@@ -789,10 +834,6 @@ fn project_along(v: MatMut<'_, f64>, mv: Option<MatMut<'_, f64>>, along: &Block)
             combine(v, along.m.as_ref(), c.as_ref(), -1.0, Accum::Add);
         }
     }
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// The lowest `m` pairs of the small pencil (h, g): values and g-orthonormal vectors.
@@ -976,7 +1017,7 @@ mod tests {
             tol: 1e-10,
             max_iter: 200,
         };
-        let pairs = smallest(n, settings, None, k_mul, m_mul, precond).unwrap();
+        let pairs = smallest(n, settings, None, columns(k_mul), columns(m_mul), precond).unwrap();
         for (k, l) in pairs.lambdas.iter().enumerate() {
             let s = ((k + 1) as f64 * std::f64::consts::PI / (2.0 * (n + 1) as f64)).sin();
             let exact = 4.0 * s * s;
@@ -1046,7 +1087,15 @@ mod tests {
             }
             b.copy_from_slice(&d);
         };
-        let d = near_null_space(n, 8, 1e-6 * tau, k_mul, m_mul, columnwise(precond_one)).unwrap();
+        let d = near_null_space(
+            n,
+            8,
+            1e-6 * tau,
+            columns(k_mul),
+            columns(m_mul),
+            columnwise(precond_one),
+        )
+        .unwrap();
         assert_eq!(d.cols(), 1, "one rigid mode: {:?}", d.lambdas);
         assert!(d.lambdas[0].abs() < 1e-14, "{:?}", d.lambdas);
         let settings = Settings {
@@ -1055,7 +1104,15 @@ mod tests {
             tol: 1e-9,
             max_iter: 300,
         };
-        let pairs = smallest(n, settings, Some(&d), k_mul, m_mul, columnwise(precond_one)).unwrap();
+        let pairs = smallest(
+            n,
+            settings,
+            Some(&d),
+            columns(k_mul),
+            columns(m_mul),
+            columnwise(precond_one),
+        )
+        .unwrap();
         for (k, l) in pairs.lambdas.iter().enumerate() {
             let s = ((k + 1) as f64 * std::f64::consts::PI / (2.0 * n as f64)).sin();
             let exact = 4.0 * s * s;
@@ -1133,7 +1190,7 @@ mod tests {
             tol: 1e-8,
             max_iter: 100,
         };
-        let pairs = smallest(n, settings, None, k_mul, m_mul, precond).unwrap();
+        let pairs = smallest(n, settings, None, columns(k_mul), columns(m_mul), precond).unwrap();
         for (l, w) in pairs.lambdas.iter().zip(&want) {
             assert!((l - w).abs() <= 1e-9 * w, "{l} vs {w}");
         }
@@ -1179,7 +1236,15 @@ mod tests {
             tol: 1e-10,
             max_iter: 100,
         };
-        let pairs = smallest(n, settings, None, mul(&k), mul(&mm), precond).unwrap();
+        let pairs = smallest(
+            n,
+            settings,
+            None,
+            columns(mul(&k)),
+            columns(mul(&mm)),
+            precond,
+        )
+        .unwrap();
         for (l, w) in pairs.lambdas.iter().zip(&want) {
             assert!((l - w).abs() <= 1e-9 * w, "{l} vs {w}");
         }

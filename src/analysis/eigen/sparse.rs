@@ -464,8 +464,8 @@ fn mesh_pairs<'p>(
                 n,
                 width,
                 1e-6 * tau,
-                |x, y| strain.mul(x, y),
-                |x, y| pencil.m_mul(x, y),
+                |x: &[&[f64]], y: &mut [&mut [f64]]| strain.mul_block(x, y),
+                lobpcg::columns(|x, y| pencil.m_mul(x, y)),
                 |b| factor.solve_block(b),
             )
             .map_err(|e| failed(def, e.to_string()))?;
@@ -488,8 +488,8 @@ fn mesh_pairs<'p>(
         n,
         settings,
         deflation.as_ref(),
-        |x, y| strain.mul(x, y),
-        |x, y| pencil.m_mul(x, y),
+        |x: &[&[f64]], y: &mut [&mut [f64]]| strain.mul_block(x, y),
+        lobpcg::columns(|x, y| pencil.m_mul(x, y)),
         |b| factor.solve_block(b),
     )
     .map_err(|e| failed(def, e.to_string()))?;

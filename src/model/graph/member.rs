@@ -13,6 +13,13 @@
 use super::*;
 use crate::eval::Section;
 use crate::numerics::members::{self as num, MassMatrix, MemberKind, Uniform};
+use std::sync::Arc;
+
+/// Distinct element lengths whose matrices are kept for sharing.
+const SHARED_LENGTHS: usize = 8;
+
+/// An element length and its stiffness and mass matrices.
+type SharedMatrices = (f64, Arc<[f64]>, Arc<[f64]>);
 
 /// Positions closer than this fraction of the member's length are one point (rule 12).
 const SAME_POINT: f64 = 1e-9;
@@ -119,9 +126,12 @@ pub struct MemberElement<I = CoordId> {
     #[serde(skip)]
     pub uniform: Uniform,
     pub dofs: Vec<Lin<I>>,
-    /// Row-major, `dofs.len()` square.
-    pub stiffness: Vec<f64>,
-    pub mass: Vec<f64>,
+    /// Row-major, `dofs.len()` square. Shared: the elements of an evenly cut piece have one
+    /// length and so one matrix, and the reduced copy in `Assembled` points at the same.
+    #[serde(skip)]
+    pub stiffness: Arc<[f64]>,
+    #[serde(skip)]
+    pub mass: Arc<[f64]>,
 }
 
 impl<I> MemberElement<I> {
@@ -132,8 +142,8 @@ impl<I> MemberElement<I> {
             length: self.length,
             uniform: self.uniform,
             dofs: self.dofs.iter().map(f).collect(),
-            stiffness: self.stiffness.clone(),
-            mass: self.mass.clone(),
+            stiffness: Arc::clone(&self.stiffness),
+            mass: Arc::clone(&self.mass),
         }
     }
 }
@@ -468,6 +478,7 @@ impl Builder<'_> {
         } else {
             MassMatrix::Consistent
         };
+        let mut shared: Vec<SharedMatrices> = Vec::new();
         for w in nodes.windows(2) {
             let l = w[1].position - w[0].position;
             let lin = |c: Option<CoordId>| c.map(Lin::coord).unwrap_or_default();
@@ -480,28 +491,40 @@ impl Builder<'_> {
                 ],
                 _ => vec![lin(w[0].field), lin(w[1].field)],
             };
-            let (k, m) = match (
-                num::fe_stiffness(&uniform, l),
-                num::fe_mass(&uniform, l, mass_kind),
-            ) {
-                (Ok(k), Ok(m)) => (k, m),
-                (Err(err), _) | (_, Err(err)) => {
-                    self.errors.push(ModelError::Member {
-                        span: e.name.span,
-                        message: format!("`{name}`: an element of it: {err}"),
-                        label: "here".into(),
-                        help: Some(
-                            "its mesh is too fine for its length; give fewer `elements`".into(),
-                        ),
-                    });
-                    return Err(());
-                }
-            };
             let nd = dofs.len();
-            let flat = |a: &num::EndMatrix| {
-                (0..nd * nd)
-                    .map(|ij| a.get(ij / nd, ij % nd))
-                    .collect::<Vec<f64>>()
+            // The lengths of an evenly cut piece, a + piece j / n apart, take only a few
+            // distinct values (equal to the last bit): each pair of matrices is made once
+            // and shared.
+            let reuse = shared.iter().find(|(l0, _, _)| l0.to_bits() == l.to_bits());
+            let (stiffness, mass) = if let Some((_, k, m)) = reuse {
+                (Arc::clone(k), Arc::clone(m))
+            } else {
+                let (k, m) = match (
+                    num::fe_stiffness(&uniform, l),
+                    num::fe_mass(&uniform, l, mass_kind),
+                ) {
+                    (Ok(k), Ok(m)) => (k, m),
+                    (Err(err), _) | (_, Err(err)) => {
+                        self.errors.push(ModelError::Member {
+                            span: e.name.span,
+                            message: format!("`{name}`: an element of it: {err}"),
+                            label: "here".into(),
+                            help: Some(
+                                "its mesh is too fine for its length; give fewer `elements`".into(),
+                            ),
+                        });
+                        return Err(());
+                    }
+                };
+                let flat = |a: &num::EndMatrix| -> Arc<[f64]> {
+                    (0..nd * nd).map(|ij| a.get(ij / nd, ij % nd)).collect()
+                };
+                let (k, m) = (flat(&k), flat(&m));
+                if shared.len() == SHARED_LENGTHS {
+                    shared.remove(0);
+                }
+                shared.push((l, Arc::clone(&k), Arc::clone(&m)));
+                (k, m)
             };
             let coords: Vec<CoordId> = dofs.iter().flat_map(Self::coords_of).collect();
             self.model.edges.push(Edge {
@@ -521,8 +544,8 @@ impl Builder<'_> {
                     ..uniform
                 },
                 dofs,
-                stiffness: flat(&k),
-                mass: flat(&m),
+                stiffness,
+                mass,
             });
         }
         let description = format!(
