@@ -135,10 +135,23 @@ def cantilever_source(elements):
             f"analysis modes {{ method = fem, elements = {elements}, count = 10 }}\n")
 
 
+def clamped_free(ke, me, ne):
+    """K and M of ne equal 2-node elements (w, theta at each node) in a row, clamped at the
+    first node: the element matrices repeated, assembled, the first two rows dropped."""
+    import numpy as np
+    import scipy.sparse as sp
+    idx = 2 * np.arange(ne)[:, None] + np.arange(4)[None, :]
+    rows = np.repeat(idx, 4, axis=1).ravel()
+    cols = np.tile(idx, (1, 4)).ravel()
+    n = 2 * (ne + 1)
+    K = sp.csc_matrix((np.tile(ke.ravel(), ne), (rows, cols)), shape=(n, n))[2:, 2:].tocsc()
+    M = sp.csc_matrix((np.tile(me.ravel(), ne), (rows, cols)), shape=(n, n))[2:, 2:].tocsc()
+    return K, M
+
+
 def cantilever_scipy(ne):
     try:
         import numpy as np
-        import scipy.sparse as sp
         import scipy.sparse.linalg as sla
     except ImportError:
         return None
@@ -149,12 +162,8 @@ def cantilever_scipy(ne):
                                [-12, -6*h, 12, -6*h], [6*h, 2*h*h, -6*h, 4*h*h]])
     me = mu * h / 420 * np.array([[156, 22*h, 54, -13*h], [22*h, 4*h*h, 13*h, -3*h*h],
                                   [54, 13*h, 156, -22*h], [-13*h, -3*h*h, -22*h, 4*h*h]])
-    idx = 2 * np.arange(ne)[:, None] + np.arange(4)[None, :]
-    rows = np.repeat(idx, 4, axis=1).ravel()
-    cols = np.tile(idx, (1, 4)).ravel()
+    K, M = clamped_free(ke, me, ne)
     n = 2 * (ne + 1)
-    K = sp.csc_matrix((np.tile(ke.ravel(), ne), (rows, cols)), shape=(n, n))[2:, 2:].tocsc()
-    M = sp.csc_matrix((np.tile(me.ravel(), ne), (rows, cols)), shape=(n, n))[2:, 2:].tocsc()
 
     def once():
         t = time.perf_counter()
@@ -246,7 +255,6 @@ def timoshenko(ne):
     one-point shear integration (free of locking), consistent translational and rotary
     mass, Cowper's shear factor for a rectangle, nu = 0.3."""
     import numpy as np
-    import scipy.sparse as sp
     import scipy.sparse.linalg as sla
     nu = 0.3
     g = CANT_E / (2 * (1 + nu))
@@ -260,12 +268,7 @@ def timoshenko(ne):
     me = np.zeros((4, 4))
     me[np.ix_([0, 2], [0, 2])] = CANT_RHO * area * lin
     me[np.ix_([1, 3], [1, 3])] = CANT_RHO * inertia * lin
-    idx = 2 * np.arange(ne)[:, None] + np.arange(4)[None, :]
-    rows = np.repeat(idx, 4, axis=1).ravel()
-    cols = np.tile(idx, (1, 4)).ravel()
-    n = 2 * (ne + 1)
-    K = sp.csc_matrix((np.tile(ke.ravel(), ne), (rows, cols)), shape=(n, n))[2:, 2:].tocsc()
-    M = sp.csc_matrix((np.tile(me.ravel(), ne), (rows, cols)), shape=(n, n))[2:, 2:].tocsc()
+    K, M = clamped_free(ke, me, ne)
     w2 = sla.eigsh(K, 5, M, sigma=0, which="LM", return_eigenvectors=False)
     return sorted(math.sqrt(w) / (2 * math.pi) for w in w2)
 

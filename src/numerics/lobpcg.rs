@@ -146,11 +146,17 @@ fn finite(x: MatRef<'_, f64>) -> bool {
 /// Rows per piece of a block where the work is split by rows.
 const ROW_PIECE: usize = 2048;
 
-/// A^T B, the rows split among the threads (a product of two tall, narrow blocks has
-/// too small an output for the matrix product to share out) and the pieces summed.
-fn gram(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+/// The sum over pieces of rows of `piece(a_rows, b_rows, c)`, each writing a p x q
+/// product into a zeroed c, the pieces shared among the threads: a product of two tall,
+/// narrow blocks has too small an output for the matrix product to share out.
+fn sum_by_rows(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    (p, q): (usize, usize),
+    piece: impl Fn(MatRef<'_, f64>, MatRef<'_, f64>, MatMut<'_, f64>) + Sync,
+) -> Mat<f64> {
     use rayon::prelude::*;
-    let (n, p, q) = (a.nrows(), a.ncols(), b.ncols());
+    let n = a.nrows();
     let mut c = Mat::zeros(p, q);
     if n == 0 || p == 0 || q == 0 {
         return c;
@@ -160,7 +166,7 @@ fn gram(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
         .max(1);
     let partial = |(a, b): (MatRef<'_, f64>, MatRef<'_, f64>)| {
         let mut c = Mat::zeros(p, q);
-        matmul(c.as_mut(), Accum::Replace, a.transpose(), b, 1.0, Par::Seq);
+        piece(a, b, c.as_mut());
         c
     };
     if pieces == 1 {
@@ -177,23 +183,21 @@ fn gram(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
     c
 }
 
+/// A^T B.
+fn gram(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    sum_by_rows(a, b, (a.ncols(), b.ncols()), |a, b, c| {
+        matmul(c, Accum::Replace, a.transpose(), b, 1.0, Par::Seq)
+    })
+}
+
 /// A^T B for A^T B symmetric in exact arithmetic (a Gram matrix of a basis and its K or
-/// M product): the upper triangle computed, as `gram` splits the rows, and mirrored.
+/// M product): the upper triangle computed and mirrored.
 fn gram_symmetric(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
     use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
-    use rayon::prelude::*;
-    let (n, p) = (a.nrows(), a.ncols());
-    let mut c = Mat::zeros(p, p);
-    if n == 0 || p == 0 {
-        return c;
-    }
-    let pieces = rayon::current_num_threads()
-        .min(n.div_ceil(ROW_PIECE))
-        .max(1);
-    let partial = |(a, b): (MatRef<'_, f64>, MatRef<'_, f64>)| {
-        let mut c = Mat::zeros(p, p);
+    let p = a.ncols();
+    let c = sum_by_rows(a, b, (p, p), |a, b, c| {
         tri_matmul(
-            c.as_mut(),
+            c,
             BlockStructure::TriangularUpper,
             Accum::Replace,
             a.transpose(),
@@ -202,21 +206,8 @@ fn gram_symmetric(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
             BlockStructure::Rectangular,
             1.0,
             Par::Seq,
-        );
-        c
-    };
-    if pieces == 1 {
-        c = partial((a, b));
-    } else {
-        let sums: Vec<Mat<f64>> = a
-            .par_row_partition(pieces)
-            .zip(b.par_row_partition(pieces))
-            .map(partial)
-            .collect();
-        for part in &sums {
-            c += part;
-        }
-    }
+        )
+    });
     Mat::from_fn(p, p, |i, j| c[(i.min(j), i.max(j))])
 }
 
@@ -991,6 +982,27 @@ fn columnwise(f: impl Fn(&mut [f64])) -> impl Fn(MatMut<'_, f64>) {
 mod tests {
     use super::*;
 
+    /// y = A x by the dense matrix, a column at a time.
+    fn dense_mul(a: &Mat<f64>) -> impl BlockOp {
+        let a = a.clone();
+        columns(move |x: &[f64], y: &mut [f64]| {
+            for (i, yi) in y.iter_mut().enumerate() {
+                *yi = (0..a.ncols()).map(|j| a[(i, j)] * x[j]).sum();
+            }
+        })
+    }
+
+    /// The preconditioner A^-1, applied densely.
+    fn dense_inverse(a: &Mat<f64>) -> impl Fn(MatMut<'_, f64>) {
+        let inv = crate::numerics::dense::inverse(a).unwrap();
+        columnwise(move |b: &mut [f64]| {
+            let x: Vec<f64> = (0..b.len())
+                .map(|i| (0..b.len()).map(|j| inv[(i, j)] * b[j]).sum())
+                .collect();
+            b.copy_from_slice(&x);
+        })
+    }
+
     /// A fixed-fixed chain of n unit masses on unit springs: lambda_k = 4 sin^2(k pi / (2(n+1))).
     #[test]
     fn chain_lowest_modes_match_the_closed_form() {
@@ -1167,12 +1179,6 @@ mod tests {
         }
         let mc = Mat::<f64>::from_fn(nc, nc, |i, j| if i == j { 500.0 } else { 0.0 });
         let (want, _) = dense::generalized_symmetric(&kc, &mc).unwrap();
-        let kk = k.clone();
-        let k_mul = move |x: &[f64], y: &mut [f64]| {
-            for i in 0..n {
-                y[i] = (0..n).map(|j| kk[(i, j)] * x[j]).sum();
-            }
-        };
         let m_mul = move |x: &[f64], y: &mut [f64]| {
             for i in 0..n {
                 y[i] = mass(i) * x[i];
@@ -1188,20 +1194,14 @@ mod tests {
                     1.0
                 }
         });
-        let kinv = crate::numerics::dense::inverse(&perturbed).unwrap();
-        let precond = columnwise(|b: &mut [f64]| {
-            let x: Vec<f64> = (0..n)
-                .map(|i| (0..n).map(|j| kinv[(i, j)] * b[j]).sum())
-                .collect();
-            b.copy_from_slice(&x);
-        });
+        let precond = dense_inverse(&perturbed);
         let settings = Settings {
             count: 4,
             guard: 3,
             tol: 1e-8,
             max_iter: 100,
         };
-        let pairs = smallest(n, settings, None, columns(k_mul), columns(m_mul), precond).unwrap();
+        let pairs = smallest(n, settings, None, dense_mul(&k), columns(m_mul), precond).unwrap();
         for (l, w) in pairs.lambdas.iter().zip(&want) {
             assert!((l - w).abs() <= 1e-9 * w, "{l} vs {w}");
         }
@@ -1226,36 +1226,14 @@ mod tests {
             }
         }
         let (want, _) = dense::generalized_symmetric(&k, &mm).unwrap();
-        let mul = |a: &Mat<f64>| {
-            let a = a.clone();
-            move |x: &[f64], y: &mut [f64]| {
-                for i in 0..n {
-                    y[i] = (0..n).map(|j| a[(i, j)] * x[j]).sum();
-                }
-            }
-        };
-        let kinv = crate::numerics::dense::inverse(&k).unwrap();
-        let precond = columnwise(|b: &mut [f64]| {
-            let x: Vec<f64> = (0..n)
-                .map(|i| (0..n).map(|j| kinv[(i, j)] * b[j]).sum())
-                .collect();
-            b.copy_from_slice(&x);
-        });
+        let precond = dense_inverse(&k);
         let settings = Settings {
             count: 5,
             guard: 3,
             tol: 1e-10,
             max_iter: 100,
         };
-        let pairs = smallest(
-            n,
-            settings,
-            None,
-            columns(mul(&k)),
-            columns(mul(&mm)),
-            precond,
-        )
-        .unwrap();
+        let pairs = smallest(n, settings, None, dense_mul(&k), dense_mul(&mm), precond).unwrap();
         for (l, w) in pairs.lambdas.iter().zip(&want) {
             assert!((l - w).abs() <= 1e-9 * w, "{l} vs {w}");
         }
