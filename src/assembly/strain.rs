@@ -116,12 +116,4 @@ impl StrainOperator {
             }
         }
     }
-
-    /// y_c = K x_c for every column c, a column at a time (each pass streams one x and
-    /// one y; the elements' data is read again from cache or memory for each).
-    pub fn mul_block(&self, x: &[&[f64]], y: &mut [&mut [f64]]) {
-        for (xc, yc) in x.iter().zip(y.iter_mut()) {
-            self.mul(xc, yc);
-        }
-    }
 }

@@ -86,7 +86,7 @@ const STALL_TOL: f64 = 1e-5;
 const DIVERGED: f64 = 1e3;
 
 /// A block operator, y_c = A x_c for every column c: the caller's K and M. One call
-/// takes a band of columns, so that one pass over the operator's data serves them all.
+/// takes a thread's band of columns, and the operator chooses how to sweep them.
 pub trait BlockOp: Fn(&[&[f64]], &mut [&mut [f64]]) + Sync {}
 impl<F: Fn(&[&[f64]], &mut [&mut [f64]]) + Sync> BlockOp for F {}
 
@@ -227,18 +227,14 @@ fn recombine(buf: MatMut<'_, f64>, from: usize, c: MatRef<'_, f64>, at: usize) {
         |tmp, rows| {
             let k = rows.nrows();
             let mut t = tmp.as_mut().subrows_mut(0, k);
-            if used == 0 {
-                t.fill(0.0);
-            } else {
-                matmul(
-                    t.rb_mut(),
-                    Accum::Replace,
-                    rows.rb().subcols(from, used),
-                    c,
-                    1.0,
-                    Par::Seq,
-                );
-            }
+            matmul(
+                t.rb_mut(),
+                Accum::Replace,
+                rows.rb().subcols(from, used),
+                c,
+                1.0,
+                Par::Seq,
+            );
             rows.subcols_mut(at, out).copy_from(t.rb());
         },
     );
@@ -259,23 +255,9 @@ fn combine(dst: MatMut<'_, f64>, a: MatRef<'_, f64>, c: MatRef<'_, f64>, alpha: 
     matmul(dst, accum, a, c, alpha, Par::rayon(0));
 }
 
-/// a^T b.
-fn inner(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
-    gram(a.as_ref(), b.as_ref())
-}
-
-/// dst += alpha a c.
-fn add_product(dst: &mut Mat<f64>, a: &Mat<f64>, c: MatRef<'_, f64>, alpha: f64) {
-    if a.ncols() > 0 {
-        combine(dst.as_mut(), a.as_ref(), c, alpha, Accum::Add);
-    }
-}
-
-/// A block of vectors with its K and M products, kept together so that every linear
-/// combination is applied to all three (no product is recomputed).
+/// M-orthonormal vectors known beforehand (the deflated ones) with their M products.
 struct Block {
     v: Mat<f64>,
-    k: Mat<f64>,
     m: Mat<f64>,
 }
 
@@ -283,7 +265,6 @@ impl Block {
     fn empty(n: usize) -> Block {
         Block {
             v: Mat::zeros(n, 0),
-            k: Mat::zeros(n, 0),
             m: Mat::zeros(n, 0),
         }
     }
@@ -378,20 +359,20 @@ pub fn near_null_space(
         v = mv;
         // Keep the columns' scales apart from the solve's growth (1/tau per step).
         let mv = apply(&m_mul, &v);
-        let q = svqb(&inner(&v, &mv), 1e-14)?;
+        let q = svqb(&gram(v.as_ref(), mv.as_ref()), 1e-14)?;
         v = &v * &q;
     }
     let mv = apply(&m_mul, &v);
     let kv = apply(&k_mul, &v);
-    let block = Block { v, k: kv, m: mv };
-    let cols = block.cols();
-    let (theta, z, _) = ritz(&[&block], cols)?;
+    let cols = v.ncols();
+    let h = gram_symmetric(v.as_ref(), kv.as_ref());
+    let g = gram_symmetric(v.as_ref(), mv.as_ref());
+    let (theta, z) = small_ritz(&h, &g, cols)?;
     let keep: Vec<usize> = (0..cols).filter(|&j| theta[j] <= below).collect();
     let zk = Mat::from_fn(cols, keep.len(), |i, j| z[(i, keep[j])]);
-    let found = span(&[&block], &zk, false);
     Ok(Deflation {
-        v: found.v,
-        m: found.m,
+        v: &v * &zk,
+        m: &mv * &zk,
         lambdas: keep.iter().map(|&j| theta[j]).collect(),
     })
 }
@@ -414,7 +395,6 @@ pub fn smallest(
     let locked = match deflation {
         Some(d) => Block {
             v: d.v.clone(),
-            k: Mat::zeros(n, 0),
             m: d.m.clone(),
         },
         None => Block::empty(n),
@@ -584,10 +564,10 @@ pub fn smallest(
         let qy = svqb(&(y.transpose() * &g * &y), 1e-12)?;
         let y = &y * &qy;
         let np = y.ncols();
-        // [X' | P'] = S [Z | Y], and K P' = (K S) Y; K X' afresh rather than combined:
-        // the residuals, and so the convergence test, are then those of the vectors
+        // [X' | P'] = S [Z | Y]; K X' and K P' afresh rather than combined: the
+        // residuals, and so the convergence test, are then those of the vectors
         // themselves, free of the cancellation a combination of large K W columns leaves
-        // (and the product costs less than the combination would).
+        // (combined, K P' lost the lowest eigenvalue of a fine mesh beside a heavy mass).
         let zy = Mat::from_fn(
             used,
             m + np,
@@ -671,24 +651,12 @@ impl Basis {
         self.x = 0;
         self.p = 0;
         self.w = m;
-        {
-            let (v, _) = self.v.as_mut().split_at_col_mut(m);
-            let mut v = v;
-            v.copy_from(self.m.as_ref().subcols(m, m));
-            project_along(v.rb_mut(), None, locked);
-            precond(v);
-        }
-        self.m_of_w(m_mul);
+        self.smooth(m, locked, m_mul, precond);
         // A second step of T M, from the first made orthonormal (two steps take a
         // clamped 10,000-element beam from 4 iterations to 3, a free one from 3 to 2).
         self.orthonormalize_w(locked)?;
         if self.w == m {
-            let (v, _) = self.v.as_mut().split_at_col_mut(m);
-            let mut v = v;
-            v.copy_from(self.m.as_ref().subcols(0, m));
-            project_along(v.rb_mut(), None, locked);
-            precond(v);
-            self.m_of_w(m_mul);
+            self.smooth(0, locked, m_mul, precond);
         }
         // The smoothed columns are nearly parallel: orthonormalize before K is applied,
         // since K of a combination with large cancelling coefficients loses the accuracy
@@ -721,6 +689,24 @@ impl Basis {
         self.x = m;
         self.w = 0;
         Ok(lambda)
+    }
+
+    /// One step of T M on the start block: its m columns (from 0) set to T applied to the
+    /// M products in columns `from ..` (projected off the deflated vectors), and their M
+    /// products made.
+    fn smooth(
+        &mut self,
+        from: usize,
+        locked: &Block,
+        m_mul: &impl BlockOp,
+        precond: &impl Fn(MatMut<'_, f64>),
+    ) {
+        let m = self.w;
+        let mut v = self.v.as_mut().subcols_mut(0, m);
+        v.copy_from(self.m.as_ref().subcols(from, m));
+        project_along(v.rb_mut(), None, locked);
+        precond(v);
+        self.m_of_w(m_mul);
     }
 
     /// M W into W's columns of the M products.
@@ -885,83 +871,6 @@ fn small_ritz(h: &Mat<f64>, g: &Mat<f64>, m: usize) -> Result<(Vec<f64>, Mat<f64
         theta[..m].to_vec(),
         Mat::from_fn(z.nrows(), m, |i, j| z[(i, j)]),
     ))
-}
-
-/// Ritz values, their coefficients in S, and the Gram matrix S^T M S.
-type Ritz = (Vec<f64>, Mat<f64>, Mat<f64>);
-
-/// The lowest `m` Ritz pairs of (S^T K S, S^T M S), S the blocks side by side: their
-/// values, the coefficients Z (S^T M S-orthonormal), and S^T M S.
-fn ritz(blocks: &[&Block], m: usize) -> Result<Ritz, LobpcgError> {
-    let sizes: Vec<usize> = blocks.iter().map(|b| b.cols()).collect();
-    let k: usize = sizes.iter().sum();
-    let mut h = Mat::zeros(k, k);
-    let mut g = Mat::zeros(k, k);
-    let mut oi = 0;
-    for (i, bi) in blocks.iter().enumerate() {
-        let mut oj = oi;
-        for bj in &blocks[i..] {
-            let hij = inner(&bi.v, &bj.k);
-            let gij = inner(&bi.v, &bj.m);
-            for a in 0..bi.cols() {
-                for b in 0..bj.cols() {
-                    h[(oi + a, oj + b)] = hij[(a, b)];
-                    g[(oi + a, oj + b)] = gij[(a, b)];
-                }
-            }
-            oj += bj.cols();
-        }
-        oi += sizes[i];
-    }
-    // The blocks on and above the diagonal were computed: mirror them, averaging the two
-    // triangles of a diagonal block.
-    let block_of: Vec<usize> = sizes
-        .iter()
-        .enumerate()
-        .flat_map(|(b, s)| std::iter::repeat_n(b, *s))
-        .collect();
-    let mirror = |x: &Mat<f64>| {
-        Mat::from_fn(k, k, |i, j| {
-            let (a, b) = (i.min(j), i.max(j));
-            if block_of[a] == block_of[b] {
-                0.5 * (x[(a, b)] + x[(b, a)])
-            } else {
-                x[(a, b)]
-            }
-        })
-    };
-    let (h, g) = (mirror(&h), mirror(&g));
-    let (theta, z) = dense::generalized_symmetric(&h, &g)
-        .map_err(|_| LobpcgError::Breakdown("the Gram matrix is not positive definite".into()))?;
-    if theta.len() < m || theta.iter().any(|t| !t.is_finite()) {
-        return Err(LobpcgError::Breakdown(
-            "the Rayleigh-Ritz problem failed".into(),
-        ));
-    }
-    let zm = Mat::from_fn(k, m, |i, j| z[(i, j)]);
-    Ok((theta[..m].to_vec(), zm, g))
-}
-
-/// S C for S the blocks side by side, without forming S: each block times its rows of
-/// the coefficients, summed; K S C too when `with_k` (else left empty for the caller).
-fn span(blocks: &[&Block], c: &Mat<f64>, with_k: bool) -> Block {
-    let n = blocks[0].v.nrows();
-    let mut out = Block {
-        v: Mat::zeros(n, c.ncols()),
-        k: Mat::zeros(n, if with_k { c.ncols() } else { 0 }),
-        m: Mat::zeros(n, c.ncols()),
-    };
-    let mut at = 0;
-    for b in blocks {
-        let rows = c.as_ref().subrows(at, b.cols());
-        add_product(&mut out.v, &b.v, rows, 1.0);
-        if with_k {
-            add_product(&mut out.k, &b.k, rows, 1.0);
-        }
-        add_product(&mut out.m, &b.m, rows, 1.0);
-        at += b.cols();
-    }
-    out
 }
 
 /// A block preconditioner from one that works a column at a time (for the tests).

@@ -779,23 +779,14 @@ fn convergence_leaves_out_rigid_modes_and_shows_the_order() {
     assert!(get(&out, 0, "error", &["1", "2"]) < 0.0);
     let p = get(&out, 0, "order", &["1", "2"]);
     assert!((p - 2.0).abs() < 0.02, "order {p}");
-    // One cantilever element: det(K - lambda M) = 0 with K = (12, -6; -6, 4) and
-    // M = (156, -22; -22, 4)/420 (EI = mu = L = 1), lowest root.
-    let (k, m): ([f64; 3], [f64; 3]) = (
-        [12.0, -6.0, 4.0],
-        [156.0 / 420.0, -22.0 / 420.0, 4.0 / 420.0],
-    );
-    let a = m[0] * m[2] - m[1] * m[1];
-    let b = -(k[0] * m[2] + k[2] * m[0] - 2.0 * k[1] * m[1]);
-    let c = k[0] * k[2] - k[1] * k[1];
-    let lambda = (-b - (b * b - 4.0 * a * c).sqrt()) / (2.0 * a);
+    // One cantilever element: the lowest root of its 2 x 2 pencil.
     let out = run(
         "beam B { EI = 1 N*m^2, mass_per_length = 1 kg/m, length = 1 m, ends = [fixed, free] }\n\
                    analysis convergence { count = 1, elements = [1] }\n",
     );
     close(
         get(&out, 0, "frequency", &["1", "1"]) * two_pi,
-        lambda.sqrt(),
+        one_element_cantilever().0,
         1e-12,
         "one element",
     );

@@ -464,7 +464,7 @@ fn mesh_pairs<'p>(
                 n,
                 width,
                 1e-6 * tau,
-                |x: &[&[f64]], y: &mut [&mut [f64]]| strain.mul_block(x, y),
+                lobpcg::columns(|x, y| strain.mul(x, y)),
                 lobpcg::columns(|x, y| pencil.m_mul(x, y)),
                 |b| factor.solve_block(b),
             )
@@ -488,7 +488,7 @@ fn mesh_pairs<'p>(
         n,
         settings,
         deflation.as_ref(),
-        |x: &[&[f64]], y: &mut [&mut [f64]]| strain.mul_block(x, y),
+        lobpcg::columns(|x, y| strain.mul(x, y)),
         lobpcg::columns(|x, y| pencil.m_mul(x, y)),
         |b| factor.solve_block(b),
     )
