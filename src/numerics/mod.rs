@@ -4,11 +4,15 @@
 pub mod banded;
 pub mod classical;
 pub mod dense;
+pub mod equilibria;
 pub mod expm;
+pub mod force_law;
 pub mod hash;
 pub mod lanczos;
 pub mod lobpcg;
 pub mod members;
+pub mod ode;
+pub mod period;
 pub mod roots;
 pub mod sparse;
 pub mod sparse_system;
