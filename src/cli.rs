@@ -292,6 +292,15 @@ pub fn main_with(cli: Cli) -> i32 {
                                 );
                             }
                             for e in out.expects.iter().filter(|e| !e.passed) {
+                                if e.text.is_some() {
+                                    println!(
+                                        "       {} = {}, expected {}",
+                                        e.path,
+                                        e.actual_shown(),
+                                        e.expected_shown()
+                                    );
+                                    continue;
+                                }
                                 println!(
                                     "       {} = {} {}, expected {} within {}",
                                     e.path,

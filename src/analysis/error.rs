@@ -182,7 +182,7 @@ pub enum AnalysisError {
         help: Option<String>,
     },
 
-    #[error("expect failed: {path} = {actual}, expected {expected} within {tolerance}")]
+    #[error("expect failed: {path} = {actual}, expected {expected}{tolerance}")]
     #[diagnostic(code(vib::expect::failed))]
     ExpectFailed {
         #[label("got {actual}")]
@@ -238,6 +238,21 @@ pub enum AnalysisWarning {
         span: Span,
         resolution: String,
         help: String,
+    },
+
+    #[error(
+        "the model is nonlinear: {analyses} use its linearization about the static equilibrium"
+    )]
+    #[diagnostic(
+        code(vib::analysis::linearized),
+        severity(Warning),
+        help("each force law enters as its tangent stiffness (and damping) at the equilibrium `static` reports; `transient` integrates the laws themselves")
+    )]
+    Linearized {
+        #[label("{which}")]
+        span: Span,
+        which: String,
+        analyses: String,
     },
 
     #[error("{message}")]

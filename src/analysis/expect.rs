@@ -22,6 +22,32 @@ pub struct ExpectOutcome {
     pub span: Span,
     #[serde(skip)]
     pub dim: Dim,
+    /// A text result: (actual, expected).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub text: Option<(String, String)>,
+}
+
+impl ExpectOutcome {
+    /// The actual value as a report shows it: a quantity, or a text in quotes.
+    pub fn actual_shown(&self) -> String {
+        match &self.text {
+            Some((a, _)) => format!("\"{a}\""),
+            None => format_quantity(Quantity::new(self.actual, self.dim)),
+        }
+    }
+    pub fn expected_shown(&self) -> String {
+        match &self.text {
+            Some((_, e)) => format!("\"{e}\""),
+            None => format_quantity(Quantity::new(self.expected, self.dim)),
+        }
+    }
+    /// ` within 1 %`, or nothing for a text (compared exactly).
+    pub fn within_shown(&self) -> String {
+        match &self.text {
+            Some(_) => String::new(),
+            None => format!(" within {}", self.tolerance),
+        }
+    }
 }
 
 /// `0.1000` -> `0.1`: a tolerance reads as the user wrote it.
@@ -46,10 +72,6 @@ fn path_err(span: Span, message: String, label: &str, help: Option<String>) -> A
 }
 
 /// The value an expect's path names.
-fn resolve(program: &Program, runs: &[Run], e: &ExpectDef) -> Result<(f64, Dim), AnalysisError> {
-    resolve_path(program, runs, &e.path)
-}
-
 /// The value a result path names, in `runs` (the analyses of `program` that ran), or a
 /// parameter's or an element's value: the walk every `expect` and every design
 /// requirement takes.
@@ -58,6 +80,28 @@ pub fn resolve_path(
     runs: &[Run],
     path: &Path,
 ) -> Result<(f64, Dim), AnalysisError> {
+    match resolve_any(program, runs, path)? {
+        Resolved::Number(v, d) => Ok((v, d)),
+        Resolved::Text(t) => Err(path_err(
+            path.span,
+            format!("this result is `{t}`, not a number"),
+            "no value",
+            Some(format!("compare it with a text: `= \"{t}\"`")),
+        )),
+    }
+}
+
+/// What a path names: a number with its unit, or a text (an equilibrium's type).
+pub enum Resolved {
+    Number(f64, Dim),
+    Text(String),
+}
+
+pub fn resolve_any(
+    program: &Program,
+    runs: &[Run],
+    path: &Path,
+) -> Result<Resolved, AnalysisError> {
     let root = &path.root;
     let mut segs = path.segments.iter().peekable();
     if let Some(kind) = super::registry::find(&root.text).map(|a| AnalysisKind::new(a.word())) {
@@ -204,10 +248,10 @@ pub fn resolve_path(
             ))
         };
         return match at {
-            At::Node(Node::Value { value, dim }) => Ok((*value, *dim)),
-            At::Value(value, dim) => Ok((value, dim)),
+            At::Node(Node::Value { value, dim }) => Ok(Resolved::Number(*value, *dim)),
+            At::Value(value, dim) => Ok(Resolved::Number(value, dim)),
             At::Node(Node::Solutions { values, dim }) => match values.first() {
-                Some(v) => Ok((*v, *dim)),
+                Some(v) => Ok(Resolved::Number(*v, *dim)),
                 None => Err(path_err(
                     path.span,
                     "there is no solution to read".into(),
@@ -215,12 +259,7 @@ pub fn resolve_path(
                     None,
                 )),
             },
-            At::Node(Node::Text(t)) => Err(path_err(
-                path.span,
-                format!("this result is `{t}`, not a number"),
-                "no value",
-                None,
-            )),
+            At::Node(Node::Text(t)) => Ok(Resolved::Text(t.clone())),
             At::Node(Node::List { items, .. }) => needs_index(items.len()),
             At::Node(Node::Matrix { rows, .. }) => needs_index(*rows),
             At::Row { cols, .. } => needs_index(cols.len()),
@@ -236,7 +275,7 @@ pub fn resolve_path(
                 None,
             ));
         }
-        return value_of(v, root.span);
+        return value_of(v, root.span).map(|(v, d)| Resolved::Number(v, d));
     }
     if let Some(el) = program.elements.iter().find(|x| x.name.text == root.text) {
         let Some(PathSegment::Field(f)) = path.segments.first() else {
@@ -247,7 +286,7 @@ pub fn resolve_path(
                 Some(format!("write `{}.value`", root.text)),
             ));
         };
-        return element_field(el, &f.text, f.span);
+        return element_field(el, &f.text, f.span).map(|(v, d)| Resolved::Number(v, d));
     }
     let mut names: Vec<&str> = super::registry::ANALYSES.iter().map(|a| a.word()).collect();
     names.extend(program.parameters.iter().map(|(n, _)| n.text.as_str()));
@@ -368,12 +407,51 @@ pub fn check(program: &Program, runs: &[Run]) -> (Vec<ExpectOutcome>, Vec<Analys
     let mut outcomes = Vec::new();
     let mut errors = Vec::new();
     for e in &program.expects {
-        let (actual, dim) = match resolve(program, runs, e) {
+        let resolved = match resolve_any(program, runs, &e.path) {
             Ok(x) => x,
             Err(err) => {
                 errors.push(err);
                 continue;
             }
+        };
+        // A text result (rule 24) holds on exact equality with the expected text.
+        let (actual, dim) = match (resolved, &e.text) {
+            (Resolved::Text(actual), Some(expected)) => {
+                outcomes.push(ExpectOutcome {
+                    path: path_text(e),
+                    actual: f64::NAN,
+                    expected: f64::NAN,
+                    unit: String::new(),
+                    tolerance: String::new(),
+                    passed: actual == *expected,
+                    span: e.span,
+                    dim: Dim::NONE,
+                    text: Some((actual, expected.clone())),
+                });
+                continue;
+            }
+            (Resolved::Text(actual), None) => {
+                errors.push(path_err(
+                    e.expected.span,
+                    format!("this result is the text `{actual}`, not a number"),
+                    "a number",
+                    Some(format!("write `expect {} = \"{actual}\"`", path_text(e))),
+                ));
+                continue;
+            }
+            (Resolved::Number(_, d), Some(_)) => {
+                errors.push(path_err(
+                    e.expected.span,
+                    format!(
+                        "this result is a number ({}), not a text",
+                        crate::eval::unit_label(d)
+                    ),
+                    "a text here",
+                    None,
+                ));
+                continue;
+            }
+            (Resolved::Number(v, d), None) => (v, d),
         };
         // The expected value binds to the result's unit as any slot does.
         let expected = match e.expected.value.bind(dim) {
@@ -424,6 +502,7 @@ pub fn check(program: &Program, runs: &[Run]) -> (Vec<ExpectOutcome>, Vec<Analys
             passed,
             span: e.span,
             dim,
+            text: None,
         });
     }
     (outcomes, errors)

@@ -5,6 +5,7 @@ pub mod eigen;
 pub mod error;
 pub mod expect;
 pub mod frequency;
+pub mod nonlinear;
 pub mod options;
 pub mod registry;
 pub mod results;
@@ -228,16 +229,45 @@ pub fn run_all(ctx: &Context) -> Outcome {
             });
         }
     }
+    // A nonlinear model: the linear analyses run on its tangent at the static
+    // equilibrium, and say so once.
+    if let Some(first) = ctx.assembled.laws.first() {
+        let mut linear: Vec<&str> = ctx
+            .program
+            .analyses
+            .iter()
+            .filter(|a| registry::find(a.kind.word()).is_some_and(|r| !r.takes_laws()))
+            .map(|a| a.kind.word())
+            .collect();
+        let mut seen = std::collections::HashSet::new();
+        linear.retain(|k| seen.insert(*k));
+        if let (false, Some(Ok(_))) = (linear.is_empty(), &ctx.assembled.linearization) {
+            let n = ctx.assembled.laws.len();
+            ctx.warn(AnalysisWarning::Linearized {
+                span: first.span,
+                which: if n == 1 {
+                    format!("`{}` is nonlinear", first.element)
+                } else {
+                    format!("`{}`, one of {n} nonlinear elements", first.element)
+                },
+                analyses: linear.join(", "),
+            });
+        }
+    }
     for def in &ctx.program.analyses {
         let title = def.title(kinds_count(def.kind) > 1);
-        let r = match registry::find(def.kind.word()) {
-            Some(analysis) => options::check_words(def, &registry::all_keys(analysis))
-                .and_then(|()| analysis.run(ctx, def)),
-            None => Err(AnalysisError::Internal {
-                span: def.kind_span,
-                message: format!("no analysis is registered as `{}`", def.kind.word()),
-            }),
-        };
+        let r =
+            match registry::find(def.kind.word()) {
+                Some(analysis) => options::check_words(def, &registry::all_keys(analysis))
+                    .and_then(|()| match nonlinear::not_linearized(ctx.assembled, def) {
+                        Some(e) if !analysis.takes_laws() => Err(e),
+                        _ => analysis.run(ctx, def),
+                    }),
+                None => Err(AnalysisError::Internal {
+                    span: def.kind_span,
+                    message: format!("no analysis is registered as `{}`", def.kind.word()),
+                }),
+            };
         match r {
             Ok(Solved {
                 result: output,

@@ -69,6 +69,11 @@ pub trait Analysis: Sync {
     fn word(&self) -> &'static str;
     /// The keys of its block and the words each takes.
     fn keys(&self) -> &'static [AnalysisKey];
+    /// Whether it runs a nonlinear model as it is (its force laws), rather than its
+    /// linearization about the static equilibrium.
+    fn takes_laws(&self) -> bool {
+        false
+    }
     /// Whether it takes the mesh keys of a model with members (`MESH_KEYS`).
     fn takes_mesh(&self) -> bool {
         false
@@ -124,6 +129,8 @@ pub static ANALYSES: &[&dyn Analysis] = &[
     &super::time::spectrum::Spectrum,
     &super::study::design::Design,
     &super::study::sweep::Sweep,
+    &super::nonlinear::equilibria::Equilibria,
+    &super::nonlinear::period::Period,
 ];
 
 /// The analysis of that word.

@@ -15,8 +15,8 @@ pub use error::AssemblyError;
 use crate::eval::{ModalDampingDef, RayleighDef};
 use crate::model::member::MemberElement;
 use crate::model::{
-    BeamSpring, CoordId, CoordKind, Friction, Index, InertiaStamp, Lin, Link, Load, Model, Support,
-    Target,
+    BeamSpring, CoordId, CoordKind, ForceLaw, Friction, Index, InertiaStamp, Lin, Link, Load,
+    Model, Support, Target,
 };
 use crate::syntax::Span;
 use crate::units::{Dim, Quantity};
@@ -163,6 +163,27 @@ pub struct Transformation {
     pub eliminated_ids: std::collections::BTreeSet<usize>,
 }
 
+/// A nonlinear model's tangent at its static equilibrium: stamped into `k` and `c` after
+/// the linear elements' entries, and listed as springs and dampers after the model's own
+/// (named by their elements), so the linear analyses run on it unchanged (element energies,
+/// forces and probes included) and a nonlinear one reads the linear part alone
+/// (`k.entries[..k_from]`, `springs[..springs_from]`).
+#[derive(Clone, Debug)]
+pub struct Linearization {
+    /// The equilibrium on the reduced coordinates.
+    pub at: Vec<f64>,
+    pub k_from: usize,
+    pub c_from: usize,
+    /// The tangents are also linear springs and dampers, after the model's own.
+    pub springs_from: usize,
+    pub dampers_from: usize,
+    /// Each law's tangent stiffness and damping there (df/d delta, df/d rate).
+    pub tangents: Vec<(f64, f64)>,
+    /// Newton's load increments and iterations.
+    pub increments: usize,
+    pub iterations: usize,
+}
+
 pub struct Assembled {
     pub dofs: Vec<DofInfo>,
     /// Ports and elements named by analysis options, by the option's span.
@@ -193,6 +214,11 @@ pub struct Assembled {
     pub has_friction: bool,
     pub friction_names: Vec<(String, Span)>,
     pub frictions: Vec<Friction<Dof>>,
+    /// Nonlinear springs and dampers: in no matrix (see `model::ForceLaw`).
+    pub laws: Vec<ForceLaw<Dof>>,
+    /// Set by the driver on a model with laws: its linearization, or why the static
+    /// equilibrium was not found.
+    pub linearization: Option<Result<Linearization, String>>,
     pub initial: Vec<(Dof, f64, f64)>,
 }
 
@@ -368,6 +394,7 @@ pub fn assemble(
         })
         .collect();
     let frictions = model.frictions.iter().map(|f| f.map(reduce)).collect();
+    let laws = model.laws.iter().map(|f| f.map(reduce)).collect();
     let targets = model.targets.iter().map(|x| x.map(reduce)).collect();
     let transformation = if t.eliminated.is_empty() {
         None
@@ -397,6 +424,8 @@ pub fn assemble(
         rayleigh: rayleigh.cloned(),
         has_friction: !model.frictions.is_empty(),
         frictions,
+        laws,
+        linearization: None,
         friction_names: model
             .frictions
             .iter()

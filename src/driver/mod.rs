@@ -259,7 +259,7 @@ pub(crate) fn run_parsed(
         out.program = Some(program);
         return out;
     }
-    let assembled = assembly::assemble(
+    let mut assembled = assembly::assemble(
         &built.model,
         program.modal_damping.as_ref(),
         program.rayleigh.as_ref(),
@@ -271,6 +271,8 @@ pub(crate) fn run_parsed(
         out.stop = Stop::Checked;
         return out;
     }
+    // A nonlinear model: its tangent at the static equilibrium, for the linear analyses.
+    analysis::nonlinear::linearize(&mut assembled);
     // The sparse modes route reads the triplets only: no dense system for it.
     let needs_dynamic = analysis::registry::needs_dense(&assembled, &program.analyses);
     let dynamic = if needs_dynamic {
@@ -303,13 +305,12 @@ pub(crate) fn run_parsed(
         .iter()
         .filter(|e| !e.passed)
         .map(|e| {
-            let q = |v: f64| crate::units::format_quantity(crate::units::Quantity::new(v, e.dim));
             Item::new(crate::analysis::AnalysisError::ExpectFailed {
                 span: e.span,
                 path: e.path.clone(),
-                actual: q(e.actual),
-                expected: q(e.expected),
-                tolerance: e.tolerance.clone(),
+                actual: e.actual_shown(),
+                expected: e.expected_shown(),
+                tolerance: e.within_shown(),
             })
         })
         .collect();

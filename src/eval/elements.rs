@@ -31,6 +31,10 @@ pub trait ElementType: Sync {
     fn word_list_keys(&self) -> &'static [WordKey] {
         &[]
     }
+    /// Keys whose value is a force law in `delta` and `rate`, not a value (`law`).
+    fn law_keys(&self) -> &'static [&'static str] {
+        &[]
+    }
     /// Keys whose value is a port, or a list of ports, not an expression.
     fn port_keys(&self) -> &'static [&'static str] {
         &[]
@@ -122,6 +126,10 @@ impl ElementKind {
 
     pub fn port_keys(self) -> &'static [&'static str] {
         self.schema().port_keys()
+    }
+
+    pub fn law_keys(self) -> &'static [&'static str] {
+        self.schema().law_keys()
     }
 
     pub fn word_list_keys(self) -> &'static [WordKey] {
@@ -285,7 +293,10 @@ element!(
     Pendulum,
     "pendulum",
     fn keys(&self) -> &'static [&'static str] {
-        &["mass", "length", "cg", "inertia"]
+        &["mass", "length", "cg", "inertia", "large"]
+    },
+    fn word_keys(&self) -> &'static [WordKey] {
+        &[("large", &["true", "false"])]
     }
 );
 element!(Node, "node");
@@ -293,10 +304,25 @@ element!(
     Spring,
     "spring",
     fn keys(&self) -> &'static [&'static str] {
-        &["loss"]
+        &["loss", "cubic", "gap", "side", "law"]
+    },
+    fn word_keys(&self) -> &'static [WordKey] {
+        &[("side", &["positive", "negative"])]
+    },
+    fn law_keys(&self) -> &'static [&'static str] {
+        &["law"]
     }
 );
-element!(Damper, "damper");
+element!(
+    Damper,
+    "damper",
+    fn keys(&self) -> &'static [&'static str] {
+        &["law"]
+    },
+    fn law_keys(&self) -> &'static [&'static str] {
+        &["law"]
+    }
+);
 element!(
     Friction,
     "friction",

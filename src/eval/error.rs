@@ -289,6 +289,19 @@ pub enum EvalWarning {
         span: Span,
     },
 
+    #[error("inside `law`, `{name}` is the element's own {what}")]
+    #[diagnostic(
+        code(vib::eval::law_shadows),
+        severity(Warning),
+        help("the parameter or element `{name}` is not read here; rename it to read it in a law")
+    )]
+    LawShadows {
+        #[label("the element's {what}, not the parameter")]
+        span: Span,
+        name: String,
+        what: String,
+    },
+
     #[error("`2*pi` times a value in cycles counts 2 pi twice")]
     #[diagnostic(
         code(vib::units::two_pi_hz),

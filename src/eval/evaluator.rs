@@ -14,6 +14,8 @@ use crate::syntax::ast::{self, BinaryOp, Expr, ExprKind, Ident, Span, StatementK
 use crate::units::{format_quantity, parse_unit, unit_string, Dim, Quantity, Ratio, UnitError};
 use std::f64::consts::PI;
 
+mod laws;
+
 /// Standard gravity as the textbook uses it; a file may `let g = 9.80665 m/s^2`.
 pub const DEFAULT_G: f64 = 9.81;
 
@@ -1194,6 +1196,27 @@ impl<'a> Evaluator<'a> {
         span: Span,
     ) -> R<ExpectDef> {
         let v = self.expr(value)?;
+        if let Value::Str(text) = &v {
+            if let Some(t) = tolerance {
+                return self.err(EvalError::Argument {
+                    span: t.span,
+                    message: "a text is compared exactly: it takes no tolerance".into(),
+                    label: "`within` with a text".into(),
+                    help: Some(format!("write `expect ... = \"{text}\"`")),
+                });
+            }
+            return Ok(ExpectDef {
+                path: self.member_path(path)?,
+                expected: Spanned {
+                    value: Quantity::number(0.0),
+                    span: value.span,
+                },
+                text: Some(text.clone()),
+                tolerance: Tolerance::Relative(0.0),
+                tolerance_span: None,
+                span,
+            });
+        }
         let Value::Quantity(expected) = v else {
             return self.err(EvalError::Argument {
                 span: value.span,
@@ -1240,6 +1263,7 @@ impl<'a> Evaluator<'a> {
                 value: expected,
                 span: value.span,
             },
+            text: None,
             tolerance: tol,
             tolerance_span: tol_span,
             span,
@@ -1317,7 +1341,19 @@ impl<'a> Evaluator<'a> {
         let mut words = Vec::new();
         let mut word_lists = Vec::new();
         let mut ports = Vec::new();
+        let mut laws = Vec::new();
         for (k, expr) in keys {
+            if kind.law_keys().contains(&k.text.as_str()) {
+                let law = self.law_expr(expr)?;
+                laws.push((
+                    k.clone(),
+                    Spanned {
+                        value: law,
+                        span: expr.span,
+                    },
+                ));
+                continue;
+            }
             if let Some((_, allowed)) = kind.word_list_keys().iter().find(|(w, _)| *w == k.text) {
                 let ExprKind::List(items) = &expr.kind else {
                     let example = if kind == ElementKind::Beam {
@@ -1430,6 +1466,7 @@ impl<'a> Evaluator<'a> {
             words,
             word_lists,
             ports,
+            laws,
             connection,
             connection_span,
             over,
@@ -1554,6 +1591,17 @@ impl<'a> Evaluator<'a> {
                 help: Some(format!(
                     "`{}` names a choice or a port of `{}`; it has no number",
                     field.text, e.name.text
+                )),
+            });
+        }
+        if kind.law_keys().contains(&field.text.as_str()) {
+            return self.err(EvalError::NotAValue {
+                span: field.span,
+                name: format!("{}.{}", e.name.text, field.text),
+                what: "a force law".into(),
+                help: Some(format!(
+                    "`{}.{}` is a function of the deflection, not a number; `static` reports its force",
+                    e.name.text, field.text
                 )),
             });
         }

@@ -4,6 +4,7 @@
 pub mod elements;
 pub mod error;
 pub mod evaluator;
+pub mod law;
 pub mod library;
 pub mod program;
 pub mod signal;
@@ -13,5 +14,6 @@ pub use error::{EvalError, EvalWarning};
 pub use evaluator::{
     evaluate, expr_text, unit_label, Binding, EvalOptions, Evaluation, Files, NoFiles, DEFAULT_G,
 };
+pub use law::{LawDimError, LawExpr, LawNode};
 pub use program::*;
 pub use signal::{Phasor, Signal, TypedSignal};

@@ -2,6 +2,7 @@
 //! values with units, names checked, keys checked, spans kept.
 
 use super::elements::ElementKind;
+use super::law::LawExpr;
 use super::signal::TypedSignal;
 use crate::syntax::{Ident, Path, Span};
 use crate::units::{Dim, Quantity};
@@ -161,6 +162,8 @@ pub struct ElementDef {
     /// Keys of `ElementType::port_keys`: the ports named (one, or a list), and the span of
     /// the whole value.
     pub ports: Vec<(Ident, Spanned<Vec<PortRef>>)>,
+    /// Keys of `ElementType::law_keys` (`law`): force laws in `delta` and `rate`.
+    pub laws: Vec<(Ident, Spanned<LawExpr>)>,
     pub connection: Option<ConnectionRef>,
     pub connection_span: Option<Span>,
     /// `on B from D1 to D2`: the part of a member a distributed load covers (m from its
@@ -431,6 +434,9 @@ pub enum Tolerance {
 pub struct ExpectDef {
     pub path: Path,
     pub expected: Spanned<Quantity>,
+    /// `expect PATH = "TEXT"`: a text result compared exactly (rule 24); `expected` is
+    /// then unused.
+    pub text: Option<String>,
     pub tolerance: Tolerance,
     pub tolerance_span: Option<Span>,
     pub span: Span,

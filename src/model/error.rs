@@ -166,6 +166,17 @@ pub enum ModelError {
     },
 
     #[error("{message}")]
+    #[diagnostic(code(vib::model::law))]
+    Law {
+        #[label("{label}")]
+        span: Span,
+        message: String,
+        label: String,
+        #[help]
+        help: Option<String>,
+    },
+
+    #[error("{message}")]
     #[diagnostic(code(vib::model::missing))]
     Missing {
         #[label("{label}")]

@@ -9,6 +9,7 @@ use crate::eval::{
     ConnectionRef, ElementDef, ElementKind, PortAccessRef, PortRef, Program, Spanned, TypedSignal,
     Value,
 };
+use crate::numerics::force_law::{GapSide, Law};
 use crate::numerics::hash::FastMap as HashMap;
 use crate::suggest::closest;
 use crate::syntax::Span;
@@ -20,6 +21,7 @@ mod beam_spring;
 mod disks;
 mod friction;
 mod initials;
+mod laws;
 mod links;
 mod loads;
 mod mass;
@@ -265,6 +267,38 @@ pub struct Friction<I = CoordId> {
     pub normal_note: Option<String>,
 }
 
+/// A nonlinear spring or damper: its tension f(delta, rate) pulls Q with -f and P with +f,
+/// as a linear spring's does (language rule 20).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ForceLaw<I = CoordId> {
+    pub element: String,
+    pub span: Span,
+    pub kind: CoordKind,
+    /// delta = u(to) - u(from), a moving support's share included.
+    pub delta: Lin<I>,
+    pub law: Law,
+    /// `spring` or `damper`, as written.
+    pub word: &'static str,
+    /// The ports as written (`ground` or a support at either end carries the force there).
+    pub from: String,
+    pub to: String,
+}
+
+impl<I> ForceLaw<I> {
+    pub fn map<J>(&self, f: impl Fn(&Lin<I>) -> Lin<J>) -> ForceLaw<J> {
+        ForceLaw {
+            element: self.element.clone(),
+            span: self.span,
+            kind: self.kind,
+            delta: f(&self.delta),
+            law: self.law.clone(),
+            word: self.word,
+            from: self.from.clone(),
+            to: self.to.clone(),
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Constraint {
     pub coordinate: CoordId,
@@ -321,6 +355,8 @@ pub struct Model {
     pub beam_springs: Vec<BeamSpring>,
     pub dampers: Vec<Link>,
     pub frictions: Vec<Friction>,
+    /// Nonlinear springs and dampers (`cubic`, `gap`, `law`).
+    pub laws: Vec<ForceLaw>,
     pub loads: Vec<Load>,
     pub supports: Vec<Support>,
     pub constraints: Vec<Constraint>,
@@ -621,6 +657,7 @@ fn build_with(program: &Program, mesh: Option<member::Mesh>) -> Built {
             beam_springs: Vec::new(),
             dampers: Vec::new(),
             frictions: Vec::new(),
+            laws: Vec::new(),
             loads: Vec::new(),
             supports: Vec::new(),
             constraints: Vec::new(),

@@ -6,6 +6,7 @@ pub mod dot;
 pub mod files;
 pub mod json;
 pub mod member_plots;
+mod nonlinear_text;
 pub mod svg;
 pub mod table;
 pub mod text;

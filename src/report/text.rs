@@ -1,12 +1,15 @@
 //! The text report: 4 significant figures, units on every number, the normalization stated
 //! on every mode table, residuals as bounds.
 
+use super::nonlinear_text::{equilibria, period};
 use super::table::Table;
 use crate::analysis::eigen::convergence::ConvergenceResult;
 use crate::analysis::eigen::modes::{DampingForm, ModesResult};
 use crate::analysis::frequency::frf::FrfResult;
 use crate::analysis::frequency::harmonic::HarmonicResult;
 use crate::analysis::frequency::superposition::SuperposedResult;
+use crate::analysis::nonlinear::equilibria::EquilibriaResult;
+use crate::analysis::nonlinear::period::PeriodResult;
 use crate::analysis::structure::equivalent::{Contribution, EquivalentResult};
 use crate::analysis::structure::flexibility::FlexibilityResult;
 use crate::analysis::structure::matrices::{entry_dim, MatricesResult};
@@ -49,6 +52,8 @@ fn render_result(s: &mut String, result: &dyn Any) -> bool {
         SpectrumResult => spectrum,
         DesignResult => design,
         SweepResult => sweep,
+        EquilibriaResult => equilibria,
+        PeriodResult => period,
     }
     false
 }
@@ -165,12 +170,12 @@ pub fn render(out: &Outcome) -> String {
         for e in &out.expects {
             let _ = writeln!(
                 s,
-                "  {} {} = {} (expected {} within {})",
+                "  {} {} = {} (expected {}{})",
                 if e.passed { "ok  " } else { "FAIL" },
                 e.path,
-                q(e.actual, e.dim),
-                q(e.expected, e.dim),
-                e.tolerance
+                e.actual_shown(),
+                e.expected_shown(),
+                e.within_shown()
             );
             let _ = &e.tolerance;
         }
@@ -1087,14 +1092,17 @@ fn transient(s: &mut String, r: &crate::analysis::time::transient::TransientResu
         Method::Rk4 => "classical Runge-Kutta (rk4)".into(),
         Method::Euler => "explicit (forward) Euler".into(),
         Method::Trapezoid => "trapezoidal rule on the convolution integral".into(),
-        Method::Adaptive => {
-            "adaptive Runge-Kutta (Dormand-Prince 5(4)) with event location, reported at every step"
-                .into()
-        }
+        Method::Adaptive => "adaptive Runge-Kutta (Dormand-Prince 5(4)) with event location".into(),
+    };
+    // An adaptive run chooses its own steps: the grid is where it is sampled.
+    let (step_word, steps_word) = if r.method == Method::Adaptive {
+        ("sampled every", "samples")
+    } else {
+        ("step", "steps")
     };
     let _ = writeln!(
         s,
-        "  {method}; step {}, {} steps to {}",
+        "  {method}; {step_word} {}, {} {steps_word} to {}",
         q(r.step, Dim::TIME),
         r.steps,
         q(r.until, Dim::TIME)

@@ -22,6 +22,7 @@ mod members;
 mod methods;
 mod models;
 mod mutations;
+mod nonlinear;
 mod properties;
 mod rigid_body;
 mod robustness;

@@ -38,6 +38,10 @@ impl Analysis for Static {
         true
     }
 
+    fn takes_laws(&self) -> bool {
+        true
+    }
+
     fn keys(&self) -> &'static [AnalysisKey] {
         &[(
             "solver",
@@ -56,8 +60,18 @@ impl Analysis for Static {
     }
 }
 
-pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities), AnalysisError> {
-    let a = ctx.assembled;
+/// The static part of the loads: constants, steps' final values, gravity, a support's
+/// constant offset (through the linear elements' K columns; its share in a force law's
+/// deflection is `y`).
+pub struct StaticLoads {
+    pub f: Vec<f64>,
+    /// Each support's static offset.
+    pub y: Vec<f64>,
+    pub used: Vec<String>,
+    pub skipped: Vec<String>,
+}
+
+pub fn static_loads(a: &Assembled) -> StaticLoads {
     let n = a.dofs.len();
     let mut f = vec![0.0; n];
     let mut used = Vec::new();
@@ -89,6 +103,26 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
         for (fj, gj) in f.iter_mut().zip(g) {
             *fj += gj;
         }
+    }
+    StaticLoads {
+        f,
+        y,
+        used,
+        skipped,
+    }
+}
+
+pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities), AnalysisError> {
+    let a = ctx.assembled;
+    let n = a.dofs.len();
+    let StaticLoads {
+        f,
+        y,
+        used,
+        skipped,
+    } = static_loads(a);
+    if !a.laws.is_empty() {
+        return crate::analysis::nonlinear::static_result(ctx, def, f, y, used, skipped);
     }
     // A narrow band (a chain, a beam) is solved by banded Cholesky, O(n b^2) without a dense
     // K (a dense eigen decomposition and LU of a 7,000-DOF chain took 100 s). A K that is not

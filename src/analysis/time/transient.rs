@@ -38,6 +38,7 @@ mod explicit;
 mod friction;
 mod inputs;
 mod jumps;
+mod laws;
 mod newmark;
 mod recorder;
 mod sparse_newmark;
@@ -51,6 +52,7 @@ use explicit::*;
 use friction::{friction_adaptive, Contact, FRICTION_RTOL};
 use inputs::*;
 use jumps::{jump_now, Jump, JumpTerms};
+use laws::{laws_run, RunLaw, LAWS_RTOL};
 use newmark::*;
 use recorder::*;
 use trapezoid::*;
@@ -202,6 +204,10 @@ impl Analysis for Transient {
         true
     }
 
+    fn takes_laws(&self) -> bool {
+        true
+    }
+
     fn keys(&self) -> &'static [AnalysisKey] {
         &[
             ("until", EXPRESSION),
@@ -240,8 +246,19 @@ pub fn run(
     ctx: &Context,
     def: &AnalysisDef,
 ) -> Result<(TransientResult, Quantities), AnalysisError> {
-    // Above the dense limit, or with `solver = sparse`: Newmark on the sparse system.
+    // Above the dense limit, or with `solver = sparse`: Newmark on the sparse system (of
+    // linear models only: it has no force laws).
     if sparse_routes::wanted(ctx.assembled, def) {
+        if !ctx.assembled.laws.is_empty() {
+            return Err(AnalysisError::NotAvailable {
+                span: def.kind_span,
+                kind: format!(
+                    "transient of a nonlinear model of {} coordinates on the sparse route",
+                    ctx.assembled.dofs.len()
+                ),
+                help: "force laws are integrated on the dense route (up to the dense limit, without `solver = sparse`)".into(),
+            });
+        }
         return sparse_newmark::run(ctx, def);
     }
     let dynamic = ctx.dynamic()?;
@@ -257,7 +274,18 @@ pub fn run(
         times,
         input_breaks,
     } = prelude(ctx, def)?;
-    let nonlinear = !a.frictions.is_empty();
+    let friction = !a.frictions.is_empty();
+    let has_laws = !a.laws.is_empty();
+    let nonlinear = friction || has_laws;
+    if has_laws {
+        laws_preflight(def, a, dynamic, friction)?;
+    }
+    // A nonlinear run is adaptive unless a fixed-step scheme is named.
+    let laws_fixed = match options::word(def, "method") {
+        Some("rk4") if has_laws => Some(Method::Rk4),
+        Some("euler") if has_laws => Some(Method::Euler),
+        _ => None,
+    };
     let (coordinates, kinds) = ctx.kept_coordinates(dynamic);
 
     // Damping: elements, Rayleigh, modal; a hysteretic `loss` becomes its equivalent viscous
@@ -422,7 +450,7 @@ pub fn run(
         .iter()
         .map(|f| dynamic.project_lin(&f.delta))
         .collect();
-    if nonlinear {
+    if friction {
         let free_of_inputs = inputs.signals.is_empty();
         if n == 1 && free_of_inputs && c.norm_max() == 0.0 && v0[0] == 0.0 {
             let r = friction_decay(ctx, dynamic, x0[0], until, &coordinates, &kinds, &times);
@@ -558,6 +586,7 @@ pub fn run(
             d: vec![(0, 1.0)],
             support: None,
             ground_sign: 1.0,
+            law: None,
         });
     }
     rec.force_peak = vec![(0.0, 0.0); rec.probes.len()];
@@ -651,7 +680,100 @@ pub fn run(
         }
         Ok(None)
     };
-    if nonlinear {
+    if has_laws {
+        // The linear elements' K and C: the tangents the linearization stamped are taken
+        // out again (the laws act as themselves).
+        let mut k_lin = k.clone();
+        let mut c_lin = c.clone().into_owned();
+        let run_laws: Vec<RunLaw> = a
+            .laws
+            .iter()
+            .map(|l| RunLaw {
+                a: dynamic.project_lin(&l.delta),
+                support: l
+                    .delta
+                    .support
+                    .map(|(i, s)| (a.supports[i].signal.signal.clone(), s)),
+                law: l.law.clone(),
+            })
+            .collect();
+        if let Some(Ok(lin)) = &a.linearization {
+            for (l, (kt, ct)) in run_laws.iter().zip(&lin.tangents) {
+                for (i, ci) in &l.a {
+                    for (j, cj) in &l.a {
+                        k_lin[(*i, *j)] -= kt * ci * cj;
+                        c_lin[(*i, *j)] -= ct * ci * cj;
+                    }
+                }
+            }
+        }
+        let fixed = laws_fixed;
+        let run = laws_run(
+            m, &c_lin, &k_lin, &run_laws, &inputs, &grid, &x0, &v0, fixed, &mut rec,
+        )
+        .map_err(|message| AnalysisError::Failed {
+            span: def.span,
+            message,
+        })?;
+        notes.push(match fixed {
+            None => format!(
+                "nonlinear: adaptive Runge-Kutta ({}, relative tolerance {LAWS_RTOL:e}), {} steps ({} rejected){}{}; samples from its dense output",
+                run.method,
+                run.accepted,
+                run.rejected,
+                if run.contacts > 0 {
+                    format!(", steps cut at {} stop contact{}", run.contacts, if run.contacts == 1 { "" } else { "s" })
+                } else {
+                    String::new()
+                },
+                if run.stiff_segments > 0 {
+                    format!(", {} stiff stretch{} redone by the Rosenbrock method (RODAS)", run.stiff_segments, if run.stiff_segments == 1 { "" } else { "es" })
+                } else {
+                    String::new()
+                },
+            ),
+            Some(_) => format!("nonlinear: {} at the step, on the force laws themselves", run.method),
+        });
+        let zeros = vec![0.0; n];
+        let energy = |x: &[f64], v: &[f64]| -> f64 {
+            let mut e = 0.0;
+            for i in 0..n {
+                for j in 0..n {
+                    e += 0.5 * (v[i] * m[(i, j)] * v[j] + x[i] * k_lin[(i, j)] * x[j]);
+                }
+            }
+            let mut stack = Vec::new();
+            for l in &run_laws {
+                let d: f64 = l.a.iter().map(|(i, c)| c * x[*i]).sum();
+                e += l.law.energy(d, &mut stack);
+            }
+            e
+        };
+        let conservative = c_lin.norm_max() == 0.0
+            && inputs.signals.is_empty()
+            && run_laws
+                .iter()
+                .all(|l| !l.law.reads_rate() && l.support.is_none());
+        if conservative {
+            if let Some((x, v)) = rec.last() {
+                let e0 = energy(&x0, &v0);
+                let scale = e0.abs().max(energy(&zeros, &zeros).abs());
+                if scale > 0.0 {
+                    let drift = (energy(&x, &v) - e0) / scale;
+                    notes.push(format!(
+                        "conservative: the energy at the end differs from the initial by {} of it",
+                        format_sig(drift, 2)
+                    ));
+                    if drift.is_nan() || drift.abs() > 1e-6 {
+                        untrusted.push(format!(
+                            "the energy of this conservative run drifts by {} of its initial value",
+                            format_sig(drift, 2)
+                        ));
+                    }
+                }
+            }
+        }
+    } else if friction {
         let run = friction_adaptive(m, &c, k, &inputs, &grid, &x0, &v0, &contacts, &mut rec);
         let stops = run.events;
         if let Some(t) = run.stalled_at {
@@ -875,7 +997,11 @@ pub fn run(
         coordinates,
         kinds,
         // Friction is always integrated by RK4 with events, whatever was asked.
-        method: if nonlinear { Method::Adaptive } else { method },
+        method: match laws_fixed {
+            Some(m) => m,
+            None if nonlinear => Method::Adaptive,
+            None => method,
+        },
         hold,
         step,
         until,
@@ -896,6 +1022,42 @@ pub fn run(
     };
     let q = quantities(&r);
     Ok((r, q))
+}
+
+/// A nonlinear transient's conditions: no friction beside the laws, inertia on every
+/// coordinate (a law cannot be condensed out as a linear spring can), and a method that
+/// integrates the laws (rule 22: `exact` and `trapezoid` are linear only).
+fn laws_preflight(
+    def: &AnalysisDef,
+    a: &Assembled,
+    dynamic: &crate::assembly::Dynamic,
+    friction: bool,
+) -> Result<(), AnalysisError> {
+    if friction {
+        return Err(AnalysisError::NotAvailable {
+            span: def.kind_span,
+            kind: "transient with both friction and force laws".into(),
+            help: "a model has either Coulomb friction or nonlinear springs and dampers in the time domain in this version; model the friction by a `law` (e.g. `law = 2 N * tanh-like ...`) or drop one".into(),
+        });
+    }
+    if !dynamic.first_order.is_empty() || dynamic.keep.len() != a.dofs.len() {
+        return Err(AnalysisError::NotAvailable {
+            span: def.kind_span,
+            kind: "transient of a nonlinear model with massless coordinates".into(),
+            help: "a force law is integrated on models with inertia on every coordinate; give the massless node a small mass".into(),
+        });
+    }
+    match options::word(def, "method") {
+        Some(w @ ("exact" | "trapezoid" | "newmark")) => Err(AnalysisError::Option {
+            span: options::span(def, "method").unwrap_or(def.span),
+            message: format!("`method = {w}` does not integrate force laws"),
+            label: "linear only".into(),
+            help: Some(
+                "leave `method` out (adaptive Dormand-Prince 5(4)), or use `rk4` or `euler`".into(),
+            ),
+        }),
+        _ => Ok(()),
+    }
 }
 
 /// What every route of a transient run reads first: `until`, the method and its options,

@@ -51,6 +51,10 @@ impl Builder<'_> {
             label: String::new(),
             value: None,
         });
+        if matches!(e.kind, ElementKind::Spring | ElementKind::Damper) && Self::is_nonlinear(e) {
+            self.force_law(e, ck, delta, (pa.text, pb.text));
+            return;
+        }
         match e.kind {
             ElementKind::Spring => {
                 let slot = match ck {

@@ -212,6 +212,10 @@ impl Builder<'_> {
                 }
             }
             let cg_lin = pivot.add_scaled(&Lin::coord(angle), cg);
+            let large = e.word("large").is_some_and(|w| w.text == "true");
+            if large && !self.large_pendulum(e, &pivot, mass, cg, angle) {
+                continue;
+            }
             if mass > 0.0 {
                 self.point_mass(&name, e.name.span, mass, &cg_lin);
                 // Its weight loads what it hangs from (the vertical terms of the pivot);
@@ -222,7 +226,9 @@ impl Builder<'_> {
                     lin: cg_lin,
                     up: Lin::default(),
                 });
-                self.gravity_link(&name, e.name.span, mass, &name, cg, angle);
+                if !large {
+                    self.gravity_link(&name, e.name.span, mass, &name, cg, angle);
+                }
             }
             if inertia > 0.0 {
                 self.model.inertias.push(InertiaStamp {
@@ -236,6 +242,80 @@ impl Builder<'_> {
             }
             self.pivots.insert(name, pivot);
         }
+    }
+
+    /// `large = true` (language rule 21): the full restoring moment m g d sin(theta) as a
+    /// force law on the angle, in place of its linearization m g d theta. Exact for a
+    /// pendulum on a fixed pivot that carries nothing; one that hangs from a moving point or
+    /// carries elements at its points (whose motion is then d sin(theta) across and
+    /// d (1 - cos(theta)) up) is refused, since those motions are not yet exact here.
+    fn large_pendulum(
+        &mut self,
+        e: &ElementDef,
+        pivot: &Lin,
+        mass: f64,
+        cg: f64,
+        angle: CoordId,
+    ) -> bool {
+        let name = &e.name.text;
+        let refers = |p: &PortRef| p.base.as_ref().is_some_and(|b| b.text == *name);
+        let carried = self.program.elements.iter().find(|o| {
+            o.name.text != *name
+                && match &o.connection {
+                    Some(ConnectionRef::Between(a, b)) => refers(a) || refers(b),
+                    Some(ConnectionRef::On(p)) | Some(ConnectionRef::At(p)) => refers(p),
+                    None => false,
+                }
+        });
+        let span = e.word("large").map_or(e.name.span, |w| w.span);
+        if !pivot.terms.is_empty() || pivot.support.is_some() {
+            self.errors.push(ModelError::NotAvailable {
+                span,
+                message: format!("the large-angle pendulum `{name}` hangs from a moving point"),
+                label: "large = true".into(),
+                help: Some("a large-angle pendulum swings about a fixed pivot in this version; hang it from ground, or leave `large` out for the linearized pendulum".into()),
+            });
+            return false;
+        }
+        if let Some(o) = carried {
+            self.errors.push(ModelError::NotAvailable {
+                span,
+                message: format!(
+                    "the large-angle pendulum `{name}` carries `{}`",
+                    o.name.text
+                ),
+                label: "large = true".into(),
+                help: Some("a large-angle pendulum carries nothing in this version (the motion of its points is not linear in the angle); leave `large` out for the linearized pendulum".into()),
+            });
+            return false;
+        }
+        if mass > 0.0 {
+            use crate::numerics::force_law::{Func1, Op, Tape};
+            // M = m g d sin(theta): the moment of the weight about the pivot.
+            let tape = Tape {
+                ops: vec![
+                    Op::Const {
+                        value: mass * self.model.g * cg,
+                    },
+                    Op::Delta,
+                    Op::Call1 {
+                        function: Func1::Sin,
+                    },
+                    Op::Mul,
+                ],
+            };
+            self.model.laws.push(ForceLaw {
+                element: format!("{name} (gravity)"),
+                span: e.name.span,
+                kind: CoordKind::Rotation,
+                delta: Lin::coord(angle),
+                law: Law::Expr(tape),
+                word: "pendulum",
+                from: "ground".into(),
+                to: name.clone(),
+            });
+        }
+        true
     }
 
     /// The gravity stiffness m g d of a mass hanging d below a pendulum's pivot.

@@ -51,6 +51,8 @@ pub(super) struct Probe {
     pub(super) support: Option<(Signal, f64)>,
     /// +1 or -1 when the element is tied to ground or a support, 0 otherwise.
     pub(super) ground_sign: f64,
+    /// A nonlinear element's force law (then F = f(d.x + s y, d.v + s y'), k and c unused).
+    pub(super) law: Option<crate::numerics::force_law::Law>,
 }
 
 /// The probes of every spring, damper and beam-spring point of the model: one description
@@ -67,7 +69,16 @@ pub(super) fn element_probes(
     let support_names: Vec<&str> = a.supports.iter().map(|s| s.name.as_str()).collect();
     let grounded = |port: &str| port == "ground" || support_names.contains(&port);
     let mut probes = Vec::new();
-    for (links, spring) in [(&a.springs, true), (&a.dampers, false)] {
+    // A nonlinear model's tangents (listed after its own springs and dampers for the
+    // linear analyses) are no elements of the time run: its laws are probed instead.
+    let (own_springs, own_dampers) = match &a.linearization {
+        Some(Ok(l)) => (l.springs_from, l.dampers_from),
+        _ => (a.springs.len(), a.dampers.len()),
+    };
+    for (links, spring) in [
+        (&a.springs[..own_springs], true),
+        (&a.dampers[..own_dampers], false),
+    ] {
         for l in links.iter() {
             probes.push(Probe {
                 name: l.element.clone(),
@@ -86,8 +97,30 @@ pub(super) fn element_probes(
                 } else {
                     0.0
                 },
+                law: None,
             });
         }
+    }
+    for l in &a.laws {
+        probes.push(Probe {
+            name: l.element.clone(),
+            kind: l.kind,
+            k: 0.0,
+            c: 0.0,
+            d: on_coords(&l.delta),
+            support: l
+                .delta
+                .support
+                .map(|(i, s)| (a.supports[i].signal.signal.clone(), s)),
+            ground_sign: if grounded(&l.from) {
+                1.0
+            } else if grounded(&l.to) {
+                -1.0
+            } else {
+                0.0
+            },
+            law: Some(l.law.clone()),
+        });
     }
     // A beam_spring's load at each point, (K_e u)_i: a probe of unit stiffness along
     // sum_j K_ij a_j, carried by the beam's supports into the ground.
@@ -101,6 +134,7 @@ pub(super) fn element_probes(
                 d: row_on_coords(&row),
                 support: None,
                 ground_sign: 1.0,
+                law: None,
             });
         }
     }
@@ -128,6 +162,8 @@ pub(super) struct Recorder {
     /// ends there is interpolated to its left limit, not across the jump.
     pub(super) left: Option<(Vec<f64>, Vec<f64>)>,
     pub(super) probes: Vec<Probe>,
+    /// Scratch for the force laws of probes.
+    pub(super) law_stack: Vec<crate::numerics::force_law::Dual>,
     /// The probes laid out flat for the per-step loop, built at the first record.
     pub(super) flat: Option<FlatProbes>,
     pub(super) force_peak: Vec<(f64, f64)>,
@@ -176,7 +212,10 @@ impl FlatProbes {
             now: vec![(0.0, 0.0); probes.len()],
             springs_only: probes.iter().all(|p| p.c == 0.0),
         };
-        if probes.iter().all(|p| p.d.len() <= 2 && p.support.is_none()) {
+        if probes
+            .iter()
+            .all(|p| p.d.len() <= 2 && p.support.is_none() && p.law.is_none())
+        {
             f.pairs = Some(
                 probes
                     .iter()
@@ -227,6 +266,7 @@ impl Recorder {
             prev_xv: Vec::new(),
             left: None,
             probes: Vec::new(),
+            law_stack: Vec::new(),
             flat: None,
             force_peak: Vec::new(),
             transmitted_peak: (0.0, 0.0),
@@ -338,6 +378,12 @@ impl Recorder {
                                 dv += sc * sig.derivative_at(t);
                                 da += sc * sig.derivative_of_order(2, t);
                             }
+                        }
+                        if let Some(law) = &self.probes[j].law {
+                            // dF/dt = f_delta delta' + f_rate delta''.
+                            let f = law.eval(dx, dv, &mut self.law_stack);
+                            fp.now[j] = (f.v, f.dd * dv + f.dr * da);
+                            continue;
                         }
                         let (k, c) = (fp.k[j], fp.c[j]);
                         fp.now[j] = (k * dx + c * dv, k * dv + c * da);

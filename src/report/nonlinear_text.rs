@@ -1,0 +1,121 @@
+//! The text of the nonlinear analyses' results: `equilibria` and `period`.
+
+use super::table::Table;
+use crate::analysis::nonlinear::equilibria::EquilibriaResult;
+use crate::analysis::nonlinear::period::PeriodResult;
+use crate::units::{format_quantity, format_sig, Dim, Quantity};
+use std::f64::consts::TAU;
+use std::fmt::Write;
+
+fn q(v: f64, d: Dim) -> String {
+    format_quantity(Quantity::new(v, d))
+}
+
+/// An eigenvalue as `a + b i` in 1/s.
+fn complex(re: f64, im: f64) -> String {
+    match (re == 0.0, im == 0.0) {
+        (_, true) => format_sig(re, 4),
+        (true, false) => format!("{}i", format_sig(im, 4)),
+        _ => format!(
+            "{} {} {}i",
+            format_sig(re, 4),
+            if im < 0.0 { "-" } else { "+" },
+            format_sig(im.abs(), 4)
+        ),
+    }
+}
+
+pub(super) fn equilibria(s: &mut String, r: &EquilibriaResult) {
+    let range: Vec<String> = r
+        .coordinates
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let d = r.kinds[i].dim();
+            format!("{c} from {} to {}", q(r.from[i], d), q(r.to[i], d))
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "  searched: {} ({} equilibri{})",
+        range.join(", "),
+        r.equilibria.len(),
+        if r.equilibria.len() == 1 { "um" } else { "a" }
+    );
+    let mut head: Vec<String> = vec!["#".into()];
+    head.extend(r.coordinates.iter().cloned());
+    head.push("type".into());
+    head.push("eigenvalues (1/s)".into());
+    if r.conservative {
+        head.push("potential".into());
+    }
+    let mut t = Table::new(vec![head]);
+    for (i, e) in r.equilibria.iter().enumerate() {
+        let mut row = vec![format!("{}", i + 1)];
+        for (k, x) in e.position.iter().enumerate() {
+            row.push(q(*x, r.kinds[k].dim()));
+        }
+        let kind = if e.continuum_end {
+            format!("{} (end of a continuum)", e.kind.word())
+        } else {
+            e.kind.word().to_string()
+        };
+        row.push(kind);
+        let ev: Vec<String> = e.eigenvalues.iter().map(|l| complex(l.0, l.1)).collect();
+        row.push(ev.join(", "));
+        if r.conservative {
+            row.push(
+                e.potential
+                    .map_or("-".into(), |v| q(v, Dim::new(1, 2, -2, 0))),
+            );
+        }
+        t.row(row);
+    }
+    s.push_str(&t.render("  "));
+    if let Some(e) = r.separatrix_energy {
+        let _ = writeln!(
+            s,
+            "  separatrix energy (the lowest saddle's potential): {}",
+            q(e, Dim::new(1, 2, -2, 0))
+        );
+    }
+    if r.conservative {
+        let _ = writeln!(
+            s,
+            "  conservative: an equilibrium with purely imaginary eigenvalues is a center"
+        );
+    }
+}
+
+pub(super) fn period(s: &mut String, r: &PeriodResult) {
+    let d = r.kind.dim();
+    let _ = writeln!(s, "  {}", r.method);
+    let _ = writeln!(
+        s,
+        "  released from rest about the static equilibrium {} = {}; linear period {}",
+        r.coordinate,
+        q(r.equilibrium, d),
+        q(r.linear_period, Dim::TIME)
+    );
+    let mut t = Table::new(vec![vec![
+        "amplitude".into(),
+        "period".into(),
+        "frequency".into(),
+        "Lindstedt-Poincare".into(),
+        "frequency vs linear".into(),
+    ]]);
+    let rad_s = Dim::new(0, 0, -1, 1);
+    for ((a, p), l) in r.amplitudes.iter().zip(&r.periods).zip(&r.lindstedt) {
+        t.row(vec![
+            q(*a, d),
+            q(*p, Dim::TIME),
+            q(TAU / p, rad_s),
+            q(*l, rad_s),
+            format!("{:+.2} %", 100.0 * (r.linear_period / p - 1.0)),
+        ]);
+    }
+    s.push_str(&t.render("  "));
+    for n in &r.notes {
+        let _ = writeln!(s, "  {n}");
+    }
+}

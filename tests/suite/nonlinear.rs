@@ -1,0 +1,255 @@
+//! Nonlinear springs and dampers (`cubic`, `gap`, `law`) through the real pipeline, each
+//! number against a closed form or a computation made here another way, over random
+//! inputs: the static equilibrium, the linearization, free and forced time histories, a
+//! stop's contact force, periods and equilibria; and the diagnostics of misuse.
+
+use crate::common::{get, run};
+
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn uniform(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.next()
+    }
+}
+
+fn close(a: f64, b: f64, tol: f64, what: &str) {
+    assert!(
+        (a - b).abs() <= tol * b.abs().max(1e-300),
+        "{what}: {a} vs {b} (rel {:.2e})",
+        (a - b).abs() / b.abs().max(1e-300)
+    );
+}
+
+/// The root of k x + k3 x^3 = f (k, k3 > 0) by bisection: one root, monotone.
+fn cubic_root(k: f64, k3: f64, f: f64) -> f64 {
+    let (mut lo, mut hi) = (f.min(0.0) / k - 1.0, f.max(0.0) / k + 1.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if k * mid + k3 * mid.powi(3) < f {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn a_cubic_spring_settles_where_its_law_balances_the_load_and_vibrates_on_its_tangent() {
+    let mut r = Lcg(11);
+    for case in 0..12 {
+        let (m, k) = (r.uniform(0.5, 50.0), r.uniform(100.0, 1e4));
+        let k3 = k * r.uniform(1.0, 1e3);
+        let f = r.uniform(-2.0, 2.0) * k * 0.1;
+        // The same spring written both ways: the `cubic` key and a `law`.
+        for form in [
+            format!("spring s = {k} N/m between ground and m {{ cubic = {k3} N/m^3 }}"),
+            format!(
+                "spring s between ground and m {{ law = {k} N/m * delta + {k3} N/m^3 * delta^3 }}"
+            ),
+        ] {
+            let src = format!(
+                "mass m = {m} kg\n{form}\nforce F = {f} N on m\nanalysis static\nanalysis modes\n"
+            );
+            let out = run(&src);
+            let x = cubic_root(k, k3, f);
+            close(
+                get(&out, 0, "displacement", &["m"]),
+                x,
+                1e-10,
+                "equilibrium",
+            );
+            close(get(&out, 0, "force", &["s"]), f, 1e-10, "tension");
+            let w = ((k + 3.0 * k3 * x * x) / m).sqrt();
+            close(
+                get(&out, 1, "frequency", &["1"]),
+                w,
+                1e-10,
+                &format!("case {case}: tangent"),
+            );
+        }
+    }
+}
+
+#[test]
+fn a_free_duffing_oscillator_returns_after_the_quadrature_period_and_keeps_its_energy() {
+    let mut r = Lcg(5);
+    for _ in 0..4 {
+        let (m, k) = (r.uniform(1.0, 20.0), r.uniform(500.0, 5000.0));
+        let k3 = k * r.uniform(10.0, 200.0);
+        let a = r.uniform(0.02, 0.3);
+        let src = format!(
+            "mass m = {m} kg\nspring s between ground and m {{ law = {k} N/m * delta + {k3} N/m^3 * delta^3 }}\n\
+             initial m {{ displacement = {a} m }}\nanalysis period {{ amplitudes = [{a} m] }}\n"
+        );
+        let out = run(&src);
+        let t = get(&out, 0, "period", &["1"]);
+        // The hardening Duffing's exact period: 4 K(kappa) / sqrt(w0^2 + eps A^2), with
+        // kappa^2 = eps A^2 / (2 (w0^2 + eps A^2)), w0^2 = k/m, eps = k3/m (an AGM here).
+        let (w2, eps) = (k / m, k3 / m);
+        let kappa2 = eps * a * a / (2.0 * (w2 + eps * a * a));
+        let (mut x, mut y) = (1.0f64, (1.0 - kappa2).sqrt());
+        for _ in 0..40 {
+            (x, y) = (0.5 * (x + y), (x * y).sqrt());
+        }
+        let exact = 4.0 * (std::f64::consts::PI / (2.0 * x)) / (w2 + eps * a * a).sqrt();
+        close(t, exact, 1e-10, "period");
+        // The time run comes back to the release point after one period.
+        let run2 = run(&format!(
+            "{src}analysis transient {{ until = {t} s, times = [{t} s] }}\n"
+        ));
+        let tr = run2.runs[1]
+            .result::<vib::analysis::time::transient::TransientResult>()
+            .expect("transient");
+        let end = tr.samples.last().expect("a sample");
+        close(end.x[0], a, 1e-7, "return");
+        assert!(
+            end.v[0].abs() < 1e-6 * a * w2.sqrt(),
+            "at rest: {}",
+            end.v[0]
+        );
+        assert!(tr.untrusted.is_empty(), "{:?}", tr.untrusted);
+    }
+}
+
+#[test]
+fn a_stop_limits_the_travel_to_its_energy_balance() {
+    // A block on a soft spring between two stiff stops: at its deepest point,
+    // 1/2 m v0^2 = 1/2 k x^2 + 1/2 ks (x - g)^2.
+    let mut r = Lcg(3);
+    for _ in 0..6 {
+        let (m, k) = (r.uniform(0.5, 5.0), r.uniform(100.0, 2000.0));
+        let ks = k * r.uniform(20.0, 500.0);
+        let g = r.uniform(0.002, 0.02);
+        let v0 = r.uniform(1.0, 3.0) * g * (k / m).sqrt() * 2.0;
+        let period = std::f64::consts::TAU * (m / k).sqrt();
+        let src = format!(
+            "mass m = {m} kg\nspring k = {k} N/m between ground and m\n\
+             spring stop = {ks} N/m between ground and m {{ gap = {g} m }}\n\
+             initial m {{ velocity = {v0} m/s }}\nanalysis transient {{ until = {} s }}\n",
+            0.5 * period
+        );
+        let out = run(&src);
+        // (k + ks) x^2 - 2 ks g x + ks g^2 - m v0^2 = 0, the larger root.
+        let (qa, qb, qc) = (k + ks, -2.0 * ks * g, ks * g * g - m * v0 * v0);
+        let x = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
+        assert!(x > g, "the stop engages");
+        close(get(&out, 0, "peak", &["m"]), x, 1e-7, "deepest point");
+        close(
+            get(&out, 0, "force_peak", &["stop"]),
+            ks * (x - g),
+            1e-6,
+            "stop force",
+        );
+    }
+}
+
+#[test]
+fn a_torsional_law_is_checked_in_moments_and_angles() {
+    let out = run(
+        "disk d = 2 kg*m^2\nspring s between ground and d { law = 500 N*m/rad * delta + 50 N*m/rad^3 * delta^3 }\n\
+         moment T = 100 N*m on d\nanalysis static\n",
+    );
+    let x = cubic_root(500.0, 50.0, 100.0);
+    close(get(&out, 0, "displacement", &["d"]), x, 1e-10, "angle");
+}
+
+#[test]
+fn equilibria_of_a_two_mass_model_have_the_types_of_their_linearization() {
+    // Two unit masses, each on a softening-then-hardening law -x + x^3 to ground, joined by a
+    // weak spring c: the 9 equilibria of (x^3 - x + c (x - y), y^3 - y + c (y - x)) for small
+    // c are near (0, +-1) combinations; at the outer four the tangent is positive definite.
+    let out = run("mass a = 1 kg\nmass b = 1 kg\n\
+         spring sa between ground and a { law = -1 N/m * delta + 1 N/m^3 * delta^3 }\n\
+         spring sb between ground and b { law = -1 N/m * delta + 1 N/m^3 * delta^3 }\n\
+         spring c = 0.05 N/m between a and b\n\
+         analysis equilibria { from = -2 m, to = 2 m }\n");
+    let n = get(&out, 0, "count", &[]) as usize;
+    assert_eq!(n, 9);
+    let r = out.runs[0]
+        .result::<vib::analysis::nonlinear::equilibria::EquilibriaResult>()
+        .expect("equilibria");
+    for e in &r.equilibria {
+        let (x, y) = (e.position[0], e.position[1]);
+        // Each is a root of the residual.
+        let f0 = x.powi(3) - x + 0.05 * (x - y);
+        let f1 = y.powi(3) - y + 0.05 * (y - x);
+        assert!(f0.abs() < 1e-10 && f1.abs() < 1e-10, "({x}, {y})");
+        // The tangent K = [[3x^2 - 1 + c, -c], [-c, 3y^2 - 1 + c]] with M = I, C = 0:
+        // definite -> center, indefinite -> saddle, negative definite -> saddle too
+        // (lambda^2 = -mu > 0 gives real pairs of both signs).
+        let (k11, k22, k12) = (3.0 * x * x - 0.95, 3.0 * y * y - 0.95, -0.05);
+        let det = k11 * k22 - k12 * k12;
+        let want = if det > 0.0 && k11 > 0.0 {
+            "center"
+        } else {
+            "saddle"
+        };
+        assert_eq!(e.kind.word(), want, "({x}, {y})");
+    }
+}
+
+#[test]
+fn nonlinear_misuse_is_a_diagnostic() {
+    let cases = [
+        (
+            "spring s = 1 kN/m between ground and m { law = 1000 N/m * delta }",
+            "vib::model::law",
+        ),
+        (
+            "spring s between ground and m { law = 1000 N/m * delta + 5 N/m * delta^3 }",
+            "vib::units::mismatch",
+        ),
+        (
+            "spring s between ground and m { law = 1000 N * delta }",
+            "vib::units::mismatch",
+        ),
+        (
+            "spring s = 1 kN/m between ground and m { cubic = 1 N/m^3, gap = 1 mm }",
+            "vib::model::law",
+        ),
+        (
+            "spring s = 1 kN/m between ground and m { side = positive }",
+            "vib::model::law",
+        ),
+        (
+            "spring s between ground and m { law = 1000 N/m * delta * sin(2 rad/s * t) }",
+            "vib::eval::argument",
+        ),
+        (
+            "spring s = 1 kN/m between ground and m { gap = -1 mm }",
+            "vib::model::law",
+        ),
+    ];
+    for (line, code) in cases {
+        let src = format!("mass m = 1 kg\n{line}\nanalysis static\n");
+        let out =
+            vib::driver::run_source("model.vib", &src, None, &vib::driver::Options::default());
+        let codes: Vec<&str> = out
+            .items
+            .iter()
+            .filter(|i| !i.warning)
+            .map(|i| i.code.as_str())
+            .collect();
+        assert_eq!(codes, [code], "{line}");
+        assert_eq!(vib::cli::code(&out, false, false), 1, "{line}");
+    }
+    // A linear method on a nonlinear model names the ones that integrate laws.
+    let out = vib::driver::run_source(
+        "model.vib",
+        "mass m = 1 kg\nspring s = 1 kN/m between ground and m { cubic = 1e5 N/m^3 }\n\
+         initial m { displacement = 1 cm }\nanalysis transient { until = 1 s, method = exact }\n",
+        None,
+        &vib::driver::Options::default(),
+    );
+    let text =
+        vib::report::diagnostics::render_all(&out, &vib::report::diagnostics::Style::plain());
+    assert!(text.contains("does not integrate force laws"), "{text}");
+}
