@@ -131,6 +131,7 @@ pub static ANALYSES: &[&dyn Analysis] = &[
     &super::study::sweep::Sweep,
     &super::nonlinear::equilibria::Equilibria,
     &super::nonlinear::period::Period,
+    &super::nonlinear::limit_cycle::LimitCycle,
 ];
 
 /// The analysis of that word.

@@ -112,14 +112,35 @@ impl LawExpr {
                 });
                 da
             }
-            LawNode::Mul(a, b) => {
-                let da = a.emit(delta, ops)?;
-                let db = b.emit(delta, ops)?;
-                ops.push(Op::Mul);
-                da.mul(db)
-            }
+            // A constant factor (a stiffness times the deflection, a unit) is one scaling
+            // step, not a constant pushed and multiplied: the tape is the inner loop of a
+            // time run.
+            LawNode::Mul(a, b) => match (&a.node, &b.node) {
+                (LawNode::Const { value, dim }, _) => {
+                    let db = b.emit(delta, ops)?;
+                    ops.push(Op::Scale { factor: *value });
+                    dim.mul(db)
+                }
+                (_, LawNode::Const { value, dim }) => {
+                    let da = a.emit(delta, ops)?;
+                    ops.push(Op::Scale { factor: *value });
+                    da.mul(*dim)
+                }
+                _ => {
+                    let da = a.emit(delta, ops)?;
+                    let db = b.emit(delta, ops)?;
+                    ops.push(Op::Mul);
+                    da.mul(db)
+                }
+            },
             LawNode::Div(a, b) => {
                 let da = a.emit(delta, ops)?;
+                if let LawNode::Const { value, dim } = &b.node {
+                    ops.push(Op::Scale {
+                        factor: 1.0 / value,
+                    });
+                    return Ok(da.div(*dim));
+                }
                 let db = b.emit(delta, ops)?;
                 ops.push(Op::Div);
                 da.div(db)

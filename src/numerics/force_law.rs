@@ -84,9 +84,15 @@ impl Dual {
         if p == 0.0 {
             return Dual::constant(1.0);
         }
-        let (v, dv) = if p.fract() == 0.0 && p.abs() < 64.0 {
+        let (v, dv) = if p == 2.0 {
+            (self.v * self.v, 2.0 * self.v)
+        } else if p == 3.0 {
+            let x2 = self.v * self.v;
+            (x2 * self.v, 3.0 * x2)
+        } else if p.fract() == 0.0 && p.abs() < 64.0 {
             let n = p as i32;
-            (self.v.powi(n), p * self.v.powi(n - 1))
+            let below = self.v.powi(n - 1);
+            (below * self.v, p * below)
         } else {
             (self.v.powf(p), p * self.v.powf(p - 1.0))
         };
@@ -154,63 +160,22 @@ pub struct Tape {
 }
 
 impl Tape {
-    /// f and its partials at (delta, rate); `stack` is scratch space the caller keeps.
+    /// f and its partials at (delta, rate); `stack` is scratch space the caller keeps
+    /// (a short tape, every law a user writes, runs on a stack array instead: this is the
+    /// inner loop of a nonlinear time run).
     pub fn eval_with(&self, delta: f64, rate: f64, stack: &mut Vec<Dual>) -> Dual {
+        // Two sizes, so the common short law does not clear a long array on every call.
+        if self.ops.len() <= 8 {
+            let mut buf = [Dual::constant(0.0); 8];
+            return run_tape(&self.ops, delta, rate, &mut buf);
+        }
+        if self.ops.len() <= 32 {
+            let mut buf = [Dual::constant(0.0); 32];
+            return run_tape(&self.ops, delta, rate, &mut buf);
+        }
         stack.clear();
-        for op in &self.ops {
-            match *op {
-                Op::Const { value } => stack.push(Dual::constant(value)),
-                Op::Delta => stack.push(Dual {
-                    v: delta,
-                    dd: 1.0,
-                    dr: 0.0,
-                }),
-                Op::Rate => stack.push(Dual {
-                    v: rate,
-                    dd: 0.0,
-                    dr: 1.0,
-                }),
-                Op::Neg => {
-                    if let Some(x) = stack.last_mut() {
-                        *x = x.scaled(-1.0);
-                    }
-                }
-                Op::Scale { factor } => {
-                    if let Some(x) = stack.last_mut() {
-                        *x = x.scaled(factor);
-                    }
-                }
-                Op::Pow { exponent } => {
-                    if let Some(x) = stack.last_mut() {
-                        *x = x.powf(exponent);
-                    }
-                }
-                Op::Call1 { function } => {
-                    if let Some(x) = stack.last_mut() {
-                        *x = call1(function, *x);
-                    }
-                }
-                Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Call2 { .. } => {
-                    let b = stack.pop().unwrap_or(Dual::constant(f64::NAN));
-                    let a = stack.pop().unwrap_or(Dual::constant(f64::NAN));
-                    stack.push(match *op {
-                        Op::Add => a.add(b),
-                        Op::Sub => a.add(b.scaled(-1.0)),
-                        Op::Mul => a.mul(b),
-                        Op::Div => a.div(b),
-                        Op::Call2 { function } => call2(function, a, b),
-                        _ => Dual::constant(f64::NAN),
-                    });
-                }
-            }
-        }
-        // A well-formed tape leaves one value; anything else is NaN, which every caller
-        // treats as a failed evaluation.
-        if stack.len() == 1 {
-            stack[0]
-        } else {
-            Dual::constant(f64::NAN)
-        }
+        stack.resize(self.ops.len(), Dual::constant(0.0));
+        run_tape(&self.ops, delta, rate, stack)
     }
 
     pub fn eval(&self, delta: f64, rate: f64) -> Dual {
@@ -295,6 +260,70 @@ impl Tape {
         let d = self.ops.iter().any(|o| matches!(o, Op::Delta));
         let r = self.ops.iter().any(|o| matches!(o, Op::Rate));
         (d, r)
+    }
+}
+
+/// The tape on `buf` (at least as long as the tape, so no operation can overflow it).
+fn run_tape(ops: &[Op], delta: f64, rate: f64, buf: &mut [Dual]) -> Dual {
+    let nan = Dual::constant(f64::NAN);
+    let mut top = 0usize;
+    for op in ops {
+        match *op {
+            Op::Const { .. } | Op::Delta | Op::Rate => {
+                let Some(slot) = buf.get_mut(top) else {
+                    return nan;
+                };
+                *slot = match *op {
+                    Op::Const { value } => Dual::constant(value),
+                    Op::Delta => Dual {
+                        v: delta,
+                        dd: 1.0,
+                        dr: 0.0,
+                    },
+                    _ => Dual {
+                        v: rate,
+                        dd: 0.0,
+                        dr: 1.0,
+                    },
+                };
+                top += 1;
+            }
+            Op::Neg | Op::Scale { .. } | Op::Pow { .. } | Op::Call1 { .. } => {
+                if top == 0 {
+                    return nan;
+                }
+                let x = &mut buf[top - 1];
+                *x = match *op {
+                    Op::Neg => x.scaled(-1.0),
+                    Op::Scale { factor } => x.scaled(factor),
+                    Op::Pow { exponent } => x.powf(exponent),
+                    Op::Call1 { function } => call1(function, *x),
+                    _ => nan,
+                };
+            }
+            Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Call2 { .. } => {
+                if top < 2 {
+                    return nan;
+                }
+                let (a, b) = (buf[top - 2], buf[top - 1]);
+                top -= 1;
+                buf[top - 1] = match *op {
+                    Op::Add => a.add(b),
+                    Op::Sub => a.add(b.scaled(-1.0)),
+                    Op::Mul => a.mul(b),
+                    Op::Div => a.div(b),
+                    Op::Call2 { function } => call2(function, a, b),
+                    _ => nan,
+                };
+            }
+        }
+    }
+    // A well-formed tape leaves one value; anything else is NaN, which every caller
+    // treats as a failed evaluation.
+    if top == 1 {
+        buf[0]
+    } else {
+        nan
     }
 }
 

@@ -2,6 +2,7 @@
 
 use super::table::Table;
 use crate::analysis::nonlinear::equilibria::EquilibriaResult;
+use crate::analysis::nonlinear::limit_cycle::LimitCycleResult;
 use crate::analysis::nonlinear::period::PeriodResult;
 use crate::units::{format_quantity, format_sig, Dim, Quantity};
 use std::f64::consts::TAU;
@@ -118,4 +119,47 @@ pub(super) fn period(s: &mut String, r: &PeriodResult) {
     for n in &r.notes {
         let _ = writeln!(s, "  {n}");
     }
+}
+
+pub(super) fn limit_cycle(s: &mut String, r: &LimitCycleResult) {
+    let _ = writeln!(
+        s,
+        "  found by integration (Dormand-Prince 5(4) at 1e-10) to settled returns after {} cycles, refined by shooting ({} Newton steps with the monodromy matrix)",
+        r.cycles, r.newton
+    );
+    let _ = writeln!(s, "  period {}", q(r.period, Dim::TIME));
+    let mut head = vec!["coordinate".to_string(), "amplitude".to_string()];
+    if r.averaged.is_some() {
+        head.push("averaging".into());
+    }
+    let mut t = Table::new(vec![head]);
+    for (i, c) in r.coordinates.iter().enumerate() {
+        let d = r.kinds[i].dim();
+        let mut row = vec![c.clone(), q(r.amplitude[i], d)];
+        if let (Some((a, _)), 0) = (r.averaged, i) {
+            row.push(q(a, d));
+        } else if r.averaged.is_some() {
+            row.push(String::new());
+        }
+        t.row(row);
+    }
+    s.push_str(&t.render("  "));
+    if let Some((_, p)) = r.averaged {
+        let _ = writeln!(s, "  averaging: period {}", q(p, Dim::TIME));
+    }
+    let mus: Vec<String> = r.multipliers.iter().map(|m| format_sig(*m, 4)).collect();
+    let _ = writeln!(
+        s,
+        "  Floquet multipliers |mu| (the trivial 1 left out): {}; {}",
+        if mus.is_empty() {
+            "none".into()
+        } else {
+            mus.join(", ")
+        },
+        if r.stable {
+            "stable (all inside the unit circle)"
+        } else {
+            "unstable"
+        }
+    );
 }

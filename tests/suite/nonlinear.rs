@@ -253,3 +253,59 @@ fn nonlinear_misuse_is_a_diagnostic() {
         vib::report::diagnostics::render_all(&out, &vib::report::diagnostics::Style::plain());
     assert!(text.contains("does not integrate force laws"), "{text}");
 }
+
+#[test]
+fn van_der_pol_cycles_match_an_independent_integration() {
+    // (eps, period, amplitude) from scipy's DOP853 at rtol 1e-12 (the returns of x' = 0 from
+    // above, x over the last cycle sampled 200,001 times), computed outside the project.
+    let cases = [
+        (0.1, 6.2871112723, 2.0001039799),
+        (1.0, 6.6632868593, 2.0086198609),
+        (3.0, 8.8590954997, 2.0233041417),
+    ];
+    for (eps, period, amplitude) in cases {
+        let out = run(&format!(
+            "mass m = 1 kg\nspring k = 1 N/m between ground and m\n\
+             damper vdp between ground and m {{ law = -{eps} N*s/m * (1 - delta^2 / (1 m^2)) * rate }}\n\
+             initial m {{ displacement = 0.5 m }}\nanalysis limit_cycle\n"
+        ));
+        close(get(&out, 0, "period", &[]), period, 1e-9, "period");
+        close(
+            get(&out, 0, "amplitude", &["m"]),
+            amplitude,
+            1e-8,
+            "amplitude",
+        );
+        assert_eq!(get(&out, 0, "stable", &[]), 1.0);
+        // Averaging: amplitude 2 for any eps (exactly, for the van der Pol law).
+        close(
+            get(&out, 0, "averaged_amplitude", &["m"]),
+            2.0,
+            1e-9,
+            "averaging",
+        );
+    }
+    // Liouville: the one nontrivial multiplier of a 1-DOF cycle is
+    // exp(integral of the trace of the Jacobian over a period) = exp(-eps int (x^2 - 1) dt);
+    // for eps = 0.1, about exp(-0.1 * 2 pi * (A^2 / 2 - 1)) = 0.533.
+    let out = run("mass m = 1 kg\nspring k = 1 N/m between ground and m\n\
+         damper vdp between ground and m { law = -0.1 N*s/m * (1 - delta^2 / (1 m^2)) * rate }\n\
+         initial m { displacement = 0.5 m }\nanalysis limit_cycle\n");
+    close(
+        get(&out, 0, "floquet", &["1"]),
+        (-0.2 * std::f64::consts::PI).exp(),
+        2e-3,
+        "multiplier",
+    );
+    // A damped linear oscillator has no cycle: it decays, and says so.
+    let out = vib::driver::run_source(
+        "model.vib",
+        "mass m = 1 kg\nspring k = 1 N/m between ground and m\ndamper c = 0.1 N*s/m between ground and m\n\
+         initial m { displacement = 0.5 m }\nanalysis limit_cycle\n",
+        None,
+        &vib::driver::Options::default(),
+    );
+    let text =
+        vib::report::diagnostics::render_all(&out, &vib::report::diagnostics::Style::plain());
+    assert!(text.contains("decays to an equilibrium"), "{text}");
+}

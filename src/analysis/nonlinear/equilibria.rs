@@ -158,7 +158,11 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<EquilibriaResult, AnalysisErr
     let kinds: Vec<CoordKind> = a.dofs.iter().map(|d| d.kind).collect();
     let from = bound(def, "from", &kinds, &names, -1.0)?;
     let to = bound(def, "to", &kinds, &names, 1.0)?;
-    if from.iter().zip(&to).any(|(f, t)| f.partial_cmp(t) != Some(std::cmp::Ordering::Less)) {
+    if from
+        .iter()
+        .zip(&to)
+        .any(|(f, t)| f.partial_cmp(t) != Some(std::cmp::Ordering::Less))
+    {
         return Err(AnalysisError::Option {
             span: def.span,
             message: "the search range runs from `from` up to `to`".into(),

@@ -172,6 +172,51 @@ impl Events for Contacts<'_> {
     }
 }
 
+/// A segment's samples, (t, state) laid out flat: one is kept per step, so a long run
+/// makes hundreds of thousands, and a vector each would be an allocation each.
+struct Samples {
+    stride: usize,
+    data: Vec<f64>,
+}
+
+impl Samples {
+    fn new(states: usize) -> Samples {
+        Samples {
+            stride: states + 1,
+            data: Vec::new(),
+        }
+    }
+    fn clear(&mut self) {
+        self.data.clear();
+    }
+    fn push(&mut self, t: f64, y: &[f64]) {
+        self.data.push(t);
+        self.data.extend_from_slice(y);
+    }
+    fn len(&self) -> usize {
+        self.data.len() / self.stride
+    }
+    fn get(&self, i: usize) -> (f64, &[f64]) {
+        let row = &self.data[i * self.stride..(i + 1) * self.stride];
+        (row[0], &row[1..])
+    }
+    fn last_t(&self) -> Option<f64> {
+        self.len().checked_sub(1).map(|i| self.get(i).0)
+    }
+    /// Repeats the last state (or `y`) at time t.
+    fn repeat_last(&mut self, t: f64, y: &[f64]) {
+        let start = self.data.len();
+        match self.len().checked_sub(1) {
+            Some(i) => {
+                let from = i * self.stride + 1;
+                self.data.push(t);
+                self.data.extend_from_within(from..start);
+            }
+            None => self.push(t, y),
+        }
+    }
+}
+
 /// Forward Euler on the grid's steps from `from` to `to` (the classroom scheme).
 fn euler(
     sys: &mut Motion,
@@ -179,7 +224,7 @@ fn euler(
     from: usize,
     to: usize,
     y0: &[f64],
-    samples: &mut Vec<(f64, Vec<f64>)>,
+    samples: &mut Samples,
 ) {
     samples.clear();
     let mut y = y0.to_vec();
@@ -190,7 +235,7 @@ fn euler(
         for (yi, d) in y.iter_mut().zip(&dy) {
             *yi += h * d;
         }
-        samples.push((grid[i + 1], y.clone()));
+        samples.push(grid[i + 1], &y);
     }
 }
 
@@ -288,8 +333,8 @@ pub(super) fn laws_run(
             }
         }
     };
-    let record = |sys: &mut Motion, t: f64, y: &[f64], rec: &mut Recorder| {
-        let mut acc = vec![0.0; n];
+    let mut acc = vec![0.0; n];
+    let mut record = |sys: &mut Motion, t: f64, y: &[f64], rec: &mut Recorder| {
         sys.accel(t, &y[..n], &y[n..], &mut acc);
         rec.record(t, &y[..n], &y[n..], &acc);
     };
@@ -318,15 +363,15 @@ pub(super) fn laws_run(
         _ => "Dormand-Prince 5(4)",
     };
     let mut h_next: Option<f64> = None;
+    // The samples of a segment, kept until it succeeds (a stiff retry redoes it).
+    let mut samples = Samples::new(2 * n);
     for &to in &cuts {
         let (t0, t1) = (grid[from], grid[to]);
         let wanted = &grid[from + 1..=to];
-        // The samples of this segment, kept until it succeeds (a stiff retry redoes it).
-        let mut samples: Vec<(f64, Vec<f64>)> = Vec::with_capacity(wanted.len());
         let run = |scheme: u8,
                    sys: &mut Motion,
                    contacts: &mut Contacts,
-                   samples: &mut Vec<(f64, Vec<f64>)>,
+                   samples: &mut Samples,
                    h0: Option<f64>|
          -> Result<Summary, OdeError> {
             samples.clear();
@@ -336,7 +381,7 @@ pub(super) fn laws_run(
                 while next < wanted.len() && wanted[next] <= s.t1() * (1.0 + 1e-14) + 1e-300 {
                     let t = wanted[next].min(s.t1());
                     s.at(t, &mut buf);
-                    samples.push((wanted[next], buf.clone()));
+                    samples.push(wanted[next], &buf);
                     next += 1;
                 }
                 // Every step's end is recorded too, so the peaks (a stop's contact force
@@ -345,11 +390,11 @@ pub(super) fn laws_run(
                 // short where the motion turns.
                 let t1 = s.t1();
                 if samples
-                    .last()
-                    .is_none_or(|l| t1 - l.0 > 1e-13 * t1.abs().max(1e-300))
+                    .last_t()
+                    .is_none_or(|l| t1 - l > 1e-13 * t1.abs().max(1e-300))
                     && next < wanted.len()
                 {
-                    samples.push((t1, s.y1().to_vec()));
+                    samples.push(t1, s.y1());
                 }
                 Flow::Continue
             };
@@ -369,10 +414,7 @@ pub(super) fn laws_run(
             }?;
             // A last sample the dense output did not reach (t1 itself, by round-off).
             while next < wanted.len() {
-                samples.push((
-                    wanted[next],
-                    samples.last().map_or(y.clone(), |s| s.1.clone()),
-                ));
+                samples.repeat_last(wanted[next], &y);
                 next += 1;
             }
             Ok(out)
@@ -416,13 +458,14 @@ pub(super) fn laws_run(
         // Every sample but the segment's end as it is; the end (the next segment's start)
         // after the jump an input makes there, the state before it kept by the recorder.
         let last = samples.len().saturating_sub(1);
-        for (i, (t, s)) in samples.iter().enumerate() {
+        for i in 0..samples.len() {
+            let (t, s) = samples.get(i);
             if i == last {
                 y.copy_from_slice(s);
-                jump(*t, &mut y, rec);
-                record(&mut sys, *t, &y, rec);
+                jump(t, &mut y, rec);
+                record(&mut sys, t, &y, rec);
             } else {
-                record(&mut sys, *t, s, rec);
+                record(&mut sys, t, s, rec);
             }
         }
         from = to;
