@@ -6,6 +6,9 @@ use super::svg::{self, Plot, Scale, Series};
 use crate::analysis::eigen::modes::ModesResult;
 use crate::analysis::frequency::frf::FrfResult;
 use crate::analysis::frequency::harmonic::HarmonicResult;
+use crate::analysis::nonlinear::equilibria::EquilibriaResult;
+use crate::analysis::nonlinear::limit_cycle::LimitCycleResult;
+use crate::analysis::nonlinear::period::PeriodResult;
 use crate::analysis::structure::flexibility::FlexibilityResult;
 use crate::analysis::structure::matrices::MatricesResult;
 use crate::analysis::structure::r#static::StaticResult;
@@ -172,6 +175,7 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 ("force", &r.force, "F_T,max / F0"),
             ] {
                 let plot = Plot {
+                    dots: Vec::new(),
                     title: format!("response spectrum of {}: {label}", r.pulse),
                     x_label: "t0 / Tn".into(),
                     y_label: label.into(),
@@ -241,8 +245,128 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                         points,
                     }],
                     markers: Vec::new(),
+                    dots: Vec::new(),
                 };
                 put(format!("{stem}-{}.svg", k + 1), svg::render(&plot))?;
+            }
+        } else if let Some(r) = run.result::<EquilibriaResult>() {
+            let mut s = String::from("equilibrium");
+            for c in &r.coordinates {
+                let _ = write!(s, ",{c}");
+            }
+            s.push_str(",type\n");
+            for (i, e) in r.equilibria.iter().enumerate() {
+                let _ = write!(s, "{}", i + 1);
+                for x in &e.position {
+                    let _ = write!(s, ",{}", csv_num(*x));
+                }
+                let _ = writeln!(s, ",{}", e.kind.word());
+            }
+            put(format!("{stem}.csv"), s)?;
+            if let (Some(p), Some(c)) = (&r.portrait, r.coordinates.first()) {
+                let clip = |pts: &[(f64, f64)]| -> Vec<(f64, f64)> {
+                    pts.iter()
+                        .copied()
+                        .filter(|(x, v)| *x >= p.x.0 && *x <= p.x.1 && *v >= p.v.0 && *v <= p.v.1)
+                        .collect()
+                };
+                let mut series: Vec<Series> = p
+                    .trajectories
+                    .iter()
+                    .map(|t| Series {
+                        name: String::new(),
+                        points: clip(t),
+                    })
+                    .collect();
+                series.extend(p.separatrices.iter().enumerate().map(|(k, t)| Series {
+                    name: if k == 0 {
+                        "separatrices".into()
+                    } else {
+                        String::new()
+                    },
+                    points: clip(t),
+                }));
+                let plot = Plot {
+                    title: format!("phase portrait of {c}"),
+                    x_label: c.to_string(),
+                    y_label: format!("{c}'"),
+                    x_scale: Scale::Linear,
+                    y_scale: Scale::Linear,
+                    series,
+                    markers: Vec::new(),
+                    dots: r
+                        .equilibria
+                        .iter()
+                        .map(|e| (e.position[0], 0.0, e.kind.word().to_string()))
+                        .collect(),
+                };
+                put(format!("{stem}-phase-portrait.svg"), svg::render(&plot))?;
+            }
+        } else if let Some(r) = run.result::<PeriodResult>() {
+            let mut s = String::from("amplitude,period [s],frequency [rad/s],lindstedt [rad/s]\n");
+            for ((a, p), l) in r.amplitudes.iter().zip(&r.periods).zip(&r.lindstedt) {
+                let _ = writeln!(
+                    s,
+                    "{},{},{},{}",
+                    csv_num(*a),
+                    csv_num(*p),
+                    csv_num(std::f64::consts::TAU / p),
+                    csv_num(*l)
+                );
+            }
+            put(format!("{stem}.csv"), s)?;
+            let exact: Vec<(f64, f64)> = r
+                .amplitudes
+                .iter()
+                .zip(&r.periods)
+                .map(|(a, p)| (*a, std::f64::consts::TAU / p))
+                .collect();
+            let plot = Plot {
+                title: format!("backbone of {}: frequency against amplitude", r.coordinate),
+                x_label: format!("release amplitude of {}", r.coordinate),
+                y_label: "frequency (rad/s)".into(),
+                x_scale: Scale::Linear,
+                y_scale: Scale::Linear,
+                series: vec![
+                    Series {
+                        name: "exact".into(),
+                        points: exact,
+                    },
+                    Series {
+                        name: "Lindstedt-Poincare".into(),
+                        points: r
+                            .amplitudes
+                            .iter()
+                            .copied()
+                            .zip(r.lindstedt.iter().copied())
+                            .collect(),
+                    },
+                ],
+                markers: Vec::new(),
+                dots: Vec::new(),
+            };
+            put(format!("{stem}-backbone.svg"), svg::render(&plot))?;
+        } else if let Some(r) = run.result::<LimitCycleResult>() {
+            if let Some(c) = r.coordinates.first() {
+                let mut s = format!("{c},{c}'\n");
+                for (x, v) in &r.orbit {
+                    let _ = writeln!(s, "{},{}", csv_num(*x), csv_num(*v));
+                }
+                put(format!("{stem}.csv"), s)?;
+                let plot = Plot {
+                    title: format!("limit cycle in the phase plane of {c}"),
+                    x_label: c.to_string(),
+                    y_label: format!("{c}'"),
+                    x_scale: Scale::Linear,
+                    y_scale: Scale::Linear,
+                    series: vec![Series {
+                        name: "cycle".into(),
+                        points: r.orbit.clone(),
+                    }],
+                    markers: Vec::new(),
+                    dots: Vec::new(),
+                };
+                put(format!("{stem}-phase-plane.svg"), svg::render(&plot))?;
             }
         } else if let Some(r) = run.result::<FlexibilityResult>() {
             if let Some(a) = &r.a {
@@ -337,6 +461,7 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 y_scale: Scale::Linear,
                 series,
                 markers: Vec::new(),
+                dots: Vec::new(),
             };
             put(format!("{stem}.svg"), svg::render(&plot))?;
             if let Some(c) = r.coordinates.first() {
@@ -351,6 +476,7 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                         points: r.history.iter().map(|(_, x, v)| (x[0], v[0])).collect(),
                     }],
                     markers: Vec::new(),
+                    dots: Vec::new(),
                 };
                 put(format!("{stem}-phase-plane.svg"), svg::render(&phase))?;
             }
@@ -405,6 +531,7 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                         .collect(),
                 }],
                 markers: markers.clone(),
+                dots: Vec::new(),
             };
             put(format!("{stem}.svg"), svg::render(&mag))?;
             let phase = Plot {
@@ -423,6 +550,7 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                         .collect(),
                 }],
                 markers,
+                dots: Vec::new(),
             };
             put(format!("{stem}-phase.svg"), svg::render(&phase))?;
         } else {
@@ -495,6 +623,7 @@ fn response_curves(r_op: f64, zeta: f64) -> Vec<(&'static str, Plot)> {
                     y_scale: Scale::Log,
                     series,
                     markers: vec![(r_op, format!("r = {}", crate::units::format_sig(r_op, 4)))],
+                    dots: Vec::new(),
                 },
             )
         })

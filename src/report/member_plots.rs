@@ -98,6 +98,7 @@ pub fn plots(
                 y_scale: Scale::Linear,
                 series,
                 markers: Vec::new(),
+                dots: Vec::new(),
             },
         ));
     }

@@ -24,6 +24,8 @@ pub struct Plot {
     pub series: Vec<Series>,
     /// Vertical marker lines (e.g. natural frequencies), with labels.
     pub markers: Vec<(f64, String)>,
+    /// Labelled points (a phase portrait's equilibria), drawn over the series.
+    pub dots: Vec<(f64, f64, String)>,
 }
 
 const W: f64 = 720.0;
@@ -158,11 +160,17 @@ fn nice_step(raw: f64) -> f64 {
 
 pub fn render(p: &Plot) -> String {
     let xa = Axis::new(
-        p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)),
+        p.series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|q| q.0))
+            .chain(p.dots.iter().map(|d| d.0)),
         p.x_scale,
     );
     let ya = Axis::new(
-        p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1)),
+        p.series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|q| q.1))
+            .chain(p.dots.iter().map(|d| d.1)),
         p.y_scale,
     );
     let pw = W - LEFT - RIGHT;
@@ -246,6 +254,7 @@ pub fn render(p: &Plot) -> String {
             esc(label)
         );
     }
+    let mut legends = 0;
     for (i, ser) in p.series.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
         let pts: Vec<String> = ser
@@ -264,8 +273,10 @@ pub fn render(p: &Plot) -> String {
             r#"<polyline fill="none" stroke="{color}" stroke-width="1.6" points="{}"/>"#,
             pts.join(" ")
         );
-        if p.series.len() > 1 {
-            let ly = TOP + 16.0 + 16.0 * i as f64;
+        // A series without a name (one trajectory of a portrait) has no legend line.
+        if p.series.len() > 1 && !ser.name.is_empty() {
+            let ly = TOP + 16.0 + 16.0 * legends as f64;
+            legends += 1;
             let lx = LEFT + pw - 150.0;
             let _ = writeln!(
                 s,
@@ -280,6 +291,20 @@ pub fn render(p: &Plot) -> String {
                 esc(&ser.name)
             );
         }
+    }
+    for (x, y, label) in &p.dots {
+        let (cx, cy) = (px(*x), py(*y));
+        let _ = writeln!(
+            s,
+            r##"<circle cx="{cx:.1}" cy="{cy:.1}" r="4" fill="#333"/>"##
+        );
+        let _ = writeln!(
+            s,
+            r##"<text x="{:.1}" y="{:.1}" fill="#333">{}</text>"##,
+            cx + 6.0,
+            cy - 6.0,
+            esc(label)
+        );
     }
     s.push_str("</svg>\n");
     s
@@ -302,6 +327,7 @@ mod tests {
                 points: (1..100).map(|i| (i as f64, 1.0 / (i as f64))).collect(),
             }],
             markers: vec![(10.0, "w1".into())],
+            dots: Vec::new(),
         };
         let s = render(&p);
         assert!(s.starts_with("<svg"));

@@ -309,3 +309,52 @@ fn van_der_pol_cycles_match_an_independent_integration() {
         vib::report::diagnostics::render_all(&out, &vib::report::diagnostics::Style::plain());
     assert!(text.contains("decays to an equilibrium"), "{text}");
 }
+
+#[test]
+fn nonlinear_analyses_write_their_portraits_and_backbones_with_out() {
+    let dir = std::env::temp_dir().join(format!("vib-nonlinear-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = run("pendulum P { mass = 1 kg, length = 1 m, large = true }\n\
+         initial P { displacement = 1 rad }\n\
+         analysis equilibria\nanalysis period { amplitudes = [0.5 rad, 1 rad, 2 rad] }\n");
+    let files = vib::report::files::write(&out, &dir).expect("write");
+    let names: Vec<String> = files
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().to_string())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "equilibria.csv",
+            "equilibria-phase-portrait.svg",
+            "period.csv",
+            "period-backbone.svg"
+        ]
+    );
+    let csv = std::fs::read_to_string(dir.join("equilibria.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    assert!(csv.contains(",saddle") && csv.contains(",center"), "{csv}");
+    let svg = std::fs::read_to_string(dir.join("equilibria-phase-portrait.svg")).unwrap();
+    // Every trajectory a polyline, the three equilibria marked.
+    assert!(svg.matches("<polyline").count() > 50, "trajectories");
+    assert_eq!(svg.matches("<circle").count(), 3);
+    let r = out.runs[0]
+        .result::<vib::analysis::nonlinear::equilibria::EquilibriaResult>()
+        .expect("equilibria");
+    let p = r.portrait.as_ref().expect("a portrait");
+    // A conservative portrait: each trajectory keeps its energy v^2/2 + g/l (1 - cos x).
+    let g = 9.81;
+    for t in &p.trajectories {
+        let e = |(x, v): (f64, f64)| 0.5 * v * v + g * (1.0 - x.cos());
+        let (e0, e1) = (e(t[0]), e(*t.last().unwrap()));
+        assert!((e1 - e0).abs() <= 1e-6 * e0.max(1.0), "{e0} {e1}");
+    }
+    // The separatrices through the saddles at +-pi lie on the separatrix energy 2 g / l.
+    for t in &p.separatrices {
+        for &(x, v) in t.iter().step_by(7) {
+            let e = 0.5 * v * v + g * (1.0 - x.cos());
+            assert!((e - 2.0 * g).abs() < 1e-5 * 2.0 * g, "{e}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -18,6 +18,7 @@ use crate::model::CoordKind;
 use crate::numerics::equilibria::{
     classify, linearization_eigenvalues, roots_1d, roots_2d, EquilibriumType, Root,
 };
+use crate::numerics::ode::{dopri5, Flow, NoEvents, OdeSystem, Settings, Step, Tolerance};
 use crate::units::Dim;
 use std::f64::consts::PI;
 
@@ -40,6 +41,18 @@ pub struct EquilibriaResult {
     pub equilibria: Vec<Equilibrium>,
     pub separatrix_energy: Option<f64>,
     pub conservative: bool,
+    /// One coordinate: the phase portrait (x, x') for `--out`.
+    pub portrait: Option<Portrait>,
+}
+
+/// Trajectories from a grid of initial states (each forward and backward in time) and the
+/// separatrices (the stable and unstable manifolds of each saddle), clipped to the box.
+#[derive(Clone, Debug)]
+pub struct Portrait {
+    pub trajectories: Vec<Vec<(f64, f64)>>,
+    pub separatrices: Vec<Vec<(f64, f64)>>,
+    pub x: (f64, f64),
+    pub v: (f64, f64),
 }
 
 pub struct Equilibria;
@@ -239,7 +252,21 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<EquilibriaResult, AnalysisErr
         .filter(|e| e.kind == EquilibriumType::Saddle)
         .filter_map(|e| e.potential)
         .reduce(f64::min);
+    let portrait = if n == 1 {
+        Some(portrait(
+            &sys,
+            m[0],
+            loads.f[0],
+            y,
+            from[0],
+            to[0],
+            &equilibria,
+        ))
+    } else {
+        None
+    };
     Ok(EquilibriaResult {
+        portrait,
         coordinates: names,
         kinds,
         from,
@@ -248,6 +275,144 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<EquilibriaResult, AnalysisErr
         separatrix_energy,
         conservative,
     })
+}
+
+/// x' = v, v' = (f - r(x, v)) / m, run forward (`sign` 1) or backward (-1) in time.
+struct Plane<'a> {
+    sys: &'a NonlinearSystem,
+    m: f64,
+    f: f64,
+    y: &'a [f64],
+    sign: f64,
+}
+
+impl OdeSystem for Plane<'_> {
+    fn len(&self) -> usize {
+        2
+    }
+    fn rhs(&mut self, _t: f64, s: &[f64], ds: &mut [f64]) {
+        let mut r = [0.0];
+        self.sys
+            .internal(&s[..1], &s[1..], self.y, &[], &mut Vec::new(), &mut r);
+        ds[0] = self.sign * s[1];
+        ds[1] = self.sign * (self.f - r[0]) / self.m;
+    }
+}
+
+/// The curve from `start` for `time` (forward or backward), sampled 8 times a step from
+/// the dense output, until it leaves the box (widened by a fifth on each side).
+fn trace(
+    plane: &mut Plane,
+    start: [f64; 2],
+    time: f64,
+    x: (f64, f64),
+    v: (f64, f64),
+) -> Vec<(f64, f64)> {
+    let (wx, wv) = (0.2 * (x.1 - x.0), 0.2 * (v.1 - v.0));
+    let inside =
+        |p: &[f64]| p[0] >= x.0 - wx && p[0] <= x.1 + wx && p[1] >= v.0 - wv && p[1] <= v.1 + wv;
+    let mut points = vec![(start[0], start[1])];
+    let tol = Tolerance {
+        rtol: 1e-8,
+        atol: vec![1e-10 * (x.1 - x.0), 1e-10 * (v.1 - v.0)],
+    };
+    let mut settings = Settings::new(tol);
+    settings.max_steps = 20_000;
+    settings.h_max = time / 200.0;
+    let mut buf = [0.0; 2];
+    let _ = dopri5(
+        plane,
+        0.0,
+        &start,
+        time,
+        &settings,
+        &mut NoEvents,
+        &mut |s: &Step| {
+            for k in 1..=8 {
+                let t = s.t0() + (s.t1() - s.t0()) * k as f64 / 8.0;
+                s.at(t, &mut buf);
+                points.push((buf[0], buf[1]));
+                if !inside(&buf) {
+                    return Flow::Stop;
+                }
+            }
+            Flow::Continue
+        },
+    );
+    points
+}
+
+/// The phase portrait of one coordinate: 7 x 4 starting states over the box (the range
+/// searched, and velocities to +-w (to - from) / 2 with w the fastest linearization's),
+/// each traced both ways for four of the slowest linearization's periods; from each saddle
+/// its four separatrix branches, started 1e-6 of the box along its eigenvectors.
+fn portrait(
+    sys: &NonlinearSystem,
+    m: f64,
+    f: f64,
+    y: &[f64],
+    from: f64,
+    to: f64,
+    equilibria: &[Equilibrium],
+) -> Portrait {
+    let rates: Vec<f64> = equilibria
+        .iter()
+        .flat_map(|e| e.eigenvalues.iter().map(|l| l.0.hypot(l.1)))
+        .filter(|r| *r > 0.0 && r.is_finite())
+        .collect();
+    let w_fast = rates.iter().copied().fold(0.0, f64::max);
+    let w_slow = rates.iter().copied().fold(f64::INFINITY, f64::min);
+    let (w_fast, w_slow) = if w_fast > 0.0 {
+        (w_fast, w_slow)
+    } else {
+        let k = sys.tangent_k(&[0.5 * (from + to)], &[0.0], y, &[])[0];
+        let w = (k.abs() / m).sqrt().max(1e-6);
+        (w, w)
+    };
+    let vmax = 0.5 * (to - from) * w_fast;
+    let (xb, vb) = ((from, to), (-vmax, vmax));
+    let time = 4.0 * std::f64::consts::TAU / w_slow;
+    let mut plane = Plane {
+        sys,
+        m,
+        f,
+        y,
+        sign: 1.0,
+    };
+    let mut trajectories = Vec::new();
+    for i in 0..7 {
+        for j in 0..4 {
+            let x0 = from + (to - from) * (i as f64 + 0.5) / 7.0;
+            let v0 = -vmax + 2.0 * vmax * (j as f64 + 0.5) / 4.0;
+            for sign in [1.0, -1.0] {
+                plane.sign = sign;
+                trajectories.push(trace(&mut plane, [x0, v0], time, xb, vb));
+            }
+        }
+    }
+    let mut separatrices = Vec::new();
+    let eps = 1e-6 * (to - from);
+    for e in equilibria
+        .iter()
+        .filter(|e| e.kind == EquilibriumType::Saddle)
+    {
+        for l in &e.eigenvalues {
+            // Direction (1, lambda) in (x, v); forward along the unstable one, backward
+            // along the stable one.
+            let norm = (1.0 + l.0 * l.0).sqrt();
+            plane.sign = if l.0 > 0.0 { 1.0 } else { -1.0 };
+            for side in [1.0, -1.0] {
+                let start = [e.position[0] + side * eps / norm, side * eps * l.0 / norm];
+                separatrices.push(trace(&mut plane, start, 2.0 * time, xb, vb));
+            }
+        }
+    }
+    Portrait {
+        trajectories,
+        separatrices,
+        x: xb,
+        v: vb,
+    }
 }
 
 fn quantities(r: &EquilibriaResult) -> Quantities {

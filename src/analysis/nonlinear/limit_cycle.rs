@@ -40,6 +40,8 @@ pub struct LimitCycleResult {
     pub newton: usize,
     /// One coordinate: the averaging estimate (amplitude, period).
     pub averaged: Option<(f64, f64)>,
+    /// The cycle in the first coordinate's phase plane (x, x'), for `--out`.
+    pub orbit: Vec<(f64, f64)>,
 }
 
 pub struct LimitCycle;
@@ -449,9 +451,23 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<LimitCycleResult, AnalysisErr
         atol: vec![1e-13 * scale0; m2],
     });
     s3.max_steps = 20_000_000;
-    dopri5(&mut free, 0.0, &z, period, &s3, &mut extent, &mut |_| {
-        Flow::Continue
-    })
+    let mut orbit = vec![(z[0], z[n])];
+    let mut buf = vec![0.0; m2];
+    dopri5(
+        &mut free,
+        0.0,
+        &z,
+        period,
+        &s3,
+        &mut extent,
+        &mut |s: &Step| {
+            for k in 1..=8 {
+                s.at(s.t0() + (s.t1() - s.t0()) * k as f64 / 8.0, &mut buf);
+                orbit.push((buf[0], buf[n]));
+            }
+            Flow::Continue
+        },
+    )
     .map_err(|e| failed(def, format!("the cycle's integration failed: {e}")))?;
     let amplitude: Vec<f64> = extent
         .lo
@@ -474,6 +490,7 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<LimitCycleResult, AnalysisErr
         cycles,
         newton,
         averaged,
+        orbit,
     })
 }
 
