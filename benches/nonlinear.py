@@ -30,13 +30,14 @@ W, PERIODS = 1.2, 1000
 T_END = PERIODS * 2 * math.pi / W
 
 
-def duffing_source():
+def duffing_source(check=True):
+    opt = "" if check else ", check = false"
     return (
         "mass m = 1 kg\n"
         "spring s between ground and m { law = 1 N/m * delta + 1 N/m^3 * delta^3 }\n"
         "damper d = 0.1 N*s/m between ground and m\n"
         "force F = harmonic(amplitude = 0.5 N, frequency = 1.2 rad/s, phase = 90 deg) on m\n"
-        f"analysis transient {{ until = {T_END!r} s, times = [{T_END!r} s] }}\n"
+        f"analysis transient {{ until = {T_END!r} s, times = [{T_END!r} s]{opt} }}\n"
     )
 
 
@@ -47,7 +48,7 @@ def chain_source(n):
         lines.append(f"mass m{i} = 1 kg\n")
         lines.append(f"spring k{i} = 1000 N/m between {frm} and m{i} {{ cubic = 1e7 N/m^3 }}\n")
         lines.append(f"initial m{i} {{ displacement = 1 mm }}\n")
-    lines.append(f"analysis transient {{ until = 10 s, times = [10 s] }}\n")
+    lines.append(f"analysis transient {{ until = 10 s, times = [10 s], check = false }}\n")
     return "".join(lines)
 
 
@@ -82,7 +83,13 @@ def main():
         secs, mb, q = time_vib(path)
         x_vib = q["displacement"][-1]["m"]["value"]
         print(f"Duffing, {PERIODS} forcing periods (t = {T_END:.1f} s), rtol 1e-9:")
-        print(f"  vib run (whole process)   {secs * 1e3:8.1f} ms  {mb:6.0f} MB")
+        print(f"  vib run (whole process)   {secs * 1e3:8.1f} ms  {mb:6.0f} MB"
+              f"  (with its self-check at 1e-11: {q['self_check']['value']:.1e})")
+        path2 = os.path.join(tmp, "duffing-nocheck.vib")
+        with open(path2, "w") as f:
+            f.write(duffing_source(check=False))
+        secs2, mb2, _ = time_vib(path2)
+        print(f"  vib run, check = false    {secs2 * 1e3:8.1f} ms  {mb2:6.0f} MB")
         if np is not None:
             def rhs(t, y):
                 return [y[1], 0.5 * math.cos(W * t) - 0.1 * y[1] - y[0] - y[0] ** 3]

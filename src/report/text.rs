@@ -1124,6 +1124,18 @@ fn transient(s: &mut String, r: &crate::analysis::time::transient::TransientResu
                 crate::analysis::time::transient::CHECK_TOL
             );
         }
+        Some(crate::analysis::time::transient::SelfCheck::Tighter {
+            rtol,
+            difference: d,
+        }) => {
+            let _ = writeln!(
+                s,
+                "  self-check: the run at relative tolerance {rtol:e} differs by {} of the largest displacement or velocity ({} the {:e} limit)",
+                if d.is_finite() { format!("{d:.1e}") } else { "an unbounded amount".into() },
+                if d <= crate::analysis::time::transient::CHECK_TOL { "within" } else { "beyond" },
+                crate::analysis::time::transient::CHECK_TOL
+            );
+        }
         Some(crate::analysis::time::transient::SelfCheck::Exact { bound }) => {
             let _ = writeln!(
                 s,

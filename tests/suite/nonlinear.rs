@@ -358,3 +358,30 @@ fn nonlinear_analyses_write_their_portraits_and_backbones_with_out() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_impact_oscillator_that_amplifies_errors_is_not_trusted() {
+    // Two masses, a both-sided stop, forcing near a resonance: 64 contacts in 3.6 s. Its
+    // history at rtol 1e-9 ends 0.8 % from scipy DOP853 at 1e-12 (computed outside vib), so
+    // the run must not pass as accurate; the self-check at 1e-11 says so.
+    let src = "mass m1 = 3.9366544780917025 kg\nmass m2 = 4.726251585268639 kg\n\
+        spring s1 = 822.2607464757544 N/m between ground and m1 { cubic = 50340.303345852626 N/m^3 }\n\
+        damper d1 between ground and m1 { law = 1.521895475083641 N*s/m * rate + 4.761222276455968 N*s^3/m^3 * rate^3 }\n\
+        spring s2 = 1849.2857039095295 N/m between m1 and m2\n\
+        spring stop = 37466.79834124708 N/m between ground and m2 { gap = 0.004661561482881033 m }\n\
+        force F = harmonic(amplitude = 10.015994002884712 N, frequency = 19.376995198577887 rad/s) on m1\n\
+        initial m1 { displacement = -0.007865259562683295 m }\n\
+        initial m2 { displacement = 0.003503224245742377 m }\n\
+        analysis transient { until = 3.647437002495573 s }\n";
+    let out = vib::driver::run_source("model.vib", src, None, &vib::driver::Options::default());
+    assert_eq!(vib::cli::code(&out, false, false), 3, "untrusted");
+    assert!(get(&out, 0, "self_check", &[]) > 1e-3);
+    // A smooth run checks to near its tolerance.
+    let out = run(
+        "mass m = 1 kg\nspring s = 1 N/m between ground and m { cubic = 1 N/m^3 }\n\
+         damper d = 0.1 N*s/m between ground and m\n\
+         force F = harmonic(amplitude = 0.5 N, frequency = 1.2 rad/s) on m\n\
+         analysis transient { until = 100 s }\n",
+    );
+    assert!(get(&out, 0, "self_check", &[]) < 1e-7);
+}

@@ -52,7 +52,7 @@ use explicit::*;
 use friction::{friction_adaptive, Contact, FRICTION_RTOL};
 use inputs::*;
 use jumps::{jump_now, Jump, JumpTerms};
-use laws::{laws_run, RunLaw, LAWS_RTOL};
+use laws::{laws_run, RunLaw, LAWS_CHECK_RTOL, LAWS_RTOL};
 use newmark::*;
 use recorder::*;
 use trapezoid::*;
@@ -709,12 +709,65 @@ pub fn run(
         }
         let fixed = laws_fixed;
         let run = laws_run(
-            m, &c_lin, &k_lin, &run_laws, &inputs, &grid, &x0, &v0, fixed, &mut rec,
+            m, &c_lin, &k_lin, &run_laws, &inputs, &grid, &x0, &v0, fixed, LAWS_RTOL, &mut rec,
         )
         .map_err(|message| AnalysisError::Failed {
             span: def.span,
             message,
         })?;
+        // The self-check of an adaptive run: the same run 100 times tighter. The tolerance
+        // bounds each step's error, not the run's: a motion that amplifies errors (impacts,
+        // chaos) can end far from the exact one, and this difference says how far.
+        if fixed.is_none() && check {
+            let mut rec2 = Recorder::new(n, &grid, &times, false);
+            laws_run(
+                m,
+                &c_lin,
+                &k_lin,
+                &run_laws,
+                &inputs,
+                &grid,
+                &x0,
+                &v0,
+                None,
+                LAWS_CHECK_RTOL,
+                &mut rec2,
+            )
+            .map_err(|message| AnalysisError::Failed {
+                span: def.span,
+                message,
+            })?;
+            // The peaks and requested samples, and the end state: the two runs' own steps
+            // differ, so the grid's last point is the one state both always hold.
+            let mut diff = step_difference(&rec, &rec2, &kinds);
+            if let (Some((xa, va)), Some((xb, vb))) = (rec.last(), rec2.last()) {
+                let xs = rec.peak.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+                let vs = rec
+                    .history
+                    .iter()
+                    .flat_map(|(_, _, v)| v.iter())
+                    .chain(&va)
+                    .fold(0.0f64, |m, v| m.max(v.abs()));
+                let rel = |d: f64, s: f64| if s > 0.0 { d.abs() / s } else { 0.0 };
+                for i in 0..xa.len() {
+                    diff = diff.max(rel(xa[i] - xb[i], xs)).max(rel(va[i] - vb[i], vs));
+                }
+            }
+            self_check = Some(SelfCheck::Tighter {
+                rtol: LAWS_CHECK_RTOL,
+                difference: diff,
+            });
+            if diff.is_nan() || diff > CHECK_TOL {
+                untrusted.push(format!(
+                    "the same run at relative tolerance {LAWS_CHECK_RTOL:e} differs by {} of the largest displacement or velocity (more than {CHECK_TOL:e}): this motion amplifies the integration's errors (impacts, sensitive dependence), so its history is not known to that accuracy",
+                    if diff.is_finite() { format!("{diff:.2e}") } else { "an unbounded amount".into() },
+                ));
+            }
+        } else if fixed.is_none() {
+            notes.push(
+                "self-check skipped (`check = false`): the run's error is not estimated".into(),
+            );
+        }
         notes.push(match fixed {
             None => format!(
                 "nonlinear: adaptive Runge-Kutta ({}, relative tolerance {LAWS_RTOL:e}), {} steps ({} rejected){}{}; samples from its dense output",
@@ -1345,6 +1398,9 @@ pub fn quantities(r: &TransientResult) -> Quantities {
             q.push("self_check", Node::value(difference, Dim::NONE))
         }
         Some(SelfCheck::Exact { bound }) => q.push("self_check", Node::value(bound, Dim::NONE)),
+        Some(SelfCheck::Tighter { difference, .. }) => {
+            q.push("self_check", Node::value(difference, Dim::NONE))
+        }
         None => {}
     }
     q.push(

@@ -14,6 +14,9 @@ pub enum SelfCheck {
     /// Exact at every step end (the exact method, every input carried exactly by its step);
     /// the bound (w h)^4/384 on the interpolated peaks.
     Exact { bound: f64 },
+    /// An adaptive nonlinear run repeated at a tighter tolerance, and the largest relative
+    /// difference (a motion that amplifies errors, an impact oscillator's, shows here).
+    Tighter { rtol: f64, difference: f64 },
 }
 
 /// Whether the exact method carries an input exactly over any step: straight between its

@@ -16,6 +16,8 @@ use crate::numerics::ode::{
 
 /// Relative tolerance of the adaptive nonlinear integration (rule 22).
 pub(super) const LAWS_RTOL: f64 = 1e-9;
+/// The self-check's: the same run 100 times tighter.
+pub(super) const LAWS_CHECK_RTOL: f64 = 1e-11;
 
 /// One force law on the run's coordinates.
 pub(super) struct RunLaw {
@@ -261,6 +263,7 @@ pub(super) fn laws_run(
     x0: &[f64],
     v0: &[f64],
     fixed: Option<Method>,
+    rtol: f64,
     rec: &mut Recorder,
 ) -> Result<LawsRun, String> {
     let n = x0.len();
@@ -303,12 +306,9 @@ pub(super) fn laws_run(
         .map(|i| (k[(i, i)].abs().max(kt_max) / m[(i, i)].abs().max(f64::MIN_POSITIVE)).sqrt())
         .fold(0.0, f64::max);
     let vs = norm(v0).max(xs * wmax).max(1e-12);
-    let mut atol = vec![LAWS_RTOL * xs; n];
-    atol.extend(std::iter::repeat_n(LAWS_RTOL * vs, n));
-    let tol = Tolerance {
-        rtol: LAWS_RTOL,
-        atol,
-    };
+    let mut atol = vec![rtol * xs; n];
+    atol.extend(std::iter::repeat_n(rtol * vs, n));
+    let tol = Tolerance { rtol, atol };
     let mut kinks = Vec::new();
     for (i, l) in laws.iter().enumerate() {
         for kk in l.law.kinks() {
