@@ -385,3 +385,33 @@ fn an_impact_oscillator_that_amplifies_errors_is_not_trusted() {
     );
     assert!(get(&out, 0, "self_check", &[]) < 1e-7);
 }
+
+#[test]
+fn nonlinear_newmark_converges_at_second_order_to_the_adaptive_run() {
+    // A damped, forced cubic oscillator: Newmark with Newton at each step against the
+    // adaptive DP5(4) run (its own self-check at 1e-11 makes it the reference here); the
+    // error at a fixed time falls by 4 when the step is halved.
+    let model = "mass m = 2 kg\nspring s = 800 N/m between ground and m { cubic = 2e5 N/m^3 }\n\
+                 damper d between ground and m { law = 3 N*s/m * rate + 0.5 N*s^3/m^3 * rate^3 }\n\
+                 force F = harmonic(amplitude = 40 N, frequency = 15 rad/s) on m\n\
+                 initial m { displacement = 5 cm }\n";
+    let at = "times = [1.3 s]";
+    let reference = run(&format!(
+        "{model}analysis transient {{ until = 1.3 s, {at} }}\n"
+    ));
+    let x_ref = get(&reference, 0, "displacement", &["1", "m"]);
+    let err = |h: f64| {
+        let out = run(&format!(
+            "{model}analysis transient {{ until = 1.3 s, {at}, method = newmark, step = {h} s, check = false }}\n"
+        ));
+        (get(&out, 0, "displacement", &["1", "m"]) - x_ref).abs()
+    };
+    let (e1, e2) = (err(2e-3), err(1e-3));
+    let ratio = e1 / e2;
+    assert!(
+        (3.5..4.5).contains(&ratio),
+        "order 2: {e1:e} / {e2:e} = {ratio}"
+    );
+    // Within 1 % of the initial amplitude (5 cm) at h = 1 ms: (w h)^2 / 12 phase error a radian.
+    assert!(e2 < 5e-4, "{e2}");
+}

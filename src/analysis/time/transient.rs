@@ -52,7 +52,7 @@ use explicit::*;
 use friction::{friction_adaptive, Contact, FRICTION_RTOL};
 use inputs::*;
 use jumps::{jump_now, Jump, JumpTerms};
-use laws::{laws_run, RunLaw, LAWS_CHECK_RTOL, LAWS_RTOL};
+use laws::{laws_newmark, laws_run, RunLaw, LAWS_CHECK_RTOL, LAWS_RTOL};
 use newmark::*;
 use recorder::*;
 use trapezoid::*;
@@ -284,6 +284,7 @@ pub fn run(
     let laws_fixed = match options::word(def, "method") {
         Some("rk4") if has_laws => Some(Method::Rk4),
         Some("euler") if has_laws => Some(Method::Euler),
+        Some("newmark") if has_laws => Some(Method::Newmark),
         _ => None,
     };
     let (coordinates, kinds) = ctx.kept_coordinates(dynamic);
@@ -708,85 +709,120 @@ pub fn run(
             }
         }
         let fixed = laws_fixed;
-        let run = laws_run(
-            m, &c_lin, &k_lin, &run_laws, &inputs, &grid, &x0, &v0, fixed, LAWS_RTOL, &mut rec,
-        )
-        .map_err(|message| AnalysisError::Failed {
-            span: def.span,
-            message,
-        })?;
-        // The self-check of an adaptive run: the same run 100 times tighter. The tolerance
-        // bounds each step's error, not the run's: a motion that amplifies errors (impacts,
-        // chaos) can end far from the exact one, and this difference says how far.
-        if fixed.is_none() && check {
-            let mut rec2 = Recorder::new(n, &grid, &times, false);
-            laws_run(
-                m,
-                &c_lin,
-                &k_lin,
-                &run_laws,
-                &inputs,
-                &grid,
-                &x0,
-                &v0,
-                None,
-                LAWS_CHECK_RTOL,
-                &mut rec2,
+        if fixed == Some(Method::Newmark) {
+            let newton = |grid: &[f64], rec: &mut Recorder| {
+                laws_newmark(m, &c_lin, &k_lin, &run_laws, &inputs, grid, &x0, &v0, rec).map_err(
+                    |message| AnalysisError::Failed {
+                        span: def.span,
+                        message,
+                    },
+                )
+            };
+            let iterations = newton(&grid, &mut rec)?;
+            notes.push(format!(
+                "nonlinear: Newmark average acceleration with Newton iterations on the force laws at every step ({iterations} iterations over {} steps)",
+                grid.len() - 1
+            ));
+            if check {
+                let half = 0.5 * step;
+                let grid2 = time_grid(half, until, &inputs.breakpoints, &times);
+                let mut rec2 = Recorder::new(n, &grid2, &times, false);
+                newton(&grid2, &mut rec2)?;
+                let diff = step_difference(&rec, &rec2, &kinds);
+                self_check = Some(SelfCheck::HalfStep {
+                    half,
+                    difference: diff,
+                });
+                if diff.is_nan() || diff > CHECK_TOL {
+                    untrusted.push(format!(
+                        "the same run at half the step ({} s) differs by {} of the largest displacement or velocity (more than {CHECK_TOL:e}): the step is too long for newmark on these laws; give a shorter `step`",
+                        format_sig(half, 4),
+                        if diff.is_finite() { format!("{diff:.2e}") } else { "an unbounded amount".into() },
+                    ));
+                }
+            }
+        }
+        if fixed != Some(Method::Newmark) {
+            let run = laws_run(
+                m, &c_lin, &k_lin, &run_laws, &inputs, &grid, &x0, &v0, fixed, LAWS_RTOL, &mut rec,
             )
             .map_err(|message| AnalysisError::Failed {
                 span: def.span,
                 message,
             })?;
-            // The peaks and requested samples, and the end state: the two runs' own steps
-            // differ, so the grid's last point is the one state both always hold.
-            let mut diff = step_difference(&rec, &rec2, &kinds);
-            if let (Some((xa, va)), Some((xb, vb))) = (rec.last(), rec2.last()) {
-                let xs = rec.peak.iter().fold(0.0f64, |m, p| m.max(p.abs()));
-                let vs = rec
-                    .history
-                    .iter()
-                    .flat_map(|(_, _, v)| v.iter())
-                    .chain(&va)
-                    .fold(0.0f64, |m, v| m.max(v.abs()));
-                let rel = |d: f64, s: f64| if s > 0.0 { d.abs() / s } else { 0.0 };
-                for i in 0..xa.len() {
-                    diff = diff.max(rel(xa[i] - xb[i], xs)).max(rel(va[i] - vb[i], vs));
+            // The self-check of an adaptive run: the same run 100 times tighter. The tolerance
+            // bounds each step's error, not the run's: a motion that amplifies errors (impacts,
+            // chaos) can end far from the exact one, and this difference says how far.
+            if fixed.is_none() && check {
+                let mut rec2 = Recorder::new(n, &grid, &times, false);
+                laws_run(
+                    m,
+                    &c_lin,
+                    &k_lin,
+                    &run_laws,
+                    &inputs,
+                    &grid,
+                    &x0,
+                    &v0,
+                    None,
+                    LAWS_CHECK_RTOL,
+                    &mut rec2,
+                )
+                .map_err(|message| AnalysisError::Failed {
+                    span: def.span,
+                    message,
+                })?;
+                // The peaks and requested samples, and the end state: the two runs' own steps
+                // differ, so the grid's last point is the one state both always hold.
+                let mut diff = step_difference(&rec, &rec2, &kinds);
+                if let (Some((xa, va)), Some((xb, vb))) = (rec.last(), rec2.last()) {
+                    let xs = rec.peak.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+                    let vs = rec
+                        .history
+                        .iter()
+                        .flat_map(|(_, _, v)| v.iter())
+                        .chain(&va)
+                        .fold(0.0f64, |m, v| m.max(v.abs()));
+                    let rel = |d: f64, s: f64| if s > 0.0 { d.abs() / s } else { 0.0 };
+                    for i in 0..xa.len() {
+                        diff = diff.max(rel(xa[i] - xb[i], xs)).max(rel(va[i] - vb[i], vs));
+                    }
                 }
+                self_check = Some(SelfCheck::Tighter {
+                    rtol: LAWS_CHECK_RTOL,
+                    difference: diff,
+                });
+                if diff.is_nan() || diff > CHECK_TOL {
+                    untrusted.push(format!(
+                        "the same run at relative tolerance {LAWS_CHECK_RTOL:e} differs by {} of the largest displacement or velocity (more than {CHECK_TOL:e}): this motion amplifies the integration's errors (impacts, sensitive dependence), so its history is not known to that accuracy",
+                        if diff.is_finite() { format!("{diff:.2e}") } else { "an unbounded amount".into() },
+                    ));
+                }
+            } else if fixed.is_none() {
+                notes.push(
+                    "self-check skipped (`check = false`): the run's error is not estimated".into(),
+                );
             }
-            self_check = Some(SelfCheck::Tighter {
-                rtol: LAWS_CHECK_RTOL,
-                difference: diff,
+            notes.push(match fixed {
+                None => format!(
+                    "nonlinear: adaptive Runge-Kutta ({}, relative tolerance {LAWS_RTOL:e}), {} steps ({} rejected){}{}; samples from its dense output",
+                    run.method,
+                    run.accepted,
+                    run.rejected,
+                    if run.contacts > 0 {
+                        format!(", steps cut at {} stop contact{}", run.contacts, if run.contacts == 1 { "" } else { "s" })
+                    } else {
+                        String::new()
+                    },
+                    if run.stiff_segments > 0 {
+                        format!(", {} stiff stretch{} redone by the Rosenbrock method (RODAS)", run.stiff_segments, if run.stiff_segments == 1 { "" } else { "es" })
+                    } else {
+                        String::new()
+                    },
+                ),
+                Some(_) => format!("nonlinear: {} at the step, on the force laws themselves", run.method),
             });
-            if diff.is_nan() || diff > CHECK_TOL {
-                untrusted.push(format!(
-                    "the same run at relative tolerance {LAWS_CHECK_RTOL:e} differs by {} of the largest displacement or velocity (more than {CHECK_TOL:e}): this motion amplifies the integration's errors (impacts, sensitive dependence), so its history is not known to that accuracy",
-                    if diff.is_finite() { format!("{diff:.2e}") } else { "an unbounded amount".into() },
-                ));
-            }
-        } else if fixed.is_none() {
-            notes.push(
-                "self-check skipped (`check = false`): the run's error is not estimated".into(),
-            );
         }
-        notes.push(match fixed {
-            None => format!(
-                "nonlinear: adaptive Runge-Kutta ({}, relative tolerance {LAWS_RTOL:e}), {} steps ({} rejected){}{}; samples from its dense output",
-                run.method,
-                run.accepted,
-                run.rejected,
-                if run.contacts > 0 {
-                    format!(", steps cut at {} stop contact{}", run.contacts, if run.contacts == 1 { "" } else { "s" })
-                } else {
-                    String::new()
-                },
-                if run.stiff_segments > 0 {
-                    format!(", {} stiff stretch{} redone by the Rosenbrock method (RODAS)", run.stiff_segments, if run.stiff_segments == 1 { "" } else { "es" })
-                } else {
-                    String::new()
-                },
-            ),
-            Some(_) => format!("nonlinear: {} at the step, on the force laws themselves", run.method),
-        });
         let zeros = vec![0.0; n];
         let energy = |x: &[f64], v: &[f64]| -> f64 {
             let mut e = 0.0;
@@ -1101,7 +1137,7 @@ fn laws_preflight(
         });
     }
     match options::word(def, "method") {
-        Some(w @ ("exact" | "trapezoid" | "newmark")) => Err(AnalysisError::Option {
+        Some(w @ ("exact" | "trapezoid")) => Err(AnalysisError::Option {
             span: options::span(def, "method").unwrap_or(def.span),
             message: format!("`method = {w}` does not integrate force laws"),
             label: "linear only".into(),

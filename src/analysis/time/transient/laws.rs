@@ -478,3 +478,140 @@ pub(super) fn laws_run(
         stiff_segments,
     })
 }
+
+/// Newmark average acceleration on the force laws (gamma = 1/2, beta = 1/4; Chopra,
+/// Dynamics of Structures, sec. 5.7, the Newton-Raphson form of table 5.7.1): at each step
+/// the residual M a + C v + K x + sum a_l f_l(x, v) - F(t) = 0 in the end displacement, with
+/// a = 4/h^2 (x - x_n) - 4/h v_n - a_n and v = v_n + h/2 (a_n + a), solved by Newton on the
+/// tangent 4/h^2 M + 2/h (C + C_t) + K + K_t until the correction is 1e-10 of the motion.
+/// Dense: a classroom method for small models.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn laws_newmark(
+    m: &Mat<f64>,
+    c: &Mat<f64>,
+    k: &Mat<f64>,
+    laws: &[RunLaw],
+    inputs: &Inputs,
+    grid: &[f64],
+    x0: &[f64],
+    v0: &[f64],
+    rec: &mut Recorder,
+) -> Result<usize, String> {
+    let n = x0.len();
+    let minv = minv_of(m)?;
+    let mut sys = Motion {
+        n,
+        minv: RowsOf::of(&minv),
+        k: RowsOf::of(k),
+        c: RowsOf::of(c),
+        laws,
+        inputs,
+        u: vec![0.0; inputs.signals.len()],
+        r: vec![0.0; n],
+        stack: Vec::new(),
+        minv_dense: &minv,
+        k_dense: k,
+        c_dense: c,
+    };
+    let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
+    let (mut x, mut v) = (x0.to_vec(), v0.to_vec());
+    let Some(&t0) = grid.first() else {
+        return Err("the run has no time grid".into());
+    };
+    let jump = |t: f64, x: &mut [f64], v: &mut [f64], rec: &mut Recorder| {
+        if let Some(j) = jump_now(inputs, t, eps) {
+            rec.before_jump(x, v);
+            for i in 0..n {
+                x[i] += j.dx[i];
+                v[i] += j.dv[i];
+            }
+        }
+    };
+    jump(t0, &mut x, &mut v, rec);
+    let mut a = vec![0.0; n];
+    sys.accel(t0, &x, &v, &mut a);
+    rec.record(t0, &x, &v, &a);
+    let mut iterations = 0;
+    let mut f = vec![0.0; n];
+    let mut u = vec![0.0; inputs.signals.len()];
+    let mut stack = Vec::new();
+    for w in grid.windows(2) {
+        let (t, h) = (w[1], w[1] - w[0]);
+        inputs.force_into(t, &mut u, &mut f);
+        // The start: the step of the last acceleration (a predictor).
+        let mut xn: Vec<f64> = (0..n)
+            .map(|i| x[i] + h * v[i] + 0.5 * h * h * a[i])
+            .collect();
+        let scale = xn
+            .iter()
+            .chain(&x)
+            .fold(0.0f64, |s, q| s.max(q.abs()))
+            .max(1e-300);
+        let mut converged = false;
+        let (mut an, mut vn) = (vec![0.0; n], vec![0.0; n]);
+        for _ in 0..50 {
+            iterations += 1;
+            for i in 0..n {
+                an[i] = 4.0 / (h * h) * (xn[i] - x[i]) - 4.0 / h * v[i] - a[i];
+                vn[i] = v[i] + 0.5 * h * (a[i] + an[i]);
+            }
+            // r = M a + C v + K x + laws - F, and its tangent in x.
+            let mut r: Vec<f64> = (0..n)
+                .map(|i| {
+                    (0..n)
+                        .map(|j| m[(i, j)] * an[j] + c[(i, j)] * vn[j] + k[(i, j)] * xn[j])
+                        .sum::<f64>()
+                        - f[i]
+                })
+                .collect();
+            let mut jac = Mat::<f64>::from_fn(n, n, |i, j| {
+                4.0 / (h * h) * m[(i, j)] + 2.0 / h * c[(i, j)] + k[(i, j)]
+            });
+            for l in laws {
+                let (d, rate) = l.state(t, &xn, &vn);
+                let fl = l.law.eval(d, rate, &mut stack);
+                let slope = fl.dd + 2.0 / h * fl.dr;
+                for (p, cp) in &l.a {
+                    r[*p] += cp * fl.v;
+                    for (q, cq) in &l.a {
+                        jac[(*p, *q)] += slope * cp * cq;
+                    }
+                }
+            }
+            let neg: Vec<f64> = r.iter().map(|x| -x).collect();
+            let (dx, _) = crate::numerics::dense::solve_real(&jac, &neg);
+            if dx.iter().any(|d| !d.is_finite()) {
+                return Err(format!(
+                    "Newmark's Newton iteration broke down at t = {} s (a singular tangent)",
+                    format_sig(t, 4)
+                ));
+            }
+            for (q, d) in xn.iter_mut().zip(&dx) {
+                *q += d;
+            }
+            if dx.iter().fold(0.0f64, |s, d| s.max(d.abs())) <= 1e-10 * scale {
+                converged = true;
+                break;
+            }
+        }
+        if !converged {
+            return Err(format!(
+                "Newmark's Newton iteration did not converge at t = {} s; give a shorter `step`",
+                format_sig(t, 4)
+            ));
+        }
+        for i in 0..n {
+            an[i] = 4.0 / (h * h) * (xn[i] - x[i]) - 4.0 / h * v[i] - a[i];
+            vn[i] = v[i] + 0.5 * h * (a[i] + an[i]);
+        }
+        x = xn;
+        v = vn;
+        a = an;
+        if jump_now(inputs, t, eps).is_some() {
+            jump(t, &mut x, &mut v, rec);
+            sys.accel(t, &x, &v, &mut a);
+        }
+        rec.record(t, &x, &v, &a);
+    }
+    Ok(iterations)
+}
