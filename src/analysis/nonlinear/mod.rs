@@ -9,7 +9,7 @@ pub mod system;
 
 use crate::analysis::error::AnalysisError;
 use crate::analysis::results::Quantities;
-use crate::analysis::structure::r#static::{static_loads, StaticResult};
+use crate::analysis::structure::r#static::{self, static_loads, StaticResult};
 use crate::analysis::Context;
 use crate::assembly::{Assembled, Linearization};
 use crate::eval::AnalysisDef;
@@ -119,15 +119,7 @@ pub fn static_result(
         Some(Ok(l)) => l.springs_from,
         _ => a.springs.len(),
     };
-    let forces = a.springs[..own]
-        .iter()
-        .map(|s| {
-            let mut d = s.delta.dot(&x);
-            if let Some((i, c)) = s.delta.support {
-                d += c * y[i];
-            }
-            (s.element.clone(), s.value * d, s.kind)
-        })
+    let forces = r#static::spring_forces(&a.springs[..own], &x, &y)
         .chain(
             a.laws
                 .iter()
@@ -136,16 +128,5 @@ pub fn static_result(
                 .map(|(l, t)| (l.element.clone(), t.v, l.kind)),
         )
         .collect::<Vec<(String, f64, CoordKind)>>();
-    let r = StaticResult {
-        coordinates: a.dofs.iter().map(|d| d.name.clone()).collect(),
-        kinds: a.dofs.iter().map(|d| d.kind).collect(),
-        displacement: x,
-        forces,
-        loads_used: used,
-        loads_skipped: skipped,
-        gravity: a.gravity.as_ref().map(|_| a.g),
-        untrusted,
-    };
-    let q = crate::analysis::structure::r#static::quantities(&r);
-    Ok((r, q))
+    Ok(r#static::result(a, x, forces, used, skipped, untrusted))
 }

@@ -143,16 +143,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
     if resid > 1e-8 {
         untrusted.push(format!("static solve residual {}", format_sig(resid, 2)));
     }
-    let forces = a
-        .springs
-        .iter()
-        .map(|s| {
-            let mut d = s.delta.dot(&x);
-            if let Some((i, c)) = s.delta.support {
-                d += c * y[i];
-            }
-            (s.element.clone(), s.value * d, s.kind)
-        })
+    let forces = spring_forces(&a.springs, &x, &y)
         .chain(a.beam_springs.iter().flat_map(|b| {
             // The load each point puts on the beam (K_e u), positive along the point.
             b.point_loads(&x)
@@ -163,6 +154,34 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
                 .collect::<Vec<_>>()
         }))
         .collect();
+    Ok(result(a, x, forces, used, skipped, untrusted))
+}
+
+/// Each linear spring's tension k (a . x + s y) (torque between rotations), y the supports'
+/// static offsets.
+pub fn spring_forces<'a>(
+    springs: &'a [crate::model::Link<crate::assembly::Dof>],
+    x: &'a [f64],
+    y: &'a [f64],
+) -> impl Iterator<Item = (String, f64, CoordKind)> + 'a {
+    springs.iter().map(move |s| {
+        let mut d = s.delta.dot(x);
+        if let Some((i, c)) = s.delta.support {
+            d += c * y[i];
+        }
+        (s.element.clone(), s.value * d, s.kind)
+    })
+}
+
+/// The result of a static solution x with its element forces.
+pub fn result(
+    a: &Assembled,
+    x: Vec<f64>,
+    forces: Vec<(String, f64, CoordKind)>,
+    used: Vec<String>,
+    skipped: Vec<String>,
+    untrusted: Vec<String>,
+) -> (StaticResult, Quantities) {
     let r = StaticResult {
         coordinates: a.dofs.iter().map(|d| d.name.clone()).collect(),
         kinds: a.dofs.iter().map(|d| d.kind).collect(),
@@ -174,7 +193,7 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(StaticResult, Quantities
         untrusted,
     };
     let q = quantities(&r);
-    Ok((r, q))
+    (r, q)
 }
 
 /// K x = f by banded Cholesky when K's band (from its triplets) is narrow and K is positive

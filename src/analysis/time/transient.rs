@@ -44,7 +44,7 @@ mod recorder;
 mod sparse_newmark;
 mod trapezoid;
 use banded_exact::BandedExact;
-use check::{carried_exactly, curvature_step, step_difference, HOLD_TOL};
+use check::{carried_exactly, curvature_step, half_step_verdict, step_difference, HOLD_TOL};
 pub use check::{SelfCheck, CHECK_TOL};
 use closed_forms::*;
 use exact::*;
@@ -52,7 +52,7 @@ use explicit::*;
 use friction::{friction_adaptive, Contact, FRICTION_RTOL};
 use inputs::*;
 use jumps::{jump_now, Jump, JumpTerms};
-use laws::{laws_newmark, laws_run, RunLaw, LAWS_CHECK_RTOL, LAWS_RTOL};
+use laws::{laws_newmark, laws_run, LawsProblem, RunLaw, LAWS_CHECK_RTOL, LAWS_RTOL};
 use newmark::*;
 use recorder::*;
 use trapezoid::*;
@@ -709,14 +709,21 @@ pub fn run(
             }
         }
         let fixed = laws_fixed;
+        let problem = LawsProblem {
+            m,
+            c: &c_lin,
+            k: &k_lin,
+            laws: &run_laws,
+            inputs: &inputs,
+            x0: &x0,
+            v0: &v0,
+        };
         if fixed == Some(Method::Newmark) {
             let newton = |grid: &[f64], rec: &mut Recorder| {
-                laws_newmark(m, &c_lin, &k_lin, &run_laws, &inputs, grid, &x0, &v0, rec).map_err(
-                    |message| AnalysisError::Failed {
-                        span: def.span,
-                        message,
-                    },
-                )
+                laws_newmark(&problem, grid, rec).map_err(|message| AnalysisError::Failed {
+                    span: def.span,
+                    message,
+                })
             };
             let iterations = newton(&grid, &mut rec)?;
             notes.push(format!(
@@ -729,48 +736,28 @@ pub fn run(
                 let mut rec2 = Recorder::new(n, &grid2, &times, false);
                 newton(&grid2, &mut rec2)?;
                 let diff = step_difference(&rec, &rec2, &kinds);
-                self_check = Some(SelfCheck::HalfStep {
-                    half,
-                    difference: diff,
-                });
-                if diff.is_nan() || diff > CHECK_TOL {
-                    untrusted.push(format!(
-                        "the same run at half the step ({} s) differs by {} of the largest displacement or velocity (more than {CHECK_TOL:e}): the step is too long for newmark on these laws; give a shorter `step`",
-                        format_sig(half, 4),
-                        if diff.is_finite() { format!("{diff:.2e}") } else { "an unbounded amount".into() },
-                    ));
-                }
+                let (verdict, why) = half_step_verdict(half, diff, "newmark on these laws");
+                self_check = Some(verdict);
+                untrusted.extend(why);
             }
         }
         if fixed != Some(Method::Newmark) {
-            let run = laws_run(
-                m, &c_lin, &k_lin, &run_laws, &inputs, &grid, &x0, &v0, fixed, LAWS_RTOL, &mut rec,
-            )
-            .map_err(|message| AnalysisError::Failed {
-                span: def.span,
-                message,
+            let run = laws_run(&problem, &grid, fixed, LAWS_RTOL, &mut rec).map_err(|message| {
+                AnalysisError::Failed {
+                    span: def.span,
+                    message,
+                }
             })?;
             // The self-check of an adaptive run: the same run 100 times tighter. The tolerance
             // bounds each step's error, not the run's: a motion that amplifies errors (impacts,
             // chaos) can end far from the exact one, and this difference says how far.
             if fixed.is_none() && check {
                 let mut rec2 = Recorder::new(n, &grid, &times, false);
-                laws_run(
-                    m,
-                    &c_lin,
-                    &k_lin,
-                    &run_laws,
-                    &inputs,
-                    &grid,
-                    &x0,
-                    &v0,
-                    None,
-                    LAWS_CHECK_RTOL,
-                    &mut rec2,
-                )
-                .map_err(|message| AnalysisError::Failed {
-                    span: def.span,
-                    message,
+                laws_run(&problem, &grid, None, LAWS_CHECK_RTOL, &mut rec2).map_err(|message| {
+                    AnalysisError::Failed {
+                        span: def.span,
+                        message,
+                    }
                 })?;
                 // The peaks and requested samples, and the end state: the two runs' own steps
                 // differ, so the grid's last point is the one state both always hold.
@@ -984,18 +971,9 @@ pub fn run(
             let mut rec2 = Recorder::new(n, &grid2, &times, false);
             integrate(&grid2, banded2, &mut rec2)?;
             let diff = step_difference(&rec, &rec2, &kinds);
-            self_check = Some(SelfCheck::HalfStep {
-                half,
-                difference: diff,
-            });
-            if diff.is_nan() || diff > CHECK_TOL {
-                untrusted.push(format!(
-                    "the same run at half the step ({} s) differs by {} of the largest displacement or velocity (more than {CHECK_TOL:e}): the step is too long for {} and these inputs; give a shorter `step`",
-                    format_sig(half, 4),
-                    if diff.is_finite() { format!("{:.2e}", diff) } else { "an unbounded amount".into() },
-                    method.word()
-                ));
-            }
+            let (verdict, why) = half_step_verdict(half, diff, method.word());
+            self_check = Some(verdict);
+            untrusted.extend(why);
         }
     }
     if rec.peak.iter().any(|p| !p.is_finite()) {

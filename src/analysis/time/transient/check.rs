@@ -19,6 +19,26 @@ pub enum SelfCheck {
     Tighter { rtol: f64, difference: f64 },
 }
 
+/// The half-step self-check's verdict on a difference `diff` between a run and its rerun at
+/// `half` the step: the check, and why the run is untrusted when the difference is beyond
+/// `CHECK_TOL` (the method named by `method`).
+pub(super) fn half_step_verdict(half: f64, diff: f64, method: &str) -> (SelfCheck, Option<String>) {
+    let why = (diff.is_nan() || diff > CHECK_TOL).then(|| {
+        format!(
+            "the same run at half the step ({} s) differs by {} of the largest displacement or velocity (more than {CHECK_TOL:e}): the step is too long for {method} and these inputs; give a shorter `step`",
+            crate::units::format_sig(half, 4),
+            if diff.is_finite() { format!("{diff:.2e}") } else { "an unbounded amount".into() },
+        )
+    });
+    (
+        SelfCheck::HalfStep {
+            half,
+            difference: diff,
+        },
+        why,
+    )
+}
+
 /// Whether the exact method carries an input exactly over any step: straight between its
 /// breakpoints under the linear hold (constants, steps, ramps, straight pulses, tables, and
 /// their velocities and accelerations, whose jumps are state jumps), or a sinusoid riding

@@ -89,7 +89,31 @@ struct Motion<'a> {
     c_dense: &'a Mat<f64>,
 }
 
-impl Motion<'_> {
+impl<'a> Motion<'a> {
+    fn new(
+        minv: &'a Mat<f64>,
+        k: &'a Mat<f64>,
+        c: &'a Mat<f64>,
+        laws: &'a [RunLaw],
+        inputs: &'a Inputs,
+    ) -> Motion<'a> {
+        let n = minv.nrows();
+        Motion {
+            n,
+            minv: RowsOf::of(minv),
+            k: RowsOf::of(k),
+            c: RowsOf::of(c),
+            laws,
+            inputs,
+            u: vec![0.0; inputs.signals.len()],
+            r: vec![0.0; n],
+            stack: Vec::new(),
+            minv_dense: minv,
+            k_dense: k,
+            c_dense: c,
+        }
+    }
+
     fn accel(&mut self, t: f64, x: &[f64], v: &[f64], a: &mut [f64]) {
         let n = self.n;
         let mut r = std::mem::take(&mut self.r);
@@ -250,38 +274,39 @@ pub(super) struct LawsRun {
     pub stiff_segments: usize,
 }
 
+/// A nonlinear run's equations and start: M, the linear elements' C and K, the laws, the
+/// inputs and the initial state on the run's coordinates.
+pub(super) struct LawsProblem<'a> {
+    pub m: &'a Mat<f64>,
+    pub c: &'a Mat<f64>,
+    pub k: &'a Mat<f64>,
+    pub laws: &'a [RunLaw],
+    pub inputs: &'a Inputs,
+    pub x0: &'a [f64],
+    pub v0: &'a [f64],
+}
+
 /// Integrates from the initial state over the grid, recording at every grid time; the state
 /// jumps of impulses at their times.
-#[allow(clippy::too_many_arguments)]
 pub(super) fn laws_run(
-    m: &Mat<f64>,
-    c: &Mat<f64>,
-    k: &Mat<f64>,
-    laws: &[RunLaw],
-    inputs: &Inputs,
+    p: &LawsProblem,
     grid: &[f64],
-    x0: &[f64],
-    v0: &[f64],
     fixed: Option<Method>,
     rtol: f64,
     rec: &mut Recorder,
 ) -> Result<LawsRun, String> {
-    let n = x0.len();
-    let minv = minv_of(m)?;
-    let mut sys = Motion {
-        n,
-        minv: RowsOf::of(&minv),
-        k: RowsOf::of(k),
-        c: RowsOf::of(c),
+    let LawsProblem {
+        m,
+        c,
+        k,
         laws,
         inputs,
-        u: vec![0.0; inputs.signals.len()],
-        r: vec![0.0; n],
-        stack: Vec::new(),
-        minv_dense: &minv,
-        k_dense: k,
-        c_dense: c,
-    };
+        x0,
+        v0,
+    } = *p;
+    let n = x0.len();
+    let minv = minv_of(m)?;
+    let mut sys = Motion::new(&minv, k, c, laws, inputs);
     // Absolute tolerances: the displacement scale is the largest of the initial state and
     // the static deflection under the largest input force (so a run from rest does not ask
     // for a zero absolute error); the velocity scale that times the fastest linear
@@ -485,34 +510,23 @@ pub(super) fn laws_run(
 /// a = 4/h^2 (x - x_n) - 4/h v_n - a_n and v = v_n + h/2 (a_n + a), solved by Newton on the
 /// tangent 4/h^2 M + 2/h (C + C_t) + K + K_t until the correction is 1e-10 of the motion.
 /// Dense: a classroom method for small models.
-#[allow(clippy::too_many_arguments)]
 pub(super) fn laws_newmark(
-    m: &Mat<f64>,
-    c: &Mat<f64>,
-    k: &Mat<f64>,
-    laws: &[RunLaw],
-    inputs: &Inputs,
+    p: &LawsProblem,
     grid: &[f64],
-    x0: &[f64],
-    v0: &[f64],
     rec: &mut Recorder,
 ) -> Result<usize, String> {
-    let n = x0.len();
-    let minv = minv_of(m)?;
-    let mut sys = Motion {
-        n,
-        minv: RowsOf::of(&minv),
-        k: RowsOf::of(k),
-        c: RowsOf::of(c),
+    let LawsProblem {
+        m,
+        c,
+        k,
         laws,
         inputs,
-        u: vec![0.0; inputs.signals.len()],
-        r: vec![0.0; n],
-        stack: Vec::new(),
-        minv_dense: &minv,
-        k_dense: k,
-        c_dense: c,
-    };
+        x0,
+        v0,
+    } = *p;
+    let n = x0.len();
+    let minv = minv_of(m)?;
+    let mut sys = Motion::new(&minv, k, c, laws, inputs);
     let eps = 1e-12 * grid.last().copied().unwrap_or(1.0).abs().max(1e-300);
     let (mut x, mut v) = (x0.to_vec(), v0.to_vec());
     let Some(&t0) = grid.first() else {

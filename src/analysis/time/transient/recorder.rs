@@ -68,6 +68,16 @@ pub(super) fn element_probes(
 ) -> Vec<Probe> {
     let support_names: Vec<&str> = a.supports.iter().map(|s| s.name.as_str()).collect();
     let grounded = |port: &str| port == "ground" || support_names.contains(&port);
+    // Tension on a grounded `from` end pulls the ground along +, on a grounded `to` end -.
+    let ground_sign = |from: &str, to: &str| {
+        if grounded(from) {
+            1.0
+        } else if grounded(to) {
+            -1.0
+        } else {
+            0.0
+        }
+    };
     let mut probes = Vec::new();
     // A nonlinear model's tangents (listed after its own springs and dampers for the
     // linear analyses) are no elements of the time run: its laws are probed instead.
@@ -90,13 +100,7 @@ pub(super) fn element_probes(
                     .delta
                     .support
                     .map(|(i, s)| (a.supports[i].signal.signal.clone(), s)),
-                ground_sign: if grounded(&l.from) {
-                    1.0
-                } else if grounded(&l.to) {
-                    -1.0
-                } else {
-                    0.0
-                },
+                ground_sign: ground_sign(&l.from, &l.to),
                 law: None,
             });
         }
@@ -112,13 +116,7 @@ pub(super) fn element_probes(
                 .delta
                 .support
                 .map(|(i, s)| (a.supports[i].signal.signal.clone(), s)),
-            ground_sign: if grounded(&l.from) {
-                1.0
-            } else if grounded(&l.to) {
-                -1.0
-            } else {
-                0.0
-            },
+            ground_sign: ground_sign(&l.from, &l.to),
             law: Some(l.law.clone()),
         });
     }

@@ -328,18 +328,9 @@ pub(super) fn run(
             let mut rec2 = Recorder::new(n, &grid2, &times, false);
             integrate(&grid2, &mut rec2)?;
             let diff = step_difference(&rec, &rec2, &kinds);
-            self_check = Some(SelfCheck::HalfStep {
-                half,
-                difference: diff,
-            });
-            if diff.is_nan() || diff > CHECK_TOL {
-                untrusted.push(format!(
-                    "the same run at half the step ({} s) differs by {} of the largest displacement or velocity (more than {CHECK_TOL:e}): the step is too long for {} and these inputs; give a shorter `step`",
-                    format_sig(half, 4),
-                    if diff.is_finite() { format!("{:.2e}", diff) } else { "an unbounded amount".into() },
-                    method.word()
-                ));
-            }
+            let (verdict, why) = half_step_verdict(half, diff, method.word());
+            self_check = Some(verdict);
+            untrusted.extend(why);
         }
     } else {
         notes
