@@ -241,7 +241,7 @@ pub enum AnalysisWarning {
     },
 
     #[error(
-        "the model is nonlinear: {analyses} use its linearization about the static equilibrium"
+        "the model is nonlinear: the linear analyses ({analyses}) run on its linearization about the static equilibrium"
     )]
     #[diagnostic(
         code(vib::analysis::linearized),
