@@ -179,9 +179,10 @@ pub struct Linearization {
     pub dampers_from: usize,
     /// Each law's tangent stiffness and damping there (df/d delta, df/d rate).
     pub tangents: Vec<(f64, f64)>,
-    /// Newton's load increments and iterations.
+    /// Newton's load increments and iterations, and its final residual (of the forces).
     pub increments: usize,
     pub iterations: usize,
+    pub residual: f64,
 }
 
 pub struct Assembled {
@@ -220,6 +221,15 @@ pub struct Assembled {
     /// equilibrium was not found.
     pub linearization: Option<Result<Linearization, String>>,
     pub initial: Vec<(Dof, f64, f64)>,
+}
+
+impl Assembled {
+    /// A moving support's share of a deflection: the support's motion and its coefficient
+    /// (what a time run adds to the coordinates' part at each instant).
+    pub fn support_share(&self, lin: &Lin<Dof>) -> Option<(crate::eval::Signal, f64)> {
+        lin.support
+            .map(|(i, s)| (self.supports[i].signal.signal.clone(), s))
+    }
 }
 
 pub fn assemble(

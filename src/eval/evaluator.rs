@@ -3291,7 +3291,8 @@ fn to_texpr(s: Signal) -> TimeExpr {
     }
 }
 
-fn to_ratio(p: f64) -> Option<Ratio> {
+/// p as a small fraction, when it is one (the exponents a unit can take).
+pub(super) fn to_ratio(p: f64) -> Option<Ratio> {
     for den in 1..=12 {
         let n = p * den as f64;
         if (n - n.round()).abs() < 1e-9 && n.abs() < 1e6 {

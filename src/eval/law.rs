@@ -151,7 +151,7 @@ impl LawExpr {
                 if da.is_none() {
                     Dim::NONE
                 } else {
-                    match rational(*p) {
+                    match super::evaluator::to_ratio(*p) {
                         Some(r) => da.pow(r),
                         None => {
                             return Err(mismatch(
@@ -209,17 +209,6 @@ impl LawExpr {
             }
         })
     }
-}
-
-/// p as a small fraction, when it is one (the exponents a unit can take).
-fn rational(p: f64) -> Option<Ratio> {
-    for den in 1..=12 {
-        let n = p * den as f64;
-        if (n - n.round()).abs() < 1e-9 && n.abs() < 1e6 {
-            return Ratio::new(n.round() as i32, den);
-        }
-    }
-    None
 }
 
 #[cfg(test)]

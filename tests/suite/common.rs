@@ -79,3 +79,23 @@ pub fn chain(n: usize, mass: impl Fn(usize) -> f64, stiffness: impl Fn(usize) ->
     }
     s
 }
+
+/// A small linear congruential generator (Knuth's MMIX constants): the suite's random
+/// models are the same on every machine and every run.
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    /// Uniform on [0, 1), from the top 53 bits.
+    pub fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform on [lo, hi).
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}

@@ -2,20 +2,8 @@
 //! LDL^T of K - sigma M, checked by a Sturm count, against the closed form of a uniform
 //! chain and against the dense route on a varied one.
 
-use crate::common::{chain, get, run};
+use crate::common::{chain, get, run, Lcg};
 use vib::driver::{run_source, Options};
-
-/// A fixed-seed LCG in [0, 1).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 fn frequencies(out: &vib::driver::Outcome, run: usize, count: usize) -> Vec<f64> {
     (1..=count)

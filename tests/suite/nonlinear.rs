@@ -3,21 +3,7 @@
 //! inputs: the static equilibrium, the linearization, free and forced time histories, a
 //! stop's contact force, periods and equilibria; and the diagnostics of misuse.
 
-use crate::common::{get, run};
-
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn uniform(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.next()
-    }
-}
+use crate::common::{get, run, Lcg};
 
 fn close(a: f64, b: f64, tol: f64, what: &str) {
     assert!(

@@ -4,24 +4,9 @@
 //! reported number against the dense route's to 1e-9 of the largest of its quantity; above
 //! the dense limit against closed forms; and the refusals' diagnostics.
 
-use crate::common::{chain, get, run};
+use crate::common::{chain, get, run, Lcg};
 use vib::analysis::Node;
 use vib::driver::{run_source, Options, Outcome};
-
-/// A fixed-seed LCG in [0, 1).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
 
 /// A random tree of n masses hung from ground at m1: each m_i (i > 1) joined by a spring
 /// (and, one time in three, a damper) to a parent among the `reach` before it (reach 1 is
@@ -39,13 +24,13 @@ fn tree(n: usize, reach: usize, seed: u64) -> String {
         };
         s += &format!(
             "mass m{i} = {:.6} kg\nspring k{i} = {:.6} N/m between {parent} and m{i}\n",
-            r.range(0.5, 2.0),
-            r.range(500.0, 1500.0)
+            r.uniform(0.5, 2.0),
+            r.uniform(500.0, 1500.0)
         );
         if r.next() < 1.0 / 3.0 {
             s += &format!(
                 "damper c{i} = {:.6} N*s/m between {parent} and m{i}\n",
-                r.range(0.1, 5.0)
+                r.uniform(0.1, 5.0)
             );
         }
     }

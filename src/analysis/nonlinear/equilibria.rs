@@ -6,7 +6,7 @@
 //! model also gets the potential energy at each equilibrium and the separatrix energy (the
 //! lowest saddle's).
 
-use super::system::NonlinearSystem;
+use super::system::{dense_mass, FreeMotion, NonlinearSystem};
 use crate::analysis::error::AnalysisError;
 use crate::analysis::registry::{Analysis, Needs, Solved, EXPRESSION};
 use crate::analysis::results::{Node, Quantities};
@@ -18,8 +18,9 @@ use crate::model::CoordKind;
 use crate::numerics::equilibria::{
     classify, linearization_eigenvalues, roots_1d, roots_2d, EquilibriumType, Root,
 };
-use crate::numerics::ode::{dopri5, Flow, NoEvents, OdeSystem, Settings, Step, Tolerance};
+use crate::numerics::ode::{dopri5, Flow, NoEvents, Settings, Step, Tolerance};
 use crate::units::Dim;
+use faer::Mat;
 use std::f64::consts::PI;
 
 #[derive(Clone, Debug)]
@@ -185,10 +186,8 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<EquilibriaResult, AnalysisErr
     }
     let loads = static_loads(a);
     let sys = NonlinearSystem::new(a);
-    let mut m = vec![0.0; n * n];
-    for &(i, j, v) in &a.m.entries {
-        m[i as usize * n + j as usize] += v;
-    }
+    let mass = dense_mass(a);
+    let m: Vec<f64> = (0..n * n).map(|k| mass[(k / n, k % n)]).collect();
     let zeros = vec![0.0; n];
     let y = &loads.y;
     let residual = |q: &[f64]| -> Vec<f64> {
@@ -211,9 +210,7 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<EquilibriaResult, AnalysisErr
         };
         roots_2d(&f, &jac, [from[0], from[1]], [to[0], to[1]], 200)
     };
-    let conservative = n == 1
-        && sys.c.diagonal().iter().all(|c| *c == 0.0)
-        && sys.laws.iter().all(|l| !l.law.reads_rate());
+    let conservative = n == 1 && sys.is_conservative();
     let work_of_loads = |q: &[f64]| -> f64 { q.iter().zip(&loads.f).map(|(a, b)| a * b).sum() };
     let at = |q: Vec<f64>, continuum_end: bool| -> Result<Equilibrium, AnalysisError> {
         let k = sys.tangent_k(&q, &zeros, y, &[]);
@@ -255,7 +252,7 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<EquilibriaResult, AnalysisErr
     let portrait = if n == 1 {
         Some(portrait(
             &sys,
-            m[0],
+            &mass,
             loads.f[0],
             y,
             from[0],
@@ -277,32 +274,10 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<EquilibriaResult, AnalysisErr
     })
 }
 
-/// x' = v, v' = (f - r(x, v)) / m, run forward (`sign` 1) or backward (-1) in time.
-struct Plane<'a> {
-    sys: &'a NonlinearSystem,
-    m: f64,
-    f: f64,
-    y: &'a [f64],
-    sign: f64,
-}
-
-impl OdeSystem for Plane<'_> {
-    fn len(&self) -> usize {
-        2
-    }
-    fn rhs(&mut self, _t: f64, s: &[f64], ds: &mut [f64]) {
-        let mut r = [0.0];
-        self.sys
-            .internal(&s[..1], &s[1..], self.y, &[], &mut Vec::new(), &mut r);
-        ds[0] = self.sign * s[1];
-        ds[1] = self.sign * (self.f - r[0]) / self.m;
-    }
-}
-
 /// The curve from `start` for `time` (forward or backward), sampled 8 times a step from
 /// the dense output, until it leaves the box (widened by a fifth on each side).
 fn trace(
-    plane: &mut Plane,
+    plane: &mut FreeMotion,
     start: [f64; 2],
     time: f64,
     x: (f64, f64),
@@ -348,13 +323,14 @@ fn trace(
 /// its four separatrix branches, started 1e-6 of the box along its eigenvectors.
 fn portrait(
     sys: &NonlinearSystem,
-    m: f64,
+    mass: &Mat<f64>,
     f: f64,
     y: &[f64],
     from: f64,
     to: f64,
     equilibria: &[Equilibrium],
 ) -> Portrait {
+    let m = mass[(0, 0)];
     let rates: Vec<f64> = equilibria
         .iter()
         .flat_map(|e| e.eigenvalues.iter().map(|l| l.0.hypot(l.1)))
@@ -372,12 +348,13 @@ fn portrait(
     let vmax = 0.5 * (to - from) * w_fast;
     let (xb, vb) = ((from, to), (-vmax, vmax));
     let time = 4.0 * std::f64::consts::TAU / w_slow;
-    let mut plane = Plane {
-        sys,
-        m,
-        f,
-        y,
-        sign: 1.0,
+    let Some(mut plane) = FreeMotion::new(sys, mass, vec![f], y) else {
+        return Portrait {
+            trajectories: Vec::new(),
+            separatrices: Vec::new(),
+            x: (from, to),
+            v: (0.0, 0.0),
+        };
     };
     let mut trajectories = Vec::new();
     for i in 0..7 {

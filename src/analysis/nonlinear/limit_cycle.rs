@@ -8,7 +8,7 @@
 //! stability. One coordinate also gets the averaging estimate: A with
 //! integral_0^2pi h(A cos phi, -A w0 sin phi) sin phi dphi = 0 for x'' + w0^2 x = h.
 
-use super::system::NonlinearSystem;
+use super::system::{dense_mass, FreeMotion, NonlinearSystem};
 use crate::analysis::error::{AnalysisError, AnalysisWarning};
 use crate::analysis::registry::{Analysis, Needs, Solved};
 use crate::analysis::results::{Node, Quantities};
@@ -21,7 +21,6 @@ use crate::numerics::ode::{
     dopri5, EventAction, Events, Flow, NoEvents, OdeSystem, Settings, Step, Tolerance,
 };
 use crate::units::{format_sig, Dim};
-use faer::linalg::solvers::Solve;
 use faer::Mat;
 use std::f64::consts::TAU;
 
@@ -70,73 +69,18 @@ impl Analysis for LimitCycle {
     }
 }
 
-/// y = [x, v], y' = [v, -M^-1 r(x, v)], and its Jacobian.
-struct Free<'a> {
-    n: usize,
-    sys: &'a NonlinearSystem,
-    minv: Mat<f64>,
-    r: Vec<f64>,
-}
-
-impl Free<'_> {
-    fn accel(&mut self, x: &[f64], v: &[f64], a: &mut [f64]) {
-        let n = self.n;
-        self.sys
-            .internal(x, v, &[], &[], &mut Vec::new(), &mut self.r);
-        for (i, ai) in a.iter_mut().enumerate().take(n) {
-            *ai = -(0..n).map(|j| self.minv[(i, j)] * self.r[j]).sum::<f64>();
-        }
-    }
-
-    /// [[0, I], [-M^-1 Kt, -M^-1 Ct]] (row-major, 2n x 2n).
-    fn jacobian_at(&self, y: &[f64]) -> Vec<f64> {
-        let n = self.n;
-        let (x, v) = y.split_at(n);
-        let kt = self.sys.tangent_k(x, v, &[], &[]);
-        let ct = self.sys.tangent_c(x, v, &[], &[]);
-        let m2 = 2 * n;
-        let mut jac = vec![0.0; m2 * m2];
-        for i in 0..n {
-            jac[i * m2 + n + i] = 1.0;
-            for j in 0..n {
-                let (mut a, mut b) = (0.0, 0.0);
-                for q in 0..n {
-                    a += self.minv[(i, q)] * kt[q * n + j];
-                    b += self.minv[(i, q)] * ct[q * n + j];
-                }
-                jac[(n + i) * m2 + j] = -a;
-                jac[(n + i) * m2 + n + j] = -b;
-            }
-        }
-        jac
-    }
-}
-
-impl OdeSystem for Free<'_> {
-    fn len(&self) -> usize {
-        2 * self.n
-    }
-    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
-        let n = self.n;
-        let (x, v) = y.split_at(n);
-        let (dx, dv) = dy.split_at_mut(n);
-        dx.copy_from_slice(v);
-        self.accel(x, v, dv);
-    }
-}
-
 /// The state and its monodromy Phi together: y' = f(y), Phi' = J(y) Phi.
 struct Variational<'a, 'b> {
-    free: &'b mut Free<'a>,
+    free: &'b mut FreeMotion<'a>,
 }
 
 impl OdeSystem for Variational<'_, '_> {
     fn len(&self) -> usize {
-        let m = 2 * self.free.n;
+        let m = self.free.len();
         m + m * m
     }
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
-        let m = 2 * self.free.n;
+        let m = self.free.len();
         let (s, phi) = y.split_at(m);
         let (ds, dphi) = dy.split_at_mut(m);
         self.free.rhs(t, s, ds);
@@ -221,25 +165,16 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<LimitCycleResult, AnalysisErr
             help: None,
         });
     }
-    let mut m = Mat::<f64>::zeros(n, n);
-    for &(i, j, v) in &a.m.entries {
-        m[(i as usize, j as usize)] += v;
-    }
-    let minv = m
-        .llt(faer::Side::Lower)
-        .map_err(|_| {
-            failed(
-                def,
-                "a limit cycle needs inertia on every coordinate (the mass matrix is singular)"
-                    .into(),
-            )
-        })?
-        .solve(Mat::<f64>::identity(n, n));
+    let m = dense_mass(a);
     let sys = NonlinearSystem::new(a);
+    let mut free = FreeMotion::new(&sys, &m, vec![0.0; n], &[]).ok_or_else(|| {
+        failed(
+            def,
+            "a limit cycle needs inertia on every coordinate (the mass matrix is singular)".into(),
+        )
+    })?;
     // Without damping every orbit near a center is periodic: a family, no isolated cycle.
-    let conservative =
-        sys.c.dense().iter().all(|c| *c == 0.0) && sys.laws.iter().all(|l| !l.law.reads_rate());
-    if conservative {
+    if sys.is_conservative() {
         return Err(AnalysisError::Option {
             span: def.kind_span,
             message: "the model is conservative (no damping, no law in `rate`): its periodic orbits form a family, and none is an isolated limit cycle".into(),
@@ -263,12 +198,6 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<LimitCycleResult, AnalysisErr
             help: Some("e.g. `initial m { displacement = 0.5 m }`".into()),
         });
     }
-    let mut free = Free {
-        n,
-        sys: &sys,
-        minv,
-        r: vec![0.0; n],
-    };
     // The linear period about rest sets the time scale and the run's length.
     let k0: Vec<f64> = sys.tangent_k(&vec![0.0; n], &vec![0.0; n], &[], &[]);
     let w0 = (0..n)

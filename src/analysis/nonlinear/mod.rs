@@ -74,6 +74,7 @@ pub fn linearize(a: &mut Assembled) {
         tangents,
         increments: eq.increments,
         iterations: eq.iterations,
+        residual: eq.residual,
     }));
 }
 
@@ -101,19 +102,33 @@ pub fn static_result(
 ) -> Result<(StaticResult, Quantities), AnalysisError> {
     let a = ctx.assembled;
     let sys = NonlinearSystem::new(a);
-    let eq =
-        equilibrium::static_equilibrium(&sys, &f, &y).map_err(|why| AnalysisError::Failed {
-            span: def.span,
-            message: why,
-        })?;
+    // The driver's linearization solved this very equilibrium (the same static loads):
+    // its answer, or its reason, is this analysis's.
+    let (x, residual) = match &a.linearization {
+        Some(Ok(l)) => (l.at.clone(), l.residual),
+        Some(Err(why)) => {
+            return Err(AnalysisError::Failed {
+                span: def.span,
+                message: why.clone(),
+            })
+        }
+        None => {
+            let eq = equilibrium::static_equilibrium(&sys, &f, &y).map_err(|why| {
+                AnalysisError::Failed {
+                    span: def.span,
+                    message: why,
+                }
+            })?;
+            (eq.q, eq.residual)
+        }
+    };
     let mut untrusted = Vec::new();
-    if eq.residual > 1e-9 {
+    if residual > 1e-9 {
         untrusted.push(format!(
             "nonlinear static residual {}",
-            format_sig(eq.residual, 2)
+            format_sig(residual, 2)
         ));
     }
-    let x = eq.q;
     let zeros = vec![0.0; sys.n];
     let own = match &a.linearization {
         Some(Ok(l)) => l.springs_from,

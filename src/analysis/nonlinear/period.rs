@@ -7,7 +7,7 @@
 //! coefficients of the restoring force at the equilibrium.
 
 use super::equilibrium::static_equilibrium;
-use super::system::NonlinearSystem;
+use super::system::{FreeMotion, NonlinearSystem};
 use crate::analysis::error::AnalysisError;
 use crate::analysis::registry::{Analysis, Needs, Solved, EXPRESSION};
 use crate::analysis::results::{Node, Quantities};
@@ -16,7 +16,7 @@ use crate::analysis::Context;
 use crate::assembly::Assembled;
 use crate::eval::{AnalysisDef, AnalysisKey, OptionValue, Value};
 use crate::model::CoordKind;
-use crate::numerics::ode::{dopri5, EventAction, Events, Flow, OdeSystem, Settings, Tolerance};
+use crate::numerics::ode::{dopri5, EventAction, Events, Flow, Settings, Tolerance};
 use crate::numerics::period::{lindstedt_frequency, period, Oscillator, PeriodError};
 use crate::numerics::taylor::Jet;
 use crate::units::{format_sig, Dim};
@@ -126,7 +126,7 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<PeriodResult, AnalysisError> 
     let w0 = (stiffness / mass).sqrt();
     let (a2, a3) = (coeff[1] / mass, coeff[2] / mass);
     let amplitudes = amplitudes(ctx, def, dof.kind, q_eq)?;
-    let conservative = sys.c.diagonal()[0] == 0.0 && sys.laws.iter().all(|l| !l.law.reads_rate());
+    let conservative = sys.is_conservative();
     let mut periods = Vec::new();
     let (mut notes, mut untrusted) = (Vec::new(), Vec::new());
     for &amp in &amplitudes {
@@ -236,27 +236,6 @@ fn amplitudes(
     }
 }
 
-/// m q'' + r(q, q') = f in first-order form.
-struct Free<'a> {
-    sys: &'a NonlinearSystem,
-    mass: f64,
-    f0: f64,
-    y: &'a [f64],
-}
-
-impl OdeSystem for Free<'_> {
-    fn len(&self) -> usize {
-        2
-    }
-    fn rhs(&mut self, _t: f64, s: &[f64], ds: &mut [f64]) {
-        let mut r = [0.0];
-        self.sys
-            .internal(&s[..1], &s[1..], self.y, &[], &mut Vec::new(), &mut r);
-        ds[0] = s[1];
-        ds[1] = (self.f0 - r[0]) / self.mass;
-    }
-}
-
 /// The velocity's zeros: the first is the far turning point, the second the return.
 struct Returns {
     seen: usize,
@@ -288,7 +267,9 @@ fn integrated_period(
     amp: f64,
     linear: f64,
 ) -> Result<f64, String> {
-    let mut free = Free { sys, mass, f0, y };
+    let m = faer::Mat::from_fn(1, 1, |_, _| mass);
+    let mut free = FreeMotion::new(sys, &m, vec![f0], y)
+        .ok_or_else(|| "the coordinate carries no inertia".to_string())?;
     let start = [q_eq + amp, 0.0];
     let scale = amp.abs().max(1e-300);
     let tol = Tolerance {

@@ -6,6 +6,9 @@
 
 use crate::assembly::{Assembled, Triplets};
 use crate::numerics::force_law::{Dual, Law};
+use crate::numerics::ode::OdeSystem;
+use faer::linalg::solvers::Solve;
+use faer::Mat;
 
 /// A sparse matrix by compressed rows, duplicates summed.
 #[derive(Clone, Debug, Default)]
@@ -49,6 +52,40 @@ impl Rows {
         }
     }
 
+    /// The nonzeros of a dense matrix (a condensed run's K, C and M^-1, sparse on a chain).
+    pub fn from_dense(m: &Mat<f64>) -> Rows {
+        let n = m.nrows();
+        let mut start = Vec::with_capacity(n + 1);
+        let (mut cols, mut vals) = (Vec::new(), Vec::new());
+        start.push(0);
+        for i in 0..n {
+            for j in 0..m.ncols() {
+                if m[(i, j)] != 0.0 {
+                    cols.push(j);
+                    vals.push(m[(i, j)]);
+                }
+            }
+            start.push(cols.len());
+        }
+        Rows {
+            n,
+            start,
+            cols,
+            vals,
+        }
+    }
+
+    /// y -= A x
+    pub fn mul_sub(&self, x: &[f64], y: &mut [f64]) {
+        for (i, yi) in y.iter_mut().enumerate().take(self.n) {
+            let mut s = 0.0;
+            for p in self.start[i]..self.start[i + 1] {
+                s += self.vals[p] * x[self.cols[p]];
+            }
+            *yi -= s;
+        }
+    }
+
     /// y += A x
     pub fn mul_add(&self, x: &[f64], y: &mut [f64]) {
         for (i, yi) in y.iter_mut().enumerate().take(self.n) {
@@ -58,6 +95,10 @@ impl Rows {
             }
             *yi += s;
         }
+    }
+
+    pub fn is_zero(&self) -> bool {
+        self.vals.iter().all(|v| *v == 0.0)
     }
 
     pub fn is_diagonal(&self) -> bool {
@@ -141,6 +182,13 @@ impl NonlinearSystem {
         }
     }
 
+    /// No damping of any kind: no C and no law that reads the rate. Its free motion keeps
+    /// its energy (a center is a center; periods come from the energy integral; there is no
+    /// isolated limit cycle).
+    pub fn is_conservative(&self) -> bool {
+        self.c.is_zero() && self.laws.iter().all(|l| !l.law.reads_rate())
+    }
+
     /// r = K q + C v + sum a f(delta, rate); u and w are the supports' displacements and
     /// velocities (empty when none moves).
     pub fn internal(
@@ -212,5 +260,106 @@ impl NonlinearSystem {
             }
         }
         j
+    }
+}
+
+/// The assembled mass matrix, dense.
+pub fn dense_mass(a: &Assembled) -> Mat<f64> {
+    let n = a.dofs.len();
+    let mut m = Mat::<f64>::zeros(n, n);
+    for &(i, j, v) in &a.m.entries {
+        m[(i as usize, j as usize)] += v;
+    }
+    m
+}
+
+/// The free motion under constant loads, M x'' + r(x, x') = f, as y' = g(y) with y = [x, v]
+/// (the supports held at their static offsets `y`); `sign` = -1 runs it backwards in time.
+/// What `equilibria` traces its portrait with, `period` times a damped release with, and
+/// `limit_cycle` integrates and shoots with.
+pub struct FreeMotion<'a> {
+    sys: &'a NonlinearSystem,
+    minv: Mat<f64>,
+    f: Vec<f64>,
+    supports: &'a [f64],
+    pub sign: f64,
+    r: Vec<f64>,
+}
+
+impl<'a> FreeMotion<'a> {
+    /// `None` when M is singular (a coordinate without inertia).
+    pub fn new(
+        sys: &'a NonlinearSystem,
+        m: &Mat<f64>,
+        f: Vec<f64>,
+        supports: &'a [f64],
+    ) -> Option<FreeMotion<'a>> {
+        let n = sys.n;
+        let minv = m
+            .llt(faer::Side::Lower)
+            .ok()?
+            .solve(Mat::<f64>::identity(n, n));
+        Some(FreeMotion {
+            sys,
+            minv,
+            f,
+            supports,
+            sign: 1.0,
+            r: vec![0.0; n],
+        })
+    }
+
+    /// x'' = M^-1 (f - r(x, v)) (forward in time).
+    pub fn accel(&mut self, x: &[f64], v: &[f64], a: &mut [f64]) {
+        let n = self.sys.n;
+        self.sys
+            .internal(x, v, self.supports, &[], &mut Vec::new(), &mut self.r);
+        for (ri, fi) in self.r.iter_mut().zip(&self.f) {
+            *ri = fi - *ri;
+        }
+        for (i, ai) in a.iter_mut().enumerate().take(n) {
+            *ai = (0..n).map(|j| self.minv[(i, j)] * self.r[j]).sum::<f64>();
+        }
+    }
+
+    /// [[0, I], [-M^-1 Kt, -M^-1 Ct]] (row-major, 2n x 2n, forward in time).
+    pub fn jacobian_at(&self, y: &[f64]) -> Vec<f64> {
+        let n = self.sys.n;
+        let (x, v) = y.split_at(n);
+        let kt = self.sys.tangent_k(x, v, self.supports, &[]);
+        let ct = self.sys.tangent_c(x, v, self.supports, &[]);
+        let m2 = 2 * n;
+        let mut jac = vec![0.0; m2 * m2];
+        for i in 0..n {
+            jac[i * m2 + n + i] = 1.0;
+            for j in 0..n {
+                let (mut a, mut b) = (0.0, 0.0);
+                for q in 0..n {
+                    a += self.minv[(i, q)] * kt[q * n + j];
+                    b += self.minv[(i, q)] * ct[q * n + j];
+                }
+                jac[(n + i) * m2 + j] = -a;
+                jac[(n + i) * m2 + n + j] = -b;
+            }
+        }
+        jac
+    }
+}
+
+impl OdeSystem for FreeMotion<'_> {
+    fn len(&self) -> usize {
+        2 * self.sys.n
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        let n = self.sys.n;
+        let (x, v) = y.split_at(n);
+        let (dx, dv) = dy.split_at_mut(n);
+        dx.copy_from_slice(v);
+        self.accel(x, v, dv);
+        if self.sign != 1.0 {
+            for d in dy.iter_mut() {
+                *d *= self.sign;
+            }
+        }
     }
 }

@@ -556,10 +556,7 @@ pub fn run(
         .zip(deltas)
         .map(|(f, d)| Contact {
             d,
-            support: f
-                .delta
-                .support
-                .map(|(i, s)| (a.supports[i].signal.signal.clone(), s)),
+            support: a.support_share(&f.delta),
             kinetic: f.kinetic,
             static_force: f.static_force,
         })
@@ -691,10 +688,7 @@ pub fn run(
             .iter()
             .map(|l| RunLaw {
                 a: dynamic.project_lin(&l.delta),
-                support: l
-                    .delta
-                    .support
-                    .map(|(i, s)| (a.supports[i].signal.signal.clone(), s)),
+                support: a.support_share(&l.delta),
                 law: l.law.clone(),
             })
             .collect();
@@ -708,7 +702,6 @@ pub fn run(
                 }
             }
         }
-        let fixed = laws_fixed;
         let problem = LawsProblem {
             m,
             c: &c_lin,
@@ -718,7 +711,7 @@ pub fn run(
             x0: &x0,
             v0: &v0,
         };
-        if fixed == Some(Method::Newmark) {
+        if laws_fixed == Some(Method::Newmark) {
             let newton = |grid: &[f64], rec: &mut Recorder| {
                 laws_newmark(&problem, grid, rec).map_err(|message| AnalysisError::Failed {
                     span: def.span,
@@ -741,17 +734,18 @@ pub fn run(
                 untrusted.extend(why);
             }
         }
-        if fixed != Some(Method::Newmark) {
-            let run = laws_run(&problem, &grid, fixed, LAWS_RTOL, &mut rec).map_err(|message| {
-                AnalysisError::Failed {
-                    span: def.span,
-                    message,
-                }
-            })?;
+        if laws_fixed != Some(Method::Newmark) {
+            let run =
+                laws_run(&problem, &grid, laws_fixed, LAWS_RTOL, &mut rec).map_err(|message| {
+                    AnalysisError::Failed {
+                        span: def.span,
+                        message,
+                    }
+                })?;
             // The self-check of an adaptive run: the same run 100 times tighter. The tolerance
             // bounds each step's error, not the run's: a motion that amplifies errors (impacts,
             // chaos) can end far from the exact one, and this difference says how far.
-            if fixed.is_none() && check {
+            if laws_fixed.is_none() && check {
                 let mut rec2 = Recorder::new(n, &grid, &times, false);
                 laws_run(&problem, &grid, None, LAWS_CHECK_RTOL, &mut rec2).map_err(|message| {
                     AnalysisError::Failed {
@@ -785,12 +779,12 @@ pub fn run(
                         if diff.is_finite() { format!("{diff:.2e}") } else { "an unbounded amount".into() },
                     ));
                 }
-            } else if fixed.is_none() {
+            } else if laws_fixed.is_none() {
                 notes.push(
                     "self-check skipped (`check = false`): the run's error is not estimated".into(),
                 );
             }
-            notes.push(match fixed {
+            notes.push(match laws_fixed {
                 None => format!(
                     "nonlinear: adaptive Runge-Kutta ({}, relative tolerance {LAWS_RTOL:e}), {} steps ({} rejected){}{}; samples from its dense output",
                     run.method,

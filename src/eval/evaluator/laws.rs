@@ -7,6 +7,7 @@ use super::{Evaluator, R};
 use crate::eval::error::{EvalError, EvalWarning};
 use crate::eval::law::{LawExpr, LawNode};
 use crate::eval::program::Value;
+use crate::eval::signal::Func;
 use crate::numerics::force_law::{Func1, Func2};
 use crate::syntax::ast::{BinaryOp, Expr, ExprKind};
 use crate::units::Dim;
@@ -32,8 +33,22 @@ fn reads_law_vars(e: &Expr) -> bool {
     }
 }
 
-fn boxed(node: LawNode, e: &Expr) -> Box<LawExpr> {
-    Box::new(LawExpr { node, span: e.span })
+/// The law's form of one of the language's functions (`Func`, the one list of names): one
+/// argument, or two.
+fn law_function(f: Func) -> (Option<Func1>, Option<Func2>) {
+    match f {
+        Func::Sqrt => (Some(Func1::Sqrt), None),
+        Func::Sin => (Some(Func1::Sin), None),
+        Func::Cos => (Some(Func1::Cos), None),
+        Func::Tan => (Some(Func1::Tan), None),
+        Func::Exp => (Some(Func1::Exp), None),
+        Func::Ln => (Some(Func1::Ln), None),
+        Func::Abs => (Some(Func1::Abs), None),
+        Func::Heaviside => (Some(Func1::Heaviside), None),
+        Func::Min => (None, Some(Func2::Min)),
+        Func::Max => (None, Some(Func2::Max)),
+        Func::Atan2 => (None, Some(Func2::Atan2)),
+    }
 }
 
 impl Evaluator<'_> {
@@ -92,23 +107,7 @@ impl Evaluator<'_> {
                 }
             }
             ExprKind::Call { function, args } => {
-                let one = match function.text.as_str() {
-                    "sqrt" => Some(Func1::Sqrt),
-                    "sin" => Some(Func1::Sin),
-                    "cos" => Some(Func1::Cos),
-                    "tan" => Some(Func1::Tan),
-                    "exp" => Some(Func1::Exp),
-                    "ln" => Some(Func1::Ln),
-                    "abs" => Some(Func1::Abs),
-                    "heaviside" => Some(Func1::Heaviside),
-                    _ => None,
-                };
-                let two = match function.text.as_str() {
-                    "min" => Some(Func2::Min),
-                    "max" => Some(Func2::Max),
-                    "atan2" => Some(Func2::Atan2),
-                    _ => None,
-                };
+                let (one, two) = Func::from_name(&function.text).map_or((None, None), law_function);
                 if args.iter().any(|a| a.name.is_some()) {
                     return self.err(EvalError::Argument {
                         span: e.span,
@@ -182,7 +181,7 @@ impl Evaluator<'_> {
                 })
             }
         };
-        Ok(*boxed(node, e))
+        Ok(LawExpr { node, span: e.span })
     }
 
     /// A part of a law without `delta` or `rate`: an ordinary value, which must be a

@@ -8,6 +8,7 @@
 // The run's shared types and the imports of `transient` (not every file needs each).
 #[allow(unused_imports)]
 use super::*;
+use crate::analysis::nonlinear::system::Rows;
 use crate::numerics::force_law::{Dual, Law};
 use crate::numerics::ode::{
     dopri5, rk4, rosenbrock, EventAction, Events, Flow, OdeError, OdeSystem, Settings, Step,
@@ -42,42 +43,12 @@ impl RunLaw {
     }
 }
 
-/// A matrix by its nonzeros per row (the run's K, C and M^-1 are sparse on a chain).
-struct RowsOf {
-    rows: Vec<Vec<(usize, f64)>>,
-}
-
-impl RowsOf {
-    fn of(m: &Mat<f64>) -> RowsOf {
-        RowsOf {
-            rows: (0..m.nrows())
-                .map(|i| {
-                    (0..m.ncols())
-                        .filter(|&j| m[(i, j)] != 0.0)
-                        .map(|j| (j, m[(i, j)]))
-                        .collect()
-                })
-                .collect(),
-        }
-    }
-    fn mul_sub(&self, x: &[f64], out: &mut [f64]) {
-        for (o, row) in out.iter_mut().zip(&self.rows) {
-            *o -= row.iter().map(|(j, a)| a * x[*j]).sum::<f64>();
-        }
-    }
-    fn mul(&self, x: &[f64], out: &mut [f64]) {
-        for (o, row) in out.iter_mut().zip(&self.rows) {
-            *o = row.iter().map(|(j, a)| a * x[*j]).sum::<f64>();
-        }
-    }
-}
-
 /// y = [x, v]; y' = [v, M^-1 (F(t) - K x - C v - sum a f)].
 struct Motion<'a> {
     n: usize,
-    minv: RowsOf,
-    k: RowsOf,
-    c: RowsOf,
+    minv: Rows,
+    k: Rows,
+    c: Rows,
     laws: &'a [RunLaw],
     inputs: &'a Inputs,
     u: Vec<f64>,
@@ -100,9 +71,9 @@ impl<'a> Motion<'a> {
         let n = minv.nrows();
         Motion {
             n,
-            minv: RowsOf::of(minv),
-            k: RowsOf::of(k),
-            c: RowsOf::of(c),
+            minv: Rows::from_dense(minv),
+            k: Rows::from_dense(k),
+            c: Rows::from_dense(c),
             laws,
             inputs,
             u: vec![0.0; inputs.signals.len()],
@@ -127,7 +98,8 @@ impl<'a> Motion<'a> {
                 r[*i] -= c * f;
             }
         }
-        self.minv.mul(&r[..n], a);
+        a.iter_mut().for_each(|x| *x = 0.0);
+        self.minv.mul_add(&r[..n], a);
         self.r = r;
     }
 }

@@ -96,10 +96,7 @@ pub(super) fn element_probes(
                 k: if spring { l.value } else { 0.0 },
                 c: if spring { 0.0 } else { l.value },
                 d: on_coords(&l.delta),
-                support: l
-                    .delta
-                    .support
-                    .map(|(i, s)| (a.supports[i].signal.signal.clone(), s)),
+                support: a.support_share(&l.delta),
                 ground_sign: ground_sign(&l.from, &l.to),
                 law: None,
             });
@@ -112,10 +109,7 @@ pub(super) fn element_probes(
             k: 0.0,
             c: 0.0,
             d: on_coords(&l.delta),
-            support: l
-                .delta
-                .support
-                .map(|(i, s)| (a.supports[i].signal.signal.clone(), s)),
+            support: a.support_share(&l.delta),
             ground_sign: ground_sign(&l.from, &l.to),
             law: Some(l.law.clone()),
         });
