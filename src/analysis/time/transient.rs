@@ -44,12 +44,14 @@ mod recorder;
 mod sparse_newmark;
 mod trapezoid;
 use banded_exact::BandedExact;
-use check::{carried_exactly, curvature_step, half_step_verdict, step_difference, HOLD_TOL};
+use check::{
+    carried_exactly, curvature_step, half_step_verdict, step_difference, tighter_verdict, HOLD_TOL,
+};
 pub use check::{SelfCheck, CHECK_TOL};
 use closed_forms::*;
 use exact::*;
 use explicit::*;
-use friction::{friction_adaptive, Contact, FRICTION_RTOL};
+use friction::{friction_adaptive, Contact, FrictionProblem, FRICTION_CHECK_RTOL, FRICTION_RTOL};
 use inputs::*;
 use jumps::{jump_now, Jump, JumpTerms};
 use laws::{laws_newmark, laws_run, LawsProblem, RunLaw, LAWS_CHECK_RTOL, LAWS_RTOL};
@@ -753,32 +755,9 @@ pub fn run(
                         message,
                     }
                 })?;
-                // The peaks and requested samples, and the end state: the two runs' own steps
-                // differ, so the grid's last point is the one state both always hold.
-                let mut diff = step_difference(&rec, &rec2, &kinds);
-                if let (Some((xa, va)), Some((xb, vb))) = (rec.last(), rec2.last()) {
-                    let xs = rec.peak.iter().fold(0.0f64, |m, p| m.max(p.abs()));
-                    let vs = rec
-                        .history
-                        .iter()
-                        .flat_map(|(_, _, v)| v.iter())
-                        .chain(&va)
-                        .fold(0.0f64, |m, v| m.max(v.abs()));
-                    let rel = |d: f64, s: f64| if s > 0.0 { d.abs() / s } else { 0.0 };
-                    for i in 0..xa.len() {
-                        diff = diff.max(rel(xa[i] - xb[i], xs)).max(rel(va[i] - vb[i], vs));
-                    }
-                }
-                self_check = Some(SelfCheck::Tighter {
-                    rtol: LAWS_CHECK_RTOL,
-                    difference: diff,
-                });
-                if diff.is_nan() || diff > CHECK_TOL {
-                    untrusted.push(format!(
-                        "the same run at relative tolerance {LAWS_CHECK_RTOL:e} differs by {} of the largest displacement or velocity (more than {CHECK_TOL:e}): this motion amplifies the integration's errors (impacts, sensitive dependence), so its history is not known to that accuracy",
-                        if diff.is_finite() { format!("{diff:.2e}") } else { "an unbounded amount".into() },
-                    ));
-                }
+                let (verdict, why) = tighter_verdict(&rec, &rec2, &kinds, LAWS_CHECK_RTOL);
+                self_check = Some(verdict);
+                untrusted.extend(why);
             } else if laws_fixed.is_none() {
                 notes.push(
                     "self-check skipped (`check = false`): the run's error is not estimated".into(),
@@ -844,16 +823,43 @@ pub fn run(
             }
         }
     } else if friction {
-        let run = friction_adaptive(m, &c, k, &inputs, &grid, &x0, &v0, &contacts, &mut rec);
+        let problem = FrictionProblem {
+            m,
+            c: &c,
+            k,
+            inputs: &inputs,
+            contacts: &contacts,
+            x0: &x0,
+            v0: &v0,
+        };
+        let failed = |message| AnalysisError::Failed {
+            span: def.span,
+            message,
+        };
+        let run = friction_adaptive(&problem, &grid, FRICTION_RTOL, &mut rec).map_err(failed)?;
         let stops = run.events;
         if let Some(t) = run.stalled_at {
             untrusted.push(format!(
                     "the friction integration stalled at t = {} s: its contacts switch between stick and slip without time advancing, so the run stops there",
                     format_sig(t, 4)
                 ));
+        } else if check {
+            // The same self-check as the force laws' adaptive runs: stick-slip can amplify
+            // errors (a breakaway decided a hair earlier), and the rerun says by how much.
+            let mut rec2 = Recorder::new(n, &grid, &times, false);
+            friction_adaptive(&problem, &grid, FRICTION_CHECK_RTOL, &mut rec2).map_err(failed)?;
+            let (verdict, why) = tighter_verdict(&rec, &rec2, &kinds, FRICTION_CHECK_RTOL);
+            self_check = Some(verdict);
+            untrusted.extend(why);
+        } else {
+            notes.push(
+                "self-check skipped (`check = false`): the run's error is not estimated".into(),
+            );
         }
         notes.push(format!(
-                "Coulomb friction: adaptive Runge-Kutta (Dormand-Prince 5(4), relative tolerance {FRICTION_RTOL:e}) with event location at every velocity reversal and breakaway ({stops} event{}); a contact at rest sticks while the force it must hold is within static friction",
+                "Coulomb friction: adaptive Runge-Kutta (Dormand-Prince 5(4), relative tolerance {FRICTION_RTOL:e}), {} steps ({} rejected), with event location at every velocity reversal and breakaway ({stops} event{}); a contact at rest sticks while the force it must hold is within static friction",
+                run.accepted,
+                run.rejected,
                 if stops == 1 { "" } else { "s" }
             ));
         for f in &a.frictions {

@@ -39,6 +39,45 @@ pub(super) fn half_step_verdict(half: f64, diff: f64, method: &str) -> (SelfChec
     )
 }
 
+/// The tighter-tolerance self-check of an adaptive run: the difference between the run `a`
+/// and its rerun `b` at `rtol`, over the peaks, the requested samples and the end state (the
+/// two runs' own steps differ, so the grid's last point is the one state both always hold),
+/// and why the run is untrusted when it is beyond `CHECK_TOL`.
+pub(super) fn tighter_verdict(
+    a: &Recorder,
+    b: &Recorder,
+    kinds: &[CoordKind],
+    rtol: f64,
+) -> (SelfCheck, Option<String>) {
+    let mut diff = step_difference(a, b, kinds);
+    if let (Some((xa, va)), Some((xb, vb))) = (a.last(), b.last()) {
+        let xs = a.peak.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+        let vs = a
+            .history
+            .iter()
+            .flat_map(|(_, _, v)| v.iter())
+            .chain(&va)
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        let rel = |d: f64, s: f64| if s > 0.0 { d.abs() / s } else { 0.0 };
+        for i in 0..xa.len() {
+            diff = diff.max(rel(xa[i] - xb[i], xs)).max(rel(va[i] - vb[i], vs));
+        }
+    }
+    let why = (diff.is_nan() || diff > CHECK_TOL).then(|| {
+        format!(
+            "the same run at relative tolerance {rtol:e} differs by {} of the largest displacement or velocity (more than {CHECK_TOL:e}): this motion amplifies the integration's errors (impacts, sensitive dependence, stick-slip), so its history is not known to that accuracy",
+            if diff.is_finite() { format!("{diff:.2e}") } else { "an unbounded amount".into() },
+        )
+    });
+    (
+        SelfCheck::Tighter {
+            rtol,
+            difference: diff,
+        },
+        why,
+    )
+}
+
 /// Whether the exact method carries an input exactly over any step: straight between its
 /// breakpoints under the linear hold (constants, steps, ramps, straight pulses, tables, and
 /// their velocities and accelerations, whose jumps are state jumps), or a sinusoid riding

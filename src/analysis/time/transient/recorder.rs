@@ -4,6 +4,27 @@
 #[allow(unused_imports)]
 use super::*;
 
+/// A turning point of |x| that exceeds an earlier one by at most this fraction of it is a
+/// repeat of that peak (the same extremum of a periodic motion, equal up to the
+/// integration's tolerance and the interpolation between samples, O((w h)^4)), so the peak
+/// keeps the earlier time: "when" is the first time the peak is reached. The value is then
+/// low by at most this fraction, far below the 4 figures reported.
+const PEAK_REPEAT: f64 = 1e-6;
+
+/// Offers a candidate (value, time) to a running peak: it replaces the peak when larger,
+/// except that a turning point within `PEAK_REPEAT` of a peak that was itself a turning
+/// point is that peak again, and the time stays the first. A NaN or infinite value always
+/// replaces it (as infinity), so a run that blows up shows.
+fn offer(peak: &mut (f64, f64), settled: &mut bool, (val, t): (f64, f64), turn: bool) {
+    if !val.is_finite() {
+        *peak = (f64::INFINITY, t);
+        *settled = false;
+    } else if val > peak.0 && !(*settled && val <= peak.0 * (1.0 + PEAK_REPEAT)) {
+        *peak = (val, t);
+        *settled = turn;
+    }
+}
+
 /// The larger of two (value, time) pairs by value.
 pub(super) trait MaxByValue {
     fn max_by_value(self, o: Self) -> Self;
@@ -137,6 +158,8 @@ pub(super) fn element_probes(
 pub(super) struct Recorder {
     pub(super) peak: Vec<f64>,
     pub(super) peak_time: Vec<f64>,
+    /// Whether each peak was found at a turning point (a completed local maximum of |x|).
+    peak_settled: Vec<bool>,
     pub(super) samples: Vec<Sample>,
     pub(super) wanted: Vec<f64>,
     pub(super) history: Vec<(f64, Vec<f64>, Vec<f64>)>,
@@ -159,6 +182,9 @@ pub(super) struct Recorder {
     /// The probes laid out flat for the per-step loop, built at the first record.
     pub(super) flat: Option<FlatProbes>,
     pub(super) force_peak: Vec<(f64, f64)>,
+    /// Whether each force peak, and the transmitted force's, was found at a turning point.
+    force_settled: Vec<bool>,
+    transmitted_settled: bool,
     pub(super) transmitted_peak: (f64, f64),
     /// Last step's (F, dF/dt) per probe, valid once `prev_t` is set.
     pub(super) prev_forces: Vec<(f64, f64)>,
@@ -241,6 +267,7 @@ impl Recorder {
         Recorder {
             peak: vec![0.0; n],
             peak_time: vec![0.0; n],
+            peak_settled: vec![false; n],
             samples: Vec::new(),
             wanted: {
                 let mut w = wanted.to_vec();
@@ -261,6 +288,8 @@ impl Recorder {
             law_stack: Vec::new(),
             flat: None,
             force_peak: Vec::new(),
+            force_settled: Vec::new(),
+            transmitted_settled: false,
             transmitted_peak: (0.0, 0.0),
             prev_forces: Vec::new(),
             prev_transmitted: (0.0, 0.0),
@@ -302,29 +331,24 @@ impl Recorder {
                 *p = (xi, vi);
             }
         }
-        for ((p, (&xi, &vi)), (peak, peak_t)) in self
-            .prev_xv
-            .iter_mut()
-            .zip(x.iter().zip(v))
-            .zip(self.peak.iter_mut().zip(self.peak_time.iter_mut()))
+        for ((p, (&xi, &vi)), ((peak, peak_t), settled)) in
+            self.prev_xv.iter_mut().zip(x.iter().zip(v)).zip(
+                self.peak
+                    .iter_mut()
+                    .zip(self.peak_time.iter_mut())
+                    .zip(self.peak_settled.iter_mut()),
+            )
         {
             let (x0, v0) = *p;
+            let mut best = (*peak, *peak_t);
             // The sign test first: most steps have no turning point to locate.
             if !first && v0 * vi < 0.0 {
-                if let Some((tp, val)) = hermite_peak(t0, x0, v0, t, xi, vi) {
-                    if val > *peak {
-                        (*peak, *peak_t) = (val, tp);
-                    }
+                if let Some(turn) = hermite_peak(t0, x0, v0, t, xi, vi) {
+                    offer(&mut best, settled, (turn.1, turn.0), true);
                 }
             }
-            if xi.abs() > *peak || !xi.is_finite() {
-                *peak = if xi.is_finite() {
-                    xi.abs()
-                } else {
-                    f64::INFINITY
-                };
-                *peak_t = t;
-            }
+            offer(&mut best, settled, (xi.abs(), t), false);
+            (*peak, *peak_t) = best;
             *p = (xi, vi);
         }
         if !self.probes.is_empty() && self.flat.is_none() {
@@ -383,42 +407,45 @@ impl Recorder {
                 }
             }
             let mut transmitted = (0.0, 0.0);
-            for ((&(f, df), &(f0, df0)), (fpeak, g)) in fp
-                .now
-                .iter()
-                .zip(&self.prev_forces)
-                .zip(self.force_peak.iter_mut().zip(&fp.ground))
+            self.force_settled.resize(fp.now.len(), false);
+            for ((&(f, df), &(f0, df0)), ((fpeak, settled), g)) in
+                fp.now.iter().zip(&self.prev_forces).zip(
+                    self.force_peak
+                        .iter_mut()
+                        .zip(self.force_settled.iter_mut())
+                        .zip(&fp.ground),
+                )
             {
-                let mut best = (f.abs(), t);
                 if df0 * df < 0.0 {
                     if let Some((tp, val)) =
                         t_prev.and_then(|t0| hermite_peak(t0, f0, df0, t, f, df))
                     {
-                        if val > best.0 {
-                            best = (val, tp);
-                        }
+                        offer(fpeak, settled, (val, tp), true);
                     }
                 }
-                if best.0 > fpeak.0 {
-                    *fpeak = best;
-                }
+                offer(fpeak, settled, (f.abs(), t), false);
                 transmitted.0 += g * f;
                 transmitted.1 += g * df;
             }
             std::mem::swap(&mut self.prev_forces, &mut fp.now);
-            let mut best = (transmitted.0.abs(), t);
             if let Some(t0) = t_prev.filter(|_| !first) {
                 let (f0, df0) = self.prev_transmitted;
                 if let Some((tp, val)) = hermite_peak(t0, f0, df0, t, transmitted.0, transmitted.1)
                 {
-                    if val > best.0 {
-                        best = (val, tp);
-                    }
+                    offer(
+                        &mut self.transmitted_peak,
+                        &mut self.transmitted_settled,
+                        (val, tp),
+                        true,
+                    );
                 }
             }
-            if best.0 > self.transmitted_peak.0 {
-                self.transmitted_peak = best;
-            }
+            offer(
+                &mut self.transmitted_peak,
+                &mut self.transmitted_settled,
+                (transmitted.0.abs(), t),
+                false,
+            );
             self.prev_transmitted = transmitted;
         }
         // Steps come in increasing time, so one cursor walks the sorted requests.
