@@ -113,7 +113,10 @@ impl Scan<'_> {
                 while self.b.get(w).copied().is_some_and(ident_char) {
                     w += 1;
                 }
-                if RESERVED.contains(&&self.text[unit_start..w]) {
+                let word = &self.text[unit_start..w];
+                // The grammar's `unit` refuses a reserved word and the range words `for`,
+                // `from`, `to` (`5 for w in ...`, `from 0 to 1`) as its first word.
+                if RESERVED.contains(&word) || matches!(word, "for" | "from" | "to") {
                     // Not a unit (`5 between ...`): the quantity ends at its number.
                     self.i = number_end;
                 } else {
@@ -289,6 +292,10 @@ mod tests {
             "mass m = 1 kg\r",
             "mass _m9 = 007 kg",
             "damper c = 50 N*s/m between m1 and ground",
+            // A range word is no unit (found by the mutation test).
+            "damper c = 77 for between ground and block",
+            "damper c = 77 from between ground and block",
+            "damper c = 77 tons between ground and block",
         ];
         let mut taken = 0;
         for text in cases {
