@@ -132,6 +132,7 @@ pub static ANALYSES: &[&dyn Analysis] = &[
     &super::nonlinear::equilibria::Equilibria,
     &super::nonlinear::period::Period,
     &super::nonlinear::limit_cycle::LimitCycle,
+    &super::nonlinear::harmonic_balance::HarmonicBalance,
 ];
 
 /// The analysis of that word.

@@ -3,6 +3,7 @@
 
 pub mod banded;
 pub mod classical;
+pub mod continuation;
 pub mod dense;
 pub mod equilibria;
 pub mod expm;

@@ -2,11 +2,12 @@
 //! SVG. Nothing is written without `--out`.
 
 use super::member_plots;
-use super::svg::{self, Plot, Scale, Series};
+use super::svg::{self, Plot, Scale, Series, Stroke};
 use crate::analysis::eigen::modes::ModesResult;
 use crate::analysis::frequency::frf::FrfResult;
 use crate::analysis::frequency::harmonic::HarmonicResult;
 use crate::analysis::nonlinear::equilibria::EquilibriaResult;
+use crate::analysis::nonlinear::harmonic_balance::HarmonicBalanceResult;
 use crate::analysis::nonlinear::limit_cycle::LimitCycleResult;
 use crate::analysis::nonlinear::period::PeriodResult;
 use crate::analysis::structure::flexibility::FlexibilityResult;
@@ -186,6 +187,8 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                         .iter()
                         .zip(data.iter())
                         .map(|(z, d)| Series {
+                            color: None,
+                            stroke: Default::default(),
                             name: format!("zeta = {}", crate::units::format_sig(*z, 3)),
                             points: r.ratios.iter().copied().zip(d.iter().copied()).collect(),
                         })
@@ -241,6 +244,8 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                     x_scale: if r.log { Scale::Log } else { Scale::Linear },
                     y_scale: Scale::Linear,
                     series: vec![Series {
+                        color: None,
+                        stroke: Default::default(),
                         name: item.clone(),
                         points,
                     }],
@@ -274,11 +279,15 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                     .trajectories
                     .iter()
                     .map(|t| Series {
+                        color: None,
+                        stroke: Default::default(),
                         name: String::new(),
                         points: clip(t),
                     })
                     .collect();
                 series.extend(p.separatrices.iter().enumerate().map(|(k, t)| Series {
+                    color: None,
+                    stroke: Default::default(),
                     name: if k == 0 {
                         "separatrices".into()
                     } else {
@@ -329,10 +338,14 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 y_scale: Scale::Linear,
                 series: vec![
                     Series {
+                        color: None,
+                        stroke: Default::default(),
                         name: "exact".into(),
                         points: exact,
                     },
                     Series {
+                        color: None,
+                        stroke: Default::default(),
                         name: "Lindstedt-Poincare".into(),
                         points: r
                             .amplitudes
@@ -360,6 +373,8 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                     x_scale: Scale::Linear,
                     y_scale: Scale::Linear,
                     series: vec![Series {
+                        color: None,
+                        stroke: Default::default(),
                         name: "cycle".into(),
                         points: r.orbit.clone(),
                     }],
@@ -368,6 +383,24 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 };
                 put(format!("{stem}-phase-plane.svg"), svg::render(&plot))?;
             }
+        } else if let Some(r) = run.result::<HarmonicBalanceResult>() {
+            let unit = unit_string(r.kind.dim());
+            let mut s = format!(
+                "frequency [rad/s],{} amplitude [{unit}],largest |mu|,stable\n",
+                r.output
+            );
+            for p in &r.points {
+                let _ = writeln!(
+                    s,
+                    "{},{},{},{}",
+                    csv_num(p.w),
+                    csv_num(p.amplitude),
+                    csv_num(p.multiplier),
+                    u8::from(p.stable)
+                );
+            }
+            put(format!("{stem}.csv"), s)?;
+            put(format!("{stem}.svg"), svg::render(&hb_plot(r)))?;
         } else if let Some(r) = run.result::<FlexibilityResult>() {
             if let Some(a) = &r.a {
                 let mut s = format!("A,{}\n", r.coordinates.join(","));
@@ -449,6 +482,8 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 .iter()
                 .enumerate()
                 .map(|(i, c)| Series {
+                    color: None,
+                    stroke: Default::default(),
                     name: c.clone(),
                     points: r.history.iter().map(|(t, x, _)| (*t, x[i])).collect(),
                 })
@@ -472,6 +507,8 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                     x_scale: Scale::Linear,
                     y_scale: Scale::Linear,
                     series: vec![Series {
+                        color: None,
+                        stroke: Default::default(),
                         name: c.clone(),
                         points: r.history.iter().map(|(_, x, v)| (x[0], v[0])).collect(),
                     }],
@@ -522,6 +559,8 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 x_scale,
                 y_scale: Scale::Log,
                 series: vec![Series {
+                    color: None,
+                    stroke: Default::default(),
                     name: "|H|".into(),
                     points: r
                         .omegas
@@ -541,6 +580,8 @@ pub fn write(out: &Outcome, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
                 x_scale,
                 y_scale: Scale::Linear,
                 series: vec![Series {
+                    color: None,
+                    stroke: Default::default(),
                     name: "lag".into(),
                     points: r
                         .omegas
@@ -600,6 +641,8 @@ fn response_curves(r_op: f64, zeta: f64) -> Vec<(&'static str, Plot)> {
             let series = zetas
                 .iter()
                 .map(|&z| Series {
+                    color: None,
+                    stroke: Default::default(),
                     name: format!(
                         "zeta = {}{}",
                         crate::units::format_sig(z, 3),
@@ -668,6 +711,103 @@ fn flatten(s: &mut String, prefix: &str, node: &crate::analysis::Node) {
                 }
             }
         }
+    }
+}
+
+/// The amplitude-frequency curve of a harmonic balance: each run of stable points solid,
+/// each unstable one dashed (one legend entry each), the folds and the peak marked.
+fn hb_plot(r: &HarmonicBalanceResult) -> Plot {
+    let mut series: Vec<Series> = Vec::new();
+    let (mut named_stable, mut named_unstable) = (false, false);
+    let mut start = 0;
+    let pts = &r.points;
+    while start < pts.len() {
+        let stable = pts[start].stable;
+        let mut end = start;
+        while end + 1 < pts.len() && pts[end + 1].stable == stable {
+            end += 1;
+        }
+        // Each run ends where the next begins, so the curve has no gap.
+        let upto = (end + 1).min(pts.len() - 1);
+        let points = pts[start..=upto]
+            .iter()
+            .map(|p| (p.w, p.amplitude))
+            .collect();
+        let named = if stable {
+            &mut named_stable
+        } else {
+            &mut named_unstable
+        };
+        let name = if *named {
+            String::new()
+        } else {
+            *named = true;
+            if stable { "stable" } else { "unstable" }.to_string()
+        };
+        series.push(Series {
+            color: Some(if stable { 0 } else { 1 }),
+            stroke: if stable {
+                Stroke::Solid
+            } else {
+                Stroke::Dashed
+            },
+            name,
+            points,
+        });
+        start = end + 1;
+    }
+    if !r.backbone.is_empty() {
+        series.push(Series {
+            color: Some(2),
+            stroke: Stroke::Solid,
+            name: "backbone".into(),
+            points: r.backbone.clone(),
+        });
+    }
+    // The jumps labelled as such; the peak beside the jump down is one dot with both names.
+    let label = |w: f64| {
+        let is = |f: &Option<_>| {
+            f.as_ref()
+                .is_some_and(|f: &crate::analysis::nonlinear::harmonic_balance::Fold| f.w == w)
+        };
+        if is(&r.jump_down) {
+            "jump down"
+        } else if is(&r.jump_up) {
+            "jump up"
+        } else {
+            "fold"
+        }
+    };
+    let mut dots: Vec<(f64, f64, String)> = r
+        .folds
+        .iter()
+        .map(|f| (f.w, f.amplitude, label(f.w).to_string()))
+        .collect();
+    if r.peak.0.is_finite() {
+        let span_w = (r.to - r.from).abs().max(f64::MIN_POSITIVE);
+        let span_a = r.peak.0.abs().max(f64::MIN_POSITIVE);
+        match dots.iter_mut().find(|d| {
+            (d.0 - r.peak.1).abs() < 0.02 * span_w && (d.1 - r.peak.0).abs() < 0.02 * span_a
+        }) {
+            Some(d) => d.2 = format!("peak, {}", d.2),
+            None => dots.push((r.peak.1, r.peak.0, "peak".into())),
+        }
+    }
+    Plot {
+        title: format!(
+            "harmonic balance: {} driven by {} ({} harmonic{})",
+            r.output,
+            r.input,
+            r.harmonics,
+            if r.harmonics == 1 { "" } else { "s" }
+        ),
+        x_label: "frequency (rad/s)".into(),
+        y_label: format!("amplitude of {} ({})", r.output, unit_string(r.kind.dim())),
+        x_scale: Scale::Linear,
+        y_scale: Scale::Linear,
+        series,
+        markers: Vec::new(),
+        dots,
     }
 }
 

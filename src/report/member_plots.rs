@@ -81,6 +81,8 @@ pub fn plots(
                 }
             }
             series.push(Series {
+                color: None,
+                stroke: Default::default(),
                 name: c.name.clone(),
                 points,
             });

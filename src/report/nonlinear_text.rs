@@ -2,6 +2,7 @@
 
 use super::table::Table;
 use crate::analysis::nonlinear::equilibria::EquilibriaResult;
+use crate::analysis::nonlinear::harmonic_balance::{HarmonicBalanceResult, Stability};
 use crate::analysis::nonlinear::limit_cycle::LimitCycleResult;
 use crate::analysis::nonlinear::period::PeriodResult;
 use crate::units::{format_quantity, format_sig, Dim, Quantity};
@@ -162,4 +163,131 @@ pub(super) fn limit_cycle(s: &mut String, r: &LimitCycleResult) {
             "unstable"
         }
     );
+}
+
+pub(super) fn harmonic_balance(s: &mut String, r: &HarmonicBalanceResult) {
+    let d = r.kind.dim();
+    let rad_s = Dim::new(0, 0, -1, 1);
+    let _ = writeln!(
+        s,
+        "  harmonic balance of `{}` driven by `{}`: a constant and {} harmonic{} (alternating frequency-time over the force laws), traced by pseudo-arclength continuation from {} to {}: {} points ({} steps, {} rejected); stability by {}",
+        r.output,
+        r.input,
+        r.harmonics,
+        if r.harmonics == 1 { "" } else { "s" },
+        q(r.from, rad_s),
+        q(r.to, rad_s),
+        r.points.len(),
+        r.steps,
+        r.rejected,
+        match r.stability {
+            Stability::Hill => "Hill's method (the Floquet exponents of the balance)",
+            Stability::Floquet => "the Floquet multipliers of the orbit (its variational equation integrated over a period)",
+        },
+    );
+    if r.peak.0.is_finite() {
+        let _ = writeln!(
+            s,
+            "  peak (stable): {} at {}",
+            q(r.peak.0, d),
+            q(r.peak.1, rad_s)
+        );
+    }
+    if let Some(w) = r.backbone_at_peak {
+        let _ = writeln!(
+            s,
+            "  backbone (the free, undamped motion by the same balance): {} at the peak's amplitude",
+            q(w, rad_s)
+        );
+    }
+    if r.folds.is_empty() {
+        let _ = writeln!(s, "  no fold: the response is single-valued over the range");
+    } else {
+        let folds: Vec<String> = r
+            .folds
+            .iter()
+            .map(|f| format!("{} ({})", q(f.w, rad_s), q(f.amplitude, d)))
+            .collect();
+        let _ = writeln!(s, "  folds (turning points): {}", folds.join(", "));
+    }
+    let sweep = |f: &crate::analysis::nonlinear::harmonic_balance::Fold| {
+        if f.sweep_up {
+            "sweeping up"
+        } else {
+            "sweeping down"
+        }
+    };
+    if let Some(f) = &r.jump_down {
+        let _ = writeln!(
+            s,
+            "  jump down at {} from {} ({}: the large branch ends)",
+            q(f.w, rad_s),
+            q(f.amplitude, d),
+            sweep(f)
+        );
+    }
+    if let Some(f) = &r.jump_up {
+        let _ = writeln!(
+            s,
+            "  jump up at {} from {} ({}: the small branch ends)",
+            q(f.w, rad_s),
+            q(f.amplitude, d),
+            sweep(f)
+        );
+    }
+    if let Some(d) = r.drift {
+        let _ = writeln!(
+            s,
+            "  check: integrated 20 periods from the peak's balanced state, the motion stays within {} of its amplitude",
+            format_sig(d, 2)
+        );
+    }
+    if let Some(sw) = &r.sweeps {
+        let line = |dir: &str, jump: Option<(f64, f64)>, fold: Option<f64>| {
+            match jump {
+            Some((a, b)) => format!(
+                "  check: a stepped sweep {dir} by integration ({} frequencies, each from the last state) jumps between {} and {}{}",
+                sw.w.len(),
+                q(a, rad_s),
+                q(b, rad_s),
+                fold.map_or(String::new(), |w| format!(" (the balance's fold: {})", q(w, rad_s)))
+            ),
+            None => format!("  check: a stepped sweep {dir} by integration makes no jump"),
+        }
+        };
+        // Each sweep's fold: the one it reaches (the sweep-up fold is where w peaks).
+        let fold_of = |up: bool| {
+            [&r.jump_down, &r.jump_up]
+                .into_iter()
+                .flatten()
+                .find(|f| f.sweep_up == up)
+                .map(|f| f.w)
+        };
+        let _ = writeln!(s, "{}", line("up", sw.up_sweep_jump, fold_of(true)));
+        let _ = writeln!(s, "{}", line("down", sw.down_sweep_jump, fold_of(false)));
+    }
+    // The curve, thinned to about 30 rows, with every change of stability kept.
+    let pts = &r.points;
+    let every = (pts.len() / 30).max(1);
+    let mut t = Table::new(vec![vec![
+        "frequency".into(),
+        "amplitude".into(),
+        "|mu| max".into(),
+        "stability".into(),
+    ]]);
+    for (i, p) in pts.iter().enumerate() {
+        let change = i > 0 && pts[i - 1].stable != p.stable;
+        if i % every == 0 || i + 1 == pts.len() || change {
+            t.row(vec![
+                q(p.w, rad_s),
+                q(p.amplitude, d),
+                format_sig(p.multiplier, 4),
+                if p.stable { "stable" } else { "unstable" }.into(),
+            ]);
+        }
+    }
+    s.push_str(&t.render("  "));
+    for n in &r.notes {
+        let _ = writeln!(s, "  {n}");
+    }
 }

@@ -11,8 +11,19 @@ pub enum Scale {
 }
 
 pub struct Series {
+    /// The palette entry (None: by the series' position), and the line's stroke.
+    pub color: Option<usize>,
+    pub stroke: Stroke,
     pub name: String,
     pub points: Vec<(f64, f64)>,
+}
+
+/// How a series' line is drawn: an unstable branch dashed beside its stable ones.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Stroke {
+    #[default]
+    Solid,
+    Dashed,
 }
 
 pub struct Plot {
@@ -256,7 +267,11 @@ pub fn render(p: &Plot) -> String {
     }
     let mut legends = 0;
     for (i, ser) in p.series.iter().enumerate() {
-        let color = COLORS[i % COLORS.len()];
+        let color = COLORS[ser.color.unwrap_or(i) % COLORS.len()];
+        let dash = match ser.stroke {
+            Stroke::Solid => "",
+            Stroke::Dashed => r#" stroke-dasharray="6 4""#,
+        };
         let pts: Vec<String> = ser
             .points
             .iter()
@@ -270,7 +285,7 @@ pub fn render(p: &Plot) -> String {
             .collect();
         let _ = writeln!(
             s,
-            r#"<polyline fill="none" stroke="{color}" stroke-width="1.6" points="{}"/>"#,
+            r#"<polyline fill="none" stroke="{color}" stroke-width="1.6"{dash} points="{}"/>"#,
             pts.join(" ")
         );
         // A series without a name (one trajectory of a portrait) has no legend line.
@@ -280,7 +295,7 @@ pub fn render(p: &Plot) -> String {
             let lx = LEFT + pw - 150.0;
             let _ = writeln!(
                 s,
-                r#"<line x1="{lx:.1}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{color}" stroke-width="2"/>"#,
+                r#"<line x1="{lx:.1}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{color}" stroke-width="2"{dash}/>"#,
                 lx + 20.0
             );
             let _ = writeln!(
@@ -323,6 +338,8 @@ mod tests {
             x_scale: Scale::Log,
             y_scale: Scale::Log,
             series: vec![Series {
+                color: None,
+                stroke: Default::default(),
                 name: "a".into(),
                 points: (1..100).map(|i| (i as f64, 1.0 / (i as f64))).collect(),
             }],

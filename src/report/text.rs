@@ -1,7 +1,7 @@
 //! The text report: 4 significant figures, units on every number, the normalization stated
 //! on every mode table, residuals as bounds.
 
-use super::nonlinear_text::{equilibria, limit_cycle, period};
+use super::nonlinear_text::{equilibria, harmonic_balance, limit_cycle, period};
 use super::table::Table;
 use crate::analysis::eigen::convergence::ConvergenceResult;
 use crate::analysis::eigen::modes::{DampingForm, ModesResult};
@@ -9,6 +9,7 @@ use crate::analysis::frequency::frf::FrfResult;
 use crate::analysis::frequency::harmonic::HarmonicResult;
 use crate::analysis::frequency::superposition::SuperposedResult;
 use crate::analysis::nonlinear::equilibria::EquilibriaResult;
+use crate::analysis::nonlinear::harmonic_balance::HarmonicBalanceResult;
 use crate::analysis::nonlinear::limit_cycle::LimitCycleResult;
 use crate::analysis::nonlinear::period::PeriodResult;
 use crate::analysis::structure::equivalent::{Contribution, EquivalentResult};
@@ -56,6 +57,7 @@ fn render_result(s: &mut String, result: &dyn Any) -> bool {
         EquilibriaResult => equilibria,
         PeriodResult => period,
         LimitCycleResult => limit_cycle,
+        HarmonicBalanceResult => harmonic_balance,
     }
     false
 }

@@ -15,6 +15,7 @@ mod design;
 mod diagnostics;
 mod elements;
 mod frequency;
+mod harmonic_balance;
 mod large_modes;
 mod limits;
 mod mechanisms;

@@ -3,6 +3,7 @@
 
 pub mod equilibria;
 pub mod equilibrium;
+pub mod harmonic_balance;
 pub mod limit_cycle;
 pub mod period;
 pub mod system;
