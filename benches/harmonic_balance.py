@@ -9,7 +9,7 @@
    natural-parameter sweep: it follows one branch and cannot turn at a fold, so it traces
    fewer points than the arclength continuation, and is the cheaper of the two).
    Both curves are compared at w = 1 rad/s, where the response is single-valued.
-2. A chain of 100 unit masses (k = 1000 N/m, light damping c = 0.5 N*s/m to ground on each)
+2. A chain of 100 unit masses (k = 1000 N/m, light damping c = 0.05 N*s/m to ground on each)
    with one cubic spring (k3 = 1e9 N/m^3) at its fixed end, a 1 N harmonic force on the
    last mass, 3 harmonics, over the first two resonances: `vib run` and its point count.
 
@@ -55,7 +55,7 @@ def chain_source(n):
         extra = " { cubic = 1e9 N/m^3 }" if i == 1 else ""
         lines.append(f"mass m{i} = 1 kg\n")
         lines.append(f"spring k{i} = 1000 N/m between {frm} and m{i}{extra}\n")
-        lines.append(f"damper c{i} = 0.5 N*s/m between ground and m{i}\n")
+        lines.append(f"damper c{i} = 0.05 N*s/m between ground and m{i}\n")
     lines.append(f"force F = harmonic(amplitude = 1 N, frequency = 1 rad/s) on m{n}\n")
     lines.append(
         f"analysis harmonic_balance {{ input = F, output = m{n}, from = 0.2 rad/s, "

@@ -117,13 +117,12 @@ pub fn solve_at(
         if !curve.eval(&y, lambda, &mut r, Some(&mut jac), None) {
             return None;
         }
-        let a = Mat::<f64>::from_fn(n, n, |i, j| jac[i * n + j]);
-        let b = Mat::<f64>::from_fn(n, 1, |i, _| -r[i]);
-        let dy = a.partial_piv_lu().solve(&b);
+        let b: Vec<f64> = r.iter().map(|x| -x).collect();
+        let dy = solve_linear(n, &jac, &b)?;
         let mut step = 0.0f64;
         for i in 0..n {
-            y[i] += dy[(i, 0)];
-            step = step.max((dy[(i, 0)] / s.y_scale[i]).abs());
+            y[i] += dy[i];
+            step = step.max((dy[i] / s.y_scale[i]).abs());
         }
         if !step.is_finite() {
             return None;
@@ -166,20 +165,10 @@ fn tangent(
             e
         }
     };
-    let a = Mat::<f64>::from_fn(n + 1, n + 1, |i, j| {
-        if i < n {
-            if j < n {
-                jac[i * n + j] * s.y_scale[j]
-            } else {
-                dl[i] * s.lambda_scale
-            }
-        } else {
-            c[j]
-        }
-    });
-    let b = Mat::<f64>::from_fn(n + 1, 1, |i, _| if i == n { 1.0 } else { 0.0 });
-    let t = a.partial_piv_lu().solve(&b);
-    let mut t: Vec<f64> = (0..=n).map(|i| t[(i, 0)]).collect();
+    let a = bordered(n, &jac, &dl, &c, s);
+    let mut b = vec![0.0; n + 1];
+    b[n] = 1.0;
+    let mut t = solve_linear(n + 1, &a, &b)?;
     let norm = t.iter().map(|x| x * x).sum::<f64>().sqrt();
     if !norm.is_finite() || norm == 0.0 {
         return None;
@@ -213,26 +202,16 @@ pub fn correct(curve: &mut dyn Curve, from: &Point, ds: f64, s: &Settings) -> Op
             .map(|i| t[i] * (y[i] - yp[i]) / s.y_scale[i])
             .sum::<f64>()
             + t[n] * (lambda - lp) / s.lambda_scale;
-        let a = Mat::<f64>::from_fn(n + 1, n + 1, |i, j| {
-            if i < n {
-                if j < n {
-                    jac[i * n + j] * s.y_scale[j]
-                } else {
-                    dl[i] * s.lambda_scale
-                }
-            } else {
-                t[j]
-            }
-        });
-        let b = Mat::<f64>::from_fn(n + 1, 1, |i, _| if i < n { -r[i] } else { -arc });
-        let d = a.partial_piv_lu().solve(&b);
+        let a = bordered(n, &jac, &dl, t, s);
+        let b: Vec<f64> = (0..=n).map(|i| if i < n { -r[i] } else { -arc }).collect();
+        let d = solve_linear(n + 1, &a, &b)?;
         let mut step = 0.0f64;
         for i in 0..n {
-            y[i] += d[(i, 0)] * s.y_scale[i];
-            step = step.max(d[(i, 0)].abs());
+            y[i] += d[i] * s.y_scale[i];
+            step = step.max(d[i].abs());
         }
-        lambda += d[(n, 0)] * s.lambda_scale;
-        step = step.max(d[(n, 0)].abs());
+        lambda += d[n] * s.lambda_scale;
+        step = step.max(d[n].abs());
         if !step.is_finite() || (it > 3 && step > 0.5 * last_step.max(1e-300) && step > 1e-6) {
             // Not finite, or not contracting: a shorter step will do better.
             return None;
@@ -397,6 +376,58 @@ pub fn locate_fold(curve: &mut dyn Curve, from: &Point, ds: f64, s: &Settings) -
         }
     }
     Some(best)
+}
+
+/// [J D, dR/dlambda ls; c^T], row-major (n+1) x (n+1): the scaled Jacobian bordered by the
+/// lambda column and the row c (a tangent).
+fn bordered(n: usize, jac: &[f64], dl: &[f64], c: &[f64], s: &Settings) -> Vec<f64> {
+    let m = n + 1;
+    let mut a = vec![0.0; m * m];
+    for i in 0..n {
+        for j in 0..n {
+            a[i * m + j] = jac[i * n + j] * s.y_scale[j];
+        }
+        a[i * m + n] = dl[i] * s.lambda_scale;
+    }
+    a[n * m..(n + 1) * m].copy_from_slice(&c[..m]);
+    a
+}
+
+/// Orders up to which a dense LU is the cheaper; above it a matrix with few nonzeros (a
+/// balance of a chain couples each coordinate with its neighbours only) goes to sparse LU.
+const DENSE_ORDER: usize = 120;
+
+/// A x = b for the row-major m x m matrix a: dense LU with partial pivoting, or sparse LU
+/// when m is large and a is at most a fifth full. None when the solution is not finite.
+pub fn solve_linear(m: usize, a: &[f64], b: &[f64]) -> Option<Vec<f64>> {
+    let nnz = if m > DENSE_ORDER {
+        a.iter().filter(|x| **x != 0.0).count()
+    } else {
+        m * m
+    };
+    let x: Vec<f64> = if nnz * 5 <= m * m {
+        use faer::sparse::{SparseColMat, Triplet};
+        let mut entries = Vec::with_capacity(nnz);
+        for i in 0..m {
+            for j in 0..m {
+                let v = a[i * m + j];
+                if v != 0.0 {
+                    entries.push(Triplet::new(i, j, v));
+                }
+            }
+        }
+        let sp = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &entries).ok()?;
+        let lu = sp.sp_lu().ok()?;
+        let mut rhs = Mat::<f64>::from_fn(m, 1, |i, _| b[i]);
+        lu.solve_in_place(rhs.as_mut());
+        (0..m).map(|i| rhs[(i, 0)]).collect()
+    } else {
+        let am = Mat::<f64>::from_fn(m, m, |i, j| a[i * m + j]);
+        let bm = Mat::<f64>::from_fn(m, 1, |i, _| b[i]);
+        let x = am.partial_piv_lu().solve(&bm);
+        (0..m).map(|i| x[(i, 0)]).collect()
+    };
+    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 fn max_abs(v: &[f64]) -> f64 {

@@ -281,7 +281,11 @@ pub(super) fn harmonic_balance(s: &mut String, r: &HarmonicBalanceResult) {
             t.row(vec![
                 q(p.w, rad_s),
                 q(p.amplitude, d),
-                format_sig(p.multiplier, 4),
+                if p.tested {
+                    format_sig(p.multiplier, 4)
+                } else {
+                    "-".into()
+                },
                 if p.stable { "stable" } else { "unstable" }.into(),
             ]);
         }

@@ -341,3 +341,59 @@ fn harmonic_balance_misuse_is_a_diagnostic() {
         assert_ne!(vib::cli::code(&out, false, false), 0, "{needle}");
     }
 }
+
+#[test]
+fn a_chain_tested_once_per_stretch_alternates_at_its_folds() {
+    // 10 masses with a hardening spring to ground at the free end, driven through the first
+    // mode. 2 harmonics test every point (2 n (2N + 1) = 100 <= 120); 3 harmonics one point
+    // per stretch between folds (140).
+    let mut src = String::new();
+    for i in 1..=10 {
+        let from = if i == 1 {
+            "ground".to_string()
+        } else {
+            format!("m{}", i - 1)
+        };
+        src += &format!("mass m{i} = 1 kg\nspring k{i} = 1000 N/m between {from} and m{i}\n");
+        src += &format!("damper c{i} = 0.05 N*s/m between ground and m{i}\n");
+    }
+    src += "spring kc = 1 N/m between ground and m10 { cubic = 200 N/m^3 }\n";
+    src += "force F = harmonic(amplitude = 0.5 N, frequency = 1 rad/s) on m10\n";
+    let run_h = |h: usize| {
+        run(&format!(
+            "{src}analysis harmonic_balance {{ input = F, output = m10, from = 2 rad/s, to = 6 rad/s, harmonics = {h}, check = false }}\n"
+        ))
+    };
+    let (two, three) = (run_h(2), run_h(3));
+    let (a, b) = (curve(&two), curve(&three));
+    assert!(a
+        .notes
+        .iter()
+        .all(|n| !n.contains("one point of each stretch")));
+    assert!(b
+        .notes
+        .iter()
+        .any(|n| n.contains("one point of each stretch")));
+    // Tested at every point, the stability changes exactly at the two folds.
+    assert_eq!(a.folds.len(), 2);
+    assert_eq!(stability_changes(&two), (2, false));
+    // Once per stretch: stable, unstable, stable between the two folds, as every point's
+    // test finds, the folds within 0.1 % of the two harmonics' ones.
+    assert_eq!(b.folds.len(), 2, "{:?}", b.folds);
+    for (fa, fb) in a.folds.iter().zip(&b.folds) {
+        close(fb.w, fa.w, 1e-3, "fold, 3 vs 2 harmonics");
+    }
+    let runs: Vec<bool> = b.points.iter().fold(Vec::new(), |mut v, p| {
+        if v.last() != Some(&p.stable) {
+            v.push(p.stable);
+        }
+        v
+    });
+    assert_eq!(runs, vec![true, false, true]);
+    close(
+        get(&three, 0, "peak", &[]),
+        get(&two, 0, "peak", &[]),
+        2e-2,
+        "peak, 3 vs 2 harmonics",
+    );
+}

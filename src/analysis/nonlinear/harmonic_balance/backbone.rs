@@ -138,12 +138,14 @@ pub(super) fn backbone(
     let nk = n * (harmonics + 1);
     let mut y0 = vec![0.0; nk + 1];
     let mut y_scale = Vec::with_capacity(nk + 1);
+    // Times sqrt(n), as the forced curve's: the arclength is the coordinates' RMS change.
+    let root_n = (n as f64).sqrt();
     for i in 0..n {
         let base = i * (harmonics + 1);
         y0[base] = q_eq[i];
         y0[base + 1] = a_min * phi[i];
         for _ in 0..=harmonics {
-            y_scale.push(coord_scale[i]);
+            y_scale.push(coord_scale[i] * root_n);
         }
     }
     y0[nk] = w0;

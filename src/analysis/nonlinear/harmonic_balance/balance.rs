@@ -44,6 +44,13 @@ pub struct Balance<'a> {
     /// The backbone's balance: the free, undamped model (velocities held at 0 in the laws
     /// and dampers, no input), its static loads kept.
     pub conservative: bool,
+    /// The tangents' sparsity: every (i, k) where K, C or a law's a a^T has an entry, the
+    /// linear parts there, and each law's (position, a_r a_c) products. The Jacobian's
+    /// assembly visits these alone (a chain's are 3 per row, not n).
+    pattern: Vec<(usize, usize)>,
+    k0: Vec<f64>,
+    c0: Vec<f64>,
+    law_at: Vec<Vec<(usize, f64)>>,
     // Scratch.
     q: Vec<f64>,
     v: Vec<f64>,
@@ -75,9 +82,44 @@ impl<'a> Balance<'a> {
                 sin[j * h1 + h] = (h as f64 * theta).sin();
             }
         }
+        let (kd, cd) = (sys.k.dense(), sys.c.dense());
+        let mut pattern: Vec<(usize, usize)> = (0..n * n)
+            .filter(|&x| kd[x] != 0.0 || cd[x] != 0.0)
+            .map(|x| (x / n, x % n))
+            .collect();
+        for l in &sys.laws {
+            for (r, _) in &l.a {
+                for (c, _) in &l.a {
+                    pattern.push((*r, *c));
+                }
+            }
+        }
+        pattern.sort_unstable();
+        pattern.dedup();
+        let k0 = pattern.iter().map(|&(i, k)| kd[i * n + k]).collect();
+        let c0 = pattern.iter().map(|&(i, k)| cd[i * n + k]).collect();
+        let law_at = sys
+            .laws
+            .iter()
+            .map(|l| {
+                let mut v = Vec::new();
+                for (r, cr) in &l.a {
+                    for (c, cc) in &l.a {
+                        if let Ok(p) = pattern.binary_search(&(*r, *c)) {
+                            v.push((p, cr * cc));
+                        }
+                    }
+                }
+                v
+            })
+            .collect();
         Balance {
             sys,
             m,
+            pattern,
+            k0,
+            c0,
+            law_at,
             n,
             harmonics,
             samples,
@@ -289,38 +331,46 @@ impl Curve for Balance<'_> {
             if jac.is_none() && dl.is_none() {
                 continue;
             }
-            let kt = self.sys.tangent_k(&self.q, &self.v, &self.supports, &[]);
-            let ct = self.sys.tangent_c(&self.q, &self.v, &self.supports, &[]);
+            // The tangents on the pattern: the linear parts plus each law's f_delta a a^T
+            // and f_rate a a^T at this sample.
+            let mut kt = self.k0.clone();
+            let mut ct = self.c0.clone();
+            for (l, at) in self.sys.laws.iter().zip(&self.law_at) {
+                let f = l.law.eval(
+                    l.delta(&self.q, &self.supports),
+                    l.delta(&self.v, &[]),
+                    &mut self.stack,
+                );
+                for &(p, coef) in at {
+                    kt[p] += f.dd * coef;
+                    ct[p] += f.dr * coef;
+                }
+            }
             if let Some(jm) = jac.as_deref_mut() {
-                for i in 0..n {
-                    for k in 0..n {
-                        let cik = if self.conservative {
-                            0.0
-                        } else {
-                            w * ct[i * n + k]
-                        };
-                        let kik = kt[i * n + k];
-                        if kik == 0.0 && cik == 0.0 {
-                            continue;
-                        }
-                        for (c, pc) in phi.iter().enumerate() {
-                            let wc = weight(c) * pc.0;
-                            let row = (i * width + c) * size + k * width;
-                            for (d, pd) in phi.iter().enumerate() {
-                                jm[row + d] += wc * (kik * pd.0 + cik * pd.1);
-                            }
+                for (p, &(i, k)) in self.pattern.iter().enumerate() {
+                    let cik = if self.conservative { 0.0 } else { w * ct[p] };
+                    let kik = kt[p];
+                    if kik == 0.0 && cik == 0.0 {
+                        continue;
+                    }
+                    for (c, pc) in phi.iter().enumerate() {
+                        let wc = weight(c) * pc.0;
+                        let row = (i * width + c) * size + k * width;
+                        for (d, pd) in phi.iter().enumerate() {
+                            jm[row + d] += wc * (kik * pd.0 + cik * pd.1);
                         }
                     }
                 }
             }
             if let Some(dm) = dl.as_deref_mut().filter(|_| !self.conservative) {
                 // d/dw of r(q, w dq/dtheta) = Ct dq/dtheta = Ct v / w.
-                for i in 0..n {
-                    let s: f64 = (0..n)
-                        .map(|k| ct[i * n + k] * self.v[k] / w.max(f64::MIN_POSITIVE))
-                        .sum();
+                let mut s = vec![0.0; n];
+                for (p, &(i, k)) in self.pattern.iter().enumerate() {
+                    s[i] += ct[p] * self.v[k] / w.max(f64::MIN_POSITIVE);
+                }
+                for (i, si) in s.iter().enumerate() {
                     for (c, pc) in phi.iter().enumerate() {
-                        dm[i * width + c] += weight(c) * s * pc.0;
+                        dm[i * width + c] += weight(c) * si * pc.0;
                     }
                 }
             }

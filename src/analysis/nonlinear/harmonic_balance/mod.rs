@@ -38,6 +38,8 @@ pub struct CurvePoint {
     /// The largest Floquet multiplier's modulus, and whether the point is stable.
     pub multiplier: f64,
     pub stable: bool,
+    /// Whether the multiplier was computed at this point (or taken from its stretch).
+    pub tested: bool,
 }
 
 /// A turning point of the curve.
@@ -363,8 +365,12 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
             "the input moves nothing over the range (the linear response is zero)".into(),
         ));
     }
+    // Times sqrt(n): the arclength then measures the coordinates' RMS change, so a chain's
+    // curve takes as many steps as one mass's (with each coordinate at its own scale, the
+    // path grew as sqrt(n) and a 100-mass chain took 1,100 points where 120 do).
+    let root_n = (n as f64).sqrt();
     let y_scale: Vec<f64> = (0..n * width)
-        .map(|k| scale[k / width].max(1e-6 * top))
+        .map(|k| scale[k / width].max(1e-6 * top) * root_n)
         .collect();
     let kmax = (0..n).map(|i| kt[(i, i)].abs()).fold(0.0, f64::max);
     let force_scale = input_max
@@ -439,16 +445,16 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
     // Stability of every point.
     let minv = crate::numerics::dense::inverse(&m)
         .ok_or_else(|| failed(def, "the mass matrix is singular".into()))?;
-    let mut points = Vec::with_capacity(trace.points.len());
-    for p in &trace.points {
-        let mu = match stability {
-            Stability::Floquet => floquet::largest_multiplier(&bal, &minv, &p.y, p.lambda)
-                .map_err(|e| {
+    let mut multiplier = |p: &Point| -> Result<f64, AnalysisError> {
+        match stability {
+            Stability::Floquet => {
+                floquet::largest_multiplier(&bal, &minv, &p.y, p.lambda).map_err(|e| {
                     failed(
                         def,
                         format!("the stability (Floquet) integration failed: {e}"),
                     )
-                })?,
+                })
+            }
             // |mu| = e^{Re s T} of the leading exponent.
             Stability::Hill => hill::largest_exponent(&mut bal, &minv, &p.y, p.lambda)
                 .map(|re| (re * std::f64::consts::TAU / p.lambda).exp())
@@ -460,13 +466,51 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
                             format_sig(p.lambda, 5)
                         ),
                     )
-                })?,
-        };
+                }),
+        }
+    };
+    // Every point is tested on a small model. On a large one (Hill's eigenproblem of order
+    // 2N, or a monodromy of (2n)^2 states, at every point would take minutes) one point in
+    // the middle of each stretch between folds is, and the stretch takes its verdict: the
+    // stability of a branch changes at its folds (a real exponent through 0), so this
+    // misses only the other bifurcations, and the report says so.
+    let per_point = match stability {
+        Stability::Hill => 2 * n * width <= 120,
+        Stability::Floquet => n <= 12,
+    };
+    let mut mus = vec![f64::NAN; trace.points.len()];
+    if per_point {
+        for (mu, p) in mus.iter_mut().zip(&trace.points) {
+            *mu = multiplier(p)?;
+        }
+    } else {
+        let mut edges: Vec<usize> = vec![0];
+        edges.extend(trace.folds.iter().map(|(i, _)| i + 1));
+        edges.push(trace.points.len());
+        for w in edges.windows(2) {
+            let (lo, hi) = (w[0], w[1]);
+            if hi <= lo {
+                continue;
+            }
+            let mid = (lo + hi - 1) / 2;
+            let mu = multiplier(&trace.points[mid])?;
+            mus[lo..hi].iter_mut().for_each(|m| *m = -mu);
+            mus[mid] = mu;
+        }
+        notes.push(format!(
+            "stability tested at one point of each stretch between folds ({} unknowns make a test at every point costly): a bifurcation other than a fold would go unseen",
+            n * width
+        ));
+    }
+    // A stretch's verdict is carried as -|mu| on its untested points (NaN-free, sign marks).
+    let mut points = Vec::with_capacity(trace.points.len());
+    for (p, &mu) in trace.points.iter().zip(&mus) {
         points.push(CurvePoint {
             w: p.lambda,
             amplitude: bal.amplitude(&p.y, &o),
-            multiplier: mu,
-            stable: mu <= 1.0 + STABLE_TOL,
+            multiplier: mu.abs(),
+            tested: mu >= 0.0,
+            stable: mu.abs() <= 1.0 + STABLE_TOL,
         });
     }
     let folds: Vec<Fold> = trace
