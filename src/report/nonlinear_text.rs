@@ -266,6 +266,53 @@ pub(super) fn harmonic_balance(s: &mut String, r: &HarmonicBalanceResult) {
         let _ = writeln!(s, "{}", line("up", sw.up_sweep_jump, fold_of(true)));
         let _ = writeln!(s, "{}", line("down", sw.down_sweep_jump, fold_of(false)));
     }
+    if let Some(p) = &r.perturbation {
+        // The nonzero terms as a signed sum ("0.93 m sin 0.671 t - 0.025 m cos 0.671 t").
+        let big =
+            p.x1.iter()
+                .chain(std::iter::once(&p.x0))
+                .fold(0.0f64, |m, c| m.max(c.0.abs()).max(c.1.abs()));
+        let sum = |terms: &[(f64, String)]| -> String {
+            let mut out = String::new();
+            for (v, what) in terms.iter().filter(|(v, _)| v.abs() > 1e-12 * big) {
+                let mag = q(v.abs(), d);
+                if out.is_empty() {
+                    out = format!("{}{mag}{what}", if *v < 0.0 { "-" } else { "" });
+                } else {
+                    out += &format!(" {} {mag}{what}", if *v < 0.0 { "-" } else { "+" });
+                }
+            }
+            if out.is_empty() {
+                "0".into()
+            } else {
+                out
+            }
+        };
+        let wt = |h: usize| format_sig(h as f64 * p.w, 4);
+        let x0 = sum(&[
+            (p.x0.0, format!(" cos {} t", wt(1))),
+            (p.x0.1, format!(" sin {} t", wt(1))),
+        ]);
+        let mut x1_terms = vec![(p.x1[0].0, String::new())];
+        for (h, c) in p.x1.iter().enumerate().skip(1) {
+            x1_terms.push((c.0, format!(" cos {} t", wt(h))));
+            x1_terms.push((c.1, format!(" sin {} t", wt(h))));
+        }
+        let _ = writeln!(
+            s,
+            "  straightforward perturbation at the input's {} (damping and nonlinearity of the first order): x0 = {x0}, x1 = {}",
+            q(p.w, rad_s),
+            sum(&x1_terms)
+        );
+        let size = |c: &(f64, f64)| c.0.hypot(c.1);
+        let x1_size: f64 = p.x1.iter().map(size).sum();
+        if x1_size > 0.3 * size(&p.x0) {
+            let _ = writeln!(
+                s,
+                "    x1 is not small beside x0 (the input is near a resonance, or the nonlinearity is strong there): the expansion does not hold; the balance does"
+            );
+        }
+    }
     // The curve, thinned to about 30 rows, with every change of stability kept.
     let pts = &r.points;
     let every = (pts.len() / 30).max(1);

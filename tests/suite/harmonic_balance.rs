@@ -397,3 +397,53 @@ fn a_chain_tested_once_per_stretch_alternates_at_its_folds() {
         "peak, 3 vs 2 harmonics",
     );
 }
+
+#[test]
+fn the_straightforward_expansion_matches_its_closed_form() {
+    // m x'' + c x' + k x + k3 x^3 = F sin(W t), damping and nonlinearity first order:
+    // x0 = X0 sin W t, X0 = F / (k - m W^2); x1 solves m x1'' + k x1 = -(c x0' + k3 x0^3)
+    // = -c W X0 cos W t - k3 X0^3 (3/4 sin W t - 1/4 sin 3 W t), term by term.
+    let mut r = Lcg(21);
+    for _ in 0..8 {
+        let m = r.uniform(0.5, 3.0);
+        let k = r.uniform(500.0, 5000.0);
+        let w0 = (k / m).sqrt();
+        let c = r.uniform(0.5, 5.0);
+        let k3 = r.uniform(-1e6, 1e6);
+        let f = r.uniform(1.0, 20.0);
+        // Away from w0 and w0 / 3, where the expansion's terms are secular (w0 / 2 is not:
+        // a cubic makes no second harmonic).
+        let big_w = w0 * [0.2, 0.5, 0.8, 1.4][(4.0 * r.next()) as usize % 4];
+        let src = format!(
+            "mass m = {m} kg\nspring s = {k} N/m between ground and m {{ cubic = {k3} N/m^3 }}\n\
+             damper c = {c} N*s/m between ground and m\n\
+             force F = harmonic(amplitude = {f} N, frequency = {big_w} rad/s) on m\n\
+             analysis harmonic_balance {{ input = F, output = m, from = {} rad/s, to = {} rad/s, check = false }}\n",
+            0.9 * big_w,
+            1.1 * big_w
+        );
+        let out = run(&src);
+        let x0 = f / (k - m * big_w * big_w);
+        close(get(&out, 0, "perturbation_x0_sin", &[]), x0, 1e-12, "x0");
+        let d1 = k - m * big_w * big_w;
+        let d3 = k - 9.0 * m * big_w * big_w;
+        close(
+            get(&out, 0, "perturbation_x1_cos", &["1"]),
+            -c * big_w * x0 / d1,
+            1e-9,
+            "x1 cos w t",
+        );
+        close(
+            get(&out, 0, "perturbation_x1_sin", &["1"]),
+            -0.75 * k3 * x0.powi(3) / d1,
+            1e-9,
+            "x1 sin w t",
+        );
+        close(
+            get(&out, 0, "perturbation_x1_sin", &["3"]),
+            0.25 * k3 * x0.powi(3) / d3,
+            1e-9,
+            "x1 sin 3 w t",
+        );
+    }
+}

@@ -208,6 +208,11 @@ impl<'a> Balance<'a> {
         (self.input_scale * re, self.input_scale * im)
     }
 
+    /// The mass matrix's diagonal entry i.
+    pub fn mass_at(&self, i: usize) -> f64 {
+        self.m[i * self.n + i]
+    }
+
     /// The static loads and the input's distribution.
     pub fn loads(&self) -> (&[f64], &[f64]) {
         (&self.f0, &self.dir)

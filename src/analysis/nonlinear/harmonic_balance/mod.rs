@@ -10,6 +10,8 @@ mod balance;
 mod check;
 mod floquet;
 mod hill;
+mod perturbation;
+pub use perturbation::Perturbation;
 
 use super::system::{dense_mass, NonlinearSystem};
 use crate::analysis::error::{AnalysisError, AnalysisWarning};
@@ -77,6 +79,9 @@ pub struct HarmonicBalanceResult {
     /// over 20 periods (relative to its amplitude), and the stepped sweeps' jumps.
     pub drift: Option<f64>,
     pub sweeps: Option<Sweeps>,
+    /// One coordinate: the straightforward perturbation expansion at the input's own
+    /// frequency.
+    pub perturbation: Option<Perturbation>,
     /// Why the trace ended, when not at `to`.
     pub stopped: Option<String>,
     /// Newton steps and rejected continuation steps.
@@ -206,7 +211,9 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
             ),
         });
     }
-    // The input: a force or moment whose signal is harmonic (or an unbalance).
+    // The input: a force or moment whose signal is harmonic (or an unbalance), and its own
+    // frequency when it has one.
+    let own_w: Option<f64>;
     let (dir, phasor, input_name): (Vec<f64>, Phasor, String) = match &input.kind {
         TargetKind::Load(i) => {
             let l = &a.loads[*i];
@@ -226,6 +233,10 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
                     ),
                 });
             }
+            own_w = sig
+                .phasors()
+                .filter(|p| p.len() == 1)
+                .map(|p| p[0].omega);
             let p: Phasor = Box::new(move |w| sig.phasor_at(w).unwrap_or((0.0, 0.0)));
             (l.on.dense(n), p, l.element.clone())
         }
@@ -670,6 +681,13 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
             }
         }
     }
+    // One coordinate: the textbook's straightforward expansion at the input's frequency.
+    let perturbation = match own_w {
+        Some(w) if n == 1 && w > 0.0 => {
+            perturbation::expand(&bal, q_eq[0], kt[(0, 0)], ct[(0, 0)], w)
+        }
+        _ => None,
+    };
     let stopped = stopped.or_else(|| untrusted_checks.first().cloned());
     Ok(HarmonicBalanceResult {
         input: input.text.clone(),
@@ -688,6 +706,7 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
         backbone_at_peak,
         drift,
         sweeps,
+        perturbation,
         stopped,
         steps: trace.steps,
         rejected: trace.rejected,
@@ -783,6 +802,18 @@ fn quantities(r: &HarmonicBalanceResult) -> Quantities {
         if let Some((a, b)) = sw.down_sweep_jump {
             q.push("sweep_down_jump", Node::value(0.5 * (a + b), rad_s));
         }
+    }
+    if let Some(p) = &r.perturbation {
+        // perturbation.x1_cos[h] / x1_sin[h], h = 1..=3 (the constant as x1_constant).
+        let take = |f: fn(&(f64, f64)) -> f64| {
+            Node::list(p.x1[1..].iter().map(|c| Node::value(f(c), d)).collect())
+        };
+        q.push("perturbation_frequency", Node::value(p.w, rad_s));
+        q.push("perturbation_x0_cos", Node::value(p.x0.0, d));
+        q.push("perturbation_x0_sin", Node::value(p.x0.1, d));
+        q.push("perturbation_x1_constant", Node::value(p.x1[0].0, d));
+        q.push("perturbation_x1_cos", take(|c| c.0));
+        q.push("perturbation_x1_sin", take(|c| c.1));
     }
     q.push("folds", Node::value(r.folds.len() as f64, Dim::NONE));
     q.push(
