@@ -201,6 +201,14 @@ pub fn resolve_any(
                     let i = pick(seg, values.len(), None, path)?;
                     At::Value(values[i], *dim)
                 }
+                At::Node(Node::Curve(c)) => {
+                    let x = curve_index(seg, c, path)?;
+                    At::Picked(c.values_at(x), c.dim)
+                }
+                At::Picked(values, dim) => {
+                    let i = pick(seg, values.len(), None, path)?;
+                    At::Value(values[i], dim)
+                }
                 At::Node(Node::List { items, labels }) => {
                     let i = pick(seg, items.len(), labels.as_deref(), path)?;
                     match items.get(i) {
@@ -259,6 +267,21 @@ pub fn resolve_any(
                     None,
                 )),
             },
+            At::Picked(values, dim) => match values.first() {
+                Some(v) => Ok(Resolved::Number(*v, dim)),
+                None => Err(path_err(
+                    path.span,
+                    "the curve has no stable point there".into(),
+                    "none at this value",
+                    Some("the curve's stable branches do not pass this value: see the report's table".into()),
+                )),
+            },
+            At::Node(Node::Curve(c)) => Err(path_err(
+                path.span,
+                format!("this names a curve of {} points; index it by a value", c.x.len()),
+                "needs a value",
+                Some(format!("e.g. `[{} {}]`", crate::units::format_sig(c.x.get(c.x.len() / 2).copied().unwrap_or(1.0), 4), crate::units::unit_string(c.x_dim))),
+            )),
             At::Node(Node::Text(t)) => Ok(Resolved::Text(t.clone())),
             At::Node(Node::List { items, .. }) => needs_index(items.len()),
             At::Node(Node::Matrix { rows, .. }) => needs_index(*rows),
@@ -309,6 +332,8 @@ enum At<'a> {
         dim: Dim,
     },
     Value(f64, Dim),
+    /// The values a curve has at an indexed abscissa, largest first.
+    Picked(Vec<f64>, Dim),
 }
 
 /// The 0-based position an index segment names in a list of `len` items, labelled or not.
@@ -362,9 +387,47 @@ fn pick(
     }
 }
 
+/// The abscissa a quantity index names on a curve, in SI units of the curve's abscissa.
+fn curve_index(
+    seg: &PathSegment,
+    c: &super::results::Curve,
+    path: &Path,
+) -> Result<f64, AnalysisError> {
+    let want = crate::units::unit_string(c.x_dim);
+    let PathSegment::IndexQuantity(v, unit, span) = seg else {
+        let span = seg_span(seg).unwrap_or(path.span);
+        return Err(path_err(
+            span,
+            "a curve is indexed by a value on it".into(),
+            "not a value",
+            Some(format!("e.g. `[1.5 {want}]`")),
+        ));
+    };
+    let q = crate::units::parse_unit(unit).map_err(|_| {
+        path_err(
+            *span,
+            format!("`{unit}` is not a unit"),
+            "unknown unit",
+            None,
+        )
+    })?;
+    // A frequency in Hz or rpm is cycles: the curve's abscissa is in rad/s.
+    let q = crate::units::Quantity::new(v * q.value, q.dim).cycles_to_radians();
+    if !q.dim.same_ignoring_angles(c.x_dim) {
+        return Err(path_err(
+            *span,
+            format!("this curve is indexed by {want}, not {unit}"),
+            "wrong unit",
+            Some(format!("e.g. `[1.5 {want}]`")),
+        ));
+    }
+    Ok(q.value)
+}
+
 fn seg_span(s: &PathSegment) -> Option<Span> {
     match s {
         PathSegment::Field(f) | PathSegment::IndexName(f) => Some(f.span),
+        PathSegment::IndexQuantity(_, _, s) => Some(*s),
         PathSegment::IndexPort(p, _) => Some(p.span),
         PathSegment::Number(_, s)
         | PathSegment::Label(_, s)

@@ -35,6 +35,103 @@ pub enum Node {
         values: Vec<f64>,
         dim: Dim,
     },
+    /// A curve traced along its arclength (a harmonic balance's amplitude against
+    /// frequency): at each point the abscissa x and the value y with their rates along the
+    /// curve, and whether the point counts (is stable). A path indexes it by a quantity of
+    /// x's unit: `[W]` reads the counted values where the curve passes W, largest first (as
+    /// `Solutions`), each by cubic Hermite interpolation between the points on either side.
+    Curve(Arc<Curve>),
+}
+
+/// The data of `Node::Curve`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Curve {
+    /// The arclength at each point, in the units the rates are per.
+    pub s: Vec<f64>,
+    pub x: Vec<f64>,
+    pub dx: Vec<f64>,
+    pub y: Vec<f64>,
+    pub dy: Vec<f64>,
+    pub counted: Vec<bool>,
+    pub x_dim: Dim,
+    pub dim: Dim,
+}
+
+impl Curve {
+    /// The counted values where the curve passes x0, largest first: on each step between
+    /// two counted points whose x brackets x0 (or may, by the Hermite cubic's bulge), the
+    /// roots of x(t) = x0 on t in [0, 1] (the step's arclength as the unit), located by
+    /// bisection on 16 sub-intervals, and y there.
+    pub fn values_at(&self, x0: f64) -> Vec<f64> {
+        let hermite = |p0: f64, m0: f64, p1: f64, m1: f64, t: f64| {
+            let (t2, t3) = (t * t, t * t * t);
+            (2.0 * t3 - 3.0 * t2 + 1.0) * p0
+                + (t3 - 2.0 * t2 + t) * m0
+                + (-2.0 * t3 + 3.0 * t2) * p1
+                + (t3 - t2) * m1
+        };
+        let mut out = Vec::new();
+        for i in 0..self.x.len().saturating_sub(1) {
+            if !(self.counted[i] && self.counted[i + 1]) {
+                continue;
+            }
+            let (xa, xb) = (self.x[i], self.x[i + 1]);
+            // The rates are per unit of arclength: times the step's length, per unit of t.
+            let h = self.s[i + 1] - self.s[i];
+            if h.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+                continue;
+            }
+            let fx = |t: f64| hermite(xa, h * self.dx[i], xb, h * self.dx[i + 1], t) - x0;
+            let fy = |t: f64| {
+                hermite(
+                    self.y[i],
+                    h * self.dy[i],
+                    self.y[i + 1],
+                    h * self.dy[i + 1],
+                    t,
+                )
+            };
+            let (lo, hi) = (xa.min(xb), xa.max(xb));
+            let pad = 0.25 * (hi - lo);
+            if x0 < lo - pad || x0 > hi + pad {
+                continue;
+            }
+            const SUB: usize = 16;
+            for k in 0..SUB {
+                let (mut a, mut b) = (k as f64 / SUB as f64, (k + 1) as f64 / SUB as f64);
+                let (mut fa, fb) = (fx(a), fx(b));
+                // A root at a step's end belongs to the step it starts.
+                if fb == 0.0 && (k + 1 < SUB || i + 2 < self.x.len()) {
+                    continue;
+                }
+                if fa == 0.0 {
+                    out.push(fy(a));
+                    continue;
+                }
+                if fa * fb > 0.0 {
+                    continue;
+                }
+                for _ in 0..100 {
+                    let m = 0.5 * (a + b);
+                    let fm = fx(m);
+                    if fm == 0.0 || (b - a) < 1e-15 {
+                        a = m;
+                        b = m;
+                        break;
+                    }
+                    if fa * fm < 0.0 {
+                        b = m;
+                    } else {
+                        a = m;
+                        fa = fm;
+                    }
+                }
+                out.push(fy(0.5 * (a + b)));
+            }
+        }
+        out.sort_by(|a, b| b.total_cmp(a));
+        out
+    }
 }
 
 impl Node {
@@ -174,6 +271,25 @@ impl Serialize for Node {
                 }
                 q.end()
             }
+            // The curve's points: x, y and whether each counts.
+            Node::Curve(c) => {
+                let (xu, yu) = (unit_string(c.x_dim), unit_string(c.dim));
+                let mut q = s.serialize_seq(Some(c.x.len()))?;
+                for i in 0..c.x.len() {
+                    q.serialize_element(&CurvePoint {
+                        x: ValueEntry {
+                            value: c.x[i],
+                            unit: &xu,
+                        },
+                        y: ValueEntry {
+                            value: c.y[i],
+                            unit: &yu,
+                        },
+                        counted: c.counted[i],
+                    })?;
+                }
+                q.end()
+            }
         }
     }
 }
@@ -211,6 +327,23 @@ impl Serialize for ValueEntry<'_> {
         } else {
             m.serialize_entry("value", &Option::<f64>::None)?;
         }
+        m.end()
+    }
+}
+
+/// A curve's point in JSON: `{ "counted": .., "x": {..}, "y": {..} }`.
+struct CurvePoint<'a> {
+    x: ValueEntry<'a>,
+    y: ValueEntry<'a>,
+    counted: bool,
+}
+
+impl Serialize for CurvePoint<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(3))?;
+        m.serialize_entry("counted", &self.counted)?;
+        m.serialize_entry("x", &self.x)?;
+        m.serialize_entry("y", &self.y)?;
         m.end()
     }
 }

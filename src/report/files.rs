@@ -697,6 +697,8 @@ fn flatten(s: &mut String, prefix: &str, node: &crate::analysis::Node) {
                 let _ = writeln!(s, "{prefix}[{}],{},{unit}", i + 1, csv_num(*v));
             }
         }
+        // A curve's points are its own CSV file's (`harmonic_balance.csv`), not rows here.
+        Node::Curve(_) => {}
         Node::Matrix {
             rows,
             cols,

@@ -194,6 +194,7 @@ impl Path {
                 PathSegment::IndexName(id) => s += &format!("[{}]", id.text),
                 PathSegment::IndexLabel(l, _) => s += &format!("[\"{l}\"]"),
                 PathSegment::IndexPort(_, text) => s += &format!("[{text}]"),
+                PathSegment::IndexQuantity(v, u, _) => s += &format!("[{v} {u}]"),
             }
         }
         s
@@ -219,6 +220,8 @@ pub enum PathSegment {
     IndexLabel(String, Span),
     /// A member's port as an index (`[B@0.5 m]`, `[B.slope.end]`), with its text as written.
     IndexPort(Port, String),
+    /// A quantity as an index (`[0.671 rad/s]`): its number and unit as written.
+    IndexQuantity(f64, String, Span),
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]

@@ -574,6 +574,19 @@ impl Builder<'_> {
                     let text = inner.as_str().to_string();
                     PathSegment::IndexPort(self.index_port(inner, ispan)?, text)
                 }
+                Rule::index_quantity => {
+                    let mut parts = inner.into_inner();
+                    let number = parts.next()?;
+                    let unit = parts.next()?;
+                    let value: f64 = match number.as_str().parse() {
+                        Ok(v) if f64::is_finite(v) => v,
+                        _ => {
+                            self.errors.push(SyntaxError::BadNumber { span: ispan });
+                            return None;
+                        }
+                    };
+                    PathSegment::IndexQuantity(value, unit.as_str().to_string(), ispan)
+                }
                 Rule::string => {
                     let text = unescape(inner.into_inner().next()?.as_str());
                     if field {

@@ -208,6 +208,18 @@ fn nine_harmonics_match_long_integrations_on_both_branches() {
     let hb_low = first_amplitude(&low);
     close(hb_up, 1.669665377036, 1e-9, "upper branch");
     close(hb_low, 0.322003773538, 1e-9, "lower branch");
+    // The same two, read on one curve through both folds by `amplitude[W][j]` (cubic
+    // Hermite between the traced points: within 1e-5 of the integrations).
+    let both = run(&duffing_source(&d, 0.5, 3.0, 9));
+    let at = |j: usize| {
+        let r = &both.runs[0];
+        let Some(vib::analysis::Node::Curve(c)) = r.quantities.get("amplitude") else {
+            panic!("no amplitude curve");
+        };
+        c.values_at(1.4)[j]
+    };
+    close(at(0), 1.669665377036, 1e-5, "upper branch, by the curve");
+    close(at(1), 0.322003773538, 1e-5, "lower branch, by the curve");
     // With nine harmonics the time run from the peak's balanced state stays on it.
     let drift = get(&up, 0, "check_drift", &[]);
     assert!(drift < 1e-6, "drift {drift}");
@@ -323,6 +335,18 @@ fn harmonic_balance_misuse_is_a_diagnostic() {
         (
             "force F = harmonic(amplitude = 1 N, frequency = 1 rad/s) on m\nanalysis harmonic_balance { input = F, output = m, from = 0.5 rad/s, to = 2 rad/s, harmonics = 2000 }",
             "unknowns",
+        ),
+        (
+            "force F = harmonic(amplitude = 0.1 N, frequency = 1 rad/s) on m\nanalysis harmonic_balance { input = F, output = m, from = 0.5 rad/s, to = 2 rad/s, check = false }\nexpect harmonic_balance.amplitude[2 m] = 1 m",
+            "indexed by rad/s",
+        ),
+        (
+            "force F = harmonic(amplitude = 0.1 N, frequency = 1 rad/s) on m\nanalysis harmonic_balance { input = F, output = m, from = 0.5 rad/s, to = 2 rad/s, check = false }\nexpect harmonic_balance.amplitude = 1 m",
+            "index it by a value",
+        ),
+        (
+            "force F = harmonic(amplitude = 0.1 N, frequency = 1 rad/s) on m\nanalysis harmonic_balance { input = F, output = m, from = 0.5 rad/s, to = 2 rad/s, check = false }\nexpect harmonic_balance.amplitude[5 rad/s] = 1 m",
+            "no stable point there",
         ),
     ];
     for (tail, needle) in cases {

@@ -272,6 +272,7 @@ fn path_text(p: &vib::syntax::Path) -> String {
             PathSegment::IndexName(i) => format!("[{}]", i.text),
             PathSegment::IndexLabel(l, _) => format!("[{l:?}]"),
             PathSegment::IndexPort(p, _) => format!("[{}]", port(p)),
+            PathSegment::IndexQuantity(v, u, _) => format!("[{v} {u}]"),
         };
     }
     s

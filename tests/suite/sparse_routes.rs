@@ -48,6 +48,7 @@ fn agree(a: &Outcome, b: &Outcome, tol: f64) {
             Node::Matrix { values, .. } | Node::Solutions { values, .. } => {
                 out.extend(values.iter().map(|v| Ok(*v)))
             }
+            Node::Curve(c) => out.extend(c.y.iter().map(|v| Ok(*v))),
         }
     }
     assert_eq!(a.runs.len(), b.runs.len());

@@ -18,7 +18,7 @@ use crate::analysis::error::{AnalysisError, AnalysisWarning};
 use crate::analysis::options;
 use crate::analysis::options::{Flag, Words};
 use crate::analysis::registry::{Analysis, Needs, Solved, EXPRESSION, NAME};
-use crate::analysis::results::{Node, Quantities};
+use crate::analysis::results::{Curve, Node, Quantities};
 use crate::analysis::structure::r#static::static_loads;
 use crate::analysis::Context;
 use crate::assembly::Assembled;
@@ -42,6 +42,11 @@ pub struct CurvePoint {
     pub stable: bool,
     /// Whether the multiplier was computed at this point (or taken from its stretch).
     pub tested: bool,
+    /// The arclength to here (the continuation's scaled units) and the rates of w and of
+    /// the amplitude along it: what `amplitude[W]` interpolates between points by.
+    pub s: f64,
+    pub dw: f64,
+    pub da: f64,
 }
 
 /// A turning point of the curve.
@@ -515,13 +520,21 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
     }
     // A stretch's verdict is carried as -|mu| on its untested points (NaN-free, sign marks).
     let mut points = Vec::with_capacity(trace.points.len());
-    for (p, &mu) in trace.points.iter().zip(&mus) {
+    let mut arc = 0.0;
+    for (k, (p, &mu)) in trace.points.iter().zip(&mus).enumerate() {
+        if k > 0 {
+            arc += scaled_distance(&trace.points[k - 1], p, &settings);
+        }
+        let (amp, da) = amplitude_rate(&p.y, &p.tangent, &o, width, &settings.y_scale);
         points.push(CurvePoint {
             w: p.lambda,
-            amplitude: bal.amplitude(&p.y, &o),
+            amplitude: amp,
             multiplier: mu.abs(),
             tested: mu >= 0.0,
             stable: mu.abs() <= 1.0 + STABLE_TOL,
+            s: arc,
+            dw: p.lambda_rate() * settings.lambda_scale,
+            da,
         });
     }
     let folds: Vec<Fold> = trace
@@ -714,6 +727,38 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
     })
 }
 
+/// The distance between two points in the continuation's scaled variables.
+fn scaled_distance(a: &Point, b: &Point, s: &Settings) -> f64 {
+    let mut d: f64 =
+        a.y.iter()
+            .zip(&b.y)
+            .zip(&s.y_scale)
+            .map(|((x, y), sc)| ((x - y) / sc).powi(2))
+            .sum();
+    d += ((a.lambda - b.lambda) / s.lambda_scale).powi(2);
+    d.sqrt()
+}
+
+/// The output's first-harmonic amplitude at z and its rate along the unit tangent (whose
+/// components are per scaled unknown).
+fn amplitude_rate(z: &[f64], t: &[f64], o: &[f64], width: usize, y_scale: &[f64]) -> (f64, f64) {
+    let (mut a, mut b, mut da, mut db) = (0.0, 0.0, 0.0, 0.0);
+    for (i, oi) in o.iter().enumerate() {
+        let (ca, cb) = (i * width + 1, i * width + 2);
+        a += oi * z[ca];
+        b += oi * z[cb];
+        da += oi * t[ca] * y_scale[ca];
+        db += oi * t[cb] * y_scale[cb];
+    }
+    let amp = a.hypot(b);
+    let rate = if amp > 0.0 {
+        (a * da + b * db) / amp
+    } else {
+        0.0
+    };
+    (amp, rate)
+}
+
 fn input_phasor(bal: &Balance, w: f64) -> (f64, f64) {
     bal.phasor_at(w)
 }
@@ -779,6 +824,19 @@ fn quantities(r: &HarmonicBalanceResult) -> Quantities {
     let mut q = Quantities::default();
     let d = r.kind.dim();
     let rad_s = Dim::new(0, 0, -1, 1);
+    q.push(
+        "amplitude",
+        Node::Curve(std::sync::Arc::new(Curve {
+            s: r.points.iter().map(|p| p.s).collect(),
+            x: r.points.iter().map(|p| p.w).collect(),
+            dx: r.points.iter().map(|p| p.dw).collect(),
+            y: r.points.iter().map(|p| p.amplitude).collect(),
+            dy: r.points.iter().map(|p| p.da).collect(),
+            counted: r.points.iter().map(|p| p.stable).collect(),
+            x_dim: rad_s,
+            dim: d,
+        })),
+    );
     q.push("peak", Node::value(r.peak.0, d));
     q.push("peak_frequency", Node::value(r.peak.1, rad_s));
     if let Some(f) = &r.jump_down {
