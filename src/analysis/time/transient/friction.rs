@@ -16,7 +16,7 @@
 //! each on its dense output and restarts there in the new mode, so no step straddles a
 //! change of the equations.
 
-use super::{jump_now, minv_of, Inputs, Recorder};
+use super::{jump_now, minv_of, segment_ends, Inputs, Recorder};
 use crate::eval::Signal;
 use crate::numerics::ode::{
     dopri5, EventAction, Events, Flow, OdeError, OdeSystem, Settings, Step, Tolerance,
@@ -469,17 +469,7 @@ pub(super) fn friction_adaptive(
     f.settle(t_first, &mut y);
     record(t_first, &y, rec);
     // Segments between the inputs' breakpoints and jumps: no step straddles one.
-    let cuts: Vec<usize> = (1..grid.len())
-        .filter(|&i| {
-            let t = grid[i];
-            i + 1 == grid.len()
-                || inputs
-                    .breakpoints
-                    .iter()
-                    .any(|b| (b - t).abs() <= 1e-12 * t.abs().max(1e-300))
-                || inputs.jumps.iter().any(|j| (j.t - t).abs() <= eps)
-        })
-        .collect();
+    let cuts = segment_ends(grid, inputs, eps);
     let mut events = FrictionEvents {
         f: &f,
         count: 0,

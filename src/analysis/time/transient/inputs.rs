@@ -195,6 +195,23 @@ pub(super) fn time_grid(h: f64, until: f64, breakpoints: &[f64], times: &[f64]) 
     grid
 }
 
+/// The grid indices that end the adaptive routes' segments: every input breakpoint and
+/// state jump on the grid, and the grid's end. No adaptive step straddles one (a load's
+/// kink or jump would cost the error control its order there).
+pub(super) fn segment_ends(grid: &[f64], inputs: &Inputs, eps: f64) -> Vec<usize> {
+    (1..grid.len())
+        .filter(|&i| {
+            let t = grid[i];
+            i + 1 == grid.len()
+                || inputs
+                    .breakpoints
+                    .iter()
+                    .any(|b| (b - t).abs() <= 1e-12 * t.abs().max(1e-300))
+                || inputs.jumps.iter().any(|j| (j.t - t).abs() <= eps)
+        })
+        .collect()
+}
+
 /// Walks the inputs' sorted breakpoints along the (increasing) step ends: only there can a
 /// load jump, so elsewhere a step's end value is the next step's start value.
 pub(super) struct Breaks {

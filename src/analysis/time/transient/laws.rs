@@ -341,18 +341,7 @@ pub(super) fn laws_run(
     jump(t_first, &mut y, rec);
     record(&mut sys, t_first, &y, rec);
     // Segments between the inputs' kinks and jumps: no step straddles one.
-    let mut cuts: Vec<usize> = (1..grid.len())
-        .filter(|&i| {
-            let t = grid[i];
-            i + 1 == grid.len()
-                || inputs
-                    .breakpoints
-                    .iter()
-                    .any(|b| (b - t).abs() <= 1e-12 * t.abs().max(1e-300))
-                || inputs.jumps.iter().any(|j| (j.t - t).abs() <= eps)
-        })
-        .collect();
-    cuts.dedup();
+    let cuts = segment_ends(grid, inputs, eps);
     let mut from = 0;
     let method = match fixed {
         Some(Method::Rk4) => "rk4",
