@@ -18,17 +18,15 @@ NOT part of CI. Needs the release binary: `cargo build --release`, then
 5) repeats each timed run; the median is printed. Figures: benches/README.md.
 """
 
-import json
 import os
-import statistics
 import subprocess
 import sys
 import tempfile
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-VIB = os.path.join(HERE, "..", "target", "release", "vib")
-REPS = int(os.environ.get("VIB_BENCH_REPS", "5"))
+# The timing of `vib run` (median wall time, peak memory, the first analysis's
+# quantities) is nonlinear.py's, beside this file.
+from nonlinear import VIB, time_vib  # noqa: E402
 
 
 def duffing_source(check):
@@ -62,18 +60,6 @@ def chain_source(n):
         "to = 1.2 rad/s, harmonics = 3, check = false }\n"
     )
     return "".join(lines)
-
-
-def time_vib(path):
-    secs, kbs = [], []
-    for _ in range(REPS):
-        p = subprocess.run(["/usr/bin/time", "-f", "%e %M", VIB, "run", path],
-                           capture_output=True, text=True)
-        s, kb = p.stderr.strip().split("\n")[-1].split()
-        secs.append(float(s))
-        kbs.append(int(kb))
-    j = subprocess.run([VIB, "run", "--format", "json", path], capture_output=True, text=True)
-    return statistics.median(secs), max(kbs) / 1024, json.loads(j.stdout)
 
 
 def scipy_curve(np, fsolve, H=5, points=400):
@@ -114,14 +100,11 @@ def main():
 
         print("Duffing curve, 5 harmonics, 0.5 to 3 rad/s:")
         for check in (False, True):
-            secs, mb, out = time_vib(write(f"d{check}.vib", duffing_source(check)))
-            q = out["analyses"][0]["quantities"]
+            secs, mb, q = time_vib(write(f"d{check}.vib", duffing_source(check)))
             label = "with checks" if check else "check = false"
             print(f"  vib run ({label:13}) {secs * 1e3:8.1f} ms {mb:6.0f} MB  "
                   f"{int(q['points']['value'])} points, folds at "
                   + ", ".join(f"{f['value']:.6f}" for f in q["fold_frequency"]) + " rad/s")
-        secs, mb, out = time_vib(write("one.vib", at_one_source()))
-        import csv  # noqa: F401  (the curve's last point is read from JSON below)
         try:
             import numpy as np
             from scipy.optimize import fsolve
@@ -143,8 +126,7 @@ def main():
               f"(rel {abs(float(last[1]) - a1) / a1:.1e})")
 
         print("Chain of 100 masses, one cubic spring, 3 harmonics, 0.2 to 1.2 rad/s:")
-        secs, mb, out = time_vib(write("chain.vib", chain_source(100)))
-        q = out["analyses"][0]["quantities"]
+        secs, mb, q = time_vib(write("chain.vib", chain_source(100)))
         print(f"  vib run (check = false)   {secs:8.2f} s  {mb:6.0f} MB  "
               f"{int(q['points']['value'])} points")
 

@@ -217,6 +217,24 @@ pub fn word<'a>(def: &'a AnalysisDef, key: &str) -> Option<&'a str> {
     }
 }
 
+/// The model target a `NAME` option resolved to (an analysis's `input` or `output`), found
+/// by the option's span; `missing` is the error when the block does not give the key.
+pub fn target<'a>(
+    targets: &'a [crate::model::Target<crate::assembly::Dof>],
+    def: &AnalysisDef,
+    key: &str,
+    missing: impl FnOnce() -> AnalysisError,
+) -> Result<&'a crate::model::Target<crate::assembly::Dof>, AnalysisError> {
+    let span = span(def, key).ok_or_else(missing)?;
+    targets
+        .iter()
+        .find(|t| t.span == span)
+        .ok_or_else(|| AnalysisError::Failed {
+            span,
+            message: format!("`{key}` could not be resolved"),
+        })
+}
+
 /// Where `key`'s value is written.
 pub fn span(def: &AnalysisDef, key: &str) -> Option<Span> {
     def.option(key)?.span()

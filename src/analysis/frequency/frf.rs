@@ -284,15 +284,13 @@ pub fn run(ctx: &Context, def: &AnalysisDef) -> Result<(FrfResult, Quantities), 
         label: format!("no `{key}`"),
         help: Some(example.into()),
     };
-    let target = |key: &str| -> Result<&crate::model::Target<crate::assembly::Dof>, AnalysisError> {
-        let span = options::span(def, key).ok_or_else(|| missing(key, "e.g. `analysis frf { input = F, output = m2, from = 1 rad/s, to = 100 rad/s, points = 400 }`"))?;
-        a.targets
-            .iter()
-            .find(|t| t.span == span)
-            .ok_or_else(|| AnalysisError::Failed {
-                span,
-                message: format!("`{key}` could not be resolved"),
-            })
+    let target = |key: &str| {
+        options::target(&a.targets, def, key, || {
+            missing(
+                key,
+                "e.g. `analysis frf { input = F, output = m2, from = 1 rad/s, to = 100 rad/s, points = 400 }`",
+            )
+        })
     };
     let input = target("input")?;
     let output = target("output")?;

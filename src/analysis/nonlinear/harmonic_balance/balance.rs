@@ -143,6 +143,25 @@ impl<'a> Balance<'a> {
         2 * self.harmonics + 1
     }
 
+    /// The tangents Kt and Ct on the pattern at the scratch state (q, v): the linear parts
+    /// plus each law's f_delta a a^T and f_rate a a^T.
+    fn pattern_tangents(&mut self) -> (Vec<f64>, Vec<f64>) {
+        let mut kt = self.k0.clone();
+        let mut ct = self.c0.clone();
+        for (l, at) in self.sys.laws.iter().zip(&self.law_at) {
+            let f = l.law.eval(
+                l.delta(&self.q, &self.supports),
+                l.delta(&self.v, &[]),
+                &mut self.stack,
+            );
+            for &(p, coef) in at {
+                kt[p] += f.dd * coef;
+                ct[p] += f.dr * coef;
+            }
+        }
+        (kt, ct)
+    }
+
     /// phi_c(theta_j) and its theta-derivative.
     fn basis(&self, j: usize, c: usize) -> (f64, f64) {
         let h1 = self.harmonics + 1;
@@ -253,19 +272,17 @@ impl Balance<'_> {
             for (c, p) in phi.iter_mut().enumerate() {
                 *p = self.basis(j, c);
             }
-            let ct = self.sys.tangent_c(&self.q, &self.v, &self.supports, &[]);
-            for i in 0..n {
-                for k in 0..n {
-                    let cik = ct[i * n + k];
-                    if cik == 0.0 {
-                        continue;
-                    }
-                    for (c, pc) in phi.iter().enumerate() {
-                        let wc = weight(c) * pc.0 * cik;
-                        let row = (i * width + c) * size + k * width;
-                        for (d, pd) in phi.iter().enumerate() {
-                            d1[row + d] += wc * pd.0;
-                        }
+            let (_, ct) = self.pattern_tangents();
+            for (p, &(i, k)) in self.pattern.iter().enumerate() {
+                let cik = ct[p];
+                if cik == 0.0 {
+                    continue;
+                }
+                for (c, pc) in phi.iter().enumerate() {
+                    let wc = weight(c) * pc.0 * cik;
+                    let row = (i * width + c) * size + k * width;
+                    for (d, pd) in phi.iter().enumerate() {
+                        d1[row + d] += wc * pd.0;
                     }
                 }
             }
@@ -336,21 +353,7 @@ impl Curve for Balance<'_> {
             if jac.is_none() && dl.is_none() {
                 continue;
             }
-            // The tangents on the pattern: the linear parts plus each law's f_delta a a^T
-            // and f_rate a a^T at this sample.
-            let mut kt = self.k0.clone();
-            let mut ct = self.c0.clone();
-            for (l, at) in self.sys.laws.iter().zip(&self.law_at) {
-                let f = l.law.eval(
-                    l.delta(&self.q, &self.supports),
-                    l.delta(&self.v, &[]),
-                    &mut self.stack,
-                );
-                for &(p, coef) in at {
-                    kt[p] += f.dd * coef;
-                    ct[p] += f.dr * coef;
-                }
-            }
+            let (kt, ct) = self.pattern_tangents();
             if let Some(jm) = jac.as_deref_mut() {
                 for (p, &(i, k)) in self.pattern.iter().enumerate() {
                     let cik = if self.conservative { 0.0 } else { w * ct[p] };
@@ -408,11 +411,15 @@ impl Curve for Balance<'_> {
         // a central difference of that known, smooth signal (not of a force law).
         let on = if self.conservative { 0.0 } else { 1.0 };
         let (re, im) = self.phasor_at(w);
-        let dw = 1e-6 * w.abs().max(1e-12);
-        let (rp, ip) = self.phasor_at(w + dw);
-        let (rm, imm) = self.phasor_at(w - dw);
-        let (re, im, rp, ip, rm, imm) = (on * re, on * im, on * rp, on * ip, on * rm, on * imm);
-        let (dre, dim) = ((rp - rm) / (2.0 * dw), (ip - imm) / (2.0 * dw));
+        let (re, im) = (on * re, on * im);
+        let (dre, dim) = if dl.is_some() {
+            let dw = 1e-6 * w.abs().max(1e-12);
+            let (rp, ip) = self.phasor_at(w + dw);
+            let (rm, imm) = self.phasor_at(w - dw);
+            (on * (rp - rm) / (2.0 * dw), on * (ip - imm) / (2.0 * dw))
+        } else {
+            (0.0, 0.0)
+        };
         for i in 0..n {
             res[i * width] -= self.f0[i];
             if self.harmonics > 0 {

@@ -177,16 +177,7 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
         label: format!("no `{key}`"),
         help: Some(example.into()),
     };
-    let target = |key: &str| {
-        let span = options::span(def, key).ok_or_else(|| missing(key))?;
-        a.targets
-            .iter()
-            .find(|t| t.span == span)
-            .ok_or_else(|| AnalysisError::Failed {
-                span,
-                message: format!("`{key}` could not be resolved"),
-            })
-    };
+    let target = |key: &str| options::target(&a.targets, def, key, || missing(key));
     let input = target("input")?;
     let output = target("output")?;
     let (from, from_span) = options::frequency(def, "from")?.ok_or_else(|| missing("from"))?;
@@ -364,7 +355,7 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
     let mut input_max = 0.0f64;
     for s in 0..=grid {
         let w = from + (to - from) * s as f64 / grid as f64;
-        let p = input_phasor(&bal, w);
+        let p = bal.phasor_at(w);
         input_max = input_max.max(p.0.hypot(p.1));
         let z = linear(w, p);
         for i in 0..n {
@@ -384,9 +375,10 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
     // Times sqrt(n): the arclength then measures the coordinates' RMS change, so a chain's
     // curve takes as many steps as one mass's (with each coordinate at its own scale, the
     // path grew as sqrt(n) and a 100-mass chain took 1,100 points where 120 do).
+    let coord_scale: Vec<f64> = scale.iter().map(|x| x.max(1e-6 * top)).collect();
     let root_n = (n as f64).sqrt();
     let y_scale: Vec<f64> = (0..n * width)
-        .map(|k| scale[k / width].max(1e-6 * top) * root_n)
+        .map(|k| coord_scale[k / width] * root_n)
         .collect();
     let kmax = (0..n).map(|i| kt[(i, i)].abs()).fold(0.0, f64::max);
     let force_scale = input_max
@@ -408,7 +400,7 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
     };
     // The start at `from`: Newton from the linear solution; failing that, from the
     // solution at a smaller input raised in steps.
-    let z_lin = linear(from, input_phasor(&bal, from));
+    let z_lin = linear(from, bal.phasor_at(from));
     let z0 = match continuation::solve_at(&mut bal, &z_lin, from, &settings, 50) {
         Some((z, _)) => z,
         None => {
@@ -550,18 +542,15 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
     // through -1 or as a complex pair (period doubling, a torus), or a sign that the
     // harmonics do not resolve the motion there (the approximate orbit's multipliers, not
     // the balance's folds, then decide): either way the user should know.
-    let fold_at: Vec<usize> = trace.folds.iter().map(|(i, _)| *i).collect();
     for i in 1..points.len() {
         if points[i].stable != points[i - 1].stable
-            && !fold_at.iter().any(|&f| f + 2 >= i && f <= i + 1)
+            && !trace.folds.iter().any(|&(f, _)| f + 2 >= i && f <= i + 1)
         {
             notes.push(format!(
-                "the stability changes between {} and {} rad/s, away from any fold: a Floquet multiplier leaves the unit circle there other than through +1 (a period-doubling or torus bifurcation), or {} harmonic{} do{} not resolve the motion (raise `harmonics` to tell)",
+                "the stability changes between {} and {} rad/s, away from any fold: a Floquet multiplier leaves the unit circle there other than through +1 (a period-doubling or torus bifurcation), or {} not resolve the motion (raise `harmonics` to tell)",
                 format_sig(points[i - 1].w, 5),
                 format_sig(points[i].w, 5),
-                harmonics,
-                if harmonics == 1 { "" } else { "s" },
-                if harmonics == 1 { "es" } else { "" }
+                harmonics_do(harmonics)
             ));
         }
     }
@@ -608,7 +597,7 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
                     1e-3 * top_amp,
                     1.05 * top_amp,
                     peak.0,
-                    &scale.iter().map(|x| x.max(1e-6 * top)).collect::<Vec<_>>(),
+                    &coord_scale,
                     to - from,
                 )
                 .unwrap_or_default();
@@ -639,7 +628,6 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
     };
     // Checks by time integration: the peak's state must repeat, and slow sweeps must jump
     // at the folds.
-    let coord_scale: Vec<f64> = scale.iter().map(|x| x.max(1e-6 * top)).collect();
     let (mut drift, mut sweeps) = (None, None);
     let mut untrusted_checks = Vec::new();
     if check_on {
@@ -648,11 +636,9 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
             drift = check::drift(&bal, &minv, &o, &p.y, p.lambda, &coord_scale, 20);
             match drift {
                 Some(d) if d > 1e-2 => notes.push(format!(
-                    "integrated from the peak's balanced state, the motion leaves it by {} of its amplitude within 20 periods: {} harmonic{} do{} not resolve this motion (raise `harmonics`), or it is not the stable orbit the balance says",
+                    "integrated from the peak's balanced state, the motion leaves it by {} of its amplitude within 20 periods: {} not resolve this motion (raise `harmonics`), or it is not the stable orbit the balance says",
                     format_sig(d, 2),
-                    harmonics,
-                    if harmonics == 1 { "" } else { "s" },
-                    if harmonics == 1 { "es" } else { "" }
+                    harmonics_do(harmonics)
                 )),
                 None => notes.push("the integration from the peak's state failed".into()),
                 _ => {}
@@ -727,6 +713,15 @@ fn run(ctx: &Context, def: &AnalysisDef) -> Result<HarmonicBalanceResult, Analys
     })
 }
 
+/// "1 harmonic does" or "N harmonics do", for the notes that blame too few of them.
+fn harmonics_do(h: usize) -> String {
+    if h == 1 {
+        "1 harmonic does".into()
+    } else {
+        format!("{h} harmonics do")
+    }
+}
+
 /// The distance between two points in the continuation's scaled variables.
 fn scaled_distance(a: &Point, b: &Point, s: &Settings) -> f64 {
     let mut d: f64 =
@@ -759,10 +754,6 @@ fn amplitude_rate(z: &[f64], t: &[f64], o: &[f64], width: usize, y_scale: &[f64]
     (amp, rate)
 }
 
-fn input_phasor(bal: &Balance, w: f64) -> (f64, f64) {
-    bal.phasor_at(w)
-}
-
 /// The largest amplitude on the curve near point i: golden-section search on the arclength
 /// from point i-1 over the two steps around i.
 fn refine_peak(
@@ -775,18 +766,8 @@ fn refine_peak(
     if i == 0 || i + 1 >= pts.len() {
         return None;
     }
-    let dist = |a: &Point, b: &Point| -> f64 {
-        let mut d: f64 =
-            a.y.iter()
-                .zip(&b.y)
-                .zip(&s.y_scale)
-                .map(|((x, y), sc)| ((x - y) / sc).powi(2))
-                .sum();
-        d += ((a.lambda - b.lambda) / s.lambda_scale).powi(2);
-        d.sqrt()
-    };
     let from = &pts[i - 1];
-    let span = dist(from, &pts[i]) + dist(&pts[i], &pts[i + 1]);
+    let span = scaled_distance(from, &pts[i], s) + scaled_distance(&pts[i], &pts[i + 1], s);
     let mut f = |sigma: f64| -> Option<(f64, f64)> {
         let p = continuation::correct(bal, from, sigma, s)?;
         Some((bal.amplitude(&p.y, o), p.lambda))

@@ -25,21 +25,6 @@ fn offer(peak: &mut (f64, f64), settled: &mut bool, (val, t): (f64, f64), turn: 
     }
 }
 
-/// The larger of two (value, time) pairs by value.
-pub(super) trait MaxByValue {
-    fn max_by_value(self, o: Self) -> Self;
-}
-
-impl MaxByValue for (f64, f64) {
-    fn max_by_value(self, o: Self) -> Self {
-        if o.0 > self.0 {
-            o
-        } else {
-            self
-        }
-    }
-}
-
 /// (sin, cos) -> (cos, sin).
 pub(super) trait SwapPair {
     fn swap_pair(self) -> Self;
@@ -316,15 +301,15 @@ impl Recorder {
             for (i, p) in self.prev_xv.iter().enumerate() {
                 let (x0, v0) = *p;
                 let (x1, v1) = (xl[i], vl[i]);
-                let mut best = (x1.abs(), t);
+                let mut best = (self.peak[i], self.peak_time[i]);
+                let settled = &mut self.peak_settled[i];
                 if !first && v0 * v1 < 0.0 {
                     if let Some((tp, val)) = hermite_peak(t0, x0, v0, t, x1, v1) {
-                        best = best.max_by_value((val, tp));
+                        offer(&mut best, settled, (val, tp), true);
                     }
                 }
-                if best.0 > self.peak[i] {
-                    (self.peak[i], self.peak_time[i]) = best;
-                }
+                offer(&mut best, settled, (x1.abs(), t), false);
+                (self.peak[i], self.peak_time[i]) = best;
             }
             // After the jump the state starts afresh at t: no interval to interpolate.
             for (p, (&xi, &vi)) in self.prev_xv.iter_mut().zip(x.iter().zip(v)) {
